@@ -1,0 +1,13 @@
+"""Command-line interface: ``quaderr <command>``.
+
+The Typer application lives in :mod:`quaderr.cli._app`; each group of commands is a module of
+this package that registers itself on import.  :func:`main` is the console entry point: it turns
+every usage error and every package error into one line on stderr and exit code 2.
+"""
+
+from __future__ import annotations
+
+from quaderr.cli import error_cmd as _error_cmd  # noqa: F401  (registers `quaderr error`)
+from quaderr.cli._app import app, main
+
+__all__ = ["app", "main"]

@@ -1,0 +1,1 @@
+"""`quaderr error`: the exact error and spectrum of one distortion."""
