@@ -274,18 +274,21 @@ class Distortion:
 
         Parameters
         ----------
-        theta : array_like
-            Angles in radians; broadcast against the batch shape as
-            ``theta`` of shape ``(..., n)`` with a batch of shape ``(...)`` -> the batch
-            axes are prepended: the result has shape ``(*batch_shape, *theta.shape)``.
+        theta : array_like, shape ``(..., n_samples)`` or scalar
+            Angles in radians.  Samples lie on the last axis; the batch shape of the
+            distortion broadcasts against the *leading* axes of ``theta``.
 
         Returns
         -------
         sin, cos : ndarray
-            The two channels, shape ``(*batch_shape, *np.shape(theta))``.
+            The two channels, shape ``broadcast(batch_shape + (1,), theta.shape)``; for a
+            scalar ``theta`` the shape is ``batch_shape``.  A single distortion and a 1-D
+            ``theta`` give arrays of ``theta``'s shape; a batch ``(B,)`` and ``theta`` of
+            shape ``(n,)`` give ``(B, n)``; ``theta`` of shape ``(B, n)`` pairs row ``b``
+            with member ``b``.
         """
         angles = _check_theta(theta)
-        expand = (...,) + (None,) * angles.ndim
+        expand = (..., None) if angles.ndim else (...,)
 
         def p(value: Any) -> Any:
             return np.asarray(value)[expand]
@@ -306,10 +309,28 @@ class Distortion:
             sin = sin + p(amplitude) * np.sin(k * angles + p(phase))
         for k, (amplitude, phase) in self.cos_harmonics.items():
             cos = cos + p(amplitude) * np.cos(k * angles + p(phase))
-        full = (*self.batch_shape, *angles.shape)
-        return np.broadcast_to(sin, full).astype(np.float64), np.broadcast_to(
-            cos, full
-        ).astype(np.float64)
+        full = self.output_shape(angles.shape)
+        return (
+            np.broadcast_to(sin, full).astype(np.float64),
+            np.broadcast_to(cos, full).astype(np.float64),
+        )
+
+    def output_shape(self, theta_shape: tuple[int, ...]) -> tuple[int, ...]:
+        """Shape of a per-sample result for angles of shape ``theta_shape``.
+
+        The batch shape broadcasts against the leading axes of ``theta``:
+        ``broadcast(batch_shape + (1,), theta_shape)``, or ``batch_shape`` for a scalar.
+        """
+        if not theta_shape:
+            return self.batch_shape
+        try:
+            return np.broadcast_shapes((*self.batch_shape, 1), tuple(theta_shape))
+        except ValueError:
+            raise ValueError(
+                f"theta of shape {tuple(theta_shape)} does not broadcast with the batch shape "
+                f"{self.batch_shape} (the batch pairs with theta's leading axes; samples lie on "
+                "the last axis)"
+            ) from None
 
     def describe(self) -> dict[str, Any]:
         """Plain-Python dictionary of the fields (arrays become lists), for JSON output."""
@@ -329,10 +350,10 @@ class Distortion:
 
 def _check_theta(theta: ArrayLike, name: str = "theta") -> FloatArray:
     """Validate angles: real and finite, returned as float64."""
-    try:
-        angles = np.asarray(theta, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise TypeError(f"{name} must be real numbers, got {theta!r}") from exc
+    raw = np.asarray(theta)
+    if raw.dtype.kind not in "iuf":
+        raise TypeError(f"{name} must be real numbers, got dtype {raw.dtype} ({theta!r:.80})")
+    angles = raw.astype(np.float64, copy=False)
     if not np.all(np.isfinite(angles)):
         bad = angles[~np.isfinite(angles)].ravel()[0]
         raise ValueError(f"{name} must be finite, got {bad!r}")
