@@ -1,13 +1,26 @@
 """quaderr: the exact angle error of atan2 on distorted quadrature signals."""
 
+from quaderr import theory
 from quaderr._version import __version__
 from quaderr._warnings import QuaderrWarning
 from quaderr.distortion import Distortion
+from quaderr.error import angle_error, exact_error, wrap
+from quaderr.metrics import ErrorMetrics, error_metrics
+from quaderr.spectrum import Spectrum, error_spectrum, spectrum_of
 
 __all__ = [
     "Distortion",
+    "ErrorMetrics",
     "QuaderrWarning",
+    "Spectrum",
     "__version__",
+    "angle_error",
+    "error_metrics",
+    "error_spectrum",
+    "exact_error",
+    "spectrum_of",
+    "theory",
+    "wrap",
 ]
 
 # --- exports added by other modules (keep one block per module) ---

@@ -6,4 +6,4 @@ __all__ = ["QuaderrWarning"]
 
 
 class QuaderrWarning(UserWarning):
-    """Numerical trouble that does not stop a computation (partial arc, ill-conditioned fit, ...)."""
+    """Numerical trouble that does not stop a computation (partial arc, ill-conditioned fit)."""

@@ -68,13 +68,16 @@ def _as_float_field(name: str, value: Any) -> float | FloatArray:
     return array
 
 
-def _as_harmonics(name: str, value: Any) -> dict[int, tuple[float | FloatArray, float | FloatArray]]:
+Field = float | FloatArray
+
+
+def _as_harmonics(name: str, value: Any) -> dict[int, tuple[Field, Field]]:
     """Validate an input-harmonic mapping ``{order k >= 2: (amplitude, phase)}``."""
     if value is None:
         return {}
     if not isinstance(value, Mapping):
         raise TypeError(f"{name} must be a mapping {{order: (amplitude, phase)}}, got {value!r}")
-    result: dict[int, tuple[float | FloatArray, float | FloatArray]] = {}
+    result: dict[int, tuple[Field, Field]] = {}
     for order, term in value.items():
         if isinstance(order, bool | np.bool_) or not isinstance(order, numbers.Integral):
             raise TypeError(f"{name} order must be an integer >= 2, got {order!r}")
@@ -177,7 +180,7 @@ class Distortion:
     @property
     def batch_shape(self) -> tuple[int, ...]:
         """Common broadcast shape of all fields (``()`` for a single distortion)."""
-        return self._batch_shape  # type: ignore[attr-defined,no-any-return]
+        return self._batch_shape  # type: ignore[attr-defined]
 
     @property
     def max_order(self) -> int:

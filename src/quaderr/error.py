@@ -1,0 +1,221 @@
+"""The angle error: by definition (brute force) and in closed form from the roots.
+
+Both functions return ``eps(theta) = wrap(atan2(Sin, Cos) - theta)`` in ``(-pi, pi]`` radians,
+with the shape rule of :meth:`quaderr.Distortion.signals`: samples on the last axis of
+``theta``, the batch broadcast against its leading axes.
+
+Both work in chunks of ``CHUNK`` samples with preallocated buffers, so memory stays bounded by
+the output plus a few chunk-sized temporaries, whatever the number of samples.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from quaderr.distortion import Distortion, _check_theta
+from quaderr.theory import factorize
+
+__all__ = ["CHUNK", "angle_error", "exact_error", "wrap"]
+
+FloatArray = NDArray[np.float64]
+
+#: Samples per chunk: 2^14 float64 = 128 KiB per buffer, which keeps the working set in L2.
+CHUNK = 1 << 14
+TWO_PI = 2.0 * np.pi
+
+
+def wrap(angle: ArrayLike) -> FloatArray:
+    """Wrap angles to ``(-pi, pi]`` (radians).
+
+    Notes
+    -----
+    ``wrap(x) = x - 2 pi round(x / 2 pi)``, then ``-pi`` is mapped to ``+pi``.
+    """
+    x = np.asarray(angle, dtype=np.float64)
+    out = x - TWO_PI * np.round(x / TWO_PI)
+    return np.where(out <= -np.pi, out + TWO_PI, out)
+
+
+def _rows(
+    d: Distortion, theta: ArrayLike
+) -> tuple[FloatArray, tuple[int, ...], Callable[[ArrayLike], FloatArray]]:
+    """Flatten the broadcast of batch and theta to ``(rows, n)``; give a per-row expander.
+
+    The expander maps a value of the batch shape to ``(rows, 1)``, aligned with the rows.
+    """
+    angles = _check_theta(theta)
+    shape = d.output_shape(angles.shape)
+    if angles.ndim == 0:
+        full = np.broadcast_to(angles, shape)[..., None]
+        lead = shape
+    else:
+        full = np.broadcast_to(angles, shape)
+        lead = shape[:-1]
+    flat = full.reshape(-1, full.shape[-1])
+
+    def expand(value: ArrayLike) -> FloatArray:
+        aligned = np.broadcast_to(np.asarray(value, dtype=np.float64), lead)
+        return np.ascontiguousarray(aligned).reshape(-1, 1)
+
+    return flat, shape, expand
+
+
+def _blocks(rows: int, n: int) -> list[tuple[int, int, int, int]]:
+    """Row/column blocks of at most ``CHUNK`` elements covering an ``(rows, n)`` array."""
+    if n >= CHUNK:
+        return [(r, r + 1, c, min(c + CHUNK, n)) for r in range(rows) for c in range(0, n, CHUNK)]
+    step = max(1, CHUNK // n)
+    return [(r, min(r + step, rows), 0, n) for r in range(0, rows, step)]
+
+
+def _finish_wrap(out: FloatArray) -> None:
+    """Map ``-pi`` (from atan2 of ``-0``) to ``+pi`` in place."""
+    out[out <= -np.pi] += TWO_PI
+
+
+def angle_error(theta: ArrayLike, d: Distortion) -> FloatArray:
+    """The angle error by definition: ``wrap(atan2(Sin, Cos) - theta)`` in ``(-pi, pi]``.
+
+    Parameters
+    ----------
+    theta : array_like
+        True angles (radians); samples on the last axis.
+    d : Distortion
+        The distortion (or a batch of them, broadcast against the leading axes of theta).
+
+    Returns
+    -------
+    ndarray
+        ``eps`` in radians, shape ``broadcast(batch_shape + (1,), theta.shape)``.
+
+    Notes
+    -----
+    Evaluated as ``eps = atan2(Sin cos t - Cos sin t, Cos cos t + Sin sin t) = Arg(z e^{-i t})``
+    (theory.md section 0), which equals the wrapped difference exactly and needs no wrap step.
+    ``sin(t + phi)`` is expanded by the addition theorem and the input harmonics by the
+    recurrence ``e^{ikt} = e^{i(k-1)t} e^{it}``, so each chunk needs one ``sin``, one ``cos``
+    and one ``arctan2``.
+    """
+    if not isinstance(d, Distortion):
+        raise TypeError(f"d must be a Distortion, got {type(d).__name__}")
+    flat, shape, expand = _rows(d, theta)
+    rows, n = flat.shape
+    # Per-row coefficients: Sin = B0 + p_ss s + p_sc c, Cos = A0 + p_cc c + p_cs s.
+    b1, a1 = np.asarray(d.sin_amplitude), np.asarray(d.cos_amplitude)
+    ps, pc = np.asarray(d.sin_phase), np.asarray(d.cos_phase)
+    dc, ds = np.asarray(d.common_cos), np.asarray(d.common_sin)
+    p_ss = expand(b1 * np.cos(ps) + ds)
+    p_sc = expand(b1 * np.sin(ps) + dc)
+    p_cc = expand(a1 * np.cos(pc) + dc)
+    p_cs = expand(ds - a1 * np.sin(pc))
+    b0 = expand(np.asarray(d.sin_offset))
+    a0 = expand(np.asarray(d.cos_offset))
+    order = d.max_order
+    # Harmonic k contributes to Sin: b_k (sin kt cos beta + cos kt sin beta), to Cos:
+    # a_k (cos kt cos alpha - sin kt sin alpha).
+    harm: dict[int, tuple[FloatArray, FloatArray, FloatArray, FloatArray]] = {}
+    for k in range(2, order + 1):
+        zero = np.zeros(d.batch_shape)
+        bk, betak = d.sin_harmonics.get(k, (zero, zero))
+        ak, alphak = d.cos_harmonics.get(k, (zero, zero))
+        bk, betak, ak, alphak = map(np.asarray, (bk, betak, ak, alphak))
+        harm[k] = (
+            expand(bk * np.cos(betak)),  # times sin kt, into Sin
+            expand(bk * np.sin(betak)),  # times cos kt, into Sin
+            expand(ak * np.cos(alphak)),  # times cos kt, into Cos
+            expand(-ak * np.sin(alphak)),  # times sin kt, into Cos
+        )
+    out = np.empty((rows, n), dtype=np.float64)
+    for r0, r1, c0, c1 in _blocks(rows, n):
+        t = flat[r0:r1, c0:c1]
+        c = np.cos(t)
+        s = np.sin(t)
+        sig_s = p_ss[r0:r1] * s
+        sig_s += p_sc[r0:r1] * c
+        sig_s += b0[r0:r1]
+        sig_c = p_cc[r0:r1] * c
+        sig_c += p_cs[r0:r1] * s
+        sig_c += a0[r0:r1]
+        if harm:
+            ck, sk = c.copy(), s.copy()
+            for k in range(2, order + 1):
+                ck, sk = ck * c - sk * s, sk * c + ck * s
+                h_ss, h_sc, h_cc, h_cs = harm[k]
+                sig_s += h_ss[r0:r1] * sk + h_sc[r0:r1] * ck
+                sig_c += h_cc[r0:r1] * ck + h_cs[r0:r1] * sk
+        im = sig_s * c
+        im -= sig_c * s
+        re = sig_c * c
+        re += sig_s * s
+        np.arctan2(im, re, out=out[r0:r1, c0:c1])
+    _finish_wrap(out)
+    return out.reshape(shape)
+
+
+def exact_error(theta: ArrayLike, d: Distortion) -> FloatArray:
+    """The angle error from the roots of the signal polynomial (theory.md 3.3), no atan2 of signals.
+
+    Parameters
+    ----------
+    theta : array_like
+        True angles (radians); samples on the last axis.
+    d : Distortion
+        The distortion or batch.
+
+    Returns
+    -------
+    ndarray
+        ``eps`` in ``(-pi, pi]``, same shape as :func:`angle_error`.
+
+    Notes
+    -----
+    ``eps = wrap(K_c - m theta + sum_j s_j arg(1 - rho_j e^{-i theta}))`` where
+    ``rho_j = r_j, s_j = +1`` for roots inside (or on) the unit circle and
+    ``rho_j = conj(1/r_j), s_j = -1`` for roots outside (``arg(1 - e^{i theta}/r)`` is the
+    conjugate).  Each term is ``atan2(rho_i c - rho_r s, 1 - rho_r c - rho_i s)`` with a minus sign
+    on the imaginary part, ``c, s = cos theta, sin theta``.  It is the paper's series summed in
+    closed form: ``sum_n r^n sin(n x)/n = atan2(r sin x, 1 - r cos x)``.
+    """
+    if not isinstance(d, Distortion):
+        raise TypeError(f"d must be a Distortion, got {type(d).__name__}")
+    flat, shape, expand = _rows(d, theta)
+    rows, n = flat.shape
+    fac = factorize(d)
+    r = np.asarray(fac.roots)
+    inside, outside = fac.inside, fac.outside
+    rho = np.where(inside, r, np.where(outside, np.conj(1.0 / np.where(outside, r, 1.0)), 0))
+    sign = np.where(inside, 1.0, np.where(outside, -1.0, 0.0))
+    n_slots = rho.shape[-1]
+    used_slots = [j for j in range(n_slots) if np.any(sign[..., j] != 0)]
+    rho_re = {j: expand(rho[..., j].real) for j in used_slots}
+    rho_im = {j: expand(rho[..., j].imag) for j in used_slots}
+    sgn = {j: expand(sign[..., j]) for j in used_slots}
+    const = expand(fac.constant)
+    wind = expand(fac.winding.astype(np.float64))
+    out = np.empty((rows, n), dtype=np.float64)
+    for r0, r1, c0, c1 in _blocks(rows, n):
+        t = flat[r0:r1, c0:c1]
+        c = np.cos(t)
+        s = np.sin(t)
+        acc = const[r0:r1] - wind[r0:r1] * t
+        re = np.empty_like(c)
+        im = np.empty_like(c)
+        term = np.empty_like(c)
+        for j in used_slots:
+            a, b = rho_re[j][r0:r1], rho_im[j][r0:r1]
+            # 1 - rho e^{-it} = (1 - a c - b s) + i (a s - b c)
+            np.multiply(a, c, out=re)
+            re += b * s
+            np.subtract(1.0, re, out=re)
+            np.multiply(a, s, out=im)
+            im -= b * c
+            np.arctan2(im, re, out=term)
+            term *= sgn[j][r0:r1]
+            acc += term
+        # wrap to (-pi, pi]
+        np.subtract(acc, TWO_PI * np.round(acc / TWO_PI), out=out[r0:r1, c0:c1])
+    _finish_wrap(out)
+    return out.reshape(shape)

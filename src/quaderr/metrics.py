@@ -1,0 +1,145 @@
+"""Exact summary figures of the wrapped angle error: peak, peak-to-peak, rms and DC."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.special import spence
+
+from quaderr.distortion import Distortion
+from quaderr.theory import (
+    _eval_laurent,
+    factorize,
+    harmonic_components,
+    jump_points,
+    unit_circle_roots,
+)
+
+__all__ = ["ErrorMetrics", "error_metrics", "stationary_points"]
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class ErrorMetrics:
+    """Summary of the wrapped error ``eps`` over one turn (radians), each of shape ``batch``.
+
+    Attributes
+    ----------
+    peak : ndarray
+        ``max |eps|`` (a supremum: ``pi`` when the error jumps across ``+-pi``).
+    peak_to_peak : ndarray
+        ``max eps - min eps`` (suprema, as for ``peak``).
+    rms : ndarray
+        ``sqrt(mean eps^2)``.
+    dc : ndarray
+        ``mean eps``.
+    maximum, minimum : ndarray
+        ``sup eps`` and ``inf eps``.
+    """
+
+    peak: FloatArray
+    peak_to_peak: FloatArray
+    rms: FloatArray
+    dc: FloatArray
+    maximum: FloatArray
+    minimum: FloatArray
+
+
+def stationary_points(d: Distortion) -> tuple[FloatArray, NDArray[np.bool_]]:
+    """Angles where ``d eps / d theta = 0``, shape ``(*batch, 4K)``, ``nan``-padded, and a mask.
+
+    Notes
+    -----
+    ``d eps/d theta = Im(conj(w) w') / |w|^2`` with ``w = z e^{-i theta}``, so the stationary
+    points are the real zeros of the trigonometric polynomial ``Im(conj(w) w')`` of degree
+    ``2K``; they are found as unit-circle roots and refined by Newton's method.
+    """
+    gamma = d.laurent_coefficients()
+    shape = gamma.shape[:-1]
+    flat = gamma.reshape(-1, gamma.shape[-1])
+    width = flat.shape[-1]
+    order = (width - 1) // 2
+    powers = np.arange(-(order + 1), order).astype(np.float64)
+    dw = 1j * powers * flat
+    prod = np.zeros((flat.shape[0], 2 * width - 1), dtype=np.complex128)
+    for i in range(width):
+        # conj(d_p) u^{-p} times sum_q (i q d_q) u^q -> power q - p
+        start = width - 1 - i
+        prod[:, start : start + width] += np.conj(flat[:, i, None]) * dw
+    f = (prod - np.conj(prod[:, ::-1])) / 2j  # powers -2K .. 2K
+    theta, ok = unit_circle_roots(f, -2 * order, accept=1e-3)
+    return theta.reshape(*shape, -1), ok.reshape(*shape, -1)
+
+
+def error_metrics(d: Distortion) -> ErrorMetrics:
+    """Exact peak, peak-to-peak, rms and DC of the wrapped error of ``d``.
+
+    Returns
+    -------
+    ErrorMetrics
+        Arrays of the batch shape, radians.
+
+    Notes
+    -----
+    * Extrema: ``eps`` at every stationary point (:func:`stationary_points`), plus the one-sided
+      limits at each jump: ``+-pi`` at a crossing of the negative real axis, ``Arg(+-w')`` where
+      the curve passes through the origin.
+    * rms: Parseval with the exact harmonics ``H_n = (1/n) sum_a c_a z_a^n``:
+      ``mean eps^2 = C0^2 + (1/2) sum_{a,b} c_a conj(c_b) Li2(z_a conj(z_b))``, with the
+      dilogarithm ``Li2(x) = spence(1 - x)`` -- a closed form, no truncation.
+    """
+    if not isinstance(d, Distortion):
+        raise TypeError(f"d must be a Distortion, got {type(d).__name__}")
+    fac = factorize(d)
+    jumps = jump_points(fac)
+    comps = harmonic_components(fac, jumps)
+    shape = fac.batch_shape
+    batch = comps.dc.shape[0]
+    gamma = fac.gamma.reshape(batch, -1)
+    order = fac.order
+
+    # rms via Parseval + dilogarithm
+    weight, base = comps.weight, comps.base
+    pair = base[:, :, None] * np.conj(base[:, None, :])
+    coupling = weight[:, :, None] * np.conj(weight[:, None, :])
+    li2 = spence(1.0 - pair)
+    power = np.sum(coupling * li2, axis=(-1, -2)).real
+    mean_square = comps.dc**2 + 0.5 * np.maximum(power, 0.0)
+    rms = np.sqrt(mean_square)
+
+    # extrema
+    theta, ok = stationary_points(d)
+    theta = theta.reshape(batch, -1)
+    ok = ok.reshape(batch, -1)
+    candidates = np.concatenate([np.where(ok, theta, 0.0), np.zeros((batch, 1))], axis=-1)
+    values = np.angle(_eval_laurent(gamma, -(order + 1), candidates))
+    values = np.where(values <= -np.pi, np.pi, values)
+    valid = np.concatenate([ok, np.ones((batch, 1), dtype=bool)], axis=-1)
+    maximum = np.max(np.where(valid, values, -np.inf), axis=-1)
+    minimum = np.min(np.where(valid, values, np.inf), axis=-1)
+    angle = jumps.angle.reshape(batch, -1)
+    size = jumps.size.reshape(batch, -1)
+    origin = jumps.through_origin.reshape(batch, -1)
+    crossing = np.isfinite(angle) & ~origin & (size != 0)
+    has_crossing = np.any(crossing, axis=-1)
+    maximum = np.where(has_crossing, np.pi, maximum)
+    minimum = np.where(has_crossing, -np.pi, minimum)
+    if np.any(origin):
+        theta0 = np.where(origin, angle, 0.0)
+        powers = np.arange(-(order + 1), order).astype(np.float64)
+        dw = _eval_laurent(1j * powers * gamma, -(order + 1), theta0)
+        for limit in (np.angle(dw), np.angle(-dw)):
+            maximum = np.maximum(maximum, np.max(np.where(origin, limit, -np.inf), axis=-1))
+            minimum = np.minimum(minimum, np.min(np.where(origin, limit, np.inf), axis=-1))
+    peak = np.maximum(np.abs(maximum), np.abs(minimum))
+    return ErrorMetrics(
+        peak=peak.reshape(shape),
+        peak_to_peak=(maximum - minimum).reshape(shape),
+        rms=rms.reshape(shape),
+        dc=comps.dc.reshape(shape),
+        maximum=maximum.reshape(shape),
+        minimum=minimum.reshape(shape),
+    )

@@ -1,0 +1,547 @@
+"""The exact root-based theory of the atan2 error (theory.md section 3).
+
+Put ``u = e^{i theta}`` and ``z = Cos + i Sin = sum_{k=-K}^{K} gamma_k u^k``.  The error is
+``eps = Arg w`` with ``w = z e^{-i theta}``.  Factor ``Q(u) = u^K z(u) = gamma_D prod_j (u - r_j)``;
+then, with principal values throughout (theory.md eq. in 3.3 and 3.6)::
+
+    eps = wrap(K_c - m theta + g(theta))
+    K_c = arg gamma_D + sum_{|r|>1} arg(-r)
+    m   = K + 1 - #{|r| <= 1}                      (the winding class)
+    g   = sum_{|r|<=1} arg(1 - r e^{-i theta}) + sum_{|r|>1} arg(1 - e^{i theta} / r)
+
+and the harmonics in the sine convention ``H_n = C_n e^{i phi_n}`` are (theory.md 3.4)::
+
+    H_n = (1/n) [ sum_{|r|<=1} conj(r)^n - sum_{|r|>1} r^{-n} + sum_j (J_j / pi) e^{-i n theta_j} ]
+
+where ``theta_j`` are the points at which the wrapped error jumps by ``J_j`` (``+-2 pi`` where
+``w`` crosses the negative real axis; a correction of ``-2 pi`` or ``0`` where the curve passes
+through the origin).  Everything here is vectorised over a batch of distortions; roots are stored
+in fixed-size padded arrays with a validity mask.
+
+Every statement was checked against brute-force atan2 (see ``tests/test_theory.py``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from quaderr.distortion import Distortion
+
+__all__ = [
+    "Factorization",
+    "JumpPoints",
+    "crossing_points",
+    "exact_harmonics",
+    "factorize",
+    "harmonic_components",
+    "jump_points",
+    "roots",
+    "unit_circle_roots",
+    "winding_class",
+]
+
+FloatArray = NDArray[np.float64]
+ComplexArray = NDArray[np.complex128]
+BoolArray = NDArray[np.bool_]
+IntArray = NDArray[np.int64]
+
+TWO_PI = 2.0 * np.pi
+
+#: Coefficients below this fraction of the largest one are treated as exactly zero
+#: (a root at 0 or at infinity).  The induced error is of the same relative size.
+ZERO_COEFFICIENT_TOL = 1e-14
+#: Roots with | |r| - 1 | below this are put exactly on the unit circle (curve through origin).
+UNIT_CIRCLE_TOL = 1e-12
+
+
+# ----------------------------------------------------------------------------- polynomials
+def _quadratic_roots(c0: ComplexArray, c1: ComplexArray, c2: ComplexArray) -> ComplexArray:
+    """Both roots of ``c0 + c1 u + c2 u^2`` (``c2 != 0``, ``c0 != 0``), cancellation-free."""
+    disc = np.sqrt(c1 * c1 - 4.0 * c2 * c0)
+    # Pick the sign that adds |c1| and |disc| constructively.
+    sign = np.where((np.conj(c1) * disc).real >= 0.0, 1.0, -1.0)
+    q = -0.5 * (c1 + sign * disc)
+    out = np.empty((*c0.shape, 2), dtype=np.complex128)
+    out[..., 0] = q / c2
+    out[..., 1] = c0 / q
+    return out
+
+
+def _polish(coeffs: ComplexArray, r: ComplexArray, steps: int = 2) -> ComplexArray:
+    """A few Newton steps on the polynomial (ascending ``coeffs``) at the roots ``r``."""
+    degree = coeffs.shape[-1] - 1
+    for _ in range(steps):
+        value = np.zeros_like(r)
+        deriv = np.zeros_like(r)
+        for j in range(degree, -1, -1):
+            deriv = deriv * r + value
+            value = value * r + coeffs[..., j, None]
+        step = np.where(np.abs(deriv) > 0, value / np.where(deriv == 0, 1, deriv), 0)
+        candidate = r - step
+        # Keep the step only where it did not make things worse (guards multiple roots).
+        new_value = np.zeros_like(r)
+        for j in range(degree, -1, -1):
+            new_value = new_value * candidate + coeffs[..., j, None]
+        r = np.where(np.abs(new_value) <= np.abs(value), candidate, r)
+    return r
+
+
+def polynomial_roots(coeffs: ComplexArray) -> tuple[ComplexArray, BoolArray, IntArray]:
+    """Roots of a batch of polynomials, with exact handling of roots at 0 and at infinity.
+
+    Parameters
+    ----------
+    coeffs : complex ndarray, shape ``(B, D + 1)``
+        Ascending coefficients ``c_0 .. c_D``; rows must not be all zero.
+
+    Returns
+    -------
+    roots : complex ndarray, shape ``(B, D)``
+        Finite nonzero roots, padded with ``nan``.
+    valid : bool ndarray, shape ``(B, D)``
+        Which entries of ``roots`` are roots.
+    zero_roots : int ndarray, shape ``(B,)``
+        Multiplicity of the root ``u = 0`` (trailing zero coefficients).
+
+    Notes
+    -----
+    Coefficients below ``ZERO_COEFFICIENT_TOL`` times the largest are treated as zero.  Degree 1
+    and 2 use closed forms; higher degrees use companion-matrix eigenvalues polished by Newton.
+    Rows are grouped by their pattern of zero coefficients so that each group is solved in one
+    vectorised call.
+    """
+    batch, width = coeffs.shape
+    degree = width - 1
+    scale = np.max(np.abs(coeffs), axis=-1, keepdims=True)
+    normalized = coeffs / scale
+    nonzero = np.abs(normalized) > ZERO_COEFFICIENT_TOL
+    lowest = np.argmax(nonzero, axis=-1)  # first nonzero = multiplicity of u = 0
+    highest = degree - np.argmax(nonzero[:, ::-1], axis=-1)
+    roots = np.full((batch, degree), np.nan + 0j, dtype=np.complex128)
+    valid = np.zeros((batch, degree), dtype=bool)
+    patterns = lowest * (degree + 1) + highest
+    for pattern in np.unique(patterns):
+        rows = np.flatnonzero(patterns == pattern)
+        lo, hi = int(lowest[rows[0]]), int(highest[rows[0]])
+        n_roots = hi - lo
+        if n_roots == 0:
+            continue
+        trimmed = normalized[rows, lo : hi + 1]
+        if n_roots == 1:
+            found = (-trimmed[:, 0] / trimmed[:, 1])[:, None]
+        elif n_roots == 2:
+            found = _quadratic_roots(trimmed[:, 0], trimmed[:, 1], trimmed[:, 2])
+        else:
+            monic = trimmed[:, :-1] / trimmed[:, -1:]
+            companion = np.zeros((rows.size, n_roots, n_roots), dtype=np.complex128)
+            companion[:, 1:, :-1] = np.eye(n_roots - 1)
+            companion[:, :, -1] = -monic
+            found = _polish(trimmed, np.linalg.eigvals(companion).astype(np.complex128))
+        roots[rows, :n_roots] = found
+        valid[rows, :n_roots] = True
+    return roots, valid, lowest.astype(np.int64)
+
+
+def _eval_laurent(coeffs: ComplexArray, lowest_power: int, theta: FloatArray) -> ComplexArray:
+    """Evaluate ``sum_j coeffs[..., j] e^{i (j + lowest_power) theta}``; theta ``(B, P)``."""
+    powers = np.arange(coeffs.shape[-1]) + lowest_power
+    phase = np.exp(1j * theta[..., None] * powers)
+    return np.einsum("bpj,bj->bp", phase, coeffs)
+
+
+def unit_circle_roots(
+    coeffs: ComplexArray, lowest_power: int, *, accept: float = 1e-6, newton_steps: int = 4
+) -> tuple[FloatArray, BoolArray]:
+    """Real zeros of the real trigonometric polynomial ``f = sum_p c_p e^{i p theta}``.
+
+    Parameters
+    ----------
+    coeffs : complex ndarray, shape ``(B, P)``
+        Hermitian Laurent coefficients (``c_{-p} = conj(c_p)``), lowest power first.
+    lowest_power : int
+        Power of ``coeffs[..., 0]``.
+    accept : float
+        Roots of the associated polynomial with ``| |u| - 1 | < accept`` are candidates.
+    newton_steps : int
+        Newton steps on ``f(theta)`` to refine each candidate to full precision.
+
+    Returns
+    -------
+    theta : ndarray, shape ``(B, P - 1)``
+        Zeros in ``[0, 2 pi)``, padded with ``nan``.
+    valid : bool ndarray
+        Mask of real zeros.
+    """
+    batch = coeffs.shape[0]
+    scale = np.max(np.abs(coeffs), axis=-1)
+    degree = coeffs.shape[-1] - 1
+    out = np.full((batch, degree), np.nan)
+    good = np.zeros((batch, degree), dtype=bool)
+    usable = scale > 0
+    if not np.any(usable):
+        return out, good
+    rows = np.flatnonzero(usable)
+    r, valid, zeros = polynomial_roots(coeffs[rows])
+    modulus = np.abs(r)
+    near = valid & (np.abs(modulus - 1.0) < accept)
+    theta = np.where(near, np.angle(np.where(near, r, 1.0)), 0.0)
+    sub = coeffs[rows]
+    powers = (np.arange(sub.shape[-1]) + lowest_power).astype(np.float64)
+    deriv_coeffs = 1j * powers * sub
+    for _ in range(newton_steps):
+        value = _eval_laurent(sub, lowest_power, theta).real
+        slope = _eval_laurent(deriv_coeffs, lowest_power, theta).real
+        step = np.where(np.abs(slope) > 0, value / np.where(slope == 0, 1.0, slope), 0.0)
+        step = np.clip(step, -0.1, 0.1)
+        theta = theta - step
+    value = np.abs(_eval_laurent(sub, lowest_power, theta).real)
+    ok = near & (value <= 1e-9 * scale[rows, None])
+    theta = np.mod(theta, TWO_PI)
+    width = min(degree, r.shape[-1])
+    out[rows, :width] = np.where(ok, theta, np.nan)[:, :width]
+    good[rows, :width] = ok[:, :width]
+    del zeros
+    return out, good
+
+
+# ----------------------------------------------------------------------------- factorisation
+@dataclass(frozen=True)
+class Factorization:
+    """Roots and winding structure of ``Q(u) = u^K z(u)`` for a batch of distortions.
+
+    Attributes
+    ----------
+    roots : complex ndarray, shape ``(*batch, 2K)``
+        Finite nonzero roots ``r_j`` of ``Q`` (``nan`` where absent: root at 0 or infinity).
+    inside, outside, on_circle : bool ndarray, shape ``(*batch, 2K)``
+        ``|r| < 1``, ``|r| > 1`` and ``|r| = 1`` (within ``UNIT_CIRCLE_TOL``; those are put
+        exactly on the circle).  ``inside`` includes ``on_circle``.
+    zero_roots : int ndarray, shape ``(*batch,)``
+        Multiplicity of the root ``u = 0``.
+    winding : int ndarray, shape ``(*batch,)``
+        The class ``m = K + 1 - #{|r| <= 1}``; the lift of ``eps`` winds ``-m`` times a turn.
+    constant : ndarray, shape ``(*batch,)``
+        ``K_c = arg gamma_D + sum_{|r|>1} arg(-r)`` (not wrapped).
+    order : int
+        ``K``, the highest harmonic order of the signals.
+    gamma : complex ndarray, shape ``(*batch, 2K + 1)``
+        The Laurent coefficients of ``z``.
+    """
+
+    roots: ComplexArray
+    inside: BoolArray
+    outside: BoolArray
+    on_circle: BoolArray
+    zero_roots: IntArray
+    winding: IntArray
+    constant: FloatArray
+    order: int
+    gamma: ComplexArray
+
+    @property
+    def batch_shape(self) -> tuple[int, ...]:
+        """Shape of the batch."""
+        return self.winding.shape
+
+
+def factorize(d: Distortion) -> Factorization:
+    """Factor ``u^K z(u)`` into its roots and derive the winding class (theory.md 3.1-3.3, 3.6).
+
+    Raises
+    ------
+    ValueError
+        If a member's signal is identically zero (it has no angle).
+    """
+    gamma = d.laurent_coefficients()
+    shape = gamma.shape[:-1]
+    flat = gamma.reshape(-1, gamma.shape[-1])
+    scale = np.max(np.abs(flat), axis=-1)
+    if np.any(scale == 0):
+        index = int(np.flatnonzero(scale == 0)[0])
+        where = f" (batch member {np.unravel_index(index, shape)})" if shape else ""
+        raise ValueError(
+            f"the signal is identically zero{where}: Sin = Cos = 0 for every angle, so "
+            "atan2 defines no angle"
+        )
+    order = (flat.shape[-1] - 1) // 2
+    r, valid, zero_roots = polynomial_roots(flat)
+    modulus = np.abs(np.where(valid, r, 0))
+    on_circle = valid & (np.abs(modulus - 1.0) < UNIT_CIRCLE_TOL)
+    r = np.where(on_circle, r / np.where(on_circle, modulus, 1.0), r)
+    inside = valid & ((modulus < 1.0) | on_circle)
+    outside = valid & ~inside
+    n_inside = np.sum(inside, axis=-1) + zero_roots
+    winding = (order + 1 - n_inside).astype(np.int64)
+    normalized = flat / scale[:, None]
+    nonzero = np.abs(normalized) > ZERO_COEFFICIENT_TOL
+    top = normalized.shape[-1] - 1 - np.argmax(nonzero[:, ::-1], axis=-1)
+    lead = normalized[np.arange(flat.shape[0]), top]
+    constant = np.angle(lead) + np.sum(np.where(outside, np.angle(-np.where(outside, r, 1)), 0), -1)
+    return Factorization(
+        roots=r.reshape(*shape, -1),
+        inside=inside.reshape(*shape, -1),
+        outside=outside.reshape(*shape, -1),
+        on_circle=on_circle.reshape(*shape, -1),
+        zero_roots=zero_roots.reshape(shape),
+        winding=winding.reshape(shape),
+        constant=constant.reshape(shape),
+        order=order,
+        gamma=gamma,
+    )
+
+
+def roots(d: Distortion) -> ComplexArray:
+    """Finite nonzero roots ``r_j`` of ``u^K z(u)``, shape ``(*batch, 2K)``, ``nan``-padded."""
+    return factorize(d).roots
+
+
+def winding_class(d: Distortion) -> IntArray:
+    """Winding class ``m`` (0: origin inside, 1: outside, 2: reversed), theory.md 3.2."""
+    return factorize(d).winding
+
+
+def lift_terms(fac: Factorization, theta: FloatArray) -> FloatArray:
+    """``g(theta)`` of theory.md 3.3 at angles ``theta`` of shape ``(B, P)`` (flat batch).
+
+    ``g = sum_in arg(1 - r e^{-i theta}) - sum_out arg(1 - conj(1/r) e^{-i theta})``.
+    """
+    r = fac.roots.reshape(-1, fac.roots.shape[-1])
+    inside = fac.inside.reshape(r.shape)
+    outside = fac.outside.reshape(r.shape)
+    rho = np.where(inside, r, np.where(outside, np.conj(1.0 / np.where(outside, r, 1.0)), 0))
+    sign = np.where(inside, 1.0, np.where(outside, -1.0, 0.0))
+    factor = 1.0 - rho[:, None, :] * np.exp(-1j * theta)[..., None]
+    return np.sum(sign[:, None, :] * np.angle(factor), axis=-1)
+
+
+# ----------------------------------------------------------------------------- jumps
+@dataclass(frozen=True)
+class JumpPoints:
+    """Points where the wrapped error jumps, relative to the continuous lift.
+
+    Attributes
+    ----------
+    angle : ndarray, shape ``(*batch, J)``
+        Angles ``theta_j`` in ``[0, 2 pi)``, ``nan`` where unused.
+    size : ndarray, shape ``(*batch, J)``
+        ``J_j``: ``+-2 pi`` at a crossing of the negative real axis, ``-2 pi`` or ``0`` at a
+        passage through the origin (the correction to the lift's own ``+pi``); 0 where unused.
+    through_origin : bool ndarray, shape ``(*batch, J)``
+        Whether the point is a passage of the curve through the origin.
+    """
+
+    angle: FloatArray
+    size: FloatArray
+    through_origin: BoolArray
+
+
+def _w_coefficients(gamma: ComplexArray) -> ComplexArray:
+    """Coefficients of ``w = z e^{-i theta}``: powers ``-K-1 .. K-1`` (same array as gamma)."""
+    return gamma
+
+
+def crossing_points(fac: Factorization) -> tuple[FloatArray, FloatArray]:
+    """Crossings of ``w`` over the negative real axis and their jumps ``+-2 pi`` (flat batch).
+
+    Notes
+    -----
+    ``Im w = sum_p c_p u^p`` with ``c_p = (d_p - conj(d_{-p})) / (2i)`` and ``d_p = gamma_{p+1}``
+    (theory.md 3.4, 3.6).  Its real zeros with ``Re w < 0`` are the crossings; the jump is
+    ``+2 pi`` where ``d Im w / d theta > 0``.  Members whose lift provably stays inside
+    ``(-pi, pi)`` (class 0, ``|K_c| + sum asin|r| < pi``) are skipped.
+    """
+    gamma = fac.gamma.reshape(-1, fac.gamma.shape[-1])
+    batch, width = gamma.shape
+    order = fac.order
+    # d_p for p = -K-1 .. K+1 (pad with zeros at p = K, K+1).
+    d = np.zeros((batch, width + 2), dtype=np.complex128)
+    d[:, :width] = gamma
+    c = (d - np.conj(d[:, ::-1])) / 2j  # powers -(K+1) .. K+1
+    winding = fac.winding.reshape(-1)
+    r = fac.roots.reshape(batch, -1)
+    inside = fac.inside.reshape(batch, -1)
+    outside = fac.outside.reshape(batch, -1)
+    on_circle = fac.on_circle.reshape(batch, -1)
+    modulus = np.abs(np.where(inside | outside, r, 0))
+    bound_terms = np.where(inside, np.arcsin(np.minimum(modulus, 1.0)), 0.0) + np.where(
+        outside, np.arcsin(np.minimum(1.0 / np.where(outside, modulus, 1.0), 1.0)), 0.0
+    )
+    constant = np.angle(np.exp(1j * fac.constant.reshape(-1)))
+    bound = np.abs(constant) + np.sum(bound_terms, axis=-1)
+    need = (winding != 0) | np.any(on_circle, axis=-1) | (bound >= np.pi - 1e-9)
+    n_slots = width + 1
+    angles = np.full((batch, n_slots), np.nan)
+    sizes = np.zeros((batch, n_slots))
+    rows = np.flatnonzero(need)
+    if rows.size == 0:
+        return angles, sizes
+    theta, ok = unit_circle_roots(c[rows], -(order + 1))
+    safe = np.where(ok, theta, 0.0)
+    w = _eval_laurent(gamma[rows], -(order + 1), safe)
+    powers = np.arange(-(order + 1), order + 2).astype(np.float64)
+    slope = _eval_laurent(1j * powers * c[rows], -(order + 1), safe).real
+    # Exclude zeros of Im w that are passages through the origin (handled separately).
+    origin = on_circle[rows]
+    theta0 = np.angle(np.where(origin, r[rows], 1.0))
+    gap = np.abs(np.angle(np.exp(1j * (safe[:, :, None] - theta0[:, None, :]))))
+    near_origin = np.any(origin[:, None, :] & (gap < 1e-6), axis=-1)
+    crossing = ok & (w.real < 0) & ~near_origin & (slope != 0)
+    # Deduplicate (a double zero gives two candidates at one point: a tangency, no jump).
+    order_idx = np.argsort(np.where(crossing, safe, np.inf), axis=-1)
+    sorted_theta = np.take_along_axis(np.where(crossing, safe, np.inf), order_idx, -1)
+    sorted_slope = np.take_along_axis(slope, order_idx, -1)
+    dup = np.zeros_like(crossing)
+    finite_sorted = np.where(np.isfinite(sorted_theta), sorted_theta, 1e300)
+    close = np.abs(np.diff(finite_sorted, axis=-1)) < 1e-9
+    dup[:, 1:] |= close
+    dup[:, :-1] |= close
+    keep = np.isfinite(sorted_theta) & ~dup
+    jump = np.where(keep, np.where(sorted_slope > 0, TWO_PI, -TWO_PI), 0.0)
+    m = sorted_theta.shape[-1]
+    angles[rows, :m] = np.where(keep, sorted_theta, np.nan)
+    sizes[rows, :m] = jump
+    return angles, sizes
+
+
+def jump_points(d: Distortion | Factorization) -> JumpPoints:
+    """All jump points of the wrapped error (theory.md 3.4), shape ``(*batch, J)``.
+
+    Notes
+    -----
+    At a passage of the curve through the origin at ``theta_0`` (a root ``r = e^{i theta_0}``),
+    the lift jumps by ``+pi`` (the term ``arg(1 - r e^{-i theta})``) while the wrapped error
+    jumps by ``Arg(w') - Arg(-w')``, i.e. ``+pi`` if ``Arg w'(theta_0) > 0`` and ``-pi``
+    otherwise.  The difference, ``0`` or ``-2 pi``, is recorded as the jump correction.
+    """
+    fac = d if isinstance(d, Factorization) else factorize(d)
+    shape = fac.batch_shape
+    gamma = fac.gamma.reshape(-1, fac.gamma.shape[-1])
+    batch = gamma.shape[0]
+    order = fac.order
+    cross_angle, cross_size = crossing_points(fac)
+    r = fac.roots.reshape(batch, -1)
+    on_circle = fac.on_circle.reshape(batch, -1)
+    theta0 = np.mod(np.angle(np.where(on_circle, r, 1.0)), TWO_PI)
+    powers = np.arange(-(order + 1), order).astype(np.float64)
+    dw = _eval_laurent(1j * powers * gamma, -(order + 1), theta0)
+    actual = np.where(np.angle(dw) > 0, np.pi, -np.pi)
+    origin_size = np.where(on_circle, actual - np.pi, 0.0)
+    origin_angle = np.where(on_circle, theta0, np.nan)
+    angle = np.concatenate([cross_angle, origin_angle], axis=-1)
+    size = np.concatenate([cross_size, origin_size], axis=-1)
+    through = np.concatenate([np.zeros_like(cross_size, dtype=bool), on_circle], axis=-1)
+    return JumpPoints(
+        angle=angle.reshape(*shape, -1),
+        size=size.reshape(*shape, -1),
+        through_origin=through.reshape(*shape, -1),
+    )
+
+
+# ----------------------------------------------------------------------------- harmonics
+@dataclass(frozen=True)
+class HarmonicComponents:
+    """``H_n = (1/n) sum_a weight_a * base_a^n`` and the exact DC, for a flat batch."""
+
+    weight: ComplexArray
+    base: ComplexArray
+    dc: FloatArray
+
+
+def harmonic_components(fac: Factorization, jumps: JumpPoints) -> HarmonicComponents:
+    """Geometric components of the harmonics and the DC (theory.md 3.4, general DC rule).
+
+    Notes
+    -----
+    Components: ``(1, conj r)`` for roots inside or on the circle, ``(-1, 1/r)`` for roots
+    outside, ``(J_j/pi, e^{-i theta_j})`` for jumps.  The DC is::
+
+        C0 = K_c - m (theta_ref + pi) - (L - wrap(L))
+             + sum_j J_j (1 - ((theta_j - theta_ref) mod 2 pi) / 2 pi)
+
+    with ``L = K_c - m theta_ref + g(theta_ref)`` and ``theta_ref`` the midpoint of the largest
+    gap between jump points (so the lift is continuous and away from a wrap there).
+    """
+    batch = int(np.prod(fac.batch_shape, dtype=np.int64))
+    r = fac.roots.reshape(batch, -1)
+    inside = fac.inside.reshape(batch, -1)
+    outside = fac.outside.reshape(batch, -1)
+    angle = jumps.angle.reshape(batch, -1)
+    size = jumps.size.reshape(batch, -1)
+    used = np.isfinite(angle)
+    safe_r = np.where(inside | outside, r, 1.0)
+    weight = np.concatenate(
+        [
+            np.where(inside, 1.0, 0.0) + np.where(outside, -1.0, 0.0),
+            np.where(used, size / np.pi, 0.0),
+        ],
+        axis=-1,
+    ).astype(np.complex128)
+    base = np.concatenate(
+        [
+            np.where(inside, np.conj(safe_r), np.where(outside, 1.0 / safe_r, 0.0)),
+            np.where(used, np.exp(-1j * np.where(used, angle, 0.0)), 0.0),
+        ],
+        axis=-1,
+    )
+    # Reference angle: midpoint of the largest circular gap between all jump points.
+    points = np.sort(np.where(used, angle, np.inf), axis=-1)
+    count = np.sum(used, axis=-1)
+    theta_ref = np.zeros(batch)
+    has = count > 0
+    if np.any(has):
+        p = points[has]
+        n = count[has]
+        first = p[:, 0]
+        last = p[np.arange(p.shape[0]), n - 1]
+        finite = np.isfinite(p)
+        gaps = np.diff(np.where(finite, p, 0.0), axis=-1)
+        gaps = np.where(finite[:, 1:], gaps, -np.inf)
+        wrap_gap = first + TWO_PI - last
+        best_inner = np.argmax(gaps, axis=-1) if p.shape[-1] > 1 else np.zeros(p.shape[0], int)
+        inner = (
+            np.take_along_axis(gaps, best_inner[:, None], -1)[:, 0]
+            if p.shape[-1] > 1
+            else np.full(p.shape[0], -np.inf)
+        )
+        start = np.take_along_axis(p, best_inner[:, None], -1)[:, 0]
+        mid_inner = start + 0.5 * inner
+        mid_wrap = last + 0.5 * wrap_gap
+        theta_ref[has] = np.mod(np.where(inner > wrap_gap, mid_inner, mid_wrap), TWO_PI)
+    m = fac.winding.reshape(batch).astype(np.float64)
+    constant = fac.constant.reshape(batch)
+    lift = constant - m * theta_ref + lift_terms(fac, theta_ref[:, None])[:, 0]
+    wrapped = lift - TWO_PI * np.round(lift / TWO_PI)
+    wrapped = np.where(wrapped <= -np.pi, wrapped + TWO_PI, wrapped)
+    rel = np.mod(np.where(used, angle, 0.0) - theta_ref[:, None], TWO_PI)
+    jump_sum = np.sum(np.where(used, size * (1.0 - rel / TWO_PI), 0.0), axis=-1)
+    dc = constant - m * (theta_ref + np.pi) - (lift - wrapped) + jump_sum
+    return HarmonicComponents(weight=weight, base=base, dc=dc)
+
+
+def exact_harmonics(d: Distortion, n_harmonics: int) -> tuple[FloatArray, ComplexArray]:
+    """Exact DC and complex harmonics ``H_n = C_n e^{i phi_n}``, ``n = 1..n_harmonics`` (radians).
+
+    Returns
+    -------
+    dc : ndarray, shape ``(*batch,)``
+    harmonics : complex ndarray, shape ``(*batch, n_harmonics)``
+
+    Notes
+    -----
+    theory.md 3.4:
+    ``H_n = (1/n)[sum_in conj(r)^n - sum_out r^{-n} + sum_j (J_j/pi) e^{-i n theta_j}]``.
+    The powers are computed by repeated multiplication.
+    """
+    fac = factorize(d)
+    comps = harmonic_components(fac, jump_points(fac))
+    shape = fac.batch_shape
+    batch = comps.dc.shape[0]
+    harmonics = np.empty((batch, n_harmonics), dtype=np.complex128)
+    power = np.ones_like(comps.base)
+    for n in range(1, n_harmonics + 1):
+        power = power * comps.base
+        harmonics[:, n - 1] = (comps.weight * power).sum(axis=-1) / n
+    return comps.dc.reshape(shape), harmonics.reshape(*shape, n_harmonics)
