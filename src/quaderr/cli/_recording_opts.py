@@ -1,0 +1,142 @@
+"""Options shared by every command that reads a recording: ``--preset``, ``--columns`` and units.
+
+Usage in a command module::
+
+    from quaderr.cli._recording_opts import (
+        ColumnsOption, PresetOption, ReferenceUnitOption, SkipInvalidOption, load_recording,
+    )
+
+    @app.command("calibrate")
+    def calibrate(file: Path, preset: PresetOption = None, columns: ColumnsOption = None,
+                  reference_unit: ReferenceUnitOption = None,
+                  skip_invalid: SkipInvalidOption = False) -> None:
+        recording = load_recording(file, preset=preset, columns=columns,
+                                   reference_unit=reference_unit, skip_invalid=skip_invalid)
+
+``--columns`` takes ``role=NAME_OR_INDEX`` pairs separated by commas, for example
+``--columns sin=y0003,cos=y0004,reference=y0000``; a bare integer is a 0-based column index.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from quaderr.cli._app import CliError
+from quaderr.io import PRESETS, ROLES, Recording, iter_recording, read_recording
+
+__all__ = [
+    "ColumnsOption",
+    "PresetOption",
+    "ReferenceUnitOption",
+    "SkipInvalidOption",
+    "iter_recording_chunks",
+    "load_recording",
+    "parse_columns",
+]
+
+PresetOption = Annotated[
+    str | None,
+    typer.Option(
+        "--preset",
+        help="Known file layout: "
+        + "; ".join(f"{name}: {p.description}" for name, p in PRESETS.items()),
+    ),
+]
+ColumnsOption = Annotated[
+    str | None,
+    typer.Option(
+        "--columns",
+        help=(
+            "Column of each role as role=NAME or role=INDEX (0-based), comma separated; roles: "
+            + ", ".join(ROLES)
+            + ". Example: sin=y0003,cos=y0004,reference=y0000."
+        ),
+    ),
+]
+ReferenceUnitOption = Annotated[
+    str | None,
+    typer.Option(
+        "--reference-unit",
+        help="Unit of the reference and sensor angle columns: turns, deg or rad "
+        "(default: the preset's, else turns).",
+    ),
+]
+SkipInvalidOption = Annotated[
+    bool,
+    typer.Option(
+        "--skip-invalid",
+        help="Skip rows holding a non-number, NaN or inf (the count is reported) instead "
+        "of stopping.",
+    ),
+]
+
+
+def parse_columns(text: str | None) -> dict[str, str | int] | None:
+    """Parse ``role=NAME,role=INDEX`` into ``{role: name or index}``; CliError when malformed."""
+    if text is None or not text.strip():
+        return None
+    result: dict[str, str | int] = {}
+    for item in text.split(","):
+        if not item.strip():
+            continue
+        role, sep, key = item.partition("=")
+        role, key = role.strip(), key.strip()
+        if not sep or not role or not key:
+            raise CliError(f"--columns expects role=NAME or role=INDEX pairs, got {item!r}")
+        if role not in ROLES:
+            raise CliError(f"--columns: unknown role {role!r}; roles are {', '.join(ROLES)}")
+        if role in result:
+            raise CliError(f"--columns names the role {role!r} twice")
+        result[role] = int(key) if key.isdigit() else key
+    return result
+
+
+def _check(preset: str | None, reference_unit: str | None) -> None:
+    if preset is not None and preset not in PRESETS:
+        raise CliError(f"--preset must be one of {', '.join(sorted(PRESETS))}, got {preset!r}")
+    if reference_unit is not None and reference_unit not in ("turns", "deg", "rad"):
+        raise CliError(f"--reference-unit must be turns, deg or rad, got {reference_unit!r}")
+
+
+def load_recording(
+    path: Path,
+    *,
+    preset: str | None = None,
+    columns: str | None = None,
+    reference_unit: str | None = None,
+    skip_invalid: bool = False,
+) -> Recording:
+    """Read a recording with the shared CLI options (errors become one-line CLI errors)."""
+    _check(preset, reference_unit)
+    return read_recording(
+        path,
+        preset=preset,
+        columns=parse_columns(columns),
+        reference_unit=reference_unit,  # type: ignore[arg-type]
+        skip_invalid=skip_invalid,
+    )
+
+
+def iter_recording_chunks(
+    path: Path,
+    *,
+    preset: str | None = None,
+    columns: str | None = None,
+    reference_unit: str | None = None,
+    skip_invalid: bool = False,
+    chunk_size: int = 1_000_000,
+) -> Iterator[Recording]:
+    """Chunked reading with the shared CLI options (see :func:`quaderr.io.iter_recording`)."""
+    _check(preset, reference_unit)
+    return iter_recording(
+        path,
+        preset=preset,
+        columns=parse_columns(columns),
+        reference_unit=reference_unit,  # type: ignore[arg-type]
+        skip_invalid=skip_invalid,
+        chunk_size=chunk_size,
+    )
