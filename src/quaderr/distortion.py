@@ -60,8 +60,8 @@ def _as_float_field(name: str, value: Any) -> float | FloatArray:
         raise TypeError(f"{name} must be a real number or array of them, got {value!r}")
     array = array.astype(np.float64)
     if not np.all(np.isfinite(array)):
-        bad = array[~np.isfinite(array)].ravel()[0]
-        raise ValueError(f"{name} must be finite, got {bad!r} in {value!r}")
+        bad = float(array[~np.isfinite(array)].ravel()[0])
+        raise ValueError(f"{name} must be finite, got {bad!r} (in an array of shape {array.shape})")
     if array.ndim == 0:
         return float(array)
     array.setflags(write=False)
@@ -291,6 +291,7 @@ class Distortion:
             with member ``b``.
         """
         angles = _check_theta(theta)
+        full = self.output_shape(angles.shape)
         expand = (..., None) if angles.ndim else (...,)
 
         def p(value: Any) -> Any:
@@ -312,7 +313,6 @@ class Distortion:
             sin = sin + p(amplitude) * np.sin(k * angles + p(phase))
         for k, (amplitude, phase) in self.cos_harmonics.items():
             cos = cos + p(amplitude) * np.cos(k * angles + p(phase))
-        full = self.output_shape(angles.shape)
         return (
             np.broadcast_to(sin, full).astype(np.float64),
             np.broadcast_to(cos, full).astype(np.float64),
@@ -358,6 +358,6 @@ def _check_theta(theta: ArrayLike, name: str = "theta") -> FloatArray:
         raise TypeError(f"{name} must be real numbers, got dtype {raw.dtype} ({theta!r:.80})")
     angles = raw.astype(np.float64, copy=False)
     if not np.all(np.isfinite(angles)):
-        bad = angles[~np.isfinite(angles)].ravel()[0]
+        bad = float(angles[~np.isfinite(angles)].ravel()[0])
         raise ValueError(f"{name} must be finite, got {bad!r}")
     return angles
