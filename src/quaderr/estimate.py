@@ -1,0 +1,1141 @@
+"""Estimating a :class:`~quaderr.Distortion` from recorded signals, with uncertainties.
+
+Three estimators, from the least to the most information:
+
+* :func:`fit_ellipse` -- signals only (Lissajous figure): offsets, amplitudes and the phase
+  difference, by a Taubin algebraic fit on centred and scaled data refined by Gauss-Newton on
+  the orthogonal (geometric) distances.
+* :func:`fit_harmonic` -- signals and a reference angle: a linear least-squares Fourier model
+  per channel (offset plus harmonics 1..K, K chosen by BIC), the counting direction and the
+  zero offset of the reference; gives the full Distortion, input harmonics included.
+* :func:`fit_error` -- the angle error and a reference only (no signals): nonlinear least
+  squares of the exact error model (:func:`quaderr.exact_error`), started from the first-order
+  laws.
+
+Every estimator returns a frozen result holding the estimated Distortion, standard errors and
+covariance (named parameters), the inferred noise level, the residuals and any warnings.  The
+module imports only numpy and scipy (and the package's own model).
+
+Conventions
+-----------
+Angles are radians.  The estimated Distortion has ``common_cos = common_sin = 0``: the common
+signals of eqs. (3)-(4) add to the fundamentals exactly like amplitude and phase changes, so no
+recording can tell them apart from those.  The common phase (the zero of the angle) is fixed by
+the *zero-mean normalisation* ``arg gamma_1 = 0`` (``gamma_1`` the coefficient of
+``e^{i theta}`` in ``Cos + i Sin``, see :meth:`quaderr.Distortion.laurent_coefficients`); for
+a sensor whose origin lies inside its Lissajous figure this makes the DC of the angle error
+``arg gamma_1 = 0`` exactly without input harmonics (theory.md 3.4), and close to zero with
+them.  Covariance matrices are over ``parameter_names`` and are singular by one rank where the
+normalisation ties two phases together; that is intended.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+import scipy.linalg
+import scipy.optimize
+from numpy.typing import ArrayLike, NDArray
+
+from quaderr._warnings import QuaderrWarning
+from quaderr.distortion import Distortion
+from quaderr.error import exact_error, wrap
+
+__all__ = [
+    "EllipseFit",
+    "ErrorFit",
+    "HarmonicFit",
+    "arc_coverage",
+    "distortion_from_laurent",
+    "fit_ellipse",
+    "fit_error",
+    "fit_harmonic",
+    "parameter_vector",
+]
+
+FloatArray = NDArray[np.float64]
+ComplexArray = NDArray[np.complex128]
+
+_CHUNK = 1 << 16
+_MAX_HARMONICS = 15
+#: A largest gap in angle coverage above this (and above 3 sample spacings) warns "partial arc".
+_PARTIAL_GAP = math.radians(10.0)
+
+
+# =========================================================================== shared helpers
+def _as_signal(name: str, value: ArrayLike) -> FloatArray:
+    array = np.asarray(value)
+    if array.dtype.kind not in "iuf":
+        raise TypeError(f"{name} must be real numbers, got dtype {array.dtype}")
+    if array.ndim != 1:
+        raise ValueError(f"{name} must be one-dimensional (n_samples,), got shape {array.shape}")
+    array = array.astype(np.float64, copy=False)
+    if not np.all(np.isfinite(array)):
+        index = int(np.flatnonzero(~np.isfinite(array))[0])
+        raise ValueError(f"{name} must be finite, got {array[index]!r} at sample {index}")
+    return array
+
+
+def _check_lengths(**arrays: FloatArray) -> int:
+    sizes = {name: a.size for name, a in arrays.items()}
+    if len(set(sizes.values())) != 1:
+        raise ValueError(f"the signals must have equal lengths, got {sizes}")
+    n = next(iter(sizes.values()))
+    if n < 16:
+        raise ValueError(f"at least 16 samples are needed, got {n}")
+    return n
+
+
+def arc_coverage(angles: ArrayLike) -> tuple[float, float]:
+    """Covered arc and largest uncovered gap of a set of angles (radians), from 0.1 deg bins.
+
+    Returns
+    -------
+    covered, gap : float
+        ``covered = 2 pi - gap``; ``gap`` is the longest circular run of empty bins.
+    """
+    a = np.asarray(angles, dtype=np.float64)
+    bins = 3600
+    index = np.floor(np.mod(a, 2 * np.pi) * (bins / (2 * np.pi))).astype(np.int64)
+    np.clip(index, 0, bins - 1, out=index)
+    filled = np.bincount(index, minlength=bins) > 0
+    if filled.all():
+        return 2 * np.pi, 0.0
+    # longest circular run of empty bins
+    doubled = np.concatenate([filled, filled])
+    positions = np.flatnonzero(doubled)
+    runs = np.diff(positions) - 1
+    gap_bins = int(runs.max()) if runs.size else bins
+    gap_bins = min(gap_bins, bins)
+    gap = gap_bins * 2 * np.pi / bins
+    return 2 * np.pi - gap, gap
+
+
+def _partial_arc_warning(angles: FloatArray, n: int, what: str) -> tuple[float, str | None]:
+    covered, gap = arc_coverage(angles)
+    threshold = max(_PARTIAL_GAP, 3 * 2 * np.pi / n)
+    if gap > threshold:
+        return covered, (
+            f"{what} covers only {math.degrees(covered):.1f} deg of a turn (largest gap "
+            f"{math.degrees(gap):.1f} deg); parameters that need the missing arc are poorly "
+            "determined"
+        )
+    return covered, None
+
+
+def _emit(messages: list[str]) -> tuple[str, ...]:
+    for message in messages:
+        warnings.warn(message, QuaderrWarning, stacklevel=3)
+    return tuple(messages)
+
+
+def _phase_diff(a: FloatArray, b: FloatArray, is_phase: NDArray[np.bool_]) -> FloatArray:
+    diff = a - b
+    diff[is_phase] = wrap(diff[is_phase])
+    return diff
+
+
+def _propagate(
+    func: Callable[[FloatArray], FloatArray],
+    x: FloatArray,
+    cov: FloatArray,
+    is_phase: NDArray[np.bool_],
+) -> tuple[FloatArray, FloatArray]:
+    """Value and covariance of ``func(x)`` by the delta method (central differences).
+
+    ``is_phase`` marks outputs that are angles (differences are wrapped).
+    """
+    y0 = func(x)
+    jac = np.empty((y0.size, x.size))
+    scale = max(float(np.max(np.abs(x))), 1e-300)
+    for j in range(x.size):
+        h = 1e-7 * max(scale, abs(float(x[j])))
+        xp = x.copy()
+        xm = x.copy()
+        xp[j] += h
+        xm[j] -= h
+        jac[:, j] = _phase_diff(func(xp), func(xm), is_phase) / (2 * h)
+    return y0, jac @ cov @ jac.T
+
+
+def _stderr(names: tuple[str, ...], cov: FloatArray) -> dict[str, float]:
+    var = np.clip(np.diag(cov), 0.0, None)
+    return {name: float(math.sqrt(v)) for name, v in zip(names, var, strict=True)}
+
+
+def distortion_from_laurent(gamma: Mapping[int, complex]) -> Distortion:
+    """The Distortion (``common_cos = common_sin = 0``) with Laurent coefficients ``gamma``.
+
+    Parameters
+    ----------
+    gamma : mapping
+        ``{k: gamma_k}`` for ``k = -K..K``; missing orders are zero.
+
+    Notes
+    -----
+    Inverts :meth:`quaderr.Distortion.laurent_coefficients`::
+
+        A0 + i B0                    = gamma_0
+        A1 e^{i phi_c}               = gamma_1 + conj(gamma_-1)
+        B1 e^{i phi_s}               = gamma_1 - conj(gamma_-1)
+        a_k e^{i alpha_k}            = gamma_k + conj(gamma_-k)      (k >= 2)
+        b_k e^{i beta_k}             = gamma_k - conj(gamma_-k)
+    """
+    g = {int(k): complex(v) for k, v in gamma.items()}
+    order = max([abs(k) for k in g] + [1])
+    z0 = g.get(0, 0j)
+    cos_f = g.get(1, 0j) + np.conj(g.get(-1, 0j))
+    sin_f = g.get(1, 0j) - np.conj(g.get(-1, 0j))
+    cos_h: dict[int, tuple[float, float]] = {}
+    sin_h: dict[int, tuple[float, float]] = {}
+    for k in range(2, order + 1):
+        if k not in g and -k not in g:
+            continue
+        a = g.get(k, 0j) + np.conj(g.get(-k, 0j))
+        b = g.get(k, 0j) - np.conj(g.get(-k, 0j))
+        cos_h[k] = (abs(a), float(np.angle(a)))
+        sin_h[k] = (abs(b), float(np.angle(b)))
+    return Distortion(
+        cos_offset=z0.real,
+        sin_offset=z0.imag,
+        cos_amplitude=abs(cos_f),
+        sin_amplitude=abs(sin_f),
+        cos_phase=float(np.angle(cos_f)),
+        sin_phase=float(np.angle(sin_f)),
+        cos_harmonics=cos_h,
+        sin_harmonics=sin_h,
+    )
+
+
+def _names_for(orders: list[int]) -> tuple[list[str], list[bool]]:
+    names = ["cos_offset", "sin_offset", "cos_amplitude", "sin_amplitude", "cos_phase",
+             "sin_phase"]
+    phase = [False, False, False, False, True, True]
+    for k in orders:
+        for channel in ("cos", "sin"):
+            names += [f"{channel}_harmonic_{k}_amplitude", f"{channel}_harmonic_{k}_phase"]
+            phase += [False, True]
+    return names, phase
+
+
+def parameter_vector(d: Distortion) -> tuple[tuple[str, ...], FloatArray]:
+    """Named scalar parameters of a single Distortion, in the estimators' order.
+
+    The order is ``cos_offset, sin_offset, cos_amplitude, sin_amplitude, cos_phase,
+    sin_phase``, then for each input-harmonic order ``k`` present in either channel
+    ``cos_harmonic_k_amplitude, cos_harmonic_k_phase, sin_harmonic_k_amplitude,
+    sin_harmonic_k_phase``.  The common signals are not included.
+    """
+    if d.batch_shape:
+        raise ValueError(f"d must be a single Distortion, got batch shape {d.batch_shape}")
+    orders = sorted(set(d.cos_harmonics) | set(d.sin_harmonics))
+    names, _ = _names_for(orders)
+    values = [d.cos_offset, d.sin_offset, d.cos_amplitude, d.sin_amplitude, d.cos_phase,
+              d.sin_phase]
+    for k in orders:
+        values += [*d.cos_harmonics.get(k, (0.0, 0.0)), *d.sin_harmonics.get(k, (0.0, 0.0))]
+    return tuple(names), np.array([float(v) for v in values])
+
+
+def _dist_vector(d: Distortion, orders: list[int]) -> FloatArray:
+    values = [d.cos_offset, d.sin_offset, d.cos_amplitude, d.sin_amplitude, d.cos_phase,
+              d.sin_phase]
+    for k in orders:
+        values += [*d.cos_harmonics.get(k, (0.0, 0.0)), *d.sin_harmonics.get(k, (0.0, 0.0))]
+    return np.array([float(v) for v in values])
+
+
+# =========================================================================== results
+@dataclass(frozen=True, eq=False)
+class _FitResult:
+    distortion: Distortion
+    stderr: Mapping[str, float]
+    covariance: FloatArray
+    parameter_names: tuple[str, ...]
+    noise_rms: float
+    residuals: FloatArray
+    warnings: tuple[str, ...]
+    undetermined: tuple[str, ...]
+
+    def parameter(self, name: str) -> float:
+        """Value of a named parameter (a Distortion field or a derived quantity)."""
+        values = self.values()
+        if name not in values:
+            raise KeyError(f"unknown parameter {name!r}; known: {sorted(values)}")
+        return values[name]
+
+    def values(self) -> dict[str, float]:
+        """All named parameter values (those with a standard error)."""
+        names, vector = parameter_vector(self.distortion)
+        out = dict(zip(names, (float(v) for v in vector), strict=True))
+        d = self.distortion
+        out["amplitude_ratio"] = float(d.sin_amplitude) / float(d.cos_amplitude)
+        out["phase_difference"] = float(wrap(float(d.sin_phase) - float(d.cos_phase)))
+        out.update(self._extra_values())
+        return out
+
+    def _extra_values(self) -> dict[str, float]:
+        return {}
+
+
+@dataclass(frozen=True, eq=False)
+class EllipseFit(_FitResult):
+    """Result of :func:`fit_ellipse`.
+
+    Attributes
+    ----------
+    distortion : Distortion
+        Offsets, amplitudes (recording units) and phases, with ``common_cos = common_sin = 0``,
+        no input harmonics and the zero-mean normalisation ``arg gamma_1 = 0``.
+    stderr : dict
+        Standard errors of ``parameter_names`` and of the derived ``amplitude_ratio``
+        (``B1/A1``) and ``phase_difference`` (``phi_s - phi_c``).
+    covariance : ndarray, shape ``(6, 6)``
+        Over ``parameter_names`` (rank 5: the phases are tied by the normalisation).
+    parameter_names : tuple of str
+        ``cos_offset, sin_offset, cos_amplitude, sin_amplitude, cos_phase, sin_phase``.
+    noise_rms : float
+        Noise per channel (recording units), from the orthogonal residuals with ``N - 5``
+        degrees of freedom; the noise normal to the ellipse.
+    residuals : ndarray, shape ``(n,)``
+        Signed orthogonal distances of the samples from the fitted ellipse.
+    warnings : tuple of str
+        Warnings raised during the fit (also emitted as QuaderrWarning).
+    arc_coverage : float
+        Arc of the ellipse covered by the samples (radians, ``2 pi`` for a full turn).
+    undetermined : tuple of str
+        What signals alone cannot determine.
+    iterations : int
+        Gauss-Newton iterations used.
+    """
+
+    arc_coverage: float = 2 * math.pi
+    iterations: int = 0
+
+    @property
+    def angle_noise_rms(self) -> float:
+        """Angle noise (rad rms): the per-channel noise over the mean amplitude."""
+        d = self.distortion
+        return self.noise_rms / (0.5 * (float(d.cos_amplitude) + float(d.sin_amplitude)))
+
+
+@dataclass(frozen=True, eq=False)
+class HarmonicFit(_FitResult):
+    """Result of :func:`fit_harmonic`.
+
+    Attributes
+    ----------
+    distortion : Distortion
+        The full estimated distortion with input harmonics ``2..harmonics`` in both channels,
+        ``common_cos = common_sin = 0`` and ``arg gamma_1 = 0``.
+    stderr, covariance, parameter_names
+        As for :class:`EllipseFit`, with the harmonic parameters
+        (``cos_harmonic_k_amplitude`` ...) and ``reference_offset`` added; the covariance has
+        rank one less than its size (the normalisation ties ``reference_offset`` to the phases).
+    noise_rms : float
+        Per-channel noise, ``sqrt((s_sin^2 + s_cos^2)/2)``, each from its channel's residuals
+        with ``N - (2K + 1)`` degrees of freedom.
+    noise_rms_sin, noise_rms_cos : float
+        The two channels' noise.
+    residuals : ndarray, shape ``(2, n)``
+        Row 0: Sin minus its model, row 1: Cos minus its model.
+    harmonics : int
+        Number of signal harmonics ``K`` in the model.
+    direction : int
+        ``+1`` when ``atan2(Sin, Cos)`` increases with the reference, ``-1`` when it decreases.
+    reference_offset : float
+        Radians; the true angle is ``theta = direction * reference + reference_offset``.
+    criterion : str
+        How ``K`` was chosen.
+    arc_coverage : float
+        Covered arc of the reference (radians).
+    bic : dict
+        ``{K: BIC}`` for every candidate ``K`` (auto mode only).
+    """
+
+    harmonics: int = 1
+    direction: int = 1
+    reference_offset: float = 0.0
+    criterion: str = ""
+    noise_rms_sin: float = 0.0
+    noise_rms_cos: float = 0.0
+    arc_coverage: float = 2 * math.pi
+    bic: Mapping[int, float] = field(default_factory=dict)
+
+    @property
+    def angle_noise_rms(self) -> float:
+        """Angle noise (rad rms): per-channel noise over the mean amplitude."""
+        d = self.distortion
+        return self.noise_rms / (0.5 * (float(d.cos_amplitude) + float(d.sin_amplitude)))
+
+    def true_angle(self, reference: ArrayLike) -> FloatArray:
+        """The true angle ``direction * reference + reference_offset`` (radians)."""
+        return self.direction * np.asarray(reference, dtype=np.float64) + self.reference_offset
+
+    def _extra_values(self) -> dict[str, float]:
+        return {"reference_offset": self.reference_offset}
+
+
+@dataclass(frozen=True, eq=False)
+class ErrorFit(_FitResult):
+    """Result of :func:`fit_error`.
+
+    Attributes
+    ----------
+    distortion : Distortion
+        The identifiable part: ``cos_amplitude`` fixed to 1 (the absolute scale is invisible in
+        an angle error), ``arg gamma_1 = 0``, and each error harmonic ``n`` explained by the
+        lowest-order cause (``n = 1`` offsets, ``n = 2`` amplitude and phase mismatch,
+        ``n >= 3`` an input harmonic of order ``n - 1`` turning against the field); see
+        ``confounded``.
+    stderr, covariance, parameter_names
+        Over the Distortion parameters actually fitted plus ``reference_offset``.
+    noise_rms : float
+        Angle noise (rad rms) from the residuals with ``N - p`` degrees of freedom.
+    residuals : ndarray, shape ``(n,)``
+        Measured minus modelled error (radians, wrapped).
+    harmonics : int
+        Number of error harmonics modelled.
+    reference_offset : float
+        Radians; the true angle is ``reference + reference_offset``.
+    confounded : tuple of str
+        Causes that produce the same error to first order, one line per error harmonic.
+    criterion : str
+        How ``harmonics`` was chosen.
+    """
+
+    harmonics: int = 2
+    reference_offset: float = 0.0
+    confounded: tuple[str, ...] = ()
+    criterion: str = ""
+    nfev: int = 0
+
+    @property
+    def angle_noise_rms(self) -> float:
+        """Angle noise (rad rms); the same as ``noise_rms`` here."""
+        return self.noise_rms
+
+    def _extra_values(self) -> dict[str, float]:
+        return {"reference_offset": self.reference_offset}
+
+
+# =========================================================================== ellipse fit
+def _taubin_conic(u: FloatArray, v: FloatArray) -> FloatArray:
+    """Taubin fit of ``a u^2 + b uv + c v^2 + d u + e v + f = 0`` to centred, scaled data.
+
+    Notes
+    -----
+    Minimises ``theta^T M theta / theta^T N theta`` with ``M = mean(xi xi^T)``,
+    ``xi = (u^2, uv, v^2, u, v, 1)``, and the Taubin matrix
+    ``N = mean(xi_u xi_u^T + xi_v xi_v^T)`` (gradients of ``xi``), which removes the
+    first-order noise bias of plain algebraic least squares.  The moments are accumulated in
+    chunks; ``N`` needs only the second-order moments, which are entries of ``M``.
+    """
+    n = u.size
+    m = np.zeros((6, 6))
+    for start in range(0, n, _CHUNK):
+        uu = u[start:start + _CHUNK]
+        vv = v[start:start + _CHUNK]
+        design = np.empty((uu.size, 6))
+        np.multiply(uu, uu, out=design[:, 0])
+        np.multiply(uu, vv, out=design[:, 1])
+        np.multiply(vv, vv, out=design[:, 2])
+        design[:, 3] = uu
+        design[:, 4] = vv
+        design[:, 5] = 1.0
+        m += design.T @ design
+    m /= n
+    su2, suv, sv2, su, sv = m[0, 5], m[1, 5], m[2, 5], m[3, 5], m[4, 5]
+    t = np.zeros((6, 6))
+    t[0, 0] = 4 * su2
+    t[0, 1] = t[1, 0] = 2 * suv
+    t[0, 3] = t[3, 0] = 2 * su
+    t[1, 1] = su2 + sv2
+    t[1, 2] = t[2, 1] = 2 * suv
+    t[1, 3] = t[3, 1] = sv
+    t[1, 4] = t[4, 1] = su
+    t[2, 2] = 4 * sv2
+    t[2, 4] = t[4, 2] = 2 * sv
+    t[3, 3] = 1.0
+    t[4, 4] = 1.0
+    eigenvalues, vectors = scipy.linalg.eig(m, t)
+    lam = eigenvalues.real
+    ok = np.isfinite(lam) & (np.abs(eigenvalues.imag) <= 1e-9 * (1 + np.abs(lam)))
+    ok &= lam > -1e-9 * max(1.0, float(np.nanmax(np.abs(lam[np.isfinite(lam)]), initial=1.0)))
+    if not ok.any():
+        raise ValueError("ellipse fit failed: the Taubin eigenproblem has no admissible solution")
+    best = int(np.flatnonzero(ok)[np.argmin(lam[ok])])
+    return np.asarray(vectors[:, best].real, dtype=np.float64)
+
+
+def _conic_to_parametric(theta: FloatArray) -> tuple[float, float, float, float, float]:
+    """Parametric form ``(u0, v0, A1, B1, delta)`` of a conic.
+
+    ``u = u0 + A1 cos(t - delta/2)``, ``v = v0 + B1 sin(t + delta/2)``; raises ValueError when
+    the conic is no proper ellipse.
+    """
+    a, b, c, d, e, f = theta
+    disc = b * b - 4 * a * c
+    if not disc < 0:
+        raise ValueError(
+            "degenerate ellipse: the best-fitting conic is not an ellipse (a line, a parabola "
+            "or a hyperbola); the two channels are not in quadrature or do not vary"
+        )
+    centre = np.linalg.solve(np.array([[2 * a, b], [b, 2 * c]]), -np.array([d, e]))
+    u0, v0 = float(centre[0]), float(centre[1])
+    f0 = a * u0 * u0 + b * u0 * v0 + c * v0 * v0 + d * u0 + e * v0 + f
+    if f0 == 0 or not (a / -f0 > 0):
+        raise ValueError("degenerate ellipse: the fitted conic is a point or imaginary")
+    q11, q12, q22 = a / -f0, 0.5 * b / -f0, c / -f0
+    sin_delta = -q12 / math.sqrt(q11 * q22)
+    if abs(sin_delta) > 0.9999:
+        raise ValueError(
+            "degenerate ellipse: the channels are almost in phase (phase difference within "
+            f"{math.degrees(math.acos(min(abs(sin_delta), 1.0))):.2f} deg of +-90 deg)"
+        )
+    cos_delta = math.sqrt(1 - sin_delta * sin_delta)
+    a1 = 1 / (math.sqrt(q11) * cos_delta)
+    b1 = 1 / (math.sqrt(q22) * cos_delta)
+    return u0, v0, a1, b1, math.asin(sin_delta)
+
+
+def _ellipse_pass(
+    x: FloatArray, y: FloatArray, p: FloatArray, want_residuals: bool, newton_steps: int = 1
+) -> tuple[FloatArray, FloatArray, float, FloatArray | None, FloatArray | None]:
+    """One Gauss-Newton pass: feet of perpendiculars, ``J^T J``, ``J^T r``, ``sum r^2``.
+
+    The foot of sample ``i`` is held as the unit vector ``(cos a_i, sin a_i)``,
+    ``a = t - delta/2``, so that no trigonometric function is evaluated per sample:
+    ``x(a) = A1 cos a``, ``y(a) = B1 sin(a + delta)``.  It starts from the algebraic inverse
+    ``cos a = X/A1``, ``sin a = (Y/B1 - cos a sin delta)/cos delta`` (normalised) and takes
+    ``newton_steps`` Newton steps on ``f(a) = (x - X) x' + (y - Y) y'``, each applied as a rotation.
+    Returns the feet as angles ``t`` only when ``want_residuals``.
+    """
+    a0, b0, a1, b1, delta = (float(v) for v in p)
+    sd, cd = math.sin(delta), math.cos(delta)
+    n = x.size
+    jtj = np.zeros((5, 5))
+    jtr = np.zeros(5)
+    rss = 0.0
+    residuals = np.empty(n) if want_residuals else None
+    feet = np.empty(n) if want_residuals else None
+    chunk = 1 << 14
+    jac = np.empty((5, min(chunk, n)))
+    for start in range(0, n, chunk):
+        dx = x[start:start + chunk] - a0
+        dy = y[start:start + chunk] - b0
+        m = dx.size
+        ca = dx * (1.0 / a1)
+        sa = (dy * (1.0 / b1) - ca * sd) * (1.0 / cd)
+        inv = 1.0 / np.sqrt(ca * ca + sa * sa)
+        ca *= inv
+        sa *= inv
+        for _ in range(newton_steps):  # Newton, applied as a rotation by the step da
+            cp = ca * cd - sa * sd  # cos(a + delta)
+            sp = sa * cd + ca * sd  # sin(a + delta)
+            ex = a1 * ca - dx
+            ey = b1 * sp - dy
+            xp = -a1 * sa
+            yp = b1 * cp
+            f = ex * xp + ey * yp
+            fp = xp * xp + yp * yp - ex * (a1 * ca) - ey * (b1 * sp)
+            da = f / fp
+            ca, sa = ca + sa * da, sa - ca * da  # rotation by -f/fp to first order
+            inv = 1.0 / np.sqrt(ca * ca + sa * sa)
+            ca *= inv
+            sa *= inv
+        cp = ca * cd - sa * sd
+        sp = sa * cd + ca * sd
+        xp = a1 * sa  # minus the tangent's x component
+        yp = b1 * cp
+        inv = 1.0 / np.sqrt(xp * xp + yp * yp)
+        nx = yp * inv
+        ny = xp * inv
+        r = nx * (dx - a1 * ca) + ny * (dy - b1 * sp)
+        jm = jac[:, :m]
+        np.negative(nx, out=jm[0])
+        np.negative(ny, out=jm[1])
+        np.multiply(jm[0], ca, out=jm[2])
+        np.multiply(jm[1], sp, out=jm[3])
+        np.multiply(nx, xp, out=jm[4])
+        jm[4] += ny * yp
+        jm[4] *= -0.5
+        jtj += jm @ jm.T
+        jtr += jm @ r
+        rss += float(r @ r)
+        if residuals is not None and feet is not None:
+            residuals[start:start + chunk] = r
+            feet[start:start + chunk] = np.arctan2(sa, ca) + 0.5 * delta
+    return jtj, jtr, rss, residuals, feet
+
+
+def _ellipse_distortion(p: FloatArray) -> FloatArray:
+    """``(A0, B0, A1, B1, delta)`` -> Distortion fields with ``arg gamma_1 = 0``."""
+    a0, b0, a1, b1, delta = p
+    sigma = -np.angle(a1 * np.exp(-0.5j * delta) + b1 * np.exp(0.5j * delta))
+    return np.array([a0, b0, a1, b1, wrap(sigma - 0.5 * delta), wrap(sigma + 0.5 * delta)])
+
+
+def fit_ellipse(
+    sin: ArrayLike,
+    cos: ArrayLike,
+    *,
+    max_iterations: int = 20,
+) -> EllipseFit:
+    """Fit the Lissajous ellipse of a sin/cos recording (signals only, no reference).
+
+    Parameters
+    ----------
+    sin, cos : array_like, shape ``(n,)``
+        The two channels, ``n >= 16``.
+    max_iterations : int
+        Limit of Gauss-Newton iterations.
+
+    Returns
+    -------
+    EllipseFit
+
+    Raises
+    ------
+    ValueError
+        Bad input, or a degenerate ellipse (collinear or constant channels, channels in phase).
+
+    Warns
+    -----
+    QuaderrWarning
+        When the samples cover only part of the ellipse (the covered arc is reported), or when
+        the Gauss-Newton refinement does not converge.
+
+    Notes
+    -----
+    The model (Distortion with ``dc = ds = 0`` and no harmonics) is the ellipse::
+
+        Cos = A0 + A1 cos(t + phi_c),   Sin = B0 + B1 sin(t + phi_s)
+
+    with an unknown angle ``t`` per sample.  The data are centred on their mean and scaled by
+    their rms radius; a Taubin fit (see :func:`_taubin_conic`) gives the conic, converted to
+    ``(A0, B0, A1, B1, delta = phi_s - phi_c)`` via
+    ``X^T Q X = 1``, ``Q = [[1/A1^2, -sin(delta)/(A1 B1)], [., 1/B1^2]] / cos^2(delta)``.
+    Gauss-Newton then minimises the sum of squared orthogonal distances ``r_i``: each sample's
+    foot ``t_i`` is found by Newton's method and ``dr_i/dp = -n_i . dx/dp`` at fixed ``t_i``
+    (variable projection; ``dr/dt = 0`` at the foot).  The covariance is
+    ``s^2 (J^T J)^{-1}`` with ``s^2 = sum r^2 / (N - 5)``, propagated to the Distortion fields.
+
+    Signals alone cannot determine: the common phase (the zero of the angle; fixed here by
+    ``arg gamma_1 = 0``), the absolute scale (the amplitudes are in recording units and the
+    angle error depends only on ratios), the common signals ``Delta_c, Delta_s`` (they look
+    like amplitude and phase changes) and the input harmonics (an ellipse has none).
+    """
+    y = _as_signal("sin", sin)
+    x = _as_signal("cos", cos)
+    n = _check_lengths(sin=y, cos=x)
+    if isinstance(max_iterations, bool) or not isinstance(max_iterations, int) or (
+        max_iterations < 1
+    ):
+        raise ValueError(f"max_iterations must be an integer >= 1, got {max_iterations!r}")
+    mx, my = float(np.mean(x)), float(np.mean(y))
+    scale = math.sqrt(float(np.mean((x - mx) ** 2 + (y - my) ** 2)) / 2.0)
+    spread = max(float(np.ptp(x)), float(np.ptp(y)))
+    if not scale > 1e-12 * max(1.0, abs(mx), abs(my)) or spread == 0:
+        raise ValueError("degenerate ellipse: the signals do not vary (all samples equal)")
+    conic = _taubin_conic((x - mx) / scale, (y - my) / scale)
+    u0, v0, a1, b1, delta = _conic_to_parametric(conic)
+    p = np.array([mx + scale * u0, my + scale * v0, scale * a1, scale * b1, delta])
+    messages: list[str] = []
+    converged = False
+    iterations = 0
+    jtj = np.eye(5)
+    rss = 0.0
+    residuals: FloatArray | None = None
+    feet: FloatArray | None = None
+    for iterations in range(1, max_iterations + 1):  # noqa: B007
+        jtj, jtr, rss, residuals, feet = _ellipse_pass(x, y, p, True)
+        try:
+            step = scipy.linalg.solve(jtj, jtr, assume_a="pos")
+        except (np.linalg.LinAlgError, ValueError):
+            raise ValueError(
+                "degenerate ellipse: the geometric refinement is singular"
+            ) from None
+        var = np.diag(np.linalg.pinv(jtj)) * rss / max(n - 5, 1)
+        p = p - step
+        # Gauss-Newton contracts by about noise/amplitude per step here, so a step below a
+        # fifth of a standard error leaves p within ~1e-3 standard errors of the optimum.
+        if np.all(np.abs(step) <= 0.2 * np.sqrt(np.maximum(var, 0.0)) + 1e-14 * (
+            1 + np.abs(p)
+        )):
+            converged = True
+            break
+    if not converged:
+        messages.append(
+            f"ellipse refinement did not converge in {max_iterations} Gauss-Newton iterations"
+        )
+    assert residuals is not None
+    assert feet is not None
+    if not (p[2] > 0 and p[3] > 0 and abs(p[4]) < 0.5 * math.pi):
+        raise ValueError("degenerate ellipse: the refined ellipse has collapsed")
+    # residuals and J^T J are those of the last pass, within 1e-3 standard errors of p.
+    sigma2 = rss / max(n - 5, 1)
+    cov5 = np.asarray(np.linalg.pinv(jtj) * sigma2, dtype=np.float64)
+    covered, message = _partial_arc_warning(feet, n, "the recording")
+    if message:
+        messages.append(message)
+    cond = np.linalg.cond(jtj)
+    if cond > 1e12:
+        messages.append(f"the ellipse fit is ill-conditioned (condition number {cond:.2g})")
+    names = ("cos_offset", "sin_offset", "cos_amplitude", "sin_amplitude", "cos_phase",
+             "sin_phase")
+    is_phase = np.array([False, False, False, False, True, True])
+    values, cov = _propagate(_ellipse_distortion, p, cov5, is_phase)
+
+    def derived(q: FloatArray) -> FloatArray:
+        return np.array([q[3] / q[2], q[4]])
+
+    _, cov_derived = _propagate(derived, p, cov5, np.array([False, True]))
+    stderr = _stderr(names, cov)
+    stderr["amplitude_ratio"] = float(math.sqrt(max(cov_derived[0, 0], 0.0)))
+    stderr["phase_difference"] = float(math.sqrt(max(cov_derived[1, 1], 0.0)))
+    d = Distortion(
+        cos_offset=float(values[0]), sin_offset=float(values[1]),
+        cos_amplitude=float(values[2]), sin_amplitude=float(values[3]),
+        cos_phase=float(values[4]), sin_phase=float(values[5]),
+    )
+    return EllipseFit(
+        distortion=d,
+        stderr=stderr,
+        covariance=cov,
+        parameter_names=names,
+        noise_rms=float(math.sqrt(sigma2)),
+        residuals=residuals,
+        warnings=_emit(messages),
+        undetermined=("common_phase", "absolute_scale", "common_cos", "common_sin",
+                      "input_harmonics"),
+        arc_coverage=float(covered),
+        iterations=iterations,
+    )
+
+
+# =========================================================================== harmonic fit
+def _normal_equations(
+    theta: FloatArray, channels: tuple[FloatArray, ...], order: int
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """``G = X^T X``, ``b = X^T Y``, ``Y^T Y`` for the Fourier design of ``order``, chunked.
+
+    Columns of ``X``: ``1, cos t, sin t, cos 2t, sin 2t, ..., cos Kt, sin Kt``.
+    """
+    p = 2 * order + 1
+    gram = np.zeros((p, p))
+    rhs = np.zeros((p, len(channels)))
+    yy = np.zeros(len(channels))
+    for start in range(0, theta.size, _CHUNK):
+        t = theta[start:start + _CHUNK]
+        design = _fourier_design(t, order)
+        ys = np.stack([c[start:start + _CHUNK] for c in channels], axis=1)
+        gram += design.T @ design
+        rhs += design.T @ ys
+        yy += np.einsum("ij,ij->j", ys, ys)
+    return gram, rhs, yy
+
+
+def _fourier_design(t: FloatArray, order: int) -> FloatArray:
+    design = np.empty((t.size, 2 * order + 1))
+    design[:, 0] = 1.0
+    c1, s1 = np.cos(t), np.sin(t)
+    ck, sk = c1.copy(), s1.copy()
+    for k in range(1, order + 1):
+        design[:, 2 * k - 1] = ck
+        design[:, 2 * k] = sk
+        ck, sk = ck * c1 - sk * s1, sk * c1 + ck * s1  # angle addition, exact to rounding
+    return design
+
+
+def _solve_gram(gram: FloatArray, rhs: FloatArray) -> FloatArray:
+    return np.asarray(scipy.linalg.solve(gram, rhs, assume_a="pos"), dtype=np.float64)
+
+
+def _laurent_from_coefs(coefs_sin: FloatArray, coefs_cos: FloatArray, order: int) -> dict[
+    int, complex
+]:
+    """Laurent coefficients of ``z = Cos + i Sin`` from per-channel Fourier coefficients.
+
+    Notes
+    -----
+    With ``Cos = c_0 + sum c_ck cos kt + c_sk sin kt`` and likewise Sin (``s_..``)::
+
+        gamma_0  = c_0 + i s_0
+        gamma_k  = (c_ck + s_sk + i (s_ck - c_sk)) / 2
+        gamma_-k = (c_ck - s_sk + i (s_ck + c_sk)) / 2
+    """
+    g = {0: complex(coefs_cos[0], coefs_sin[0])}
+    for k in range(1, order + 1):
+        cc, cs = coefs_cos[2 * k - 1], coefs_cos[2 * k]
+        sc, ss = coefs_sin[2 * k - 1], coefs_sin[2 * k]
+        g[k] = complex(cc + ss, sc - cs) / 2
+        g[-k] = complex(cc - ss, sc + cs) / 2
+    return g
+
+
+def fit_harmonic(
+    sin: ArrayLike,
+    cos: ArrayLike,
+    reference: ArrayLike,
+    *,
+    harmonics: Literal["auto"] | int = "auto",
+    max_harmonics: int = _MAX_HARMONICS,
+) -> HarmonicFit:
+    """Fit a Fourier model per channel against a reference angle: the full Distortion.
+
+    Parameters
+    ----------
+    sin, cos : array_like, shape ``(n,)``
+        The channels.
+    reference : array_like, shape ``(n,)``
+        Reference angle in radians, as recorded (either counting direction, any zero).
+    harmonics : "auto" or int
+        Number of signal harmonics ``K >= 1`` (1 = offsets, amplitudes and phases only);
+        ``"auto"`` chooses it by BIC.
+    max_harmonics : int
+        Largest ``K`` tried in auto mode (also capped so that ``n >= 20 K``).
+
+    Returns
+    -------
+    HarmonicFit
+
+    Warns
+    -----
+    QuaderrWarning
+        Partial coverage of a turn, or an ill-conditioned design.
+
+    Notes
+    -----
+    With ``t = direction * reference`` each channel is fitted by linear least squares::
+
+        Sin(t) = s_0 + sum_{k=1..K} (s_ck cos kt + s_sk sin kt)      (likewise Cos)
+
+    The direction is the sign for which ``|gamma_1| > |gamma_-1|`` in a first-order fit (the
+    Lissajous figure turns with the reference or against it).  The coefficients become the
+    Laurent coefficients ``gamma'_k`` (see :func:`_laurent_from_coefs`); the reference offset
+    is ``o = arg gamma'_1`` and ``gamma_k = gamma'_k e^{-i k o}``, so that
+    ``theta = t + o`` and ``arg gamma_1 = 0``; :func:`distortion_from_laurent` gives the
+    Distortion.  Covariances ``s_c^2 (X^T X)^{-1}`` per channel (``s_c^2 = RSS_c/(N - 2K - 1)``)
+    are propagated by the delta method.  The auto criterion is the BIC of both channels
+    together, ``2N ln(RSS/(2N)) + 2(2K + 1) ln(2N)``, minimised over ``K = 1..Kmax``.
+    """
+    y_sin = _as_signal("sin", sin)
+    y_cos = _as_signal("cos", cos)
+    ref = _as_signal("reference", reference)
+    n = _check_lengths(sin=y_sin, cos=y_cos, reference=ref)
+    if isinstance(max_harmonics, bool) or not isinstance(max_harmonics, int) or (
+        max_harmonics < 1
+    ):
+        raise ValueError(f"max_harmonics must be an integer >= 1, got {max_harmonics!r}")
+    if harmonics != "auto" and (
+        isinstance(harmonics, bool) or not isinstance(harmonics, int) or harmonics < 1
+    ):
+        raise ValueError(f"harmonics must be 'auto' or an integer >= 1, got {harmonics!r}")
+    k_cap = max(1, min(max_harmonics, n // 20))
+    if harmonics != "auto" and 2 * harmonics + 1 > n - 2:
+        raise ValueError(
+            f"harmonics={harmonics} needs more than {2 * harmonics + 3} samples, got {n}"
+        )
+    messages: list[str] = []
+
+    # direction from a first-order fit against the reference as recorded
+    gram1, rhs1, _ = _normal_equations(ref, (y_sin, y_cos), 1)
+    try:
+        c1 = _solve_gram(gram1, rhs1)
+    except (np.linalg.LinAlgError, ValueError):
+        raise ValueError(
+            "the reference angle does not vary enough to fit the signals against it"
+        ) from None
+    g1 = _laurent_from_coefs(c1[:, 0], c1[:, 1], 1)
+    direction = 1 if abs(g1[1]) >= abs(g1[-1]) else -1
+    t = direction * ref
+    covered, message = _partial_arc_warning(t, n, "the reference angle")
+    if message:
+        messages.append(message)
+
+    k_top = k_cap if harmonics == "auto" else int(harmonics)
+    gram, rhs, yy = _normal_equations(t, (y_sin, y_cos), k_top)
+    bic: dict[int, float] = {}
+    if harmonics == "auto":
+        for k in range(1, k_top + 1):
+            p = 2 * k + 1
+            sub = gram[:p, :p]
+            if np.linalg.cond(sub) > 1e10:
+                break
+            coef = _solve_gram(sub, rhs[:p])
+            rss = float(np.sum(yy - np.einsum("ij,ij->j", rhs[:p], coef)))
+            rss = max(rss, 1e-300)
+            bic[k] = 2 * n * math.log(rss / (2 * n)) + 2 * p * math.log(2 * n)
+        order = min(bic, key=lambda k: bic[k])
+        criterion = (
+            f"BIC over K = 1..{max(bic)}: 2N ln(RSS/2N) + 2(2K+1) ln(2N), both channels; "
+            f"minimum at K = {order}"
+        )
+    else:
+        order = int(harmonics)
+        criterion = f"fixed by the caller: K = {order}"
+    p = 2 * order + 1
+    gram_k, rhs_k = gram[:p, :p], rhs[:p]
+    cond = float(np.linalg.cond(gram_k))
+    if cond > 1e8:
+        messages.append(
+            f"the harmonic design is ill-conditioned (condition number {cond:.2g}); the "
+            "reference covers too little of a turn for K = {order}"
+        )
+    try:
+        coef = _solve_gram(gram_k, rhs_k)
+    except (np.linalg.LinAlgError, ValueError):
+        raise ValueError(
+            f"the harmonic model with K = {order} is singular for this reference angle"
+        ) from None
+    design_inv = np.linalg.inv(gram_k)
+    residuals = np.empty((2, n))
+    for start in range(0, n, _CHUNK):
+        design = _fourier_design(t[start:start + _CHUNK], order)
+        residuals[0, start:start + _CHUNK] = y_sin[start:start + _CHUNK] - design @ coef[:, 0]
+        residuals[1, start:start + _CHUNK] = y_cos[start:start + _CHUNK] - design @ coef[:, 1]
+    dof = max(n - p, 1)
+    s2_sin = float(residuals[0] @ residuals[0]) / dof
+    s2_cos = float(residuals[1] @ residuals[1]) / dof
+    cov_coef = scipy.linalg.block_diag(design_inv * s2_sin, design_inv * s2_cos)
+    orders = list(range(2, order + 1))
+    names_list, phase_list = _names_for(orders)
+    names = (*names_list, "reference_offset")
+    is_phase = np.array([*phase_list, True])
+
+    def to_params(c: FloatArray) -> FloatArray:
+        g = _laurent_from_coefs(c[:p], c[p:], order)
+        offset = float(np.angle(g[1]))
+        rotated = {k: v * np.exp(-1j * k * offset) for k, v in g.items()}
+        d_ = distortion_from_laurent(rotated)
+        return np.append(_dist_vector(d_, orders), offset)
+
+    x0 = np.concatenate([coef[:, 0], coef[:, 1]])
+    values, cov = _propagate(to_params, x0, cov_coef, is_phase)
+    offset = float(values[-1])
+    g = _laurent_from_coefs(coef[:, 0], coef[:, 1], order)
+    d = distortion_from_laurent({k: v * np.exp(-1j * k * offset) for k, v in g.items()})
+    stderr = _stderr(names, cov)
+
+    def derived(c: FloatArray) -> FloatArray:
+        v = to_params(c)
+        return np.array([v[3] / v[2], wrap(v[5] - v[4])])
+
+    _, cov_d = _propagate(derived, x0, cov_coef, np.array([False, True]))
+    stderr["amplitude_ratio"] = float(math.sqrt(max(cov_d[0, 0], 0.0)))
+    stderr["phase_difference"] = float(math.sqrt(max(cov_d[1, 1], 0.0)))
+    return HarmonicFit(
+        distortion=d,
+        stderr=stderr,
+        covariance=cov,
+        parameter_names=names,
+        noise_rms=float(math.sqrt(0.5 * (s2_sin + s2_cos))),
+        residuals=residuals,
+        warnings=_emit(messages),
+        undetermined=("absolute_scale", "common_cos", "common_sin"),
+        harmonics=order,
+        direction=direction,
+        reference_offset=offset,
+        criterion=criterion,
+        noise_rms_sin=float(math.sqrt(s2_sin)),
+        noise_rms_cos=float(math.sqrt(s2_cos)),
+        arc_coverage=float(covered),
+        bic=bic,
+    )
+
+
+# =========================================================================== error-only fit
+def _error_gamma(q: FloatArray, n_harm: int) -> dict[int, complex]:
+    """Laurent coefficients from the error-model parameters ``q[1:]`` (``gamma_1 = 1``).
+
+    Error harmonic ``n`` is carried by ``gamma_{1-n}``: ``n = 1`` -> ``gamma_0`` (offsets),
+    ``n = 2`` -> ``gamma_-1`` (amplitude and phase mismatch), ``n >= 3`` -> ``gamma_{1-n}``.
+    """
+    g: dict[int, complex] = {1: 1.0 + 0j}
+    for n in range(1, n_harm + 1):
+        g[1 - n] = complex(q[2 * n - 1], q[2 * n])
+    return g
+
+
+def _error_distortion(q: FloatArray, n_harm: int) -> Distortion:
+    d = distortion_from_laurent(_error_gamma(q, n_harm))
+    # cos_amplitude = |1 + conj(gamma_-1)| is not exactly 1; rescale (the error is scale-free)
+    return _scaled(d, 1.0 / float(d.cos_amplitude))
+
+
+def _scaled(d: Distortion, factor: float) -> Distortion:
+    return d.replace(
+        cos_offset=d.cos_offset * factor,
+        sin_offset=d.sin_offset * factor,
+        cos_amplitude=d.cos_amplitude * factor,
+        sin_amplitude=d.sin_amplitude * factor,
+        cos_harmonics={k: (a * factor, ph) for k, (a, ph) in d.cos_harmonics.items()},
+        sin_harmonics={k: (a * factor, ph) for k, (a, ph) in d.sin_harmonics.items()},
+    )
+
+
+def _fourier_fit(t: FloatArray, y: FloatArray, order: int) -> tuple[FloatArray, float]:
+    gram, rhs, yy = _normal_equations(t, (y,), order)
+    coef = _solve_gram(gram, rhs)
+    rss = float(yy[0] - rhs[:, 0] @ coef[:, 0])
+    return coef[:, 0], max(rss, 1e-300)
+
+
+def _confounded_lines(n_harm: int) -> tuple[str, ...]:
+    lines = [
+        "error harmonic 1: Cos/Sin offsets (modelled) ~ 2nd input harmonics turning with the "
+        "field, gamma_2",
+        "error harmonic 2: amplitude mismatch and phase difference (modelled) ~ 3rd input "
+        "harmonics turning with the field, gamma_3",
+    ]
+    for n in range(3, n_harm + 1):
+        lines.append(
+            f"error harmonic {n}: {n - 1}th-order input harmonic turning against the field, "
+            f"gamma_{1 - n} (modelled) ~ {n + 1}th-order harmonic turning with it, gamma_{n + 1}"
+        )
+    return tuple(lines[:n_harm])
+
+
+def fit_error(
+    error: ArrayLike,
+    reference: ArrayLike,
+    *,
+    harmonics: Literal["auto"] | int = "auto",
+    max_harmonics: int = 8,
+) -> ErrorFit:
+    """Fit the identifiable distortion parameters to an angle-error waveform (no signals).
+
+    Parameters
+    ----------
+    error : array_like, shape ``(n,)``
+        ``wrap(sensor_angle - reference)`` in radians, both counting the same way.
+    reference : array_like, shape ``(n,)``
+        Reference angle (radians).
+    harmonics : "auto" or int
+        Number of error harmonics ``n = 1..harmonics`` to model (>= 1; 2 models offsets,
+        amplitude and phase mismatch).  ``"auto"`` chooses it by BIC of a Fourier fit.
+    max_harmonics : int
+        Largest number tried in auto mode.
+
+    Returns
+    -------
+    ErrorFit
+
+    Notes
+    -----
+    The model is ``error = wrap(o + eps_d(reference + o))`` with ``eps_d`` the exact error
+    (:func:`quaderr.exact_error`) and ``d`` built from ``gamma_1 = 1`` and one complex Laurent
+    coefficient per error harmonic: to first order
+    ``eps ~ sum_n Im((gamma_{1+n} - conj(gamma_{1-n})) e^{i n theta})``, so ``gamma_{1+n}``
+    and ``gamma_{1-n}`` are confounded and only ``gamma_{1-n}`` is fitted (see
+    ``ErrorFit.confounded``).  Start values: ``o`` = mean error, and from a linear Fourier fit
+    ``error - o ~ sum P_n cos n theta + Q_n sin n theta`` the first-order law
+    ``gamma_{1-n} = -Q_n + i P_n`` (e.g. ``A0 = -Q_1``, ``B0 = P_1``, theory.md 5).  Then
+    Levenberg-Marquardt on the exact model; covariance ``s^2 (J^T J)^{-1}`` with
+    ``s^2 = RSS/(N - p)``, propagated to the Distortion fields (``cos_amplitude = 1``).
+    """
+    err = _as_signal("error", error)
+    ref = _as_signal("reference", reference)
+    n = _check_lengths(error=err, reference=ref)
+    if harmonics != "auto" and (
+        isinstance(harmonics, bool) or not isinstance(harmonics, int) or harmonics < 1
+    ):
+        raise ValueError(f"harmonics must be 'auto' or an integer >= 1, got {harmonics!r}")
+    if isinstance(max_harmonics, bool) or not isinstance(max_harmonics, int) or (
+        max_harmonics < 1
+    ):
+        raise ValueError(f"max_harmonics must be an integer >= 1, got {max_harmonics!r}")
+    messages: list[str] = []
+    mean = float(np.angle(np.mean(np.exp(1j * err))))
+    centred = wrap(err - mean)
+    theta0 = ref + mean
+    _, message = _partial_arc_warning(theta0, n, "the reference angle")
+    if message:
+        messages.append(message)
+    if harmonics == "auto":
+        top = max(1, min(max_harmonics, n // 20))
+        bic: dict[int, float] = {}
+        for k in range(1, top + 1):
+            _, rss = _fourier_fit(theta0, centred, k)
+            bic[k] = n * math.log(rss / n) + (2 * k + 1) * math.log(n)
+        n_harm = max(min(bic, key=lambda k: bic[k]), 2 if top >= 2 else 1)
+        criterion = (
+            f"BIC of a Fourier fit of the error over 1..{top} harmonics (at least 2): "
+            f"N ln(RSS/N) + (2n+1) ln N; chosen {n_harm}"
+        )
+    else:
+        n_harm = int(harmonics)
+        criterion = f"fixed by the caller: {n_harm} error harmonics"
+    if 2 * n_harm + 1 >= n - 2:
+        raise ValueError(f"harmonics={n_harm} needs more than {2 * n_harm + 3} samples, got {n}")
+    coef, _ = _fourier_fit(theta0, centred, n_harm)
+    q0 = np.empty(2 * n_harm + 1)
+    q0[0] = mean + coef[0]
+    for k in range(1, n_harm + 1):
+        p_n, q_n = coef[2 * k - 1], coef[2 * k]
+        q0[2 * k - 1] = -q_n
+        q0[2 * k] = p_n
+
+    def model(q: FloatArray) -> FloatArray:
+        d_ = distortion_from_laurent(_error_gamma(q, n_harm))
+        return np.asarray(wrap(q[0] + exact_error(ref + q[0], d_)), dtype=np.float64)
+
+    def resid(q: FloatArray) -> FloatArray:
+        return np.asarray(wrap(err - model(q)), dtype=np.float64)
+
+    solution = scipy.optimize.least_squares(resid, q0, method="lm", x_scale="jac")
+    if not solution.success:
+        messages.append(f"the error fit did not converge: {solution.message}")
+    q = solution.x
+    residuals = resid(q)
+    p_count = q.size
+    dof = max(n - p_count, 1)
+    s2 = float(residuals @ residuals) / dof
+    jac = solution.jac
+    jtj = jac.T @ jac
+    cond = float(np.linalg.cond(jtj))
+    if cond > 1e12:
+        messages.append(f"the error fit is ill-conditioned (condition number {cond:.2g})")
+    cov_q = np.linalg.pinv(jtj) * s2
+    orders = list(range(2, n_harm))
+    names_list, phase_list = _names_for(orders)
+    names = (*names_list, "reference_offset")
+    is_phase = np.array([*phase_list, True])
+
+    def to_params(qq: FloatArray) -> FloatArray:
+        d_ = _error_distortion(qq, n_harm)
+        return np.append(_dist_vector(d_, orders), wrap(qq[0]))
+
+    values, cov = _propagate(to_params, q, cov_q, is_phase)
+    d = _error_distortion(q, n_harm)
+    stderr = _stderr(names, cov)
+
+    def derived(qq: FloatArray) -> FloatArray:
+        v = to_params(qq)
+        return np.array([v[3] / v[2], wrap(v[5] - v[4])])
+
+    _, cov_d = _propagate(derived, q, cov_q, np.array([False, True]))
+    stderr["amplitude_ratio"] = float(math.sqrt(max(cov_d[0, 0], 0.0)))
+    stderr["phase_difference"] = float(math.sqrt(max(cov_d[1, 1], 0.0)))
+    del values
+    return ErrorFit(
+        distortion=d,
+        stderr=stderr,
+        covariance=cov,
+        parameter_names=names,
+        noise_rms=float(math.sqrt(s2)),
+        residuals=residuals,
+        warnings=_emit(messages),
+        undetermined=("absolute_scale", "common_cos", "common_sin"),
+        harmonics=n_harm,
+        reference_offset=float(wrap(q[0])),
+        confounded=_confounded_lines(n_harm),
+        criterion=criterion,
+        nfev=int(solution.nfev),
+    )
