@@ -24,3 +24,8 @@ __all__ = [
 ]
 
 # --- exports added by other modules (keep one block per module) ---
+
+# correct (issue 4, part B): calibration fitted from a recording, C export
+from quaderr.correct import Calibration, CorrectionAssessment, export_c
+
+__all__ += ["Calibration", "CorrectionAssessment", "export_c"]
