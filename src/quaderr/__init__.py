@@ -29,3 +29,29 @@ __all__ = [
 from quaderr.correct import Calibration, CorrectionAssessment, export_c
 
 __all__ += ["Calibration", "CorrectionAssessment", "export_c"]
+
+# io / estimate / attribution (issue 4, part A): recordings, estimators, error attribution
+from quaderr.attribution import Attribution, Contribution, attribute  # noqa: E402
+from quaderr.estimate import (  # noqa: E402
+    EllipseFit,
+    ErrorFit,
+    HarmonicFit,
+    fit_ellipse,
+    fit_error,
+    fit_harmonic,
+)
+from quaderr.io import Recording, read_recording  # noqa: E402
+
+__all__ += [
+    "Attribution",
+    "Contribution",
+    "EllipseFit",
+    "ErrorFit",
+    "HarmonicFit",
+    "Recording",
+    "attribute",
+    "fit_ellipse",
+    "fit_error",
+    "fit_harmonic",
+    "read_recording",
+]
