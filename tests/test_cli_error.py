@@ -26,7 +26,9 @@ def test_json_matches_the_api(capsys: pytest.CaptureFixture[str]) -> None:
             "--harmonics", "6", "--unit", "arcmin", "--json"]
     assert main(args) == 0
     result = json.loads(capsys.readouterr().out)
-    d = Distortion(cos_offset=0.1, sin_phase=math.radians(2), sin_harmonics={2: (0.02, math.pi / 2)})
+    d = Distortion(
+        cos_offset=0.1, sin_phase=math.radians(2), sin_harmonics={2: (0.02, math.pi / 2)}
+    )
     spectrum = error_spectrum(d, 6)
     metrics = error_metrics(d)
     to_arcmin = 60 * 180 / math.pi

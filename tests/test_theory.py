@@ -19,7 +19,8 @@ def _close(a: np.ndarray, b: np.ndarray, tol: float = 1e-12) -> None:
 def test_amplitude_ratio_closed_form(k: float) -> None:
     q = (k - 1) / (k + 1)
     t = THETA
-    _close(angle_error(t, Distortion(sin_amplitude=k)), np.arctan2(q * np.sin(2 * t), 1 - q * np.cos(2 * t)))
+    expected = np.arctan2(q * np.sin(2 * t), 1 - q * np.cos(2 * t))
+    _close(angle_error(t, Distortion(sin_amplitude=k)), expected)
 
 
 @pytest.mark.parametrize(("phi_s", "phi_c"), [(0.3, 0.1), (-0.7, 0.4), (1.2, -0.2)])
@@ -35,7 +36,8 @@ def test_phase_closed_form(phi_s: float, phi_c: float) -> None:
 @pytest.mark.parametrize("x", [-0.8, 0.3, 0.95])
 def test_offset_closed_forms(x: float) -> None:
     t = THETA
-    _close(angle_error(t, Distortion(cos_offset=x)), -np.arctan2(x * np.sin(t), 1 + x * np.cos(t)))
+    expected = -np.arctan2(x * np.sin(t), 1 + x * np.cos(t))
+    _close(angle_error(t, Distortion(cos_offset=x)), expected)
     _close(angle_error(t, Distortion(sin_offset=x)), np.arctan2(x * np.cos(t), 1 + x * np.sin(t)))
     y = x / np.sqrt(2)
     _close(
@@ -52,7 +54,9 @@ def test_both_common_signals_closed_form(dc: float, ds: float) -> None:
     rho = np.sqrt((dc**2 + ds**2) / 2) / abs(alpha)
     psi = np.pi - (np.pi / 4 + np.arctan2(ds, dc)) + np.angle(alpha)
     x = 2 * THETA + psi
-    expected = np.arctan2(dc - ds, 2 * a1 + dc + ds) + np.arctan2(rho * np.sin(x), 1 - rho * np.cos(x))
+    expected = np.arctan2(dc - ds, 2 * a1 + dc + ds) + np.arctan2(
+        rho * np.sin(x), 1 - rho * np.cos(x)
+    )
     _close(angle_error(THETA, Distortion(common_cos=dc, common_sin=ds)), expected)
 
 

@@ -94,7 +94,9 @@ def error_command(
         typer.Option(help="K:AMP:PHASE_DEG adds AMP*sin(K theta + PHASE) to Sin (repeatable)."),
     ] = None,
     harmonics: Annotated[int, typer.Option(help="Number of error harmonics to list.")] = 15,
-    unit: Annotated[str, typer.Option(help="Unit of the error: deg, arcmin, arcsec or rad.")] = "deg",
+    unit: Annotated[
+        str, typer.Option(help="Unit of the error: deg, arcmin, arcsec or rad.")
+    ] = "deg",
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON on stdout.")] = False,
     plot: Annotated[
         Path | None, typer.Option(help="Write a PNG of the waveform and spectrum bars.")
