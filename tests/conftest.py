@@ -9,9 +9,8 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).parent))
 
-from population import random_population  # noqa: E402
-
-from quaderr import Distortion  # noqa: E402
+from population import random_population
+from quaderr import Distortion
 
 POPULATION_SIZE = 10_000
 

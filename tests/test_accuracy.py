@@ -9,10 +9,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from population import DEGENERATE
-from reference import converged_reference_spectrum, jump_aware_fft
 
+from population import DEGENERATE
 from quaderr import Distortion, angle_error, error_spectrum, exact_error, theory, wrap
+from reference import converged_reference_spectrum, jump_aware_fft
 
 DEG = 180 / np.pi
 TOL_DEG = 1e-10
@@ -91,7 +91,7 @@ def test_third_harmonic_example_dc_is_not_arg_gamma_d() -> None:
     d = Distortion(cos_harmonics={3: (0.6, 0.4)}, sin_harmonics={3: (0.3, -1.0)})
     fac = theory.factorize(d)
     n_out = int(np.sum(fac.outside))
-    dc, harmonics = jump_aware_fft(d, 8, n_samples=2**16)
+    dc, _ = jump_aware_fft(d, 8, n_samples=2**16)
     assert float(error_spectrum(d, 8).dc) == pytest.approx(dc, abs=1e-13)
     if n_out and int(fac.winding) == 0:
         lead = d.laurent_coefficients()[-1]

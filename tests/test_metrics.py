@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
-from population import random_population
 from scipy.optimize import minimize_scalar
 
+from population import random_population
 from quaderr import Distortion, angle_error, error_metrics, theory
 
 DEG = 180 / np.pi
@@ -47,9 +49,9 @@ def _piecewise_mean_square(d: Distortion) -> tuple[float, float]:
     points = sorted([start, start + 2 * np.pi, *[e if e > start else e + 2 * np.pi for e in edges]])
     x, w = np.polynomial.legendre.leggauss(200)
     total = total_sq = 0.0
-    for a, b in zip(points[:-1], points[1:], strict=True):
+    for a, b in itertools.pairwise(points):
         sub = np.linspace(a, b, 65)
-        for c0, c1 in zip(sub[:-1], sub[1:], strict=True):
+        for c0, c1 in itertools.pairwise(sub):
             t = 0.5 * (c1 - c0) * x + 0.5 * (c1 + c0)
             e = angle_error(t, d)
             total += 0.5 * (c1 - c0) * np.sum(w * e)

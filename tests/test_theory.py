@@ -48,7 +48,8 @@ def test_offset_closed_forms(x: float) -> None:
 
 @pytest.mark.parametrize(("dc", "ds"), [(0.3, 0.0), (0.0, 0.4), (0.2, -0.5), (-0.3, 0.25)])
 def test_both_common_signals_closed_form(dc: float, ds: float) -> None:
-    # theory.md 2: eps = atan2(dc - ds, 2 A1 + dc + ds) + atan2(rho sin(2t+psi), 1 - rho cos(2t+psi))
+    # theory.md 2: eps = atan2(dc - ds, 2 A1 + dc + ds)
+    #                    + atan2(rho sin(2t+psi), 1 - rho cos(2t+psi))
     a1 = 1.0
     alpha = a1 + (1 + 1j) * (dc - 1j * ds) / 2
     rho = np.sqrt((dc**2 + ds**2) / 2) / abs(alpha)
