@@ -53,7 +53,8 @@ class Contribution:
         the shares of all contributions (interaction included) sum to 1.  A negative share
         means the cause partly cancels the others.
     dominant : tuple of (int, float)
-        Up to three ``(harmonic order n, amplitude C_n in rad)`` of this error, largest first.
+        Up to three ``(harmonic order n, amplitude C_n in rad)`` of this error, largest first
+        (only those above 1 % of the largest).
     """
 
     name: str
@@ -158,8 +159,12 @@ def _causes(d: Distortion) -> list[tuple[str, str, Distortion]]:
 
 
 def _dominant(amplitudes: FloatArray) -> tuple[tuple[int, float], ...]:
+    """Up to three largest harmonics, keeping only those above 1 % of the largest."""
     order = np.argsort(-amplitudes)[:3]
-    return tuple((int(i) + 1, float(amplitudes[i])) for i in order if amplitudes[i] > 0)
+    top = float(amplitudes[order[0]]) if order.size else 0.0
+    return tuple(
+        (int(i) + 1, float(amplitudes[i])) for i in order if amplitudes[i] > 0.01 * top > 0
+    )
 
 
 def attribute(

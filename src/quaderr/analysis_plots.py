@@ -1,0 +1,108 @@
+"""Figures of a :class:`~quaderr.analysis.SensorAnalysis`; no computation beyond unit scaling.
+
+Each ``plot_*(analysis, *, ax=None)`` draws on ``ax`` (a new figure when None) and returns the
+Axes.  Angles are shown in degrees.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg", force=False)
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.axes import Axes
+
+from quaderr.analysis import SensorAnalysis
+
+__all__ = ["plot_attribution", "plot_error", "plot_lissajous", "plot_spectrum"]
+
+_DEG = 180.0 / np.pi
+
+
+def _axes(ax: Axes | None, size: tuple[float, float] = (6.4, 4.0)) -> Axes:
+    if ax is not None:
+        return ax
+    _, new = plt.subplots(figsize=size, layout="constrained")
+    return new
+
+
+def plot_lissajous(analysis: SensorAnalysis, *, ax: Axes | None = None, **kw: Any) -> Axes:
+    """Cos against Sin with the fitted ellipse and, with a reference, the harmonic model."""
+    ax = _axes(ax, (5.0, 5.0))
+    rec = analysis.recording
+    ax.plot(rec.cos, rec.sin, ".", ms=2, alpha=0.5, label="recorded", **kw)
+    grid = np.linspace(0, 2 * np.pi, 721)
+    s_e, c_e = analysis.ellipse.distortion.signals(grid)
+    ax.plot(c_e, s_e, "-", lw=1.2, label="fitted ellipse")
+    if analysis.harmonic is not None:
+        s_h, c_h = analysis.harmonic.distortion.signals(grid)
+        ax.plot(c_h, s_h, "--", lw=1.0,
+                label=f"harmonic model (K = {analysis.harmonic.harmonics})")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("Cos (recording units)")
+    ax.set_ylabel("Sin (recording units)")
+    ax.set_title("Lissajous figure")
+    ax.legend(loc="center", fontsize=8)
+    return ax
+
+
+def plot_error(analysis: SensorAnalysis, *, ax: Axes | None = None) -> Axes:
+    """Angle error against the true angle: measured, predicted, after correction (degrees)."""
+    ax = _axes(ax, (7.5, 4.0))
+    theta = np.mod(analysis.theta, 2 * np.pi) * _DEG
+    order = np.argsort(theta)
+    if analysis.measured_error is not None:
+        ax.plot(theta[order], analysis.measured_error[order] * _DEG, ".", ms=2, alpha=0.45,
+                label="measured")
+    ax.plot(theta[order], analysis.predicted_error[order] * _DEG, "-", lw=1.4,
+            label="predicted (exact model of the estimate)")
+    if analysis.corrected_error is not None:
+        ax.plot(theta[order], analysis.corrected_error[order] * _DEG, ".", ms=2, alpha=0.6,
+                label="after correction")
+    ax.set_xlim(0, 360)
+    ax.set_xticks(np.arange(0, 361, 45))
+    ax.set_xlabel("true angle (deg)" if analysis.harmonic is not None
+                  else "corrected angle (deg, no reference)")
+    ax.set_ylabel("angle error (deg)")
+    ax.set_title("Angle error")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    return ax
+
+
+def plot_spectrum(analysis: SensorAnalysis, *, ax: Axes | None = None) -> Axes:
+    """Error harmonics before and after correction, and predicted (degrees)."""
+    ax = _axes(ax)
+    n = np.arange(1, analysis.n_harmonics + 1)
+    width = 0.28
+    if analysis.measured_error is not None:
+        ax.bar(n - width, analysis.spectrum_before * _DEG, width, label="measured")
+    ax.bar(n, analysis.spectrum_predicted * _DEG, width, label="predicted")
+    if analysis.corrected_error is not None:
+        ax.bar(n + width, analysis.spectrum_after * _DEG, width, label="after correction")
+    ax.axhline(analysis.noise_floor * _DEG, color="0.4", lw=0.8, ls=":",
+               label="angle noise rms")
+    ax.set_yscale("log")
+    ax.set_xticks(n)
+    ax.set_xlabel("error harmonic n")
+    ax.set_ylabel("amplitude C_n (deg)")
+    ax.set_title("Error spectrum")
+    ax.legend(fontsize=8)
+    return ax
+
+
+def plot_attribution(analysis: SensorAnalysis, *, ax: Axes | None = None) -> Axes:
+    """Share of the mean-square error of each cause (percent), largest first."""
+    ax = _axes(ax, (6.4, 0.6 + 0.32 * len(analysis.attribution.contributions)))
+    items = list(analysis.attribution.ranked())[::-1]
+    shares = [c.share_percent for c in items]
+    colors = ["tab:red" if s < 0 else "tab:blue" for s in shares]
+    ax.barh([c.label for c in items], shares, color=colors)
+    ax.axvline(0, color="0.3", lw=0.8)
+    ax.set_xlabel("share of the mean-square angle error (%)")
+    ax.set_title("Attribution (exact model, each cause alone)")
+    ax.tick_params(axis="y", labelsize=8)
+    return ax

@@ -1,0 +1,279 @@
+"""Text reports of a :class:`~quaderr.analysis.SensorAnalysis`: JSON, Markdown and HTML.
+
+Every function returns a string and never prints or writes; figures are passed in (file names
+for Markdown, PNG bytes for the self-contained HTML).  Angles are reported in degrees, signal
+parameters in recording units.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import json
+import math
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from quaderr._version import __version__
+from quaderr.analysis import SensorAnalysis
+from quaderr.estimate import parameter_vector
+
+__all__ = ["FIGURES", "results_dict", "to_html", "to_json", "to_markdown"]
+
+_DEG = 180.0 / math.pi
+
+#: Figure keys and captions, in report order.
+FIGURES: dict[str, str] = {
+    "lissajous": "Lissajous figure with the fitted ellipse and harmonic model",
+    "error": "Angle error: measured, predicted from the estimated distortion, after correction",
+    "spectrum": "Error spectrum before and after correction",
+    "attribution": "Attribution of the mean-square angle error",
+}
+
+
+def _is_angle(name: str) -> bool:
+    return name.endswith("phase") or name in ("reference_offset", "phase_difference")
+
+
+def _fmt(name: str, value: float, err: float | None) -> tuple[str, str]:
+    if _is_angle(name):
+        shown = f"{value * _DEG:.4f} deg"
+        sd = f"{err * _DEG:.2g} deg" if err is not None else ""
+    else:
+        shown = f"{value:.6g}"
+        sd = f"{err:.2g}" if err is not None else ""
+    return shown, sd
+
+
+def _parameter_rows(fit: Any) -> list[tuple[str, str, str]]:
+    values = fit.values()
+    rows = []
+    for name in (*fit.parameter_names, "amplitude_ratio", "phase_difference"):
+        if name in values:
+            shown, sd = _fmt(name, values[name], fit.stderr.get(name))
+            rows.append((name, shown, sd))
+    return rows
+
+
+def _plain(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_plain(v) for v in value]
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def _fit_dict(fit: Any) -> dict[str, Any]:
+    names, vector = parameter_vector(fit.distortion)
+    out: dict[str, Any] = {
+        "distortion": fit.distortion.describe(),
+        "values": fit.values(),
+        "stderr": dict(fit.stderr),
+        "parameter_names": list(fit.parameter_names),
+        "covariance": np.asarray(fit.covariance).tolist(),
+        "noise_rms": fit.noise_rms,
+        "angle_noise_rms_rad": fit.angle_noise_rms,
+        "warnings": list(fit.warnings),
+        "undetermined": list(fit.undetermined),
+    }
+    for key in ("harmonics", "direction", "reference_offset", "criterion", "arc_coverage",
+                "confounded"):
+        if hasattr(fit, key):
+            out[key] = getattr(fit, key)
+    del names, vector
+    return out
+
+
+def results_dict(analysis: SensorAnalysis) -> dict[str, Any]:
+    """All results as plain JSON-ready Python objects (angles in radians, suffix ``_rad``)."""
+    rec = analysis.recording
+    out: dict[str, Any] = {
+        "quaderr_version": __version__,
+        "source": rec.source,
+        "n_samples": rec.n_samples,
+        "skipped_samples": rec.skipped,
+        "has_reference": rec.reference is not None,
+        "metadata": dict(rec.metadata),
+        "ellipse_fit": _fit_dict(analysis.ellipse),
+        "harmonic_fit": _fit_dict(analysis.harmonic) if analysis.harmonic else None,
+        "error_fit": _fit_dict(analysis.error_fit) if analysis.error_fit else None,
+        "noise_floor_rad": analysis.noise_floor,
+        "error_before_rad": vars(analysis.before) if analysis.before else None,
+        "error_predicted_rad": vars(analysis.predicted),
+        "error_after_rad": vars(analysis.after) if analysis.after else None,
+        "improvement": analysis.improvement,
+        "prediction_rms_rad": analysis.prediction_rms,
+        "prediction_over_noise": analysis.prediction_ratio,
+        "spectrum_rad": {
+            "harmonic": list(range(1, analysis.n_harmonics + 1)),
+            "measured": analysis.spectrum_before.tolist(),
+            "predicted": analysis.spectrum_predicted.tolist(),
+            "after": analysis.spectrum_after.tolist(),
+        },
+        "attribution": {
+            "total_rms_rad": analysis.attribution.total_rms,
+            "total_peak_to_peak_rad": analysis.attribution.total_peak_to_peak,
+            "mean_removed": analysis.attribution.remove_mean,
+            "contributions": [
+                {"name": c.name, "label": c.label, "share": c.share, "rms_rad": c.rms,
+                 "peak_to_peak_rad": c.peak_to_peak,
+                 "dominant_harmonics": [{"n": n, "amplitude_rad": a} for n, a in c.dominant]}
+                for c in analysis.attribution.ranked()
+            ],
+            "sentences": list(analysis.attribution.sentences()),
+        },
+        "calibration": analysis.calibration.to_dict(),
+        "warnings": list(analysis.warnings),
+    }
+    return dict(_plain(out))
+
+
+def to_json(analysis: SensorAnalysis) -> str:
+    """``results.json``: :func:`results_dict` as indented JSON."""
+    return json.dumps(results_dict(analysis), indent=2, allow_nan=False) + "\n"
+
+
+def _summary_lines(analysis: SensorAnalysis) -> list[tuple[str, str]]:
+    rec = analysis.recording
+    rows = [("recording", rec.source), ("samples", f"{rec.n_samples}"
+                                        + (f" ({rec.skipped} skipped)" if rec.skipped else ""))]
+    if analysis.harmonic is not None:
+        h = analysis.harmonic
+        rows += [
+            ("reference", f"counting direction {h.direction:+d}, zero offset "
+                          f"{h.reference_offset * _DEG:.4f} deg"),
+            ("signal harmonics K", f"{h.harmonics} ({h.criterion})"),
+        ]
+    rows.append(("noise floor", f"{analysis.noise_floor * _DEG:.4f} deg rms of angle"))
+    if analysis.before is not None and analysis.after is not None:
+        rows += [
+            ("error before correction", f"{analysis.before.rms * _DEG:.4f} deg rms, "
+                                        f"{analysis.before.peak_to_peak * _DEG:.4f} deg p-p"),
+            ("error after correction", f"{analysis.after.rms * _DEG:.4f} deg rms, "
+                                       f"{analysis.after.peak_to_peak * _DEG:.4f} deg p-p"),
+            ("improvement", f"{analysis.improvement:.2f}x in rms"),
+        ]
+    if analysis.prediction_rms is not None:
+        rows.append(("measured - predicted", f"{analysis.prediction_rms * _DEG:.4f} deg rms = "
+                                             f"{analysis.prediction_ratio:.2f} x noise floor"))
+    else:
+        rows.append(("predicted error", f"{analysis.predicted.rms * _DEG:.4f} deg rms, "
+                                        f"{analysis.predicted.peak_to_peak * _DEG:.4f} deg p-p "
+                                        "(no reference: not measured)"))
+    rows.append(("calibration", f"{analysis.calibration.model} model"
+                 + (f", K = {analysis.calibration.harmonics}"
+                    if analysis.calibration.model == "harmonic" else "")))
+    return rows
+
+
+def _md_table(header: tuple[str, ...], rows: Sequence[tuple[str, ...]]) -> str:
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(r) + " |" for r in rows]
+    return "\n".join(lines)
+
+
+def _attribution_rows(analysis: SensorAnalysis) -> list[tuple[str, ...]]:
+    return [
+        (c.label, f"{c.share_percent:.1f} %", f"{c.rms * _DEG:.4f}",
+         f"{c.peak_to_peak * _DEG:.4f}",
+         ", ".join(f"n={n}: {a * _DEG:.4f}" for n, a in c.dominant))
+        for c in analysis.attribution.ranked()
+    ]
+
+
+_ATTR_HEADER = ("cause", "share of mean-square error", "rms alone (deg)", "p-p alone (deg)",
+                "dominant harmonics (deg)")
+
+
+def to_markdown(analysis: SensorAnalysis, figures: Mapping[str, str] | None = None) -> str:
+    """``report.md``; ``figures`` maps keys of :data:`FIGURES` to image file names."""
+    parts = ["# quaderr sensor analysis", ""]
+    parts.append(_md_table(("", ""), [(k, v) for k, v in _summary_lines(analysis)]))
+    parts += ["", "## What causes the error", ""]
+    parts += [f"- {s}." for s in analysis.attribution.sentences()]
+    parts += ["", _md_table(_ATTR_HEADER, _attribution_rows(analysis)), ""]
+    parts.append(
+        "Each cause acts alone on an ideal sensor (exact model); the interaction is the rest. "
+        "Shares are projections on the total error and sum to 100 %"
+        + (" (mean error removed)." if analysis.attribution.remove_mean else ".")
+    )
+    for title, fit in (("Estimate against the reference (harmonic model)", analysis.harmonic),
+                       ("Estimate from the signals alone (ellipse)", analysis.ellipse),
+                       ("Estimate from the sensor's angle error alone", analysis.error_fit)):
+        if fit is None:
+            continue
+        parts += ["", f"## {title}", ""]
+        parts.append(_md_table(("parameter", "value", "standard error"), _parameter_rows(fit)))
+        parts += ["", f"Noise: {fit.angle_noise_rms * _DEG:.4f} deg rms of angle. Not "
+                      f"determined by these data: {', '.join(fit.undetermined)}."]
+        confounded: tuple[str, ...] = getattr(fit, "confounded", ())
+        if confounded:
+            parts += ["", "Confounded to first order:", ""]
+            parts += [f"- {line}" for line in confounded]
+    if figures:
+        parts += ["", "## Figures", ""]
+        for key, caption in FIGURES.items():
+            if key in figures:
+                parts += [f"![{caption}]({figures[key]})", ""]
+    if analysis.warnings:
+        parts += ["", "## Warnings", ""] + [f"- {w}" for w in analysis.warnings]
+    parts += ["", f"Generated by quaderr {__version__}."]
+    return "\n".join(parts) + "\n"
+
+
+def _html_table(header: tuple[str, ...], rows: Sequence[tuple[str, ...]]) -> str:
+    head = "".join(f"<th>{html.escape(h)}</th>" for h in header)
+    body = "".join(
+        "<tr>" + "".join(f"<td>{html.escape(str(c))}</td>" for c in row) + "</tr>" for row in rows
+    )
+    return f"<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
+
+
+def to_html(analysis: SensorAnalysis, images: Mapping[str, bytes] | None = None) -> str:
+    """``report.html``, self-contained: ``images`` (PNG bytes by figure key) are embedded."""
+    style = (
+        "body{font-family:system-ui,sans-serif;max-width:60rem;margin:2rem auto;padding:0 1rem;"
+        "color:#222}table{border-collapse:collapse;margin:1rem 0}td,th{border:1px solid #ccc;"
+        "padding:.25rem .5rem;text-align:left;font-size:.9rem}th{background:#f3f3f3}"
+        "img{max-width:100%}figcaption{font-size:.85rem;color:#555}"
+    )
+    parts = [
+        "<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>",
+        f"<title>quaderr analysis: {html.escape(analysis.recording.source)}</title>",
+        f"<style>{style}</style></head><body>",
+        "<h1>quaderr sensor analysis</h1>",
+        _html_table(("", ""), [(k, v) for k, v in _summary_lines(analysis)]),
+        "<h2>What causes the error</h2><ul>",
+        *[f"<li>{html.escape(s)}.</li>" for s in analysis.attribution.sentences()],
+        "</ul>",
+        _html_table(_ATTR_HEADER, _attribution_rows(analysis)),
+    ]
+    for title, fit in (("Estimate against the reference (harmonic model)", analysis.harmonic),
+                       ("Estimate from the signals alone (ellipse)", analysis.ellipse),
+                       ("Estimate from the sensor's angle error alone", analysis.error_fit)):
+        if fit is None:
+            continue
+        parts.append(f"<h2>{html.escape(title)}</h2>")
+        parts.append(_html_table(("parameter", "value", "standard error"),
+                                 _parameter_rows(fit)))
+        parts.append(f"<p>Noise: {fit.angle_noise_rms * _DEG:.4f} deg rms of angle. Not "
+                     f"determined by these data: {html.escape(', '.join(fit.undetermined))}.</p>")
+    for key, caption in FIGURES.items():
+        if images and key in images:
+            data = base64.b64encode(images[key]).decode("ascii")
+            parts.append(f"<figure><img alt='{html.escape(caption)}' "
+                         f"src='data:image/png;base64,{data}'><figcaption>"
+                         f"{html.escape(caption)}</figcaption></figure>")
+    if analysis.warnings:
+        parts.append("<h2>Warnings</h2><ul>")
+        parts += [f"<li>{html.escape(w)}</li>" for w in analysis.warnings]
+        parts.append("</ul>")
+    parts.append(f"<p><small>Generated by quaderr {html.escape(__version__)}.</small></p>")
+    parts.append("</body></html>")
+    return "\n".join(parts) + "\n"

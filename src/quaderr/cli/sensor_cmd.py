@@ -1,0 +1,162 @@
+"""`quaderr analyze`: diagnose a recorded sensor (estimate, attribute, calibrate, report)."""
+
+from __future__ import annotations
+
+import io
+import math
+import warnings
+from importlib import resources
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from quaderr._warnings import QuaderrWarning
+from quaderr.cli._app import CliError, app
+from quaderr.cli._common import check_output_path
+from quaderr.cli._recording_opts import (
+    ColumnsOption,
+    PresetOption,
+    ReferenceUnitOption,
+    SkipInvalidOption,
+    load_recording,
+)
+from quaderr.io import atomic_write_bytes, atomic_write_text
+
+__all__ = ["DEFAULT_RECORDING", "analyze", "packaged_recording"]
+
+#: The recording analysed when no FILE is given (ships inside the package).
+DEFAULT_RECORDING = "xs_250u.csv"
+
+_DEG = 180.0 / math.pi
+
+
+def packaged_recording(name: str = DEFAULT_RECORDING) -> Path:
+    """Path of a packaged RM44 recording (see ``quaderr/data/rm44/PROVENANCE.md``)."""
+    path = Path(str(resources.files("quaderr").joinpath("data", "rm44", name)))
+    if not path.is_file():
+        raise CliError(f"packaged recording {name!r} is missing from the installation ({path})")
+    return path
+
+
+def _harmonics(text: str) -> str | int:
+    if text == "auto":
+        return "auto"
+    if text.isdigit() and int(text) >= 1:
+        return int(text)
+    raise CliError(f"--harmonics must be 'auto' or an integer >= 1, got {text!r}")
+
+
+@app.command("analyze")
+def analyze(
+    file: Annotated[
+        Path | None,
+        typer.Argument(help="Recording (CSV, Parquet or NPZ). Default: a real RM44 recording "
+                            "shipped with the package (xs_250u.csv, read with --preset rm44)."),
+    ] = None,
+    out: Annotated[Path, typer.Option("--out", "-o", help="Output folder.")] = Path(
+        "quaderr-analysis"
+    ),
+    preset: PresetOption = None,
+    columns: ColumnsOption = None,
+    reference_unit: ReferenceUnitOption = None,
+    skip_invalid: SkipInvalidOption = False,
+    harmonics: Annotated[
+        str, typer.Option("--harmonics", help="Signal harmonics K of the model, or 'auto'.")
+    ] = "auto",
+    force: Annotated[bool, typer.Option("--force", help="Overwrite existing output.")] = False,
+) -> None:
+    """Diagnose a sensor from its recording: report.html, report.md, results.json, PNGs."""
+    k = _harmonics(harmonics)
+    if file is None:
+        file = packaged_recording()
+        if preset is None and columns is None:
+            preset = "rm44"
+    if not file.is_file():
+        raise CliError(f"recording {str(file)!r} does not exist or is not a file")
+    names = {
+        "report.html": out / "report.html",
+        "report.md": out / "report.md",
+        "results.json": out / "results.json",
+        **{f"{key}.png": out / f"{key}.png" for key in ("lissajous", "error", "spectrum",
+                                                        "attribution")},
+    }
+    if out.exists() and not out.is_dir():
+        raise CliError(f"--out {str(out)!r} exists and is not a folder")
+    for path in names.values():
+        check_output_path(path, inputs=(file,), force=force)
+
+    from quaderr.analysis import analyze_recording  # heavy imports only when used
+    from quaderr.analysis_report import FIGURES, to_html, to_json, to_markdown
+
+    console = Console()
+    recording = load_recording(file, preset=preset, columns=columns,
+                               reference_unit=reference_unit, skip_invalid=skip_invalid)
+    with console.status("estimating, attributing and calibrating ..."), \
+            warnings.catch_warnings():
+        warnings.simplefilter("ignore", QuaderrWarning)  # collected in analysis.warnings
+        analysis = analyze_recording(recording, harmonics=k)  # type: ignore[arg-type]
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from quaderr import analysis_plots
+
+    plotters = {
+        "lissajous": analysis_plots.plot_lissajous,
+        "error": analysis_plots.plot_error,
+        "spectrum": analysis_plots.plot_spectrum,
+        "attribution": analysis_plots.plot_attribution,
+    }
+    images: dict[str, bytes] = {}
+    for key, plot in plotters.items():
+        figure = plot(analysis).get_figure(root=True)
+        assert figure is not None
+        buffer = io.BytesIO()
+        figure.savefig(buffer, format="png", dpi=110)
+        plt.close(figure)
+        images[key] = buffer.getvalue()
+    out.mkdir(parents=True, exist_ok=True)
+    for key, data in images.items():
+        atomic_write_bytes(names[f"{key}.png"], data)
+    atomic_write_text(names["results.json"], to_json(analysis))
+    atomic_write_text(names["report.md"],
+                      to_markdown(analysis, {key: f"{key}.png" for key in FIGURES}))
+    atomic_write_text(names["report.html"], to_html(analysis, images))
+    _print_summary(console, analysis, out)
+
+
+def _print_summary(console: Console, analysis: object, out: Path) -> None:
+    from quaderr.analysis import SensorAnalysis
+
+    assert isinstance(analysis, SensorAnalysis)
+    rec = analysis.recording
+    table = Table(title=f"quaderr analyze: {Path(rec.source).name}", show_header=False)
+    table.add_column("", style="bold")
+    table.add_column("")
+    table.add_row("samples", f"{rec.n_samples}" + (f" ({rec.skipped} skipped)"
+                                                   if rec.skipped else ""))
+    if analysis.harmonic is not None:
+        h = analysis.harmonic
+        table.add_row("model", f"harmonic, K = {h.harmonics} (BIC); direction {h.direction:+d}")
+    else:
+        table.add_row("model", "ellipse (no reference angle)")
+    table.add_row("noise floor", f"{analysis.noise_floor * _DEG:.4f} deg rms")
+    if analysis.before is not None and analysis.after is not None:
+        table.add_row("error before", f"{analysis.before.rms * _DEG:.4f} deg rms, "
+                                      f"{analysis.before.peak_to_peak * _DEG:.3f} deg p-p")
+        table.add_row("after correction", f"{analysis.after.rms * _DEG:.4f} deg rms "
+                                          f"({analysis.improvement:.1f}x better)")
+    if analysis.prediction_ratio is not None:
+        table.add_row("measured vs predicted",
+                      f"{analysis.prediction_ratio:.2f} x noise floor (rms)")
+    for sentence in analysis.attribution.sentences(3):
+        table.add_row("cause", sentence)
+    for message in analysis.warnings:
+        table.add_row("[yellow]warning[/yellow]", message)
+    console.print(table)
+    console.print(f"wrote {out}/report.html, report.md, results.json and 4 PNGs")
