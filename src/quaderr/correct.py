@@ -83,8 +83,8 @@ MAX_TABLE_TOLERANCE = math.radians(1e-3)
 #: Table sizes tried (powers of two).
 _MIN_TABLE_SIZE = 1 << 8
 _MAX_TABLE_SIZE = 1 << 20
-#: Below this slope of the corrected angle against the ellipse angle, warn about noise gain.
-_LOW_SLOPE = 0.25
+#: Above this gain of the correction on angle noise, warn.
+_HIGH_GAIN = 4.0
 
 
 # ============================================================================ the signal model
@@ -247,7 +247,7 @@ class _Table:
     slope: FloatArray  # G_j, (size + 1,)
     intercept: FloatArray  # H_j, (size + 1,)
     error: float
-    min_slope: float
+    max_gain: float  # max G_j = d psi / d phi: the correction's gain on angle noise
 
 
 def _table_lookup(phi: FloatArray, table: _Table) -> FloatArray:
@@ -288,8 +288,8 @@ def _build_table(frame: _Frame, size: int) -> _Table:
     intercept[:size] = t[:size] + diff * (size / 2.0 - np.arange(size))
     slope[size] = slope[size - 1]
     intercept[size] = intercept[size - 1]
-    min_slope = float(np.min(slope[:size]))
-    table = _Table(size, slope, intercept, 0.0, min_slope)
+    max_gain = float(np.max(slope[:size]))
+    table = _Table(size, slope, intercept, 0.0, max_gain)
     _nudge_seam(table)
     # The table's own error: compared with the exact inverse at 3 points inside every cell,
     # and bounded by h^2/8 max|T''| (second differences), whichever is larger.
@@ -300,7 +300,7 @@ def _build_table(frame: _Frame, size: int) -> _Table:
     )
     periodic = np.concatenate([t[-2:-1], t])
     bound = float(np.max(np.abs(np.diff(periodic, 2)))) / 8.0
-    return _Table(size, slope, intercept, max(sampled, bound) + 1e-15, min_slope)
+    return _Table(size, slope, intercept, max(sampled, bound) + 1e-15, max_gain)
 
 
 def _nudge_seam(table: _Table) -> None:
@@ -465,9 +465,9 @@ class Calibration:
         The lookup table's own interpolation error, radians (0 for the ellipse model): the
         larger of the maximum deviation from the exact inverse at three points in every cell and
         the bound ``h^2/8 max|T''|``.
-    min_slope : float
-        Minimum of ``d psi / d phi`` over the table (1 for the ellipse model): the worst-case
-        gain of the correction on angle noise is ``1 / min_slope`` of the ellipse angle's.
+    noise_gain : float
+        Maximum of ``d psi / d phi`` (1 for the ellipse model): the worst-case gain of the
+        table on angle noise of the ellipse-corrected angle.
 
     Notes
     -----
@@ -513,13 +513,14 @@ class Calibration:
                 _phase_error(np.array([math.pi]), _distortion_from_laurent(frame0.laurent))[0]
             )
             frame = _build_frame(d, direction, offset, seam)
-            min_slope = _check_monotone(frame, 1 << 14)
+            min_slope = _check_monotone(frame, 1 << 14)  # d phi / d psi
             table = self._make_table(frame, size, tolerance)
             object.__setattr__(self, "table_size", table.size)
-            if table.min_slope < _LOW_SLOPE or min_slope < _LOW_SLOPE:
+            gain = max(table.max_gain, 1.0 / min_slope)
+            if gain > _HIGH_GAIN:
                 warnings.warn(
                     "the harmonic correction is steep: it amplifies angle noise up to "
-                    f"{1.0 / min(table.min_slope, min_slope):.1f}-fold where the model's angle "
+                    f"{gain:.1f}-fold where the model's angle "
                     "changes slowly",
                     QuaderrWarning,
                     stacklevel=3,
@@ -660,14 +661,18 @@ class Calibration:
         if model == "auto":
             chosen: CalibrationModel = "harmonic" if reference is not None else "ellipse"
             reason = (
-                "the recording has a reference angle: harmonic model"
-                + (", K chosen automatically" if harmonics == "auto" else f", K = {harmonics}")
+                "chosen automatically: the recording has a reference angle"
+                + ("; K chosen automatically" if harmonics == "auto" else f"; K = {harmonics}")
                 if reference is not None
-                else "the recording has no reference angle: ellipse model (signals only)"
+                else "chosen automatically: the recording has no reference angle (signals only)"
             )
         else:
             chosen = model
-            reason = f"model {model!r} requested"
+            reason = "requested" + (
+                "; K chosen automatically"
+                if model == "harmonic" and harmonics == "auto"
+                else ""
+            )
         if chosen == "harmonic" and reference is None:
             raise ValueError(
                 "model='harmonic' needs a reference angle, but the recording "
@@ -760,10 +765,10 @@ class Calibration:
         return 0.0 if table is None else table.error
 
     @property
-    def min_slope(self) -> float:
-        """Smallest slope ``d psi / d phi`` of the table (1 for the ellipse model)."""
+    def noise_gain(self) -> float:
+        """Largest slope ``d psi / d phi`` of the table: its gain on angle noise (1: ellipse)."""
         table: _Table | None = self._table  # type: ignore[attr-defined]
-        return 1.0 if table is None else table.min_slope
+        return 1.0 if table is None else table.max_gain
 
     @property
     def affine(self) -> tuple[float, float, float, float, float, float]:
@@ -851,8 +856,8 @@ class Calibration:
         frame: _Frame = self._frame  # type: ignore[attr-defined]
         m = o.shape[0]
         x, y = x_buf[:m], y_buf[:m]
-        np.subtract(c, frame.cos_offset, out=x)
-        np.subtract(s, frame.sin_offset, out=y)
+        np.subtract(c, frame.cos_offset, out=x, dtype=np.float64)
+        np.subtract(s, frame.sin_offset, out=y, dtype=np.float64)
         x, y = drotm(x, y, self._drotm, overwrite_x=True, overwrite_y=True)  # type: ignore[attr-defined]
         # Any NaN or inf input makes x NaN or inf (0 * inf is NaN): one reduction detects it.
         if not math.isfinite(float(np.add.reduce(x))):
@@ -860,6 +865,9 @@ class Calibration:
         np.arctan2(y, x, out=o)
         table: _Table | None = self._table  # type: ignore[attr-defined]
         if table is None or index_buf is None:
+            # atan2 gives -pi for y = -0 or y tiny negative with x < 0: map it to +pi.
+            if np.minimum.reduce(o) <= -math.pi:
+                o[o <= -math.pi] = math.pi
             return
         i = index_buf[:m]
         np.multiply(o, table.size / TWO_PI, out=x)
