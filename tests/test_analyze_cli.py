@@ -1,0 +1,83 @@
+"""`quaderr analyze`: the packaged default, outputs, overwrite protection, one-line errors."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from quaderr.cli import main
+
+DATA = Path(__file__).parent / "data" / "rm44"
+OUTPUTS = {"report.html", "report.md", "results.json", "lissajous.png", "error.png",
+           "spectrum.png", "attribution.png"}
+
+
+def test_analyze_without_file_uses_the_packaged_recording(tmp_path, capsys):
+    out = tmp_path / "report"
+    assert main(["analyze", "--out", str(out)]) == 0
+    assert {p.name for p in out.iterdir()} == OUTPUTS
+    printed = capsys.readouterr().out
+    assert "xs_250u.csv" in printed
+    assert "mean-square error comes from" in printed
+    results = json.loads((out / "results.json").read_text())
+    assert results["n_samples"] == 1000
+    assert results["harmonic_fit"]["direction"] == -1
+    assert results["improvement"] > 2.5
+    assert results["prediction_over_noise"] < 1.2
+    shares = [c["share"] for c in results["attribution"]["contributions"]]
+    assert sum(shares) == pytest.approx(1.0, abs=1e-9)
+    html = (out / "report.html").read_text()
+    assert html.count("data:image/png;base64,") == 4  # self-contained
+    assert "src='http" not in html
+    assert "![" in (out / "report.md").read_text()
+    for png in ("lissajous.png", "error.png", "spectrum.png", "attribution.png"):
+        assert (out / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_existing_output_needs_force(tmp_path, capsys):
+    out = tmp_path / "r"
+    out.mkdir()
+    (out / "report.md").write_text("keep me")
+    assert main(["analyze", str(DATA / "xs_000u.csv"), "--preset", "rm44", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "exists; pass --force" in err
+    assert (out / "report.md").read_text() == "keep me"
+    assert main(["analyze", str(DATA / "xs_000u.csv"), "--preset", "rm44", "--out", str(out),
+                 "--force"]) == 0
+    assert (out / "report.md").read_text() != "keep me"
+
+
+def test_columns_option_and_no_reference(tmp_path, capsys):
+    rec = np.genfromtxt(DATA / "xd_250u.csv", delimiter=",", skip_header=1)
+    path = tmp_path / "signals.csv"
+    lines = [f"{float(s)!r},{float(c)!r}" for s, c in rec[:, [7, 9]]]
+    path.write_text("a,b\n" + "\n".join(lines) + "\n")
+    out = tmp_path / "o"
+    assert main(["analyze", str(path), "--columns", "sin=a,cos=b", "--out", str(out)]) == 0
+    results = json.loads((out / "results.json").read_text())
+    assert results["has_reference"] is False
+    assert results["harmonic_fit"] is None
+    assert results["calibration"]["model"] == "ellipse"
+    assert "ellipse" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["analyze", "missing.csv"], "does not exist"),
+        (["analyze", str(DATA / "xs_000u.csv"), "--preset", "nope"], "--preset must be one of"),
+        (["analyze", str(DATA / "xs_000u.csv"), "--columns", "sin"], "--columns expects"),
+        (["analyze", str(DATA / "xs_000u.csv"), "--columns", "sin=zz,cos=y0004"],
+         "missing column 'zz'"),
+        (["analyze", "--harmonics", "0"], "--harmonics must be"),
+    ],
+)
+def test_bad_input_is_one_line_exit_2(tmp_path, capsys, args, message):
+    assert main([*args, "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert message in err
+    assert len(err.strip().splitlines()) == 1
+    assert "Traceback" not in err
