@@ -26,10 +26,9 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
-from reference import converged_reference_spectrum  # noqa: E402
-
-from quaderr import Distortion, angle_error, error_spectrum, exact_error, spectrum_of  # noqa: E402
-from quaderr.theory import winding_class  # noqa: E402
+from quaderr import Distortion, angle_error, error_spectrum, exact_error, spectrum_of
+from quaderr.theory import winding_class
+from reference import converged_reference_spectrum
 
 
 def median_time(fn: Callable[[], Any], repeats: int) -> float:
@@ -111,7 +110,9 @@ def bench_spectrum(d: Distortion, label: str, fft_subset: int, repeats: int) -> 
     ref_dc, ref_h = converged_reference_spectrum(sub, n_harm)
     spec = error_spectrum(sub, n_harm)
     fft_dc, fft_amp = paper_fft_spectrum(sub, n_harm)
-    exact_err = max(np.max(np.abs(spec.dc - ref_dc)), np.max(np.abs(spec.amplitude - np.abs(ref_h))))
+    exact_err = max(
+        np.max(np.abs(spec.dc - ref_dc)), np.max(np.abs(spec.amplitude - np.abs(ref_h)))
+    )
     fft_err = max(np.max(np.abs(fft_dc - ref_dc)), np.max(np.abs(fft_amp - np.abs(ref_h))))
     classes = np.bincount(winding_class(d), minlength=3).tolist()
     return {
@@ -171,7 +172,7 @@ def main() -> None:
     from rich.console import Console
     from rich.table import Table
 
-    console = Console()
+    console = Console(width=150)
     table = Table(title=f"Pointwise error on {n_points:.0e} samples (median of {repeats})")
     for col in ("method", "s", "Msamples/s", "vs one-liner", "vs np.arctan2", "extra MiB"):
         table.add_column(col, justify="right")
@@ -188,7 +189,8 @@ def main() -> None:
         table.add_column(col, justify="right")
     for row in results["spectrum"]:
         table.add_row(
-            row["batch"], str(row["distortions"]), "/".join(map(str, row["winding_classes_m0_m1_m2"])),
+            row["batch"], str(row["distortions"]),
+            "/".join(map(str, row["winding_classes_m0_m1_m2"])),
             f"{row['exact_us_per_distortion']:.2f}", f"{row['fft_us_per_distortion']:.0f}",
             f"{row['speedup']:.0f}x", f"{row['max_error_exact_deg']:.1e}",
             f"{row['max_error_fft_2^15_deg']:.1e}",

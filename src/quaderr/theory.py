@@ -89,12 +89,14 @@ def _polish(coeffs: ComplexArray, r: ComplexArray, steps: int = 2) -> ComplexArr
     return r
 
 
-def polynomial_roots(coeffs: ComplexArray) -> tuple[ComplexArray, BoolArray, IntArray]:
+def polynomial_roots(
+    coeffs: ComplexArray, *, polish: bool = True
+) -> tuple[ComplexArray, BoolArray, IntArray]:
     """Roots of a batch of polynomials, with exact handling of roots at 0 and at infinity.
 
     Parameters
     ----------
-    coeffs : complex ndarray, shape ``(B, D + 1)``
+    coeffs : real or complex ndarray, shape ``(B, D + 1)``
         Ascending coefficients ``c_0 .. c_D``; rows must not be all zero.
 
     Returns
@@ -105,6 +107,8 @@ def polynomial_roots(coeffs: ComplexArray) -> tuple[ComplexArray, BoolArray, Int
         Which entries of ``roots`` are roots.
     zero_roots : int ndarray, shape ``(B,)``
         Multiplicity of the root ``u = 0`` (trailing zero coefficients).
+    polish : bool
+        Polish companion-matrix eigenvalues by two Newton steps.
 
     Notes
     -----
@@ -121,6 +125,8 @@ def polynomial_roots(coeffs: ComplexArray) -> tuple[ComplexArray, BoolArray, Int
     lowest = np.argmax(nonzero, axis=-1)  # first nonzero = multiplicity of u = 0
     highest = degree - np.argmax(nonzero[:, ::-1], axis=-1)
     roots = np.full((batch, degree), np.nan + 0j, dtype=np.complex128)
+    if np.iscomplexobj(coeffs):
+        normalized = normalized.astype(np.complex128)
     valid = np.zeros((batch, degree), dtype=bool)
     patterns = lowest * (degree + 1) + highest
     for pattern in np.unique(patterns):
@@ -133,23 +139,69 @@ def polynomial_roots(coeffs: ComplexArray) -> tuple[ComplexArray, BoolArray, Int
         if n_roots == 1:
             found = (-trimmed[:, 0] / trimmed[:, 1])[:, None]
         elif n_roots == 2:
-            found = _quadratic_roots(trimmed[:, 0], trimmed[:, 1], trimmed[:, 2])
+            found = _quadratic_roots(*(trimmed[:, i].astype(np.complex128) for i in range(3)))
         else:
             monic = trimmed[:, :-1] / trimmed[:, -1:]
-            companion = np.zeros((rows.size, n_roots, n_roots), dtype=np.complex128)
+            companion = np.zeros((rows.size, n_roots, n_roots), dtype=trimmed.dtype)
             companion[:, 1:, :-1] = np.eye(n_roots - 1)
             companion[:, :, -1] = -monic
-            found = _polish(trimmed, np.linalg.eigvals(companion).astype(np.complex128))
+            found = np.linalg.eigvals(companion).astype(np.complex128)
+            if polish:
+                found = _polish(trimmed, found)
         roots[rows, :n_roots] = found
         valid[rows, :n_roots] = True
     return roots, valid, lowest.astype(np.int64)
 
 
 def _eval_laurent(coeffs: ComplexArray, lowest_power: int, theta: FloatArray) -> ComplexArray:
-    """Evaluate ``sum_j coeffs[..., j] e^{i (j + lowest_power) theta}``; theta ``(B, P)``."""
-    powers = np.arange(coeffs.shape[-1]) + lowest_power
-    phase = np.exp(1j * theta[..., None] * powers)
-    return np.einsum("bpj,bj->bp", phase, coeffs)
+    """Evaluate ``sum_j coeffs[:, j] e^{i (j + lowest_power) theta}`` at ``theta`` ``(B, P)``.
+
+    Horner's scheme in ``u = e^{i theta}``: one complex exponential per point.
+    """
+    u = np.exp(1j * theta)
+    value = np.zeros(theta.shape, dtype=np.complex128)
+    for j in range(coeffs.shape[-1] - 1, -1, -1):
+        value = value * u + coeffs[:, j, None]
+    return value * u**lowest_power
+
+
+def _eval_with_slope(
+    coeffs: ComplexArray, lowest_power: int, theta: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """Real parts of ``f`` and ``df/dtheta`` for ``f = sum_j c_j e^{i (j + lowest) theta}``.
+
+    One Horner pass for ``F(u) = sum_j c_j u^j`` and ``F'(u)``; then
+    ``f = u^L F`` and ``f' = i (L u^L F + u^{L+1} F')``.
+    """
+    u = np.exp(1j * theta)
+    value = np.zeros(theta.shape, dtype=np.complex128)
+    deriv = np.zeros(theta.shape, dtype=np.complex128)
+    for j in range(coeffs.shape[-1] - 1, -1, -1):
+        deriv = deriv * u + value
+        value = value * u + coeffs[:, j, None]
+    u_low = u**lowest_power
+    f = value * u_low
+    slope = 1j * (lowest_power * f + u * u_low * deriv)
+    return f.real, slope.real
+
+
+#: Shift of the half-angle substitution, so that the point at infinity (theta = shift + pi)
+#: is not one of the special angles (0, pi/2, pi, ...) where degenerate cases put their roots.
+_HALF_ANGLE_SHIFT = 0.7316
+
+
+def _half_angle_matrix(half_degree: int) -> NDArray[np.complex128]:
+    """``M[p, k]``: coefficient of ``t^k`` in ``(1 + i t)^{P+p} (1 - i t)^{P-p}``, p = -P..P."""
+    size = 2 * half_degree + 1
+    plus = np.polynomial.polynomial
+    matrix = np.zeros((size, size), dtype=np.complex128)
+    for index in range(size):
+        p = index - half_degree
+        poly = plus.polymul(
+            plus.polypow([1.0, 1j], half_degree + p), plus.polypow([1.0, -1j], half_degree - p)
+        )
+        matrix[index, : poly.size] = poly
+    return matrix
 
 
 def unit_circle_roots(
@@ -159,51 +211,61 @@ def unit_circle_roots(
 
     Parameters
     ----------
-    coeffs : complex ndarray, shape ``(B, P)``
-        Hermitian Laurent coefficients (``c_{-p} = conj(c_p)``), lowest power first.
+    coeffs : complex ndarray, shape ``(B, 2P + 1)``
+        Hermitian Laurent coefficients (``c_{-p} = conj(c_p)``) of powers ``-P .. P``.
     lowest_power : int
-        Power of ``coeffs[..., 0]``.
+        Power of ``coeffs[..., 0]``; must be ``-P``.
     accept : float
-        Roots of the associated polynomial with ``| |u| - 1 | < accept`` are candidates.
+        Candidates: roots ``t`` of the half-angle polynomial with
+        ``|Im t| / (1 + |t|^2) < accept`` (about the distance of ``u`` from the unit circle).
     newton_steps : int
-        Newton steps on ``f(theta)`` to refine each candidate to full precision.
+        Newton steps on ``f(theta)`` that refine each candidate to full precision.
 
     Returns
     -------
-    theta : ndarray, shape ``(B, P - 1)``
+    theta : ndarray, shape ``(B, 2P)``
         Zeros in ``[0, 2 pi)``, padded with ``nan``.
     valid : bool ndarray
         Mask of real zeros.
+
+    Notes
+    -----
+    With ``theta = s + 2 atan(t)`` (a fixed shift ``s``), ``e^{i p theta} (1 + t^2)^P =
+    e^{i p s} (1 + i t)^{P+p} (1 - i t)^{P-p}``, so the zeros are the real roots of a real
+    polynomial of degree ``2P`` (real companion matrices, polished by Newton in ``theta``).
     """
-    batch = coeffs.shape[0]
-    scale = np.max(np.abs(coeffs), axis=-1)
-    degree = coeffs.shape[-1] - 1
+    batch, width = coeffs.shape
+    half = (width - 1) // 2
+    if lowest_power != -half:
+        raise ValueError(f"lowest_power must be -{half} for {width} coefficients")
+    degree = 2 * half
     out = np.full((batch, degree), np.nan)
     good = np.zeros((batch, degree), dtype=bool)
-    usable = scale > 0
-    if not np.any(usable):
+    scale = np.max(np.abs(coeffs), axis=-1)
+    rows = np.flatnonzero(scale > 0)
+    if rows.size == 0 or degree == 0:
         return out, good
-    rows = np.flatnonzero(usable)
-    r, valid, zeros = polynomial_roots(coeffs[rows])
-    modulus = np.abs(r)
-    near = valid & (np.abs(modulus - 1.0) < accept)
-    theta = np.where(near, np.angle(np.where(near, r, 1.0)), 0.0)
-    sub = coeffs[rows]
-    powers = (np.arange(sub.shape[-1]) + lowest_power).astype(np.float64)
-    deriv_coeffs = 1j * powers * sub
+    sub = coeffs[rows] / scale[rows, None]
+    shifted = sub * np.exp(1j * _HALF_ANGLE_SHIFT * np.arange(-half, half + 1))
+    poly = (shifted @ _half_angle_matrix(half)).real
+    t, valid, zeros = polynomial_roots(poly, polish=False)
+    # t = 0 roots (trailing zero coefficients) are the angle theta = shift.
+    t = np.where(valid, t, np.nan)
+    extra = np.arange(degree)[None, :] < zeros[:, None]
+    t = np.where(~valid & extra, 0.0, t)
+    valid = valid | extra
+    safe_t = np.where(valid, t, 0.0)
+    near = valid & (np.abs(safe_t.imag) / (1.0 + np.abs(safe_t) ** 2) < accept)
+    theta = _HALF_ANGLE_SHIFT + 2.0 * np.arctan(np.where(near, safe_t.real, 0.0))
     for _ in range(newton_steps):
-        value = _eval_laurent(sub, lowest_power, theta).real
-        slope = _eval_laurent(deriv_coeffs, lowest_power, theta).real
-        step = np.where(np.abs(slope) > 0, value / np.where(slope == 0, 1.0, slope), 0.0)
-        step = np.clip(step, -0.1, 0.1)
-        theta = theta - step
-    value = np.abs(_eval_laurent(sub, lowest_power, theta).real)
-    ok = near & (value <= 1e-9 * scale[rows, None])
-    theta = np.mod(theta, TWO_PI)
-    width = min(degree, r.shape[-1])
-    out[rows, :width] = np.where(ok, theta, np.nan)[:, :width]
-    good[rows, :width] = ok[:, :width]
-    del zeros
+        value, slope = _eval_with_slope(sub, -half, theta)
+        step = np.where(slope != 0, value / np.where(slope == 0, 1.0, slope), 0.0)
+        theta = theta - np.clip(step, -0.1, 0.1)
+    residual = np.abs(_eval_laurent(sub, -half, theta).real)
+    ok = near & (residual <= 1e-9)
+    width_out = min(degree, theta.shape[-1])
+    out[rows, :width_out] = np.where(ok, np.mod(theta, TWO_PI), np.nan)[:, :width_out]
+    good[rows, :width_out] = ok[:, :width_out]
     return out, good
 
 
@@ -540,8 +602,14 @@ def exact_harmonics(d: Distortion, n_harmonics: int) -> tuple[FloatArray, Comple
     shape = fac.batch_shape
     batch = comps.dc.shape[0]
     harmonics = np.empty((batch, n_harmonics), dtype=np.complex128)
-    power = np.ones_like(comps.base)
+    # Move the used components of each row to the front and drop columns no row uses.
+    used = comps.weight != 0
+    order_idx = np.argsort(~used, axis=-1, kind="stable")
+    count = int(np.max(np.sum(used, axis=-1), initial=0))
+    weight = np.take_along_axis(comps.weight, order_idx, -1)[:, :count]
+    base = np.take_along_axis(comps.base, order_idx, -1)[:, :count]
+    power = np.ones_like(base)
     for n in range(1, n_harmonics + 1):
-        power = power * comps.base
-        harmonics[:, n - 1] = (comps.weight * power).sum(axis=-1) / n
+        power *= base
+        harmonics[:, n - 1] = np.einsum("bj,bj->b", weight, power) / n
     return comps.dc.reshape(shape), harmonics.reshape(*shape, n_harmonics)
