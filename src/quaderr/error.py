@@ -150,8 +150,9 @@ def angle_error(theta: ArrayLike, d: Distortion) -> FloatArray:
         im -= sig_c * s
         re = sig_c * c
         re += sig_s * s
-        np.arctan2(im, re, out=out[r0:r1, c0:c1])
-    _finish_wrap(out)
+        block = out[r0:r1, c0:c1]
+        np.arctan2(im, re, out=block)
+        _finish_wrap(block)
     return out.reshape(shape)
 
 
@@ -216,6 +217,7 @@ def exact_error(theta: ArrayLike, d: Distortion) -> FloatArray:
             term *= sgn[j][r0:r1]
             acc += term
         # wrap to (-pi, pi]
-        np.subtract(acc, TWO_PI * np.round(acc / TWO_PI), out=out[r0:r1, c0:c1])
-    _finish_wrap(out)
+        block = out[r0:r1, c0:c1]
+        np.subtract(acc, TWO_PI * np.round(acc / TWO_PI), out=block)
+        _finish_wrap(block)
     return out.reshape(shape)
