@@ -11,6 +11,7 @@ from typing import Annotated, Any
 import numpy as np
 import typer
 from rich.console import Console
+from rich.progress import BarColumn, Progress, TaskProgressColumn, TextColumn
 from rich.table import Table
 
 from quaderr.cli._app import CliError, app
@@ -28,6 +29,10 @@ from quaderr.io import Recording, atomic_write_text
 __all__ = ["calibrate", "correct"]
 
 _MODELS = ("auto", "ellipse", "harmonic")
+#: Rows per formatted block of the output CSV, and the size from which a progress bar shows
+#: (formatting takes about 1 s per 10^6 values).
+_CSV_BLOCK = 100_000
+_PROGRESS_ROWS = 500_000
 
 ForceOption = Annotated[bool, typer.Option("--force", help="Overwrite existing output files.")]
 UnitOption = Annotated[
@@ -90,12 +95,47 @@ def _assessment_rows(table: Table, check: CorrectionAssessment, unit: str) -> No
     )
 
 
+def _csv_text(columns: list[np.ndarray], header: str) -> str:
+    """CSV text of equal-length columns, formatted in blocks (Rich progress on large files)."""
+    n = columns[0].size
+    parts = [header + "\n"]
+    with Progress(
+        TextColumn("writing CSV"),
+        BarColumn(),
+        TaskProgressColumn(),
+        console=Console(stderr=True),
+        transient=True,
+        disable=n < _PROGRESS_ROWS,
+    ) as progress:
+        task = progress.add_task("write", total=n)
+        for start in range(0, n, _CSV_BLOCK):
+            block = np.column_stack([column[start : start + _CSV_BLOCK] for column in columns])
+            buffer = io.StringIO()
+            np.savetxt(buffer, block, fmt="%.12g", delimiter=",")
+            parts.append(buffer.getvalue())
+            progress.advance(task, block.shape[0])
+    return "".join(parts)
+
+
 def _report_warnings(console: Console, caught: list[warnings.WarningMessage]) -> None:
     for item in caught:
         console.print(f"warning: {' '.join(str(item.message).split())}")
 
 
-@app.command("calibrate")
+_CALIBRATE_HELP = (
+    "Fit a correction to a recording and write it as a calibration file (JSON). By default the "
+    "model is the one the recording supports best: with a reference angle the harmonic model "
+    "with an automatic number of harmonics, without one the ellipse model. The choice is "
+    "printed; --model overrides it."
+)
+_CORRECT_HELP = (
+    "Apply a calibration: write the corrected angle of every sample as CSV, one row per input "
+    "sample. Columns: corrected_angle (in --unit, wrapped to (-180, 180] deg or its "
+    "equivalent) and, when the recording has one, reference_angle (as recorded, in --unit)."
+)
+
+
+@app.command("calibrate", help=_CALIBRATE_HELP)
 def calibrate(
     file: Annotated[Path, typer.Argument(help="Recording to fit: CSV, Parquet or NPZ.")],
     output: Annotated[
@@ -119,19 +159,17 @@ def calibrate(
         Path | None,
         typer.Option("--c-header", help="Also write a C99 header with the correction."),
     ] = None,
-    unit: UnitOption = "deg",
+    unit: Annotated[
+        str,
+        typer.Option("--unit", help="Angle unit of the printed figures: deg, arcmin, arcsec, rad."),
+    ] = "deg",
     preset: PresetOption = None,
     columns: ColumnsOption = None,
     reference_unit: ReferenceUnitOption = None,
     skip_invalid: SkipInvalidOption = False,
     force: ForceOption = False,
 ) -> None:
-    """Fit a correction to a recording and write it as a calibration file.
-
-    By default the model is the one the recording supports best: with a reference angle the
-    harmonic model with an automatic number of harmonics, without one the ellipse model.  The
-    choice is printed; --model overrides it.
-    """
+    """Fit a correction to a recording and write it as a calibration file."""
     if model not in _MODELS:
         raise CliError(f"--model must be one of {', '.join(_MODELS)}, got {model!r}")
     order = _parse_harmonics(harmonics)
@@ -197,7 +235,7 @@ def calibrate(
     _report_warnings(console, caught)
 
 
-@app.command("correct")
+@app.command("correct", help=_CORRECT_HELP)
 def correct(
     file: Annotated[Path, typer.Argument(help="Recording to correct: CSV, Parquet or NPZ.")],
     calibration_file: Annotated[
@@ -212,12 +250,7 @@ def correct(
     skip_invalid: SkipInvalidOption = False,
     force: ForceOption = False,
 ) -> None:
-    """Apply a calibration: write the corrected angle of every sample as CSV.
-
-    Columns: corrected_angle (in --unit, wrapped to (-180, 180] deg or its equivalent) and,
-    when the recording has one, reference_angle (as recorded, converted to --unit).  One row
-    per input sample.
-    """
+    """Apply a calibration: write the corrected angle of every sample as CSV."""
     factor = unit_factor(unit)
     _existing(calibration_file, "calibration")
     check_output_path(output, inputs=(file, calibration_file), force=force)
@@ -235,20 +268,9 @@ def correct(
             else None
         )
     angle *= factor
-    buffer = io.StringIO()
-    if recording.reference is None:
-        np.savetxt(buffer, angle, fmt="%.12g", header="corrected_angle", comments="")
-    else:
-        columns_out = np.column_stack([angle, recording.reference * factor])
-        np.savetxt(
-            buffer,
-            columns_out,
-            fmt="%.12g",
-            delimiter=",",
-            header="corrected_angle,reference_angle",
-            comments="",
-        )
-    atomic_write_text(output, buffer.getvalue())
+    columns_out = [angle] if recording.reference is None else [angle, recording.reference * factor]
+    header = "corrected_angle" if recording.reference is None else "corrected_angle,reference_angle"
+    atomic_write_text(output, _csv_text(columns_out, header))
 
     console = _console()
     console.print(
@@ -263,4 +285,10 @@ def correct(
         table.add_column("value")
         _assessment_rows(table, check, unit)
         console.print(table)
+        if check.rms_after > check.rms_before:
+            console.print(
+                "warning: the corrected angle is further from the reference than the raw "
+                "atan2 angle; the calibration does not fit this recording (other sensor, "
+                "setting, direction or --reference-unit?)"
+            )
     _report_warnings(console, caught)
