@@ -51,6 +51,9 @@ DEFAULT_FAMILIES: tuple[str, ...] = (
 
 _FAMILY_FORMS = "'linear', 'polynomial:d', 'rational:p/q', 'tangent', 'arctangent', 'power'"
 
+#: Budget of model evaluations per Levenberg-Marquardt refinement.
+MAX_EVALUATIONS = 150
+
 #: Singular-value ratio above which a fit's covariance is called ill-conditioned.
 CONDITION_LIMIT = 1e12
 
@@ -223,7 +226,7 @@ def _projected_starts(
             if math.isfinite(sse):
                 scored.append((sse, np.array([coef[0], b, c, coef[1]])))
     scored.sort(key=lambda item: item[0])
-    return [p for _, p in scored[:4]]
+    return [p for _, p in scored[:2]]
 
 
 def _tangent_model(x: FloatArray, p: FloatArray) -> FloatArray:
@@ -256,7 +259,7 @@ def _power_start(x: FloatArray, y: FloatArray) -> list[FloatArray]:
         coef, *_ = np.linalg.lstsq(basis, y, rcond=None)
         scored.append((float(np.sum((basis @ coef - y) ** 2)), np.array([coef[0], b, coef[1]])))
     scored.sort(key=lambda item: item[0])
-    return [p for _, p in scored[:3]]
+    return [p for _, p in scored[:2]]
 
 
 def _spec(family: str) -> _Spec:
@@ -294,7 +297,8 @@ def _refine(spec: _Spec, x: FloatArray, y: FloatArray, starts: list[FloatArray])
 
         try:
             result = least_squares(
-                residual, start, method="lm", xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=4000
+                residual, start, method="lm", xtol=1e-15, ftol=1e-15, gtol=1e-15,
+                max_nfev=MAX_EVALUATIONS,
             )
             candidate = np.asarray(result.x, dtype=np.float64)
         except (ValueError, np.linalg.LinAlgError):  # pragma: no cover - scipy edge cases

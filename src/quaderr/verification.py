@@ -37,16 +37,20 @@ from quaderr.spectrum import error_spectrum, spectrum_of
 from quaderr.sweep import Quantity, SweepResult, sweep
 
 __all__ = [
+    "AUDIT_STEPS",
     "PASS_DEG",
     "CourseCheck",
     "Curve",
     "Deviation",
     "EquationCheck",
     "FigureData",
+    "PaperAudit",
     "SSEClaim",
     "TruncationStudy",
+    "audit_paper",
     "brute_force_coefficients",
     "course_checks",
+    "fig7_claim",
     "figure_data",
     "sse_claims",
     "truncation_studies",
@@ -910,7 +914,7 @@ class _CourseSpec:
     degrees_x: bool = False
 
 
-N_FFT = 1024
+N_FFT = 4096
 N_COURSE = 101
 
 
@@ -1097,6 +1101,11 @@ def _limit_figure(number: int, title: str, eq_closed: str | None, eq_series: str
     return FigureData(number, title, (Panel("error ε (deg)", tuple(curves), "θ (deg)"),))
 
 
+def _phase_deg(phase: FloatArray) -> FloatArray:
+    """Phase in degrees on [-90, 270), so that 180° (a negative coefficient) does not flicker."""
+    return np.asarray(np.mod(np.degrees(phase) + 90.0, 360.0) - 90.0)
+
+
 def figure_data() -> tuple[FigureData, ...]:
     """The data of Figures 1-7, each overlaying printed, corrected/exact and brute force."""
     figs = [
@@ -1158,10 +1167,11 @@ def figure_data() -> tuple[FigureData, ...]:
                            Curve("exact spectrum", a0, ex5.amplitude[:, 0] * DEG, "exact"),
                            Curve("FFT of brute-force atan2", a0, ff5.amplitude[:, 0] * DEG,
                                  "fft"))),
-        Panel("φ1 (deg)", (Curve("(21) printed", a0, np.angle(pr_h) * DEG, "printed"),
-                           Curve("(21) corrected", a0, np.angle(co_h) * DEG, "corrected"),
-                           Curve("exact spectrum", a0, ex5.phase[:, 0] * DEG, "exact"),
-                           Curve("FFT of brute-force atan2", a0, ff5.phase[:, 0] * DEG, "fft")),
+        Panel("φ1 (deg, in [-90°, 270°))", (
+            Curve("(21) printed", a0, _phase_deg(np.angle(pr_h)), "printed"),
+            Curve("(21) corrected", a0, _phase_deg(np.angle(co_h)), "corrected"),
+            Curve("exact spectrum", a0, _phase_deg(ex5.phase[:, 0]), "exact"),
+            Curve("FFT of brute-force atan2", a0, _phase_deg(ff5.phase[:, 0]), "fft")),
               "A0 / A1"),
     )))
     # Fig. 6: offset and second harmonic vs Delta_c
@@ -1192,8 +1202,46 @@ def figure_data() -> tuple[FigureData, ...]:
     figs.append(FigureData(7, "Fig. 7: predicted (13), 15 terms, and actual error at k = 1.1", (
         Panel("error ε (deg)", (Curve("(13) printed, 15 terms", deg, pred * DEG, "printed"),
                                 Curve("brute-force atan2", deg, actual * DEG, "brute"))),
-        Panel("|difference| (deg)", (
-            Curve("|(13) - atan2|", deg, np.maximum(np.abs(wrap(pred - actual)) * DEG, 1e-20),
-                  "printed"),), "θ (deg)", yscale="log"),
+        Panel("difference (deg)", (
+            Curve("(13) - atan2", deg, wrap(pred - actual) * DEG, "printed"),), "θ (deg)"),
     )))
     return tuple(figs)
+
+
+# ================================================================= everything at once
+@dataclass(frozen=True)
+class PaperAudit:
+    """The complete computed audit: equations, numerical claims and the paper's method."""
+
+    checks: tuple[EquationCheck, ...]
+    truncation: tuple[TruncationStudy, ...]
+    fig7_max_deg: float
+    fig7_amplitude_deg: float
+    courses: tuple[CourseCheck, ...]
+    sse: tuple[SSEClaim, ...]
+    n_terms: int | None
+
+
+def audit_paper(
+    n_terms: int | None = None, progress: Callable[[str], None] | None = None
+) -> PaperAudit:
+    """Run :func:`verify_paper`, the truncation study, the Fig. 7 claim and the course fits."""
+    checks = verify_paper(n_terms, progress=progress)
+    truncation = truncation_studies()
+    if progress is not None:
+        progress("truncation")
+    fig7 = fig7_claim()
+    courses = course_checks(progress)
+    return PaperAudit(
+        checks=checks,
+        truncation=truncation,
+        fig7_max_deg=fig7[0],
+        fig7_amplitude_deg=fig7[1],
+        courses=courses,
+        sse=sse_claims(courses),
+        n_terms=n_terms,
+    )
+
+
+#: Number of progress steps of :func:`audit_paper`.
+AUDIT_STEPS = len(EQUATIONS) + 1 + len(_course_specs())
