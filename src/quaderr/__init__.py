@@ -55,3 +55,10 @@ __all__ += [
     "fit_harmonic",
     "read_recording",
 ]
+
+# paper audit (issue 3): the paper's equations as data, sweep-and-fit
+from quaderr import paper  # noqa: E402
+from quaderr.fitting import CourseFit, FamilyFit, fit_course  # noqa: E402
+from quaderr.sweep import SweepResult, sweep  # noqa: E402
+
+__all__ += ["CourseFit", "FamilyFit", "SweepResult", "fit_course", "paper", "sweep"]
