@@ -146,7 +146,11 @@ def error_command(
     m = int(winding_class(distortion))
 
     # present
-    result = {
+    rows: list[dict[str, Any]] = [
+        {"n": int(n), "amplitude": float(a) * factor, "phase_deg": math.degrees(float(p))}
+        for n, a, p in zip(spectrum.orders, spectrum.amplitude, spectrum.phase, strict=True)
+    ]
+    result: dict[str, Any] = {
         "example": not given,
         "distortion_rad": distortion.describe(),
         "winding_class": m,
@@ -155,10 +159,7 @@ def error_command(
         "peak": float(metrics.peak) * factor,
         "peak_to_peak": float(metrics.peak_to_peak) * factor,
         "rms": float(metrics.rms) * factor,
-        "harmonics": [
-            {"n": int(n), "amplitude": float(a) * factor, "phase_deg": math.degrees(float(p))}
-            for n, a, p in zip(spectrum.orders, spectrum.amplitude, spectrum.phase, strict=True)
-        ],
+        "harmonics": rows,
         "convention": "eps = dc + sum_n amplitude_n sin(n theta + phase_n), eps wrapped to "
         "(-180, 180] deg",
     }
@@ -177,7 +178,7 @@ def error_command(
     table.add_column("n", justify="right")
     table.add_column(f"amplitude ({unit})", justify="right")
     table.add_column("phase (deg)", justify="right")
-    for row in result["harmonics"]:
+    for row in rows:
         table.add_row(str(row["n"]), f"{row['amplitude']:.6g}", f"{row['phase_deg']:.3f}")
     console.print(table)
     summary = Table(show_header=False, title="Summary")
