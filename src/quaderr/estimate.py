@@ -441,14 +441,14 @@ def _taubin_conic(u: FloatArray, v: FloatArray) -> FloatArray:
     for start in range(0, n, _CHUNK):
         uu = u[start:start + _CHUNK]
         vv = v[start:start + _CHUNK]
-        design = np.empty((uu.size, 6))
-        np.multiply(uu, uu, out=design[:, 0])
-        np.multiply(uu, vv, out=design[:, 1])
-        np.multiply(vv, vv, out=design[:, 2])
-        design[:, 3] = uu
-        design[:, 4] = vv
-        design[:, 5] = 1.0
-        m += design.T @ design
+        design = np.empty((6, uu.size))
+        np.multiply(uu, uu, out=design[0])
+        np.multiply(uu, vv, out=design[1])
+        np.multiply(vv, vv, out=design[2])
+        design[3] = uu
+        design[4] = vv
+        design[5] = 1.0
+        m += np.einsum("ij,kj->ik", design, design)  # no threaded BLAS on small blocks
     m /= n
     su2, suv, sv2, su, sv = m[0, 5], m[1, 5], m[2, 5], m[3, 5], m[4, 5]
     t = np.zeros((6, 6))
@@ -514,7 +514,8 @@ def _ellipse_pass(
     ``x(a) = A1 cos a``, ``y(a) = B1 sin(a + delta)``.  It starts from the algebraic inverse
     ``cos a = X/A1``, ``sin a = (Y/B1 - cos a sin delta)/cos delta`` (normalised) and takes
     ``newton_steps`` Newton steps on ``f(a) = (x - X) x' + (y - Y) y'``, each applied as a rotation.
-    Returns the feet as angles ``t`` only when ``want_residuals``.
+    Returns (a subsample of at least 65536 of) the feet as angles ``t`` only when
+    ``want_residuals``.
     """
     a0, b0, a1, b1, delta = (float(v) for v in p)
     sd, cd = math.sin(delta), math.cos(delta)
@@ -523,8 +524,10 @@ def _ellipse_pass(
     jtr = np.zeros(5)
     rss = 0.0
     residuals = np.empty(n) if want_residuals else None
-    feet = np.empty(n) if want_residuals else None
+    feet = np.empty(0) if want_residuals else None
+    feet_list: list[FloatArray] = []
     chunk = 1 << 14
+    stride = max(1, n // 65536) if n > 4 * chunk else 1
     jac = np.empty((5, min(chunk, n)))
     for start in range(0, n, chunk):
         dx = x[start:start + chunk] - a0
@@ -565,12 +568,17 @@ def _ellipse_pass(
         np.multiply(nx, xp, out=jm[4])
         jm[4] += ny * yp
         jm[4] *= -0.5
-        jtj += jm @ jm.T
-        jtr += jm @ r
-        rss += float(r @ r)
+        # einsum, not BLAS: many small products; threaded BLAS stalls on a busy machine
+        jtj += np.einsum("ij,kj->ik", jm, jm)
+        jtr += np.einsum("ij,j->i", jm, r)
+        rss += float(np.einsum("i,i->", r, r))
         if residuals is not None and feet is not None:
             residuals[start:start + chunk] = r
-            feet[start:start + chunk] = np.arctan2(sa, ca) + 0.5 * delta
+            # every `stride`-th foot angle is enough to find gaps of a few degrees
+            feet_chunk = np.arctan2(sa[::stride], ca[::stride]) + 0.5 * delta
+            feet_list.append(feet_chunk)
+    if feet is not None:
+        feet = np.concatenate(feet_list)
     return jtj, jtr, rss, residuals, feet
 
 
@@ -663,11 +671,11 @@ def fit_ellipse(
             ) from None
         var = np.diag(np.linalg.pinv(jtj)) * rss / max(n - 5, 1)
         p = p - step
-        # Gauss-Newton contracts by about noise/amplitude per step here, so a step below a
-        # fifth of a standard error leaves p within ~1e-3 standard errors of the optimum.
-        if np.all(np.abs(step) <= 0.2 * np.sqrt(np.maximum(var, 0.0)) + 1e-14 * (
-            1 + np.abs(p)
-        )):
+        # Gauss-Newton contracts by about noise/amplitude (~1e-3) per step on this problem
+        # (the residual curvature term it neglects is of that relative size), so after a
+        # step below one standard error p lies within ~1e-3 standard errors of the optimum.
+        # The Taubin start is already first-order efficient, so one pass usually suffices.
+        if np.all(np.abs(step) <= np.sqrt(np.maximum(var, 0.0)) + 1e-14 * (1 + np.abs(p))):
             converged = True
             break
     if not converged:
@@ -681,7 +689,7 @@ def fit_ellipse(
     # residuals and J^T J are those of the last pass, within 1e-3 standard errors of p.
     sigma2 = rss / max(n - 5, 1)
     cov5 = np.asarray(np.linalg.pinv(jtj) * sigma2, dtype=np.float64)
-    covered, message = _partial_arc_warning(feet, n, "the recording")
+    covered, message = _partial_arc_warning(feet, min(n, feet.size), "the recording")
     if message:
         messages.append(message)
     cond = np.linalg.cond(jtj)
@@ -735,8 +743,8 @@ def _normal_equations(
         t = theta[start:start + _CHUNK]
         design = _fourier_design(t, order)
         ys = np.stack([c[start:start + _CHUNK] for c in channels], axis=1)
-        gram += design.T @ design
-        rhs += design.T @ ys
+        gram += np.einsum("ij,ik->jk", design, design)  # no threaded BLAS on small blocks
+        rhs += np.einsum("ij,ik->jk", design, ys)
         yy += np.einsum("ij,ij->j", ys, ys)
     return gram, rhs, yy
 
@@ -898,8 +906,9 @@ def fit_harmonic(
     residuals = np.empty((2, n))
     for start in range(0, n, _CHUNK):
         design = _fourier_design(t[start:start + _CHUNK], order)
-        residuals[0, start:start + _CHUNK] = y_sin[start:start + _CHUNK] - design @ coef[:, 0]
-        residuals[1, start:start + _CHUNK] = y_cos[start:start + _CHUNK] - design @ coef[:, 1]
+        model = np.einsum("ij,jk->ki", design, coef)
+        residuals[0, start:start + _CHUNK] = y_sin[start:start + _CHUNK] - model[0]
+        residuals[1, start:start + _CHUNK] = y_cos[start:start + _CHUNK] - model[1]
     dof = max(n - p, 1)
     s2_sin = float(residuals[0] @ residuals[0]) / dof
     s2_cos = float(residuals[1] @ residuals[1]) / dof
