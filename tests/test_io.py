@@ -155,7 +155,7 @@ def test_parquet_null_names_the_row(tmp_path):
         read_recording(tmp_path / "n.parquet")
 
 
-def test_uncompressed_npz_is_memory_mapped(tmp_path):
+def test_uncompressed_npz_is_read_in_slices(tmp_path):
     np.savez(tmp_path / "m.npz", sin=np.arange(50.0), cos=np.arange(50.0))
     chunks = list(iter_recording(tmp_path / "m.npz", chunk_size=16))
     assert [c.n_samples for c in chunks] == [16, 16, 16, 2]

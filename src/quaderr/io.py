@@ -527,8 +527,32 @@ def _iter_parquet(
 
 
 # ------------------------------------------------------------------ NPZ
-def _npz_member(path: Path, archive: zipfile.ZipFile, key: str) -> np.ndarray[Any, Any]:
-    """An NPZ member as an array; memory-mapped when the member is stored uncompressed."""
+class _StoredArray:
+    """A 1-D array stored uncompressed inside an NPZ file, read slice by slice from disk.
+
+    Plain reads (not a memory map) keep the resident memory at one slice.
+    """
+
+    def __init__(self, path: Path, offset: int, dtype: np.dtype[Any], shape: tuple[int, ...]):
+        self.path, self.offset, self.dtype, self.shape = path, offset, dtype, shape
+        self.ndim = len(shape)
+        self.size = int(np.prod(shape)) if shape else 1
+
+    def __getitem__(self, index: slice) -> np.ndarray[Any, Any]:
+        start, stop, _ = index.indices(self.size)
+        count = max(stop - start, 0)
+        with self.path.open("rb") as handle:
+            handle.seek(self.offset + start * self.dtype.itemsize)
+            data = np.fromfile(handle, dtype=self.dtype, count=count)
+        if data.size != count:
+            raise RecordingError(f"{self.path}: the file ends inside an array (truncated)")
+        return data
+
+
+def _npz_member(
+    path: Path, archive: zipfile.ZipFile, key: str
+) -> np.ndarray[Any, Any] | _StoredArray:
+    """An NPZ member: read lazily from disk when stored uncompressed, else loaded whole."""
     member = archive.getinfo(f"{key}.npy")
     if member.compress_type == zipfile.ZIP_STORED:
         with path.open("rb") as raw:
@@ -539,14 +563,13 @@ def _npz_member(path: Path, archive: zipfile.ZipFile, key: str) -> np.ndarray[An
             raw.seek(start)
             version = np.lib.format.read_magic(raw)
             if version == (1, 0):
-                shape, fortran, dtype = np.lib.format.read_array_header_1_0(raw)
+                shape, _fortran, dtype = np.lib.format.read_array_header_1_0(raw)
             else:
-                shape, fortran, dtype = np.lib.format.read_array_header_2_0(raw)
+                shape, _fortran, dtype = np.lib.format.read_array_header_2_0(raw)
             data_start = raw.tell()
         if dtype.hasobject:
             raise RecordingError(f"{path}: array {key!r} holds Python objects, not numbers")
-        return np.memmap(path, dtype=dtype, mode="r", offset=data_start, shape=shape,
-                         order="F" if fortran else "C")
+        return _StoredArray(path, data_start, dtype, tuple(shape))
     with archive.open(member) as handle:
         return np.lib.format.read_array(handle, allow_pickle=False)
 
@@ -563,7 +586,7 @@ def _iter_npz(
         used = _map_columns(path, names, chosen, "its arrays")
         info = {"format": "npz", "header": names,
                 "columns": {role: names[i] for role, i in used.items()}}
-        arrays: dict[str, np.ndarray[Any, Any]] = {}
+        arrays: dict[str, np.ndarray[Any, Any] | _StoredArray] = {}
         for role, index in used.items():
             try:
                 array = _npz_member(path, archive, names[index])
@@ -661,7 +684,7 @@ def iter_recording(
     ``skipped`` counts the rows skipped within the chunk.  A chunk may be shorter than
     ``chunk_size`` (the last one, or one with skipped rows); chunks are never empty.
     Memory stays ``O(chunk_size)``: CSV is parsed block by block, Parquet by record batch and
-    uncompressed NPZ members are memory-mapped.
+    uncompressed NPZ members are read slice by slice from disk.
 
     Raises
     ------
