@@ -84,7 +84,7 @@ def plot_spectrum(analysis: SensorAnalysis, *, ax: Axes | None = None) -> Axes:
     if analysis.corrected_error is not None:
         ax.bar(n + width, analysis.spectrum_after * _DEG, width, label="after correction")
     ax.axhline(analysis.noise_floor * _DEG, color="0.4", lw=0.8, ls=":",
-               label="angle noise rms")
+               label="angle noise rms (whole band)")
     ax.set_yscale("log")
     ax.set_xticks(n)
     ax.set_xlabel("error harmonic n")
