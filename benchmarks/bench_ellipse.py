@@ -12,7 +12,7 @@ so no method is judged on a parametrisation it does not use.  Errors are reporte
 the seeds, also in units of quaderr's own reported standard error.
 
 Peers: lsq-ellipse (``LsqEllipse``, Halir-Flusser direct fit) and scikit-image
-(``EllipseModel``).  Install them with ``pip install -e ".[bench]"``.
+(``EllipseModel``).  They are in the ``test`` extra, so the README install command brings them.
 Usage: python benchmarks/bench_ellipse.py [--samples N] [--seeds S] [--repeats R]
 """
 
