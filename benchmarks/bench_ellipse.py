@@ -87,6 +87,9 @@ def main() -> None:
 
     methods: dict[str, Callable[[np.ndarray, np.ndarray], np.ndarray]] = {
         "quaderr.fit_ellipse": lambda x, y: params_from_distortion(fit_ellipse(y, x).distortion),
+        "  (exact orthogonal feet)": lambda x, y: params_from_distortion(
+            fit_ellipse(y, x, foot_steps=1).distortion
+        ),
         "lsq-ellipse": lsq_ellipse,
         "scikit-image EllipseModel": skimage_ellipse,
     }
@@ -126,7 +129,7 @@ def main() -> None:
     print("parameter columns: rms error over seeds (in units of quaderr's reported standard "
           "error); the phase difference in rad")
     faster = all(np.median(times["quaderr.fit_ellipse"]) < np.median(times[m])
-                 for m in methods if m != "quaderr.fit_ellipse")
+                 for m in ("lsq-ellipse", "scikit-image EllipseModel"))
     print(f"quaderr faster than both peers: {faster}")
 
 

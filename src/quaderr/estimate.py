@@ -433,23 +433,32 @@ def _taubin_conic(u: FloatArray, v: FloatArray) -> FloatArray:
     Minimises ``theta^T M theta / theta^T N theta`` with ``M = mean(xi xi^T)``,
     ``xi = (u^2, uv, v^2, u, v, 1)``, and the Taubin matrix
     ``N = mean(xi_u xi_u^T + xi_v xi_v^T)`` (gradients of ``xi``), which removes the
-    first-order noise bias of plain algebraic least squares.  The moments are accumulated in
-    chunks; ``N`` needs only the second-order moments, which are entries of ``M``.
+    first-order noise bias of plain algebraic least squares.  ``M`` holds the 14 distinct
+    moments up to 4th order, accumulated in chunks by dot products; ``N`` needs only the
+    second-order moments, which are entries of ``M``.
     """
-    n = u.size
-    m = np.zeros((6, 6))
-    for start in range(0, n, _CHUNK):
+    sums = np.zeros(15)
+    dot = np.dot
+    for start in range(0, u.size, _CHUNK):
         uu = u[start:start + _CHUNK]
         vv = v[start:start + _CHUNK]
-        design = np.empty((6, uu.size))
-        np.multiply(uu, uu, out=design[0])
-        np.multiply(uu, vv, out=design[1])
-        np.multiply(vv, vv, out=design[2])
-        design[3] = uu
-        design[4] = vv
-        design[5] = 1.0
-        m += np.einsum("ij,kj->ik", design, design)  # no threaded BLAS on small blocks
-    m /= n
+        u2 = uu * uu
+        v2 = vv * vv
+        uv = uu * vv
+        sums += (
+            dot(u2, u2), dot(u2, uv), dot(u2, v2), dot(uv, v2), dot(v2, v2),
+            dot(u2, uu), dot(u2, vv), dot(v2, uu), dot(v2, vv),
+            u2.sum(), uv.sum(), v2.sum(), uu.sum(), vv.sum(), uu.size,
+        )
+    u4, u3v, u2v2, uv3, v4, u3, u2v, uv2, v3, su2, suv, sv2, su, sv, count = sums
+    m = np.array([
+        [u4, u3v, u2v2, u3, u2v, su2],
+        [u3v, u2v2, uv3, u2v, uv2, suv],
+        [u2v2, uv3, v4, uv2, v3, sv2],
+        [u3, u2v, uv2, su2, suv, su],
+        [u2v, uv2, v3, suv, sv2, sv],
+        [su2, suv, sv2, su, sv, count],
+    ]) / count
     su2, suv, sv2, su, sv = m[0, 5], m[1, 5], m[2, 5], m[3, 5], m[4, 5]
     t = np.zeros((6, 6))
     t[0, 0] = 4 * su2
@@ -505,7 +514,7 @@ def _conic_to_parametric(theta: FloatArray) -> tuple[float, float, float, float,
 
 
 def _ellipse_pass(
-    x: FloatArray, y: FloatArray, p: FloatArray, want_residuals: bool, newton_steps: int = 1
+    x: FloatArray, y: FloatArray, p: FloatArray, want_residuals: bool, newton_steps: int = 0
 ) -> tuple[FloatArray, FloatArray, float, FloatArray | None, FloatArray | None]:
     """One Gauss-Newton pass: feet of perpendiculars, ``J^T J``, ``J^T r``, ``sum r^2``.
 
@@ -513,73 +522,124 @@ def _ellipse_pass(
     ``a = t - delta/2``, so that no trigonometric function is evaluated per sample:
     ``x(a) = A1 cos a``, ``y(a) = B1 sin(a + delta)``.  It starts from the algebraic inverse
     ``cos a = X/A1``, ``sin a = (Y/B1 - cos a sin delta)/cos delta`` (normalised) and takes
-    ``newton_steps`` Newton steps on ``f(a) = (x - X) x' + (y - Y) y'``, each applied as a rotation.
-    Returns (a subsample of at least 65536 of) the feet as angles ``t`` only when
+    ``newton_steps`` Newton steps on ``f(a) = (x - X) x' + (y - Y) y'``, each applied as a
+    rotation.  The default is none: the algebraic foot is within ``O(sigma)`` of the
+    orthogonal one, so ``r = n . (X - x(a))`` differs from the orthogonal distance by
+    ``O(kappa sigma^2)`` (about 1e-6 of the amplitude at 1e-3 noise, below the statistical
+    error of every parameter even at 10^6 samples; ``benchmarks/bench_ellipse.py`` shows the
+    same accuracy with and without the step) and ``dr/dp`` is unchanged to first order.
+    The Jacobian columns are ``-n_x, -n_y, -n_x cos a, -n_y sin(a + delta)`` and
+    ``-(n_x A1 sin a + n_y B1 cos(a + delta)) / 2`` with the unit normal ``n``; the 15 distinct
+    entries of ``J^T J`` are accumulated by dot products over chunks held in one preallocated
+    buffer.  Returns (a subsample of at least 65536 of) the feet as angles ``t`` only when
     ``want_residuals``.
     """
     a0, b0, a1, b1, delta = (float(v) for v in p)
     sd, cd = math.sin(delta), math.cos(delta)
     n = x.size
-    jtj = np.zeros((5, 5))
-    jtr = np.zeros(5)
-    rss = 0.0
+    acc = np.zeros(21)
     residuals = np.empty(n) if want_residuals else None
-    feet = np.empty(0) if want_residuals else None
     feet_list: list[FloatArray] = []
     chunk = 1 << 14
     stride = max(1, n // 65536) if n > 4 * chunk else 1
-    jac = np.empty((5, min(chunk, n)))
+    buffer = np.empty((14, min(chunk, n)))
+    dot = np.dot
+    inv_a1, inv_b1, inv_cd = 1.0 / a1, 1.0 / b1, 1.0 / cd
     for start in range(0, n, chunk):
-        dx = x[start:start + chunk] - a0
-        dy = y[start:start + chunk] - b0
-        m = dx.size
-        ca = dx * (1.0 / a1)
-        sa = (dy * (1.0 / b1) - ca * sd) * (1.0 / cd)
-        inv = 1.0 / np.sqrt(ca * ca + sa * sa)
-        ca *= inv
-        sa *= inv
-        for _ in range(newton_steps):  # Newton, applied as a rotation by the step da
-            cp = ca * cd - sa * sd  # cos(a + delta)
-            sp = sa * cd + ca * sd  # sin(a + delta)
-            ex = a1 * ca - dx
-            ey = b1 * sp - dy
-            xp = -a1 * sa
-            yp = b1 * cp
-            f = ex * xp + ey * yp
-            fp = xp * xp + yp * yp - ex * (a1 * ca) - ey * (b1 * sp)
-            da = f / fp
-            ca, sa = ca + sa * da, sa - ca * da  # rotation by -f/fp to first order
-            inv = 1.0 / np.sqrt(ca * ca + sa * sa)
-            ca *= inv
-            sa *= inv
-        cp = ca * cd - sa * sd
-        sp = sa * cd + ca * sd
-        xp = a1 * sa  # minus the tangent's x component
-        yp = b1 * cp
-        inv = 1.0 / np.sqrt(xp * xp + yp * yp)
-        nx = yp * inv
-        ny = xp * inv
-        r = nx * (dx - a1 * ca) + ny * (dy - b1 * sp)
-        jm = jac[:, :m]
-        np.negative(nx, out=jm[0])
-        np.negative(ny, out=jm[1])
-        np.multiply(jm[0], ca, out=jm[2])
-        np.multiply(jm[1], sp, out=jm[3])
-        np.multiply(nx, xp, out=jm[4])
-        jm[4] += ny * yp
-        jm[4] *= -0.5
-        # einsum, not BLAS: many small products; threaded BLAS stalls on a busy machine
-        jtj += np.einsum("ij,kj->ik", jm, jm)
-        jtr += np.einsum("ij,j->i", jm, r)
-        rss += float(np.einsum("i,i->", r, r))
-        if residuals is not None and feet is not None:
-            residuals[start:start + chunk] = r
+        stop = min(start + chunk, n)
+        size = stop - start
+        dx, dy, ca, sa, t1, t2, cp, sp, nx, ny, r, j2, j3, j4 = (
+            buffer[i, :size] for i in range(14)
+        )
+        np.subtract(x[start:stop], a0, out=dx)
+        np.subtract(y[start:stop], b0, out=dy)
+        np.multiply(dx, inv_a1, out=ca)
+        np.multiply(dy, inv_b1, out=sa)
+        np.multiply(ca, sd, out=t1)
+        sa -= t1
+        sa *= inv_cd
+        for step in range(newton_steps + 1):
+            np.multiply(ca, ca, out=t1)  # normalise (cos a, sin a)
+            np.multiply(sa, sa, out=t2)
+            t1 += t2
+            np.sqrt(t1, out=t1)
+            np.divide(1.0, t1, out=t1)
+            ca *= t1
+            sa *= t1
+            np.multiply(ca, cd, out=cp)  # cos(a + delta)
+            np.multiply(sa, sd, out=t1)
+            cp -= t1
+            np.multiply(sa, cd, out=sp)  # sin(a + delta)
+            np.multiply(ca, sd, out=t1)
+            sp += t1
+            if step == newton_steps:
+                break
+            # Newton on f = ex xp + ey yp with ex = A1 ca - X, ey = B1 sp - Y,
+            # xp = -A1 sa, yp = B1 cp; f' = xp^2 + yp^2 - ex A1 ca - ey B1 sp.
+            np.multiply(ca, a1, out=nx)
+            nx -= dx
+            np.multiply(sp, b1, out=ny)
+            ny -= dy
+            np.multiply(nx, sa, out=t1)
+            t1 *= -a1
+            np.multiply(ny, cp, out=t2)
+            t2 *= b1
+            t1 += t2
+            np.multiply(sa, sa, out=t2)
+            t2 *= a1 * a1
+            np.multiply(cp, cp, out=r)
+            r *= b1 * b1
+            t2 += r
+            np.multiply(nx, ca, out=r)
+            r *= a1
+            t2 -= r
+            np.multiply(ny, sp, out=r)
+            r *= b1
+            t2 -= r
+            t1 /= t2  # the Newton step da, applied as a rotation to first order
+            np.multiply(sa, t1, out=t2)
+            np.multiply(ca, t1, out=r)
+            ca += t2
+            sa -= r
+        np.multiply(cp, b1, out=nx)  # unit normal
+        np.multiply(sa, a1, out=ny)
+        np.multiply(nx, nx, out=t1)
+        np.multiply(ny, ny, out=t2)
+        t1 += t2
+        np.sqrt(t1, out=t1)
+        np.divide(1.0, t1, out=t1)
+        nx *= t1
+        ny *= t1
+        np.multiply(ca, a1, out=t1)  # r = n . (X - x(a))
+        np.subtract(dx, t1, out=t1)
+        t1 *= nx
+        np.multiply(sp, b1, out=t2)
+        np.subtract(dy, t2, out=r)
+        r *= ny
+        r += t1
+        np.multiply(nx, ca, out=j2)
+        np.multiply(ny, sp, out=j3)
+        np.multiply(nx, sa, out=j4)
+        j4 *= a1
+        np.multiply(ny, cp, out=t1)
+        t1 *= b1
+        j4 += t1
+        j4 *= 0.5
+        columns = (nx, ny, j2, j3, j4)  # minus the Jacobian columns
+        products = [dot(columns[i], columns[j]) for i in range(5) for j in range(i, 5)]
+        products += [-dot(c, r) for c in columns]
+        products.append(dot(r, r))
+        acc += products
+        if residuals is not None:
+            residuals[start:stop] = r
             # every `stride`-th foot angle is enough to find gaps of a few degrees
-            feet_chunk = np.arctan2(sa[::stride], ca[::stride]) + 0.5 * delta
-            feet_list.append(feet_chunk)
-    if feet is not None:
-        feet = np.concatenate(feet_list)
-    return jtj, jtr, rss, residuals, feet
+            feet_list.append(np.arctan2(sa[::stride], ca[::stride]) + 0.5 * delta)
+    jtj = np.empty((5, 5))
+    upper = np.triu_indices(5)
+    jtj[upper] = acc[:15]
+    jtj.T[upper] = acc[:15]
+    feet = np.concatenate(feet_list) if residuals is not None else None
+    return jtj, acc[15:20].copy(), float(acc[20]), residuals, feet
 
 
 def _ellipse_distortion(p: FloatArray) -> FloatArray:
@@ -594,6 +654,7 @@ def fit_ellipse(
     cos: ArrayLike,
     *,
     max_iterations: int = 20,
+    foot_steps: int = 0,
 ) -> EllipseFit:
     """Fit the Lissajous ellipse of a sin/cos recording (signals only, no reference).
 
@@ -603,6 +664,10 @@ def fit_ellipse(
         The two channels, ``n >= 16``.
     max_iterations : int
         Limit of Gauss-Newton iterations.
+    foot_steps : int
+        Newton steps that move each sample's foot from the algebraic inverse onto the exact
+        orthogonal foot.  0 (the default) changes the residuals only by ``O(kappa sigma^2)``;
+        see :func:`_ellipse_pass`.
 
     Returns
     -------
@@ -646,12 +711,18 @@ def fit_ellipse(
         max_iterations < 1
     ):
         raise ValueError(f"max_iterations must be an integer >= 1, got {max_iterations!r}")
+    if isinstance(foot_steps, bool) or not isinstance(foot_steps, int) or foot_steps < 0:
+        raise ValueError(f"foot_steps must be an integer >= 0, got {foot_steps!r}")
     mx, my = float(np.mean(x)), float(np.mean(y))
-    scale = math.sqrt(float(np.mean((x - mx) ** 2 + (y - my) ** 2)) / 2.0)
-    spread = max(float(np.ptp(x)), float(np.ptp(y)))
-    if not scale > 1e-12 * max(1.0, abs(mx), abs(my)) or spread == 0:
+    u = x - mx
+    v = y - my
+    scale = math.sqrt((float(np.dot(u, u)) + float(np.dot(v, v))) / (2.0 * n))
+    if not scale > 1e-12 * max(1.0, abs(mx), abs(my)):
         raise ValueError("degenerate ellipse: the signals do not vary (all samples equal)")
-    conic = _taubin_conic((x - mx) / scale, (y - my) / scale)
+    u *= 1.0 / scale
+    v *= 1.0 / scale
+    conic = _taubin_conic(u, v)
+    del u, v
     u0, v0, a1, b1, delta = _conic_to_parametric(conic)
     p = np.array([mx + scale * u0, my + scale * v0, scale * a1, scale * b1, delta])
     messages: list[str] = []
@@ -662,7 +733,7 @@ def fit_ellipse(
     residuals: FloatArray | None = None
     feet: FloatArray | None = None
     for iterations in range(1, max_iterations + 1):  # noqa: B007
-        jtj, jtr, rss, residuals, feet = _ellipse_pass(x, y, p, True)
+        jtj, jtr, rss, residuals, feet = _ellipse_pass(x, y, p, True, foot_steps)
         try:
             step = scipy.linalg.solve(jtj, jtr, assume_a="pos")
         except (np.linalg.LinAlgError, ValueError):
