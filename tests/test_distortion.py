@@ -114,3 +114,16 @@ def test_fields_are_read_only() -> None:
         d.cos_offset[0] = 5.0  # type: ignore[index]
     with pytest.raises(AttributeError):
         d.cos_offset = 1.0  # type: ignore[misc]
+
+
+def test_from_laurent_inverts_laurent_coefficients() -> None:
+    d = Distortion(
+        cos_offset=0.1, sin_offset=-0.2, cos_amplitude=1.1, sin_amplitude=0.7, cos_phase=0.3,
+        sin_phase=-0.5, cos_harmonics={3: (0.05, 1.0)}, sin_harmonics={2: (0.02, -2.0)},
+    )
+    gamma = d.laurent_coefficients()
+    for given in (gamma, {k - 3: g for k, g in enumerate(gamma)}):
+        back = Distortion.from_laurent(given)
+        np.testing.assert_allclose(back.laurent_coefficients(), gamma, atol=1e-15)
+    with pytest.raises(ValueError, match="odd length"):
+        Distortion.from_laurent(np.zeros(4))

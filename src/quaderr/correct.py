@@ -98,45 +98,6 @@ def _single(d: Distortion, name: str = "distortion") -> Distortion:
     return d
 
 
-def _distortion_from_laurent(gamma: ComplexArray) -> Distortion:
-    """The :class:`Distortion` whose ``Cos + i Sin`` has the Laurent coefficients ``gamma``.
-
-    Notes
-    -----
-    Inverts the relations of :class:`~quaderr.Distortion` (common terms set to zero)::
-
-        A0 + i B0        = gamma_0
-        A1 e^{i phi_c}   = gamma_1 + conj(gamma_-1),   B1 e^{i phi_s} = gamma_1 - conj(gamma_-1)
-        a_k e^{i alpha_k} = gamma_k + conj(gamma_-k),  b_k e^{i beta_k} = gamma_k - conj(gamma_-k)
-    """
-    order = (gamma.size - 1) // 2
-
-    def pair(k: int) -> tuple[complex, complex]:
-        return complex(gamma[order + k] + np.conj(gamma[order - k])), complex(
-            gamma[order + k] - np.conj(gamma[order - k])
-        )
-
-    cos1, sin1 = pair(1)
-    cos_h: dict[int, tuple[float, float]] = {}
-    sin_h: dict[int, tuple[float, float]] = {}
-    for k in range(2, order + 1):
-        ck, sk = pair(k)
-        if ck != 0:
-            cos_h[k] = (abs(ck), math.atan2(ck.imag, ck.real))
-        if sk != 0:
-            sin_h[k] = (abs(sk), math.atan2(sk.imag, sk.real))
-    return Distortion(
-        cos_offset=float(gamma[order].real),
-        sin_offset=float(gamma[order].imag),
-        cos_amplitude=abs(cos1),
-        sin_amplitude=abs(sin1),
-        cos_phase=math.atan2(cos1.imag, cos1.real),
-        sin_phase=math.atan2(sin1.imag, sin1.real),
-        cos_harmonics=cos_h,
-        sin_harmonics=sin_h,
-    )
-
-
 def _laurent_eval(gamma: ComplexArray, psi: FloatArray) -> tuple[ComplexArray, ComplexArray]:
     """``z(psi) = sum_k gamma_k e^{ik psi}`` and its derivative ``z'(psi)`` (Horner in ``u``)."""
     order = (gamma.size - 1) // 2
@@ -273,7 +234,7 @@ def _build_table(frame: _Frame, size: int) -> _Table:
     (``T_0 = T_size = 0``), so the output needs no wrap; the end cells are nudged by a few ulps
     so that the output stays in ``(-pi, pi]``.
     """
-    model = _distortion_from_laurent(frame.laurent)
+    model = Distortion.from_laurent(frame.laurent)
     h = TWO_PI / size
     nodes: FloatArray = -math.pi + h * np.arange(size + 1, dtype=np.float64)
     psi = _invert(nodes, model, frame.laurent)
@@ -510,7 +471,7 @@ class Calibration:
             frame0 = _build_frame(d, direction, offset, 0.0)
             # Rotate the atan2 frame so that its seam phi = +-pi maps onto psi = +-pi.
             seam = float(
-                _phase_error(np.array([math.pi]), _distortion_from_laurent(frame0.laurent))[0]
+                _phase_error(np.array([math.pi]), Distortion.from_laurent(frame0.laurent))[0]
             )
             frame = _build_frame(d, direction, offset, seam)
             min_slope = _check_monotone(frame, 1 << 14)  # d phi / d psi

@@ -272,6 +272,63 @@ class Distortion:
             gamma[..., order - k] -= 0.5 * np.conj(term)
         return gamma
 
+    @classmethod
+    def from_laurent(cls, gamma: Mapping[int, complex] | ArrayLike) -> Distortion:
+        """The single Distortion (no common signals) with the Laurent coefficients ``gamma``.
+
+        Parameters
+        ----------
+        gamma : mapping or array_like
+            ``{k: gamma_k}`` for ``k = -K..K`` (missing orders are zero), or an array of
+            length ``2K + 1`` with ``gamma[j] = gamma_{j-K}`` as :meth:`laurent_coefficients`
+            returns it.
+
+        Notes
+        -----
+        Inverts :meth:`laurent_coefficients` (the common signals are indistinguishable from
+        amplitude and phase changes, so they are set to zero)::
+
+            A0 + i B0          = gamma_0
+            A1 e^{i phi_c}     = gamma_1 + conj(gamma_-1)
+            B1 e^{i phi_s}     = gamma_1 - conj(gamma_-1)
+            a_k e^{i alpha_k}  = gamma_k + conj(gamma_-k)      (k >= 2)
+            b_k e^{i beta_k}   = gamma_k - conj(gamma_-k)
+
+        An order ``k >= 2`` appears in the harmonic mappings when ``gamma_k`` or
+        ``gamma_-k`` is given (also when it is zero).
+        """
+        if isinstance(gamma, Mapping):
+            g = {int(k): complex(v) for k, v in gamma.items()}
+        else:
+            array = np.asarray(gamma, dtype=np.complex128).ravel()
+            if array.size % 2 != 1:
+                raise ValueError(f"gamma must have an odd length 2K + 1, got {array.size}")
+            half = array.size // 2
+            g = {j - half: complex(array[j]) for j in range(array.size)}
+        order = max([abs(k) for k in g] + [1])
+        z0 = g.get(0, 0j)
+        cos_f = g.get(1, 0j) + np.conj(g.get(-1, 0j))
+        sin_f = g.get(1, 0j) - np.conj(g.get(-1, 0j))
+        cos_h: dict[int, tuple[float, float]] = {}
+        sin_h: dict[int, tuple[float, float]] = {}
+        for k in range(2, order + 1):
+            if k not in g and -k not in g:
+                continue
+            a = g.get(k, 0j) + np.conj(g.get(-k, 0j))
+            b = g.get(k, 0j) - np.conj(g.get(-k, 0j))
+            cos_h[k] = (abs(a), float(np.angle(a)))
+            sin_h[k] = (abs(b), float(np.angle(b)))
+        return cls(
+            cos_offset=z0.real,
+            sin_offset=z0.imag,
+            cos_amplitude=abs(cos_f),
+            sin_amplitude=abs(sin_f),
+            cos_phase=float(np.angle(cos_f)),
+            sin_phase=float(np.angle(sin_f)),
+            cos_harmonics=cos_h,
+            sin_harmonics=sin_h,
+        )
+
     def signals(self, theta: ArrayLike) -> tuple[FloatArray, FloatArray]:
         """Evaluate ``(Sin, Cos)`` at the angles ``theta`` (radians), eqs. (1)-(4).
 

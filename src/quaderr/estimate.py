@@ -169,47 +169,8 @@ def _stderr(names: tuple[str, ...], cov: FloatArray) -> dict[str, float]:
 
 
 def distortion_from_laurent(gamma: Mapping[int, complex]) -> Distortion:
-    """The Distortion (``common_cos = common_sin = 0``) with Laurent coefficients ``gamma``.
-
-    Parameters
-    ----------
-    gamma : mapping
-        ``{k: gamma_k}`` for ``k = -K..K``; missing orders are zero.
-
-    Notes
-    -----
-    Inverts :meth:`quaderr.Distortion.laurent_coefficients`::
-
-        A0 + i B0                    = gamma_0
-        A1 e^{i phi_c}               = gamma_1 + conj(gamma_-1)
-        B1 e^{i phi_s}               = gamma_1 - conj(gamma_-1)
-        a_k e^{i alpha_k}            = gamma_k + conj(gamma_-k)      (k >= 2)
-        b_k e^{i beta_k}             = gamma_k - conj(gamma_-k)
-    """
-    g = {int(k): complex(v) for k, v in gamma.items()}
-    order = max([abs(k) for k in g] + [1])
-    z0 = g.get(0, 0j)
-    cos_f = g.get(1, 0j) + np.conj(g.get(-1, 0j))
-    sin_f = g.get(1, 0j) - np.conj(g.get(-1, 0j))
-    cos_h: dict[int, tuple[float, float]] = {}
-    sin_h: dict[int, tuple[float, float]] = {}
-    for k in range(2, order + 1):
-        if k not in g and -k not in g:
-            continue
-        a = g.get(k, 0j) + np.conj(g.get(-k, 0j))
-        b = g.get(k, 0j) - np.conj(g.get(-k, 0j))
-        cos_h[k] = (abs(a), float(np.angle(a)))
-        sin_h[k] = (abs(b), float(np.angle(b)))
-    return Distortion(
-        cos_offset=z0.real,
-        sin_offset=z0.imag,
-        cos_amplitude=abs(cos_f),
-        sin_amplitude=abs(sin_f),
-        cos_phase=float(np.angle(cos_f)),
-        sin_phase=float(np.angle(sin_f)),
-        cos_harmonics=cos_h,
-        sin_harmonics=sin_h,
-    )
+    """The Distortion with Laurent coefficients ``{k: gamma_k}``; see Distortion.from_laurent."""
+    return Distortion.from_laurent(gamma)
 
 
 def _names_for(orders: list[int]) -> tuple[list[str], list[bool]]:
