@@ -29,22 +29,56 @@ def _axes(ax: Axes | None, size: tuple[float, float] = (6.4, 4.0)) -> Axes:
     return new
 
 
+def _radial_gain(radius: np.ndarray, mean_radius: float) -> float:
+    """A round magnification (1, 2, 5 x 10^k) that makes the radial deviation ~1/4 radius."""
+    spread = float(np.max(np.abs(radius - mean_radius)))
+    if spread <= 0 or not np.isfinite(spread):
+        return 1.0
+    target = 0.25 * mean_radius / spread
+    if target <= 1:
+        return 1.0
+    exponent = np.floor(np.log10(target))
+    mantissa = target / 10**exponent
+    step = 5.0 if mantissa >= 5 else 2.0 if mantissa >= 2 else 1.0
+    return float(step * 10**exponent)
+
+
 def plot_lissajous(analysis: SensorAnalysis, *, ax: Axes | None = None, **kw: Any) -> Axes:
-    """Cos against Sin with the fitted ellipse and, with a reference, the harmonic model."""
+    """Cos against Sin with the fitted ellipse and, with a reference, the harmonic model.
+
+    The distortions are a fraction of a percent of the radius, invisible at true scale, so
+    the distance from the fitted centre is magnified about the mean radius,
+    ``r -> r_mean + g (r - r_mean)`` (the gain ``g`` is in the title); angles are kept.
+    """
     ax = _axes(ax, (5.0, 5.0))
     rec = analysis.recording
-    ax.plot(rec.cos, rec.sin, ".", ms=2, alpha=0.5, label="recorded", **kw)
+    centre = (float(analysis.ellipse.distortion.cos_offset),
+              float(analysis.ellipse.distortion.sin_offset))
+    radius = np.hypot(rec.cos - centre[0], rec.sin - centre[1])
+    mean_radius = float(np.mean(radius))
+    gain = _radial_gain(radius, mean_radius)
+
+    def magnify(cos: np.ndarray, sin: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        dx, dy = cos - centre[0], sin - centre[1]
+        r = np.hypot(dx, dy)
+        scale = (mean_radius + gain * (r - mean_radius)) / np.where(r > 0, r, 1.0)
+        return centre[0] + dx * scale, centre[1] + dy * scale
+
+    ax.plot(*magnify(rec.cos, rec.sin), ".", ms=2, alpha=0.5, label="recorded", **kw)
     grid = np.linspace(0, 2 * np.pi, 721)
     s_e, c_e = analysis.ellipse.distortion.signals(grid)
-    ax.plot(c_e, s_e, "-", lw=1.2, label="fitted ellipse")
+    ax.plot(*magnify(c_e, s_e), "-", lw=1.2, label="fitted ellipse")
     if analysis.harmonic is not None:
         s_h, c_h = analysis.harmonic.distortion.signals(grid)
-        ax.plot(c_h, s_h, "--", lw=1.0,
+        ax.plot(*magnify(c_h, s_h), "--", lw=1.0,
                 label=f"harmonic model (K = {analysis.harmonic.harmonics})")
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("Cos (recording units)")
     ax.set_ylabel("Sin (recording units)")
-    ax.set_title("Lissajous figure")
+    title = "Lissajous figure"
+    if gain > 1:
+        title += f" (radial deviation x{gain:g})"
+    ax.set_title(title)
     ax.legend(loc="center", fontsize=8)
     return ax
 
