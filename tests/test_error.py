@@ -174,3 +174,12 @@ def test_first_order_laws(field: str, law: object) -> None:
     # O(delta^2): the ratio is bounded and settles to a constant.
     assert max(ratios) < 1.0
     assert ratios[-1] == pytest.approx(ratios[-2], rel=0.05)
+
+
+@pytest.mark.parametrize("scale", [3.2, 100.0, 1e6])
+def test_half_angle_sincos_matches_numpy(scale: float) -> None:
+    theta = np.random.default_rng(1).uniform(-scale, scale, 200_000)
+    theta[:6] = [np.pi, -np.pi, np.pi / 2, 0.0, np.nextafter(np.pi, 0), 3 * np.pi]
+    cos, sin = error.sincos(theta)
+    assert np.max(np.abs(cos - np.cos(theta))) <= 2.3e-16
+    assert np.max(np.abs(sin - np.sin(theta))) <= 2.3e-16
