@@ -31,9 +31,10 @@ normalisation ties two phases together; that is intended.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import warnings
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -53,8 +54,10 @@ __all__ = [
     "arc_coverage",
     "distortion_from_laurent",
     "fit_ellipse",
+    "fit_ellipse_chunks",
     "fit_error",
     "fit_harmonic",
+    "fit_harmonic_chunks",
     "parameter_vector",
 ]
 
@@ -91,6 +94,31 @@ def _check_lengths(**arrays: FloatArray) -> int:
     return n
 
 
+_ARC_BINS = 3600  # 0.1 deg bins for the coverage of a turn
+
+
+def _angle_histogram(angles: FloatArray) -> NDArray[np.int64]:
+    """Counts of ``angles`` (radians, any range) in the 3600 bins of 0.1 deg of a turn."""
+    index = np.floor(np.mod(angles, 2 * np.pi) * (_ARC_BINS / (2 * np.pi))).astype(np.int64)
+    np.clip(index, 0, _ARC_BINS - 1, out=index)
+    return np.bincount(index, minlength=_ARC_BINS)
+
+
+def _coverage(histogram: NDArray[np.int64]) -> tuple[float, float]:
+    """``(covered, gap)`` of a histogram of :func:`_angle_histogram` (see arc_coverage)."""
+    filled = histogram > 0
+    if filled.all():
+        return 2 * np.pi, 0.0
+    # longest circular run of empty bins
+    doubled = np.concatenate([filled, filled])
+    positions = np.flatnonzero(doubled)
+    runs = np.diff(positions) - 1
+    gap_bins = int(runs.max()) if runs.size else _ARC_BINS
+    gap_bins = min(gap_bins, _ARC_BINS)
+    gap = gap_bins * 2 * np.pi / _ARC_BINS
+    return 2 * np.pi - gap, gap
+
+
 def arc_coverage(angles: ArrayLike) -> tuple[float, float]:
     """Covered arc and largest uncovered gap of a set of angles (radians), from 0.1 deg bins.
 
@@ -99,25 +127,13 @@ def arc_coverage(angles: ArrayLike) -> tuple[float, float]:
     covered, gap : float
         ``covered = 2 pi - gap``; ``gap`` is the longest circular run of empty bins.
     """
-    a = np.asarray(angles, dtype=np.float64)
-    bins = 3600
-    index = np.floor(np.mod(a, 2 * np.pi) * (bins / (2 * np.pi))).astype(np.int64)
-    np.clip(index, 0, bins - 1, out=index)
-    filled = np.bincount(index, minlength=bins) > 0
-    if filled.all():
-        return 2 * np.pi, 0.0
-    # longest circular run of empty bins
-    doubled = np.concatenate([filled, filled])
-    positions = np.flatnonzero(doubled)
-    runs = np.diff(positions) - 1
-    gap_bins = int(runs.max()) if runs.size else bins
-    gap_bins = min(gap_bins, bins)
-    gap = gap_bins * 2 * np.pi / bins
-    return 2 * np.pi - gap, gap
+    return _coverage(_angle_histogram(np.asarray(angles, dtype=np.float64)))
 
 
-def _partial_arc_warning(angles: FloatArray, n: int, what: str) -> tuple[float, str | None]:
-    covered, gap = arc_coverage(angles)
+def _partial_arc_warning(
+    histogram: NDArray[np.int64], n: int, what: str
+) -> tuple[float, str | None]:
+    covered, gap = _coverage(histogram)
     threshold = max(_PARTIAL_GAP, 3 * 2 * np.pi / n)
     if gap > threshold:
         return covered, (
@@ -386,17 +402,11 @@ class ErrorFit(_FitResult):
 
 
 # =========================================================================== ellipse fit
-def _taubin_conic(u: FloatArray, v: FloatArray) -> FloatArray:
-    """Taubin fit of ``a u^2 + b uv + c v^2 + d u + e v + f = 0`` to centred, scaled data.
+def _taubin_moments(u: FloatArray, v: FloatArray) -> FloatArray:
+    """The 15 power sums of centred, scaled data that :func:`_taubin_conic` needs (additive).
 
-    Notes
-    -----
-    Minimises ``theta^T M theta / theta^T N theta`` with ``M = mean(xi xi^T)``,
-    ``xi = (u^2, uv, v^2, u, v, 1)``, and the Taubin matrix
-    ``N = mean(xi_u xi_u^T + xi_v xi_v^T)`` (gradients of ``xi``), which removes the
-    first-order noise bias of plain algebraic least squares.  ``M`` holds the 14 distinct
-    moments up to 4th order, accumulated in chunks by dot products; ``N`` needs only the
-    second-order moments, which are entries of ``M``.
+    ``(sum u^4, u^3 v, u^2 v^2, u v^3, v^4, u^3, u^2 v, u v^2, v^3, u^2, uv, v^2, u, v, n)``,
+    by dot products over blocks; sums of several chunks add up.
     """
     sums = np.zeros(15)
     dot = np.dot
@@ -411,6 +421,21 @@ def _taubin_conic(u: FloatArray, v: FloatArray) -> FloatArray:
             dot(u2, uu), dot(u2, vv), dot(v2, uu), dot(v2, vv),
             u2.sum(), uv.sum(), v2.sum(), uu.sum(), vv.sum(), uu.size,
         )
+    return sums
+
+
+def _taubin_conic(sums: FloatArray) -> FloatArray:
+    """Taubin fit of ``a u^2 + b uv + c v^2 + d u + e v + f = 0`` from :func:`_taubin_moments`.
+
+    Notes
+    -----
+    Minimises ``theta^T M theta / theta^T N theta`` with ``M = mean(xi xi^T)``,
+    ``xi = (u^2, uv, v^2, u, v, 1)``, and the Taubin matrix
+    ``N = mean(xi_u xi_u^T + xi_v xi_v^T)`` (gradients of ``xi``), which removes the
+    first-order noise bias of plain algebraic least squares.  ``M`` holds the 14 distinct
+    moments up to 4th order (accumulated over chunks, so one pass suffices); ``N`` needs only
+    the second-order moments, which are entries of ``M``.
+    """
     u4, u3v, u2v2, uv3, v4, u3, u2v, uv2, v3, su2, suv, sv2, su, sv, count = sums
     m = np.array([
         [u4, u3v, u2v2, u3, u2v, su2],
@@ -475,9 +500,17 @@ def _conic_to_parametric(theta: FloatArray) -> tuple[float, float, float, float,
 
 
 def _ellipse_pass(
-    x: FloatArray, y: FloatArray, p: FloatArray, want_residuals: bool, newton_steps: int = 0
-) -> tuple[FloatArray, FloatArray, float, FloatArray | None, FloatArray | None]:
+    chunks: Iterable[tuple[FloatArray, FloatArray]],
+    n: int,
+    p: FloatArray,
+    residuals: FloatArray | None,
+    newton_steps: int = 0,
+) -> tuple[FloatArray, FloatArray, float, NDArray[np.int64], int]:
     """One Gauss-Newton pass: feet of perpendiculars, ``J^T J``, ``J^T r``, ``sum r^2``.
+
+    ``chunks`` yields ``(cos, sin)`` arrays (float64, ``n`` samples in all); the sums add up
+    over them, so a recording of any size takes one pass in bounded memory.  The residuals are
+    written into ``residuals`` (shape ``(n,)``) when it is given.
 
     The foot of sample ``i`` is held as the unit vector ``(cos a_i, sin a_i)``,
     ``a = t - delta/2``, so that no trigonometric function is evaluated per sample:
@@ -492,28 +525,27 @@ def _ellipse_pass(
     The Jacobian columns are ``-n_x, -n_y, -n_x cos a, -n_y sin(a + delta)`` and
     ``-(n_x A1 sin a + n_y B1 cos(a + delta)) / 2`` with the unit normal ``n``; the 15 distinct
     entries of ``J^T J`` are accumulated by dot products over chunks held in one preallocated
-    buffer.  Returns (a subsample of at least 65536 of) the feet as angles ``t`` only when
-    ``want_residuals``.
+    buffer.  Also returns the histogram (:func:`_angle_histogram`) of the foot angles ``t`` of
+    every ``stride``-th sample (by global index; at least 65536 samples) and their number.
     """
     a0, b0, a1, b1, delta = (float(v) for v in p)
     sd, cd = math.sin(delta), math.cos(delta)
-    n = x.size
     acc = np.zeros(21)
-    residuals = np.empty(n) if want_residuals else None
-    feet_list: list[FloatArray] = []
+    histogram = np.zeros(_ARC_BINS, dtype=np.int64)
     chunk = 1 << 14
     stride = max(1, n // 65536) if n > 4 * chunk else 1
     buffer = np.empty((14, min(chunk, n)))
     dot = np.dot
     inv_a1, inv_b1, inv_cd = 1.0 / a1, 1.0 / b1, 1.0 / cd
-    for start in range(0, n, chunk):
-        stop = min(start + chunk, n)
+    start = 0  # global index of the block's first sample
+    for x, y, block_start, block_stop in _blocks(chunks, chunk):
+        stop = start + (block_stop - block_start)
         size = stop - start
         dx, dy, ca, sa, t1, t2, cp, sp, nx, ny, r, j2, j3, j4 = (
             buffer[i, :size] for i in range(14)
         )
-        np.subtract(x[start:stop], a0, out=dx)
-        np.subtract(y[start:stop], b0, out=dy)
+        np.subtract(x[block_start:block_stop], a0, out=dx)
+        np.subtract(y[block_start:block_stop], b0, out=dy)
         np.multiply(dx, inv_a1, out=ca)
         np.multiply(dy, inv_b1, out=sa)
         np.multiply(ca, sd, out=t1)
@@ -593,14 +625,30 @@ def _ellipse_pass(
         acc += products
         if residuals is not None:
             residuals[start:stop] = r
-            # every `stride`-th foot angle is enough to find gaps of a few degrees
-            feet_list.append(np.arctan2(sa[::stride], ca[::stride]) + 0.5 * delta)
+        # every `stride`-th foot angle is enough to find gaps of a few degrees
+        first = (-start) % stride
+        histogram += _angle_histogram(
+            np.arctan2(sa[first::stride], ca[first::stride]) + 0.5 * delta
+        )
+        start = stop
+    if start != n:
+        raise ValueError(
+            f"the chunks changed between passes: {start} samples, the first pass had {n}"
+        )
     jtj = np.empty((5, 5))
     upper = np.triu_indices(5)
     jtj[upper] = acc[:15]
     jtj.T[upper] = acc[:15]
-    feet = np.concatenate(feet_list) if residuals is not None else None
-    return jtj, acc[15:20].copy(), float(acc[20]), residuals, feet
+    return jtj, acc[15:20].copy(), float(acc[20]), histogram, int(histogram.sum())
+
+
+def _blocks(
+    chunks: Iterable[tuple[FloatArray, FloatArray]], size: int
+) -> Iterator[tuple[FloatArray, FloatArray, int, int]]:
+    """``(x, y, start, stop)`` blocks of at most ``size`` samples of each chunk in turn."""
+    for x, y in chunks:
+        for start in range(0, x.size, size):
+            yield x, y, start, min(start + size, x.size)
 
 
 def _ellipse_distortion(p: FloatArray) -> FloatArray:
@@ -608,6 +656,175 @@ def _ellipse_distortion(p: FloatArray) -> FloatArray:
     a0, b0, a1, b1, delta = p
     sigma = -np.angle(a1 * np.exp(-0.5j * delta) + b1 * np.exp(0.5j * delta))
     return np.array([a0, b0, a1, b1, wrap(sigma - 0.5 * delta), wrap(sigma + 0.5 * delta)])
+
+
+def _check_ellipse_options(max_iterations: int, foot_steps: int) -> None:
+    if isinstance(max_iterations, bool) or not isinstance(max_iterations, int) or (
+        max_iterations < 1
+    ):
+        raise ValueError(f"max_iterations must be an integer >= 1, got {max_iterations!r}")
+    if isinstance(foot_steps, bool) or not isinstance(foot_steps, int) or foot_steps < 0:
+        raise ValueError(f"foot_steps must be an integer >= 0, got {foot_steps!r}")
+
+
+class _PairSource:
+    """Passes over ``(sin, cos)`` chunks as float64 ``(cos, sin)`` pairs, checked on the first."""
+
+    def __init__(
+        self, make_chunks: Callable[[], Iterable[tuple[ArrayLike, ArrayLike]]], checked: bool
+    ) -> None:
+        if not callable(make_chunks):
+            raise TypeError(
+                "make_chunks must be a callable returning a fresh iterable of (sin, cos) "
+                f"chunks, got {type(make_chunks).__name__}"
+            )
+        self._make = make_chunks
+        self._checked = checked
+
+    def __call__(self) -> Iterator[tuple[FloatArray, FloatArray]]:
+        check = not self._checked
+        self._checked = True
+        for index, item in enumerate(self._make()):
+            try:
+                s, c = item
+            except (TypeError, ValueError):
+                raise TypeError(
+                    f"chunk {index} must be a pair (sin, cos) of arrays, got "
+                    f"{type(item).__name__}"
+                ) from None
+            if check:
+                y = _as_signal(f"sin (chunk {index})", s)
+                x = _as_signal(f"cos (chunk {index})", c)
+                if x.size != y.size:
+                    raise ValueError(
+                        f"chunk {index}: sin and cos must have equal lengths, got {y.size} and "
+                        f"{x.size}"
+                    )
+            else:
+                y = np.asarray(s, dtype=np.float64)
+                x = np.asarray(c, dtype=np.float64)
+            yield x, y
+
+
+def _centre_and_scale(pairs: Iterable[tuple[FloatArray, FloatArray]]) -> tuple[
+    int, float, float, float
+]:
+    """``n``, the means of cos and sin and the rms radius about them, in one pass.
+
+    The sums are taken about the first chunk's means (no cancellation):
+    ``sum (x - mx)^2 = sum (x - cx)^2 - n (mx - cx)^2``.
+    """
+    n = 0
+    cx = cy = 0.0
+    sx = sy = sxx = syy = 0.0
+    for x, y in pairs:
+        if x.size == 0:
+            continue
+        if n == 0:
+            cx, cy = float(np.mean(x)), float(np.mean(y))
+        dx = x - cx
+        dy = y - cy
+        sx += float(dx.sum())
+        sy += float(dy.sum())
+        sxx += float(np.dot(dx, dx))
+        syy += float(np.dot(dy, dy))
+        n += x.size
+    if n < 16:
+        raise ValueError(f"at least 16 samples are needed, got {n}")
+    mx, my = cx + sx / n, cy + sy / n
+    spread = sxx - n * (mx - cx) ** 2 + syy - n * (my - cy) ** 2
+    return n, mx, my, math.sqrt(max(spread, 0.0) / (2.0 * n))
+
+
+def _fit_ellipse(
+    pairs: Callable[[], Iterable[tuple[FloatArray, FloatArray]]],
+    max_iterations: int,
+    foot_steps: int,
+    residuals: FloatArray | None,
+) -> EllipseFit:
+    """The ellipse fit over passes of ``pairs()``; warnings are listed, not yet emitted.
+
+    Passes: centre and scale, Taubin moments, then one per Gauss-Newton iteration.
+    """
+    n, mx, my, scale = _centre_and_scale(pairs())
+    if not scale > 1e-12 * max(1.0, abs(mx), abs(my)):
+        raise ValueError("degenerate ellipse: the signals do not vary (all samples equal)")
+    inv_scale = 1.0 / scale
+    moments = np.zeros(15)
+    for x, y in pairs():
+        moments += _taubin_moments((x - mx) * inv_scale, (y - my) * inv_scale)
+    conic = _taubin_conic(moments)
+    u0, v0, a1, b1, delta = _conic_to_parametric(conic)
+    p = np.array([mx + scale * u0, my + scale * v0, scale * a1, scale * b1, delta])
+    messages: list[str] = []
+    converged = False
+    iterations = 0
+    jtj = np.eye(5)
+    rss = 0.0
+    histogram = np.zeros(_ARC_BINS, dtype=np.int64)
+    n_feet = n
+    for iterations in range(1, max_iterations + 1):  # noqa: B007
+        jtj, jtr, rss, histogram, n_feet = _ellipse_pass(pairs(), n, p, residuals, foot_steps)
+        try:
+            step = scipy.linalg.solve(jtj, jtr, assume_a="pos")
+        except (np.linalg.LinAlgError, ValueError):
+            raise ValueError(
+                "degenerate ellipse: the geometric refinement is singular"
+            ) from None
+        var = np.diag(np.linalg.pinv(jtj)) * rss / max(n - 5, 1)
+        p = p - step
+        # Gauss-Newton contracts by about noise/amplitude (~1e-3) per step on this problem
+        # (the residual curvature term it neglects is of that relative size), so after a
+        # step below one standard error p lies within ~1e-3 standard errors of the optimum.
+        # The Taubin start is already first-order efficient, so one pass usually suffices.
+        if np.all(np.abs(step) <= np.sqrt(np.maximum(var, 0.0)) + 1e-14 * (1 + np.abs(p))):
+            converged = True
+            break
+    if not converged:
+        messages.append(
+            f"ellipse refinement did not converge in {max_iterations} Gauss-Newton iterations"
+        )
+    if not (p[2] > 0 and p[3] > 0 and abs(p[4]) < 0.5 * math.pi):
+        raise ValueError("degenerate ellipse: the refined ellipse has collapsed")
+    # residuals and J^T J are those of the last pass, within 1e-3 standard errors of p.
+    sigma2 = rss / max(n - 5, 1)
+    cov5 = np.asarray(np.linalg.pinv(jtj) * sigma2, dtype=np.float64)
+    covered, message = _partial_arc_warning(histogram, n_feet, "the recording")
+    if message:
+        messages.append(message)
+    cond = np.linalg.cond(jtj)
+    if cond > 1e12:
+        messages.append(f"the ellipse fit is ill-conditioned (condition number {cond:.2g})")
+    names = ("cos_offset", "sin_offset", "cos_amplitude", "sin_amplitude", "cos_phase",
+             "sin_phase")
+    is_phase = np.array([False, False, False, False, True, True])
+    values, cov = _propagate(_ellipse_distortion, p, cov5, is_phase)
+
+    def derived(q: FloatArray) -> FloatArray:
+        return np.array([q[3] / q[2], q[4]])
+
+    _, cov_derived = _propagate(derived, p, cov5, np.array([False, True]))
+    stderr = _stderr(names, cov)
+    stderr["amplitude_ratio"] = float(math.sqrt(max(cov_derived[0, 0], 0.0)))
+    stderr["phase_difference"] = float(math.sqrt(max(cov_derived[1, 1], 0.0)))
+    d = Distortion(
+        cos_offset=float(values[0]), sin_offset=float(values[1]),
+        cos_amplitude=float(values[2]), sin_amplitude=float(values[3]),
+        cos_phase=float(values[4]), sin_phase=float(values[5]),
+    )
+    return EllipseFit(
+        distortion=d,
+        stderr=stderr,
+        covariance=cov,
+        parameter_names=names,
+        noise_rms=float(math.sqrt(sigma2)),
+        residuals=residuals if residuals is not None else np.empty(0),
+        warnings=tuple(messages),
+        undetermined=("common_phase", "absolute_scale", "common_cos", "common_sin",
+                      "input_harmonics"),
+        arc_coverage=float(covered),
+        iterations=iterations,
+    )
 
 
 def fit_ellipse(
@@ -668,95 +885,48 @@ def fit_ellipse(
     y = _as_signal("sin", sin)
     x = _as_signal("cos", cos)
     n = _check_lengths(sin=y, cos=x)
-    if isinstance(max_iterations, bool) or not isinstance(max_iterations, int) or (
-        max_iterations < 1
-    ):
-        raise ValueError(f"max_iterations must be an integer >= 1, got {max_iterations!r}")
-    if isinstance(foot_steps, bool) or not isinstance(foot_steps, int) or foot_steps < 0:
-        raise ValueError(f"foot_steps must be an integer >= 0, got {foot_steps!r}")
-    mx, my = float(np.mean(x)), float(np.mean(y))
-    u = x - mx
-    v = y - my
-    scale = math.sqrt((float(np.dot(u, u)) + float(np.dot(v, v))) / (2.0 * n))
-    if not scale > 1e-12 * max(1.0, abs(mx), abs(my)):
-        raise ValueError("degenerate ellipse: the signals do not vary (all samples equal)")
-    u *= 1.0 / scale
-    v *= 1.0 / scale
-    conic = _taubin_conic(u, v)
-    del u, v
-    u0, v0, a1, b1, delta = _conic_to_parametric(conic)
-    p = np.array([mx + scale * u0, my + scale * v0, scale * a1, scale * b1, delta])
-    messages: list[str] = []
-    converged = False
-    iterations = 0
-    jtj = np.eye(5)
-    rss = 0.0
-    residuals: FloatArray | None = None
-    feet: FloatArray | None = None
-    for iterations in range(1, max_iterations + 1):  # noqa: B007
-        jtj, jtr, rss, residuals, feet = _ellipse_pass(x, y, p, True, foot_steps)
-        try:
-            step = scipy.linalg.solve(jtj, jtr, assume_a="pos")
-        except (np.linalg.LinAlgError, ValueError):
-            raise ValueError(
-                "degenerate ellipse: the geometric refinement is singular"
-            ) from None
-        var = np.diag(np.linalg.pinv(jtj)) * rss / max(n - 5, 1)
-        p = p - step
-        # Gauss-Newton contracts by about noise/amplitude (~1e-3) per step on this problem
-        # (the residual curvature term it neglects is of that relative size), so after a
-        # step below one standard error p lies within ~1e-3 standard errors of the optimum.
-        # The Taubin start is already first-order efficient, so one pass usually suffices.
-        if np.all(np.abs(step) <= np.sqrt(np.maximum(var, 0.0)) + 1e-14 * (1 + np.abs(p))):
-            converged = True
-            break
-    if not converged:
-        messages.append(
-            f"ellipse refinement did not converge in {max_iterations} Gauss-Newton iterations"
-        )
-    assert residuals is not None
-    assert feet is not None
-    if not (p[2] > 0 and p[3] > 0 and abs(p[4]) < 0.5 * math.pi):
-        raise ValueError("degenerate ellipse: the refined ellipse has collapsed")
-    # residuals and J^T J are those of the last pass, within 1e-3 standard errors of p.
-    sigma2 = rss / max(n - 5, 1)
-    cov5 = np.asarray(np.linalg.pinv(jtj) * sigma2, dtype=np.float64)
-    covered, message = _partial_arc_warning(feet, min(n, feet.size), "the recording")
-    if message:
-        messages.append(message)
-    cond = np.linalg.cond(jtj)
-    if cond > 1e12:
-        messages.append(f"the ellipse fit is ill-conditioned (condition number {cond:.2g})")
-    names = ("cos_offset", "sin_offset", "cos_amplitude", "sin_amplitude", "cos_phase",
-             "sin_phase")
-    is_phase = np.array([False, False, False, False, True, True])
-    values, cov = _propagate(_ellipse_distortion, p, cov5, is_phase)
+    _check_ellipse_options(max_iterations, foot_steps)
+    fit = _fit_ellipse(_PairSource(lambda: [(y, x)], checked=True), max_iterations, foot_steps,
+                       np.empty(n))
+    _emit(list(fit.warnings))
+    return fit
 
-    def derived(q: FloatArray) -> FloatArray:
-        return np.array([q[3] / q[2], q[4]])
 
-    _, cov_derived = _propagate(derived, p, cov5, np.array([False, True]))
-    stderr = _stderr(names, cov)
-    stderr["amplitude_ratio"] = float(math.sqrt(max(cov_derived[0, 0], 0.0)))
-    stderr["phase_difference"] = float(math.sqrt(max(cov_derived[1, 1], 0.0)))
-    d = Distortion(
-        cos_offset=float(values[0]), sin_offset=float(values[1]),
-        cos_amplitude=float(values[2]), sin_amplitude=float(values[3]),
-        cos_phase=float(values[4]), sin_phase=float(values[5]),
-    )
-    return EllipseFit(
-        distortion=d,
-        stderr=stderr,
-        covariance=cov,
-        parameter_names=names,
-        noise_rms=float(math.sqrt(sigma2)),
-        residuals=residuals,
-        warnings=_emit(messages),
-        undetermined=("common_phase", "absolute_scale", "common_cos", "common_sin",
-                      "input_harmonics"),
-        arc_coverage=float(covered),
-        iterations=iterations,
-    )
+def fit_ellipse_chunks(
+    make_chunks: Callable[[], Iterable[tuple[ArrayLike, ArrayLike]]],
+    *,
+    max_iterations: int = 20,
+    foot_steps: int = 0,
+) -> EllipseFit:
+    """:func:`fit_ellipse` over a recording held in chunks, in bounded memory.
+
+    Parameters
+    ----------
+    make_chunks : callable
+        Called once per pass (at least three: centre and scale, Taubin moments, one per
+        Gauss-Newton iteration); each call must return a fresh iterable of the same
+        ``(sin, cos)`` chunks (1-D arrays of equal length per chunk, any chunk sizes).
+    max_iterations, foot_steps : int
+        As for :func:`fit_ellipse`.
+
+    Returns
+    -------
+    EllipseFit
+        The same fit as :func:`fit_ellipse` on the concatenated chunks (to rounding), except
+        that per-sample ``residuals`` are not kept in streaming mode: an empty ``(0,)`` array.
+
+    Notes
+    -----
+    Every step of :func:`fit_ellipse` is a sum over samples (the means and rms radius, the 15
+    Taubin moments, ``J^T J``, ``J^T r``, ``sum r^2`` and the histogram of the feet for the
+    partial-arc check), so the two functions share one implementation that adds the sums up
+    chunk by chunk.  Memory is a few chunk-sized buffers.
+    """
+    _check_ellipse_options(max_iterations, foot_steps)
+    fit = _fit_ellipse(_PairSource(make_chunks, checked=False), max_iterations, foot_steps,
+                       None)
+    _emit(list(fit.warnings))
+    return fit
 
 
 # =========================================================================== harmonic fit
@@ -775,10 +945,99 @@ def _normal_equations(
         t = theta[start:start + _CHUNK]
         design = _fourier_design(t, order)
         ys = np.stack([c[start:start + _CHUNK] for c in channels], axis=1)
-        gram += np.einsum("ij,ik->jk", design, design)  # no threaded BLAS on small blocks
-        rhs += np.einsum("ij,ik->jk", design, ys)
-        yy += np.einsum("ij,ij->j", ys, ys)
+        _add_block(design, ys, gram, rhs, yy)
     return gram, rhs, yy
+
+
+def _add_block(
+    design: FloatArray, ys: FloatArray, gram: FloatArray, rhs: FloatArray, yy: FloatArray
+) -> None:
+    """Add one block's ``X^T X``, ``X^T Y`` and ``Y^T Y`` to the running sums (in place)."""
+    gram += np.einsum("ij,ik->jk", design, design)  # no threaded BLAS on small blocks
+    rhs += np.einsum("ij,ik->jk", design, ys)
+    yy += np.einsum("ij,ij->j", ys, ys)
+
+
+class _HarmonicSums:
+    """Sufficient statistics of the harmonic fit against the reference *as recorded*.
+
+    ``G = X^T X``, ``b = X^T Y'`` and ``Y'^T Y'`` for the Fourier design of ``order``
+    (columns ``1, cos r, sin r, ..., cos Kr, sin Kr`` of the recorded reference ``r``), both
+    channels ``Y = (Sin, Cos)``, and the histogram of ``r`` for the partial-arc check; every
+    lower order's sums are the leading blocks.  ``Y' = Y - X_1 P`` is taken about a *pilot*
+    first-order fit ``P`` (offset and fundamental, from the first block whose own first-order
+    design is well conditioned), which every candidate model contains: the coefficients are
+    ``P + G^{-1} b`` and ``RSS = Y'^T Y' - b^T G^{-1} b`` loses digits only in proportion to
+    ``|Y'|^2 / RSS`` (harmonics plus noise over noise) rather than ``|Y|^2 / RSS``.  Blocks
+    before the pilot is set are shifted onto it when it is.
+    """
+
+    def __init__(self, order: int) -> None:
+        p = 2 * order + 1
+        self.order = order
+        self.gram = np.zeros((p, p))
+        self.rhs = np.zeros((p, 2))
+        self.yy = np.zeros(2)
+        self.pilot = np.zeros((3, 2))
+        self.has_pilot = False
+        self.histogram = np.zeros(_ARC_BINS, dtype=np.int64)
+        self.n = 0
+
+    def add(self, sin: FloatArray, cos: FloatArray, reference: FloatArray) -> None:
+        """Add a chunk of checked float64 samples of equal length."""
+        for start in range(0, reference.size, _CHUNK):
+            t = reference[start:start + _CHUNK]
+            design = _fourier_design(t, self.order)
+            ys = np.stack([sin[start:start + _CHUNK], cos[start:start + _CHUNK]], axis=1)
+            if not self.has_pilot:
+                self._try_pilot(design[:, :3], ys)
+            ys -= design[:, :3] @ self.pilot
+            _add_block(design, ys, self.gram, self.rhs, self.yy)
+            self.histogram += _angle_histogram(t)
+        self.n += reference.size
+
+    def _try_pilot(self, design1: FloatArray, ys: FloatArray) -> None:
+        if design1.shape[0] < 8:
+            return
+        g3 = design1.T @ design1
+        if not np.linalg.cond(g3) < 1e4:
+            return
+        pilot = np.asarray(np.linalg.solve(g3, design1.T @ ys), dtype=np.float64)
+        # shift the sums already accumulated about 0 onto Y - X_1 P
+        g13 = self.gram[:, :3]
+        self.yy += -2.0 * np.einsum("ij,ij->j", pilot, self.rhs[:3]) + np.einsum(
+            "ij,ik,kj->j", pilot, self.gram[:3, :3], pilot
+        )
+        self.rhs -= g13 @ pilot
+        self.pilot = pilot
+        self.has_pilot = True
+
+    def flip(self) -> None:
+        """Turn the sums into those against ``t = -reference`` (in place).
+
+        ``cos kt = cos kr``, ``sin kt = -sin kr``: ``X_t = X D`` with
+        ``D = diag(1, 1, -1, 1, -1, ...)``, so ``G -> D G D``, ``b -> D b``, ``P -> D P``;
+        ``Y'^T Y'`` and the covered arc do not change.
+        """
+        d = np.ones(self.gram.shape[0])
+        d[2::2] = -1.0
+        self.gram *= np.outer(d, d)
+        self.rhs *= d[:, None]
+        self.pilot *= d[:3, None]
+
+    def solve(self, p: int) -> tuple[FloatArray, float]:
+        """Coefficients ``(p, 2)`` of the model with the first ``p`` columns, and its RSS."""
+        relative = _solve_gram(self.gram[:p, :p], self.rhs[:p])
+        rss = float(np.sum(self.yy - np.einsum("ij,ij->j", self.rhs[:p], relative)))
+        coef = relative.copy()
+        coef[:3] += self.pilot
+        return coef, rss
+
+    def channel_rss(self, p: int, coef: FloatArray) -> FloatArray:
+        """RSS per channel (Sin, Cos) of the model ``coef`` (from :meth:`solve`)."""
+        relative = coef.copy()
+        relative[:3] -= self.pilot
+        return np.asarray(self.yy - np.einsum("ij,ij->j", self.rhs[:p], relative))
 
 
 def _fourier_design(t: FloatArray, order: int) -> FloatArray:
@@ -817,6 +1076,138 @@ def _laurent_from_coefs(coefs_sin: FloatArray, coefs_cos: FloatArray, order: int
         g[k] = complex(cc + ss, sc - cs) / 2
         g[-k] = complex(cc - ss, sc + cs) / 2
     return g
+
+
+def _check_harmonic_options(harmonics: Literal["auto"] | int, max_harmonics: int) -> int:
+    """Validate the options; return the order at which to accumulate the sums."""
+    if isinstance(max_harmonics, bool) or not isinstance(max_harmonics, int) or (
+        max_harmonics < 1
+    ):
+        raise ValueError(f"max_harmonics must be an integer >= 1, got {max_harmonics!r}")
+    if harmonics != "auto" and (
+        isinstance(harmonics, bool) or not isinstance(harmonics, int) or harmonics < 1
+    ):
+        raise ValueError(f"harmonics must be 'auto' or an integer >= 1, got {harmonics!r}")
+    return max_harmonics if harmonics == "auto" else int(harmonics)
+
+
+def _fit_harmonic(
+    sums: _HarmonicSums, harmonics: Literal["auto"] | int, max_harmonics: int
+) -> tuple[HarmonicFit, FloatArray]:
+    """The harmonic fit from its sums; warnings are listed, not yet emitted.
+
+    Also returns the coefficients ``(2K + 1, 2)`` against ``t = direction * reference``
+    (columns Sin, Cos).
+    """
+    n = sums.n
+    if n < 16:
+        raise ValueError(f"at least 16 samples are needed, got {n}")
+    k_cap = max(1, min(max_harmonics, n // 20))
+    if harmonics != "auto" and 2 * harmonics + 1 > n - 2:
+        raise ValueError(
+            f"harmonics={harmonics} needs more than {2 * harmonics + 3} samples, got {n}"
+        )
+    messages: list[str] = []
+
+    # direction from a first-order fit against the reference as recorded
+    try:
+        c1, _ = sums.solve(3)
+    except (np.linalg.LinAlgError, ValueError):
+        raise ValueError(
+            "the reference angle does not vary enough to fit the signals against it"
+        ) from None
+    g1 = _laurent_from_coefs(c1[:, 0], c1[:, 1], 1)
+    direction = 1 if abs(g1[1]) >= abs(g1[-1]) else -1
+    if direction == -1:
+        sums.flip()
+    covered, message = _partial_arc_warning(sums.histogram, n, "the reference angle")
+    if message:
+        messages.append(message)
+
+    k_top = min(k_cap, sums.order) if harmonics == "auto" else int(harmonics)
+    gram = sums.gram
+    bic: dict[int, float] = {}
+    if harmonics == "auto":
+        for k in range(1, k_top + 1):
+            p = 2 * k + 1
+            if np.linalg.cond(gram[:p, :p]) > 1e10:
+                break
+            _, rss = sums.solve(p)
+            rss = max(rss, 1e-300)
+            bic[k] = 2 * n * math.log(rss / (2 * n)) + 2 * p * math.log(2 * n)
+        order = min(bic, key=lambda k: bic[k])
+        criterion = (
+            f"BIC over K = 1..{max(bic)}: 2N ln(RSS/2N) + 2(2K+1) ln(2N), both channels; "
+            f"minimum at K = {order}"
+        )
+    else:
+        order = int(harmonics)
+        criterion = f"fixed by the caller: K = {order}"
+    p = 2 * order + 1
+    gram_k = gram[:p, :p]
+    cond = float(np.linalg.cond(gram_k))
+    if cond > 1e8:
+        messages.append(
+            f"the harmonic design is ill-conditioned (condition number {cond:.2g}); the "
+            "reference covers too little of a turn for K = {order}"
+        )
+    try:
+        coef, _ = sums.solve(p)
+    except (np.linalg.LinAlgError, ValueError):
+        raise ValueError(
+            f"the harmonic model with K = {order} is singular for this reference angle"
+        ) from None
+    design_inv = np.linalg.inv(gram_k)
+    dof = max(n - p, 1)
+    rss_sin, rss_cos = (max(float(v), 0.0) for v in sums.channel_rss(p, coef))
+    s2_sin = rss_sin / dof
+    s2_cos = rss_cos / dof
+    cov_coef = scipy.linalg.block_diag(design_inv * s2_sin, design_inv * s2_cos)
+    orders = list(range(2, order + 1))
+    names_list, phase_list = _names_for(orders)
+    names = (*names_list, "reference_offset")
+    is_phase = np.array([*phase_list, True])
+
+    def to_params(c: FloatArray) -> FloatArray:
+        g = _laurent_from_coefs(c[:p], c[p:], order)
+        offset = float(np.angle(g[1]))
+        rotated = {k: v * np.exp(-1j * k * offset) for k, v in g.items()}
+        d_ = distortion_from_laurent(rotated)
+        return np.append(_dist_vector(d_, orders), offset)
+
+    x0 = np.concatenate([coef[:, 0], coef[:, 1]])
+    values, cov = _propagate(to_params, x0, cov_coef, is_phase)
+    offset = float(values[-1])
+    g = _laurent_from_coefs(coef[:, 0], coef[:, 1], order)
+    d = distortion_from_laurent({k: v * np.exp(-1j * k * offset) for k, v in g.items()})
+    stderr = _stderr(names, cov)
+
+    def derived(c: FloatArray) -> FloatArray:
+        v = to_params(c)
+        return np.array([v[3] / v[2], wrap(v[5] - v[4])])
+
+    _, cov_d = _propagate(derived, x0, cov_coef, np.array([False, True]))
+    stderr["amplitude_ratio"] = float(math.sqrt(max(cov_d[0, 0], 0.0)))
+    stderr["phase_difference"] = float(math.sqrt(max(cov_d[1, 1], 0.0)))
+    fit = HarmonicFit(
+        distortion=d,
+        stderr=stderr,
+        covariance=cov,
+        parameter_names=names,
+        noise_rms=float(math.sqrt(0.5 * (s2_sin + s2_cos))),
+        residuals=np.empty((2, 0)),
+        warnings=tuple(messages),
+        undetermined=("absolute_scale", "common_cos", "common_sin"),
+        harmonics=order,
+        direction=direction,
+        reference_offset=offset,
+        criterion=criterion,
+        noise_rms_sin=float(math.sqrt(s2_sin)),
+        noise_rms_cos=float(math.sqrt(s2_cos)),
+        arc_coverage=float(covered),
+        bic=bic,
+    )
+    return fit, coef
 
 
 def fit_harmonic(
@@ -869,126 +1260,71 @@ def fit_harmonic(
     y_cos = _as_signal("cos", cos)
     ref = _as_signal("reference", reference)
     n = _check_lengths(sin=y_sin, cos=y_cos, reference=ref)
-    if isinstance(max_harmonics, bool) or not isinstance(max_harmonics, int) or (
-        max_harmonics < 1
-    ):
-        raise ValueError(f"max_harmonics must be an integer >= 1, got {max_harmonics!r}")
-    if harmonics != "auto" and (
-        isinstance(harmonics, bool) or not isinstance(harmonics, int) or harmonics < 1
-    ):
-        raise ValueError(f"harmonics must be 'auto' or an integer >= 1, got {harmonics!r}")
-    k_cap = max(1, min(max_harmonics, n // 20))
-    if harmonics != "auto" and 2 * harmonics + 1 > n - 2:
-        raise ValueError(
-            f"harmonics={harmonics} needs more than {2 * harmonics + 3} samples, got {n}"
-        )
-    messages: list[str] = []
-
-    # direction from a first-order fit against the reference as recorded
-    gram1, rhs1, _ = _normal_equations(ref, (y_sin, y_cos), 1)
-    try:
-        c1 = _solve_gram(gram1, rhs1)
-    except (np.linalg.LinAlgError, ValueError):
-        raise ValueError(
-            "the reference angle does not vary enough to fit the signals against it"
-        ) from None
-    g1 = _laurent_from_coefs(c1[:, 0], c1[:, 1], 1)
-    direction = 1 if abs(g1[1]) >= abs(g1[-1]) else -1
-    t = direction * ref
-    covered, message = _partial_arc_warning(t, n, "the reference angle")
-    if message:
-        messages.append(message)
-
-    k_top = k_cap if harmonics == "auto" else int(harmonics)
-    gram, rhs, yy = _normal_equations(t, (y_sin, y_cos), k_top)
-    bic: dict[int, float] = {}
+    top = _check_harmonic_options(harmonics, max_harmonics)
     if harmonics == "auto":
-        for k in range(1, k_top + 1):
-            p = 2 * k + 1
-            sub = gram[:p, :p]
-            if np.linalg.cond(sub) > 1e10:
-                break
-            coef = _solve_gram(sub, rhs[:p])
-            rss = float(np.sum(yy - np.einsum("ij,ij->j", rhs[:p], coef)))
-            rss = max(rss, 1e-300)
-            bic[k] = 2 * n * math.log(rss / (2 * n)) + 2 * p * math.log(2 * n)
-        order = min(bic, key=lambda k: bic[k])
-        criterion = (
-            f"BIC over K = 1..{max(bic)}: 2N ln(RSS/2N) + 2(2K+1) ln(2N), both channels; "
-            f"minimum at K = {order}"
-        )
-    else:
-        order = int(harmonics)
-        criterion = f"fixed by the caller: K = {order}"
-    p = 2 * order + 1
-    gram_k, rhs_k = gram[:p, :p], rhs[:p]
-    cond = float(np.linalg.cond(gram_k))
-    if cond > 1e8:
-        messages.append(
-            f"the harmonic design is ill-conditioned (condition number {cond:.2g}); the "
-            "reference covers too little of a turn for K = {order}"
-        )
-    try:
-        coef = _solve_gram(gram_k, rhs_k)
-    except (np.linalg.LinAlgError, ValueError):
-        raise ValueError(
-            f"the harmonic model with K = {order} is singular for this reference angle"
-        ) from None
-    design_inv = np.linalg.inv(gram_k)
+        top = max(1, min(top, n // 20))
+    sums = _HarmonicSums(top)
+    sums.add(y_sin, y_cos, ref)
+    fit, coef = _fit_harmonic(sums, harmonics, max_harmonics)
     residuals = np.empty((2, n))
     for start in range(0, n, _CHUNK):
-        design = _fourier_design(t[start:start + _CHUNK], order)
+        design = _fourier_design(fit.direction * ref[start:start + _CHUNK], fit.harmonics)
         model = np.einsum("ij,jk->ki", design, coef)
         residuals[0, start:start + _CHUNK] = y_sin[start:start + _CHUNK] - model[0]
         residuals[1, start:start + _CHUNK] = y_cos[start:start + _CHUNK] - model[1]
-    dof = max(n - p, 1)
-    s2_sin = float(residuals[0] @ residuals[0]) / dof
-    s2_cos = float(residuals[1] @ residuals[1]) / dof
-    cov_coef = scipy.linalg.block_diag(design_inv * s2_sin, design_inv * s2_cos)
-    orders = list(range(2, order + 1))
-    names_list, phase_list = _names_for(orders)
-    names = (*names_list, "reference_offset")
-    is_phase = np.array([*phase_list, True])
+    _emit(list(fit.warnings))
+    return dataclasses.replace(fit, residuals=residuals)
 
-    def to_params(c: FloatArray) -> FloatArray:
-        g = _laurent_from_coefs(c[:p], c[p:], order)
-        offset = float(np.angle(g[1]))
-        rotated = {k: v * np.exp(-1j * k * offset) for k, v in g.items()}
-        d_ = distortion_from_laurent(rotated)
-        return np.append(_dist_vector(d_, orders), offset)
 
-    x0 = np.concatenate([coef[:, 0], coef[:, 1]])
-    values, cov = _propagate(to_params, x0, cov_coef, is_phase)
-    offset = float(values[-1])
-    g = _laurent_from_coefs(coef[:, 0], coef[:, 1], order)
-    d = distortion_from_laurent({k: v * np.exp(-1j * k * offset) for k, v in g.items()})
-    stderr = _stderr(names, cov)
+def fit_harmonic_chunks(
+    chunks: Iterable[tuple[ArrayLike, ArrayLike, ArrayLike]],
+    *,
+    harmonics: Literal["auto"] | int = "auto",
+    max_harmonics: int = _MAX_HARMONICS,
+) -> HarmonicFit:
+    """:func:`fit_harmonic` over a recording held in chunks: one pass, bounded memory.
 
-    def derived(c: FloatArray) -> FloatArray:
-        v = to_params(c)
-        return np.array([v[3] / v[2], wrap(v[5] - v[4])])
+    Parameters
+    ----------
+    chunks : iterable of (sin, cos, reference)
+        1-D arrays of equal length per chunk (any chunk sizes), read once.
+    harmonics, max_harmonics
+        As for :func:`fit_harmonic`; the sums are accumulated at ``max_harmonics`` in auto
+        mode (at ``harmonics`` otherwise), the cap ``n >= 20 K`` applied at the end.
 
-    _, cov_d = _propagate(derived, x0, cov_coef, np.array([False, True]))
-    stderr["amplitude_ratio"] = float(math.sqrt(max(cov_d[0, 0], 0.0)))
-    stderr["phase_difference"] = float(math.sqrt(max(cov_d[1, 1], 0.0)))
-    return HarmonicFit(
-        distortion=d,
-        stderr=stderr,
-        covariance=cov,
-        parameter_names=names,
-        noise_rms=float(math.sqrt(0.5 * (s2_sin + s2_cos))),
-        residuals=residuals,
-        warnings=_emit(messages),
-        undetermined=("absolute_scale", "common_cos", "common_sin"),
-        harmonics=order,
-        direction=direction,
-        reference_offset=offset,
-        criterion=criterion,
-        noise_rms_sin=float(math.sqrt(s2_sin)),
-        noise_rms_cos=float(math.sqrt(s2_cos)),
-        arc_coverage=float(covered),
-        bic=bic,
-    )
+    Returns
+    -------
+    HarmonicFit
+        The same fit as :func:`fit_harmonic` on the concatenated chunks (to rounding), except
+        that per-sample ``residuals`` are not kept in streaming mode: an empty ``(2, 0)`` array.
+
+    Notes
+    -----
+    Both functions accumulate the same sufficient statistics (:class:`_HarmonicSums`) and
+    finish with the same code; memory is one block of the design matrix, ``65536 x (2K + 1)``.
+    """
+    top = _check_harmonic_options(harmonics, max_harmonics)
+    sums = _HarmonicSums(top)
+    for index, item in enumerate(chunks):
+        try:
+            s, c, r = item
+        except (TypeError, ValueError):
+            raise TypeError(
+                f"chunk {index} must be a triple (sin, cos, reference) of arrays, got "
+                f"{type(item).__name__}"
+            ) from None
+        y_sin = _as_signal(f"sin (chunk {index})", s)
+        y_cos = _as_signal(f"cos (chunk {index})", c)
+        ref = _as_signal(f"reference (chunk {index})", r)
+        if not y_sin.size == y_cos.size == ref.size:
+            raise ValueError(
+                f"chunk {index}: the signals must have equal lengths, got sin {y_sin.size}, "
+                f"cos {y_cos.size}, reference {ref.size}"
+            )
+        sums.add(y_sin, y_cos, ref)
+    fit, _ = _fit_harmonic(sums, harmonics, max_harmonics)
+    _emit(list(fit.warnings))
+    return fit
 
 
 # =========================================================================== error-only fit
@@ -1096,7 +1432,7 @@ def fit_error(
     mean = float(np.angle(np.mean(np.exp(1j * err))))
     centred = wrap(err - mean)
     theta0 = ref + mean
-    _, message = _partial_arc_warning(theta0, n, "the reference angle")
+    _, message = _partial_arc_warning(_angle_histogram(theta0), n, "the reference angle")
     if message:
         messages.append(message)
     if harmonics == "auto":
