@@ -35,7 +35,7 @@ import json
 import math
 import numbers
 import warnings
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Literal
 
@@ -346,10 +346,99 @@ class CorrectionAssessment:
     improvement: float
 
 
-def _spread(error: FloatArray) -> tuple[float, float, float]:
-    mean = float(np.angle(np.mean(np.exp(1j * error))))
-    centred = (error - mean + math.pi) % TWO_PI - math.pi
-    return mean, float(np.sqrt(np.mean(centred**2))), float(np.ptp(centred))
+class _Spread:
+    """Circular mean of a wrapped error, and its rms and peak-to-peak about it, over chunks.
+
+    Notes
+    -----
+    One pass accumulates ``sum exp(i e)`` and, for ``c = wrap(e - m0)`` about a provisional
+    centre ``m0`` (the first chunk's circular mean, or ``centre``), ``sum c``, ``sum c^2``,
+    ``min c`` and ``max c``.  With the final mean ``m`` and ``s = wrap(m - m0)``,
+    ``wrap(e - m) = c - s`` for every sample when ``min c - s >= -pi`` and
+    ``max c - s < pi``; then ``mean((c - s)^2) = mean(c^2) - 2 s mean(c) + s^2`` and the
+    peak-to-peak is ``max c - min c``.  Otherwise :meth:`result` returns None and a second pass
+    about ``m`` (``s = 0``) is exact.  A single chunk gives ``s = 0`` at once.
+    """
+
+    def __init__(self, centre: float | None = None) -> None:
+        self.centre = centre
+        self.total = 0j
+        self.n = 0
+        self.s1 = 0.0
+        self.s2 = 0.0
+        self.low = math.inf
+        self.high = -math.inf
+
+    def add(self, error: FloatArray) -> None:
+        if error.size == 0:
+            return
+        z = np.exp(1j * error)
+        if self.centre is None:
+            self.centre = float(np.angle(np.mean(z)))
+        self.total += complex(np.sum(z))
+        centred = (error - self.centre + math.pi) % TWO_PI - math.pi
+        self.s1 += float(np.sum(centred))
+        self.s2 += float(np.dot(centred, centred))
+        self.low = min(self.low, float(np.min(centred)))
+        self.high = max(self.high, float(np.max(centred)))
+        self.n += error.size
+
+    def mean(self) -> float:
+        return float(np.angle(self.total / self.n))
+
+    def result(self) -> tuple[float, float, float] | None:
+        """``(mean, rms, peak_to_peak)``, or None when a second pass about the mean is needed."""
+        mean = self.mean()
+        shift = (mean - (self.centre or 0.0) + math.pi) % TWO_PI - math.pi
+        if not (self.low - shift >= -math.pi and self.high - shift < math.pi):
+            return None
+        square = self.s2 / self.n - 2.0 * shift * self.s1 / self.n + shift * shift
+        return mean, math.sqrt(max(square, 0.0)), self.high - self.low
+
+
+ChunkSource = Callable[[], Iterable[Any]]
+
+
+def _triple(item: Any, index: int) -> tuple[Any, Any, Any]:
+    """``(sin, cos, reference or None)`` of one chunk: a Recording or a tuple of 2 or 3 arrays."""
+    if hasattr(item, "sin") and hasattr(item, "cos"):
+        return item.sin, item.cos, getattr(item, "reference", None)
+    if isinstance(item, tuple | list) and len(item) in (2, 3):
+        return item[0], item[1], item[2] if len(item) == 3 else None
+    raise TypeError(
+        f"chunk {index} must be a quaderr.io.Recording or a tuple (sin, cos[, reference]), got "
+        f"{type(item).__name__}"
+    )
+
+
+def _check_source(make_chunks: Any) -> None:
+    if not callable(make_chunks):
+        raise TypeError(
+            "make_chunks must be a callable returning a fresh iterable of chunks, got "
+            f"{type(make_chunks).__name__}"
+        )
+
+
+class _Counted:
+    """Passes over a chunk source as triples, counting the samples of the last pass."""
+
+    def __init__(self, make_chunks: ChunkSource, need_reference: bool) -> None:
+        self._make = make_chunks
+        self._need_reference = need_reference
+        self.n = 0
+
+    def triples(self) -> Iterator[tuple[Any, Any, Any]]:
+        self.n = 0
+        for index, item in enumerate(self._make()):
+            s, c, r = _triple(item, index)
+            if self._need_reference and r is None:
+                raise ValueError(f"chunk {index} has no reference angle, the first one had")
+            self.n += int(np.size(s))
+            yield s, c, r
+
+    def pairs(self) -> Iterator[tuple[Any, Any]]:
+        for s, c, _ in self.triples():
+            yield s, c
 
 
 # ============================================================================ calibration
@@ -395,9 +484,10 @@ def _check_table_size(size: Any) -> int | None:
 class Calibration:
     """A correction ``(sin, cos) -> angle`` built from a fitted signal model.
 
-    Build one with :meth:`fit` (from a recording) or :meth:`from_distortion`; apply it with
-    :meth:`correct`; store it with :meth:`to_json` / :meth:`from_json`; export it to C with
-    :func:`export_c`.
+    Build one with :meth:`fit` (from a recording), :meth:`fit_chunks` (from a recording too large
+    for memory, in chunks) or :meth:`from_distortion`; apply it with :meth:`correct`; check it
+    with :meth:`assess` or :meth:`assess_chunks`; store it with :meth:`to_json` /
+    :meth:`from_json`; export it to C with :func:`export_c`.
 
     Parameters
     ----------
@@ -602,15 +692,82 @@ class Calibration:
         :func:`quaderr.estimate.fit_ellipse` gives the distortion from the signals alone; with a
         reference the output frame is then aligned to it: the direction is the sign ``s`` that
         maximises ``|mean exp(i (phi - s ref))|`` and the offset is that mean's argument, where
-        ``phi`` is the ellipse-corrected angle.
+        ``phi`` is the ellipse-corrected angle.  This runs the same code as :meth:`fit_chunks`
+        with the recording as a single chunk (the chunked estimators
+        :func:`quaderr.estimate.fit_harmonic_chunks` and
+        :func:`quaderr.estimate.fit_ellipse_chunks`, equal to the array ones to rounding).
         """
-        from quaderr import estimate  # local import: estimate imports nothing from here
-
         for name in ("sin", "cos"):
             if not hasattr(recording, name):
                 raise TypeError(
                     f"recording must be a quaderr.io.Recording, got {type(recording).__name__}"
                 )
+        return cls._fit(
+            lambda: [recording],
+            getattr(recording, "reference", None) is not None,
+            model,
+            harmonics,
+            table_tolerance,
+            table_size,
+            str(getattr(recording, "source", "<memory>")),
+        )
+
+    @classmethod
+    def fit_chunks(
+        cls,
+        make_chunks: ChunkSource,
+        model: Literal["auto", "ellipse", "harmonic"] = "auto",
+        harmonics: int | Literal["auto"] = "auto",
+        *,
+        table_tolerance: float = DEFAULT_TABLE_TOLERANCE,
+        table_size: int | None = None,
+        source: str = "<chunks>",
+    ) -> Calibration:
+        """:meth:`fit` over a recording held in chunks, in bounded memory.
+
+        Parameters
+        ----------
+        make_chunks : callable
+            Returns a fresh iterable of the recording's chunks on every call, e.g.
+            ``lambda: quaderr.io.iter_recording(path)``.  A chunk is a
+            :class:`~quaderr.io.Recording` or a tuple ``(sin, cos)`` / ``(sin, cos,
+            reference)``; the first chunk decides whether there is a reference angle.
+            Passes: one to look at the first chunk, one for the harmonic model (at least three
+            for the ellipse model, plus one to align it to a reference).
+        model, harmonics, table_tolerance, table_size
+            As for :meth:`fit`.
+        source : str
+            Stored as ``info["source"]``.
+
+        Returns
+        -------
+        Calibration
+            The same calibration as :meth:`fit` on the concatenated chunks, to rounding:
+            both run :func:`quaderr.estimate.fit_harmonic_chunks` or
+            :func:`quaderr.estimate.fit_ellipse_chunks` and the same alignment.
+        """
+        _check_source(make_chunks)
+        first = next(iter(make_chunks()), None)
+        if first is None:
+            raise ValueError("make_chunks returned no chunks: the recording is empty")
+        has_reference = _triple(first, 0)[2] is not None
+        return cls._fit(
+            make_chunks, has_reference, model, harmonics, table_tolerance, table_size, source
+        )
+
+    @classmethod
+    def _fit(
+        cls,
+        make_chunks: ChunkSource,
+        has_reference: bool,
+        model: Literal["auto", "ellipse", "harmonic"],
+        harmonics: int | Literal["auto"],
+        table_tolerance: float,
+        table_size: int | None,
+        source: str,
+    ) -> Calibration:
+        from quaderr import estimate  # local import: estimate imports nothing from here
+
         if model not in ("auto", "ellipse", "harmonic"):
             raise ValueError(f"model must be 'auto', 'ellipse' or 'harmonic', got {model!r}")
         if not (
@@ -618,13 +775,12 @@ class Calibration:
             or (isinstance(harmonics, numbers.Integral) and not isinstance(harmonics, bool))
         ):
             raise TypeError(f"harmonics must be an integer or 'auto', got {harmonics!r}")
-        reference = getattr(recording, "reference", None)
         if model == "auto":
-            chosen: CalibrationModel = "harmonic" if reference is not None else "ellipse"
+            chosen: CalibrationModel = "harmonic" if has_reference else "ellipse"
             reason = (
                 "chosen automatically: the recording has a reference angle"
                 + ("; K chosen automatically" if harmonics == "auto" else f"; K = {harmonics}")
-                if reference is not None
+                if has_reference
                 else "chosen automatically: the recording has no reference angle (signals only)"
             )
         else:
@@ -634,42 +790,39 @@ class Calibration:
                 if model == "harmonic" and harmonics == "auto"
                 else ""
             )
-        if chosen == "harmonic" and reference is None:
+        if chosen == "harmonic" and not has_reference:
             raise ValueError(
                 "model='harmonic' needs a reference angle, but the recording "
-                f"{getattr(recording, 'source', '')!r} has none; use model='ellipse'"
+                f"{source!r} has none; use model='ellipse'"
             )
         if chosen == "ellipse" and harmonics not in ("auto", 1):
             raise ValueError(
                 f"model='ellipse' has no harmonics to choose, got harmonics={harmonics!r}"
             )
-        info: dict[str, Any] = {
-            "model_reason": reason,
-            "source": str(getattr(recording, "source", "<memory>")),
-            "n_samples": int(np.size(recording.sin)),
-        }
+        counted = _Counted(make_chunks, need_reference=chosen == "harmonic")
         fitted: estimate.HarmonicFit | estimate.EllipseFit
         if chosen == "harmonic":
-            assert reference is not None
-            fitted = estimate.fit_harmonic(
-                recording.sin, recording.cos, reference, harmonics=harmonics
-            )
+            fitted = estimate.fit_harmonic_chunks(counted.triples(), harmonics=harmonics)
             direction = int(fitted.direction)
             offset = float(fitted.reference_offset)
-            info.update(
+            fit_info: dict[str, Any] = dict(
                 estimator="fit_harmonic",
                 harmonics=int(fitted.harmonics),
                 criterion=_json_safe(getattr(fitted, "criterion", None)),
             )
         else:
-            fitted = estimate.fit_ellipse(recording.sin, recording.cos)
+            fitted = estimate.fit_ellipse_chunks(counted.pairs)
             direction, offset = 1, 0.0
-            info.update(estimator="fit_ellipse", harmonics=1)
-        info.update(
-            noise_rms=float(fitted.noise_rms),
-            fit_warnings=[str(w) for w in (getattr(fitted, "warnings", ()) or ())],
-            stderr=_named(fitted.parameter_names, fitted.stderr),
-        )
+            fit_info = dict(estimator="fit_ellipse", harmonics=1)
+        info: dict[str, Any] = {
+            "model_reason": reason,
+            "source": source,
+            "n_samples": counted.n,
+            **fit_info,
+            "noise_rms": float(fitted.noise_rms),
+            "fit_warnings": [str(w) for w in (getattr(fitted, "warnings", ()) or ())],
+            "stderr": _named(fitted.parameter_names, fitted.stderr),
+        }
         calibration = cls(
             model=chosen,
             distortion=fitted.distortion,
@@ -679,16 +832,26 @@ class Calibration:
             table_size=table_size,
             info=info,
         )
-        if chosen == "ellipse" and reference is not None:
-            calibration = calibration._aligned_to(recording.sin, recording.cos, reference)
+        if chosen == "ellipse" and has_reference:
+            calibration = calibration._aligned_to_chunks(make_chunks)
         return calibration
 
     def _aligned_to(self, sin: ArrayLike, cos: ArrayLike, reference: ArrayLike) -> Calibration:
         """Same correction with the output frame aligned to a reference (ellipse fits)."""
-        phi = self.correct(sin, cos)
-        ref = np.asarray(reference, dtype=np.float64)
-        same = np.mean(np.exp(1j * (phi - ref)))
-        flipped = np.mean(np.exp(1j * (phi + ref)))
+        return self._aligned_to_chunks(lambda: [(sin, cos, reference)])
+
+    def _aligned_to_chunks(self, make_chunks: ChunkSource) -> Calibration:
+        """:meth:`_aligned_to` over chunks: one pass of sums of ``exp(i (phi -+ ref))``."""
+        same_sum = flipped_sum = 0j
+        count = 0
+        for index, item in enumerate(make_chunks()):
+            s, c, r = _triple(item, index)
+            phi = self.correct(s, c)
+            ref = np.asarray(r, dtype=np.float64)
+            same_sum += complex(np.sum(np.exp(1j * (phi - ref))))
+            flipped_sum += complex(np.sum(np.exp(1j * (phi + ref))))
+            count += phi.size
+        same, flipped = same_sum / count, flipped_sum / count
         direction = 1 if abs(same) >= abs(flipped) else -1
         strength = max(abs(same), abs(flipped))
         mean = same if direction == 1 else flipped
@@ -844,23 +1007,64 @@ class Calibration:
 
         See :class:`CorrectionAssessment` for the definitions.
         """
-        ref = np.asarray(reference)
-        if ref.dtype.kind not in "iuf":
-            raise TypeError(f"reference must be real numbers, got dtype {ref.dtype}")
-        ref = ref.astype(np.float64, copy=False)
-        s_arr = np.asarray(sin, dtype=np.float64)
-        c_arr = np.asarray(cos, dtype=np.float64)
-        if ref.shape != s_arr.shape:
-            raise ValueError(f"reference must have the shape of sin {s_arr.shape}, got {ref.shape}")
-        if not np.all(np.isfinite(ref)):
-            raise ValueError("reference must be finite")
-        after = self.correct(s_arr, c_arr) - ref
-        raw = np.arctan2(s_arr, c_arr)
-        before = self.direction * (raw - self.reference_offset) - ref
-        mb, rb, pb = _spread(before)
-        ma, ra, pa = _spread(after)
+        return self.assess_chunks(lambda: [(sin, cos, reference)])
+
+    def assess_chunks(
+        self,
+        make_chunks: ChunkSource,
+        *,
+        on_chunk: Callable[[Any, FloatArray], None] | None = None,
+    ) -> CorrectionAssessment:
+        """:meth:`assess` over a recording held in chunks, in bounded memory.
+
+        Parameters
+        ----------
+        make_chunks : callable
+            Returns a fresh iterable of chunks (a :class:`~quaderr.io.Recording` or a tuple
+            ``(sin, cos, reference)``) on every call; called once, and a second time only when
+            the errors spread so widely that the one-pass statistics cannot be exact (see
+            :class:`_Spread`).
+        on_chunk : callable, optional
+            Called on the first pass as ``on_chunk(chunk, corrected)`` with each chunk and its
+            corrected angle (radians), e.g. to write the corrected angles out.
+
+        Returns
+        -------
+        CorrectionAssessment
+            The same figures as :meth:`assess` on the concatenated chunks, to rounding.
+        """
+        _check_source(make_chunks)
+
+        def errors(make: ChunkSource, first: bool) -> Iterator[tuple[FloatArray, FloatArray]]:
+            for index, item in enumerate(make()):
+                s, c, r = _triple(item, index)
+                ref = self._checked_reference(s, r)
+                corrected = self.correct(s, c)
+                if first and on_chunk is not None:
+                    on_chunk(item, corrected)
+                raw = np.arctan2(np.asarray(s, dtype=np.float64), np.asarray(c, dtype=np.float64))
+                before = self.direction * (raw - self.reference_offset) - ref
+                yield before, corrected - ref
+
+        spreads = (_Spread(), _Spread())
+        for before, after in errors(make_chunks, True):
+            spreads[0].add(before)
+            spreads[1].add(after)
+        if spreads[0].n == 0:
+            raise ValueError("make_chunks returned no samples to assess")
+        results = [spread.result() for spread in spreads]
+        if results[0] is None or results[1] is None:
+            spreads = (_Spread(spreads[0].mean()), _Spread(spreads[1].mean()))
+            for before, after in errors(make_chunks, False):
+                spreads[0].add(before)
+                spreads[1].add(after)
+            results = [spread.result() for spread in spreads]
+        # on the second pass s = 0 exactly, so both results exist
+        assert results[0] is not None
+        assert results[1] is not None
+        (mb, rb, pb), (ma, ra, pa) = results[0], results[1]
         return CorrectionAssessment(
-            n_samples=int(ref.size),
+            n_samples=spreads[0].n,
             mean_before=mb,
             mean_after=ma,
             rms_before=rb,
@@ -869,6 +1073,21 @@ class Calibration:
             peak_to_peak_after=pa,
             improvement=rb / ra if ra > 0 else math.inf,
         )
+
+    @staticmethod
+    def _checked_reference(sin: Any, reference: Any) -> FloatArray:
+        if reference is None:
+            raise ValueError("reference must be an array of angles, got None")
+        ref = np.asarray(reference)
+        if ref.dtype.kind not in "iuf":
+            raise TypeError(f"reference must be real numbers, got dtype {ref.dtype}")
+        ref = ref.astype(np.float64, copy=False)
+        shape = np.shape(sin)
+        if ref.shape != shape:
+            raise ValueError(f"reference must have the shape of sin {shape}, got {ref.shape}")
+        if not np.all(np.isfinite(ref)):
+            raise ValueError("reference must be finite")
+        return ref
 
     # ------------------------------------------------------------------ persistence
     def to_dict(self) -> dict[str, Any]:
