@@ -19,6 +19,7 @@ counting direction not flipped); the estimators detect the direction.
 
 from __future__ import annotations
 
+import contextlib
 import io as _io
 import math
 import os
@@ -29,7 +30,7 @@ import zipfile
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Literal
+from typing import IO, Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
@@ -41,6 +42,7 @@ __all__ = [
     "Preset",
     "Recording",
     "RecordingError",
+    "atomic_open",
     "atomic_write_bytes",
     "atomic_write_text",
     "iter_recording",
@@ -64,8 +66,16 @@ _DEFAULT_CHUNK = 1_000_000
 
 
 # --------------------------------------------------------------------------- writers
-def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:
-    """Write ``data`` to ``path`` atomically (temporary file + rename) and return the path."""
+@contextlib.contextmanager
+def atomic_open(
+    path: str | os.PathLike[str], mode: Literal["w", "wb"] = "w", encoding: str = "utf-8"
+) -> Iterator[IO[Any]]:
+    """Open ``path`` for writing atomically: a file written incrementally, in bounded memory.
+
+    Yields a handle on a temporary file in the target folder; when the block ends without an
+    exception the file is flushed, synced and renamed over ``path``, otherwise it is deleted
+    and ``path`` is left as it was.  Text mode writes line ends as given (no translation).
+    """
     target = Path(path)
     target.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
@@ -73,15 +83,25 @@ def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:
         umask = os.umask(0)
         os.umask(umask)
         os.chmod(tmp_name, 0o666 & ~umask)  # mkstemp makes 0600; give the usual file mode
-        with os.fdopen(fd, "wb") as handle:
-            handle.write(data)
+        if mode == "wb":
+            handle: IO[Any] = os.fdopen(fd, "wb")
+        else:
+            handle = os.fdopen(fd, "w", encoding=encoding, newline="")
+        with handle:
+            yield handle
             handle.flush()
             os.fsync(handle.fileno())
         os.replace(tmp_name, target)
     except BaseException:
         Path(tmp_name).unlink(missing_ok=True)
         raise
-    return target
+
+
+def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:
+    """Write ``data`` to ``path`` atomically (temporary file + rename) and return the path."""
+    with atomic_open(path, "wb") as handle:
+        handle.write(data)
+    return Path(path)
 
 
 def atomic_write_text(path: str | os.PathLike[str], text: str, encoding: str = "utf-8") -> Path:

@@ -1,12 +1,21 @@
-"""`quaderr calibrate` and `quaderr correct`: fit a correction to a recording and apply it."""
+"""`quaderr calibrate` and `quaderr correct`: fit a correction to a recording and apply it.
+
+Both commands see the recording as a chunk source (:class:`_Source`): a file up to
+``_STREAM_BYTES`` is read into memory once and is its own single chunk; a larger file is read
+again in chunks of ``_CHUNK_SAMPLES`` samples on every pass, so that memory stays bounded
+whatever its length.  The fits and checks are the same functions either way
+(:meth:`Calibration.fit_chunks`, :meth:`Calibration.assess_chunks`) and give the same results
+to rounding; the corrected CSV is written incrementally either way.
+"""
 
 from __future__ import annotations
 
-import io
 import math
 import warnings
+from collections.abc import Iterator
+from contextlib import ExitStack
 from pathlib import Path
-from typing import Annotated, Any
+from typing import IO, Annotated, Any
 
 import numpy as np
 import typer
@@ -21,10 +30,11 @@ from quaderr.cli._recording_opts import (
     PresetOption,
     ReferenceUnitOption,
     SkipInvalidOption,
+    iter_recording_chunks,
     load_recording,
 )
 from quaderr.correct import Calibration, CorrectionAssessment, export_c
-from quaderr.io import Recording, atomic_write_text
+from quaderr.io import Recording, atomic_open, atomic_write_text
 
 __all__ = ["calibrate", "correct"]
 
@@ -33,6 +43,10 @@ _MODELS = ("auto", "ellipse", "harmonic")
 #: (formatting takes about 1 s per 10^6 values).
 _CSV_BLOCK = 100_000
 _PROGRESS_ROWS = 500_000
+#: Files larger than this are streamed (read in chunks on every pass) instead of loaded.
+_STREAM_BYTES = 64 * 2**20
+#: Samples per chunk when streaming: three float64 columns of 10^6 samples are 24 MB.
+_CHUNK_SAMPLES = 1_000_000
 
 ForceOption = Annotated[bool, typer.Option("--force", help="Overwrite existing output files.")]
 UnitOption = Annotated[
@@ -79,6 +93,78 @@ def _load(
     )
 
 
+class _Source:
+    """The recording as a chunk source for ``Calibration.fit_chunks``/``assess_chunks``.
+
+    Calling it starts a pass: the in-memory recording as one chunk (small files), or a fresh
+    chunked read of the file (files above ``_STREAM_BYTES``).  After a complete pass it knows
+    the number of samples, of skipped rows and whether there is a reference angle; while
+    streaming, each pass shows a transient Rich progress bar when ``progress`` is set.
+    """
+
+    def __init__(
+        self,
+        file: Path,
+        preset: str | None,
+        columns: str | None,
+        reference_unit: str | None,
+        skip_invalid: bool,
+    ) -> None:
+        _existing(file, "recording")
+        self.stream = file.stat().st_size > _STREAM_BYTES
+        self._options = dict(
+            preset=preset, columns=columns, reference_unit=reference_unit,
+            skip_invalid=skip_invalid,
+        )
+        self._file = file
+        self.recording = None if self.stream else _load(file, preset, columns, reference_unit,
+                                                         skip_invalid)
+        self.n_samples = 0 if self.recording is None else self.recording.n_samples
+        self.skipped = 0 if self.recording is None else self.recording.skipped
+        self.has_reference = self.recording is not None and self.recording.has_reference
+        self.progress: Progress | None = None
+        self._passes = 0
+
+    def __call__(self) -> Iterator[Recording]:
+        if self.recording is not None:
+            yield self.recording
+            return
+        self._passes += 1
+        task = None
+        if self.progress is not None:
+            task = self.progress.add_task(
+                f"pass {self._passes}", total=self.n_samples or None
+            )
+        n = skipped = 0
+        try:
+            for chunk in iter_recording_chunks(
+                self._file, chunk_size=_CHUNK_SAMPLES, **self._options  # type: ignore[arg-type]
+            ):
+                if n == 0:
+                    self.has_reference = chunk.has_reference
+                n += chunk.n_samples
+                skipped += chunk.skipped
+                if task is not None and self.progress is not None:
+                    self.progress.advance(task, chunk.n_samples)
+                yield chunk
+            self.n_samples, self.skipped = n, skipped
+        finally:
+            if task is not None and self.progress is not None:
+                self.progress.remove_task(task)
+
+
+def _progress(label: str, disable: bool) -> Progress:
+    return Progress(
+        TextColumn(label + " {task.description}"),
+        BarColumn(),
+        TaskProgressColumn(),
+        TextColumn("{task.completed:,.0f} samples"),
+        console=Console(stderr=True),
+        transient=True,
+        disable=disable,
+    )
+
+
 def _fmt(value_rad: float, unit: str) -> str:
     return f"{value_rad * unit_factor(unit):.4g} {UNIT_SYMBOLS[unit]}"
 
@@ -95,26 +181,17 @@ def _assessment_rows(table: Table, check: CorrectionAssessment, unit: str) -> No
     )
 
 
-def _csv_text(columns: list[np.ndarray], header: str) -> str:
-    """CSV text of equal-length columns, formatted in blocks (Rich progress on large files)."""
+def _write_csv_rows(handle: IO[str], columns: list[np.ndarray]) -> None:
+    """Append rows of equal-length columns as ``%.12g`` CSV text, block by block.
+
+    The text is that of ``numpy.savetxt(fmt="%.12g", delimiter=",")``, built with one
+    ``%``-format per block (three times faster than ``savetxt``).
+    """
+    row = ",".join(["%.12g"] * len(columns)) + "\n"
     n = columns[0].size
-    parts = [header + "\n"]
-    with Progress(
-        TextColumn("writing CSV"),
-        BarColumn(),
-        TaskProgressColumn(),
-        console=Console(stderr=True),
-        transient=True,
-        disable=n < _PROGRESS_ROWS,
-    ) as progress:
-        task = progress.add_task("write", total=n)
-        for start in range(0, n, _CSV_BLOCK):
-            block = np.column_stack([column[start : start + _CSV_BLOCK] for column in columns])
-            buffer = io.StringIO()
-            np.savetxt(buffer, block, fmt="%.12g", delimiter=",")
-            parts.append(buffer.getvalue())
-            progress.advance(task, block.shape[0])
-    return "".join(parts)
+    for start in range(0, n, _CSV_BLOCK):
+        block = np.column_stack([column[start : start + _CSV_BLOCK] for column in columns])
+        handle.write((row * block.shape[0]) % tuple(block.ravel().tolist()))
 
 
 def _report_warnings(console: Console, caught: list[warnings.WarningMessage]) -> None:
@@ -179,19 +256,20 @@ def calibrate(
         raise CliError("--output and --c-header must be different files")
     for target in outputs:
         check_output_path(target, inputs=(file,), force=force)
-    recording = _load(file, preset, columns, reference_unit, skip_invalid)
-    with warnings.catch_warnings(record=True) as caught:
+    source = _Source(file, preset, columns, reference_unit, skip_invalid)
+    with (
+        _progress("reading", disable=not source.stream) as progress,
+        warnings.catch_warnings(record=True) as caught,
+    ):
+        source.progress = progress
         warnings.simplefilter("always")
-        calibration = Calibration.fit(
-            recording,
+        calibration = Calibration.fit_chunks(
+            source,
             model=model,  # type: ignore[arg-type]
             harmonics=order,  # type: ignore[arg-type]
+            source=str(file),
         )
-        check = (
-            calibration.assess(recording.sin, recording.cos, recording.reference)
-            if recording.reference is not None
-            else None
-        )
+        check = calibration.assess_chunks(source) if source.has_reference else None
     header = export_c(calibration) if c_header is not None else None
     atomic_write_text(output, calibration.to_json())
     if c_header is not None and header is not None:
@@ -207,8 +285,8 @@ def calibrate(
     table = Table(title=f"Calibration of {file.name}", show_header=False)
     table.add_column("quantity", style="bold")
     table.add_column("value")
-    skipped = f" ({recording.skipped} invalid rows skipped)" if recording.skipped else ""
-    table.add_row("samples", f"{recording.n_samples}{skipped}")
+    skipped = f" ({source.skipped} invalid rows skipped)" if source.skipped else ""
+    table.add_row("samples", f"{source.n_samples}{skipped}")
     criterion = info.get("criterion") or ""
     if calibration.model == "harmonic" and criterion:
         table.add_row("choice of K", str(criterion))
@@ -220,7 +298,7 @@ def calibrate(
     noise = info.get("noise_rms")
     if isinstance(noise, float) and math.isfinite(noise):
         table.add_row("signal noise (rms of fit residuals)", f"{noise:.3g} (signal units)")
-    if recording.reference is not None:
+    if source.has_reference:
         table.add_row(
             "output frame",
             f"direction {calibration.direction:+d}, zero offset "
@@ -258,26 +336,44 @@ def correct(
         calibration = Calibration.from_json(calibration_file.read_bytes())
     except ValueError as exc:
         raise CliError(f"calibration {str(calibration_file)!r}: {exc}") from None
-    recording = _load(file, preset, columns, reference_unit, skip_invalid)
-    angle = calibration.correct(recording.sin, recording.cos)
-    with warnings.catch_warnings(record=True) as caught:
+    source = _Source(file, preset, columns, reference_unit, skip_invalid)
+    if source.stream:  # look at the first chunk: is there a reference angle?
+        for _ in source():
+            break
+    has_reference = source.has_reference
+    header = "corrected_angle,reference_angle" if has_reference else "corrected_angle"
+    check: CorrectionAssessment | None = None
+    with ExitStack() as stack:
+        caught = stack.enter_context(warnings.catch_warnings(record=True))
         warnings.simplefilter("always")
-        check = (
-            calibration.assess(recording.sin, recording.cos, recording.reference)
-            if recording.reference is not None
-            else None
-        )
-    angle *= factor
-    columns_out = [angle] if recording.reference is None else [angle, recording.reference * factor]
-    header = "corrected_angle" if recording.reference is None else "corrected_angle,reference_angle"
-    atomic_write_text(output, _csv_text(columns_out, header))
+        progress = stack.enter_context(_progress(
+            "writing CSV", disable=not source.stream and source.n_samples < _PROGRESS_ROWS
+        ))
+        task = progress.add_task("", total=None if source.stream else source.n_samples)
+        handle = stack.enter_context(atomic_open(output, "w"))
+        handle.write(header + "\n")
+
+        def write(chunk: Recording, angle: np.ndarray) -> None:
+            columns_out = [angle * factor]
+            if has_reference:
+                if chunk.reference is None:
+                    raise CliError(f"recording {str(file)!r}: a chunk lacks the reference")
+                columns_out.append(chunk.reference * factor)
+            _write_csv_rows(handle, columns_out)
+            progress.advance(task, angle.size)
+
+        if has_reference:
+            check = calibration.assess_chunks(source, on_chunk=write)
+        else:
+            for chunk in source():
+                write(chunk, calibration.correct(chunk.sin, chunk.cos))
 
     console = _console()
     console.print(
-        f"corrected {recording.n_samples} samples with the {calibration.model} calibration"
+        f"corrected {source.n_samples} samples with the {calibration.model} calibration"
         + (f" (K = {calibration.harmonics})" if calibration.model == "harmonic" else "")
         + f"; wrote {output} (angles in {UNIT_SYMBOLS[unit]})"
-        + (f"; {recording.skipped} invalid rows skipped" if recording.skipped else "")
+        + (f"; {source.skipped} invalid rows skipped" if source.skipped else "")
     )
     if check is not None:
         table = Table(title="Against the reference angle", show_header=False)
