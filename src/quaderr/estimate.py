@@ -13,7 +13,11 @@ Three estimators, from the least to the most information:
   laws.
 
 Every estimator returns a frozen result holding the estimated Distortion, standard errors and
-covariance (named parameters), the inferred noise level, the residuals and any warnings.  The
+covariance (named parameters), the inferred noise level, the residuals and any warnings.
+
+For recordings too large for memory, :func:`fit_harmonic_chunks` (one pass over an iterable of
+chunks) and :func:`fit_ellipse_chunks` (a few passes, each over a fresh iterable) give the same
+fits from the same sums in bounded memory; only the per-sample residuals are not kept.  The
 module imports only numpy and scipy (and the package's own model).
 
 Conventions
@@ -280,7 +284,8 @@ class EllipseFit(_FitResult):
         Noise per channel (recording units), from the orthogonal residuals with ``N - 5``
         degrees of freedom; the noise normal to the ellipse.
     residuals : ndarray, shape ``(n,)``
-        Signed orthogonal distances of the samples from the fitted ellipse.
+        Signed orthogonal distances of the samples from the fitted ellipse; empty, ``(0,)``,
+        from :func:`fit_ellipse_chunks` (not kept in streaming mode).
     warnings : tuple of str
         Warnings raised during the fit (also emitted as QuaderrWarning).
     arc_coverage : float
@@ -320,7 +325,8 @@ class HarmonicFit(_FitResult):
     noise_rms_sin, noise_rms_cos : float
         The two channels' noise.
     residuals : ndarray, shape ``(2, n)``
-        Row 0: Sin minus its model, row 1: Cos minus its model.
+        Row 0: Sin minus its model, row 1: Cos minus its model; empty, ``(2, 0)``, from
+        :func:`fit_harmonic_chunks` (not kept in streaming mode).
     harmonics : int
         Number of signal harmonics ``K`` in the model.
     direction : int
