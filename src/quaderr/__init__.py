@@ -20,8 +20,10 @@ from quaderr.estimate import (
     ErrorFit,
     HarmonicFit,
     fit_ellipse,
+    fit_ellipse_chunks,
     fit_error,
     fit_harmonic,
+    fit_harmonic_chunks,
 )
 from quaderr.fitting import CourseFit, FamilyFit, fit_course
 from quaderr.io import Recording, read_recording
@@ -54,8 +56,10 @@ __all__ = [
     "export_c",
     "fit_course",
     "fit_ellipse",
+    "fit_ellipse_chunks",
     "fit_error",
     "fit_harmonic",
+    "fit_harmonic_chunks",
     "paper",
     "read_recording",
     "spectrum_of",
