@@ -120,7 +120,8 @@ def test_bad_chunks_raise_naming_the_chunk() -> None:
         fit_ellipse_chunks(lambda: [(bad, c)])
     with pytest.raises(ValueError, match="at least 16 samples"):
         fit_harmonic_chunks([(s[:10], c[:10], ref[:10])])
-    changing = iter([[(s, c)], [(s, c)], [(s[:50], c[:50])]])
+    # pass 1: centre, scale and Taubin moments; pass 2: Gauss-Newton (fewer samples)
+    changing = iter([[(s, c)], [(s[:50], c[:50])]])
     with pytest.raises(ValueError, match="chunks changed between passes"):
         fit_ellipse_chunks(lambda: next(changing))
 

@@ -408,26 +408,39 @@ class ErrorFit(_FitResult):
 
 
 # =========================================================================== ellipse fit
-def _taubin_moments(u: FloatArray, v: FloatArray) -> FloatArray:
-    """The 15 power sums of centred, scaled data that :func:`_taubin_conic` needs (additive).
+def _taubin_moments(
+    u: FloatArray, v: FloatArray, buffer: FloatArray | None = None
+) -> FloatArray:
+    """The 15 power sums of centred data that :func:`_taubin_conic` needs (additive).
 
     ``(sum u^4, u^3 v, u^2 v^2, u v^3, v^4, u^3, u^2 v, u v^2, v^3, u^2, uv, v^2, u, v, n)``,
-    by dot products over blocks; sums of several chunks add up.
+    by dot products over blocks (products held in ``buffer``, shape ``(3, m)``, when given);
+    sums of several chunks add up.
     """
     sums = np.zeros(15)
     dot = np.dot
-    for start in range(0, u.size, _CHUNK):
-        uu = u[start:start + _CHUNK]
-        vv = v[start:start + _CHUNK]
-        u2 = uu * uu
-        v2 = vv * vv
-        uv = uu * vv
+    block = _CHUNK if buffer is None else buffer.shape[1]
+    for start in range(0, u.size, block):
+        uu = u[start:start + block]
+        vv = v[start:start + block]
+        size = uu.size
+        if buffer is None:
+            u2, v2, uv = uu * uu, vv * vv, uu * vv
+        else:
+            u2, v2, uv = buffer[0, :size], buffer[1, :size], buffer[2, :size]
+            np.multiply(uu, uu, out=u2)
+            np.multiply(vv, vv, out=v2)
+            np.multiply(uu, vv, out=uv)
         sums += (
             dot(u2, u2), dot(u2, uv), dot(u2, v2), dot(uv, v2), dot(v2, v2),
             dot(u2, uu), dot(u2, vv), dot(v2, uu), dot(v2, vv),
-            u2.sum(), uv.sum(), v2.sum(), uu.sum(), vv.sum(), uu.size,
+            u2.sum(), uv.sum(), v2.sum(), uu.sum(), vv.sum(), size,
         )
     return sums
+
+
+#: Powers ``a + b`` of the 15 moments of :func:`_taubin_moments` (``sum u^a v^b``).
+_MOMENT_DEGREES = np.array([4, 4, 4, 4, 4, 3, 3, 3, 3, 2, 2, 2, 1, 1, 0])
 
 
 def _taubin_conic(sums: FloatArray) -> FloatArray:
@@ -537,9 +550,12 @@ def _ellipse_pass(
     a0, b0, a1, b1, delta = (float(v) for v in p)
     sd, cd = math.sin(delta), math.cos(delta)
     acc = np.zeros(21)
-    histogram = np.zeros(_ARC_BINS, dtype=np.int64)
     chunk = 1 << 14
     stride = max(1, n // 65536) if n > 4 * chunk else 1
+    histogram = np.zeros(_ARC_BINS, dtype=np.int64)
+    feet = np.empty(1 << 15)  # foot angles of every stride-th sample, binned when full
+    filled = 0
+    n_feet = 0
     buffer = np.empty((14, min(chunk, n)))
     dot = np.dot
     inv_a1, inv_b1, inv_cd = 1.0 / a1, 1.0 / b1, 1.0 / cd
@@ -633,19 +649,24 @@ def _ellipse_pass(
             residuals[start:stop] = r
         # every `stride`-th foot angle is enough to find gaps of a few degrees
         first = (-start) % stride
-        histogram += _angle_histogram(
-            np.arctan2(sa[first::stride], ca[first::stride]) + 0.5 * delta
-        )
+        count = len(range(first, size, stride))
+        if filled + count > feet.size:
+            histogram += _angle_histogram(feet[:filled] + 0.5 * delta)
+            filled = 0
+        np.arctan2(sa[first::stride], ca[first::stride], out=feet[filled:filled + count])
+        filled += count
+        n_feet += count
         start = stop
     if start != n:
         raise ValueError(
             f"the chunks changed between passes: {start} samples, the first pass had {n}"
         )
+    histogram += _angle_histogram(feet[:filled] + 0.5 * delta)
     jtj = np.empty((5, 5))
     upper = np.triu_indices(5)
     jtj[upper] = acc[:15]
     jtj.T[upper] = acc[:15]
-    return jtj, acc[15:20].copy(), float(acc[20]), histogram, int(histogram.sum())
+    return jtj, acc[15:20].copy(), float(acc[20]), histogram, n_feet
 
 
 def _blocks(
@@ -712,34 +733,43 @@ class _PairSource:
             yield x, y
 
 
-def _centre_and_scale(pairs: Iterable[tuple[FloatArray, FloatArray]]) -> tuple[
-    int, float, float, float
-]:
-    """``n``, the means of cos and sin and the rms radius about them, in one pass.
+def _centred_moments(
+    pairs: Iterable[tuple[FloatArray, FloatArray]],
+) -> tuple[int, float, float, float, float, FloatArray]:
+    """One pass: ``n``, the working centre and scale, the rms radius and the Taubin moments.
 
-    The sums are taken about the first chunk's means (no cancellation):
-    ``sum (x - mx)^2 = sum (x - cx)^2 - n (mx - cx)^2``.
+    The working centre is the first chunk's mean (the whole recording's when it is held in
+    memory).  The moments are summed about it in blocks (no sample-sized temporaries), the
+    rms radius about the global mean follows from them
+    (``var = sum u^2 / n - (sum u / n)^2``, likewise ``v``), and scaling the data by the radius
+    is applied to the sums afterwards (``sum u^a v^b / s^(a+b)``).  The Taubin fit is invariant
+    to translation and scaling; the frame only conditions its eigenproblem.
     """
     n = 0
     cx = cy = 0.0
-    sx = sy = sxx = syy = 0.0
+    moments = np.zeros(15)
+    buffer = np.empty((5, _CHUNK))
     for x, y in pairs:
         if x.size == 0:
             continue
         if n == 0:
             cx, cy = float(np.mean(x)), float(np.mean(y))
-        dx = x - cx
-        dy = y - cy
-        sx += float(dx.sum())
-        sy += float(dy.sum())
-        sxx += float(np.dot(dx, dx))
-        syy += float(np.dot(dy, dy))
+        for start in range(0, x.size, _CHUNK):
+            stop = min(start + _CHUNK, x.size)
+            u = buffer[3, : stop - start]
+            v = buffer[4, : stop - start]
+            np.subtract(x[start:stop], cx, out=u)
+            np.subtract(y[start:stop], cy, out=v)
+            moments += _taubin_moments(u, v, buffer[:3])
         n += x.size
     if n < 16:
         raise ValueError(f"at least 16 samples are needed, got {n}")
-    mx, my = cx + sx / n, cy + sy / n
-    spread = sxx - n * (mx - cx) ** 2 + syy - n * (my - cy) ** 2
-    return n, mx, my, math.sqrt(max(spread, 0.0) / (2.0 * n))
+    mean_u, mean_v = moments[12] / n, moments[13] / n
+    variance = moments[9] / n - mean_u**2 + moments[11] / n - mean_v**2
+    radius = math.sqrt(max(variance, 0.0) / 2.0)
+    scale = radius if radius > 0 else 1.0
+    moments = moments / scale**_MOMENT_DEGREES
+    return n, cx, cy, scale, radius, moments
 
 
 def _fit_ellipse(
@@ -750,15 +780,11 @@ def _fit_ellipse(
 ) -> EllipseFit:
     """The ellipse fit over passes of ``pairs()``; warnings are listed, not yet emitted.
 
-    Passes: centre and scale, Taubin moments, then one per Gauss-Newton iteration.
+    Passes: centre, scale and Taubin moments, then one per Gauss-Newton iteration.
     """
-    n, mx, my, scale = _centre_and_scale(pairs())
-    if not scale > 1e-12 * max(1.0, abs(mx), abs(my)):
+    n, mx, my, scale, radius, moments = _centred_moments(pairs())
+    if not radius > 1e-12 * max(1.0, abs(mx), abs(my)):
         raise ValueError("degenerate ellipse: the signals do not vary (all samples equal)")
-    inv_scale = 1.0 / scale
-    moments = np.zeros(15)
-    for x, y in pairs():
-        moments += _taubin_moments((x - mx) * inv_scale, (y - my) * inv_scale)
     conic = _taubin_conic(moments)
     u0, v0, a1, b1, delta = _conic_to_parametric(conic)
     p = np.array([mx + scale * u0, my + scale * v0, scale * a1, scale * b1, delta])
