@@ -185,7 +185,7 @@ def main() -> None:
     console.print(table)
     table = Table(title="error_spectrum (16 harmonics) vs 2^15-point FFT per distortion")
     for col in ("batch", "N", "classes m=0/1/2", "exact us/dist", "FFT us/dist", "speed-up",
-                "max err exact [deg]", "max err FFT [deg]"):
+                "max err exact (deg)", "max err FFT (deg)"):
         table.add_column(col, justify="right")
     for row in results["spectrum"]:
         table.add_row(
