@@ -41,3 +41,11 @@ def test_bad_input_names_value_and_choices():
         sweep("sin_phase", [0.1], Distortion(cos_offset=[0.0, 0.1]))
     with pytest.raises(ValueError, match="order"):
         sweep("sin_phase", [0.1], n_harmonics=2).course("amplitude", 3)
+
+
+def test_ratio_with_zero_denominator_and_bad_n_samples_are_refused():
+    # a zero denominator would silently sweep nothing (every value times 0)
+    with pytest.raises(ValueError, match=r"sin_offset.*0"):
+        sweep("cos_offset / sin_offset", [0.1, 0.2])
+    with pytest.raises(ValueError, match=r"n_samples.*-3"):
+        sweep("sin_phase", [0.1], n_harmonics=2, method="fft", n_samples=-3)

@@ -125,7 +125,13 @@ def _sweep_distortion(parameter: str, values: FloatArray, base: Distortion) -> D
     if "/" in text:
         top, _, bottom = (part.strip() for part in text.partition("/"))
         if top in SCALAR_FIELDS and bottom in SCALAR_FIELDS and top != bottom:
-            return base.replace(**{top: values * float(getattr(base, bottom))})
+            scale = float(getattr(base, bottom))
+            if scale == 0.0:
+                raise ValueError(
+                    f"sweep parameter {parameter!r}: base.{bottom} is 0, so the ratio is "
+                    "undefined; give base a nonzero denominator"
+                )
+            return base.replace(**{top: values * scale})
     match = _HARMONIC_PARAM.fullmatch(text.replace(" ", ""))
     if match and int(match.group(2)) >= 2:
         channel, order, part = match.group(1), int(match.group(2)), match.group(3)
@@ -203,6 +209,10 @@ def sweep(
     else:
         if isinstance(n_samples, bool) or not isinstance(n_samples, int | np.integer):
             raise TypeError(f"n_samples must be an integer, got {n_samples!r}")
+        if n_samples <= 2 * n_harmonics:
+            raise ValueError(
+                f"n_samples must exceed 2 * n_harmonics = {2 * n_harmonics}, got {n_samples!r}"
+            )
         theta = 2.0 * np.pi * np.arange(int(n_samples)) / int(n_samples)
         spectrum = spectrum_of(angle_error(theta, distortions), n_harmonics)
         samples_used = int(n_samples)
