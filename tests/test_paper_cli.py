@@ -18,7 +18,12 @@ def test_verify_paper_json(capsys):
     assert all(e["corrected"] is None or e["corrected"]["passed"] for e in payload["equations"])
     assert {c["group"] for c in payload["sse_claims"]} == {
         "parameters of eqs. (1)-(2)", "parameters of eqs. (3)-(4)"}
-    assert all(c["recovered"] == "yes" for c in payload["courses"])
+    recovered = {c["course"]: c["recovered"] for c in payload["courses"]}
+    named = {c["course"] for c in payload["courses"] if c["paper_family"] != "(not named)"}
+    assert named
+    assert all(recovered[c] == "yes" for c in named)
+    # where the paper names no family there is nothing to recover: no verdict is printed
+    assert all(recovered[c] == "n/a" for c in set(recovered) - named)
 
 
 @pytest.mark.parametrize("value", ["0", "-2"])

@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 from matplotlib.figure import Figure
 
+from quaderr.paper import EQUATIONS
 from quaderr.verification import CourseCheck, FigureData, TruncationStudy
 
 __all__ = ["plot_course", "plot_paper_figure", "plot_truncation"]
@@ -91,6 +92,10 @@ def plot_course(course: CourseCheck, *, width: float = 6.0) -> Figure:
     ax = fig.subplots()
     ax.plot(course.x, course.y_exact_deg, **_STYLE["exact"], label="exact spectrum")
     ax.plot(course.x, course.y_fft_deg, **_STYLE["fft"], label="FFT of atan2")
+    entry = EQUATIONS[course.eq_id]
+    ax.plot(course.x, course.y_formula_deg, **_STYLE["corrected" if entry.has_correction
+                                                  else "printed"],
+            label=f"eq. ({course.eq_id})" + (" corrected" if entry.has_correction else ""))
     best = course.fit_fft.best
     ax.plot(course.x, best.predict(course.x), color="tab:purple", linestyle="--",
             label=f"best fit: {best.family} (SSE {best.sse:.2g} deg²)")

@@ -149,8 +149,9 @@ def course_rows(audit: PaperAudit) -> list[dict[str, str]]:
                 "sse_formula_fft": f"{course.sse_formula_vs_fft:.3g}",
                 "sse_formula_exact": f"{course.sse_formula_vs_exact:.3g}",
                 "recovered": (
-                    "yes" if course.paper_family is None
-                    or course.fit_exact.best.family.startswith(course.paper_family) else "no"
+                    "n/a" if course.paper_family is None
+                    else "yes" if course.fit_exact.best.family.startswith(course.paper_family)
+                    else "no"
                 ),
             }
         )
