@@ -98,3 +98,12 @@ def test_fifteen_terms_claims():
 def test_bad_n_terms():
     with pytest.raises(ValueError, match=r"n_terms.*0"):
         verify_equation("13", n_terms=0)
+
+
+def test_phase_grid_reaches_into_the_band_next_to_the_domain_edge():
+    # the pointwise test must cover 60° < |phi_s - phi_c| < 90°, not only the edge itself
+    from quaderr.verification import _grid
+
+    grid = _grid(paper.EQUATIONS["19"])
+    gap = np.degrees(np.abs(grid["phi_s"] - grid["phi_c"]))
+    assert np.any((gap > 70) & (gap < 90))

@@ -218,7 +218,8 @@ def _grid(entry: PaperEquation) -> dict[str, FloatArray]:
         ps, pc = _pairs(angles, angles)
         inside = np.abs(ps - pc) <= math.radians(85.0)
         edge = np.radians(np.array([[90, 0], [0, 90], [-90, 0], [0, -90], [45, -45], [-45, 45],
-                                    [60, -30], [-30, 60]], dtype=float))
+                                    [60, -30], [-30, 60], [75, 0], [-40, 40], [50, -35],
+                                    [-10, 79]], dtype=float))
         return {
             "phi_s": np.concatenate([ps[inside], edge[:, 0]]),
             "phi_c": np.concatenate([pc[inside], edge[:, 1]]),
