@@ -81,3 +81,16 @@ def test_bad_input_is_one_line_exit_2(tmp_path, capsys, args, message):
     assert message in err
     assert len(err.strip().splitlines()) == 1
     assert "Traceback" not in err
+
+
+def test_a_recording_covering_30_degrees_is_analysed_with_warnings(tmp_path, capsys):
+    lines = (DATA / "xs_250u.csv").read_text().splitlines()
+    part = tmp_path / "arc.csv"
+    part.write_text("\n".join(lines[:84]) + "\n")  # 83 samples, about 30 deg of a turn
+    out = tmp_path / "o"
+    assert main(["analyze", str(part), "--preset", "rm44", "--out", str(out)]) == 0
+    results = json.loads((out / "results.json").read_text())
+    assert any("covers only" in w for w in results["warnings"])
+    assert any("no error spectrum" in w for w in results["warnings"])
+    assert results["spectrum_rad"]["measured"][0] is None  # not a made-up zero
+    assert "Traceback" not in capsys.readouterr().err

@@ -215,3 +215,36 @@ def test_error_fit_lists_confounded_causes_and_recovers_offsets():
     assert fit.distortion.cos_offset == pytest.approx(0.02, abs=5 * fit.stderr["cos_offset"])
     assert fit.distortion.sin_offset == pytest.approx(-0.01, abs=5 * fit.stderr["sin_offset"])
     assert fit.noise_rms == pytest.approx(5e-4, rel=0.1)
+
+
+@pytest.mark.parametrize(
+    "case", ["constant sin", "sin equals cos", "random reference", "reference in wrong unit"]
+)
+def test_harmonic_fit_refuses_signals_that_do_not_follow_the_reference(case):
+    rng = np.random.default_rng(4)
+    theta = np.linspace(0, 2 * np.pi, 1000, endpoint=False)
+    s, c = Distortion().signals(theta)
+    s = s + SIGMA * rng.standard_normal(theta.size)
+    c = c + SIGMA * rng.standard_normal(theta.size)
+    reference = theta
+    if case == "constant sin":
+        s = np.full(theta.size, 0.3)
+    elif case == "sin equals cos":
+        s = c
+    elif case == "random reference":
+        reference = rng.uniform(0, 2 * np.pi, theta.size)
+    else:  # degrees read as radians
+        reference = np.degrees(theta)
+    with pytest.raises(ValueError, match="do not follow the reference"):
+        fit_harmonic(s, c, reference)
+
+
+def test_error_fit_on_a_partial_arc_is_a_clear_error_or_a_warning():
+    rng = np.random.default_rng(5)
+    arc = np.linspace(0, np.radians(30), 300)
+    error = 1e-3 * np.sin(2 * arc) + 1e-4 * rng.standard_normal(arc.size)
+    with pytest.warns(QuaderrWarning, match="covers only"):
+        fit = fit_error(error, arc)  # auto order stops where the design is still regular
+    assert 1 <= fit.harmonics <= 2
+    with pytest.raises(ValueError, match="reference covers too little of a turn"):
+        fit_error(error, np.zeros(arc.size))

@@ -99,7 +99,8 @@ class SensorAnalysis:
     spectrum_before, spectrum_after, spectrum_predicted : ndarray
         Amplitudes ``C_n`` (rad) of harmonics ``n = 1..n_harmonics``; before/after from a
         least-squares Fourier fit on ``theta`` (non-uniform samples allowed), predicted from
-        :func:`quaderr.error_spectrum` (exact).  Zeros where not available.
+        :func:`quaderr.error_spectrum` (exact).  Zeros without a reference; NaN when the
+        samples cover too little of a turn for a Fourier fit (a warning says so).
     warnings : tuple of str
         Everything the estimators warned about.
     """
@@ -192,7 +193,10 @@ def analyze_recording(
         if recording.reference is not None and recording.sensor_angle is not None:
             sensor_error = np.asarray(wrap(recording.sensor_angle - recording.reference))
             if recording.n_samples <= _ERROR_FIT_LIMIT:
-                error_fit = fit_error(sensor_error, recording.reference)
+                try:
+                    error_fit = fit_error(sensor_error, recording.reference)
+                except ValueError as exc:  # e.g. a reference covering too little of a turn
+                    caught.append(f"no fit of the sensor's own angle error: {exc}")
     for item in seen:
         if issubclass(item.category, QuaderrWarning):
             caught.append(str(item.message))
@@ -219,6 +223,17 @@ def analyze_recording(
     predicted_error = np.asarray(exact_error(theta, distortion))
     count = max(1, min(n_harmonics, recording.n_samples // 8))
     zeros = np.zeros(count)
+
+    def measured_spectrum(values: FloatArray) -> FloatArray:
+        try:
+            return fourier_amplitudes(theta, values, count)
+        except ValueError as exc:  # the samples cover too little of a turn
+            message = f"no error spectrum (NaN in the results): {exc}"
+            if message not in caught:
+                caught.append(message)
+                warnings.warn(message, QuaderrWarning, stacklevel=3)
+            return np.full(count, np.nan)
+
     spectrum_predicted = np.asarray(error_spectrum(distortion, count).amplitude, dtype=np.float64)
     return SensorAnalysis(
         recording=recording,
@@ -241,10 +256,8 @@ def analyze_recording(
             if measured is not None else None
         ),
         noise_floor=float(noise_floor),
-        spectrum_before=(fourier_amplitudes(theta, measured, count) if measured is not None
-                         else zeros),
-        spectrum_after=(fourier_amplitudes(theta, corrected, count) if corrected is not None
-                        else zeros),
+        spectrum_before=measured_spectrum(measured) if measured is not None else zeros,
+        spectrum_after=measured_spectrum(corrected) if corrected is not None else zeros,
         spectrum_predicted=spectrum_predicted,
         n_harmonics=count,
         warnings=tuple(dict.fromkeys(caught)),

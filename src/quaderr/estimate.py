@@ -1150,6 +1150,21 @@ def _fit_harmonic(
         ) from None
     g1 = _laurent_from_coefs(c1[:, 0], c1[:, 1], 1)
     direction = 1 if abs(g1[1]) >= abs(g1[-1]) else -1
+    # The fundamental ellipse against the reference has semi-axes |g_1| +- |g_-1|.  A minor
+    # semi-axis below the per-channel noise of this first-order fit (angle noise > 1 rad) means
+    # the signals do not trace an ellipse as the reference turns: a constant channel, equal
+    # channels, or a reference that is not this sensor's angle (wrong column or unit).
+    _, rss1 = sums.solve(3)
+    noise1 = math.sqrt(max(rss1, 0.0) / (2 * max(n - 3, 1)))
+    major = abs(g1[1]) + abs(g1[-1])
+    minor = abs(abs(g1[1]) - abs(g1[-1]))
+    if not (minor > noise1 and minor > 1e-9 * major):
+        raise ValueError(
+            "the signals do not follow the reference angle: their first-order ellipse against "
+            f"it has semi-axes {major:.3g} and {minor:.3g}, the fit residual is {noise1:.3g} "
+            "rms per channel (a constant channel, sin equal to cos, or a reference that is not "
+            "this sensor's angle: check its column and unit)"
+        )
     if direction == -1:
         sums.flip()
     covered, message = _partial_arc_warning(sums.histogram, n, "the reference angle")
@@ -1391,6 +1406,12 @@ def _scaled(d: Distortion, factor: float) -> Distortion:
 
 def _fourier_fit(t: FloatArray, y: FloatArray, order: int) -> tuple[FloatArray, float]:
     gram, rhs, yy = _normal_equations(t, (y,), order)
+    cond = float(np.linalg.cond(gram))
+    if not cond < 1e10:
+        raise ValueError(
+            f"a Fourier fit of {order} harmonic(s) is singular for these angles (condition "
+            f"number {cond:.2g}): they cover too little of a turn"
+        )
     coef = _solve_gram(gram, rhs)
     rss = float(yy[0] - rhs[:, 0] @ coef[:, 0])
     return coef[:, 0], max(rss, 1e-300)
@@ -1471,8 +1492,17 @@ def fit_error(
         top = max(1, min(max_harmonics, n // 20))
         bic: dict[int, float] = {}
         for k in range(1, top + 1):
-            _, rss = _fourier_fit(theta0, centred, k)
+            try:
+                _, rss = _fourier_fit(theta0, centred, k)
+            except ValueError:
+                break  # the reference covers too little of a turn for k harmonics
             bic[k] = n * math.log(rss / n) + (2 * k + 1) * math.log(n)
+        if not bic:
+            raise ValueError(
+                "reference covers too little of a turn to fit even one error harmonic "
+                f"(covered arc {math.degrees(arc_coverage(theta0)[0]):.1f} deg)"
+            )
+        top = max(bic)
         n_harm = max(min(bic, key=lambda k: bic[k]), 2 if top >= 2 else 1)
         criterion = (
             f"BIC of a Fourier fit of the error over 1..{top} harmonics (at least 2): "
@@ -1483,7 +1513,10 @@ def fit_error(
         criterion = f"fixed by the caller: {n_harm} error harmonics"
     if 2 * n_harm + 1 >= n - 2:
         raise ValueError(f"harmonics={n_harm} needs more than {2 * n_harm + 3} samples, got {n}")
-    coef, _ = _fourier_fit(theta0, centred, n_harm)
+    try:
+        coef, _ = _fourier_fit(theta0, centred, n_harm)
+    except ValueError as exc:
+        raise ValueError(f"reference: {exc} (harmonics={n_harm})") from None
     q0 = np.empty(2 * n_harm + 1)
     q0[0] = mean + coef[0]
     for k in range(1, n_harm + 1):
