@@ -110,3 +110,11 @@ def test_series_coefficients_by_order():
     q = 0.5
     np.testing.assert_allclose(h[[1, 3, 5]], [q, q**2 / 2, q**3 / 3], atol=1e-15)
     np.testing.assert_array_equal(h[[0, 2, 4]], 0)
+
+
+def test_printed_text_of_eq8_is_verbatim():
+    # the paper prints sets, not intervals; the reading as open intervals is recorded as a typo
+    text = paper.equation("8").printed_formula.text
+    assert "theta in {0°, 180°}" in text
+    assert "theta in {180°, 360°}" in text
+    assert "intervals" in paper.equation("8").typos

@@ -553,15 +553,16 @@ def _entries() -> tuple[PaperEquation, ...]:
             domain_text="the limit k -> inf, theta not a multiple of 180° (the jumps)",
             convergence="closed",
             printed_formula=Formula(
-                "eps = 90° - theta for theta in (0°, 180°); 270° - theta for theta in "
-                "(180°, 360°)",
+                "eps = 90° - theta, theta in {0°, 180°}; 270° - theta, theta in "
+                "{180°, 360°}",
                 closed=_eq8,
             ),
             corrected_formula=None,
             _domain=_all,
             _distortion=_fixed(k_inf),
             limit="k -> inf",
-            typos="the open intervals are printed as sets {0°, 180°}, {180°, 360°}",
+            typos="the open intervals (0°, 180°), (180°, 360°) are printed as sets {0°, 180°}, "
+            "{180°, 360°}",
         ),
         PaperEquation(
             id="12",
