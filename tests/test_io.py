@@ -133,6 +133,20 @@ def test_skip_invalid_counts_what_it_skips(tmp_path):
     assert rec.metadata["skipped"] == 2
 
 
+@pytest.mark.parametrize("chunk_size", [1, 2, 3, 1000])
+def test_skipped_rows_are_counted_whatever_the_chunk_size(tmp_path, chunk_size):
+    rows = _rows(40)
+    rows[0:2] = ["x,1,2", "y,1,2"]  # blocks holding only bad rows, before and after kept ones
+    rows[20:23] = ["a,1,2", "b,1,2", "c,1,2"]
+    rows[-2:] = ["d,1,2", "e,1,2"]
+    path = _write_csv(tmp_path / "r.csv", rows)
+    rec = read_recording(path, skip_invalid=True, chunk_size=chunk_size)
+    assert (rec.n_samples, rec.skipped) == (33, 7)
+    chunks = list(iter_recording(path, skip_invalid=True, chunk_size=chunk_size))
+    assert sum(c.skipped for c in chunks) == 7
+    assert sum(c.n_samples for c in chunks) == 33
+
+
 def test_npz_errors_name_array_and_sample(tmp_path):
     np.savez(tmp_path / "a.npz", sin=np.ones(20), cos=np.ones(21))
     with pytest.raises(RecordingError, match=r"a\.npz: the arrays have different lengths"):

@@ -684,6 +684,23 @@ def _chunks(
     return source, iterator, meta, factors
 
 
+def _chunk_recording(
+    values: dict[str, FloatArray],
+    skipped: int,
+    info: dict[str, Any],
+    first: int,
+    *,
+    meta: dict[str, Any],
+    source: Path,
+) -> Recording:
+    return Recording(
+        **values,
+        metadata={**info, **meta, "first_sample": first},
+        source=str(source),
+        skipped=skipped,
+    )
+
+
 def iter_recording(
     path: str | os.PathLike[str],
     *,
@@ -703,6 +720,8 @@ def iter_recording(
     whose ``metadata["first_sample"]`` is the index of its first kept sample and whose
     ``skipped`` counts the rows skipped within the chunk.  A chunk may be shorter than
     ``chunk_size`` (the last one, or one with skipped rows); chunks are never empty.
+    Rows skipped in blocks that keep no row are counted in the chunk before them (or in the
+    first chunk), so the counts add up to all the rows skipped.
     Memory stays ``O(chunk_size)``: CSV is parsed block by block, Parquet by record batch and
     uncompressed NPZ members are read slice by slice from disk.
 
@@ -717,17 +736,24 @@ def iter_recording(
         skip_invalid, chunk_size, delimiter,
     )
     kept = 0
+    carry = 0  # rows skipped in blocks that kept nothing, before the first kept chunk
+    # One chunk is held back so that rows skipped in later blocks that keep nothing are
+    # counted in it (nothing is dropped silently, not even from the count).
+    held: list[Any] | None = None
     for values, skipped, info in iterator:
         if not values or next(iter(values.values())).size == 0:
+            if held is not None:
+                held[1] += skipped
+            else:
+                carry += skipped
             continue
-        values = _finish_chunk(values, ref_f, sen_f, t_f)
-        yield Recording(
-            **values,
-            metadata={**info, **meta, "first_sample": kept},
-            source=str(source),
-            skipped=skipped,
-        )
+        if held is not None:
+            yield _chunk_recording(*held, meta=meta, source=source)
+        held = [_finish_chunk(values, ref_f, sen_f, t_f), skipped + carry, info, kept]
+        carry = 0
         kept += next(iter(values.values())).size
+    if held is not None:
+        yield _chunk_recording(*held, meta=meta, source=source)
     if kept < MIN_SAMPLES:
         raise RecordingError(
             f"{source}: {kept} valid samples; a recording needs at least {MIN_SAMPLES}"
