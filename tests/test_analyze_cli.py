@@ -94,3 +94,13 @@ def test_a_recording_covering_30_degrees_is_analysed_with_warnings(tmp_path, cap
     assert any("no error spectrum" in w for w in results["warnings"])
     assert results["spectrum_rad"]["measured"][0] is None  # not a made-up zero
     assert "Traceback" not in capsys.readouterr().err
+
+
+def test_summary_says_how_k_was_chosen(tmp_path, capsys):
+    args = ["analyze", str(DATA / "xs_000u.csv"), "--preset", "rm44"]
+    assert main([*args, "--out", str(tmp_path / "a")]) == 0
+    assert "(by BIC)" in capsys.readouterr().out
+    assert main([*args, "--harmonics", "3", "--out", str(tmp_path / "b")]) == 0
+    printed = capsys.readouterr().out
+    assert "K = 3 (given)" in printed
+    assert "BIC" not in printed

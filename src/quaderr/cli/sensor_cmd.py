@@ -142,7 +142,8 @@ def _print_summary(console: Console, analysis: object, out: Path) -> None:
                                                    if rec.skipped else ""))
     if analysis.harmonic is not None:
         h = analysis.harmonic
-        table.add_row("model", f"harmonic, K = {h.harmonics} (BIC); direction {h.direction:+d}")
+        how = "by BIC" if h.bic else "given"
+        table.add_row("model", f"harmonic, K = {h.harmonics} ({how}); direction {h.direction:+d}")
     else:
         table.add_row("model", "ellipse (no reference angle)")
     table.add_row("noise floor", f"{analysis.noise_floor * _DEG:.4f} deg rms")
