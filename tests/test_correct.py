@@ -445,3 +445,8 @@ def test_fit_model_choice_and_errors() -> None:
         Calibration.fit(rec, harmonics=2.5)  # type: ignore[arg-type]
     with pytest.raises(TypeError, match="Recording"):
         Calibration.fit(np.zeros(3))  # type: ignore[arg-type]
+
+
+def test_from_json_names_non_utf8_bytes() -> None:
+    with pytest.raises(ValueError, match="text must be UTF-8 encoded JSON; byte 0 is 0xff"):
+        Calibration.from_json(b"\xff\xfe{}")

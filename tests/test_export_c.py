@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import os
 import shutil
 import subprocess
 from pathlib import Path
@@ -16,6 +17,9 @@ from quaderr.io import read_recording
 
 DATA = Path(__file__).parent / "data" / "rm44"
 CC = shutil.which("cc")
+# CI runs on a machine with cc: there a missing compiler is a failure, not a skip.
+if CC is None and os.environ.get("CI"):
+    raise RuntimeError("CI needs a C compiler `cc` on PATH for the export_c tests")
 needs_cc = pytest.mark.skipif(CC is None, reason="no C compiler `cc` on PATH")
 
 DRIVER = r"""

@@ -1129,7 +1129,12 @@ class Calibration:
         ``table_error``, ``harmonics`` and the other informational fields are recomputed.
         """
         if isinstance(text, bytes):
-            text = text.decode("utf-8")
+            try:
+                text = text.decode("utf-8")
+            except UnicodeDecodeError as exc:
+                raise ValueError(
+                    f"text must be UTF-8 encoded JSON; byte {exc.start} is 0x{text[exc.start]:02x}"
+                ) from None
         if not isinstance(text, str):
             raise TypeError(f"text must be str or bytes, got {type(text).__name__}")
         try:

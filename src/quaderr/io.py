@@ -77,8 +77,15 @@ def atomic_open(
     and ``path`` is left as it was.  Text mode writes line ends as given (no translation).
     """
     target = Path(path)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp_name = tempfile.mkstemp(
+            prefix=f".{target.name}.", suffix=".tmp", dir=target.parent
+        )
+    except OSError as exc:
+        raise OSError(
+            exc.errno, f"cannot write {str(target)!r}: {exc.strerror or exc}"
+        ) from None
     try:
         umask = os.umask(0)
         os.umask(umask)

@@ -603,7 +603,10 @@ def _entries() -> tuple[PaperEquation, ...]:
             description="eq. (13) with k written as the amplitude ratio B1/A1",
             symbols=amps,
             parameters=("B1", "A1"),
-            domain_text="B1/A1 >= 0 with amplitude A1 > 0",
+            domain_text=(
+                "B1/A1 >= 0 (as printed), with A1 > 0 (an amplitude, positive in eqs. (1)-(2); "
+                "with both amplitudes negative the printed series is off by 180 deg)"
+            ),
             convergence="geometric",
             printed_formula=Formula(
                 "eps = (180/pi) sum_r 1/n ((B1-A1)/(B1+A1))^n sin(2n theta)",
@@ -679,7 +682,7 @@ def _entries() -> tuple[PaperEquation, ...]:
             description="offset A0 of Cos, outer branch A0/A1 <= -1",
             symbols=cos_off,
             parameters=("A0", "A1"),
-            domain_text=f"{x_a} <= -1 with amplitude A1 > 0",
+            domain_text=f"{x_a} <= -1 with A1 > 0 (an amplitude, positive in eq. (2))",
             convergence="conditional",
             printed_formula=Formula(
                 "eps = (180/pi) sum (-1)^n 1/n (2 - |A0/A1|^-n) sin(n theta)",
@@ -698,7 +701,7 @@ def _entries() -> tuple[PaperEquation, ...]:
             description="offset A0 of Cos, middle branch |A0/A1| <= 1",
             symbols=cos_off,
             parameters=("A0", "A1"),
-            domain_text=f"|{x_a}| <= 1 with amplitude A1 > 0",
+            domain_text=f"|{x_a}| <= 1 with A1 > 0 (an amplitude, positive in eq. (2))",
             convergence="geometric",
             printed_formula=Formula(
                 "eps = (180/pi) sum (-1)^n 1/n (A0/A1)^n sin(n theta)",
@@ -715,7 +718,7 @@ def _entries() -> tuple[PaperEquation, ...]:
             description="offset A0 of Cos, outer branch A0/A1 >= 1",
             symbols=cos_off,
             parameters=("A0", "A1"),
-            domain_text=f"{x_a} >= 1 with amplitude A1 > 0",
+            domain_text=f"{x_a} >= 1 with A1 > 0 (an amplitude, positive in eq. (2))",
             convergence="conditional",
             printed_formula=Formula(
                 "eps = (180/pi) sum (-1)^n 1/n (2 - (A0/A1)^-n) sin(n theta)",
@@ -781,7 +784,7 @@ def _entries() -> tuple[PaperEquation, ...]:
             description="equal offsets A0 = B0, outer branch A0/A1 <= -sqrt(2)/2",
             symbols=eq_off,
             parameters=("A0", "A1"),
-            domain_text=f"{x_a} <= -sqrt(2)/2 with amplitude A1 > 0",
+            domain_text=f"{x_a} <= -sqrt(2)/2 with A1 > 0 (an amplitude, positive in eq. (2))",
             convergence="conditional",
             printed_formula=Formula(
                 "eps = (180/pi) sum 1/n (2 - |sqrt2 A0/A1|^-n) sin(n theta + 90° n)",
@@ -800,7 +803,7 @@ def _entries() -> tuple[PaperEquation, ...]:
             description="equal offsets A0 = B0, middle branch |A0/A1| <= sqrt(2)/2",
             symbols=eq_off,
             parameters=("A0", "A1"),
-            domain_text=f"|{x_a}| <= sqrt(2)/2 with amplitude A1 > 0",
+            domain_text=f"|{x_a}| <= sqrt(2)/2 with A1 > 0 (an amplitude, positive in eq. (2))",
             convergence="geometric",
             printed_formula=Formula(
                 "eps = (180/pi) sum 1/n (sqrt2 A0/A1)^n sin(n theta - 90° n)",
@@ -820,7 +823,7 @@ def _entries() -> tuple[PaperEquation, ...]:
             description="equal offsets A0 = B0, outer branch A0/A1 >= sqrt(2)/2",
             symbols=eq_off,
             parameters=("A0", "A1"),
-            domain_text=f"{x_a} >= sqrt(2)/2 with amplitude A1 > 0",
+            domain_text=f"{x_a} >= sqrt(2)/2 with A1 > 0 (an amplitude, positive in eq. (2))",
             convergence="conditional",
             printed_formula=Formula(
                 "eps = (180/pi) sum 1/n (2 - (sqrt2 A0/A1)^-n) sin(n theta - 90° n)",
@@ -861,7 +864,7 @@ def _entries() -> tuple[PaperEquation, ...]:
             description="phase of C_ns sin + C_nc cos as one sine, applied to the Delta_c series",
             symbols=com_c,
             parameters=("Delta_c", "A1"),
-            domain_text="Delta_c > -A1 with amplitude A1 > 0",
+            domain_text="Delta_c > -A1 with A1 > 0 (an amplitude, positive in eq. (2))",
             convergence="geometric",
             printed_formula=Formula(
                 "C_n = sqrt(C_ns^2 + C_nc^2), phi_n = atan(C_ns / C_ns)",
@@ -881,7 +884,7 @@ def _entries() -> tuple[PaperEquation, ...]:
             description="common signal Delta_c cos(theta) in both channels (eqs. (3)-(4))",
             symbols=com_c,
             parameters=("Delta_c", "A1"),
-            domain_text="Delta_c > -A1 with amplitude A1 > 0",
+            domain_text="Delta_c > -A1 with A1 > 0 (an amplitude, positive in eq. (2))",
             convergence="geometric",
             printed_formula=Formula(
                 "eps = atand(Dc/(Dc+2A1)) + (180/pi) sum 1/n (Dc/sqrt(Dc^2+2A1 Dc+2A1))^n "
@@ -903,7 +906,7 @@ def _entries() -> tuple[PaperEquation, ...]:
             description="common signal Delta_s sin(theta) in both channels (eqs. (3)-(4))",
             symbols=com_s,
             parameters=("Delta_s", "A1"),
-            domain_text="Delta_s > -A1 with amplitude A1 > 0",
+            domain_text="Delta_s > -A1 with A1 > 0 (an amplitude, positive in eq. (2))",
             convergence="geometric",
             printed_formula=Formula(
                 "eps = atand(-Ds/(Ds+2A1)) + (180/pi) sum 1/n (Ds/sqrt(Ds^2+2A1 Ds+2A1))^n "

@@ -208,7 +208,8 @@ _CALIBRATE_HELP = (
 _CORRECT_HELP = (
     "Apply a calibration: write the corrected angle of every sample as CSV, one row per input "
     "sample. Columns: corrected_angle (in --unit, wrapped to (-180, 180] deg or its "
-    "equivalent) and, when the recording has one, reference_angle (as recorded, in --unit)."
+    "equivalent) and, when the recording has one, reference_angle (as recorded, in --unit). "
+    "With --skip-invalid the skipped input rows have no output row; their number is printed."
 )
 
 
