@@ -188,6 +188,26 @@ def _stderr(names: tuple[str, ...], cov: FloatArray) -> dict[str, float]:
     return {name: float(math.sqrt(v)) for name, v in zip(names, var, strict=True)}
 
 
+def _ratio_and_difference_stderr(
+    to_values: Callable[[FloatArray], FloatArray], x0: FloatArray, cov: FloatArray
+) -> dict[str, float]:
+    """Standard errors of ``B1/A1`` and ``wrap(phi_s - phi_c)`` (delta method).
+
+    ``to_values`` maps the fitted parameters to Distortion values that begin with
+    ``(A0, B0, A1, B1, phi_c, phi_s)``.
+    """
+
+    def derived(x: FloatArray) -> FloatArray:
+        v = to_values(x)
+        return np.array([v[3] / v[2], wrap(v[5] - v[4])])
+
+    _, cov_d = _propagate(derived, x0, cov, np.array([False, True]))
+    return {
+        "amplitude_ratio": float(math.sqrt(max(cov_d[0, 0], 0.0))),
+        "phase_difference": float(math.sqrt(max(cov_d[1, 1], 0.0))),
+    }
+
+
 def distortion_from_laurent(gamma: Mapping[int, complex]) -> Distortion:
     """The Distortion with Laurent coefficients ``{k: gamma_k}``; see Distortion.from_laurent."""
     return Distortion.from_laurent(gamma)
@@ -832,13 +852,8 @@ def _fit_ellipse(
     is_phase = np.array([False, False, False, False, True, True])
     values, cov = _propagate(_ellipse_distortion, p, cov5, is_phase)
 
-    def derived(q: FloatArray) -> FloatArray:
-        return np.array([q[3] / q[2], q[4]])
-
-    _, cov_derived = _propagate(derived, p, cov5, np.array([False, True]))
     stderr = _stderr(names, cov)
-    stderr["amplitude_ratio"] = float(math.sqrt(max(cov_derived[0, 0], 0.0)))
-    stderr["phase_difference"] = float(math.sqrt(max(cov_derived[1, 1], 0.0)))
+    stderr.update(_ratio_and_difference_stderr(_ellipse_distortion, p, cov5))
     d = Distortion(
         cos_offset=float(values[0]), sin_offset=float(values[1]),
         cos_amplitude=float(values[2]), sin_amplitude=float(values[3]),
@@ -1228,14 +1243,7 @@ def _fit_harmonic(
     g = _laurent_from_coefs(coef[:, 0], coef[:, 1], order)
     d = distortion_from_laurent({k: v * np.exp(-1j * k * offset) for k, v in g.items()})
     stderr = _stderr(names, cov)
-
-    def derived(c: FloatArray) -> FloatArray:
-        v = to_params(c)
-        return np.array([v[3] / v[2], wrap(v[5] - v[4])])
-
-    _, cov_d = _propagate(derived, x0, cov_coef, np.array([False, True]))
-    stderr["amplitude_ratio"] = float(math.sqrt(max(cov_d[0, 0], 0.0)))
-    stderr["phase_difference"] = float(math.sqrt(max(cov_d[1, 1], 0.0)))
+    stderr.update(_ratio_and_difference_stderr(to_params, x0, cov_coef))
     fit = HarmonicFit(
         distortion=d,
         stderr=stderr,
@@ -1557,14 +1565,7 @@ def fit_error(
     values, cov = _propagate(to_params, q, cov_q, is_phase)
     d = _error_distortion(q, n_harm)
     stderr = _stderr(names, cov)
-
-    def derived(qq: FloatArray) -> FloatArray:
-        v = to_params(qq)
-        return np.array([v[3] / v[2], wrap(v[5] - v[4])])
-
-    _, cov_d = _propagate(derived, q, cov_q, np.array([False, True]))
-    stderr["amplitude_ratio"] = float(math.sqrt(max(cov_d[0, 0], 0.0)))
-    stderr["phase_difference"] = float(math.sqrt(max(cov_d[1, 1], 0.0)))
+    stderr.update(_ratio_and_difference_stderr(to_params, q, cov_q))
     del values
     return ErrorFit(
         distortion=d,
