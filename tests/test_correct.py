@@ -450,3 +450,21 @@ def test_fit_model_choice_and_errors() -> None:
 def test_from_json_names_non_utf8_bytes() -> None:
     with pytest.raises(ValueError, match="text must be UTF-8 encoded JSON; byte 0 is 0xff"):
         Calibration.from_json(b"\xff\xfe{}")
+
+
+def test_from_fit_equals_fit_without_refitting() -> None:
+    from quaderr import Recording, fit_harmonic
+
+    d = HARMONIC["rm44-like"]
+    rng = np.random.default_rng(3)
+    theta = np.linspace(0, 2 * np.pi, 2000, endpoint=False)
+    s, c = d.signals(theta)
+    s = s + 7e-4 * rng.standard_normal(theta.size)
+    c = c + 7e-4 * rng.standard_normal(theta.size)
+    rec = Recording(sin=s, cos=c, reference=-theta)
+    whole = Calibration.fit(rec, model="harmonic")
+    given = Calibration.from_fit(fit_harmonic(s, c, -theta), n_samples=theta.size)
+    np.testing.assert_allclose(given.correct(s, c), whole.correct(s, c), atol=1e-10)
+    assert given.direction == whole.direction == -1
+    with pytest.raises(TypeError, match="fitted must be a HarmonicFit or an EllipseFit"):
+        Calibration.from_fit(d, n_samples=1)

@@ -185,9 +185,14 @@ def analyze_recording(
         if recording.reference is not None:
             harmonic = fit_harmonic(recording.sin, recording.cos, recording.reference,
                                     harmonics=harmonics)
-        calibration = Calibration.fit(
-            recording, model="harmonic" if harmonic is not None else "ellipse",
-            harmonics=harmonics if harmonic is not None else "auto",
+        # The calibration inverts the fit just made (no second fit of the same samples).
+        calibration = Calibration.from_fit(
+            harmonic if harmonic is not None else ellipse,
+            n_samples=recording.n_samples,
+            reason="harmonic model: the recording has a reference angle"
+            if harmonic is not None
+            else "ellipse model: the recording has no reference angle (signals only)",
+            source=str(recording.source),
         )
         sensor_error = None
         if recording.reference is not None and recording.sensor_angle is not None:

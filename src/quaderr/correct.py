@@ -803,28 +803,74 @@ class Calibration:
         fitted: estimate.HarmonicFit | estimate.EllipseFit
         if chosen == "harmonic":
             fitted = estimate.fit_harmonic_chunks(counted.triples(), harmonics=harmonics)
-            direction = int(fitted.direction)
-            offset = float(fitted.reference_offset)
+        else:
+            fitted = estimate.fit_ellipse_chunks(counted.pairs)
+        calibration = cls.from_fit(
+            fitted,
+            n_samples=counted.n,
+            reason=reason,
+            source=source,
+            table_tolerance=table_tolerance,
+            table_size=table_size,
+        )
+        if chosen == "ellipse" and has_reference:
+            calibration = calibration._aligned_to_chunks(make_chunks)
+        return calibration
+
+    @classmethod
+    def from_fit(
+        cls,
+        fitted: Any,
+        *,
+        n_samples: int,
+        reason: str = "built from a given fit",
+        source: str = "<memory>",
+        table_tolerance: float = DEFAULT_TABLE_TOLERANCE,
+        table_size: int | None = None,
+    ) -> Calibration:
+        """Calibration from a fit already made (no second fit of the same data).
+
+        Parameters
+        ----------
+        fitted : quaderr.HarmonicFit or quaderr.EllipseFit
+            A harmonic fit gives the harmonic model in the reference's frame
+            (``theta = direction * reference + offset``); an ellipse fit gives the ellipse model
+            in its own frame (use :meth:`fit` to align it to a reference).
+        n_samples : int
+            Samples the fit used (stored in ``info``).
+        reason, source : str
+            Stored as ``info["model_reason"]`` and ``info["source"]``.
+        table_tolerance, table_size : float, int or None
+            See :class:`Calibration`.
+        """
+        from quaderr import estimate  # local import: estimate imports nothing from here
+
+        if isinstance(fitted, estimate.HarmonicFit):
+            model: CalibrationModel = "harmonic"
+            direction, offset = int(fitted.direction), float(fitted.reference_offset)
             fit_info: dict[str, Any] = dict(
                 estimator="fit_harmonic",
                 harmonics=int(fitted.harmonics),
                 criterion=_json_safe(getattr(fitted, "criterion", None)),
             )
-        else:
-            fitted = estimate.fit_ellipse_chunks(counted.pairs)
-            direction, offset = 1, 0.0
+        elif isinstance(fitted, estimate.EllipseFit):
+            model, direction, offset = "ellipse", 1, 0.0
             fit_info = dict(estimator="fit_ellipse", harmonics=1)
+        else:
+            raise TypeError(
+                f"fitted must be a HarmonicFit or an EllipseFit, got {type(fitted).__name__}"
+            )
         info: dict[str, Any] = {
             "model_reason": reason,
             "source": source,
-            "n_samples": counted.n,
+            "n_samples": int(n_samples),
             **fit_info,
             "noise_rms": float(fitted.noise_rms),
             "fit_warnings": [str(w) for w in (getattr(fitted, "warnings", ()) or ())],
             "stderr": _named(fitted.parameter_names, fitted.stderr),
         }
-        calibration = cls(
-            model=chosen,
+        return cls(
+            model=model,
             distortion=fitted.distortion,
             direction=direction,
             reference_offset=offset,
@@ -832,9 +878,6 @@ class Calibration:
             table_size=table_size,
             info=info,
         )
-        if chosen == "ellipse" and has_reference:
-            calibration = calibration._aligned_to_chunks(make_chunks)
-        return calibration
 
     def _aligned_to(self, sin: ArrayLike, cos: ArrayLike, reference: ArrayLike) -> Calibration:
         """Same correction with the output frame aligned to a reference (ellipse fits)."""
