@@ -34,8 +34,8 @@ from typing import Any
 
 import numpy as np
 
-from quaderr.correct import Calibration
-from quaderr.io import read_recording
+from quaderr.sensor.calibration import Calibration
+from quaderr.sensor.recording import read_recording
 
 DATA = Path(__file__).resolve().parents[1] / "tests" / "data" / "rm44" / "xs_250u.csv"
 TARGETS = {"Calibration.correct (ellipse)": 0.5, "Calibration.correct (harmonic)": 0.2}

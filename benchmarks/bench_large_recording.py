@@ -2,7 +2,7 @@
 
 Writes a synthetic recording (sin, cos, reference; float64) of ``--samples`` samples chunk by
 chunk, as an uncompressed NPZ (2.4 GB for 10^8 samples), a Parquet file or a CSV file, then
-reads it back in a fresh process with :func:`quaderr.io.iter_recording` and accumulates the
+reads it back in a fresh process with :func:`quaderr.sensor.recording.iter_recording` and accumulates the
 normal equations of the harmonic model (K = 3) chunk by chunk, which is all a harmonic fit
 needs.  Reports the reading throughput and the peak resident memory (``ru_maxrss``) of the
 reading process, which must stay far below the size of the data.
@@ -74,8 +74,8 @@ def write(path: Path, n: int, kind: str) -> None:
 READER = r"""
 import json, resource, sys, time
 import numpy as np
-from quaderr.io import iter_recording
-from quaderr.estimate import _normal_equations
+from quaderr.sensor.recording import iter_recording
+from quaderr.sensor.estimate import _normal_equations
 path, unit = sys.argv[1], sys.argv[2]
 start = time.perf_counter()
 total = 0

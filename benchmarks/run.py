@@ -27,7 +27,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
 from quaderr import Distortion, angle_error, error_spectrum, exact_error, spectrum_of
-from quaderr.theory import winding_class
+from quaderr.model.theory import winding_class
 from reference import converged_reference_spectrum
 
 

@@ -1,4 +1,4 @@
-"""Independent reference computations for the tests (no use of quaderr.theory).
+"""Independent reference computations for the tests (no use of quaderr.model.theory).
 
 ``jump_aware_fft`` is the brute-force spectrum of theory.md section 0: sample the wrapped error
 ``eps = atan2(Sin cos t - Cos sin t, Cos cos t + Sin sin t)`` on a uniform grid, find each jump by

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from quaderr import Distortion, angle_error
-from quaderr.attribution import attribute
+from quaderr.sensor.attribution import attribute
 
 
 def test_single_cause_takes_the_whole_error():

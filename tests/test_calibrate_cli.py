@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from quaderr.cli import main
-from quaderr.correct import Calibration
-from quaderr.io import read_recording
+from quaderr.sensor.calibration import Calibration
+from quaderr.sensor.recording import read_recording
 
 DATA = Path(__file__).parent / "data" / "rm44"
 FIT = DATA / "xs_250u.csv"

@@ -1,4 +1,4 @@
-"""Tests of quaderr.correct: exact inversion, table error, chunking, JSON, fitted recovery."""
+"""Tests of quaderr.sensor.calibration: exact inversion, table error, chunking, JSON, fitted recovery."""
 
 from __future__ import annotations
 
@@ -10,13 +10,13 @@ import numpy as np
 import pytest
 
 from quaderr import Distortion, QuaderrWarning, angle_error, exact_error
-from quaderr.correct import (
+from quaderr.sensor.calibration import (
     CALIBRATION_VERSION,
     CHUNK,
     MAX_TABLE_TOLERANCE,
     Calibration,
 )
-from quaderr.io import Recording
+from quaderr.sensor.recording import Recording
 
 TWO_PI = 2.0 * math.pi
 

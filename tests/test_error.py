@@ -7,8 +7,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from quaderr import Distortion, angle_error, error, exact_error, wrap
-from quaderr.error import CHUNK
+from quaderr import Distortion, angle_error, exact_error, wrap
+from quaderr.model import error
+from quaderr.model.error import CHUNK
 
 DEG = 180 / np.pi
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from quaderr import Distortion, QuaderrWarning, angle_error, wrap
-from quaderr.estimate import (
+from quaderr.sensor.estimate import (
     distortion_from_laurent,
     fit_ellipse,
     fit_error,

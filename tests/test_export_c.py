@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 
 from quaderr import Distortion
-from quaderr.correct import Calibration, export_c
-from quaderr.io import read_recording
+from quaderr.sensor.calibration import Calibration, export_c
+from quaderr.sensor.recording import read_recording
 
 DATA = Path(__file__).parent / "data" / "rm44"
 CC = shutil.which("cc")

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from quaderr import fit_course, sweep
-from quaderr.fitting import FamilyFit
+from quaderr.paper.fitting import FamilyFit
 
 
 def test_recovers_the_papers_families_from_exact_sweeps():

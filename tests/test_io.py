@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from quaderr.io import Recording, RecordingError, iter_recording, read_recording
+from quaderr.sensor.recording import Recording, RecordingError, iter_recording, read_recording
 
 DATA = Path(__file__).parent / "data" / "rm44"
 

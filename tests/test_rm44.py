@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from quaderr import exact_error, fit_harmonic, read_recording, wrap
-from quaderr.correct import Calibration
-from quaderr.io import Recording
+from quaderr.sensor.calibration import Calibration
+from quaderr.sensor.recording import Recording
 
 DATA = Path(__file__).parent / "data" / "rm44"
 FILES = sorted(p.name for p in DATA.glob("*.csv"))

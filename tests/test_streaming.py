@@ -15,15 +15,15 @@ import pytest
 
 from quaderr import Distortion, QuaderrWarning
 from quaderr.cli import calibrate_cmd, main
-from quaderr.correct import Calibration
-from quaderr.estimate import (
+from quaderr.sensor.calibration import Calibration
+from quaderr.sensor.estimate import (
     fit_ellipse,
     fit_ellipse_chunks,
     fit_harmonic,
     fit_harmonic_chunks,
     parameter_vector,
 )
-from quaderr.io import Recording, read_recording
+from quaderr.sensor.recording import Recording, read_recording
 
 DATA = Path(__file__).parent / "data" / "rm44"
 FIT = DATA / "xs_250u.csv"

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from quaderr import Distortion, error_spectrum, paper
-from quaderr.paper import Formula
-from quaderr.verification import (
+from quaderr.paper.equations import Formula
+from quaderr.paper.verification import (
     brute_force_coefficients,
     fig7_claim,
     truncation_studies,
@@ -102,7 +102,7 @@ def test_bad_n_terms():
 
 def test_phase_grid_reaches_into_the_band_next_to_the_domain_edge():
     # the pointwise test must cover 60° < |phi_s - phi_c| < 90°, not only the edge itself
-    from quaderr.verification import _grid
+    from quaderr.paper.verification import _grid
 
     grid = _grid(paper.EQUATIONS["19"])
     gap = np.degrees(np.abs(grid["phi_s"] - grid["phi_c"]))

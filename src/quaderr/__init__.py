@@ -1,35 +1,46 @@
 """quaderr: the exact angle error of atan2 on distorted quadrature signals.
 
-The data flow follows the modules: :mod:`~quaderr.distortion` (the forward model),
-:mod:`~quaderr.error`, :mod:`~quaderr.theory`, :mod:`~quaderr.spectrum` and
-:mod:`~quaderr.metrics` (the exact error), :mod:`~quaderr.paper`, :mod:`~quaderr.sweep` and
-:mod:`~quaderr.fitting` (the paper's claims and method), :mod:`~quaderr.io`,
-:mod:`~quaderr.estimate`, :mod:`~quaderr.attribution` and :mod:`~quaderr.correct` (diagnosis and
-correction of a recorded sensor).  Everything works in radians.
+The package is organised in wings (see ``docs/architecture.md``): :mod:`quaderr.model` (the
+forward model and the exact error, spectrum and metrics) at the bottom; :mod:`quaderr.paper`
+(the paper's claims and method) and :mod:`quaderr.sensor` (diagnosis and correction of a
+recorded sensor) on top of it; :mod:`quaderr.cli` on top of everything.  The public names are
+re-exported here.  Everything works in radians.
 """
 
-from quaderr import paper, theory
+from quaderr import paper
 from quaderr._version import __version__
 from quaderr._warnings import QuaderrWarning
-from quaderr.attribution import Attribution, Contribution, attribute
-from quaderr.correct import Calibration, CorrectionAssessment, export_c
-from quaderr.distortion import Distortion
-from quaderr.error import angle_error, exact_error, wrap
-from quaderr.estimate import (
+from quaderr.model import (
+    Distortion,
+    ErrorMetrics,
+    Spectrum,
+    angle_error,
+    error_metrics,
+    error_spectrum,
+    exact_error,
+    spectrum_of,
+    theory,
+    wrap,
+)
+from quaderr.paper import CourseFit, FamilyFit, SweepResult, fit_course, sweep
+from quaderr.sensor import (
+    Attribution,
+    Calibration,
+    Contribution,
+    CorrectionAssessment,
     EllipseFit,
     ErrorFit,
     HarmonicFit,
+    Recording,
+    attribute,
+    export_c,
     fit_ellipse,
     fit_ellipse_chunks,
     fit_error,
     fit_harmonic,
     fit_harmonic_chunks,
+    read_recording,
 )
-from quaderr.fitting import CourseFit, FamilyFit, fit_course
-from quaderr.io import Recording, read_recording
-from quaderr.metrics import ErrorMetrics, error_metrics
-from quaderr.spectrum import Spectrum, error_spectrum, spectrum_of
-from quaderr.sweep import SweepResult, sweep
 
 __all__ = [
     "Attribution",

@@ -26,7 +26,7 @@ from typing import Annotated
 import typer
 
 from quaderr.cli._app import CliError
-from quaderr.io import PRESETS, ROLES, Recording, iter_recording, read_recording
+from quaderr.sensor.recording import PRESETS, ROLES, Recording, iter_recording, read_recording
 
 __all__ = [
     "ColumnsOption",
@@ -130,7 +130,7 @@ def iter_recording_chunks(
     skip_invalid: bool = False,
     chunk_size: int = 1_000_000,
 ) -> Iterator[Recording]:
-    """Chunked reading with the shared CLI options (see :func:`quaderr.io.iter_recording`)."""
+    """Chunked reading with the shared CLI options (see :func:`quaderr.sensor.recording.iter_recording`)."""
     _check(preset, reference_unit)
     return iter_recording(
         path,

@@ -23,6 +23,7 @@ from rich.console import Console
 from rich.progress import BarColumn, Progress, TaskProgressColumn, TextColumn
 from rich.table import Table
 
+from quaderr._atomic import atomic_open, atomic_write_text
 from quaderr.cli._app import CliError, app
 from quaderr.cli._common import UNIT_SYMBOLS, check_output_path, unit_factor
 from quaderr.cli._recording_opts import (
@@ -33,8 +34,8 @@ from quaderr.cli._recording_opts import (
     iter_recording_chunks,
     load_recording,
 )
-from quaderr.correct import Calibration, CorrectionAssessment, export_c
-from quaderr.io import Recording, atomic_open, atomic_write_text
+from quaderr.sensor.calibration import Calibration, CorrectionAssessment, export_c
+from quaderr.sensor.recording import Recording
 
 __all__ = ["calibrate", "correct"]
 

@@ -15,11 +15,11 @@ from rich.table import Table
 
 from quaderr.cli._app import CliError, app
 from quaderr.cli._common import unit_factor
-from quaderr.distortion import Distortion
-from quaderr.error import exact_error
-from quaderr.metrics import error_metrics
-from quaderr.spectrum import error_spectrum
-from quaderr.theory import winding_class
+from quaderr.model.distortion import Distortion
+from quaderr.model.error import exact_error
+from quaderr.model.metrics import error_metrics
+from quaderr.model.spectrum import error_spectrum
+from quaderr.model.theory import winding_class
 
 #: The documented example run by `quaderr error` with no distortion options: a magnetic
 #: encoder with small offsets, 3 % amplitude mismatch, 0.5 deg quadrature error, a common
@@ -192,8 +192,8 @@ def error_command(
 def _write_plot(
     path: Path, distortion: Distortion, spectrum: Any, factor: float, unit: str
 ) -> None:
-    from quaderr.io import atomic_write_bytes
-    from quaderr.plots import plot_error_overview
+    from quaderr._atomic import atomic_write_bytes
+    from quaderr.model.plots import plot_error_overview
 
     theta = np.linspace(0.0, 2 * np.pi, 2049)
     error = exact_error(theta, distortion)

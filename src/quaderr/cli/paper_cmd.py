@@ -15,9 +15,9 @@ from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
+from quaderr._atomic import atomic_write_bytes, atomic_write_text
 from quaderr.cli._app import CliError, app
-from quaderr.io import atomic_write_bytes, atomic_write_text
-from quaderr.verification import AUDIT_STEPS, PaperAudit, audit_paper, figure_data
+from quaderr.paper.verification import AUDIT_STEPS, PaperAudit, audit_paper, figure_data
 
 __all__ = ["reproduce_cmd", "verify_paper_cmd"]
 
@@ -49,7 +49,7 @@ def _check_n_terms(n_terms: int | None) -> int | None:
 
 
 def _tables(audit: PaperAudit) -> list[Table]:
-    from quaderr.paper_report import check_rows, course_rows, sse_rows, truncation_rows
+    from quaderr.paper.report import check_rows, course_rows, sse_rows, truncation_rows
 
     main = Table(title="The paper's equations: printed vs corrected, max |deviation| (deg)",
                  show_lines=True)
@@ -97,7 +97,7 @@ def verify_paper_cmd(
     with _progress("verifying", AUDIT_STEPS) as advance:
         audit = audit_paper(count, progress=advance)
     if json_output:
-        from quaderr.paper_report import audit_json
+        from quaderr.paper.report import audit_json
 
         sys.stdout.write(audit_json(audit) + "\n")
         return
@@ -129,8 +129,8 @@ def reproduce_cmd(
     force: Annotated[bool, typer.Option("--force", help="Write into a non-empty folder.")] = False,
 ) -> None:
     """Regenerate Figures 1-7, their data, the verification table and the report."""
-    from quaderr.paper_plots import plot_course, plot_paper_figure, plot_truncation
-    from quaderr.paper_report import (
+    from quaderr.paper.plots import plot_course, plot_paper_figure, plot_truncation
+    from quaderr.paper.report import (
         audit_json,
         course_csv,
         figure_csv,

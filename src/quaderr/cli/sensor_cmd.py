@@ -13,6 +13,7 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
+from quaderr._atomic import atomic_write_bytes, atomic_write_text
 from quaderr._warnings import QuaderrWarning
 from quaderr.cli._app import CliError, app
 from quaderr.cli._common import check_output_path
@@ -23,7 +24,6 @@ from quaderr.cli._recording_opts import (
     SkipInvalidOption,
     load_recording,
 )
-from quaderr.io import atomic_write_bytes, atomic_write_text
 
 __all__ = ["DEFAULT_RECORDING", "analyze", "packaged_recording"]
 
@@ -88,8 +88,8 @@ def analyze(
     for path in names.values():
         check_output_path(path, inputs=(file,), force=force)
 
-    from quaderr.analysis import analyze_recording  # heavy imports only when used
-    from quaderr.analysis_report import FIGURES, to_html, to_json, to_markdown
+    from quaderr.sensor.analysis import analyze_recording  # heavy imports only when used
+    from quaderr.sensor.report import FIGURES, to_html, to_json, to_markdown
 
     console = Console()
     recording = load_recording(file, preset=preset, columns=columns,
@@ -104,7 +104,7 @@ def analyze(
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from quaderr import analysis_plots
+    from quaderr.sensor import plots as analysis_plots
 
     plotters = {
         "lissajous": analysis_plots.plot_lissajous,
@@ -131,7 +131,7 @@ def analyze(
 
 
 def _print_summary(console: Console, analysis: object, out: Path) -> None:
-    from quaderr.analysis import SensorAnalysis
+    from quaderr.sensor.analysis import SensorAnalysis
 
     assert isinstance(analysis, SensorAnalysis)
     rec = analysis.recording

@@ -1,4 +1,4 @@
-"""Text reports of a :class:`~quaderr.analysis.SensorAnalysis`: JSON, Markdown and HTML.
+"""Text reports of a :class:`~quaderr.sensor.analysis.SensorAnalysis`: JSON, Markdown and HTML.
 
 Every function returns a string and never prints or writes; figures are passed in (file names
 for Markdown, PNG bytes for the self-contained HTML).  Angles are reported in degrees, signal
@@ -17,8 +17,8 @@ from typing import Any
 import numpy as np
 
 from quaderr._version import __version__
-from quaderr.analysis import SensorAnalysis
-from quaderr.estimate import parameter_vector
+from quaderr.sensor.analysis import SensorAnalysis
+from quaderr.sensor.estimate import parameter_vector
 
 __all__ = ["FIGURES", "results_dict", "to_html", "to_json", "to_markdown"]
 

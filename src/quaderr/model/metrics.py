@@ -8,8 +8,8 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.special import spence
 
-from quaderr.distortion import Distortion
-from quaderr.theory import (
+from quaderr.model.distortion import Distortion
+from quaderr.model.theory import (
     _eval_laurent,
     factorize,
     harmonic_components,

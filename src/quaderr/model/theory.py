@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from quaderr.distortion import Distortion
+from quaderr.model.distortion import Distortion
 
 __all__ = [
     "Factorization",

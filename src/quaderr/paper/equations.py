@@ -10,9 +10,9 @@ where ``s`` is 1 (odd and even harmonics) or 2 (even harmonics only).  Every for
 function of the paper's own symbols (``k``, ``A0``, ``phi_s``, ``Delta_c``, ...) and returns the
 error in **radians**: the paper's factor ``180/pi`` is dropped, and its ``90°`` and ``45°`` become
 ``pi/2`` and ``pi/4``.  Nothing in this module decides whether a formula is right; that is
-computed by :mod:`quaderr.verification` against the exact model.
+computed by :mod:`quaderr.paper.verification` against the exact model.
 
-Symbols map onto :class:`~quaderr.distortion.Distortion` as stated by each entry.  Eqs. (3)-(4)
+Symbols map onto :class:`~quaderr.model.distortion.Distortion` as stated by each entry.  Eqs. (3)-(4)
 are read literally with the amplitude ``A1`` kept: ``Sin = A1 sin(theta) + Delta_c cos(theta) +
 Delta_s sin(theta)`` and ``Cos = A1 cos(theta) + Delta_c cos(theta) + Delta_s sin(theta)``, which
 is the package's ``common_cos`` / ``common_sin`` (theory.md section 2 shows that this is the only
@@ -34,7 +34,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from quaderr.distortion import Distortion
+from quaderr.model.distortion import Distortion
 
 __all__ = [
     "EQUATIONS",

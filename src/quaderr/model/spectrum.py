@@ -19,8 +19,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from quaderr.distortion import Distortion, _check_theta
-from quaderr.theory import exact_harmonics
+from quaderr.model.distortion import Distortion, _check_theta
+from quaderr.model.theory import exact_harmonics
 
 __all__ = ["Spectrum", "error_spectrum", "spectrum_of"]
 

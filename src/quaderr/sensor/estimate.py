@@ -48,8 +48,8 @@ import scipy.optimize
 from numpy.typing import ArrayLike, NDArray
 
 from quaderr._warnings import QuaderrWarning
-from quaderr.distortion import Distortion
-from quaderr.error import exact_error, wrap
+from quaderr.model.distortion import Distortion
+from quaderr.model.error import exact_error, wrap
 
 __all__ = [
     "EllipseFit",

@@ -2,7 +2,7 @@
 
 A :class:`Calibration` turns raw ``(sin, cos)`` samples into a corrected angle.  It is built from
 a fitted :class:`~quaderr.Distortion` (:meth:`Calibration.fit` runs the estimators of
-:mod:`quaderr.estimate` on a recording; :meth:`Calibration.from_distortion` takes a known one)
+:mod:`quaderr.sensor.estimate` on a recording; :meth:`Calibration.from_distortion` takes a known one)
 plus the frame of the output angle (counting direction and zero of the reference).
 
 Two models:
@@ -45,11 +45,11 @@ from scipy.linalg.blas import drotm
 
 from quaderr._version import __version__
 from quaderr._warnings import QuaderrWarning
-from quaderr.distortion import SCALAR_FIELDS, Distortion
-from quaderr.error import angle_error
+from quaderr.model.distortion import SCALAR_FIELDS, Distortion
+from quaderr.model.error import angle_error
 
 if TYPE_CHECKING:  # pragma: no cover - typing only
-    from quaderr.io import Recording
+    from quaderr.sensor.recording import Recording
 
 __all__ = [
     "CALIBRATION_FORMAT",
@@ -406,7 +406,7 @@ def _triple(item: Any, index: int) -> tuple[Any, Any, Any]:
     if isinstance(item, tuple | list) and len(item) in (2, 3):
         return item[0], item[1], item[2] if len(item) == 3 else None
     raise TypeError(
-        f"chunk {index} must be a quaderr.io.Recording or a tuple (sin, cos[, reference]), got "
+        f"chunk {index} must be a quaderr.sensor.recording.Recording or a tuple (sin, cos[, reference]), got "
         f"{type(item).__name__}"
     )
 
@@ -668,7 +668,7 @@ class Calibration:
 
         Parameters
         ----------
-        recording : quaderr.io.Recording
+        recording : quaderr.sensor.recording.Recording
             Samples ``sin``, ``cos`` and optionally a ``reference`` angle (radians).
         model : {"auto", "ellipse", "harmonic"}
             ``"auto"`` picks the model the recording supports best: ``"harmonic"`` with an
@@ -677,7 +677,7 @@ class Calibration:
             reference angle.
         harmonics : int or "auto"
             Highest harmonic order K of the harmonic model (``"auto"``: chosen by
-            :func:`quaderr.estimate.fit_harmonic`).  The ellipse model takes ``"auto"`` or 1.
+            :func:`quaderr.sensor.estimate.fit_harmonic`).  The ellipse model takes ``"auto"`` or 1.
         table_tolerance, table_size : float, int or None
             See :class:`Calibration`.
 
@@ -687,20 +687,20 @@ class Calibration:
 
         Notes
         -----
-        Harmonic: :func:`quaderr.estimate.fit_harmonic` gives the distortion, the direction and
+        Harmonic: :func:`quaderr.sensor.estimate.fit_harmonic` gives the distortion, the direction and
         the reference offset (``theta = direction * reference + offset``).  Ellipse:
-        :func:`quaderr.estimate.fit_ellipse` gives the distortion from the signals alone; with a
+        :func:`quaderr.sensor.estimate.fit_ellipse` gives the distortion from the signals alone; with a
         reference the output frame is then aligned to it: the direction is the sign ``s`` that
         maximises ``|mean exp(i (phi - s ref))|`` and the offset is that mean's argument, where
         ``phi`` is the ellipse-corrected angle.  This runs the same code as :meth:`fit_chunks`
         with the recording as a single chunk (the chunked estimators
-        :func:`quaderr.estimate.fit_harmonic_chunks` and
-        :func:`quaderr.estimate.fit_ellipse_chunks`, equal to the array ones to rounding).
+        :func:`quaderr.sensor.estimate.fit_harmonic_chunks` and
+        :func:`quaderr.sensor.estimate.fit_ellipse_chunks`, equal to the array ones to rounding).
         """
         for name in ("sin", "cos"):
             if not hasattr(recording, name):
                 raise TypeError(
-                    f"recording must be a quaderr.io.Recording, got {type(recording).__name__}"
+                    f"recording must be a quaderr.sensor.recording.Recording, got {type(recording).__name__}"
                 )
         return cls._fit(
             lambda: [recording],
@@ -729,8 +729,8 @@ class Calibration:
         ----------
         make_chunks : callable
             Returns a fresh iterable of the recording's chunks on every call, e.g.
-            ``lambda: quaderr.io.iter_recording(path)``.  A chunk is a
-            :class:`~quaderr.io.Recording` or a tuple ``(sin, cos)`` / ``(sin, cos,
+            ``lambda: quaderr.sensor.recording.iter_recording(path)``.  A chunk is a
+            :class:`~quaderr.sensor.recording.Recording` or a tuple ``(sin, cos)`` / ``(sin, cos,
             reference)``; the first chunk decides whether there is a reference angle.
             Passes: one to look at the first chunk, one for the harmonic model (at least three
             for the ellipse model, plus one to align it to a reference).
@@ -743,8 +743,8 @@ class Calibration:
         -------
         Calibration
             The same calibration as :meth:`fit` on the concatenated chunks, to rounding:
-            both run :func:`quaderr.estimate.fit_harmonic_chunks` or
-            :func:`quaderr.estimate.fit_ellipse_chunks` and the same alignment.
+            both run :func:`quaderr.sensor.estimate.fit_harmonic_chunks` or
+            :func:`quaderr.sensor.estimate.fit_ellipse_chunks` and the same alignment.
         """
         _check_source(make_chunks)
         first = next(iter(make_chunks()), None)
@@ -766,7 +766,7 @@ class Calibration:
         table_size: int | None,
         source: str,
     ) -> Calibration:
-        from quaderr import estimate  # local import: estimate imports nothing from here
+        from quaderr.sensor import estimate  # local import: estimate imports nothing from here
 
         if model not in ("auto", "ellipse", "harmonic"):
             raise ValueError(f"model must be 'auto', 'ellipse' or 'harmonic', got {model!r}")
@@ -843,7 +843,7 @@ class Calibration:
         table_tolerance, table_size : float, int or None
             See :class:`Calibration`.
         """
-        from quaderr import estimate  # local import: estimate imports nothing from here
+        from quaderr.sensor import estimate  # local import: estimate imports nothing from here
 
         if isinstance(fitted, estimate.HarmonicFit):
             model: CalibrationModel = "harmonic"
@@ -1063,7 +1063,7 @@ class Calibration:
         Parameters
         ----------
         make_chunks : callable
-            Returns a fresh iterable of chunks (a :class:`~quaderr.io.Recording` or a tuple
+            Returns a fresh iterable of chunks (a :class:`~quaderr.sensor.recording.Recording` or a tuple
             ``(sin, cos, reference)``) on every call; called once, and a second time only when
             the errors spread so widely that the one-pass statistics cannot be exact (see
             :class:`_Spread`).

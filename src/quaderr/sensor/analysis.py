@@ -4,7 +4,7 @@ Recording -> estimates -> attribution -> calibration -> residual error.
 
 :func:`analyze_recording` is pure computation (numpy/scipy and the package's own modules; no
 files, printing or plotting).  It returns a frozen :class:`SensorAnalysis` that the plotting
-(:mod:`quaderr.analysis_plots`) and report (:mod:`quaderr.analysis_report`) modules present.
+(:mod:`quaderr.sensor.plots`) and report (:mod:`quaderr.sensor.report`) modules present.
 """
 
 from __future__ import annotations
@@ -18,11 +18,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from quaderr._warnings import QuaderrWarning
-from quaderr.attribution import Attribution, attribute
-from quaderr.correct import Calibration
-from quaderr.distortion import Distortion
-from quaderr.error import exact_error, wrap
-from quaderr.estimate import (
+from quaderr.model.distortion import Distortion
+from quaderr.model.error import exact_error, wrap
+from quaderr.model.spectrum import error_spectrum
+from quaderr.sensor.attribution import Attribution, attribute
+from quaderr.sensor.calibration import Calibration
+from quaderr.sensor.estimate import (
     EllipseFit,
     ErrorFit,
     HarmonicFit,
@@ -31,8 +32,7 @@ from quaderr.estimate import (
     fit_error,
     fit_harmonic,
 )
-from quaderr.io import Recording
-from quaderr.spectrum import error_spectrum
+from quaderr.sensor.recording import Recording
 
 __all__ = ["ErrorSummary", "SensorAnalysis", "analyze_recording", "fourier_amplitudes"]
 
@@ -175,7 +175,7 @@ def analyze_recording(
     SensorAnalysis
     """
     if not isinstance(recording, Recording):
-        raise TypeError(f"recording must be a quaderr.io.Recording, got {type(recording).__name__}")
+        raise TypeError(f"recording must be a quaderr.sensor.recording.Recording, got {type(recording).__name__}")
     caught: list[str] = []
     with warnings.catch_warnings(record=True) as seen:
         warnings.simplefilter("always", QuaderrWarning)

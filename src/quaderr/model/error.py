@@ -15,8 +15,8 @@ from collections.abc import Callable
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from quaderr.distortion import Distortion, _check_theta
-from quaderr.theory import factorize
+from quaderr.model.distortion import Distortion, _check_theta
+from quaderr.model.theory import factorize
 
 __all__ = ["CHUNK", "angle_error", "exact_error", "sincos", "wrap"]
 

@@ -20,9 +20,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from quaderr.distortion import Distortion
-from quaderr.error import exact_error, wrap
-from quaderr.spectrum import error_spectrum, spectrum_of
+from quaderr.model.distortion import Distortion
+from quaderr.model.error import exact_error, wrap
+from quaderr.model.spectrum import error_spectrum, spectrum_of
 
 __all__ = ["Attribution", "Contribution", "attribute"]
 

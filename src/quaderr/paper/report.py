@@ -1,6 +1,6 @@
 """Text of the paper audit: table rows, JSON, Markdown and a self-contained HTML report.
 
-Every function takes computed results (:class:`quaderr.verification.PaperAudit`) and returns a
+Every function takes computed results (:class:`quaderr.paper.verification.PaperAudit`) and returns a
 string or plain data; nothing here computes a verdict or prints.  Degrees appear only here.
 """
 
@@ -16,8 +16,8 @@ from typing import Any
 
 import numpy as np
 
-from quaderr.paper import EQUATIONS
-from quaderr.verification import (
+from quaderr.paper.equations import EQUATIONS
+from quaderr.paper.verification import (
     PASS_DEG,
     CourseCheck,
     Deviation,
@@ -175,7 +175,7 @@ def sse_rows(audit: PaperAudit) -> list[dict[str, str]]:
 
 
 def _grid_text() -> str:
-    from quaderr.verification import N_COURSE, N_FFT
+    from quaderr.paper.verification import N_COURSE, N_FFT
 
     return (
         f"each course has {N_COURSE} parameter values (k log-spaced in [0.1, 10]; phi_s in "

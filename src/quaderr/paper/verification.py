@@ -7,11 +7,11 @@ How a formula is tested (theory.md section 0):
 
 * **pointwise** where the series converges geometrically (ratio ``|r| <= 0.99``): the series is
   summed (by default until its terms fall below 1e-18) at ``N_THETA`` angles and compared,
-  modulo 2 pi, with :func:`~quaderr.error.exact_error` and with brute-force
-  :func:`~quaderr.error.angle_error`;
+  modulo 2 pi, with :func:`~quaderr.model.error.exact_error` and with brute-force
+  :func:`~quaderr.model.error.angle_error`;
 * **coefficient by coefficient** where it converges only conditionally (``~1/n`` terms: the
   limit cases, the ``2 - |x|^-n`` branches and domain boundaries): DC and harmonics up to order
-  64 against :func:`~quaderr.spectrum.error_spectrum` and against a jump-aware FFT of
+  64 against :func:`~quaderr.model.spectrum.error_spectrum` and against a jump-aware FFT of
   brute-force atan2 (:func:`brute_force_coefficients`).
 
 A formula PASSes when its largest deviation is below :data:`PASS_DEG` degrees.  A failing one gets
@@ -29,12 +29,12 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import brentq
 
-from quaderr.distortion import Distortion
-from quaderr.error import angle_error, exact_error, wrap
-from quaderr.fitting import CourseFit, fit_course
-from quaderr.paper import EQUATIONS, PaperEquation, SeriesCoefficients, equation
-from quaderr.spectrum import error_spectrum, spectrum_of
-from quaderr.sweep import Quantity, SweepResult, sweep
+from quaderr.model.distortion import Distortion
+from quaderr.model.error import angle_error, exact_error, wrap
+from quaderr.model.spectrum import error_spectrum, spectrum_of
+from quaderr.paper.equations import EQUATIONS, PaperEquation, SeriesCoefficients, equation
+from quaderr.paper.fitting import CourseFit, fit_course
+from quaderr.paper.sweep import Quantity, SweepResult, sweep
 
 __all__ = [
     "AUDIT_STEPS",

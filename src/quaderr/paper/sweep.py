@@ -3,9 +3,9 @@
 The paper varies one parameter of eqs. (1)-(4) at a time, takes the FFT of the error and reads
 the DC, amplitude and phase of each harmonic against the parameter (its *course*).
 :func:`sweep` does the same, either exactly (``method="exact"``, the batched
-:func:`~quaderr.spectrum.error_spectrum`) or as the paper did (``method="fft"``: sample the
-brute-force :func:`~quaderr.error.angle_error` uniformly over one period and read the FFT bins
-with :func:`~quaderr.spectrum.spectrum_of`).
+:func:`~quaderr.model.spectrum.error_spectrum`) or as the paper did (``method="fft"``: sample the
+brute-force :func:`~quaderr.model.error.angle_error` uniformly over one period and read the FFT bins
+with :func:`~quaderr.model.spectrum.spectrum_of`).
 
 Spectrum convention (sine form, eq. (7)): ``eps = dc + sum_n amplitude[n-1] sin(n theta +
 phase[n-1])``, radians; ``H_n = amplitude e^{i phase}``; for the FFT ``X = fft(x)/N``,
@@ -21,9 +21,9 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from quaderr.distortion import SCALAR_FIELDS, Distortion
-from quaderr.error import angle_error
-from quaderr.spectrum import error_spectrum, spectrum_of
+from quaderr.model.distortion import SCALAR_FIELDS, Distortion
+from quaderr.model.error import angle_error
+from quaderr.model.spectrum import error_spectrum, spectrum_of
 
 __all__ = ["SweepResult", "sweep"]
 

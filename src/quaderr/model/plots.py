@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from quaderr.spectrum import Spectrum
+from quaderr.model.spectrum import Spectrum
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes

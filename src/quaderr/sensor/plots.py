@@ -1,4 +1,4 @@
-"""Figures of a :class:`~quaderr.analysis.SensorAnalysis`; no computation beyond unit scaling.
+"""Figures of a :class:`~quaderr.sensor.analysis.SensorAnalysis`; no computation beyond unit scaling.
 
 Each ``plot_*(analysis, *, ax=None)`` draws on ``ax`` (a new figure when None) and returns the
 Axes.  Angles are shown in degrees.
@@ -15,7 +15,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.axes import Axes
 
-from quaderr.analysis import SensorAnalysis
+from quaderr.sensor.analysis import SensorAnalysis
 
 __all__ = ["plot_attribution", "plot_error", "plot_lissajous", "plot_spectrum"]
 
