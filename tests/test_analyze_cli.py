@@ -22,6 +22,8 @@ def test_analyze_without_file_uses_the_packaged_recording(tmp_path, capsys):
     printed = capsys.readouterr().out
     assert "xs_250u.csv" in printed
     assert "mean-square error comes from" in printed
+    for words in ("out of sample", "interleaved", "in sample", "projected onto", "deg peak"):
+        assert words in printed
     results = json.loads((out / "results.json").read_text())
     assert results["n_samples"] == 1000
     assert results["harmonic_fit"]["direction"] == -1
@@ -61,7 +63,13 @@ def test_columns_option_and_no_reference(tmp_path, capsys):
     assert results["has_reference"] is False
     assert results["harmonic_fit"] is None
     assert results["calibration"]["model"] == "ellipse"
-    assert "ellipse" in capsys.readouterr().out
+    assert results["error_after_out_of_sample_rad"] is None
+    predicted = results["error_predicted_exact_rad"]
+    assert predicted["peak"] > predicted["rms"] > 0
+    printed = capsys.readouterr().out
+    assert "ellipse" in printed
+    assert "predicted error" in printed
+    assert "deg peak" in printed
 
 
 @pytest.mark.parametrize(

@@ -66,6 +66,10 @@ def analyze(
     harmonics: Annotated[
         str, typer.Option("--harmonics", help="Signal harmonics K of the model, or 'auto'.")
     ] = "auto",
+    folds: Annotated[
+        int, typer.Option("--folds", min=2, help="Folds of the out-of-sample assessment of the "
+                                                 "correction (interleaved K-fold).")
+    ] = 5,
     force: Annotated[bool, typer.Option("--force", help="Overwrite existing output.")] = False,
 ) -> None:
     """Diagnose a sensor from its recording: report.html, report.md, results.json, PNGs."""
@@ -97,7 +101,8 @@ def analyze(
     with console.status("estimating, attributing and calibrating ..."), \
             warnings.catch_warnings():
         warnings.simplefilter("ignore", QuaderrWarning)  # collected in analysis.warnings
-        analysis = analyze_recording(recording, harmonics=k)  # type: ignore[arg-type]
+        analysis = analyze_recording(recording, harmonics=k,  # type: ignore[arg-type]
+                                     folds=folds)
 
     import matplotlib
 
@@ -132,6 +137,7 @@ def analyze(
 
 def _print_summary(console: Console, analysis: object, out: Path) -> None:
     from quaderr.sensor.analysis import SensorAnalysis
+    from quaderr.sensor.report import corrected_error_text, predicted_error_text
 
     assert isinstance(analysis, SensorAnalysis)
     rec = analysis.recording
@@ -146,12 +152,24 @@ def _print_summary(console: Console, analysis: object, out: Path) -> None:
         table.add_row("model", f"harmonic, K = {h.harmonics} ({how}); direction {h.direction:+d}")
     else:
         table.add_row("model", "ellipse (no reference angle)")
-    table.add_row("noise floor", f"{analysis.noise_floor * _DEG:.4f} deg rms")
-    if analysis.before is not None and analysis.after is not None:
+    noise = analysis.noise
+    if noise.along_curve_rms is not None:
+        floor = (f"{noise.angle_rms * _DEG:.4f} deg rms: fit residuals along the curve, "
+                 f"projected onto the angle ({noise.degrees_of_freedom} dof); per channel / "
+                 f"amplitude would be {noise.isotropic_angle_rms * _DEG:.4f} (the noise is "
+                 f"mostly across the curve, Sin-Cos correlation {noise.channel_correlation:.2f})")
+    else:
+        floor = (f"{noise.angle_rms * _DEG:.4f} deg rms: noise normal to the ellipse over the "
+                 "amplitude (assumed the same along it; not observable without a reference)")
+    table.add_row("noise floor", floor)
+    if analysis.before is not None:
         table.add_row("error before", f"{analysis.before.rms * _DEG:.4f} deg rms, "
                                       f"{analysis.before.peak_to_peak * _DEG:.3f} deg p-p")
-        table.add_row("after correction", f"{analysis.after.rms * _DEG:.4f} deg rms "
-                                          f"({analysis.improvement:.1f}x better)")
+    corrected = corrected_error_text(analysis)
+    if corrected is not None and analysis.improvement is not None:
+        table.add_row("after correction", f"{corrected} ({analysis.improvement:.1f}x better "
+                                          "out of sample)")
+    table.add_row("predicted error", predicted_error_text(analysis))
     if analysis.prediction_ratio is not None:
         table.add_row("measured vs predicted",
                       f"{analysis.prediction_ratio:.2f} x noise floor (rms)")

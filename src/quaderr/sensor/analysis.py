@@ -1,6 +1,7 @@
 """The sensor-diagnosis pipeline behind ``quaderr analyze``.
 
-Recording -> estimates -> attribution -> calibration -> residual error.
+Recording -> estimates -> attribution -> calibration -> residual error, out of sample
+(interleaved K-fold, :mod:`quaderr.sensor.crossval`) and in sample.
 
 :func:`analyze_recording` is pure computation (numpy/scipy and the package's own modules; no
 files, printing or plotting).  It returns a frozen :class:`SensorAnalysis` that the plotting
@@ -20,9 +21,11 @@ from numpy.typing import NDArray
 from quaderr._warnings import QuaderrWarning
 from quaderr.model.distortion import Distortion
 from quaderr.model.error import exact_error, wrap
+from quaderr.model.metrics import error_metrics
 from quaderr.model.spectrum import error_spectrum
 from quaderr.sensor.attribution import Attribution, attribute
 from quaderr.sensor.calibration import Calibration
+from quaderr.sensor.crossval import DEFAULT_FOLDS, CrossValidation, cross_validate
 from quaderr.sensor.estimate import (
     EllipseFit,
     ErrorFit,
@@ -34,7 +37,15 @@ from quaderr.sensor.estimate import (
 )
 from quaderr.sensor.recording import Recording
 
-__all__ = ["ErrorSummary", "SensorAnalysis", "analyze_recording", "fourier_amplitudes"]
+__all__ = [
+    "ErrorSummary",
+    "NoiseFloor",
+    "PredictedError",
+    "SensorAnalysis",
+    "analyze_recording",
+    "angle_noise",
+    "fourier_amplitudes",
+]
 
 FloatArray = NDArray[np.float64]
 
@@ -57,6 +68,160 @@ class ErrorSummary:
         centred = error - mean
         return cls(rms=float(math.sqrt(np.mean(centred * centred))),
                    peak_to_peak=float(np.ptp(error)), mean=mean)
+
+
+@dataclass(frozen=True)
+class PredictedError:
+    """The angle error that a fitted distortion predicts, exactly (radians, about its mean).
+
+    Attributes
+    ----------
+    peak : float
+        ``max |eps - dc|`` over the turn.
+    rms : float
+        ``sqrt(mean (eps - dc)^2)``.
+    peak_to_peak : float
+        ``max eps - min eps``.
+    dc : float
+        ``mean eps`` (with the ellipse estimate it depends on the arbitrary zero of the angle).
+
+    Notes
+    -----
+    From :func:`quaderr.error_metrics` (the exact extrema and Parseval's rms):
+    ``peak = max(sup eps - dc, dc - inf eps)`` and ``rms = sqrt(rms_eps^2 - dc^2)``.  The mean
+    is removed as in the measured figures: a constant is indistinguishable from the zero of the
+    reference.
+    """
+
+    peak: float
+    rms: float
+    peak_to_peak: float
+    dc: float
+
+    @classmethod
+    def of(cls, d: Distortion) -> PredictedError:
+        """The exact figures of the single distortion ``d``."""
+        m = error_metrics(d)
+        dc = float(m.dc)
+        rms = math.sqrt(max(float(m.rms) ** 2 - dc * dc, 0.0))
+        peak = max(float(m.maximum) - dc, dc - float(m.minimum))
+        return cls(peak=peak, rms=rms, peak_to_peak=float(m.peak_to_peak), dc=dc)
+
+
+@dataclass(frozen=True)
+class NoiseFloor:
+    """The angle noise of a recording: what no correction of its signals can remove.
+
+    Attributes
+    ----------
+    angle_rms : float
+        The floor, radians rms of angle.
+    method : str
+        Which noise, and how it is projected onto the angle, in words.
+    isotropic_angle_rms : float
+        Per-channel noise over the mean amplitude: the floor if the noise were equally large in
+        every direction of the (Cos, Sin) plane.
+    along_curve_rms, across_curve_rms : float or None
+        Residual noise along and across the fitted curve, recording units (along is None
+        without a reference: the signals alone do not show it).
+    channel_correlation : float or None
+        Correlation of the Sin and Cos residuals (None without a reference).
+    degrees_of_freedom : int
+        Samples minus fitted coefficients per channel, the divisor of the mean square.
+    """
+
+    angle_rms: float
+    method: str
+    isotropic_angle_rms: float
+    along_curve_rms: float | None
+    across_curve_rms: float | None
+    channel_correlation: float | None
+    degrees_of_freedom: int
+
+
+def angle_noise(fit: HarmonicFit, reference: FloatArray) -> NoiseFloor:
+    """The noise floor of a harmonic fit: its residuals projected onto the angle.
+
+    Parameters
+    ----------
+    fit : HarmonicFit
+        From :func:`quaderr.fit_harmonic` (with its residuals).
+    reference : ndarray
+        The reference angle it was fitted against (radians, as recorded).
+
+    Returns
+    -------
+    NoiseFloor
+
+    Notes
+    -----
+    A residual ``r = r_Cos + i r_Sin`` at the model point ``z(theta)`` moves the corrected angle
+    by ``delta psi = Im(conj(z) r) / Im(conj(z) z')`` to first order (``z' = dz/d theta``; the
+    raw angle moves by ``Im(conj(z) r) / |z|^2`` and the correction divides by the slope
+    ``d phi / d theta = Im(conj(z) z') / |z|^2``).  Only the component of ``r`` along the curve
+    counts; the floor is ``sqrt(sum delta psi^2 / (N - p))`` with ``p = 2K + 1`` coefficients
+    per channel.  The per-channel figure ``noise_rms / amplitude`` equals it only when the noise
+    is isotropic; common-mode noise of the two channels (e.g. of the field strength) lies
+    mostly across the curve and leaves the angle alone.
+    """
+    residuals = np.asarray(fit.residuals)
+    if residuals.ndim != 2 or residuals.shape[1] != np.size(reference):
+        raise ValueError(  # pragma: no cover - analyze always passes an array fit
+            "the harmonic fit keeps no residuals for this reference (a chunked fit)"
+        )
+    d = fit.distortion
+    theta = fit.true_angle(reference)
+    gamma = d.laurent_coefficients()
+    order = (gamma.size - 1) // 2
+    powers = np.arange(-order, order + 1)
+    phases = np.exp(1j * np.outer(theta, powers))
+    z = phases @ gamma
+    dz = phases @ (1j * powers * gamma)
+    r = residuals[1] + 1j * residuals[0]
+    cross = (np.conj(z) * r).imag
+    delta = cross / (np.conj(z) * dz).imag
+    n = theta.size
+    dof = max(n - (2 * fit.harmonics + 1), 1)
+    along = cross / np.abs(z)
+    across = (np.conj(z) * r).real / np.abs(z)
+    spread = float(np.std(residuals[0]) * np.std(residuals[1]))
+    correlation = (
+        float(np.mean((residuals[0] - residuals[0].mean()) * (residuals[1] - residuals[1].mean()))
+              / spread)
+        if spread > 0 else 0.0
+    )
+    return NoiseFloor(
+        angle_rms=float(math.sqrt(float(delta @ delta) / dof)),
+        method=(
+            "angle noise: the residuals of the harmonic fit (Sin, Cos against the reference) "
+            "projected onto the corrected angle, delta psi = Im(conj(z) r) / Im(conj(z) z'), "
+            f"i.e. only their component along the model curve; rms with N - (2K + 1) = {dof} "
+            "degrees of freedom"
+        ),
+        isotropic_angle_rms=float(fit.angle_noise_rms),
+        along_curve_rms=float(math.sqrt(float(along @ along) / dof)),
+        across_curve_rms=float(math.sqrt(float(across @ across) / dof)),
+        channel_correlation=correlation,
+        degrees_of_freedom=dof,
+    )
+
+
+def _ellipse_noise(fit: EllipseFit, n_samples: int) -> NoiseFloor:
+    """Noise floor without a reference: the noise across the ellipse, assumed isotropic."""
+    return NoiseFloor(
+        angle_rms=float(fit.angle_noise_rms),
+        method=(
+            "the noise normal to the fitted ellipse (orthogonal residuals, N - 5 degrees of "
+            "freedom) over the mean amplitude; without a reference the noise along the curve, "
+            "which is what moves the angle, cannot be seen, so this assumes noise of the same "
+            "size in every direction"
+        ),
+        isotropic_angle_rms=float(fit.angle_noise_rms),
+        along_curve_rms=None,
+        across_curve_rms=float(fit.noise_rms),
+        channel_correlation=None,
+        degrees_of_freedom=max(n_samples - 5, 1),
+    )
 
 
 @dataclass(frozen=True, eq=False)
@@ -87,15 +252,22 @@ class SensorAnalysis:
     predicted_error : ndarray
         ``exact_error(theta, distortion)``.
     corrected_error : ndarray or None
-        Error after the calibration, in the same frame (needs a reference).
+        Error after the calibration, in the same frame, in sample: the calibration fitted on
+        all samples corrects those same samples (needs a reference).
     sensor_error : ndarray or None
         ``wrap(sensor_angle - reference)``, the sensor's own output error, if recorded.
     before, predicted, after : ErrorSummary or None
-        Summaries of the measured, predicted and corrected errors.
+        Summaries of the measured, predicted and corrected (in-sample) errors.
+    out_of_sample : CrossValidation or None
+        The corrected error out of sample (interleaved K-fold) and in sample; needs a reference.
+    predicted_exact : PredictedError
+        The error that ``distortion`` predicts, exactly (peak and rms about the mean).
     prediction_rms : float or None
         rms of ``wrap(measured - predicted)``.
+    noise : NoiseFloor
+        The angle noise and how it was obtained (see :func:`angle_noise`).
     noise_floor : float
-        Angle noise (rad rms) inferred by the estimator used for ``distortion``.
+        ``noise.angle_rms``, radians rms.
     spectrum_before, spectrum_after, spectrum_predicted : ndarray
         Amplitudes ``C_n`` (rad) of harmonics ``n = 1..n_harmonics``; before/after from a
         least-squares Fourier fit on ``theta`` (non-uniform samples allowed), predicted from
@@ -120,8 +292,10 @@ class SensorAnalysis:
     before: ErrorSummary | None
     predicted: ErrorSummary
     after: ErrorSummary | None
+    out_of_sample: CrossValidation | None
+    predicted_exact: PredictedError
     prediction_rms: float | None
-    noise_floor: float
+    noise: NoiseFloor
     spectrum_before: FloatArray
     spectrum_after: FloatArray
     spectrum_predicted: FloatArray
@@ -129,8 +303,21 @@ class SensorAnalysis:
     warnings: tuple[str, ...]
 
     @property
+    def noise_floor(self) -> float:
+        """The angle noise floor, radians rms (``noise.angle_rms``)."""
+        return self.noise.angle_rms
+
+    @property
     def improvement(self) -> float | None:
-        """Ratio of the rms error before to that after calibration (None without a reference)."""
+        """Rms error before over rms error after calibration, out of sample (None: no reference)."""
+        if self.before is None or self.out_of_sample is None:
+            return None
+        after = self.out_of_sample.rms_out_of_sample
+        return self.before.rms / after if after > 0 else math.inf
+
+    @property
+    def improvement_in_sample(self) -> float | None:
+        """The same ratio with the in-sample corrected error (None without a reference)."""
         if self.before is None or self.after is None or self.after.rms == 0:
             return None
         return self.before.rms / self.after.rms
@@ -158,6 +345,7 @@ def analyze_recording(
     *,
     harmonics: Literal["auto"] | int = "auto",
     n_harmonics: int = 10,
+    folds: int = DEFAULT_FOLDS,
 ) -> SensorAnalysis:
     """Diagnose a recording: estimate, attribute, calibrate, and compare.
 
@@ -169,13 +357,18 @@ def analyze_recording(
         Signal harmonics of the harmonic model (see :func:`quaderr.fit_harmonic`).
     n_harmonics : int
         Error harmonics in the spectra.
+    folds : int
+        Folds ``K`` of the out-of-sample assessment (interleaved K-fold, see
+        :func:`quaderr.sensor.cross_validate`); it fits ``K`` more calibrations.
 
     Returns
     -------
     SensorAnalysis
     """
     if not isinstance(recording, Recording):
-        raise TypeError(f"recording must be a quaderr.sensor.recording.Recording, got {type(recording).__name__}")
+        raise TypeError(
+            f"recording must be a quaderr.sensor.Recording, got {type(recording).__name__}"
+        )
     caught: list[str] = []
     with warnings.catch_warnings(record=True) as seen:
         warnings.simplefilter("always", QuaderrWarning)
@@ -194,6 +387,13 @@ def analyze_recording(
             else "ellipse model: the recording has no reference angle (signals only)",
             source=str(recording.source),
         )
+        out_of_sample = None
+        if harmonic is not None:
+            try:
+                out_of_sample = cross_validate(recording, folds=folds, model="harmonic",
+                                               harmonics=harmonics, calibration=calibration)
+            except ValueError as exc:  # a fold's model cannot be fitted or inverted
+                caught.append(f"no out-of-sample assessment: {exc}")
         sensor_error = None
         if recording.reference is not None and recording.sensor_angle is not None:
             sensor_error = np.asarray(wrap(recording.sensor_angle - recording.reference))
@@ -218,13 +418,13 @@ def analyze_recording(
         corrected: FloatArray | None = np.asarray(
             wrap(harmonic.direction * (psi - recording.reference))
         )
-        noise_floor = harmonic.angle_noise_rms
+        noise = angle_noise(harmonic, recording.reference)
     else:
         distortion = ellipse.distortion
         theta = calibration.correct(recording.sin, recording.cos)
         measured = None
         corrected = None
-        noise_floor = ellipse.angle_noise_rms
+        noise = _ellipse_noise(ellipse, recording.n_samples)
     predicted_error = np.asarray(exact_error(theta, distortion))
     count = max(1, min(n_harmonics, recording.n_samples // 8))
     zeros = np.zeros(count)
@@ -256,11 +456,13 @@ def analyze_recording(
         before=ErrorSummary.of(measured) if measured is not None else None,
         predicted=ErrorSummary.of(predicted_error),
         after=ErrorSummary.of(corrected) if corrected is not None else None,
+        out_of_sample=out_of_sample,
+        predicted_exact=PredictedError.of(distortion),
         prediction_rms=(
             float(math.sqrt(np.mean(wrap(measured - predicted_error) ** 2)))
             if measured is not None else None
         ),
-        noise_floor=float(noise_floor),
+        noise=noise,
         spectrum_before=measured_spectrum(measured) if measured is not None else zeros,
         spectrum_after=measured_spectrum(corrected) if corrected is not None else zeros,
         spectrum_predicted=spectrum_predicted,

@@ -18,9 +18,17 @@ import numpy as np
 
 from quaderr._version import __version__
 from quaderr.sensor.analysis import SensorAnalysis
-from quaderr.sensor.estimate import parameter_vector
 
-__all__ = ["FIGURES", "results_dict", "to_html", "to_json", "to_markdown"]
+__all__ = [
+    "FIGURES",
+    "corrected_error_text",
+    "noise_floor_text",
+    "predicted_error_text",
+    "results_dict",
+    "to_html",
+    "to_json",
+    "to_markdown",
+]
 
 _DEG = 180.0 / math.pi
 
@@ -70,7 +78,6 @@ def _plain(value: Any) -> Any:
 
 
 def _fit_dict(fit: Any) -> dict[str, Any]:
-    names, vector = parameter_vector(fit.distortion)
     out: dict[str, Any] = {
         "distortion": fit.distortion.describe(),
         "values": fit.values(),
@@ -86,8 +93,67 @@ def _fit_dict(fit: Any) -> dict[str, Any]:
                 "confounded"):
         if hasattr(fit, key):
             out[key] = getattr(fit, key)
-    del names, vector
     return out
+
+
+def noise_floor_text(analysis: SensorAnalysis) -> str:
+    """What the noise floor is, how it was projected onto the angle, and how to read it."""
+    noise = analysis.noise
+    floor = noise.angle_rms * _DEG
+    spread = 100.0 / math.sqrt(2.0 * noise.degrees_of_freedom)
+    if noise.along_curve_rms is None:
+        return (
+            f"Noise floor {floor:.4f} deg rms: {noise.method}. Without a reference no "
+            "corrected error is measured."
+        )
+    text = (
+        f"Noise floor {floor:.4f} deg rms (an estimate, uncertain by about {spread:.1f} %): "
+        f"{noise.method}. The per-channel noise over the amplitude, "
+        f"{noise.isotropic_angle_rms * _DEG:.4f} deg, equals the floor only for noise of one "
+        "size in every direction; here the residual across the curve is "
+        f"{noise.across_curve_rms:.3g} rms and along it {noise.along_curve_rms:.3g} "
+        f"(recording units), and the Sin and Cos residuals are correlated "
+        f"({noise.channel_correlation:.2f}), so the per-channel figure "
+        + ("overstates" if noise.isotropic_angle_rms > noise.angle_rms else "understates")
+        + " the floor."
+    )
+    cv = analysis.out_of_sample
+    if cv is not None:
+        n = cv.n_samples
+        p = 2 * cv.in_sample_harmonics + 1
+        train = n * (cv.folds - 1) / cv.folds
+        text += (
+            f" In sample the corrected error is {cv.rms_in_sample * _DEG:.4f} deg rms: the fit "
+            f"of p = {p} coefficients per channel has absorbed part of the noise of its own "
+            f"samples (expected floor x sqrt((N - p)/N) = "
+            f"{floor * math.sqrt(max(n - p, 0) / n):.4f} deg). Out of sample it is "
+            f"{cv.rms_out_of_sample * _DEG:.4f} deg rms (expected about floor x "
+            f"sqrt(1 + p/N_train) = {floor * math.sqrt(1 + p / train):.4f} deg)."
+        )
+    return text
+
+
+def corrected_error_text(analysis: SensorAnalysis) -> str | None:
+    """The corrected error out of sample (the figure to quote) and in sample, one line."""
+    cv = analysis.out_of_sample
+    if cv is None:
+        return None
+    return (
+        f"{cv.rms_out_of_sample * _DEG:.4f} deg rms, {cv.peak_out_of_sample * _DEG:.4f} deg "
+        f"peak out of sample (interleaved {cv.folds}-fold); in sample "
+        f"{cv.rms_in_sample * _DEG:.4f} deg rms, {cv.peak_in_sample * _DEG:.4f} deg peak"
+    )
+
+
+def predicted_error_text(analysis: SensorAnalysis) -> str:
+    """The error the fitted distortion predicts (exact), peak and rms about its mean."""
+    p = analysis.predicted_exact
+    which = "harmonic" if analysis.harmonic is not None else "ellipse"
+    return (
+        f"{p.peak * _DEG:.4f} deg peak, {p.rms * _DEG:.4f} deg rms, "
+        f"{p.peak_to_peak * _DEG:.4f} deg p-p (exact, from the fitted {which} distortion; "
+        "mean removed)"
+    )
 
 
 def results_dict(analysis: SensorAnalysis) -> dict[str, Any]:
@@ -104,10 +170,23 @@ def results_dict(analysis: SensorAnalysis) -> dict[str, Any]:
         "harmonic_fit": _fit_dict(analysis.harmonic) if analysis.harmonic else None,
         "error_fit": _fit_dict(analysis.error_fit) if analysis.error_fit else None,
         "noise_floor_rad": analysis.noise_floor,
+        "noise_floor": {
+            "angle_rms_rad": analysis.noise.angle_rms,
+            "method": analysis.noise.method,
+            "isotropic_angle_rms_rad": analysis.noise.isotropic_angle_rms,
+            "along_curve_rms": analysis.noise.along_curve_rms,
+            "across_curve_rms": analysis.noise.across_curve_rms,
+            "channel_correlation": analysis.noise.channel_correlation,
+            "degrees_of_freedom": analysis.noise.degrees_of_freedom,
+            "explanation": noise_floor_text(analysis),
+        },
         "error_before_rad": vars(analysis.before) if analysis.before else None,
         "error_predicted_rad": vars(analysis.predicted),
-        "error_after_rad": vars(analysis.after) if analysis.after else None,
+        "error_predicted_exact_rad": vars(analysis.predicted_exact),
+        "error_after_in_sample_rad": vars(analysis.after) if analysis.after else None,
+        "error_after_out_of_sample_rad": _cv_dict(analysis),
         "improvement": analysis.improvement,
+        "improvement_in_sample": analysis.improvement_in_sample,
         "prediction_rms_rad": analysis.prediction_rms,
         "prediction_over_noise": analysis.prediction_ratio,
         "spectrum_rad": {
@@ -134,6 +213,24 @@ def results_dict(analysis: SensorAnalysis) -> dict[str, Any]:
     return dict(_plain(out))
 
 
+def _cv_dict(analysis: SensorAnalysis) -> dict[str, Any] | None:
+    cv = analysis.out_of_sample
+    if cv is None:
+        return None
+    return {
+        "scheme": cv.scheme,
+        "folds": cv.folds,
+        "block": cv.block,
+        "fold_sizes": list(cv.fold_sizes),
+        "fold_harmonics": list(cv.fold_harmonics),
+        "rms": cv.rms_out_of_sample,
+        "peak": cv.peak_out_of_sample,
+        "rms_in_sample": cv.rms_in_sample,
+        "peak_in_sample": cv.peak_in_sample,
+        "fold_rms": list(cv.fold_rms),
+    }
+
+
 def to_json(analysis: SensorAnalysis) -> str:
     """``results.json``: :func:`results_dict` as indented JSON."""
     return json.dumps(results_dict(analysis), indent=2, allow_nan=False) + "\n"
@@ -150,22 +247,24 @@ def _summary_lines(analysis: SensorAnalysis) -> list[tuple[str, str]]:
                           f"{h.reference_offset * _DEG:.4f} deg"),
             ("signal harmonics K", f"{h.harmonics} ({h.criterion})"),
         ]
-    rows.append(("noise floor", f"{analysis.noise_floor * _DEG:.4f} deg rms of angle"))
-    if analysis.before is not None and analysis.after is not None:
-        rows += [
-            ("error before correction", f"{analysis.before.rms * _DEG:.4f} deg rms, "
-                                        f"{analysis.before.peak_to_peak * _DEG:.4f} deg p-p"),
-            ("error after correction", f"{analysis.after.rms * _DEG:.4f} deg rms, "
-                                       f"{analysis.after.peak_to_peak * _DEG:.4f} deg p-p"),
-            ("improvement", f"{analysis.improvement:.2f}x in rms"),
-        ]
+    rows.append(("noise floor", f"{analysis.noise_floor * _DEG:.4f} deg rms of angle "
+                                "(see 'The noise floor')"))
+    if analysis.before is not None:
+        before = analysis.before
+        rows.append(("error before correction", f"{before.rms * _DEG:.4f} deg rms, "
+                                                f"{before.peak_to_peak * _DEG:.4f} deg p-p"))
+    corrected = corrected_error_text(analysis)
+    if corrected is not None:
+        rows.append(("error after correction", corrected))
+    if analysis.improvement is not None:
+        rows.append(("improvement", f"{analysis.improvement:.2f}x in rms out of sample "
+                                    f"({analysis.improvement_in_sample:.2f}x in sample)"))
+    rows.append(("predicted error", predicted_error_text(analysis)))
     if analysis.prediction_rms is not None:
         rows.append(("measured - predicted", f"{analysis.prediction_rms * _DEG:.4f} deg rms = "
                                              f"{analysis.prediction_ratio:.2f} x noise floor"))
     else:
-        rows.append(("predicted error", f"{analysis.predicted.rms * _DEG:.4f} deg rms, "
-                                        f"{analysis.predicted.peak_to_peak * _DEG:.4f} deg p-p "
-                                        "(no reference: not measured)"))
+        rows.append(("measured error", "no reference: not measured"))
     rows.append(("calibration", f"{analysis.calibration.model} model"
                  + (f", K = {analysis.calibration.harmonics}"
                     if analysis.calibration.model == "harmonic" else "")))
@@ -195,6 +294,9 @@ def to_markdown(analysis: SensorAnalysis, figures: Mapping[str, str] | None = No
     """``report.md``; ``figures`` maps keys of :data:`FIGURES` to image file names."""
     parts = ["# quaderr sensor analysis", ""]
     parts.append(_md_table(("", ""), [(k, v) for k, v in _summary_lines(analysis)]))
+    parts += ["", "## The noise floor", "", noise_floor_text(analysis)]
+    if analysis.out_of_sample is not None:
+        parts += ["", f"Out of sample: {analysis.out_of_sample.scheme}."]
     parts += ["", "## What causes the error", ""]
     parts += [f"- {s}." for s in analysis.attribution.sentences()]
     parts += ["", _md_table(_ATTR_HEADER, _attribution_rows(analysis)), ""]
@@ -249,6 +351,13 @@ def to_html(analysis: SensorAnalysis, images: Mapping[str, bytes] | None = None)
         f"<style>{style}</style></head><body>",
         "<h1>quaderr sensor analysis</h1>",
         _html_table(("", ""), [(k, v) for k, v in _summary_lines(analysis)]),
+        "<h2>The noise floor</h2>",
+        f"<p>{html.escape(noise_floor_text(analysis))}</p>",
+        *(
+            [f"<p>Out of sample: {html.escape(analysis.out_of_sample.scheme)}.</p>"]
+            if analysis.out_of_sample is not None
+            else []
+        ),
         "<h2>What causes the error</h2><ul>",
         *[f"<li>{html.escape(s)}.</li>" for s in analysis.attribution.sentences()],
         "</ul>",
