@@ -2,10 +2,10 @@
 
 Writes a synthetic recording (sin, cos, reference; float64) of ``--samples`` samples chunk by
 chunk, as an uncompressed NPZ (2.4 GB for 10^8 samples), a Parquet file or a CSV file, then
-reads it back in a fresh process with :func:`quaderr.sensor.recording.iter_recording` and accumulates the
-normal equations of the harmonic model (K = 3) chunk by chunk, which is all a harmonic fit
-needs.  Reports the reading throughput and the peak resident memory (``ru_maxrss``) of the
-reading process, which must stay far below the size of the data.
+reads it back in a fresh process with :func:`quaderr.sensor.recording.iter_recording` and
+accumulates the normal equations of the harmonic model (K = 3) chunk by chunk, which is all a
+harmonic fit needs.  Reports the reading throughput and the peak resident memory (``ru_maxrss``)
+of the reading process, which must stay far below the size of the data.
 
 Then runs the two commands end to end on the same file, each as a fresh subprocess:
 ``quaderr calibrate FILE -o cal.json`` (harmonic model, automatic K, plus the assessment
@@ -75,13 +75,13 @@ READER = r"""
 import json, resource, sys, time
 import numpy as np
 from quaderr.sensor.recording import iter_recording
-from quaderr.sensor.estimate import _normal_equations
+from quaderr.sensor.lstsq import normal_equations
 path, unit = sys.argv[1], sys.argv[2]
 start = time.perf_counter()
 total = 0
 gram = 0
 for chunk in iter_recording(path, reference_unit=unit, chunk_size=1_000_000):
-    g, rhs, yy = _normal_equations(chunk.reference, (chunk.sin, chunk.cos), 3)
+    g, rhs, yy = normal_equations(chunk.reference, (chunk.sin, chunk.cos), 3)
     gram = gram + g
     total += chunk.n_samples
 elapsed = time.perf_counter() - start

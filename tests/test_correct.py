@@ -1,4 +1,4 @@
-"""Tests of quaderr.sensor.calibration: exact inversion, table error, chunking, JSON, fitted recovery."""
+"""Tests of the Calibration: exact inversion, table error, chunking, JSON, fitted recovery."""
 
 from __future__ import annotations
 
@@ -10,12 +10,9 @@ import numpy as np
 import pytest
 
 from quaderr import Distortion, QuaderrWarning, angle_error, exact_error
-from quaderr.sensor.calibration import (
-    CALIBRATION_VERSION,
-    CHUNK,
-    MAX_TABLE_TOLERANCE,
-    Calibration,
-)
+from quaderr.sensor.calibration import Calibration
+from quaderr.sensor.calibration_schema import CALIBRATION_VERSION
+from quaderr.sensor.inverse_table import CHUNK, MAX_TABLE_TOLERANCE
 from quaderr.sensor.recording import Recording
 
 TWO_PI = 2.0 * math.pi

@@ -8,13 +8,10 @@ import numpy as np
 import pytest
 
 from quaderr import Distortion, QuaderrWarning, angle_error, wrap
-from quaderr.sensor.estimate import (
-    distortion_from_laurent,
-    fit_ellipse,
-    fit_error,
-    fit_harmonic,
-    parameter_vector,
-)
+from quaderr.sensor.ellipse import fit_ellipse
+from quaderr.sensor.error_fit import fit_error
+from quaderr.sensor.harmonic import fit_harmonic
+from quaderr.sensor.lstsq import distortion_from_laurent, parameter_vector
 
 N_SEEDS = 200  # the issue asks for >= 200 seeds
 N_SAMPLES = 1000  # small recordings keep 200 fits fast

@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 
 from quaderr import Distortion
-from quaderr.sensor.calibration import Calibration, export_c
+from quaderr.sensor.calibration import Calibration
+from quaderr.sensor.export_c import export_c
 from quaderr.sensor.recording import read_recording
 
 DATA = Path(__file__).parent / "data" / "rm44"

@@ -16,13 +16,9 @@ import pytest
 from quaderr import Distortion, QuaderrWarning
 from quaderr.cli import calibrate_cmd, main
 from quaderr.sensor.calibration import Calibration
-from quaderr.sensor.estimate import (
-    fit_ellipse,
-    fit_ellipse_chunks,
-    fit_harmonic,
-    fit_harmonic_chunks,
-    parameter_vector,
-)
+from quaderr.sensor.ellipse import fit_ellipse, fit_ellipse_chunks
+from quaderr.sensor.harmonic import fit_harmonic, fit_harmonic_chunks
+from quaderr.sensor.lstsq import parameter_vector
 from quaderr.sensor.recording import Recording, read_recording
 
 DATA = Path(__file__).parent / "data" / "rm44"

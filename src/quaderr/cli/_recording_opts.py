@@ -130,7 +130,7 @@ def iter_recording_chunks(
     skip_invalid: bool = False,
     chunk_size: int = 1_000_000,
 ) -> Iterator[Recording]:
-    """Chunked reading with the shared CLI options (see :func:`quaderr.sensor.recording.iter_recording`)."""
+    """Chunked reading with the shared CLI options (see :func:`~quaderr.sensor.iter_recording`)."""
     _check(preset, reference_unit)
     return iter_recording(
         path,

@@ -34,7 +34,7 @@ from quaderr.cli._recording_opts import (
     iter_recording_chunks,
     load_recording,
 )
-from quaderr.sensor.calibration import Calibration, CorrectionAssessment, export_c
+from quaderr.sensor import Calibration, CorrectionAssessment, export_c
 from quaderr.sensor.recording import Recording
 
 __all__ = ["calibrate", "correct"]

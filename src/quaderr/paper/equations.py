@@ -12,7 +12,7 @@ error in **radians**: the paper's factor ``180/pi`` is dropped, and its ``90°``
 ``pi/2`` and ``pi/4``.  Nothing in this module decides whether a formula is right; that is
 computed by :mod:`quaderr.paper.verification` against the exact model.
 
-Symbols map onto :class:`~quaderr.model.distortion.Distortion` as stated by each entry.  Eqs. (3)-(4)
+Symbols map onto :class:`~quaderr.model.Distortion` as stated by each entry.  Eqs. (3)-(4)
 are read literally with the amplitude ``A1`` kept: ``Sin = A1 sin(theta) + Delta_c cos(theta) +
 Delta_s sin(theta)`` and ``Cos = A1 cos(theta) + Delta_c cos(theta) + Delta_s sin(theta)``, which
 is the package's ``common_cos`` / ``common_sin`` (theory.md section 2 shows that this is the only

@@ -1,28 +1,29 @@
 """The sensor: read a recording, identify its distortion, attribute and correct its error.
 
 Data flow: :mod:`~quaderr.sensor.recording` (CSV, Parquet, NPZ; whole or in chunks) -> the
-estimators (:mod:`~quaderr.sensor.estimate`: ellipse, harmonic, from the error; each with its
-standard errors) -> :mod:`~quaderr.sensor.attribution` (the error split among its causes with
-the exact model) and :mod:`~quaderr.sensor.calibration` (fit once, correct streams, JSON and C
-export) -> :mod:`~quaderr.sensor.analysis` (the pipeline behind ``quaderr analyze``).
-:mod:`~quaderr.sensor.report` and :mod:`~quaderr.sensor.plots` present an analysis; no compute
-module imports them.
+estimators, one module each with its in-memory and chunked forms (:mod:`~quaderr.sensor.ellipse`
+from the signals alone, :mod:`~quaderr.sensor.harmonic` against a reference,
+:mod:`~quaderr.sensor.error_fit` from the angle error; shared least squares and sufficient
+statistics in :mod:`~quaderr.sensor.lstsq`, the ellipse's algebraic start in
+:mod:`~quaderr.sensor.taubin`) -> :mod:`~quaderr.sensor.attribution` (the error split among its
+causes with the exact model) and :mod:`~quaderr.sensor.calibration` (fit once, correct streams;
+its inverse table in :mod:`~quaderr.sensor.inverse_table`, chunk plumbing in
+:mod:`~quaderr.sensor.chunks`, before/after figures in :mod:`~quaderr.sensor.assessment`, the
+file format in :mod:`~quaderr.sensor.calibration_schema`, the C header in
+:mod:`~quaderr.sensor.export_c`) -> :mod:`~quaderr.sensor.analysis` (the pipeline behind
+``quaderr analyze``).  :mod:`~quaderr.sensor.report` and :mod:`~quaderr.sensor.plots` present an
+analysis; no compute module imports them.
 
 This wing uses the exact model (:mod:`quaderr.model`) and nothing of the other wings.
 """
 
+from quaderr.sensor.assessment import CorrectionAssessment
 from quaderr.sensor.attribution import Attribution, Contribution, attribute
-from quaderr.sensor.calibration import Calibration, CorrectionAssessment, export_c
-from quaderr.sensor.estimate import (
-    EllipseFit,
-    ErrorFit,
-    HarmonicFit,
-    fit_ellipse,
-    fit_ellipse_chunks,
-    fit_error,
-    fit_harmonic,
-    fit_harmonic_chunks,
-)
+from quaderr.sensor.calibration import Calibration
+from quaderr.sensor.ellipse import EllipseFit, fit_ellipse, fit_ellipse_chunks
+from quaderr.sensor.error_fit import ErrorFit, fit_error
+from quaderr.sensor.export_c import export_c
+from quaderr.sensor.harmonic import HarmonicFit, fit_harmonic, fit_harmonic_chunks
 from quaderr.sensor.recording import Recording, RecordingError, iter_recording, read_recording
 
 __all__ = [

@@ -23,15 +23,10 @@ from quaderr.model.error import exact_error, wrap
 from quaderr.model.spectrum import error_spectrum
 from quaderr.sensor.attribution import Attribution, attribute
 from quaderr.sensor.calibration import Calibration
-from quaderr.sensor.estimate import (
-    EllipseFit,
-    ErrorFit,
-    HarmonicFit,
-    _fourier_fit,
-    fit_ellipse,
-    fit_error,
-    fit_harmonic,
-)
+from quaderr.sensor.ellipse import EllipseFit, fit_ellipse
+from quaderr.sensor.error_fit import ErrorFit, fit_error
+from quaderr.sensor.harmonic import HarmonicFit, fit_harmonic
+from quaderr.sensor.lstsq import fourier_fit
 from quaderr.sensor.recording import Recording
 
 __all__ = ["ErrorSummary", "SensorAnalysis", "analyze_recording", "fourier_amplitudes"]
@@ -149,7 +144,7 @@ def fourier_amplitudes(theta: FloatArray, values: FloatArray, n_harmonics: int) 
     Works for non-uniform angles; for uniform samples over one turn it equals the FFT
     amplitudes of :func:`quaderr.spectrum_of`.
     """
-    coef, _ = _fourier_fit(theta, values, n_harmonics)
+    coef, _ = fourier_fit(theta, values, n_harmonics)
     return np.hypot(coef[1::2], coef[2::2])
 
 
@@ -175,7 +170,10 @@ def analyze_recording(
     SensorAnalysis
     """
     if not isinstance(recording, Recording):
-        raise TypeError(f"recording must be a quaderr.sensor.recording.Recording, got {type(recording).__name__}")
+        raise TypeError(
+            f"recording must be a quaderr.sensor.recording.Recording, got "
+            f"{type(recording).__name__}"
+        )
     caught: list[str] = []
     with warnings.catch_warnings(record=True) as seen:
         warnings.simplefilter("always", QuaderrWarning)

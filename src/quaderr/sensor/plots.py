@@ -1,4 +1,4 @@
-"""Figures of a :class:`~quaderr.sensor.analysis.SensorAnalysis`; no computation beyond unit scaling.
+"""Figures of a :class:`~quaderr.sensor.analysis.SensorAnalysis`; no computation beyond units.
 
 Each ``plot_*(analysis, *, ax=None)`` draws on ``ax`` (a new figure when None) and returns the
 Axes.  Angles are shown in degrees.

@@ -18,7 +18,7 @@ import numpy as np
 
 from quaderr._version import __version__
 from quaderr.sensor.analysis import SensorAnalysis
-from quaderr.sensor.estimate import parameter_vector
+from quaderr.sensor.lstsq import parameter_vector
 
 __all__ = ["FIGURES", "results_dict", "to_html", "to_json", "to_markdown"]
 

@@ -1,0 +1,178 @@
+"""How well a calibration corrects: the angle error before and after, over chunks in one pass.
+
+:func:`assess_chunks` runs the correction over a chunk source and returns a
+:class:`CorrectionAssessment`; the one-pass circular statistics are in :class:`_Spread` (a
+second pass only when the errors spread too widely for them to be exact).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from quaderr.sensor.chunks import ChunkSource, check_source, triple
+
+__all__ = ["CorrectionAssessment", "assess_chunks"]
+
+FloatArray = NDArray[np.float64]
+TWO_PI = 2.0 * math.pi
+
+
+@dataclass(frozen=True)
+class CorrectionAssessment:
+    """Angle error against a reference before and after correction (radians).
+
+    Attributes
+    ----------
+    n_samples : int
+        Number of samples compared.
+    mean_before, mean_after : float
+        Circular mean of the wrapped error.
+    rms_before, rms_after : float
+        Rms of the wrapped error about its circular mean.
+    peak_to_peak_before, peak_to_peak_after : float
+        Peak-to-peak of the wrapped error about its circular mean.
+    improvement : float
+        ``rms_before / rms_after``.
+
+    Notes
+    -----
+    ``before = wrap(direction (atan2(Sin, Cos) - reference_offset) - reference)`` is the raw
+    atan2 angle in the calibration's output frame; ``after = wrap(correct(Sin, Cos) - reference)``.
+    The mean is removed because a constant is indistinguishable from the reference's zero.
+    """
+
+    n_samples: int
+    mean_before: float
+    mean_after: float
+    rms_before: float
+    rms_after: float
+    peak_to_peak_before: float
+    peak_to_peak_after: float
+    improvement: float
+
+
+class _Spread:
+    """Circular mean of a wrapped error, and its rms and peak-to-peak about it, over chunks.
+
+    Notes
+    -----
+    One pass accumulates ``sum exp(i e)`` and, for ``c = wrap(e - m0)`` about a provisional
+    centre ``m0`` (the first chunk's circular mean, or ``centre``), ``sum c``, ``sum c^2``,
+    ``min c`` and ``max c``.  With the final mean ``m`` and ``s = wrap(m - m0)``,
+    ``wrap(e - m) = c - s`` for every sample when ``min c - s >= -pi`` and
+    ``max c - s < pi``; then ``mean((c - s)^2) = mean(c^2) - 2 s mean(c) + s^2`` and the
+    peak-to-peak is ``max c - min c``.  Otherwise :meth:`result` returns None and a second pass
+    about ``m`` (``s = 0``) is exact.  A single chunk gives ``s = 0`` at once.
+    """
+
+    def __init__(self, centre: float | None = None) -> None:
+        self.centre = centre
+        self.total = 0j
+        self.n = 0
+        self.s1 = 0.0
+        self.s2 = 0.0
+        self.low = math.inf
+        self.high = -math.inf
+
+    def add(self, error: FloatArray) -> None:
+        if error.size == 0:
+            return
+        z = np.exp(1j * error)
+        if self.centre is None:
+            self.centre = float(np.angle(np.mean(z)))
+        self.total += complex(np.sum(z))
+        centred = (error - self.centre + math.pi) % TWO_PI - math.pi
+        self.s1 += float(np.sum(centred))
+        self.s2 += float(np.dot(centred, centred))
+        self.low = min(self.low, float(np.min(centred)))
+        self.high = max(self.high, float(np.max(centred)))
+        self.n += error.size
+
+    def mean(self) -> float:
+        return float(np.angle(self.total / self.n))
+
+    def result(self) -> tuple[float, float, float] | None:
+        """``(mean, rms, peak_to_peak)``, or None when a second pass about the mean is needed."""
+        mean = self.mean()
+        shift = (mean - (self.centre or 0.0) + math.pi) % TWO_PI - math.pi
+        if not (self.low - shift >= -math.pi and self.high - shift < math.pi):
+            return None
+        square = self.s2 / self.n - 2.0 * shift * self.s1 / self.n + shift * shift
+        return mean, math.sqrt(max(square, 0.0)), self.high - self.low
+
+
+def assess_chunks(
+    correct: Callable[[ArrayLike, ArrayLike], FloatArray],
+    direction: int,
+    reference_offset: float,
+    make_chunks: ChunkSource,
+    *,
+    on_chunk: Callable[[Any, FloatArray], None] | None = None,
+) -> CorrectionAssessment:
+    """The assessment of :meth:`Calibration.assess_chunks` for a correction ``correct``.
+
+    ``before = wrap(direction (atan2(Sin, Cos) - reference_offset) - reference)``,
+    ``after = wrap(correct(Sin, Cos) - reference)``; see :class:`CorrectionAssessment`.
+    """
+    check_source(make_chunks)
+
+    def errors(make: ChunkSource, first: bool) -> Iterator[tuple[FloatArray, FloatArray]]:
+        for index, item in enumerate(make()):
+            s, c, r = triple(item, index)
+            ref = _checked_reference(s, r)
+            corrected = correct(s, c)
+            if first and on_chunk is not None:
+                on_chunk(item, corrected)
+            raw = np.arctan2(np.asarray(s, dtype=np.float64), np.asarray(c, dtype=np.float64))
+            before = direction * (raw - reference_offset) - ref
+            yield before, corrected - ref
+
+    spreads = (_Spread(), _Spread())
+    for before, after in errors(make_chunks, True):
+        spreads[0].add(before)
+        spreads[1].add(after)
+    if spreads[0].n == 0:
+        raise ValueError("make_chunks returned no samples to assess")
+    results = [spread.result() for spread in spreads]
+    if results[0] is None or results[1] is None:
+        spreads = (_Spread(spreads[0].mean()), _Spread(spreads[1].mean()))
+        for before, after in errors(make_chunks, False):
+            spreads[0].add(before)
+            spreads[1].add(after)
+        results = [spread.result() for spread in spreads]
+    # on the second pass s = 0 exactly, so both results exist
+    assert results[0] is not None
+    assert results[1] is not None
+    (mb, rb, pb), (ma, ra, pa) = results[0], results[1]
+    return CorrectionAssessment(
+        n_samples=spreads[0].n,
+        mean_before=mb,
+        mean_after=ma,
+        rms_before=rb,
+        rms_after=ra,
+        peak_to_peak_before=pb,
+        peak_to_peak_after=pa,
+        improvement=rb / ra if ra > 0 else math.inf,
+    )
+
+
+def _checked_reference(sin: Any, reference: Any) -> FloatArray:
+    if reference is None:
+        raise ValueError("reference must be an array of angles, got None")
+    ref = np.asarray(reference)
+    if ref.dtype.kind not in "iuf":
+        raise TypeError(f"reference must be real numbers, got dtype {ref.dtype}")
+    ref = ref.astype(np.float64, copy=False)
+    shape = np.shape(sin)
+    if ref.shape != shape:
+        raise ValueError(f"reference must have the shape of sin {shape}, got {ref.shape}")
+    if not np.all(np.isfinite(ref)):
+        raise ValueError("reference must be finite")
+    return ref
+

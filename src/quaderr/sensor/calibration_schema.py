@@ -1,0 +1,204 @@
+"""The calibration file: its JSON schema, the defaults of optional fields, and its migrations.
+
+A file is a JSON object with ``"format": "quaderr-calibration"`` and an integer ``"version"``.
+:func:`to_record` writes the current version from a
+:class:`~quaderr.sensor.calibration.Calibration`;
+:func:`from_record` reads this or an older version, upgrading it step by step through
+:data:`_MIGRATIONS` (``version -> function`` giving the next version; version 1 is the first,
+so the table is still empty), and returns the constructor arguments.  A version newer than this
+quaderr knows raises ValueError.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Callable, Mapping
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from quaderr._version import __version__
+from quaderr.model.distortion import SCALAR_FIELDS, Distortion
+from quaderr.sensor.inverse_table import DEFAULT_TABLE_TOLERANCE
+
+if TYPE_CHECKING:  # pragma: no cover - typing only
+    from quaderr.sensor.calibration import Calibration
+
+__all__ = [
+    "CALIBRATION_FORMAT",
+    "CALIBRATION_VERSION",
+    "decode_json",
+    "from_record",
+    "json_safe",
+    "named_values",
+    "to_record",
+]
+
+#: ``"format"`` field of a calibration file.
+CALIBRATION_FORMAT = "quaderr-calibration"
+#: Version written by :meth:`Calibration.to_json`.
+CALIBRATION_VERSION = 1
+
+
+def to_record(calibration: Calibration) -> dict[str, Any]:
+    """JSON-ready dictionary of ``calibration`` (format ``quaderr-calibration``, this version)."""
+    return {
+        "format": CALIBRATION_FORMAT,
+        "version": CALIBRATION_VERSION,
+        "quaderr_version": __version__,
+        "model": calibration.model,
+        "harmonics": calibration.harmonics,
+        "direction": calibration.direction,
+        "reference_offset": calibration.reference_offset,
+        "angle_unit": "rad",
+        "output": "direction * (theta - reference_offset), wrapped to (-pi, pi]",
+        "distortion": calibration.distortion.describe(),
+        "table_size": calibration.table_size,
+        "table_tolerance": calibration.table_tolerance,
+        "table_error": calibration.table_error,
+        "info": json_safe(calibration.info),
+    }
+
+
+def decode_json(text: str | bytes) -> Any:
+    """The JSON value of ``text`` (UTF-8 bytes or str); ValueError when it is not JSON."""
+    if isinstance(text, bytes):
+        try:
+            text = text.decode("utf-8")
+        except UnicodeDecodeError as exc:
+            raise ValueError(
+                f"text must be UTF-8 encoded JSON; byte {exc.start} is 0x{text[exc.start]:02x}"
+            ) from None
+    if not isinstance(text, str):
+        raise TypeError(f"text must be str or bytes, got {type(text).__name__}")
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"calibration is not valid JSON: {exc}") from None
+    return data
+
+
+def from_record(data: Mapping[str, Any]) -> dict[str, Any]:
+    """Constructor arguments of :class:`Calibration` from a record of any supported version.
+
+    Required fields: ``model``, ``distortion``.  Missing optional fields take these defaults:
+    ``direction = 1``, ``reference_offset = 0.0``, ``table_size = None`` (chosen again from the
+    tolerance), ``table_tolerance = 1e-7`` rad, ``info = {}``.  ``table_error``, ``harmonics``
+    and the other informational fields are recomputed by the Calibration.
+    """
+    if not isinstance(data, Mapping):
+        raise ValueError(f"calibration must be a JSON object, got {type(data).__name__}")
+    if data.get("format") != CALIBRATION_FORMAT:
+        raise ValueError(
+            f"not a quaderr calibration: format is {data.get('format')!r}, expected "
+            f"{CALIBRATION_FORMAT!r}"
+        )
+    version = data.get("version")
+    if isinstance(version, bool) or not isinstance(version, int) or version < 1:
+        raise ValueError(f"calibration version must be an integer >= 1, got {version!r}")
+    if version > CALIBRATION_VERSION:
+        raise ValueError(
+            f"calibration version {version} is newer than this quaderr {__version__} "
+            f"supports (up to {CALIBRATION_VERSION}); upgrade quaderr to read it"
+        )
+    record = dict(data)
+    while record["version"] < CALIBRATION_VERSION:
+        record = _MIGRATIONS[record["version"]](record)
+    unknown = sorted(set(record) - _KNOWN_FIELDS)
+    if unknown:
+        raise ValueError(
+            f"calibration has unknown field(s) {unknown} for version {CALIBRATION_VERSION}"
+        )
+    for name in ("model", "distortion"):
+        if name not in record:
+            raise ValueError(f"calibration lacks the required field {name!r}")
+    values = {**_DEFAULTS, **{k: record[k] for k in _DEFAULTS if k in record}}
+    return {
+        "model": record["model"],
+        "distortion": _distortion_from_dict(record["distortion"]),
+        **{name: values[name] for name in _DEFAULTS},
+    }
+
+
+#: Defaults of optional fields missing from an (older) file; see :func:`from_record`.
+_DEFAULTS: dict[str, Any] = {
+    "direction": 1,
+    "reference_offset": 0.0,
+    "table_size": None,
+    "table_tolerance": DEFAULT_TABLE_TOLERANCE,
+    "info": {},
+}
+_KNOWN_FIELDS = {
+    "format",
+    "version",
+    "quaderr_version",
+    "model",
+    "harmonics",
+    "angle_unit",
+    "output",
+    "distortion",
+    "table_error",
+    *_DEFAULTS,
+}
+#: Migration table: ``version -> function`` that upgrades a record to ``version + 1``.
+#: Version 1 is the first format, so there is nothing to migrate yet.
+_MIGRATIONS: dict[int, Callable[[dict[str, Any]], dict[str, Any]]] = {}
+
+
+def _distortion_from_dict(data: Any) -> Distortion:
+    if not isinstance(data, Mapping):
+        raise ValueError(f"calibration 'distortion' must be an object, got {data!r}")
+    unknown = sorted(set(data) - {*SCALAR_FIELDS, "cos_harmonics", "sin_harmonics"})
+    if unknown:
+        raise ValueError(f"calibration 'distortion' has unknown field(s) {unknown}")
+    values: dict[str, Any] = {name: data[name] for name in SCALAR_FIELDS if name in data}
+    for name in ("cos_harmonics", "sin_harmonics"):
+        raw = data.get(name, {}) or {}
+        if not isinstance(raw, Mapping):
+            raise ValueError(f"calibration 'distortion.{name}' must be an object, got {raw!r}")
+        try:
+            values[name] = {int(k): tuple(v) for k, v in raw.items()}
+        except (TypeError, ValueError):
+            raise ValueError(
+                f"calibration 'distortion.{name}' must map orders to [amplitude, phase], "
+                f"got {raw!r}"
+            ) from None
+    try:
+        return Distortion(**values)
+    except TypeError as exc:
+        raise ValueError(f"calibration 'distortion' is invalid: {exc}") from None
+
+
+def json_safe(value: Any) -> Any:
+    """Convert numpy scalars/arrays and tuples into plain JSON values."""
+    if isinstance(value, Mapping):
+        return {str(k): json_safe(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [json_safe(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return json_safe(value.tolist())
+    if isinstance(value, np.generic):
+        return json_safe(value.item())
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if value is None or isinstance(value, str | int | float | bool):
+        return value
+    return str(value)
+
+
+def named_values(names: Any, values: Any) -> dict[str, float | None]:
+    """Standard errors as ``{parameter name: value}`` (a mapping or an array aligned to names)."""
+    if isinstance(values, Mapping):
+        pairs = list(values.items())
+    else:
+        flat = np.ravel(np.asarray(values, dtype=np.float64))
+        labels = [str(n) for n in (names or ())]
+        if len(labels) != flat.size:
+            return {}
+        pairs = list(zip(labels, flat, strict=True))
+    out: dict[str, float | None] = {}
+    for name, value in pairs:
+        number = float(value)
+        out[str(name)] = number if math.isfinite(number) else None
+    return out

@@ -1,0 +1,474 @@
+"""The harmonic fit: the full Distortion from the signals and a reference angle, with uncertainties.
+
+A linear least-squares Fourier model per channel (offset plus harmonics 1..K, K chosen by BIC),
+the counting direction and the zero offset of the reference; it gives the input harmonics too.
+:func:`fit_harmonic` (arrays in memory) and :func:`fit_harmonic_chunks` (one pass over a
+recording held in chunks, bounded memory) accumulate the same sufficient statistics
+(:class:`_HarmonicSums`) and finish with the same code.  Imports only numpy and scipy (and the
+package's own model).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+import scipy.linalg
+import scipy.optimize
+from numpy.typing import ArrayLike, NDArray
+
+from quaderr.sensor.lstsq import (
+    ARC_BINS,
+    CHUNK,
+    FitResult,
+    add_block,
+    angle_histogram,
+    as_signal,
+    check_lengths,
+    distortion_from_laurent,
+    distortion_vector,
+    emit_warnings,
+    fourier_design,
+    parameter_names_for,
+    partial_arc_warning,
+    propagate,
+    ratio_and_difference_stderr,
+    solve_gram,
+    stderr_of,
+)
+
+__all__ = [
+    "HarmonicFit",
+    "fit_harmonic",
+    "fit_harmonic_chunks",
+]
+
+FloatArray = NDArray[np.float64]
+
+
+_MAX_HARMONICS = 15
+
+
+@dataclass(frozen=True, eq=False)
+class HarmonicFit(FitResult):
+    """Result of :func:`fit_harmonic`.
+
+    Attributes
+    ----------
+    distortion : Distortion
+        The full estimated distortion with input harmonics ``2..harmonics`` in both channels,
+        ``common_cos = common_sin = 0`` and ``arg gamma_1 = 0``.
+    stderr, covariance, parameter_names
+        As for :class:`EllipseFit`, with the harmonic parameters
+        (``cos_harmonic_k_amplitude`` ...) and ``reference_offset`` added; the covariance has
+        rank one less than its size (the normalisation ties ``reference_offset`` to the phases).
+    noise_rms : float
+        Per-channel noise, ``sqrt((s_sin^2 + s_cos^2)/2)``, each from its channel's residuals
+        with ``N - (2K + 1)`` degrees of freedom.
+    noise_rms_sin, noise_rms_cos : float
+        The two channels' noise.
+    residuals : ndarray, shape ``(2, n)``
+        Row 0: Sin minus its model, row 1: Cos minus its model; empty, ``(2, 0)``, from
+        :func:`fit_harmonic_chunks` (not kept in streaming mode).
+    harmonics : int
+        Number of signal harmonics ``K`` in the model.
+    direction : int
+        ``+1`` when ``atan2(Sin, Cos)`` increases with the reference, ``-1`` when it decreases.
+    reference_offset : float
+        Radians; the true angle is ``theta = direction * reference + reference_offset``.
+    criterion : str
+        How ``K`` was chosen.
+    arc_coverage : float
+        Covered arc of the reference (radians).
+    bic : dict
+        ``{K: BIC}`` for every candidate ``K`` (auto mode only).
+    """
+
+    harmonics: int = 1
+    direction: int = 1
+    reference_offset: float = 0.0
+    criterion: str = ""
+    noise_rms_sin: float = 0.0
+    noise_rms_cos: float = 0.0
+    arc_coverage: float = 2 * math.pi
+    bic: Mapping[int, float] = field(default_factory=dict)
+
+    @property
+    def angle_noise_rms(self) -> float:
+        """Angle noise (rad rms): per-channel noise over the mean amplitude."""
+        d = self.distortion
+        return self.noise_rms / (0.5 * (float(d.cos_amplitude) + float(d.sin_amplitude)))
+
+    def true_angle(self, reference: ArrayLike) -> FloatArray:
+        """The true angle ``direction * reference + reference_offset`` (radians)."""
+        return self.direction * np.asarray(reference, dtype=np.float64) + self.reference_offset
+
+    def _extra_values(self) -> dict[str, float]:
+        return {"reference_offset": self.reference_offset}
+
+
+# =========================================================================== harmonic fit
+class _HarmonicSums:
+    """Sufficient statistics of the harmonic fit against the reference *as recorded*.
+
+    ``G = X^T X``, ``b = X^T Y'`` and ``Y'^T Y'`` for the Fourier design of ``order``
+    (columns ``1, cos r, sin r, ..., cos Kr, sin Kr`` of the recorded reference ``r``), both
+    channels ``Y = (Sin, Cos)``, and the histogram of ``r`` for the partial-arc check; every
+    lower order's sums are the leading blocks.  ``Y' = Y - X_1 P`` is taken about a *pilot*
+    first-order fit ``P`` (offset and fundamental, from the first block whose own first-order
+    design is well conditioned), which every candidate model contains: the coefficients are
+    ``P + G^{-1} b`` and ``RSS = Y'^T Y' - b^T G^{-1} b`` loses digits only in proportion to
+    ``|Y'|^2 / RSS`` (harmonics plus noise over noise) rather than ``|Y|^2 / RSS``.  Blocks
+    before the pilot is set are shifted onto it when it is.
+    """
+
+    def __init__(self, order: int) -> None:
+        p = 2 * order + 1
+        self.order = order
+        self.gram = np.zeros((p, p))
+        self.rhs = np.zeros((p, 2))
+        self.yy = np.zeros(2)
+        self.pilot = np.zeros((3, 2))
+        self.has_pilot = False
+        self.histogram = np.zeros(ARC_BINS, dtype=np.int64)
+        self.n = 0
+
+    def add(self, sin: FloatArray, cos: FloatArray, reference: FloatArray) -> None:
+        """Add a chunk of checked float64 samples of equal length."""
+        for start in range(0, reference.size, CHUNK):
+            t = reference[start:start + CHUNK]
+            design = fourier_design(t, self.order)
+            ys = np.stack([sin[start:start + CHUNK], cos[start:start + CHUNK]], axis=1)
+            if not self.has_pilot:
+                self._try_pilot(design[:, :3], ys)
+            ys -= design[:, :3] @ self.pilot
+            add_block(design, ys, self.gram, self.rhs, self.yy)
+            self.histogram += angle_histogram(t)
+        self.n += reference.size
+
+    def _try_pilot(self, design1: FloatArray, ys: FloatArray) -> None:
+        if design1.shape[0] < 8:
+            return
+        g3 = design1.T @ design1
+        if not np.linalg.cond(g3) < 1e4:
+            return
+        pilot = np.asarray(np.linalg.solve(g3, design1.T @ ys), dtype=np.float64)
+        # shift the sums already accumulated about 0 onto Y - X_1 P
+        g13 = self.gram[:, :3]
+        self.yy += -2.0 * np.einsum("ij,ij->j", pilot, self.rhs[:3]) + np.einsum(
+            "ij,ik,kj->j", pilot, self.gram[:3, :3], pilot
+        )
+        self.rhs -= g13 @ pilot
+        self.pilot = pilot
+        self.has_pilot = True
+
+    def flip(self) -> None:
+        """Turn the sums into those against ``t = -reference`` (in place).
+
+        ``cos kt = cos kr``, ``sin kt = -sin kr``: ``X_t = X D`` with
+        ``D = diag(1, 1, -1, 1, -1, ...)``, so ``G -> D G D``, ``b -> D b``, ``P -> D P``;
+        ``Y'^T Y'`` and the covered arc do not change.
+        """
+        d = np.ones(self.gram.shape[0])
+        d[2::2] = -1.0
+        self.gram *= np.outer(d, d)
+        self.rhs *= d[:, None]
+        self.pilot *= d[:3, None]
+
+    def solve(self, p: int) -> tuple[FloatArray, float]:
+        """Coefficients ``(p, 2)`` of the model with the first ``p`` columns, and its RSS."""
+        relative = solve_gram(self.gram[:p, :p], self.rhs[:p])
+        rss = float(np.sum(self.yy - np.einsum("ij,ij->j", self.rhs[:p], relative)))
+        coef = relative.copy()
+        coef[:3] += self.pilot
+        return coef, rss
+
+    def channel_rss(self, p: int, coef: FloatArray) -> FloatArray:
+        """RSS per channel (Sin, Cos) of the model ``coef`` (from :meth:`solve`)."""
+        relative = coef.copy()
+        relative[:3] -= self.pilot
+        return np.asarray(self.yy - np.einsum("ij,ij->j", self.rhs[:p], relative))
+
+
+def _laurent_from_coefs(coefs_sin: FloatArray, coefs_cos: FloatArray, order: int) -> dict[
+    int, complex
+]:
+    """Laurent coefficients of ``z = Cos + i Sin`` from per-channel Fourier coefficients.
+
+    Notes
+    -----
+    With ``Cos = c_0 + sum c_ck cos kt + c_sk sin kt`` and likewise Sin (``s_..``)::
+
+        gamma_0  = c_0 + i s_0
+        gamma_k  = (c_ck + s_sk + i (s_ck - c_sk)) / 2
+        gamma_-k = (c_ck - s_sk + i (s_ck + c_sk)) / 2
+    """
+    g = {0: complex(coefs_cos[0], coefs_sin[0])}
+    for k in range(1, order + 1):
+        cc, cs = coefs_cos[2 * k - 1], coefs_cos[2 * k]
+        sc, ss = coefs_sin[2 * k - 1], coefs_sin[2 * k]
+        g[k] = complex(cc + ss, sc - cs) / 2
+        g[-k] = complex(cc - ss, sc + cs) / 2
+    return g
+
+
+def _check_harmonic_options(harmonics: Literal["auto"] | int, max_harmonics: int) -> int:
+    """Validate the options; return the order at which to accumulate the sums."""
+    if isinstance(max_harmonics, bool) or not isinstance(max_harmonics, int) or (
+        max_harmonics < 1
+    ):
+        raise ValueError(f"max_harmonics must be an integer >= 1, got {max_harmonics!r}")
+    if harmonics != "auto" and (
+        isinstance(harmonics, bool) or not isinstance(harmonics, int) or harmonics < 1
+    ):
+        raise ValueError(f"harmonics must be 'auto' or an integer >= 1, got {harmonics!r}")
+    return max_harmonics if harmonics == "auto" else int(harmonics)
+
+
+def _fit_harmonic(
+    sums: _HarmonicSums, harmonics: Literal["auto"] | int, max_harmonics: int
+) -> tuple[HarmonicFit, FloatArray]:
+    """The harmonic fit from its sums; warnings are listed, not yet emitted.
+
+    Also returns the coefficients ``(2K + 1, 2)`` against ``t = direction * reference``
+    (columns Sin, Cos).
+    """
+    n = sums.n
+    if n < 16:
+        raise ValueError(f"at least 16 samples are needed, got {n}")
+    k_cap = max(1, min(max_harmonics, n // 20))
+    if harmonics != "auto" and 2 * harmonics + 1 > n - 2:
+        raise ValueError(
+            f"harmonics={harmonics} needs more than {2 * harmonics + 3} samples, got {n}"
+        )
+    messages: list[str] = []
+
+    # direction from a first-order fit against the reference as recorded
+    try:
+        c1, _ = sums.solve(3)
+    except (np.linalg.LinAlgError, ValueError):
+        raise ValueError(
+            "the reference angle does not vary enough to fit the signals against it"
+        ) from None
+    g1 = _laurent_from_coefs(c1[:, 0], c1[:, 1], 1)
+    direction = 1 if abs(g1[1]) >= abs(g1[-1]) else -1
+    # The fundamental ellipse against the reference has semi-axes |g_1| +- |g_-1|.  A minor
+    # semi-axis below the per-channel noise of this first-order fit (angle noise > 1 rad) means
+    # the signals do not trace an ellipse as the reference turns: a constant channel, equal
+    # channels, or a reference that is not this sensor's angle (wrong column or unit).
+    _, rss1 = sums.solve(3)
+    noise1 = math.sqrt(max(rss1, 0.0) / (2 * max(n - 3, 1)))
+    major = abs(g1[1]) + abs(g1[-1])
+    minor = abs(abs(g1[1]) - abs(g1[-1]))
+    if not (minor > noise1 and minor > 1e-9 * major):
+        raise ValueError(
+            "the signals do not follow the reference angle: their first-order ellipse against "
+            f"it has semi-axes {major:.3g} and {minor:.3g}, the fit residual is {noise1:.3g} "
+            "rms per channel (a constant channel, sin equal to cos, or a reference that is not "
+            "this sensor's angle: check its column and unit)"
+        )
+    if direction == -1:
+        sums.flip()
+    covered, message = partial_arc_warning(sums.histogram, n, "the reference angle")
+    if message:
+        messages.append(message)
+
+    k_top = min(k_cap, sums.order) if harmonics == "auto" else int(harmonics)
+    gram = sums.gram
+    bic: dict[int, float] = {}
+    if harmonics == "auto":
+        for k in range(1, k_top + 1):
+            p = 2 * k + 1
+            if np.linalg.cond(gram[:p, :p]) > 1e10:
+                break
+            _, rss = sums.solve(p)
+            rss = max(rss, 1e-300)
+            bic[k] = 2 * n * math.log(rss / (2 * n)) + 2 * p * math.log(2 * n)
+        order = min(bic, key=lambda k: bic[k])
+        criterion = (
+            f"BIC over K = 1..{max(bic)}: 2N ln(RSS/2N) + 2(2K+1) ln(2N), both channels; "
+            f"minimum at K = {order}"
+        )
+    else:
+        order = int(harmonics)
+        criterion = f"fixed by the caller: K = {order}"
+    p = 2 * order + 1
+    gram_k = gram[:p, :p]
+    cond = float(np.linalg.cond(gram_k))
+    if cond > 1e8:
+        messages.append(
+            f"the harmonic design is ill-conditioned (condition number {cond:.2g}); the "
+            "reference covers too little of a turn for K = {order}"
+        )
+    try:
+        coef, _ = sums.solve(p)
+    except (np.linalg.LinAlgError, ValueError):
+        raise ValueError(
+            f"the harmonic model with K = {order} is singular for this reference angle"
+        ) from None
+    design_inv = np.linalg.inv(gram_k)
+    dof = max(n - p, 1)
+    rss_sin, rss_cos = (max(float(v), 0.0) for v in sums.channel_rss(p, coef))
+    s2_sin = rss_sin / dof
+    s2_cos = rss_cos / dof
+    cov_coef = scipy.linalg.block_diag(design_inv * s2_sin, design_inv * s2_cos)
+    orders = list(range(2, order + 1))
+    names_list, phase_list = parameter_names_for(orders)
+    names = (*names_list, "reference_offset")
+    is_phase = np.array([*phase_list, True])
+
+    def to_params(c: FloatArray) -> FloatArray:
+        g = _laurent_from_coefs(c[:p], c[p:], order)
+        offset = float(np.angle(g[1]))
+        rotated = {k: v * np.exp(-1j * k * offset) for k, v in g.items()}
+        d_ = distortion_from_laurent(rotated)
+        return np.append(distortion_vector(d_, orders), offset)
+
+    x0 = np.concatenate([coef[:, 0], coef[:, 1]])
+    values, cov = propagate(to_params, x0, cov_coef, is_phase)
+    offset = float(values[-1])
+    g = _laurent_from_coefs(coef[:, 0], coef[:, 1], order)
+    d = distortion_from_laurent({k: v * np.exp(-1j * k * offset) for k, v in g.items()})
+    stderr = stderr_of(names, cov)
+    stderr.update(ratio_and_difference_stderr(to_params, x0, cov_coef))
+    fit = HarmonicFit(
+        distortion=d,
+        stderr=stderr,
+        covariance=cov,
+        parameter_names=names,
+        noise_rms=float(math.sqrt(0.5 * (s2_sin + s2_cos))),
+        residuals=np.empty((2, 0)),
+        warnings=tuple(messages),
+        undetermined=("absolute_scale", "common_cos", "common_sin"),
+        harmonics=order,
+        direction=direction,
+        reference_offset=offset,
+        criterion=criterion,
+        noise_rms_sin=float(math.sqrt(s2_sin)),
+        noise_rms_cos=float(math.sqrt(s2_cos)),
+        arc_coverage=float(covered),
+        bic=bic,
+    )
+    return fit, coef
+
+
+def fit_harmonic(
+    sin: ArrayLike,
+    cos: ArrayLike,
+    reference: ArrayLike,
+    *,
+    harmonics: Literal["auto"] | int = "auto",
+    max_harmonics: int = _MAX_HARMONICS,
+) -> HarmonicFit:
+    """Fit a Fourier model per channel against a reference angle: the full Distortion.
+
+    Parameters
+    ----------
+    sin, cos : array_like, shape ``(n,)``
+        The channels.
+    reference : array_like, shape ``(n,)``
+        Reference angle in radians, as recorded (either counting direction, any zero).
+    harmonics : "auto" or int
+        Number of signal harmonics ``K >= 1`` (1 = offsets, amplitudes and phases only);
+        ``"auto"`` chooses it by BIC.
+    max_harmonics : int
+        Largest ``K`` tried in auto mode (also capped so that ``n >= 20 K``).
+
+    Returns
+    -------
+    HarmonicFit
+
+    Warns
+    -----
+    QuaderrWarning
+        Partial coverage of a turn, or an ill-conditioned design.
+
+    Notes
+    -----
+    With ``t = direction * reference`` each channel is fitted by linear least squares::
+
+        Sin(t) = s_0 + sum_{k=1..K} (s_ck cos kt + s_sk sin kt)      (likewise Cos)
+
+    The direction is the sign for which ``|gamma_1| > |gamma_-1|`` in a first-order fit (the
+    Lissajous figure turns with the reference or against it).  The coefficients become the
+    Laurent coefficients ``gamma'_k`` (see :func:`_laurent_from_coefs`); the reference offset
+    is ``o = arg gamma'_1`` and ``gamma_k = gamma'_k e^{-i k o}``, so that
+    ``theta = t + o`` and ``arg gamma_1 = 0``; :func:`distortion_from_laurent` gives the
+    Distortion.  Covariances ``s_c^2 (X^T X)^{-1}`` per channel (``s_c^2 = RSS_c/(N - 2K - 1)``)
+    are propagated by the delta method.  The auto criterion is the BIC of both channels
+    together, ``2N ln(RSS/(2N)) + 2(2K + 1) ln(2N)``, minimised over ``K = 1..Kmax``.
+    """
+    y_sin = as_signal("sin", sin)
+    y_cos = as_signal("cos", cos)
+    ref = as_signal("reference", reference)
+    n = check_lengths(sin=y_sin, cos=y_cos, reference=ref)
+    top = _check_harmonic_options(harmonics, max_harmonics)
+    if harmonics == "auto":
+        top = max(1, min(top, n // 20))
+    sums = _HarmonicSums(top)
+    sums.add(y_sin, y_cos, ref)
+    fit, coef = _fit_harmonic(sums, harmonics, max_harmonics)
+    residuals = np.empty((2, n))
+    for start in range(0, n, CHUNK):
+        design = fourier_design(fit.direction * ref[start:start + CHUNK], fit.harmonics)
+        model = np.einsum("ij,jk->ki", design, coef)
+        residuals[0, start:start + CHUNK] = y_sin[start:start + CHUNK] - model[0]
+        residuals[1, start:start + CHUNK] = y_cos[start:start + CHUNK] - model[1]
+    emit_warnings(list(fit.warnings))
+    return dataclasses.replace(fit, residuals=residuals)
+
+
+def fit_harmonic_chunks(
+    chunks: Iterable[tuple[ArrayLike, ArrayLike, ArrayLike]],
+    *,
+    harmonics: Literal["auto"] | int = "auto",
+    max_harmonics: int = _MAX_HARMONICS,
+) -> HarmonicFit:
+    """:func:`fit_harmonic` over a recording held in chunks: one pass, bounded memory.
+
+    Parameters
+    ----------
+    chunks : iterable of (sin, cos, reference)
+        1-D arrays of equal length per chunk (any chunk sizes), read once.
+    harmonics, max_harmonics
+        As for :func:`fit_harmonic`; the sums are accumulated at ``max_harmonics`` in auto
+        mode (at ``harmonics`` otherwise), the cap ``n >= 20 K`` applied at the end.
+
+    Returns
+    -------
+    HarmonicFit
+        The same fit as :func:`fit_harmonic` on the concatenated chunks (to rounding), except
+        that per-sample ``residuals`` are not kept in streaming mode: an empty ``(2, 0)`` array.
+
+    Notes
+    -----
+    Both functions accumulate the same sufficient statistics (:class:`_HarmonicSums`) and
+    finish with the same code; memory is one block of the design matrix, ``65536 x (2K + 1)``.
+    """
+    top = _check_harmonic_options(harmonics, max_harmonics)
+    sums = _HarmonicSums(top)
+    for index, item in enumerate(chunks):
+        try:
+            s, c, r = item
+        except (TypeError, ValueError):
+            raise TypeError(
+                f"chunk {index} must be a triple (sin, cos, reference) of arrays, got "
+                f"{type(item).__name__}"
+            ) from None
+        y_sin = as_signal(f"sin (chunk {index})", s)
+        y_cos = as_signal(f"cos (chunk {index})", c)
+        ref = as_signal(f"reference (chunk {index})", r)
+        if not y_sin.size == y_cos.size == ref.size:
+            raise ValueError(
+                f"chunk {index}: the signals must have equal lengths, got sin {y_sin.size}, "
+                f"cos {y_cos.size}, reference {ref.size}"
+            )
+        sums.add(y_sin, y_cos, ref)
+    fit, _ = _fit_harmonic(sums, harmonics, max_harmonics)
+    emit_warnings(list(fit.warnings))
+    return fit
+
