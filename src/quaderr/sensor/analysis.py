@@ -26,15 +26,10 @@ from quaderr.model.spectrum import error_spectrum
 from quaderr.sensor.attribution import Attribution, attribute
 from quaderr.sensor.calibration import Calibration
 from quaderr.sensor.crossval import DEFAULT_FOLDS, CrossValidation, cross_validate
-from quaderr.sensor.estimate import (
-    EllipseFit,
-    ErrorFit,
-    HarmonicFit,
-    _fourier_fit,
-    fit_ellipse,
-    fit_error,
-    fit_harmonic,
-)
+from quaderr.sensor.ellipse import EllipseFit, fit_ellipse
+from quaderr.sensor.error_fit import ErrorFit, fit_error
+from quaderr.sensor.harmonic import HarmonicFit, fit_harmonic
+from quaderr.sensor.lstsq import fourier_fit
 from quaderr.sensor.recording import Recording
 
 __all__ = [
@@ -336,7 +331,7 @@ def fourier_amplitudes(theta: FloatArray, values: FloatArray, n_harmonics: int) 
     Works for non-uniform angles; for uniform samples over one turn it equals the FFT
     amplitudes of :func:`quaderr.spectrum_of`.
     """
-    coef, _ = _fourier_fit(theta, values, n_harmonics)
+    coef, _ = fourier_fit(theta, values, n_harmonics)
     return np.hypot(coef[1::2], coef[2::2])
 
 
