@@ -59,7 +59,15 @@ def test_batches_broadcast_and_index() -> None:
     assert sin.shape == cos.shape == (2, 3, 5)
     member = d[1, 2]
     assert member.batch_shape == ()
-    np.testing.assert_allclose(member.signals(0.3)[1], cos[1, 2][0] * 0 + member.signals(0.3)[1])
+    assert member.sin_amplitude == 1.2
+    assert member.cos_offset == 0.1
+    # the member's signals are that row of the batch's, and the model written out by hand
+    t = np.linspace(0, 1, 5)
+    member_sin, member_cos = member.signals(t)
+    np.testing.assert_array_equal(member_sin, sin[1, 2])
+    np.testing.assert_array_equal(member_cos, cos[1, 2])
+    np.testing.assert_allclose(member_cos, 0.1 + np.cos(t), atol=1e-15)
+    np.testing.assert_allclose(member_sin, 1.2 * np.sin(t), atol=1e-15)
     per_row = d.signals(np.zeros((2, 3, 4)))
     assert per_row[0].shape == (2, 3, 4)
     assert d.signals(0.5)[0].shape == (2, 3)

@@ -124,6 +124,14 @@ def test_error_fit_uncertainties_are_honest_over_200_seeds():
             z.setdefault(name, []).append(value)
     coverage = _coverage(z)
     assert min(coverage.values()) >= 0.95, coverage
+    # Coverage alone would pass standard errors 1.5x too small (3 of them still cover 2 true
+    # sigma: 95.4 %).  The z-scores must have unit spread: the std of 200 unit normals scatters
+    # by 1/sqrt(400) = 0.05, so (0.8, 1.25) is 4 of those; measured 0.94 .. 1.01.  Their mean
+    # scatters by 1/sqrt(200) = 0.07; |mean| < 0.3 is 4 of those (measured at most 0.15).
+    spread = {name: float(np.std(v)) for name, v in z.items()}
+    assert all(0.8 < s < 1.25 for s in spread.values()), spread
+    bias = {name: float(np.mean(v)) for name, v in z.items()}
+    assert all(abs(b) < 0.3 for b in bias.values()), bias
 
 
 def test_harmonic_fit_detects_direction_offset_and_order():

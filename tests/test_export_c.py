@@ -1,4 +1,4 @@
-"""export_c: the generated header compiles with the system's cc and matches Python to 1e-6 rad."""
+"""export_c: the generated header compiles with the system's cc and matches Python to a few ulp."""
 
 from __future__ import annotations
 
@@ -72,12 +72,22 @@ def _run_c(
     return np.array(result.stdout.split(), dtype=np.float64)
 
 
+#: Largest C - Python difference accepted, in units in the last place of pi (4.4e-16 rad).
+MAX_ULPS = 4
+
+
 def _compare(c_out: np.ndarray, py_out: np.ndarray) -> None:
     assert c_out.shape == py_out.shape
-    # The same operations in the same order: only atan2's last bits may differ between libm and
-    # numpy, and the table interpolation is continuous, so 1e-6 rad is a wide margin.
-    diff = (c_out - py_out + math.pi) % (2 * math.pi) - math.pi
-    assert np.max(np.abs(diff)) < 1e-6
+    # The same operations in the same order: only the last bits of atan2 (libm against numpy)
+    # and of the 2x2 map (BLAS drotm may fuse multiply-adds) may differ; a difference moves
+    # the output by a few ulp, or, where it moves phi across a cell edge, by the table's
+    # continuity error, which the seam nudge keeps at a few ulp too.  Anything else -- a
+    # different cell index (rounding instead of truncation), a coefficient not round-tripped
+    # -- moves it by up to the table error (1e-8 .. 1e-7 rad), millions of ulp.
+    diff = np.abs(c_out - py_out)
+    assert np.max(diff) <= MAX_ULPS * np.spacing(math.pi), (
+        f"C and Python differ by {np.max(diff) / np.spacing(math.pi):.3g} ulp"
+    )
     assert np.all(c_out > -math.pi)
     assert np.all(c_out <= math.pi)
 

@@ -348,7 +348,6 @@ def _pointwise_dev(
     entry: PaperEquation,
     kind: str,
     params: dict[str, FloatArray],
-    d: Distortion,
     n_terms: int,
     theta: FloatArray,
     refs: tuple[FloatArray, FloatArray],
@@ -444,7 +443,7 @@ def verify_equation(
         dev_exact = np.zeros(count)
         dev_brute = np.zeros(count)
         if n_point and point_ref is not None and point_d is not None:
-            e, b = _pointwise_dev(entry, kind, p_params, point_d, used_terms, theta, point_ref)
+            e, b = _pointwise_dev(entry, kind, p_params, used_terms, theta, point_ref)
             dev_exact[pointwise], dev_brute[pointwise] = e, b
         if n_coef and coef_ref is not None:
             coeffs = _coefficients(entry, kind, c_params, coef_terms)
@@ -703,13 +702,13 @@ def _diagnose(
         and n_terms < auto_terms
         and np.max(worst_dev[~pointwise], initial=0.0) < _TOL
     ):
-        e, b = _pointwise_dev(entry, kind, p_params, point_d, auto_terms, theta, point_ref)
+        e, b = _pointwise_dev(entry, kind, p_params, auto_terms, theta, point_ref)
         if max(float(np.max(e)), float(np.max(b))) < _TOL:
             needed = auto_terms
             lo, hi = n_terms, auto_terms
             while hi - lo > 1:
                 mid = (lo + hi) // 2
-                e, b = _pointwise_dev(entry, kind, p_params, point_d, mid, theta, point_ref)
+                e, b = _pointwise_dev(entry, kind, p_params, mid, theta, point_ref)
                 if max(float(np.max(e)), float(np.max(b))) < _TOL:
                     hi = mid
                 else:
