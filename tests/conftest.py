@@ -1,11 +1,36 @@
-"""Shared fixtures: the seeded random population used by the cross-checks."""
+"""Shared fixtures (the seeded random population of the cross-checks) and Hypothesis profiles.
+
+Hypothesis profile: ``ci`` when the environment variable ``CI`` is set (as ``.ci/run`` and
+every CI service do): derandomized, so that a run is reproducible and a failure in CI is the
+same failure on a laptop, with a fixed number of examples and no example database.  Otherwise
+``dev``: random examples, the same count.  ``HYPOTHESIS_PROFILE=name`` overrides the choice.
+"""
 
 from __future__ import annotations
 
+import os
 import sys
 from pathlib import Path
 
 import pytest
+from hypothesis import HealthCheck, settings
+
+#: Examples per property test, in CI and locally.
+HYPOTHESIS_EXAMPLES = 60
+
+settings.register_profile(
+    "ci",
+    derandomize=True,
+    max_examples=HYPOTHESIS_EXAMPLES,
+    deadline=None,
+    database=None,
+    print_blob=True,
+    suppress_health_check=[HealthCheck.too_slow],
+)
+settings.register_profile("dev", max_examples=HYPOTHESIS_EXAMPLES, deadline=None)
+settings.load_profile(
+    os.environ.get("HYPOTHESIS_PROFILE") or ("ci" if os.environ.get("CI") else "dev")
+)
 
 sys.path.insert(0, str(Path(__file__).parent))
 

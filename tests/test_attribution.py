@@ -38,7 +38,7 @@ H4, P4, H7, P7 = 3e-3, 0.4, 2e-3, -1.1
 
 
 def _hand_written_causes(t: np.ndarray, scale: float = 1.0) -> dict[str, np.ndarray]:
-    """Each cause alone on the ideal sensor of mean amplitude m = (A1 + B1)/2 (amplitude: A1, B1)."""
+    """Each cause alone on the ideal sensor of amplitude m = (A1 + B1)/2 (amplitude: A1, B1)."""
     m = 0.5 * (A1 + scale * (B1 - A1) + A1)
     c, s = m * np.cos(t), m * np.sin(t)
     return {

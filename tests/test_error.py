@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import given
 from hypothesis import strategies as st
 
 from quaderr import Distortion, angle_error, exact_error, wrap
@@ -98,7 +98,6 @@ def _far_from_origin(d: Distortion, theta: np.ndarray) -> np.ndarray:
     return np.hypot(sin, cos) > 1e-2
 
 
-@settings(max_examples=60, deadline=None)
 @given(distortions, st.floats(0.01, 100))
 def test_scaling_both_signals_leaves_error_unchanged(d: Distortion, scale: float) -> None:
     scaled = d.replace(
@@ -112,7 +111,6 @@ def test_scaling_both_signals_leaves_error_unchanged(d: Distortion, scale: float
     assert np.max(np.abs(diff[far])) < 1e-9
 
 
-@settings(max_examples=60, deadline=None)
 @given(distortions)
 def test_mirroring_theta_mirrors_the_error(d: Distortion) -> None:
     # Sin(-t) with the mirrored distortion: B0 -> -B0, phi_s -> -phi_s, phi_c -> -phi_c,
@@ -130,7 +128,6 @@ def test_mirroring_theta_mirrors_the_error(d: Distortion) -> None:
     assert np.max(np.abs(diff[far])) < 1e-9
 
 
-@settings(max_examples=60, deadline=None)
 @given(distortions, st.floats(-np.pi, np.pi))
 def test_common_phase_shifts_the_error(d: Distortion, shift: float) -> None:
     # Rotating the signal plane by `shift` (z -> z e^{i shift}) adds `shift` to the error.
@@ -144,7 +141,6 @@ def test_common_phase_shifts_the_error(d: Distortion, shift: float) -> None:
     assert np.max(np.abs(diff[far])) < 1e-9
 
 
-@settings(max_examples=60, deadline=None)
 @given(distortions)
 def test_error_is_periodic(d: Distortion) -> None:
     far = _far_from_origin(d, THETA)
