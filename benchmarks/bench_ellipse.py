@@ -13,27 +13,32 @@ the seeds, also in units of quaderr's own reported standard error.
 
 Peers: lsq-ellipse (``LsqEllipse``, Halir-Flusser direct fit) and scikit-image
 (``EllipseModel``).  They are in the ``test`` extra, so the README install command brings them.
-Usage: python benchmarks/bench_ellipse.py [--samples N] [--seeds S] [--repeats R]
+Every method is timed the same way: the call only, the same repeats, the median (one
+untimed warm-up call first).
+Usage: python benchmarks/bench_ellipse.py [--samples N] [--seeds S] [--repeats R] [--json]
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import math
+import os
+import platform
 import time
 from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
-from quaderr import Distortion, fit_ellipse
+from quaderr import Distortion, __version__, fit_ellipse
 
 NAMES = ("cos_offset", "sin_offset", "cos_amplitude", "sin_amplitude", "phase_difference")
 
 
 def median_time(fn: Callable[[], Any], repeats: int) -> tuple[float, Any]:
+    result = fn()  # warm-up, untimed
     times = []
-    result = None
     for _ in range(repeats):
         start = time.perf_counter()
         result = fn()
@@ -83,6 +88,7 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, default=5)
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--noise", type=float, default=1e-3)
+    parser.add_argument("--json", action="store_true", help="print JSON instead of a table")
     args = parser.parse_args()
 
     methods: dict[str, Callable[[np.ndarray, np.ndarray], np.ndarray]] = {
@@ -115,22 +121,64 @@ def main() -> None:
             times[name].append(elapsed)
             errors[name].append(est - true)
 
+    se = np.sqrt(np.mean(np.square(stderrs), axis=0))
+    rows = {}
+    for name in methods:
+        rms = np.sqrt(np.mean(np.square(errors[name]), axis=0))
+        rows[name.strip(" ()")] = {
+            "seconds": float(np.median(times[name])),
+            "rms_error": dict(zip(NAMES, map(float, rms), strict=True)),
+            "rms_error_over_stderr": dict(zip(NAMES, map(float, rms / se), strict=True)),
+        }
+    base = rows["quaderr.fit_ellipse"]["seconds"]
+    for row in rows.values():
+        row["time_vs_quaderr"] = row["seconds"] / base
+    results = {
+        "benchmark": "bench_ellipse.py",
+        "quaderr_version": __version__,
+        "date": time.strftime("%Y-%m-%d", time.gmtime()),
+        "machine": {"platform": platform.platform(), "cpus": os.cpu_count(),
+                    "numpy": np.__version__},
+        "samples": args.samples, "seeds": args.seeds, "repeats": args.repeats,
+        "noise": args.noise,
+        "quaderr_stderr": dict(zip(NAMES, map(float, se), strict=True)),
+        "rows": rows,
+    }
+    results["readme_rows"] = [readme_row(results)]
+    if args.json:
+        print(json.dumps(results, indent=2))
+        return
     print(f"Ellipse fit of {args.samples:.0e} samples, noise {args.noise:g} per channel, "
           f"{args.seeds} seeds x {args.repeats} repeats (median times)")
-    base = float(np.median(times["quaderr.fit_ellipse"]))
     print(f"{'method':28s} {'time (s)':>10s} {'vs quaderr':>11s}   "
           + "  ".join(f"{n:>16s}" for n in NAMES))
-    se = np.sqrt(np.mean(np.square(stderrs), axis=0))
     for name in methods:
-        t = float(np.median(times[name]))
-        rms = np.sqrt(np.mean(np.square(errors[name]), axis=0))
-        print(f"{name:28s} {t:10.4f} {t / base:10.2f}x   "
-              + "  ".join(f"{v:9.2e} ({v / s:4.2f})" for v, s in zip(rms, se, strict=True)))
+        row = rows[name.strip(" ()")]
+        print(f"{name:28s} {row['seconds']:10.4f} {row['time_vs_quaderr']:10.2f}x   "
+              + "  ".join(f"{row['rms_error'][n]:9.2e} ({row['rms_error_over_stderr'][n]:4.2f})"
+                          for n in NAMES))
     print("parameter columns: rms error over seeds (in units of quaderr's reported standard "
           "error); the phase difference in rad")
-    faster = all(np.median(times["quaderr.fit_ellipse"]) < np.median(times[m])
-                 for m in ("lsq-ellipse", "scikit-image EllipseModel"))
-    print(f"quaderr faster than both peers: {faster}")
+
+
+def readme_row(results: dict[str, Any]) -> dict[str, str]:
+    """The README table row (``benchmarks/readme_table.py``), from the measured figures."""
+    rows = results["rows"]
+
+    def worst(name: str) -> float:
+        return max(rows[name]["rms_error_over_stderr"].values())
+
+    q = rows["quaderr.fit_ellipse"]
+    peers = [n for n in rows if n not in ("quaderr.fit_ellipse", "exact orthogonal feet")]
+    return {
+        "what": f"`fit_ellipse`, {results['samples']:.0e} noisy samples",
+        "quaderr": f"{q['seconds'] * 1e3:.0f} ms, parameter rms error <= "
+                   f"{worst('quaderr.fit_ellipse'):.2f} x its standard error",
+        "baseline": ", ".join(
+            f"{n} {rows[n]['seconds'] * 1e3:.0f} ms ({rows[n]['time_vs_quaderr']:.1f}x), "
+            f"<= {worst(n):.2f} x" for n in peers
+        ),
+    }
 
 
 if __name__ == "__main__":

@@ -15,6 +15,11 @@ from pathlib import Path
 import pytest
 from hypothesis import HealthCheck, settings
 
+sys.path.insert(0, str(Path(__file__).parent))
+
+from population import random_population
+from quaderr import Distortion
+
 #: Examples per property test, in CI and locally.
 HYPOTHESIS_EXAMPLES = 60
 
@@ -31,11 +36,6 @@ settings.register_profile("dev", max_examples=HYPOTHESIS_EXAMPLES, deadline=None
 settings.load_profile(
     os.environ.get("HYPOTHESIS_PROFILE") or ("ci" if os.environ.get("CI") else "dev")
 )
-
-sys.path.insert(0, str(Path(__file__).parent))
-
-from population import random_population
-from quaderr import Distortion
 
 POPULATION_SIZE = 10_000
 
