@@ -8,6 +8,7 @@ re-exported here.  Everything works in radians.
 """
 
 from quaderr import paper
+from quaderr._errors import InputError
 from quaderr._version import __version__
 from quaderr._warnings import QuaderrWarning
 from quaderr.model import (
@@ -54,6 +55,7 @@ __all__ = [
     "ErrorMetrics",
     "FamilyFit",
     "HarmonicFit",
+    "InputError",
     "QuaderrWarning",
     "Recording",
     "Spectrum",

@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
+import os
 import sys
+import traceback
 from collections.abc import Sequence
 
 import typer
+
+from quaderr._errors import InputError
 
 app = typer.Typer(
     name="quaderr",
@@ -16,8 +20,14 @@ app = typer.Typer(
 )
 
 
-class CliError(Exception):
+class CliError(InputError):
     """A problem with the user's input, reported as one line on stderr with exit code 2."""
+
+
+#: Set to 1 to see the traceback of an internal error instead of the short message.
+DEBUG_VARIABLE = "QUADERR_DEBUG"
+#: Where an internal error should be reported.
+REPORT_TO = "the quaderr issue tracker"
 
 
 @app.callback()
@@ -34,8 +44,28 @@ def _is_usage_error(exc: BaseException) -> bool:
     return hasattr(exc, "format_message") and hasattr(exc, "exit_code")
 
 
+def _bug(exc: BaseException) -> int:
+    """An exception that is not the user's fault: a short report request, exit code 1."""
+    if os.environ.get(DEBUG_VARIABLE, "") not in ("", "0"):
+        traceback.print_exception(exc, file=sys.stderr)
+    else:
+        print(
+            f"quaderr: internal error ({type(exc).__name__}: {_one_line(str(exc))}); this is a "
+            f"bug, please report it to {REPORT_TO} with the command line "
+            f"({DEBUG_VARIABLE}=1 shows the traceback)",
+            file=sys.stderr,
+        )
+    return 1
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the CLI; bad input gives one line on stderr and exit code 2, never a traceback."""
+    """Run the CLI and return its exit code.
+
+    Exit codes: 0 success; 2 bad input (:class:`quaderr.InputError`, which includes the
+    recording reader's errors, a usage error of the command line, or a file that cannot be
+    read or written: ``OSError``), reported as one line on stderr; 1 anything else, which is a
+    bug: a short message asks for a report, and ``QUADERR_DEBUG=1`` shows the traceback.
+    """
     args = list(sys.argv[1:] if argv is None else argv)
     try:
         result = app(args=args, prog_name="quaderr", standalone_mode=False)
@@ -44,7 +74,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except typer.Abort:
         print("quaderr: aborted", file=sys.stderr)
         return 1
-    except (CliError, ValueError, TypeError, OSError) as exc:
+    except KeyboardInterrupt:
+        print("quaderr: interrupted", file=sys.stderr)
+        return 130
+    except (InputError, OSError) as exc:
         print(f"quaderr: error: {_one_line(str(exc))}", file=sys.stderr)
         return 2
     except Exception as exc:
@@ -54,5 +87,5 @@ def main(argv: Sequence[str] | None = None) -> int:
             message = exc.format_message()  # type: ignore[attr-defined]
             print(f"quaderr: error: {_one_line(message)}", file=sys.stderr)
             return 2
-        raise
+        return _bug(exc)
     return int(result) if isinstance(result, int) else 0

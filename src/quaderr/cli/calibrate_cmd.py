@@ -24,6 +24,7 @@ from rich.progress import BarColumn, Progress, TaskProgressColumn, TextColumn
 from rich.table import Table
 
 from quaderr._atomic import atomic_open, atomic_write_text
+from quaderr._errors import InputError
 from quaderr.cli._app import CliError, app
 from quaderr.cli._common import UNIT_SYMBOLS, check_output_path, unit_factor
 from quaderr.cli._recording_opts import (
@@ -336,7 +337,7 @@ def correct(
     check_output_path(output, inputs=(file, calibration_file), force=force)
     try:
         calibration = Calibration.from_json(calibration_file.read_bytes())
-    except ValueError as exc:
+    except InputError as exc:
         raise CliError(f"calibration {str(calibration_file)!r}: {exc}") from None
     source = _Source(file, preset, columns, reference_unit, skip_invalid)
     if source.stream:  # look at the first chunk: is there a reference angle?

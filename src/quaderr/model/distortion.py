@@ -23,6 +23,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from quaderr._errors import InputError
+
 __all__ = ["SCALAR_FIELDS", "Distortion"]
 
 FloatArray = NDArray[np.float64]
@@ -50,7 +52,7 @@ def _as_float_field(name: str, value: Any) -> float | FloatArray:
     if isinstance(value, numbers.Real) and not isinstance(value, np.ndarray):
         number = float(value)
         if not math.isfinite(number):
-            raise ValueError(f"{name} must be finite, got {number!r}")
+            raise InputError(f"{name} must be finite, got {number!r}")
         return number
     try:
         array = np.asarray(value)
@@ -61,7 +63,7 @@ def _as_float_field(name: str, value: Any) -> float | FloatArray:
     array = array.astype(np.float64)
     if not np.all(np.isfinite(array)):
         bad = float(array[~np.isfinite(array)].ravel()[0])
-        raise ValueError(f"{name} must be finite, got {bad!r} (in an array of shape {array.shape})")
+        raise InputError(f"{name} must be finite, got {bad!r} (in an array of shape {array.shape})")
     if array.ndim == 0:
         return float(array)
     array.setflags(write=False)
@@ -82,7 +84,7 @@ def _as_harmonics(name: str, value: Any) -> dict[int, tuple[Field, Field]]:
         if isinstance(order, bool | np.bool_) or not isinstance(order, numbers.Integral):
             raise TypeError(f"{name} order must be an integer >= 2, got {order!r}")
         if int(order) < 2:
-            raise ValueError(f"{name} order must be an integer >= 2, got {order!r}")
+            raise InputError(f"{name} order must be an integer >= 2, got {order!r}")
         try:
             amplitude, phase = term
         except (TypeError, ValueError) as exc:
@@ -170,7 +172,7 @@ class Distortion:
                 for name in SCALAR_FIELDS
                 if np.shape(getattr(self, name))
             }
-            raise ValueError(
+            raise InputError(
                 f"Distortion fields must broadcast to one batch shape, got shapes {described} "
                 "(harmonic terms included)"
             ) from exc
@@ -302,7 +304,7 @@ class Distortion:
         else:
             array = np.asarray(gamma, dtype=np.complex128).ravel()
             if array.size % 2 != 1:
-                raise ValueError(f"gamma must have an odd length 2K + 1, got {array.size}")
+                raise InputError(f"gamma must have an odd length 2K + 1, got {array.size}")
             half = array.size // 2
             g = {j - half: complex(array[j]) for j in range(array.size)}
         order = max([abs(k) for k in g] + [1])
@@ -386,7 +388,7 @@ class Distortion:
         try:
             return np.broadcast_shapes((*self.batch_shape, 1), tuple(theta_shape))
         except ValueError:
-            raise ValueError(
+            raise InputError(
                 f"theta of shape {tuple(theta_shape)} does not broadcast with the batch shape "
                 f"{self.batch_shape} (the batch pairs with theta's leading axes; samples lie on "
                 "the last axis)"
@@ -416,5 +418,5 @@ def _check_theta(theta: ArrayLike, name: str = "theta") -> FloatArray:
     angles = raw.astype(np.float64, copy=False)
     if not np.all(np.isfinite(angles)):
         bad = float(angles[~np.isfinite(angles)].ravel()[0])
-        raise ValueError(f"{name} must be finite, got {bad!r}")
+        raise InputError(f"{name} must be finite, got {bad!r}")
     return angles

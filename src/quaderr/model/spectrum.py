@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from quaderr._errors import InputError
 from quaderr.model.distortion import Distortion, _check_theta
 from quaderr.model.theory import exact_harmonics
 
@@ -35,7 +36,7 @@ def _check_count(name: str, value: object, minimum: int = 0) -> int:
     if isinstance(value, bool | np.bool_) or not isinstance(value, numbers.Integral):
         raise TypeError(f"{name} must be an integer >= {minimum}, got {value!r}")
     if int(value) < minimum:
-        raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
+        raise InputError(f"{name} must be an integer >= {minimum}, got {value!r}")
     return int(value)
 
 
@@ -140,14 +141,14 @@ def spectrum_of(samples: ArrayLike, n_harmonics: int) -> Spectrum:
         raise TypeError(f"samples must be real numbers, got dtype {values.dtype}")
     values = values.astype(np.float64, copy=False)
     if values.ndim == 0 or values.shape[-1] < 1:
-        raise ValueError(
+        raise InputError(
             f"samples must have at least one sample on the last axis, got shape {values.shape}"
         )
     if not np.all(np.isfinite(values)):
-        raise ValueError("samples must be finite, got nan or inf")
+        raise InputError("samples must be finite, got nan or inf")
     size = values.shape[-1]
     if 2 * count >= size:
-        raise ValueError(
+        raise InputError(
             f"n_harmonics must be < N/2 = {size / 2:g} for N = {size} samples, got {count}"
         )
     x = np.fft.rfft(values, axis=-1) / size

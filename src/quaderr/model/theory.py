@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from quaderr._errors import InputError
 from quaderr.model.distortion import Distortion
 
 __all__ = [
@@ -324,7 +325,7 @@ def factorize(d: Distortion) -> Factorization:
     if np.any(scale == 0):
         index = int(np.flatnonzero(scale == 0)[0])
         where = f" (batch member {np.unravel_index(index, shape)})" if shape else ""
-        raise ValueError(
+        raise InputError(
             f"the signal is identically zero{where}: Sin = Cos = 0 for every angle, so "
             "atan2 defines no angle"
         )

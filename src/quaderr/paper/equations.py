@@ -34,6 +34,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from quaderr._errors import InputError
 from quaderr.model.distortion import Distortion
 
 __all__ = [
@@ -53,7 +54,7 @@ Params = Mapping[str, ArrayLike]
 MAX_TERMS = 100_000
 
 
-class DomainError(ValueError):
+class DomainError(InputError):
     """A formula was evaluated outside the validity domain the paper states for it."""
 
 
@@ -190,7 +191,7 @@ class PaperEquation:
                 problems.append(f"missing {missing}")
             if unknown:
                 problems.append(f"unknown {unknown}")
-            raise ValueError(
+            raise InputError(
                 f"eq. {self.id} params: {'; '.join(problems)}; it takes: {expected}"
             )
         out: dict[str, FloatArray] = {}
@@ -200,7 +201,7 @@ class PaperEquation:
                 raise TypeError(f"eq. {self.id} parameter {name} must be real, got {given[name]!r}")
             value = value.astype(np.float64)
             if not np.all(np.isfinite(value)):
-                raise ValueError(
+                raise InputError(
                     f"eq. {self.id} parameter {name} must be finite, got {given[name]!r}"
                 )
             out[name] = value
@@ -208,7 +209,7 @@ class PaperEquation:
             shape = np.broadcast_shapes(*(v.shape for v in out.values()))
         except ValueError:
             shapes = {k: v.shape for k, v in out.items()}
-            raise ValueError(
+            raise InputError(
                 f"eq. {self.id} parameters must broadcast to one shape, got {shapes}"
             ) from None
         return {k: np.broadcast_to(v, shape) for k, v in out.items()}
@@ -272,7 +273,7 @@ class PaperEquation:
         count = _check_terms(n_terms)
         values = self._checked(params)
         if formula.series is None:
-            raise ValueError(f"eq. {self.id} is a closed formula in theta, not a series")
+            raise InputError(f"eq. {self.id} is a closed formula in theta, not a series")
         return formula.series(values, count)
 
     def _evaluate(
@@ -296,7 +297,7 @@ def _check_terms(n_terms: object) -> int:
     if isinstance(n_terms, bool | np.bool_) or not isinstance(n_terms, numbers.Integral):
         raise TypeError(f"n_terms must be an integer >= 1, got {n_terms!r}")
     if not 1 <= int(n_terms) <= MAX_TERMS:
-        raise ValueError(f"n_terms must be an integer in [1, {MAX_TERMS}], got {n_terms!r}")
+        raise InputError(f"n_terms must be an integer in [1, {MAX_TERMS}], got {n_terms!r}")
     return int(n_terms)
 
 
@@ -306,7 +307,7 @@ def _check_theta(theta: ArrayLike) -> FloatArray:
         raise TypeError(f"theta must be real numbers, got dtype {angles.dtype}")
     angles = angles.astype(np.float64)
     if not np.all(np.isfinite(angles)):
-        raise ValueError("theta must be finite")
+        raise InputError("theta must be finite")
     return angles
 
 
@@ -940,7 +941,7 @@ def equation(eq_id: str | int) -> PaperEquation:
     try:
         return EQUATIONS[key]
     except KeyError:
-        raise ValueError(
+        raise InputError(
             f"unknown equation id {eq_id!r}; valid ids are {', '.join(EQUATIONS)}"
         ) from None
 

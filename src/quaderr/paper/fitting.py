@@ -31,6 +31,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import least_squares
 
+from quaderr._errors import InputError
 from quaderr._warnings import QuaderrWarning
 
 __all__ = ["DEFAULT_FAMILIES", "CourseFit", "FamilyFit", "IllConditionedFitWarning", "fit_course"]
@@ -160,7 +161,7 @@ class CourseFit:
         for fit in self.fits:
             if fit.family == name:
                 return fit
-        raise ValueError(
+        raise InputError(
             f"family {family!r} was not fitted; fitted: {', '.join(f.family for f in self.fits)}"
         )
 
@@ -280,7 +281,7 @@ def _spec(family: str) -> _Spec:
     match = re.fullmatch(r"rational:(\d+)/(\d+)", text)
     if match and int(match.group(2)) >= 1 and int(match.group(1)) + int(match.group(2)) <= 12:
         return _rational_spec(int(match.group(1)), int(match.group(2)))
-    raise ValueError(
+    raise InputError(
         f"unknown fit family {family!r}; valid families are {_FAMILY_FORMS} "
         "(polynomial degree 0..12, rational p/q with q >= 1 and p + q <= 12)"
     )
@@ -385,22 +386,22 @@ def fit_course(
     xs = np.asarray(x, dtype=np.float64)
     ys = np.asarray(y, dtype=np.float64)
     if xs.ndim != 1 or ys.shape != xs.shape:
-        raise ValueError(
+        raise InputError(
             f"x and y must be 1-D of equal length, got shapes {xs.shape} and {ys.shape}"
         )
     if xs.size < 3:
-        raise ValueError(f"fit_course needs at least 3 points, got {xs.size}")
+        raise InputError(f"fit_course needs at least 3 points, got {xs.size}")
     if not (np.all(np.isfinite(xs)) and np.all(np.isfinite(ys))):
-        raise ValueError("x and y must be finite")
+        raise InputError("x and y must be finite")
     if np.ptp(xs) == 0:
-        raise ValueError("x must not be constant")
+        raise InputError("x must not be constant")
     if isinstance(families, str):
         families = (families,)
     specs = [_spec(f) for f in families]
     if not specs:
-        raise ValueError(f"families must not be empty; valid families are {_FAMILY_FORMS}")
+        raise InputError(f"families must not be empty; valid families are {_FAMILY_FORMS}")
     if not (isinstance(exact_tolerance, int | float) and exact_tolerance >= 0):
-        raise ValueError(f"exact_tolerance must be a number >= 0, got {exact_tolerance!r}")
+        raise InputError(f"exact_tolerance must be a number >= 0, got {exact_tolerance!r}")
     fits: list[FamilyFit] = []
     skipped: list[tuple[str, str]] = []
     for spec in specs:
@@ -417,7 +418,7 @@ def fit_course(
         except (ValueError, np.linalg.LinAlgError) as exc:
             skipped.append((spec.name, str(exc)))
     if not fits:
-        raise ValueError(f"no family could be fitted: {skipped}")
+        raise InputError(f"no family could be fitted: {skipped}")
     level = xs.size * (exact_tolerance * float(np.max(np.abs(ys)))) ** 2
     fits.sort(key=lambda f: (max(f.sse, level), f.n_parameters, f.sse))
     if fits[0].ill_conditioned:

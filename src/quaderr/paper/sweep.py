@@ -21,6 +21,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from quaderr._errors import InputError
 from quaderr.model.distortion import SCALAR_FIELDS, Distortion
 from quaderr.model.error import angle_error
 from quaderr.model.spectrum import error_spectrum, spectrum_of
@@ -88,7 +89,7 @@ class SweepResult:
             Harmonic order ``m`` (ignored for ``dc``).
         """
         if quantity not in _QUANTITIES:
-            raise ValueError(
+            raise InputError(
                 f"quantity must be one of {', '.join(_QUANTITIES)}, got {quantity!r}"
             )
         if quantity == "dc":
@@ -96,7 +97,7 @@ class SweepResult:
         if isinstance(order, bool) or not isinstance(order, int | np.integer) or not (
             1 <= order <= self.n_harmonics
         ):
-            raise ValueError(f"order must be an integer in [1, {self.n_harmonics}], got {order!r}")
+            raise InputError(f"order must be an integer in [1, {self.n_harmonics}], got {order!r}")
         index = int(order) - 1
         if quantity == "amplitude":
             return self.amplitude[:, index]
@@ -127,7 +128,7 @@ def _sweep_distortion(parameter: str, values: FloatArray, base: Distortion) -> D
         if top in SCALAR_FIELDS and bottom in SCALAR_FIELDS and top != bottom:
             scale = float(getattr(base, bottom))
             if scale == 0.0:
-                raise ValueError(
+                raise InputError(
                     f"sweep parameter {parameter!r}: base.{bottom} is 0, so the ratio is "
                     "undefined; give base a nonzero denominator"
                 )
@@ -140,7 +141,7 @@ def _sweep_distortion(parameter: str, values: FloatArray, base: Distortion) -> D
         amplitude, phase = mapping.get(order, (0.0, 0.0))
         mapping[order] = (values, phase) if part == "amplitude" else (amplitude, values)
         return base.replace(**{name: mapping})
-    raise ValueError(f"unknown sweep parameter {parameter!r}; valid are {_valid_parameters()}")
+    raise InputError(f"unknown sweep parameter {parameter!r}; valid are {_valid_parameters()}")
 
 
 def sweep(
@@ -189,19 +190,19 @@ def sweep(
     if not isinstance(base, Distortion):
         raise TypeError(f"base must be a Distortion, got {type(base).__name__}")
     if base.batch_shape != ():
-        raise ValueError(f"base must be a single Distortion, got batch shape {base.batch_shape}")
+        raise InputError(f"base must be a single Distortion, got batch shape {base.batch_shape}")
     if method not in ("exact", "fft"):
-        raise ValueError(f"method must be 'exact' or 'fft', got {method!r}")
+        raise InputError(f"method must be 'exact' or 'fft', got {method!r}")
     raw = np.asarray(values)
     if raw.dtype.kind not in "iuf":
         raise TypeError(f"values must be real numbers, got {values!r:.80}")
     swept = raw.astype(np.float64).ravel() if raw.ndim <= 1 else None
     if swept is None:
-        raise ValueError(f"values must be 1-D, got shape {raw.shape}")
+        raise InputError(f"values must be 1-D, got shape {raw.shape}")
     if swept.size == 0:
-        raise ValueError("values must not be empty")
+        raise InputError("values must not be empty")
     if not np.all(np.isfinite(swept)):
-        raise ValueError("values must be finite")
+        raise InputError("values must be finite")
     distortions = _sweep_distortion(parameter, swept, base)
     if method == "exact":
         spectrum = error_spectrum(distortions, n_harmonics)
@@ -210,7 +211,7 @@ def sweep(
         if isinstance(n_samples, bool) or not isinstance(n_samples, int | np.integer):
             raise TypeError(f"n_samples must be an integer, got {n_samples!r}")
         if n_samples <= 2 * n_harmonics:
-            raise ValueError(
+            raise InputError(
                 f"n_samples must exceed 2 * n_harmonics = {2 * n_harmonics}, got {n_samples!r}"
             )
         theta = 2.0 * np.pi * np.arange(int(n_samples)) / int(n_samples)

@@ -29,6 +29,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import brentq
 
+from quaderr._errors import InputError
 from quaderr.model.distortion import Distortion
 from quaderr.model.error import angle_error, exact_error, wrap
 from quaderr.model.spectrum import error_spectrum, spectrum_of
@@ -110,7 +111,7 @@ def brute_force_coefficients(
     ``H_n += (J / pi) e^{-i n theta_j} / n``.
     """
     if n_samples < 8 * n_orders:
-        raise ValueError(f"n_samples must be >= 8 * n_orders = {8 * n_orders}, got {n_samples}")
+        raise InputError(f"n_samples must be >= 8 * n_orders = {8 * n_orders}, got {n_samples}")
     single = d.batch_shape == ()
     batch = d if not single else d.replace(cos_offset=np.atleast_1d(d.cos_offset))
     count = int(np.prod(batch.batch_shape))
@@ -397,7 +398,7 @@ def verify_equation(
     entry = eq_id if isinstance(eq_id, PaperEquation) else equation(eq_id)
     if n_terms is not None:
         if isinstance(n_terms, bool) or not isinstance(n_terms, int) or n_terms < 1:
-            raise ValueError(f"n_terms must be an integer >= 1, got {n_terms!r}")
+            raise InputError(f"n_terms must be an integer >= 1, got {n_terms!r}")
     params = _grid(entry)
     count = len(next(iter(params.values()))) if params else 1
     if entry.convergence == "closed":

@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from quaderr._errors import InputError
 from quaderr.sensor.chunks import ChunkSource, check_source, triple
 
 __all__ = ["CorrectionAssessment", "assess_chunks"]
@@ -138,7 +139,7 @@ def assess_chunks(
         spreads[0].add(before)
         spreads[1].add(after)
     if spreads[0].n == 0:
-        raise ValueError("make_chunks returned no samples to assess")
+        raise InputError("make_chunks returned no samples to assess")
     results = [spread.result() for spread in spreads]
     if results[0] is None or results[1] is None:
         spreads = (_Spread(spreads[0].mean()), _Spread(spreads[1].mean()))
@@ -164,15 +165,15 @@ def assess_chunks(
 
 def _checked_reference(sin: Any, reference: Any) -> FloatArray:
     if reference is None:
-        raise ValueError("reference must be an array of angles, got None")
+        raise InputError("reference must be an array of angles, got None")
     ref = np.asarray(reference)
     if ref.dtype.kind not in "iuf":
         raise TypeError(f"reference must be real numbers, got dtype {ref.dtype}")
     ref = ref.astype(np.float64, copy=False)
     shape = np.shape(sin)
     if ref.shape != shape:
-        raise ValueError(f"reference must have the shape of sin {shape}, got {ref.shape}")
+        raise InputError(f"reference must have the shape of sin {shape}, got {ref.shape}")
     if not np.all(np.isfinite(ref)):
-        raise ValueError("reference must be finite")
+        raise InputError("reference must be finite")
     return ref
 

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from quaderr._errors import InputError
 from quaderr.model.distortion import Distortion
 from quaderr.model.error import exact_error, wrap
 from quaderr.model.spectrum import error_spectrum, spectrum_of
@@ -205,13 +206,13 @@ def attribute(
     if not isinstance(d, Distortion):
         raise TypeError(f"d must be a Distortion, got {type(d).__name__}")
     if d.batch_shape:
-        raise ValueError(f"d must be a single Distortion, got batch shape {d.batch_shape}")
+        raise InputError(f"d must be a single Distortion, got batch shape {d.batch_shape}")
     if isinstance(n_samples, bool) or not isinstance(n_samples, int) or n_samples < 64:
-        raise ValueError(f"n_samples must be an integer >= 64, got {n_samples!r}")
+        raise InputError(f"n_samples must be an integer >= 64, got {n_samples!r}")
     if isinstance(n_harmonics, bool) or not isinstance(n_harmonics, int) or not (
         1 <= n_harmonics < n_samples // 2
     ):
-        raise ValueError(
+        raise InputError(
             f"n_harmonics must be an integer in [1, n_samples/2), got {n_harmonics!r}"
         )
     theta = 2 * np.pi * np.arange(n_samples) / n_samples

@@ -48,6 +48,7 @@ from typing import TYPE_CHECKING, Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from quaderr._errors import InputError
 from quaderr._warnings import QuaderrWarning
 from quaderr.model.distortion import Distortion
 from quaderr.sensor import calibration_schema
@@ -76,7 +77,7 @@ def _single(d: Distortion, name: str = "distortion") -> Distortion:
     if not isinstance(d, Distortion):
         raise TypeError(f"{name} must be a Distortion, got {type(d).__name__}")
     if d.batch_shape != ():
-        raise ValueError(
+        raise InputError(
             f"{name} must be a single distortion, got a batch of shape {d.batch_shape}"
         )
     return d
@@ -84,7 +85,7 @@ def _single(d: Distortion, name: str = "distortion") -> Distortion:
 
 def _check_direction(direction: Any) -> int:
     if isinstance(direction, bool | np.bool_) or direction not in (1, -1):
-        raise ValueError(f"direction must be +1 or -1, got {direction!r}")
+        raise InputError(f"direction must be +1 or -1, got {direction!r}")
     return int(direction)
 
 
@@ -152,14 +153,14 @@ class Calibration:
 
     def __post_init__(self) -> None:
         if self.model not in ("ellipse", "harmonic"):
-            raise ValueError(f"model must be 'ellipse' or 'harmonic', got {self.model!r}")
+            raise InputError(f"model must be 'ellipse' or 'harmonic', got {self.model!r}")
         d = _single(self.distortion)
         direction = _check_direction(self.direction)
         offset = check_finite("reference_offset", self.reference_offset)
         tolerance = check_tolerance(self.table_tolerance)
         size = check_table_size(self.table_size)
         if self.model == "ellipse" and d.max_order > 1:
-            raise ValueError(
+            raise InputError(
                 "model='ellipse' inverts the fundamental ellipse only, but the distortion has "
                 f"input harmonics of orders {sorted({*d.cos_harmonics, *d.sin_harmonics})}; "
                 "use model='harmonic'"
@@ -313,7 +314,7 @@ class Calibration:
         check_source(make_chunks)
         first = next(iter(make_chunks()), None)
         if first is None:
-            raise ValueError("make_chunks returned no chunks: the recording is empty")
+            raise InputError("make_chunks returned no chunks: the recording is empty")
         has_reference = triple(first, 0)[2] is not None
         return _fit_chunks(
             make_chunks, has_reference, model, harmonics, table_tolerance, table_size, source
@@ -505,7 +506,7 @@ def _choose_model(
 ) -> tuple[CalibrationModel, str]:
     """The model :meth:`Calibration.fit` uses, and the reason stored in ``info``."""
     if model not in ("auto", "ellipse", "harmonic"):
-        raise ValueError(f"model must be 'auto', 'ellipse' or 'harmonic', got {model!r}")
+        raise InputError(f"model must be 'auto', 'ellipse' or 'harmonic', got {model!r}")
     if not (
         harmonics == "auto"
         or (isinstance(harmonics, numbers.Integral) and not isinstance(harmonics, bool))
@@ -527,12 +528,12 @@ def _choose_model(
             else ""
         )
     if chosen == "harmonic" and not has_reference:
-        raise ValueError(
+        raise InputError(
             "model='harmonic' needs a reference angle, but the recording "
             f"{source!r} has none; use model='ellipse'"
         )
     if chosen == "ellipse" and harmonics not in ("auto", 1):
-        raise ValueError(
+        raise InputError(
             f"model='ellipse' has no harmonics to choose, got harmonics={harmonics!r}"
         )
     return chosen, reason

@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from quaderr._errors import InputError
 from quaderr._version import __version__
 from quaderr.model.distortion import SCALAR_FIELDS, Distortion
 from quaderr.sensor.inverse_table import DEFAULT_TABLE_TOLERANCE
@@ -67,7 +68,7 @@ def decode_json(text: str | bytes) -> Any:
         try:
             text = text.decode("utf-8")
         except UnicodeDecodeError as exc:
-            raise ValueError(
+            raise InputError(
                 f"text must be UTF-8 encoded JSON; byte {exc.start} is 0x{text[exc.start]:02x}"
             ) from None
     if not isinstance(text, str):
@@ -75,7 +76,7 @@ def decode_json(text: str | bytes) -> Any:
     try:
         data = json.loads(text)
     except json.JSONDecodeError as exc:
-        raise ValueError(f"calibration is not valid JSON: {exc}") from None
+        raise InputError(f"calibration is not valid JSON: {exc}") from None
     return data
 
 
@@ -88,17 +89,17 @@ def from_record(data: Mapping[str, Any]) -> dict[str, Any]:
     and the other informational fields are recomputed by the Calibration.
     """
     if not isinstance(data, Mapping):
-        raise ValueError(f"calibration must be a JSON object, got {type(data).__name__}")
+        raise InputError(f"calibration must be a JSON object, got {type(data).__name__}")
     if data.get("format") != CALIBRATION_FORMAT:
-        raise ValueError(
+        raise InputError(
             f"not a quaderr calibration: format is {data.get('format')!r}, expected "
             f"{CALIBRATION_FORMAT!r}"
         )
     version = data.get("version")
     if isinstance(version, bool) or not isinstance(version, int) or version < 1:
-        raise ValueError(f"calibration version must be an integer >= 1, got {version!r}")
+        raise InputError(f"calibration version must be an integer >= 1, got {version!r}")
     if version > CALIBRATION_VERSION:
-        raise ValueError(
+        raise InputError(
             f"calibration version {version} is newer than this quaderr {__version__} "
             f"supports (up to {CALIBRATION_VERSION}); upgrade quaderr to read it"
         )
@@ -107,12 +108,12 @@ def from_record(data: Mapping[str, Any]) -> dict[str, Any]:
         record = _MIGRATIONS[record["version"]](record)
     unknown = sorted(set(record) - _KNOWN_FIELDS)
     if unknown:
-        raise ValueError(
+        raise InputError(
             f"calibration has unknown field(s) {unknown} for version {CALIBRATION_VERSION}"
         )
     for name in ("model", "distortion"):
         if name not in record:
-            raise ValueError(f"calibration lacks the required field {name!r}")
+            raise InputError(f"calibration lacks the required field {name!r}")
     values = {**_DEFAULTS, **{k: record[k] for k in _DEFAULTS if k in record}}
     return {
         "model": record["model"],
@@ -148,26 +149,26 @@ _MIGRATIONS: dict[int, Callable[[dict[str, Any]], dict[str, Any]]] = {}
 
 def _distortion_from_dict(data: Any) -> Distortion:
     if not isinstance(data, Mapping):
-        raise ValueError(f"calibration 'distortion' must be an object, got {data!r}")
+        raise InputError(f"calibration 'distortion' must be an object, got {data!r}")
     unknown = sorted(set(data) - {*SCALAR_FIELDS, "cos_harmonics", "sin_harmonics"})
     if unknown:
-        raise ValueError(f"calibration 'distortion' has unknown field(s) {unknown}")
+        raise InputError(f"calibration 'distortion' has unknown field(s) {unknown}")
     values: dict[str, Any] = {name: data[name] for name in SCALAR_FIELDS if name in data}
     for name in ("cos_harmonics", "sin_harmonics"):
         raw = data.get(name, {}) or {}
         if not isinstance(raw, Mapping):
-            raise ValueError(f"calibration 'distortion.{name}' must be an object, got {raw!r}")
+            raise InputError(f"calibration 'distortion.{name}' must be an object, got {raw!r}")
         try:
             values[name] = {int(k): tuple(v) for k, v in raw.items()}
         except (TypeError, ValueError):
-            raise ValueError(
+            raise InputError(
                 f"calibration 'distortion.{name}' must map orders to [amplitude, phase], "
                 f"got {raw!r}"
             ) from None
     try:
         return Distortion(**values)
     except TypeError as exc:
-        raise ValueError(f"calibration 'distortion' is invalid: {exc}") from None
+        raise InputError(f"calibration 'distortion' is invalid: {exc}") from None
 
 
 def json_safe(value: Any) -> Any:

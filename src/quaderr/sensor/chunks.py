@@ -14,6 +14,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from quaderr._errors import InputError
+
 __all__ = ["ChunkSource", "Counted", "check_source", "frame_alignment", "triple"]
 
 ChunkSource = Callable[[], Iterable[Any]]
@@ -55,7 +57,7 @@ class Counted:
         for index, item in enumerate(self._make()):
             s, c, r = triple(item, index)
             if self._need_reference and r is None:
-                raise ValueError(f"chunk {index} has no reference angle, the first one had")
+                raise InputError(f"chunk {index} has no reference angle, the first one had")
             self.n += int(np.size(s))
             yield s, c, r
 

@@ -18,6 +18,7 @@ import scipy.linalg
 import scipy.optimize
 from numpy.typing import ArrayLike, NDArray
 
+from quaderr._errors import InputError
 from quaderr.model.distortion import Distortion
 from quaderr.model.error import wrap
 from quaderr.sensor.lstsq import (
@@ -226,7 +227,7 @@ def _ellipse_pass(
         n_feet += count
         start = stop
     if start != n:
-        raise ValueError(
+        raise InputError(
             f"the chunks changed between passes: {start} samples, the first pass had {n}"
         )
     histogram += angle_histogram(feet[:filled] + 0.5 * delta)
@@ -257,9 +258,9 @@ def _check_ellipse_options(max_iterations: int, foot_steps: int) -> None:
     if isinstance(max_iterations, bool) or not isinstance(max_iterations, int) or (
         max_iterations < 1
     ):
-        raise ValueError(f"max_iterations must be an integer >= 1, got {max_iterations!r}")
+        raise InputError(f"max_iterations must be an integer >= 1, got {max_iterations!r}")
     if isinstance(foot_steps, bool) or not isinstance(foot_steps, int) or foot_steps < 0:
-        raise ValueError(f"foot_steps must be an integer >= 0, got {foot_steps!r}")
+        raise InputError(f"foot_steps must be an integer >= 0, got {foot_steps!r}")
 
 
 class _PairSource:
@@ -291,7 +292,7 @@ class _PairSource:
                 y = as_signal(f"sin (chunk {index})", s)
                 x = as_signal(f"cos (chunk {index})", c)
                 if x.size != y.size:
-                    raise ValueError(
+                    raise InputError(
                         f"chunk {index}: sin and cos must have equal lengths, got {y.size} and "
                         f"{x.size}"
                     )
@@ -313,7 +314,7 @@ def _fit_ellipse(
     """
     n, mx, my, scale, radius, moments = centred_moments(pairs())
     if not radius > 1e-12 * max(1.0, abs(mx), abs(my)):
-        raise ValueError("degenerate ellipse: the signals do not vary (all samples equal)")
+        raise InputError("degenerate ellipse: the signals do not vary (all samples equal)")
     conic = taubin_conic(moments)
     u0, v0, a1, b1, delta = conic_to_parametric(conic)
     p = np.array([mx + scale * u0, my + scale * v0, scale * a1, scale * b1, delta])
@@ -329,7 +330,7 @@ def _fit_ellipse(
         try:
             step = scipy.linalg.solve(jtj, jtr, assume_a="pos")
         except (np.linalg.LinAlgError, ValueError):
-            raise ValueError(
+            raise InputError(
                 "degenerate ellipse: the geometric refinement is singular"
             ) from None
         var = np.diag(np.linalg.pinv(jtj)) * rss / max(n - 5, 1)
@@ -346,7 +347,7 @@ def _fit_ellipse(
             f"ellipse refinement did not converge in {max_iterations} Gauss-Newton iterations"
         )
     if not (p[2] > 0 and p[3] > 0 and abs(p[4]) < 0.5 * math.pi):
-        raise ValueError("degenerate ellipse: the refined ellipse has collapsed")
+        raise InputError("degenerate ellipse: the refined ellipse has collapsed")
     # residuals and J^T J are those of the last pass, within 1e-3 standard errors of p.
     sigma2 = rss / max(n - 5, 1)
     cov5 = np.asarray(np.linalg.pinv(jtj) * sigma2, dtype=np.float64)

@@ -16,6 +16,7 @@ import scipy.linalg
 import scipy.optimize
 from numpy.typing import ArrayLike, NDArray
 
+from quaderr._errors import InputError
 from quaderr.model.distortion import Distortion
 from quaderr.model.error import exact_error, wrap
 from quaderr.sensor.lstsq import (
@@ -175,11 +176,11 @@ def fit_error(
     if harmonics != "auto" and (
         isinstance(harmonics, bool) or not isinstance(harmonics, int) or harmonics < 1
     ):
-        raise ValueError(f"harmonics must be 'auto' or an integer >= 1, got {harmonics!r}")
+        raise InputError(f"harmonics must be 'auto' or an integer >= 1, got {harmonics!r}")
     if isinstance(max_harmonics, bool) or not isinstance(max_harmonics, int) or (
         max_harmonics < 1
     ):
-        raise ValueError(f"max_harmonics must be an integer >= 1, got {max_harmonics!r}")
+        raise InputError(f"max_harmonics must be an integer >= 1, got {max_harmonics!r}")
     messages: list[str] = []
     mean = float(np.angle(np.mean(np.exp(1j * err))))
     centred = wrap(err - mean)
@@ -197,7 +198,7 @@ def fit_error(
                 break  # the reference covers too little of a turn for k harmonics
             bic[k] = n * math.log(rss / n) + (2 * k + 1) * math.log(n)
         if not bic:
-            raise ValueError(
+            raise InputError(
                 "reference covers too little of a turn to fit even one error harmonic "
                 f"(covered arc {math.degrees(arc_coverage(theta0)[0]):.1f} deg)"
             )
@@ -211,11 +212,11 @@ def fit_error(
         n_harm = int(harmonics)
         criterion = f"fixed by the caller: {n_harm} error harmonics"
     if 2 * n_harm + 1 >= n - 2:
-        raise ValueError(f"harmonics={n_harm} needs more than {2 * n_harm + 3} samples, got {n}")
+        raise InputError(f"harmonics={n_harm} needs more than {2 * n_harm + 3} samples, got {n}")
     try:
         coef, _ = fourier_fit(theta0, centred, n_harm)
     except ValueError as exc:
-        raise ValueError(f"reference: {exc} (harmonics={n_harm})") from None
+        raise InputError(f"reference: {exc} (harmonics={n_harm})") from None
     q0 = np.empty(2 * n_harm + 1)
     q0[0] = mean + coef[0]
     for k in range(1, n_harm + 1):

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 
+from quaderr._errors import InputError
 from quaderr._version import __version__
 from quaderr.sensor.calibration import Calibration
 from quaderr.sensor.inverse_table import TWO_PI
@@ -25,7 +26,7 @@ def _c_double(value: float) -> str:
 
 def _c_identifier(prefix: str) -> str:
     if not isinstance(prefix, str) or not prefix.isidentifier() or not prefix.isascii():
-        raise ValueError(f"prefix must be a C identifier, got {prefix!r}")
+        raise InputError(f"prefix must be a C identifier, got {prefix!r}")
     return prefix
 
 

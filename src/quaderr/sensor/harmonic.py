@@ -21,6 +21,7 @@ import scipy.linalg
 import scipy.optimize
 from numpy.typing import ArrayLike, NDArray
 
+from quaderr._errors import InputError
 from quaderr.sensor.lstsq import (
     ARC_BINS,
     CHUNK,
@@ -221,11 +222,11 @@ def _check_harmonic_options(harmonics: Literal["auto"] | int, max_harmonics: int
     if isinstance(max_harmonics, bool) or not isinstance(max_harmonics, int) or (
         max_harmonics < 1
     ):
-        raise ValueError(f"max_harmonics must be an integer >= 1, got {max_harmonics!r}")
+        raise InputError(f"max_harmonics must be an integer >= 1, got {max_harmonics!r}")
     if harmonics != "auto" and (
         isinstance(harmonics, bool) or not isinstance(harmonics, int) or harmonics < 1
     ):
-        raise ValueError(f"harmonics must be 'auto' or an integer >= 1, got {harmonics!r}")
+        raise InputError(f"harmonics must be 'auto' or an integer >= 1, got {harmonics!r}")
     return max_harmonics if harmonics == "auto" else int(harmonics)
 
 
@@ -239,10 +240,10 @@ def _fit_harmonic(
     """
     n = sums.n
     if n < 16:
-        raise ValueError(f"at least 16 samples are needed, got {n}")
+        raise InputError(f"at least 16 samples are needed, got {n}")
     k_cap = max(1, min(max_harmonics, n // 20))
     if harmonics != "auto" and 2 * harmonics + 1 > n - 2:
-        raise ValueError(
+        raise InputError(
             f"harmonics={harmonics} needs more than {2 * harmonics + 3} samples, got {n}"
         )
     messages: list[str] = []
@@ -251,7 +252,7 @@ def _fit_harmonic(
     try:
         c1, _ = sums.solve(3)
     except (np.linalg.LinAlgError, ValueError):
-        raise ValueError(
+        raise InputError(
             "the reference angle does not vary enough to fit the signals against it"
         ) from None
     g1 = _laurent_from_coefs(c1[:, 0], c1[:, 1], 1)
@@ -265,7 +266,7 @@ def _fit_harmonic(
     major = abs(g1[1]) + abs(g1[-1])
     minor = abs(abs(g1[1]) - abs(g1[-1]))
     if not (minor > noise1 and minor > 1e-9 * major):
-        raise ValueError(
+        raise InputError(
             "the signals do not follow the reference angle: their first-order ellipse against "
             f"it has semi-axes {major:.3g} and {minor:.3g}, the fit residual is {noise1:.3g} "
             "rms per channel (a constant channel, sin equal to cos, or a reference that is not "
@@ -307,7 +308,7 @@ def _fit_harmonic(
     try:
         coef, _ = sums.solve(p)
     except (np.linalg.LinAlgError, ValueError):
-        raise ValueError(
+        raise InputError(
             f"the harmonic model with K = {order} is singular for this reference angle"
         ) from None
     design_inv = np.linalg.inv(gram_k)
@@ -463,7 +464,7 @@ def fit_harmonic_chunks(
         y_cos = as_signal(f"cos (chunk {index})", c)
         ref = as_signal(f"reference (chunk {index})", r)
         if not y_sin.size == y_cos.size == ref.size:
-            raise ValueError(
+            raise InputError(
                 f"chunk {index}: the signals must have equal lengths, got sin {y_sin.size}, "
                 f"cos {y_cos.size}, reference {ref.size}"
             )

@@ -23,6 +23,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.linalg.blas import drotm
 
+from quaderr._errors import InputError
 from quaderr._warnings import QuaderrWarning
 from quaderr.model.distortion import Distortion
 from quaderr.model.error import angle_error
@@ -106,7 +107,7 @@ def build_frame(d: Distortion, direction: int, reference_offset: float, rotation
     z0, alpha, beta = gamma[order], gamma[order + 1], gamma[order - 1]
     det = abs(alpha) ** 2 - abs(beta) ** 2
     if not abs(det) > 1e-9 * max(abs(alpha), abs(beta)) ** 2:
-        raise ValueError(
+        raise InputError(
             "the fundamental ellipse of the distortion is degenerate (|alpha| = |beta|: the "
             f"signals trace a line segment), got |alpha| = {abs(alpha):.6g}, "
             f"|beta| = {abs(beta):.6g}; it cannot be inverted"
@@ -159,7 +160,7 @@ def _invert(
     residual = (psi + phase_error(psi, model) - targets + math.pi) % TWO_PI - math.pi
     worst = float(np.max(np.abs(residual)))
     if worst > 1e-12:
-        raise ValueError(
+        raise InputError(
             f"the inversion of the fitted signal model did not converge (residual {worst:.3g} "
             "rad); the model is too strongly distorted to correct"
         )
@@ -261,7 +262,7 @@ def check_monotone(frame: Frame, samples: int) -> float:
     psi = -math.pi + TWO_PI * np.arange(samples) / samples
     z, dz = _laurent_eval(frame.laurent, psi)
     if float(np.min(np.abs(z))) <= 1e-12 * float(np.max(np.abs(z))):
-        raise ValueError(
+        raise InputError(
             "the fitted signal model passes through the origin; its angle cannot be inverted"
         )
     slope = (dz / z).imag
@@ -269,7 +270,7 @@ def check_monotone(frame: Frame, samples: int) -> float:
     worst = float(np.min(slope))
     if worst <= 0.0 or abs(winding - 1.0) > 1e-3:
         where = float(psi[int(np.argmin(slope))])
-        raise ValueError(
+        raise InputError(
             "the fitted signal model is not invertible: after the ellipse correction its angle "
             f"is not monotone in the true angle (slope {worst:.3g} at {math.degrees(where):.1f}"
             f" deg, winding {winding:.3f}); the harmonics are too large for a unique correction"
@@ -283,7 +284,7 @@ def check_finite(name: str, value: Any) -> float:
         raise TypeError(f"{name} must be a real number, got {value!r}")
     number = float(value)
     if not math.isfinite(number):
-        raise ValueError(f"{name} must be finite, got {number!r}")
+        raise InputError(f"{name} must be finite, got {number!r}")
     return number
 
 
@@ -291,7 +292,7 @@ def check_tolerance(tolerance: Any) -> float:
     """A table tolerance in ``(0, 1e-3 deg]`` (radians)."""
     value = check_finite("table_tolerance", tolerance)
     if not 0.0 < value <= MAX_TABLE_TOLERANCE:
-        raise ValueError(
+        raise InputError(
             f"table_tolerance must be in (0, {MAX_TABLE_TOLERANCE:.4g}] rad (1e-3 deg), "
             f"got {value!r}"
         )
@@ -306,7 +307,7 @@ def check_table_size(size: Any) -> int | None:
         raise TypeError(f"table_size must be an integer or None, got {size!r}")
     size = int(size)
     if size < 16 or size > _MAX_TABLE_SIZE or size % 2:
-        raise ValueError(
+        raise InputError(
             f"table_size must be an even integer in [16, {_MAX_TABLE_SIZE}], got {size}"
         )
     return size
@@ -317,7 +318,7 @@ def make_table(frame: Frame, size: int | None, tolerance: float) -> Table:
     if size is not None:
         table = build_table(frame, size)
         if table.error > tolerance:
-            raise ValueError(
+            raise InputError(
                 f"table_size={size} gives a table error of {table.error:.3g} rad, above "
                 f"table_tolerance={tolerance:.3g} rad; use a larger table_size or None"
             )
@@ -334,7 +335,7 @@ def make_table(frame: Frame, size: int | None, tolerance: float) -> Table:
         size *= 2
         table = build_table(frame, size)
     if table.error > tolerance:
-        raise ValueError(
+        raise InputError(
             f"no table of up to {_MAX_TABLE_SIZE} cells reaches table_tolerance="
             f"{tolerance:.3g} rad (best {table.error:.3g} rad); the model is too strongly "
             "distorted"
@@ -398,7 +399,7 @@ class Inverse:
             if arr.dtype.kind not in "iuf":
                 raise TypeError(f"{name} must be real numbers, got dtype {arr.dtype}")
         if s_arr.shape != c_arr.shape:
-            raise ValueError(
+            raise InputError(
                 f"sin and cos must have the same shape, got {s_arr.shape} and {c_arr.shape}"
             )
         if out is None:
@@ -407,7 +408,7 @@ class Inverse:
             if not isinstance(out, np.ndarray) or out.dtype != np.float64:
                 raise TypeError("out must be a float64 numpy array")
             if out.shape != s_arr.shape:
-                raise ValueError(f"out must have shape {s_arr.shape}, got {out.shape}")
+                raise InputError(f"out must have shape {s_arr.shape}, got {out.shape}")
             result = out
         if s_arr.size == 0:
             return result
@@ -468,10 +469,10 @@ def _raise_non_finite(s: NDArray[Any], c: NDArray[Any], start: int) -> None:
     for name, arr in (("sin", s), ("cos", c)):
         bad = np.flatnonzero(~np.isfinite(arr))
         if bad.size:
-            raise ValueError(
+            raise InputError(
                 f"{name} must be finite, got {arr[bad[0]]!r} at sample {start + int(bad[0])}"
             )
-    raise ValueError(  # pragma: no cover - finite inputs cannot overflow for sane signals
+    raise InputError(  # pragma: no cover - finite inputs cannot overflow for sane signals
         f"sin/cos near sample {start} are too large to correct (overflow)"
     )
 

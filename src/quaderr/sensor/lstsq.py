@@ -34,6 +34,7 @@ import scipy.linalg
 import scipy.optimize
 from numpy.typing import ArrayLike, NDArray
 
+from quaderr._errors import InputError
 from quaderr._warnings import QuaderrWarning
 from quaderr.model.distortion import Distortion
 from quaderr.model.error import wrap
@@ -77,11 +78,11 @@ def as_signal(name: str, value: ArrayLike) -> FloatArray:
     if array.dtype.kind not in "iuf":
         raise TypeError(f"{name} must be real numbers, got dtype {array.dtype}")
     if array.ndim != 1:
-        raise ValueError(f"{name} must be one-dimensional (n_samples,), got shape {array.shape}")
+        raise InputError(f"{name} must be one-dimensional (n_samples,), got shape {array.shape}")
     array = array.astype(np.float64, copy=False)
     if not np.all(np.isfinite(array)):
         index = int(np.flatnonzero(~np.isfinite(array))[0])
-        raise ValueError(f"{name} must be finite, got {array[index]!r} at sample {index}")
+        raise InputError(f"{name} must be finite, got {array[index]!r} at sample {index}")
     return array
 
 
@@ -89,10 +90,10 @@ def check_lengths(**arrays: FloatArray) -> int:
     """The common length of ``arrays`` (at least 16 samples), or ValueError naming them."""
     sizes = {name: a.size for name, a in arrays.items()}
     if len(set(sizes.values())) != 1:
-        raise ValueError(f"the signals must have equal lengths, got {sizes}")
+        raise InputError(f"the signals must have equal lengths, got {sizes}")
     n = next(iter(sizes.values()))
     if n < 16:
-        raise ValueError(f"at least 16 samples are needed, got {n}")
+        raise InputError(f"at least 16 samples are needed, got {n}")
     return n
 
 
@@ -235,7 +236,7 @@ def parameter_vector(d: Distortion) -> tuple[tuple[str, ...], FloatArray]:
     sin_harmonic_k_phase``.  The common signals are not included.
     """
     if d.batch_shape:
-        raise ValueError(f"d must be a single Distortion, got batch shape {d.batch_shape}")
+        raise InputError(f"d must be a single Distortion, got batch shape {d.batch_shape}")
     orders = sorted(set(d.cos_harmonics) | set(d.sin_harmonics))
     names, _ = parameter_names_for(orders)
     values = [d.cos_offset, d.sin_offset, d.cos_amplitude, d.sin_amplitude, d.cos_phase,
@@ -344,7 +345,7 @@ def fourier_fit(t: FloatArray, y: FloatArray, order: int) -> tuple[FloatArray, f
     gram, rhs, yy = normal_equations(t, (y,), order)
     cond = float(np.linalg.cond(gram))
     if not cond < 1e10:
-        raise ValueError(
+        raise InputError(
             f"a Fourier fit of {order} harmonic(s) is singular for these angles (condition "
             f"number {cond:.2g}): they cover too little of a turn"
         )

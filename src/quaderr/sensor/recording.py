@@ -28,6 +28,8 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
+from quaderr._errors import InputError
+
 __all__ = [
     "MIN_SAMPLES",
     "PRESETS",
@@ -56,7 +58,7 @@ _DEFAULT_CHUNK = 1_000_000
 
 
 # --------------------------------------------------------------------------- recordings
-class RecordingError(ValueError):
+class RecordingError(InputError):
     """A recording file that cannot be read; the message names the file, line and column."""
 
 
@@ -156,26 +158,26 @@ class Recording:
             if array.dtype.kind not in "iuf":
                 raise TypeError(f"Recording.{role} must be real numbers, got dtype {array.dtype}")
             if array.ndim != 1:
-                raise ValueError(
+                raise InputError(
                     f"Recording.{role} must be one-dimensional, got shape {array.shape}"
                 )
             array = array.astype(np.float64, copy=False)
             if not np.all(np.isfinite(array)):
                 index = int(np.flatnonzero(~np.isfinite(array))[0])
-                raise ValueError(
+                raise InputError(
                     f"Recording.{role} must be finite, got {array[index]!r} at sample {index}"
                 )
             if length is None:
                 length = array.size
             elif array.size != length:
-                raise ValueError(
+                raise InputError(
                     f"Recording.{role} has {array.size} samples but sin has {length}"
                 )
             if array.flags.writeable and array is not value:
                 array.setflags(write=False)
             object.__setattr__(self, role, array)
         if isinstance(self.skipped, bool) or int(self.skipped) < 0:
-            raise ValueError(f"Recording.skipped must be a count >= 0, got {self.skipped!r}")
+            raise InputError(f"Recording.skipped must be a count >= 0, got {self.skipped!r}")
         object.__setattr__(self, "metadata", dict(self.metadata))
 
     @property
@@ -203,7 +205,7 @@ def _resolve_options(
     t_scale = 1.0
     if preset is not None:
         if preset not in PRESETS:
-            raise ValueError(f"preset must be one of {sorted(PRESETS)}, got {preset!r}")
+            raise InputError(f"preset must be one of {sorted(PRESETS)}, got {preset!r}")
         known = PRESETS[preset]
         chosen = dict(known.columns)
         ref_unit, sen_unit, t_scale = known.reference_unit, known.sensor_unit, known.time_scale
@@ -212,32 +214,32 @@ def _resolve_options(
             raise TypeError(f"columns must be a mapping {{role: name or index}}, got {columns!r}")
         unknown = sorted(set(columns) - set(ROLES))
         if unknown:
-            raise ValueError(f"columns has unknown role(s) {unknown}; valid roles are {ROLES}")
+            raise InputError(f"columns has unknown role(s) {unknown}; valid roles are {ROLES}")
         for role, key in columns.items():
             if isinstance(key, bool) or not isinstance(key, str | int | np.integer):
                 raise TypeError(f"columns[{role!r}] must be a column name or index, got {key!r}")
             if isinstance(key, int | np.integer) and int(key) < 0:
-                raise ValueError(f"columns[{role!r}] index must be >= 0, got {key!r}")
+                raise InputError(f"columns[{role!r}] index must be >= 0, got {key!r}")
         chosen = {**(chosen or {}), **{r: (int(k) if not isinstance(k, str) else k)
                                        for r, k in columns.items()}}
     if reference_unit is not None:
         ref_unit = reference_unit
     if ref_unit not in _ANGLE_UNITS:
-        raise ValueError(f"reference_unit must be one of {sorted(_ANGLE_UNITS)}, got {ref_unit!r}")
+        raise InputError(f"reference_unit must be one of {sorted(_ANGLE_UNITS)}, got {ref_unit!r}")
     sen_unit = ref_unit if sensor_unit is None and sen_unit is None else (sensor_unit or sen_unit)
     if sen_unit not in _ANGLE_UNITS:
-        raise ValueError(f"sensor_unit must be one of {sorted(_ANGLE_UNITS)}, got {sen_unit!r}")
+        raise InputError(f"sensor_unit must be one of {sorted(_ANGLE_UNITS)}, got {sen_unit!r}")
     if time_scale is not None:
         t_scale = float(time_scale)
     if not (math.isfinite(t_scale) and t_scale > 0):
-        raise ValueError(f"time_scale must be a positive finite number, got {time_scale!r}")
+        raise InputError(f"time_scale must be a positive finite number, got {time_scale!r}")
     return chosen, ref_unit, str(sen_unit), t_scale
 
 
 def _detect_format(path: Path, file_format: str | None) -> str:
     if file_format is not None:
         if file_format not in ("csv", "parquet", "npz"):
-            raise ValueError(f"file_format must be 'csv', 'parquet' or 'npz', got {file_format!r}")
+            raise InputError(f"file_format must be 'csv', 'parquet' or 'npz', got {file_format!r}")
         return file_format
     suffix = path.suffix.lower()
     if suffix in (".csv", ".txt", ".tsv"):
@@ -280,7 +282,7 @@ def _map_columns(
         return found
     missing = [role for role in ("sin", "cos") if role not in chosen]
     if missing:
-        raise ValueError(f"columns must name the 'sin' and 'cos' columns, missing {missing}")
+        raise InputError(f"columns must name the 'sin' and 'cos' columns, missing {missing}")
     result: dict[str, int] = {}
     for role, key in chosen.items():
         if isinstance(key, str):
@@ -608,7 +610,7 @@ def _chunks(
     if isinstance(chunk_size, bool) or not isinstance(chunk_size, int | np.integer) or (
         chunk_size < 1
     ):
-        raise ValueError(f"chunk_size must be an integer >= 1, got {chunk_size!r}")
+        raise InputError(f"chunk_size must be an integer >= 1, got {chunk_size!r}")
     chosen, ref_unit, sen_unit, t_scale = _resolve_options(
         preset, columns, reference_unit, sensor_unit, time_scale
     )

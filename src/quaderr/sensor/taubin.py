@@ -16,6 +16,7 @@ import scipy.linalg
 import scipy.optimize
 from numpy.typing import NDArray
 
+from quaderr._errors import InputError
 from quaderr.sensor.lstsq import (
     CHUNK,
 )
@@ -104,7 +105,7 @@ def taubin_conic(sums: FloatArray) -> FloatArray:
     ok = np.isfinite(lam) & (np.abs(eigenvalues.imag) <= 1e-9 * (1 + np.abs(lam)))
     ok &= lam > -1e-9 * max(1.0, float(np.nanmax(np.abs(lam[np.isfinite(lam)]), initial=1.0)))
     if not ok.any():
-        raise ValueError("ellipse fit failed: the Taubin eigenproblem has no admissible solution")
+        raise InputError("ellipse fit failed: the Taubin eigenproblem has no admissible solution")
     best = int(np.flatnonzero(ok)[np.argmin(lam[ok])])
     return np.asarray(vectors[:, best].real, dtype=np.float64)
 
@@ -118,7 +119,7 @@ def conic_to_parametric(theta: FloatArray) -> tuple[float, float, float, float, 
     a, b, c, d, e, f = theta
     disc = b * b - 4 * a * c
     if not disc < 0:
-        raise ValueError(
+        raise InputError(
             "degenerate ellipse: the best-fitting conic is not an ellipse (a line, a parabola "
             "or a hyperbola); the two channels are not in quadrature or do not vary"
         )
@@ -126,11 +127,11 @@ def conic_to_parametric(theta: FloatArray) -> tuple[float, float, float, float, 
     u0, v0 = float(centre[0]), float(centre[1])
     f0 = a * u0 * u0 + b * u0 * v0 + c * v0 * v0 + d * u0 + e * v0 + f
     if f0 == 0 or not (a / -f0 > 0):
-        raise ValueError("degenerate ellipse: the fitted conic is a point or imaginary")
+        raise InputError("degenerate ellipse: the fitted conic is a point or imaginary")
     q11, q12, q22 = a / -f0, 0.5 * b / -f0, c / -f0
     sin_delta = -q12 / math.sqrt(q11 * q22)
     if abs(sin_delta) > 0.9999:
-        raise ValueError(
+        raise InputError(
             "degenerate ellipse: the channels are almost in phase (phase difference within "
             f"{math.degrees(math.acos(min(abs(sin_delta), 1.0))):.2f} deg of +-90 deg)"
         )
@@ -170,7 +171,7 @@ def centred_moments(
             moments += taubin_moments(u, v, buffer[:3])
         n += x.size
     if n < 16:
-        raise ValueError(f"at least 16 samples are needed, got {n}")
+        raise InputError(f"at least 16 samples are needed, got {n}")
     mean_u, mean_v = moments[12] / n, moments[13] / n
     variance = moments[9] / n - mean_u**2 + moments[11] / n - mean_v**2
     radius = math.sqrt(max(variance, 0.0) / 2.0)
