@@ -193,3 +193,15 @@ def test_recording_validates_its_fields():
         Recording(sin=np.ones(2), cos=np.ones(2), reference=np.ones(3))
     with pytest.raises(ValueError, match="must be finite"):
         Recording(sin=np.array([1.0, np.nan]), cos=np.ones(2))
+
+
+def test_parquet_errors_are_named_and_file_errors_pass_through(tmp_path):
+    pytest.importorskip("pyarrow")
+    fake = tmp_path / "fake.parquet"
+    fake.write_bytes(b"not a parquet file\n" * 4)
+    with pytest.raises(RecordingError, match="fake.parquet: not a readable Parquet file"):
+        read_recording(fake)
+    folder = tmp_path / "dir.parquet"
+    folder.mkdir()
+    with pytest.raises(OSError):  # noqa: PT011 - the reader must not relabel a file error
+        read_recording(folder, file_format="parquet")

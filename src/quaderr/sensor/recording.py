@@ -451,12 +451,16 @@ def _iter_parquet(
     path: Path, chosen: dict[str, str | int] | None, chunk_size: int, skip_invalid: bool
 ) -> Iterator[tuple[dict[str, FloatArray], int, dict[str, Any]]]:
     try:
+        import pyarrow as pa
         import pyarrow.parquet as pq
     except ImportError as exc:  # pragma: no cover - pyarrow is a dependency
         raise RecordingError(f"{path}: reading Parquet needs pyarrow ({exc})") from exc
     try:
         parquet = pq.ParquetFile(path)
-    except Exception as exc:
+    except pa.ArrowException as exc:
+        # Arrow's own errors (ArrowInvalid: no Parquet footer, a corrupt page ...) mean the
+        # content is not Parquet.  OSError (missing file, a directory, no permission) passes
+        # through as the file error it is; anything else would be a bug and is not caught.
         raise RecordingError(f"{path}: not a readable Parquet file ({exc})") from exc
     names = list(parquet.schema_arrow.names)
     used = _map_columns(path, names, chosen, "its columns")
