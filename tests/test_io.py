@@ -195,13 +195,22 @@ def test_recording_validates_its_fields():
         Recording(sin=np.array([1.0, np.nan]), cos=np.ones(2))
 
 
-def test_parquet_errors_are_named_and_file_errors_pass_through(tmp_path):
+def test_parquet_errors_are_named_and_other_errors_pass_through(tmp_path, monkeypatch):
     pytest.importorskip("pyarrow")
+    import pyarrow.parquet as pq
+
     fake = tmp_path / "fake.parquet"
     fake.write_bytes(b"not a parquet file\n" * 4)
-    with pytest.raises(RecordingError, match="fake.parquet: not a readable Parquet file"):
+    with pytest.raises(RecordingError, match=r"fake\.parquet: not a readable Parquet file"):
         read_recording(fake)
-    folder = tmp_path / "dir.parquet"
-    folder.mkdir()
-    with pytest.raises(OSError):  # noqa: PT011 - the reader must not relabel a file error
-        read_recording(folder, file_format="parquet")
+    # a file error stays a file error, and a bug stays a bug: neither is relabelled as a
+    # bad recording (the reader used to catch every Exception here)
+    for exc in (OSError(5, "Input/output error"), ZeroDivisionError("a bug")):
+
+        def failing(*args, error=exc, **kwargs):
+            raise error
+
+        monkeypatch.setattr(pq, "ParquetFile", failing)
+        with pytest.raises(type(exc)) as caught:
+            read_recording(fake)
+        assert not isinstance(caught.value, RecordingError)
