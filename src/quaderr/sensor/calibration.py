@@ -576,7 +576,10 @@ def _fit_chunks(
     counted = Counted(make_chunks, need_reference=chosen == "harmonic")
     fitted: HarmonicFit | EllipseFit
     if chosen == "harmonic":
-        fitted = fit_harmonic_chunks(counted.triples(), harmonics=harmonics)
+        # rescan: a second pass over the chunks, only if the noise is too small for the sums
+        fitted = fit_harmonic_chunks(
+            counted.triples(), harmonics=harmonics, rescan=Counted(make_chunks, True).triples
+        )
     else:
         fitted = fit_ellipse_chunks(counted.pairs)
     calibration = Calibration.from_fit(

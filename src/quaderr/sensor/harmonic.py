@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -25,6 +25,7 @@ from quaderr._errors import InputError
 from quaderr.sensor.lstsq import (
     ARC_BINS,
     CHUNK,
+    EPS,
     FitResult,
     add_block,
     angle_histogram,
@@ -38,6 +39,8 @@ from quaderr.sensor.lstsq import (
     partial_arc_warning,
     propagate,
     ratio_and_difference_stderr,
+    residual_sums,
+    rss_resolution,
     solve_gram,
     stderr_of,
 )
@@ -113,6 +116,16 @@ class HarmonicFit(FitResult):
 
 
 # =========================================================================== harmonic fit
+#: Safety factor of the rounding bound of the one-pass RSS (see :meth:`_HarmonicSums.rss_floor`).
+_RSS_ROUNDING = 32.0
+#: A one-pass RSS counts as resolved when it is this many times its rounding bound (the
+#: bound is itself ~20x the measured rounding, so a resolved RSS is good to about 0.5 %).
+_RESOLVED = 10.0
+
+#: ``direct_rss(coef, order, direction)``: per-channel RSS from the samples themselves.
+DirectRSS = Callable[[FloatArray, int, int], FloatArray]
+
+
 class _HarmonicSums:
     """Sufficient statistics of the harmonic fit against the reference *as recorded*.
 
@@ -137,6 +150,7 @@ class _HarmonicSums:
         self.has_pilot = False
         self.histogram = np.zeros(ARC_BINS, dtype=np.int64)
         self.n = 0
+        self.scale = 0.0  # max |Sin|, |Cos|: the size of the samples
 
     def add(self, sin: FloatArray, cos: FloatArray, reference: FloatArray) -> None:
         """Add a chunk of checked float64 samples of equal length."""
@@ -144,6 +158,8 @@ class _HarmonicSums:
             t = reference[start:start + CHUNK]
             design = fourier_design(t, self.order)
             ys = np.stack([sin[start:start + CHUNK], cos[start:start + CHUNK]], axis=1)
+            if ys.size:
+                self.scale = max(self.scale, float(np.max(np.abs(ys))))
             if not self.has_pilot:
                 self._try_pilot(design[:, :3], ys)
             ys -= design[:, :3] @ self.pilot
@@ -194,6 +210,21 @@ class _HarmonicSums:
         relative[:3] -= self.pilot
         return np.asarray(self.yy - np.einsum("ij,ij->j", self.rhs[:p], relative))
 
+    def rss_floor(self, p: int) -> FloatArray:
+        """Per channel, the RSS below which :meth:`channel_rss` is rounding, not noise.
+
+        Notes
+        -----
+        ``RSS = Y'^T Y' - b^T G^{-1} b`` subtracts two numbers of size ``Y'^T Y'``.  With the
+        condition number ``kappa`` of ``G`` the solve and the products carry a relative error
+        of about ``p kappa eps`` (normal equations; Higham, *Accuracy and Stability*, 20.4),
+        so the difference is uncertain by about ``p kappa eps Y'^T Y'``.  The factor
+        :data:`_RSS_ROUNDING` = 32 covers the block-wise summation; measured: ``22 eps
+        Y'^T Y'`` at ``p = 7``, ``kappa = 2``, against a floor of ``450 eps Y'^T Y'``.
+        """
+        cond = float(np.linalg.cond(self.gram[:p, :p]))
+        return np.asarray(_RSS_ROUNDING * p * cond * EPS * np.maximum(self.yy, 0.0))
+
 
 def _laurent_from_coefs(coefs_sin: FloatArray, coefs_cos: FloatArray, order: int) -> dict[
     int, complex
@@ -231,12 +262,17 @@ def _check_harmonic_options(harmonics: Literal["auto"] | int, max_harmonics: int
 
 
 def _fit_harmonic(
-    sums: _HarmonicSums, harmonics: Literal["auto"] | int, max_harmonics: int
+    sums: _HarmonicSums,
+    harmonics: Literal["auto"] | int,
+    max_harmonics: int,
+    direct_rss: DirectRSS | None = None,
 ) -> tuple[HarmonicFit, FloatArray]:
     """The harmonic fit from its sums; warnings are listed, not yet emitted.
 
     Also returns the coefficients ``(2K + 1, 2)`` against ``t = direction * reference``
-    (columns Sin, Cos).
+    (columns Sin, Cos).  ``direct_rss`` (the samples are in memory) replaces a one-pass RSS
+    that the sums do not resolve (:meth:`_HarmonicSums.rss_floor`); without it such an RSS is
+    replaced by its rounding bound, an upper bound, and a warning says so.
     """
     n = sums.n
     if n < 16:
@@ -280,14 +316,30 @@ def _fit_harmonic(
 
     k_top = min(k_cap, sums.order) if harmonics == "auto" else int(harmonics)
     gram = sums.gram
+    unresolved: list[int] = []
+
+    def resolved_rss(k: int, coef_k: FloatArray) -> FloatArray:
+        """Per-channel RSS of order ``k``: one-pass if resolved, else direct or its bound."""
+        p_k = 2 * k + 1
+        one_pass = np.maximum(sums.channel_rss(p_k, coef_k), 0.0)
+        floor = sums.rss_floor(p_k)
+        if np.all(one_pass > _RESOLVED * floor):
+            return one_pass
+        if direct_rss is not None:
+            return np.asarray(direct_rss(coef_k, k, direction))
+        unresolved.append(k)
+        return np.maximum(one_pass, floor)
+
     bic: dict[int, float] = {}
     if harmonics == "auto":
         for k in range(1, k_top + 1):
             p = 2 * k + 1
             if np.linalg.cond(gram[:p, :p]) > 1e10:
                 break
-            _, rss = sums.solve(p)
-            rss = max(rss, 1e-300)
+            coef_k, _ = sums.solve(p)
+            # An RSS that enters the logarithm is never below what float64 residuals resolve
+            # (an exact fit scores as rounding, not as log 0).
+            rss = max(float(np.sum(resolved_rss(k, coef_k))), rss_resolution(2 * n, sums.scale))
             bic[k] = 2 * n * math.log(rss / (2 * n)) + 2 * p * math.log(2 * n)
         order = min(bic, key=lambda k: bic[k])
         criterion = (
@@ -303,7 +355,7 @@ def _fit_harmonic(
     if cond > 1e8:
         messages.append(
             f"the harmonic design is ill-conditioned (condition number {cond:.2g}); the "
-            "reference covers too little of a turn for K = {order}"
+            f"reference covers too little of a turn for K = {order}"
         )
     try:
         coef, _ = sums.solve(p)
@@ -313,7 +365,17 @@ def _fit_harmonic(
         ) from None
     design_inv = np.linalg.inv(gram_k)
     dof = max(n - p, 1)
-    rss_sin, rss_cos = (max(float(v), 0.0) for v in sums.channel_rss(p, coef))
+    rss_sin, rss_cos = (float(v) for v in resolved_rss(order, coef))
+    if unresolved:
+        messages.append(
+            "the noise is close to or below what the one-pass sums resolve (residual sum of "
+            f"squares known only to +-{float(np.max(sums.rss_floor(p))):.2g} per channel, "
+            f"found {max(rss_sin, rss_cos):.2g}): noise_rms and the standard errors are "
+            "uncertain, an upper bound where the noise is below that"
+            + (", and K is chosen among orders the sums cannot tell apart"
+               if harmonics == "auto" else "")
+            + "; fit_harmonic on the arrays computes the residuals directly"
+        )
     s2_sin = rss_sin / dof
     s2_cos = rss_cos / dof
     cov_coef = scipy.linalg.block_diag(design_inv * s2_sin, design_inv * s2_cos)
@@ -412,7 +474,11 @@ def fit_harmonic(
         top = max(1, min(top, n // 20))
     sums = _HarmonicSums(top)
     sums.add(y_sin, y_cos, ref)
-    fit, coef = _fit_harmonic(sums, harmonics, max_harmonics)
+
+    def direct(coef_k: FloatArray, order: int, direction: int) -> FloatArray:
+        return residual_sums(direction * ref, (y_sin, y_cos), order, coef_k)
+
+    fit, coef = _fit_harmonic(sums, harmonics, max_harmonics, direct)
     residuals = np.empty((2, n))
     for start in range(0, n, CHUNK):
         design = fourier_design(fit.direction * ref[start:start + CHUNK], fit.harmonics)
@@ -428,6 +494,7 @@ def fit_harmonic_chunks(
     *,
     harmonics: Literal["auto"] | int = "auto",
     max_harmonics: int = _MAX_HARMONICS,
+    rescan: Callable[[], Iterable[tuple[ArrayLike, ArrayLike, ArrayLike]]] | None = None,
 ) -> HarmonicFit:
     """:func:`fit_harmonic` over a recording held in chunks: one pass, bounded memory.
 
@@ -438,6 +505,11 @@ def fit_harmonic_chunks(
     harmonics, max_harmonics
         As for :func:`fit_harmonic`; the sums are accumulated at ``max_harmonics`` in auto
         mode (at ``harmonics`` otherwise), the cap ``n >= 20 K`` applied at the end.
+    rescan : callable, optional
+        Returns the same chunks again.  Used only when the noise is so small against the
+        signals that the one-pass sums cannot resolve the residual sum of squares (about 1e-8
+        of the signal amplitude): a second pass then computes the residuals directly.
+        Without it such a fit warns and reports noise and standard errors as upper bounds.
 
     Returns
     -------
@@ -469,7 +541,19 @@ def fit_harmonic_chunks(
                 f"cos {y_cos.size}, reference {ref.size}"
             )
         sums.add(y_sin, y_cos, ref)
-    fit, _ = _fit_harmonic(sums, harmonics, max_harmonics)
+    direct: DirectRSS | None = None
+    if rescan is not None:
+        again = rescan
+
+        def direct(coef_k: FloatArray, order: int, direction: int) -> FloatArray:
+            total = np.zeros(2)
+            for s, c, r in again():
+                channels = (as_signal("sin", s), as_signal("cos", c))
+                total += residual_sums(direction * as_signal("reference", r), channels, order,
+                                       coef_k)
+            return total
+
+    fit, _ = _fit_harmonic(sums, harmonics, max_harmonics, direct)
     emit_warnings(list(fit.warnings))
     return fit
 

@@ -326,7 +326,8 @@ def make_table(frame: Frame, size: int | None, tolerance: float) -> Table:
     # Estimate the size from the curvature of a first table, then verify (and grow).
     probe = build_table(frame, 1 << 10)
     curvature = (probe.error - 1e-15) / (TWO_PI / (1 << 10)) ** 2 * 8.0  # max |T''|
-    needed = TWO_PI * math.sqrt(max(curvature, 1e-300) / (8.0 * tolerance))
+    # a probe error at its 1e-15 floor means no measurable curvature: the smallest table
+    needed = TWO_PI * math.sqrt(max(curvature, 0.0) / (8.0 * tolerance))
     size = _MIN_TABLE_SIZE
     while size < needed * 1.1 and size < _MAX_TABLE_SIZE:
         size *= 2

@@ -42,6 +42,7 @@ from quaderr.model.error import wrap
 __all__ = [
     "ARC_BINS",
     "CHUNK",
+    "EPS",
     "FitResult",
     "add_block",
     "angle_histogram",
@@ -59,6 +60,8 @@ __all__ = [
     "partial_arc_warning",
     "propagate",
     "ratio_and_difference_stderr",
+    "residual_sums",
+    "rss_resolution",
     "solve_gram",
     "stderr_of",
 ]
@@ -173,7 +176,9 @@ def propagate(
     """
     y0 = func(x)
     jac = np.empty((y0.size, x.size))
-    scale = max(float(np.max(np.abs(x))), 1e-300)
+    scale = float(np.max(np.abs(x)))
+    if not scale > 0.0:  # pragma: no cover - every caller has refused a zero fundamental
+        raise InputError("the fitted coefficients are all zero: the model has no scale")
     for j in range(x.size):
         h = 1e-7 * max(scale, abs(float(x[j])))
         xp = x.copy()
@@ -342,7 +347,7 @@ def fourier_fit(t: FloatArray, y: FloatArray, order: int) -> tuple[FloatArray, f
 
     Raises ValueError when the design is singular (``t`` covers too little of a turn).
     """
-    gram, rhs, yy = normal_equations(t, (y,), order)
+    gram, rhs, _ = normal_equations(t, (y,), order)
     cond = float(np.linalg.cond(gram))
     if not cond < 1e10:
         raise InputError(
@@ -350,6 +355,39 @@ def fourier_fit(t: FloatArray, y: FloatArray, order: int) -> tuple[FloatArray, f
             f"number {cond:.2g}): they cover too little of a turn"
         )
     coef = solve_gram(gram, rhs)
-    rss = float(yy[0] - rhs[:, 0] @ coef[:, 0])
-    return coef[:, 0], max(rss, 1e-300)
+    rss = float(residual_sums(t, (y,), order, coef)[0])
+    return coef[:, 0], max(rss, rss_resolution(y.size, float(np.max(np.abs(y)))))
+
+
+#: Unit roundoff of float64.
+EPS = float(np.finfo(np.float64).eps)
+
+
+def rss_resolution(n: int, scale: float) -> float:
+    """The smallest residual sum of squares float64 residuals resolve: ``n (eps scale / 2)^2``.
+
+    A residual ``y - model`` of samples of size ``scale`` is exact only to half an ulp of
+    ``scale``; an RSS below ``n`` such half-ulps squared is rounding, not noise.  Used as the
+    floor of an RSS that enters a logarithm (BIC): a fit that is exact to rounding scores as
+    rounding, never as ``log 0``.
+    """
+    return max(n, 1) * (0.5 * EPS * max(scale, np.finfo(np.float64).tiny)) ** 2
+
+
+def residual_sums(
+    theta: FloatArray, channels: tuple[FloatArray, ...], order: int, coef: FloatArray
+) -> FloatArray:
+    """Per-channel ``sum (y - X c)^2`` computed from the residuals themselves, chunked.
+
+    Unlike ``Y^T Y - b^T G^{-1} b`` from the normal equations, which cancels to a relative
+    error of about ``eps |Y|^2 / RSS`` (all digits lost once the noise is ~1e-8 of the
+    signal), the residuals are exact to rounding of the samples.
+    """
+    out = np.zeros(len(channels))
+    for start in range(0, theta.size, CHUNK):
+        design = fourier_design(theta[start:start + CHUNK], order)
+        for j, channel in enumerate(channels):
+            r = channel[start:start + CHUNK] - design @ coef[:, j]
+            out[j] += float(r @ r)
+    return out
 
