@@ -13,12 +13,6 @@ import numpy as np
 from quaderr import Distortion
 
 
-def brute_error(d: Distortion, theta: np.ndarray) -> np.ndarray:
-    """The wrapped error by definition, evaluated with plain numpy (no quaderr kernels)."""
-    s, c = d.signals(theta)
-    return np.arctan2(s, c) - theta - 2 * np.pi * np.round((np.arctan2(s, c) - theta) / (2 * np.pi))
-
-
 def _eps(d: Distortion, theta: np.ndarray) -> np.ndarray:
     s, c = d.signals(theta)
     ct, st = np.cos(theta), np.sin(theta)

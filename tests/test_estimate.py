@@ -253,3 +253,18 @@ def test_error_fit_on_a_partial_arc_is_a_clear_error_or_a_warning():
     assert 1 <= fit.harmonics <= 2
     with pytest.raises(ValueError, match="reference covers too little of a turn"):
         fit_error(error, np.zeros(arc.size))
+
+
+def test_ill_conditioning_warning_names_the_order():
+    # 120 deg of a turn with K = 4: condition number ~6e8, above the 1e8 warning level
+    rng = np.random.default_rng(0)
+    theta = np.linspace(0, np.radians(120), 2000)
+    s, c = Distortion(cos_harmonics={3: (0.004, 0.3)}).signals(theta)
+    s = s + 1e-4 * rng.standard_normal(theta.size)
+    c = c + 1e-4 * rng.standard_normal(theta.size)
+    with pytest.warns(QuaderrWarning) as record:
+        fit_harmonic(s, c, theta, harmonics=4)
+    messages = [str(w.message) for w in record if "ill-conditioned" in str(w.message)]
+    assert messages
+    assert "too little of a turn for K = 4" in messages[0]
+    assert "{order}" not in messages[0]
