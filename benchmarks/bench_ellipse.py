@@ -138,7 +138,8 @@ def main() -> None:
         "quaderr_version": __version__,
         "date": time.strftime("%Y-%m-%d", time.gmtime()),
         "machine": {"platform": platform.platform(), "cpus": os.cpu_count(),
-                    "numpy": np.__version__},
+                    "numpy": np.__version__,
+                    "blas_threads": os.environ.get("OPENBLAS_NUM_THREADS")},
         "samples": args.samples, "seeds": args.seeds, "repeats": args.repeats,
         "noise": args.noise,
         "quaderr_stderr": dict(zip(NAMES, map(float, se), strict=True)),
@@ -171,12 +172,12 @@ def readme_row(results: dict[str, Any]) -> dict[str, str]:
     q = rows["quaderr.fit_ellipse"]
     peers = [n for n in rows if n not in ("quaderr.fit_ellipse", "exact orthogonal feet")]
     return {
-        "what": f"`fit_ellipse`, {results['samples']:.0e} noisy samples",
+        "what": f"`fit_ellipse`, {results['samples']:,} noisy samples".replace(",", " "),
         "quaderr": f"{q['seconds'] * 1e3:.0f} ms, parameter rms error <= "
                    f"{worst('quaderr.fit_ellipse'):.2f} x its standard error",
         "baseline": ", ".join(
-            f"{n} {rows[n]['seconds'] * 1e3:.0f} ms ({rows[n]['time_vs_quaderr']:.1f}x), "
-            f"<= {worst(n):.2f} x" for n in peers
+            f"{n} {rows[n]['seconds'] * 1e3:.0f} ms ({rows[n]['time_vs_quaderr']:.2f}x quaderr's "
+            f"time), <= {worst(n):.2f} x" for n in peers
         ),
     }
 

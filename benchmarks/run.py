@@ -232,6 +232,12 @@ def every_class_batch(n: int, rng: np.random.Generator) -> Distortion:
 
 
 # ============================================================================ output
+def count_text(n: int) -> str:
+    """``10^7`` for a power of ten, else the number."""
+    exponent = round(np.log10(n)) if n > 0 else 0
+    return f"10^{exponent}" if 10**exponent == n else str(n)
+
+
 def readme_rows(results: dict[str, Any]) -> list[dict[str, str]]:
     """Rows of the README benchmark table (``benchmarks/readme_table.py``), from the figures."""
     point = results["pointwise"]
@@ -243,7 +249,7 @@ def readme_rows(results: dict[str, Any]) -> list[dict[str, str]]:
     for name in ("angle_error", "exact_error"):
         r = rows[name]
         out.append({
-            "what": f"`{name}`, {n:.0e} samples",
+            "what": f"`{name}`, {count_text(n)} samples",
             "quaderr": f"{r['msamples_per_s']:.0f} M samples/s ({r['speed_vs_one_liner']:.2f}x "
                        f"the one-liner), max error {r['max_error_deg']:.1e} deg, "
                        f"extra memory {r['extra_memory_mib']:.1f} MiB",
@@ -254,10 +260,11 @@ def readme_rows(results: dict[str, Any]) -> list[dict[str, str]]:
     for row in results["spectrum"]:
         fft = row["fft"]
         out.append({
-            "what": f"`error_spectrum`, {row['distortions']:.0e} {row['batch']} distortions, "
-                    f"{row['harmonics']} harmonics",
+            "what": f"`error_spectrum`, {count_text(row['distortions'])} {row['batch']} "
+                    f"distortions, {row['harmonics']} harmonics",
             "quaderr": f"{row['exact_us_per_distortion']:.2f} us each, max error "
-                       f"{row['max_error_exact_deg']:.1e} deg ({row['speedup']:.1f}x faster)",
+                       f"{row['max_error_exact_deg']:.1e} deg ({row['speedup']:.1f}x the FFT's "
+                       "speed)",
             "baseline": f"batched FFT, N = {fft['n_fft']} ({fft['reason'].split(';')[0]}): "
                         f"{row['fft_us_per_distortion']:.2f} us each, max error "
                         f"{row['max_error_fft_deg']:.1e} deg",
@@ -282,7 +289,8 @@ def main() -> None:
         "quaderr_version": __version__,
         "date": time.strftime("%Y-%m-%d", time.gmtime()),
         "machine": {"platform": platform.platform(), "cpus": os.cpu_count(),
-                    "numpy": np.__version__},
+                    "numpy": np.__version__,
+                    "blas_threads": os.environ.get("OPENBLAS_NUM_THREADS")},
         "pointwise": bench_pointwise(n_points, repeats),
         "spectrum": [
             bench_spectrum(first_harmonic_batch(n_batch, rng), "first-harmonic", repeats, budget),

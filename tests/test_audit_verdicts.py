@@ -14,7 +14,7 @@ import re
 
 import pytest
 
-from quaderr.paper.verification import EquationCheck, verify_paper
+from quaderr.paper.verification import PASS_DEG, EquationCheck, verify_paper
 
 #: pattern -> class name ({0} is filled with the first group, if any).
 CLASSES: tuple[tuple[str, str], ...] = (
@@ -78,6 +78,7 @@ def audit() -> dict[str, EquationCheck]:
 
 def test_the_audit_covers_exactly_the_20_claims(audit):
     assert list(audit) == list(EXPECTED)
+    assert PASS_DEG == 1e-8  # the README: "PASS below 1e-8 deg"
 
 
 @pytest.mark.parametrize("eq_id", list(EXPECTED))

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from quaderr import exact_error, fit_harmonic, read_recording, wrap
+from quaderr.sensor.analysis import angle_noise
 from quaderr.sensor.calibration import Calibration
 from quaderr.sensor.recording import Recording
 
@@ -37,10 +38,14 @@ def test_predicted_error_matches_measured_to_the_noise_floor(recordings, name):
     measured = wrap(np.arctan2(rec.sin, rec.cos) - theta)
     predicted = exact_error(theta, fit.distortion)
     deviation = float(np.sqrt(np.mean(wrap(measured - predicted) ** 2)))
-    # the bar: within 1.2 times the inferred noise floor (rms)
-    assert deviation <= 1.2 * fit.angle_noise_rms
-    # and the floor itself is the README's ~0.1 deg
-    assert 0.07 < np.degrees(fit.angle_noise_rms) < 0.14
+    # The noise floor is the fit's residuals projected onto the angle (analyze's floor).  What
+    # the exact model leaves of the measured error is that same noise, in sample: expected
+    # sqrt((N - p)/N) = 0.99 of the floor; measured 0.984 .. 0.993 over the 24 files.  (The
+    # per-channel noise over the amplitude overstates the floor: there the ratio is 0.81-0.91.)
+    floor = angle_noise(fit, rec.reference).angle_rms
+    assert 0.95 * floor <= deviation <= 1.02 * floor
+    # and the floor itself is the README's 0.08 .. 0.12 deg
+    assert 0.07 < np.degrees(floor) < 0.13
 
 
 @pytest.mark.parametrize("name", XS)
@@ -48,6 +53,8 @@ def test_harmonic_calibration_reduces_rms_at_least_2_5_fold(recordings, name):
     rec = recordings[name]
     cal = Calibration.fit(rec, model="harmonic")
     assert cal.assess(rec.sin, rec.cos, rec.reference).improvement >= 2.5
+    # the README: the table's own error is 3e-8 .. 7e-8 rad on these recordings
+    assert 2e-8 < cal.table_error < 8e-8
 
 
 @pytest.mark.parametrize("name", XS)
