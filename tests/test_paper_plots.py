@@ -1,7 +1,7 @@
 """paper_plots: the course figure overlays every computed curve it is given."""
 
+from quaderr.paper.claims import course_checks
 from quaderr.paper.plots import plot_course
-from quaderr.paper.verification import course_checks
 
 
 def test_course_plot_overlays_the_formula():

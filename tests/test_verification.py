@@ -7,14 +7,10 @@ import numpy as np
 import pytest
 
 from quaderr import Distortion, error_spectrum, paper
-from quaderr.paper.equations import Formula
-from quaderr.paper.verification import (
-    brute_force_coefficients,
-    fig7_claim,
-    truncation_studies,
-    verify_equation,
-    verify_paper,
-)
+from quaderr.paper.claims import fig7_claim, truncation_studies
+from quaderr.paper.formula import Formula
+from quaderr.paper.reference import brute_force_coefficients
+from quaderr.paper.verification import verify_equation, verify_paper
 
 
 @pytest.mark.parametrize(

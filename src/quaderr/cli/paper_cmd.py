@@ -17,7 +17,8 @@ from rich.table import Table
 
 from quaderr._atomic import atomic_write_bytes, atomic_write_text
 from quaderr.cli._app import CliError, app
-from quaderr.paper.verification import AUDIT_STEPS, PaperAudit, audit_paper, figure_data
+from quaderr.paper.audit import AUDIT_STEPS, PaperAudit, audit_paper
+from quaderr.paper.figure_data import figure_data
 
 __all__ = ["reproduce_cmd", "verify_paper_cmd"]
 

@@ -1,6 +1,7 @@
 """Matplotlib figures of the paper reproduction: presentation only, from computed data.
 
-Each function takes a result object of :mod:`quaderr.paper.verification` and returns a
+Each function takes a result object of :mod:`~quaderr.paper.claims` or
+:mod:`~quaderr.paper.figure_data` and returns a
 :class:`matplotlib.figure.Figure` (no pyplot state, so it works in any backend and in threads).
 Curves are styled by their role, so that a reader sees at once where the paper is right:
 brute-force atan2 is a wide grey band, the exact result a thin black line, the FFT a dotted
@@ -15,8 +16,9 @@ from typing import Any
 import numpy as np
 from matplotlib.figure import Figure
 
+from quaderr.paper.claims import CourseCheck, TruncationStudy
 from quaderr.paper.equations import EQUATIONS
-from quaderr.paper.verification import CourseCheck, FigureData, TruncationStudy
+from quaderr.paper.figure_data import FigureData
 
 __all__ = ["plot_course", "plot_paper_figure", "plot_truncation"]
 

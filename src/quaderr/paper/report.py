@@ -1,6 +1,6 @@
 """Text of the paper audit: table rows, JSON, Markdown and a self-contained HTML report.
 
-Every function takes computed results (:class:`quaderr.paper.verification.PaperAudit`) and returns a
+Every function takes computed results (:class:`quaderr.paper.audit.PaperAudit`) and returns a
 string or plain data; nothing here computes a verdict or prints.  Degrees appear only here.
 """
 
@@ -16,16 +16,12 @@ from typing import Any
 
 import numpy as np
 
+from quaderr.paper.audit import PaperAudit
+from quaderr.paper.claims import CourseCheck, TruncationStudy
 from quaderr.paper.equations import EQUATIONS
-from quaderr.paper.verification import (
-    PASS_DEG,
-    CourseCheck,
-    Deviation,
-    EquationCheck,
-    FigureData,
-    PaperAudit,
-    TruncationStudy,
-)
+from quaderr.paper.figure_data import FigureData
+from quaderr.paper.reference import PASS_DEG
+from quaderr.paper.verification import Deviation, EquationCheck
 
 __all__ = [
     "Erratum",
@@ -175,7 +171,7 @@ def sse_rows(audit: PaperAudit) -> list[dict[str, str]]:
 
 
 def _grid_text() -> str:
-    from quaderr.paper.verification import N_COURSE, N_FFT
+    from quaderr.paper.claims import N_COURSE, N_FFT
 
     return (
         f"each course has {N_COURSE} parameter values (k log-spaced in [0.1, 10]; phi_s in "

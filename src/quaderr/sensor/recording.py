@@ -10,6 +10,13 @@ counted in :attr:`Recording.skipped`.
 
 Angles are converted to radians.  The reference is returned *as recorded* (unit converted, the
 counting direction not flipped); the estimators detect the direction.
+
+This module is above the house limit of ~600 lines.  Its seam is clear: the three format
+readers (``_iter_csv``, ``_iter_parquet``, ``_iter_npz`` with their helpers) against the
+:class:`Recording`, its presets and the two entry points; they share only the column mapping
+and ``_finish_chunk``.  It is left whole while the CSV reader and the column options are being
+reworked on other branches (issue 8's split would collide with them); once those land the
+readers move to ``sensor/formats/`` (one module each) behind the same two entry points.
 """
 
 from __future__ import annotations
