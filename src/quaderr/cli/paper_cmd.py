@@ -96,7 +96,7 @@ def verify_paper_cmd(
     """Test every equation of the paper, as printed and corrected, against atan2."""
     count = _check_n_terms(n_terms)
     with _progress("verifying", AUDIT_STEPS) as advance:
-        audit = audit_paper(count, progress=advance)
+        audit = audit_paper(n_terms=count, progress=advance)
     if json_output:
         from quaderr.paper.report import audit_json
 
@@ -142,7 +142,7 @@ def reproduce_cmd(
     folder = _prepare_out(out, force)
     figures = figure_data()
     with _progress("reproducing", AUDIT_STEPS + len(figures) + 3) as advance:
-        audit = audit_paper(None, progress=advance)
+        audit = audit_paper(progress=advance)
         pngs: list[tuple[str, str, bytes]] = []
         for data in figures:
             png = _png(plot_paper_figure(data))

@@ -155,7 +155,7 @@ def _print_summary(console: Console, analysis: object, out: Path) -> None:
     if analysis.prediction_ratio is not None:
         table.add_row("measured vs predicted",
                       f"{analysis.prediction_ratio:.2f} x noise floor (rms)")
-    for sentence in analysis.attribution.sentences(3):
+    for sentence in analysis.attribution.sentences(limit=3):
         table.add_row("cause", sentence)
     for message in analysis.warnings:
         table.add_row("[yellow]warning[/yellow]", message)

@@ -43,15 +43,15 @@ class PaperAudit:
 
 
 def audit_paper(
-    n_terms: int | None = None, progress: Callable[[str], None] | None = None
+    *, n_terms: int | None = None, progress: Callable[[str], None] | None = None
 ) -> PaperAudit:
     """Run :func:`verify_paper`, the truncation study, the Fig. 7 claim and the course fits."""
-    checks = verify_paper(n_terms, progress=progress)
+    checks = verify_paper(n_terms=n_terms, progress=progress)
     truncation = truncation_studies()
     if progress is not None:
         progress("truncation")
     fig7 = fig7_claim()
-    courses = course_checks(progress)
+    courses = course_checks(progress=progress)
     return PaperAudit(
         checks=checks,
         truncation=truncation,

@@ -94,7 +94,7 @@ def _truncation_error(entry: PaperEquation, params: dict[str, FloatArray], n_ter
 
 
 def truncation_studies(
-    n_terms: int = 15, tolerance_deg: float = 1e-3, ids: Iterable[str] | None = None
+    *, n_terms: int = 15, tolerance_deg: float = 1e-3, ids: Iterable[str] | None = None
 ) -> tuple[TruncationStudy, ...]:
     """Truncation error of each geometric series against the distortion (Section 3 / Fig. 7)."""
     theta = 2 * math.pi * (np.arange(2048) + 0.5) / 2048
@@ -117,7 +117,7 @@ def truncation_studies(
     return tuple(out)
 
 
-def fig7_claim(k: float = 1.1, n_terms: int = 15) -> tuple[float, float]:
+def fig7_claim(*, k: float = 1.1, n_terms: int = 15) -> tuple[float, float]:
     """Section 3: max |(13) with 15 terms - exact| (deg) and max |amplitude difference| (deg).
 
     The second number compares the FFT of the predicted error with the exact spectrum.
@@ -236,7 +236,9 @@ def _course_y(result: SweepResult, spec: _CourseSpec) -> FloatArray:
     return result.course(spec.quantity, spec.order)
 
 
-def course_checks(progress: Callable[[str], None] | None = None) -> tuple[CourseCheck, ...]:
+def course_checks(
+    *, progress: Callable[[str], None] | None = None
+) -> tuple[CourseCheck, ...]:
     """Run the paper's method on its stated courses: sweep (exact and FFT), then fit."""
     out = []
     for spec in course_specs():

@@ -108,7 +108,7 @@ class FamilyFit:
         """Evaluate the fitted function."""
         return _spec(self.family).model(np.asarray(x, dtype=np.float64), self.parameters)
 
-    def expression(self, digits: int = 6) -> str:
+    def expression(self, *, digits: int = 6) -> str:
         """The fitted function as text, e.g. ``(-1 + 1 x) / (1 + 1 x)``."""
         p = [f"{v:.{digits}g}" for v in self.parameters]
         kind, *rest = self.family.split(":")
@@ -352,8 +352,8 @@ def _fit_one(spec: _Spec, x: FloatArray, y: FloatArray) -> FamilyFit:
 def fit_course(
     x: ArrayLike,
     y: ArrayLike,
-    families: Sequence[str] = DEFAULT_FAMILIES,
     *,
+    families: Sequence[str] = DEFAULT_FAMILIES,
     exact_tolerance: float = 1e-10,
 ) -> CourseFit:
     """Fit candidate families to a harmonic's course ``y(x)`` by least squares and rank them.

@@ -139,7 +139,7 @@ def course_rows(audit: PaperAudit) -> list[dict[str, str]]:
                 "paper_family": course.paper_family or "(not named)",
                 "best_fft": best.family,
                 "best_exact": course.fit_exact.best.family,
-                "expression": best.expression(5),
+                "expression": best.expression(digits=5),
                 "sse_fit_fft": f"{best.sse:.3g}",
                 "sse_fit_exact": f"{course.fit_exact.best.sse:.3g}",
                 "sse_formula_fft": f"{course.sse_formula_vs_fft:.3g}",

@@ -147,9 +147,9 @@ def sweep(
     parameter: str,
     values: ArrayLike,
     base: Distortion | None = None,
+    *,
     n_harmonics: int = 15,
     method: Literal["exact", "fft"] = "exact",
-    *,
     n_samples: int = 4096,
 ) -> SweepResult:
     """Sweep one parameter of ``base`` and return the error spectrum along the sweep.

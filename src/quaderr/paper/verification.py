@@ -209,7 +209,7 @@ class _Split:
 
 
 def verify_equation(
-    eq_id: str | PaperEquation, n_terms: int | None = None
+    eq_id: str | PaperEquation, *, n_terms: int | None = None
 ) -> EquationCheck:
     """Test one entry, printed and corrected, over its grid (see the module docstring).
 
@@ -323,6 +323,7 @@ def verify_equation(
 
 
 def verify_paper(
+    *,
     n_terms: int | None = None,
     ids: Iterable[str] | None = None,
     progress: Callable[[str], None] | None = None,
@@ -331,7 +332,7 @@ def verify_paper(
     keys = list(EQUATIONS) if ids is None else [equation(i).id for i in ids]
     out = []
     for key in keys:
-        out.append(verify_equation(key, n_terms))
+        out.append(verify_equation(key, n_terms=n_terms))
         if progress is not None:
             progress(key)
     return tuple(out)

@@ -112,7 +112,7 @@ class Attribution:
         """Contributions by decreasing share (interaction included)."""
         return tuple(sorted(self.contributions, key=lambda c: -c.share))
 
-    def sentences(self, limit: int = 3) -> tuple[str, ...]:
+    def sentences(self, *, limit: int = 3) -> tuple[str, ...]:
         """Plain statements of the largest shares, e.g. "62 % of the rms error comes from ..."."""
         out = []
         for item in self.ranked()[:limit]:

@@ -92,10 +92,10 @@ def _check_direction(direction: Any) -> int:
 class Calibration:
     """A correction ``(sin, cos) -> angle`` built from a fitted signal model.
 
-    Build one with :meth:`fit` (from a recording), :meth:`fit_chunks` (from a recording too large
-    for memory, in chunks) or :meth:`from_distortion`; apply it with :meth:`correct`; check it
-    with :meth:`assess` or :meth:`assess_chunks`; store it with :meth:`to_json` /
-    :meth:`from_json`; export it to C with :func:`export_c`.
+    Build one with :meth:`fit` (from arrays or a recording), :meth:`fit_chunks` (from a
+    recording too large for memory, in chunks) or :meth:`from_distortion`; apply it with
+    :meth:`correct`; check it with :meth:`assess` or :meth:`assess_chunks`; store it with
+    :meth:`to_json` / :meth:`from_json`; export it to C with :func:`~quaderr.export_c`.
 
     Parameters
     ----------
@@ -220,23 +220,28 @@ class Calibration:
     @classmethod
     def fit(
         cls,
-        recording: Recording,
+        sin: Recording | ArrayLike,
+        cos: ArrayLike | None = None,
+        reference: ArrayLike | None = None,
+        *,
         model: Literal["auto", "ellipse", "harmonic"] = "auto",
         harmonics: int | Literal["auto"] = "auto",
-        *,
         table_tolerance: float = DEFAULT_TABLE_TOLERANCE,
         table_size: int | None = None,
     ) -> Calibration:
-        """Fit a calibration to a recording.
+        """Fit a calibration to a recording: arrays ``(sin, cos[, reference])`` or a Recording.
 
         Parameters
         ----------
-        recording : quaderr.sensor.recording.Recording
-            Samples ``sin``, ``cos`` and optionally a ``reference`` angle (radians).
+        sin, cos : array_like, shape ``(n,)``, or a Recording and None
+            The two channels; or a :class:`~quaderr.sensor.recording.Recording` as the only
+            data argument, whose ``sin``, ``cos`` and ``reference`` (if any) are used.
+        reference : array_like, shape ``(n,)``, optional
+            Reference angle in radians, as recorded (either counting direction, any zero).
         model : {"auto", "ellipse", "harmonic"}
-            ``"auto"`` picks the model the recording supports best: ``"harmonic"`` with an
-            automatic number of harmonics when it has a reference angle, ``"ellipse"`` when it
-            has none (the reason is stored in ``info["model_reason"]``).  ``"harmonic"`` needs a
+            ``"auto"`` picks the model the data support best: ``"harmonic"`` with an automatic
+            number of harmonics when there is a reference angle, ``"ellipse"`` when there is
+            none (the reason is stored in ``info["model_reason"]``).  ``"harmonic"`` needs a
             reference angle.
         harmonics : int or "auto"
             Highest harmonic order K of the harmonic model (``"auto"``: chosen by
@@ -248,41 +253,60 @@ class Calibration:
         -------
         Calibration
 
+        Raises
+        ------
+        TypeError
+            ``sin`` is neither a Recording nor an array with ``cos`` given.
+
         Notes
         -----
-        Harmonic: :func:`~quaderr.fit_harmonic` gives the distortion, the direction and
-        the reference offset (``theta = direction * reference + offset``).  Ellipse:
+        Harmonic: :func:`~quaderr.fit_harmonic` gives the distortion, the direction and the
+        reference offset (``theta = direction * reference + offset``).  Ellipse:
         :func:`~quaderr.fit_ellipse` gives the distortion from the signals alone; with a
         reference the output frame is then aligned to it: the direction is the sign ``s`` that
         maximises ``|mean exp(i (phi - s ref))|`` and the offset is that mean's argument, where
         ``phi`` is the ellipse-corrected angle.  This runs the same code as :meth:`fit_chunks`
-        with the recording as a single chunk (the chunked estimators
-        :func:`~quaderr.fit_harmonic_chunks` and
-        :func:`~quaderr.fit_ellipse_chunks`, equal to the array ones to rounding).
+        with the data as a single chunk (the chunked estimators
+        :func:`~quaderr.fit_harmonic_chunks` and :func:`~quaderr.fit_ellipse_chunks`, equal to
+        the array ones to rounding).
         """
-        for name in ("sin", "cos"):
-            if not hasattr(recording, name):
+        chunk: Any
+        if hasattr(sin, "sin") and hasattr(sin, "cos"):
+            if cos is not None or reference is not None:
                 raise TypeError(
-                    "recording must be a quaderr.sensor.recording.Recording, got "
-                    f"{type(recording).__name__}"
+                    "give either a Recording alone or the arrays (sin, cos[, reference]), not a "
+                    "Recording together with cos or reference"
                 )
+            chunk = sin
+            has_reference = getattr(sin, "reference", None) is not None
+            source = str(getattr(sin, "source", "<memory>"))
+        elif cos is None:
+            raise TypeError(
+                "Calibration.fit takes arrays (sin, cos[, reference]) or a "
+                f"quaderr.sensor.recording.Recording; got {type(sin).__name__} for sin and "
+                "no cos"
+            )
+        else:
+            chunk = (sin, cos) if reference is None else (sin, cos, reference)
+            has_reference = reference is not None
+            source = "<arrays>"
         return _fit_chunks(
-            lambda: [recording],
-            getattr(recording, "reference", None) is not None,
+            lambda: [chunk],
+            has_reference,
             model,
             harmonics,
             table_tolerance,
             table_size,
-            str(getattr(recording, "source", "<memory>")),
+            source,
         )
 
     @classmethod
     def fit_chunks(
         cls,
         make_chunks: ChunkSource,
+        *,
         model: Literal["auto", "ellipse", "harmonic"] = "auto",
         harmonics: int | Literal["auto"] = "auto",
-        *,
         table_tolerance: float = DEFAULT_TABLE_TOLERANCE,
         table_size: int | None = None,
         source: str = "<chunks>",
