@@ -62,7 +62,11 @@ _MAX_AUTO_TERMS = 6000
 
 # ================================================================= brute-force reference
 def brute_force_coefficients(
-    d: Distortion, n_orders: int, n_samples: int = N_BRUTE, offset: float = 0.3183098861837907
+    d: Distortion,
+    n_orders: int,
+    *,
+    n_samples: int = N_BRUTE,
+    offset: float = 0.3183098861837907,
 ) -> tuple[FloatArray, ComplexArray]:
     """DC and harmonics ``H_1..H_n`` of the wrapped error by a jump-aware FFT of atan2.
 

@@ -12,7 +12,7 @@ How a formula is tested (theory.md section 0):
 * **coefficient by coefficient** where it converges only conditionally (``~1/n`` terms: the
   limit cases, the ``2 - |x|^-n`` branches and domain boundaries): DC and harmonics up to order
   64 against :func:`~quaderr.model.spectrum.error_spectrum` and against a jump-aware FFT of
-  brute-force atan2 (:func:`brute_force_coefficients`).
+  brute-force atan2 (:func:`~quaderr.paper.reference.brute_force_coefficients`).
 
 A formula PASSes when its largest deviation is below :data:`PASS_DEG` degrees.  A failing one gets
 a diagnosis computed from the ratio of its series terms to the true harmonics.
@@ -263,7 +263,7 @@ def verify_equation(
     if n_coef:
         coef_d = batch_distortion(entry, c_params, n_coef)
         exact = error_spectrum(coef_d, orders)
-        brute = brute_force_coefficients(coef_d, orders, max(N_BRUTE, 8 * orders))
+        brute = brute_force_coefficients(coef_d, orders, n_samples=max(N_BRUTE, 8 * orders))
         coef_ref = ((np.asarray(exact.dc), np.asarray(exact.harmonics)), brute)
     used_terms = auto_terms if n_terms is None else n_terms
     for kind in kinds:

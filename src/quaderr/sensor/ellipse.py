@@ -425,8 +425,8 @@ def fit_ellipse(
         Cos = A0 + A1 cos(t + phi_c),   Sin = B0 + B1 sin(t + phi_s)
 
     with an unknown angle ``t`` per sample.  The data are centred on their mean and scaled by
-    their rms radius; a Taubin fit (see :func:`taubin_conic`) gives the conic, converted to
-    ``(A0, B0, A1, B1, delta = phi_s - phi_c)`` via
+    their rms radius; a Taubin fit (see :func:`~quaderr.sensor.taubin.taubin_conic`) gives the
+    conic, converted to ``(A0, B0, A1, B1, delta = phi_s - phi_c)`` via
     ``X^T Q X = 1``, ``Q = [[1/A1^2, -sin(delta)/(A1 B1)], [., 1/B1^2]] / cos^2(delta)``.
     Gauss-Newton then minimises the sum of squared orthogonal distances ``r_i``: each sample's
     foot ``t_i`` is found by Newton's method and ``dr_i/dp = -n_i . dx/dp`` at fixed ``t_i``

@@ -49,7 +49,7 @@ __all__ = [
 
 FloatArray = NDArray[np.float64]
 
-
+#: Largest K tried in auto mode by default.
 _MAX_HARMONICS = 15
 
 

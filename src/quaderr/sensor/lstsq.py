@@ -7,10 +7,8 @@ parameter vector of a Distortion, the common base of the fit results, and the no
 of a Fourier design accumulated block by block (sufficient statistics that add up over
 chunks).  Imports only numpy and scipy (and the package's own model).
 
-Conventions
------------
-Conventions
------------
+Conventions of every estimator
+------------------------------
 Angles are radians.  The estimated Distortion has ``common_cos = common_sin = 0``: the common
 signals of eqs. (3)-(4) add to the fundamentals exactly like amplitude and phase changes, so no
 recording can tell them apart from those.  The common phase (the zero of the angle) is fixed by
@@ -64,7 +62,7 @@ __all__ = [
 
 FloatArray = NDArray[np.float64]
 
-
+#: Samples per block of the blocked sums (2^16).
 CHUNK = 1 << 16
 #: A largest gap in angle coverage above this (and above 3 sample spacings) warns "partial arc".
 _PARTIAL_GAP = math.radians(10.0)
