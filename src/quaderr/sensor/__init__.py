@@ -7,7 +7,8 @@ from the signals alone, :mod:`~quaderr.sensor.harmonic` against a reference,
 statistics in :mod:`~quaderr.sensor.lstsq`, the ellipse's algebraic start in
 :mod:`~quaderr.sensor.taubin`) -> :mod:`~quaderr.sensor.attribution` (the error split among its
 causes with the exact model) and :mod:`~quaderr.sensor.calibration` (fit once, correct streams;
-its inverse table in :mod:`~quaderr.sensor.inverse_table`, chunk plumbing in
+its inverse table in :mod:`~quaderr.sensor.inverse_table`, model choice in
+:mod:`~quaderr.sensor.calibration_fit`, chunk plumbing in
 :mod:`~quaderr.sensor.chunks`, before/after figures in :mod:`~quaderr.sensor.assessment`, the
 file format in :mod:`~quaderr.sensor.calibration_schema`, the C header in
 :mod:`~quaderr.sensor.export_c`) -> :mod:`~quaderr.sensor.analysis` (the pipeline behind

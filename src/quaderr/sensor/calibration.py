@@ -20,7 +20,8 @@ Two models:
     (default ``1e-7`` rad, far below the required ``1e-3`` deg).
 
 The pieces live beside this module: the frame, the table and the correction kernel in
-:mod:`~quaderr.sensor.inverse_table`, the chunk plumbing in :mod:`~quaderr.sensor.chunks`, the
+:mod:`~quaderr.sensor.inverse_table`, the model choice, fit facts and frame alignment in
+:mod:`~quaderr.sensor.calibration_fit`, the chunk plumbing in :mod:`~quaderr.sensor.chunks`, the
 before/after statistics in :mod:`~quaderr.sensor.assessment`, the JSON file format and its
 migrations in :mod:`~quaderr.sensor.calibration_schema`, the C header in
 :mod:`~quaderr.sensor.export_c`.
@@ -39,8 +40,6 @@ This module imports only numpy and scipy (the pure numerical core).
 from __future__ import annotations
 
 import json
-import numbers
-import warnings
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Literal
@@ -48,11 +47,16 @@ from typing import TYPE_CHECKING, Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from quaderr._warnings import QuaderrWarning
 from quaderr.model.distortion import Distortion
 from quaderr.sensor import calibration_schema
 from quaderr.sensor.assessment import CorrectionAssessment, assess_chunks
-from quaderr.sensor.chunks import ChunkSource, Counted, check_source, frame_alignment, triple
+from quaderr.sensor.calibration_fit import (
+    CalibrationModel,
+    aligned_frame,
+    choose_model,
+    fit_info,
+)
+from quaderr.sensor.chunks import ChunkSource, Counted, check_source, triple
 from quaderr.sensor.ellipse import EllipseFit, fit_ellipse_chunks
 from quaderr.sensor.harmonic import HarmonicFit, fit_harmonic_chunks
 from quaderr.sensor.inverse_table import (
@@ -69,7 +73,6 @@ if TYPE_CHECKING:  # pragma: no cover - typing only
 __all__ = ["Calibration"]
 
 FloatArray = NDArray[np.float64]
-CalibrationModel = Literal["ellipse", "harmonic"]
 
 
 def _single(d: Distortion, name: str = "distortion") -> Distortion:
@@ -134,11 +137,11 @@ class Calibration:
     ``y = h21 (Cos - A0) + h22 (Sin - B0)`` and ``psi = atan2(y, x)``; the harmonic model
     then computes ``j = floor((psi + pi) N / 2 pi)`` and returns ``G_j psi + H_j``.
 
-    The class is about 400 lines, above the house limit of ~250, because it is the public face
-    of correction: half of it is the docstrings of its constructors and methods, and every
-    method body delegates in a few lines to the modules named in the module docstring (the
-    inverse, chunks, assessment, schema).  Splitting it further would split one user-facing
-    object across types.
+    The class is about 430 lines, above the house limit of ~250, because it is the public face
+    of correction: half of it (about 210 lines) is the docstrings of its constructors and
+    methods, and every method body delegates in a few lines to the modules named in the module
+    docstring (the inverse, the fit decisions, chunks, assessment, schema).  Splitting it
+    further would split one user-facing object across types.
     """
 
     model: CalibrationModel
@@ -385,7 +388,7 @@ class Calibration:
             reference_offset=offset,
             table_tolerance=table_tolerance,
             table_size=table_size,
-            info=_fit_info(fitted, n_samples, reason, source),
+            info=fit_info(fitted, n_samples, reason, source),
         )
 
     # ------------------------------------------------------------------ properties
@@ -524,67 +527,6 @@ class Calibration:
         )
 
 
-def _choose_model(
-    model: Any, harmonics: Any, has_reference: bool, source: str
-) -> tuple[CalibrationModel, str]:
-    """The model :meth:`Calibration.fit` uses, and the reason stored in ``info``."""
-    if model not in ("auto", "ellipse", "harmonic"):
-        raise ValueError(f"model must be 'auto', 'ellipse' or 'harmonic', got {model!r}")
-    if not (
-        harmonics == "auto"
-        or (isinstance(harmonics, numbers.Integral) and not isinstance(harmonics, bool))
-    ):
-        raise TypeError(f"harmonics must be an integer or 'auto', got {harmonics!r}")
-    if model == "auto":
-        chosen: CalibrationModel = "harmonic" if has_reference else "ellipse"
-        reason = (
-            "chosen automatically: the recording has a reference angle"
-            + ("; K chosen automatically" if harmonics == "auto" else f"; K = {harmonics}")
-            if has_reference
-            else "chosen automatically: the recording has no reference angle (signals only)"
-        )
-    else:
-        chosen = model
-        reason = "requested" + (
-            "; K chosen automatically"
-            if model == "harmonic" and harmonics == "auto"
-            else ""
-        )
-    if chosen == "harmonic" and not has_reference:
-        raise ValueError(
-            "model='harmonic' needs a reference angle, but the recording "
-            f"{source!r} has none; use model='ellipse'"
-        )
-    if chosen == "ellipse" and harmonics not in ("auto", 1):
-        raise ValueError(
-            f"model='ellipse' has no harmonics to choose, got harmonics={harmonics!r}"
-        )
-    return chosen, reason
-
-
-def _fit_info(fitted: HarmonicFit | EllipseFit, n_samples: int, reason: str, source: str) -> dict[
-    str, Any
-]:
-    """``info`` of a calibration built from ``fitted``: the facts of the fit, JSON-safe."""
-    if isinstance(fitted, HarmonicFit):
-        fit_info: dict[str, Any] = dict(
-            estimator="fit_harmonic",
-            harmonics=int(fitted.harmonics),
-            criterion=calibration_schema.json_safe(getattr(fitted, "criterion", None)),
-        )
-    else:
-        fit_info = dict(estimator="fit_ellipse", harmonics=1)
-    return {
-        "model_reason": reason,
-        "source": source,
-        "n_samples": int(n_samples),
-        **fit_info,
-        "noise_rms": float(fitted.noise_rms),
-        "fit_warnings": [str(w) for w in (getattr(fitted, "warnings", ()) or ())],
-        "stderr": calibration_schema.named_values(fitted.parameter_names, fitted.stderr),
-    }
-
-
 def _fit_chunks(
     make_chunks: ChunkSource,
     has_reference: bool,
@@ -595,7 +537,7 @@ def _fit_chunks(
     source: str,
 ) -> Calibration:
     """:meth:`Calibration.fit` and :meth:`Calibration.fit_chunks`: choose, fit, align."""
-    chosen, reason = _choose_model(model, harmonics, has_reference, source)
+    chosen, reason = choose_model(model, harmonics, has_reference, source)
     counted = Counted(make_chunks, need_reference=chosen == "harmonic")
     fitted: HarmonicFit | EllipseFit
     if chosen == "harmonic":
@@ -617,22 +559,11 @@ def _fit_chunks(
 
 def _aligned_to_chunks(calibration: Calibration, make_chunks: ChunkSource) -> Calibration:
     """Same correction with the output frame aligned to a reference (ellipse fits)."""
-    direction, mean, strength = frame_alignment(calibration.correct, make_chunks)
-    if strength < 0.5:
-        warnings.warn(
-            f"the reference angle does not follow the signals (coherence {strength:.2f}); "
-            "the output frame of the ellipse calibration is unreliable",
-            QuaderrWarning,
-            stacklevel=3,
-        )
-    # phi = theta_e ~ direction * ref + offset (the frame convention of fit_harmonic).
-    offset = calibration.direction * float(np.angle(mean)) + calibration.reference_offset
-    info = dict(calibration.info)
-    info["frame"] = "aligned to the reference angle (circular mean)"
+    direction, offset, info = aligned_frame(calibration, make_chunks)
     return Calibration(
         model=calibration.model,
         distortion=calibration.distortion,
-        direction=direction * calibration.direction,
+        direction=direction,
         reference_offset=offset,
         table_tolerance=calibration.table_tolerance,
         table_size=calibration.table_size,
