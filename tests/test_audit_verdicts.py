@@ -14,7 +14,8 @@ import re
 
 import pytest
 
-from quaderr.paper.verification import PASS_DEG, EquationCheck, verify_paper
+from quaderr.paper.reference import PASS_DEG
+from quaderr.paper.verification import EquationCheck, verify_paper
 
 #: pattern -> class name ({0} is filled with the first group, if any).
 CLASSES: tuple[tuple[str, str], ...] = (
