@@ -16,8 +16,8 @@ QUADERR = {
     "Distortion", "EllipseFit", "ErrorFit", "ErrorMetrics", "FamilyFit", "HarmonicFit",
     "InputError", "QuaderrWarning", "Recording", "Spectrum", "SweepResult", "__version__",
     "angle_error", "attribute", "error_metrics", "error_spectrum", "exact_error", "export_c",
-    "fit_course", "fit_ellipse", "fit_ellipse_chunks", "fit_error", "fit_harmonic", "fit_harmonic_chunks",
-    "paper", "read_recording", "spectrum_of", "sweep", "theory", "wrap",
+    "fit_course", "fit_ellipse", "fit_ellipse_chunks", "fit_error", "fit_harmonic",
+    "fit_harmonic_chunks", "paper", "read_recording", "spectrum_of", "sweep", "theory", "wrap",
 }
 WINGS = {
     "quaderr.model": {
