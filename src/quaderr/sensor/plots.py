@@ -93,9 +93,14 @@ def plot_error(analysis: SensorAnalysis, *, ax: Axes | None = None) -> Axes:
                 label="measured")
     ax.plot(theta[order], analysis.predicted_error[order] * _DEG, "-", lw=1.4,
             label="predicted (exact model of the estimate)")
-    if analysis.corrected_error is not None:
+    if analysis.out_of_sample is not None and analysis.harmonic is not None:
+        # each sample corrected by a calibration that did not see it, in the frame of theta
+        held_out = analysis.harmonic.direction * analysis.out_of_sample.out_of_sample_error
+        ax.plot(theta[order], held_out[order] * _DEG, ".", ms=2, alpha=0.6,
+                label=f"after correction (out of sample, {analysis.out_of_sample.folds}-fold)")
+    elif analysis.corrected_error is not None:
         ax.plot(theta[order], analysis.corrected_error[order] * _DEG, ".", ms=2, alpha=0.6,
-                label="after correction")
+                label="after correction (in sample)")
     ax.set_xlim(0, 360)
     ax.set_xticks(np.arange(0, 361, 45))
     ax.set_xlabel("true angle (deg)" if analysis.harmonic is not None
@@ -116,7 +121,8 @@ def plot_spectrum(analysis: SensorAnalysis, *, ax: Axes | None = None) -> Axes:
         ax.bar(n - width, analysis.spectrum_before * _DEG, width, label="measured")
     ax.bar(n, analysis.spectrum_predicted * _DEG, width, label="predicted")
     if analysis.corrected_error is not None:
-        ax.bar(n + width, analysis.spectrum_after * _DEG, width, label="after correction")
+        ax.bar(n + width, analysis.spectrum_after * _DEG, width,
+               label="after correction (in sample)")
     ax.axhline(analysis.noise_floor * _DEG, color="0.4", lw=0.8, ls=":",
                label="angle noise rms (whole band)")
     ax.set_yscale("log")
