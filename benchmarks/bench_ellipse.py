@@ -162,6 +162,12 @@ def main() -> None:
           "error); the phase difference in rad")
 
 
+def count_text(n: int) -> str:
+    """``10^6`` for a power of ten, else the number."""
+    exponent = round(math.log10(n)) if n > 0 else 0
+    return f"10^{exponent}" if 10**exponent == n else str(n)
+
+
 def readme_row(results: dict[str, Any]) -> dict[str, str]:
     """The README table row (``benchmarks/readme_table.py``), from the measured figures."""
     rows = results["rows"]
@@ -172,7 +178,7 @@ def readme_row(results: dict[str, Any]) -> dict[str, str]:
     q = rows["quaderr.fit_ellipse"]
     peers = [n for n in rows if n not in ("quaderr.fit_ellipse", "exact orthogonal feet")]
     return {
-        "what": f"`fit_ellipse`, {results['samples']:,} noisy samples".replace(",", " "),
+        "what": f"`fit_ellipse`, {count_text(results['samples'])} noisy samples",
         "quaderr": f"{q['seconds'] * 1e3:.0f} ms, parameter rms error <= "
                    f"{worst('quaderr.fit_ellipse'):.2f} x its standard error",
         "baseline": ", ".join(

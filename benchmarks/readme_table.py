@@ -7,8 +7,9 @@ the objects of whichever benchmarks have one and rewrites the table between the 
 The contract with a benchmark: its JSON object holds ``"readme_rows"``, a list of
 ``{"what": ..., "quaderr": ..., "baseline": ...}`` strings formatted from the figures it has
 just measured (so the README quotes a run, with accuracy beside time), plus ``"benchmark"``
-(the script's name), ``"date"`` and ``"machine"``.  A JSON file without ``readme_rows`` is
-reported and left out.
+(the script's name), ``"date"`` and ``"machine"``.  For a benchmark that prints figures but no
+rows (``bench_correct.py``) a formatter in :data:`FORMATTERS` makes the rows from its figures;
+any other JSON file without ``readme_rows`` is reported and left out.
 
 Usage::
 
@@ -76,11 +77,44 @@ def run_benchmarks(extra: dict[str, list[str]], threads: int | None) -> list[Pat
     return written
 
 
+def _correct_rows(data: dict[str, Any]) -> list[dict[str, str]]:
+    """Rows of ``bench_correct.py``'s JSON (which carries figures, not README rows)."""
+    rows = data["rows"]
+    bare = rows["bare np.arctan2"]
+    out = []
+    for model, peer in (("ellipse", "numpy one-liner ellipse"),
+                        ("harmonic", "one-liner ellipse + np.interp table")):
+        mine = rows[f"Calibration.correct ({model})"]
+        other = rows[peer]
+        out.append({
+            "what": f"`Calibration.correct` ({model}), {data['samples']:.0e} samples".replace(
+                "1e+07", "10^7"),
+            "quaderr": f"{mine['msamples_per_s']:.0f} M samples/s = "
+                       f"{mine['ratio_vs_arctan2']:.2f}x bare `np.arctan2` "
+                       f"({bare['msamples_per_s']:.0f} M/s), max error "
+                       f"{mine['max_error_rad']:.1e} rad",
+            "baseline": f"{peer}: {other['ratio_vs_arctan2']:.2f}x `np.arctan2`, max error "
+                        f"{other['max_error_rad']:.1e} rad",
+        })
+    return out
+
+
+#: Benchmarks whose JSON holds figures but no ``readme_rows``: how to turn them into rows.
+FORMATTERS = {"bench_correct": _correct_rows}
+
+
 def load(paths: list[Path]) -> list[dict[str, Any]]:
-    """The JSON objects that carry README rows, in table order."""
+    """The JSON objects that carry README rows (or have a formatter), in table order."""
     found = []
     for path in paths:
         data = json.loads(path.read_text(encoding="utf-8"))
+        if isinstance(data, dict) and "readme_rows" not in data and path.stem in FORMATTERS:
+            try:
+                data["readme_rows"] = FORMATTERS[path.stem](data)
+            except (KeyError, TypeError, ValueError) as exc:
+                print(f"readme_table: {path} is not in the expected form ({exc!r}); left out",
+                      file=sys.stderr)
+                continue
         if not isinstance(data, dict) or not isinstance(data.get("readme_rows"), list):
             print(f"readme_table: {path} has no 'readme_rows'; left out", file=sys.stderr)
             continue
