@@ -31,7 +31,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from quaderr._errors import InputError
 from quaderr.sensor.calibration import Calibration
-from quaderr.sensor.estimate import EllipseFit, HarmonicFit, fit_ellipse, fit_harmonic
+from quaderr.sensor.ellipse import EllipseFit, fit_ellipse
+from quaderr.sensor.harmonic import HarmonicFit, fit_harmonic
 from quaderr.sensor.recording import Recording, read_recording
 
 __all__ = [
@@ -139,7 +140,7 @@ def detect_bias(
         The raw channels.
     reference : array_like, optional
         Reference angle (radians).  With it the centre is the harmonic fit's ``(A0, B0)``
-        (:func:`quaderr.sensor.estimate.fit_harmonic` with ``harmonics``), so that the
+        (:func:`quaderr.sensor.harmonic.fit_harmonic` with ``harmonics``), so that the
         centred signals have no offset left in that model; without it, the ellipse fit's.
     harmonics : "auto" or int
         Signal harmonics of the harmonic fit.
@@ -153,7 +154,7 @@ def detect_bias(
     Notes
     -----
     The centre is the ``(A0, B0)`` of the harmonic fit (with a reference) or of the ellipse fit
-    (:func:`quaderr.sensor.estimate.fit_ellipse`).  The origin lies inside the curve when the
+    (:func:`quaderr.sensor.ellipse.fit_ellipse`).  The origin lies inside the curve when the
     winding number of the fitted fundamental ellipse
     ``(A0 + A1 cos(t + phi_c), B0 + B1 sin(t + phi_s))``, ``t`` on 1024 points, about
     ``(0, 0)`` is non-zero; outside it, ``atan2`` of the raw signals does not turn once per

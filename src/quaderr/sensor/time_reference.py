@@ -23,7 +23,8 @@ from scipy.interpolate import BSpline
 
 from quaderr._errors import InputError
 from quaderr.sensor.calibration import Calibration
-from quaderr.sensor.estimate import fit_ellipse, fit_harmonic
+from quaderr.sensor.ellipse import fit_ellipse
+from quaderr.sensor.harmonic import fit_harmonic
 
 __all__ = ["TimeReferenceFit", "fit_time_reference"]
 
