@@ -297,17 +297,23 @@ class DifferentialSignals:
 
 def _harmonic_amplitudes(
     angle: FloatArray, values: FloatArray, n_harmonics: int
-) -> tuple[float, float, FloatArray, FloatArray, float]:
-    """Mean, amplitudes ``|c_k|`` of ``values ~ m + sum a_k cos k angle + b_k sin k angle``."""
+) -> tuple[float, float, FloatArray, FloatArray, float, FloatArray]:
+    """Mean, amplitudes ``|c_k|`` of ``values ~ m + sum a_k cos k angle + b_k sin k angle``.
+
+    Returns the mean and its stderr, the amplitudes and theirs, the residual rms and the
+    coefficients ``[m, a_1, b_1, ...]``.
+    """
     columns = [np.ones_like(angle)]
     for k in range(1, n_harmonics + 1):
         columns += [np.cos(k * angle), np.sin(k * angle)]
     design = np.stack(columns, axis=1)
-    coef, *_ = np.linalg.lstsq(design, values, rcond=None)
+    # normal equations: the Fourier columns of an angle covering the turn are well conditioned
+    gram_inv = np.linalg.inv(design.T @ design)
+    coef = gram_inv @ (design.T @ values)
     resid = values - design @ coef
     dof = max(values.size - design.shape[1], 1)
     s2 = float(resid @ resid) / dof
-    cov = s2 * np.linalg.inv(design.T @ design)
+    cov = s2 * gram_inv
     a, b = coef[1::2], coef[2::2]
     amp = np.hypot(a, b)
     va, vb = np.diag(cov)[1::2], np.diag(cov)[2::2]
@@ -316,7 +322,7 @@ def _harmonic_amplitudes(
     var_amp = np.where(amp > 0, (a * a * va + b * b * vb + 2 * a * b * cab) / safe**2,
                        0.5 * (va + vb))
     return (float(coef[0]), float(math.sqrt(cov[0, 0])), amp, np.sqrt(var_amp),
-            float(math.sqrt(s2)))
+            float(math.sqrt(s2)), np.asarray(coef, dtype=np.float64))
 
 
 def differential(
@@ -373,7 +379,7 @@ def differential(
         source = "ellipse"
     modes = []
     for p, q in (("sin_p", "sin_n"), ("cos_p", "cos_n")):
-        mean, mean_se, amp, amp_se, noise = _harmonic_amplitudes(
+        mean, mean_se, amp, amp_se, noise, _ = _harmonic_amplitudes(
             angle, 0.5 * (arrays[p] + arrays[q]), n_harmonics)
         modes.append(CommonMode(mean=mean, mean_stderr=mean_se, ripple=amp,
                                 ripple_stderr=amp_se, noise_rms=noise))
