@@ -73,7 +73,7 @@ def test_displacement_from_the_phase(passes, per_radian):
 
 
 def test_bad_input_is_named():
-    time, _, s, c, _ = _interferometer(np.random.default_rng(0), n=2000)
+    _time, _, s, c, _ = _interferometer(np.random.default_rng(0), n=2000)
     with pytest.raises(InputError, match="periods_per_window"):
         fit_windows(s, c, periods_per_window=0)
     with pytest.raises(InputError, match="fewer than two windows"):

@@ -9,6 +9,7 @@ displacement for an interferometer (single or double pass).  Pure computation.
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 from typing import Literal
@@ -171,7 +172,7 @@ def fit_windows(
                                                              "sin_phase")}
     errors: dict[str, list[float]] = {name: [] for name in PARAMETERS}
     centres = []
-    for lo, hi in zip(edges[:-1], edges[1:], strict=True):
+    for lo, hi in itertools.pairwise(edges):
         fit = fit_ellipse(s[lo:hi], c[lo:hi])
         got = fit.values()
         for name in values:
