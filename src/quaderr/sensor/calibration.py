@@ -20,7 +20,8 @@ Two models:
     (default ``1e-7`` rad, far below the required ``1e-3`` deg).
 
 The pieces live beside this module: the frame, the table and the correction kernel in
-:mod:`~quaderr.sensor.inverse_table`, the chunk plumbing in :mod:`~quaderr.sensor.chunks`, the
+:mod:`~quaderr.sensor.inverse_table`, the model choice, fit facts and frame alignment in
+:mod:`~quaderr.sensor.calibration_fit`, the chunk plumbing in :mod:`~quaderr.sensor.chunks`, the
 before/after statistics in :mod:`~quaderr.sensor.assessment`, the JSON file format and its
 migrations in :mod:`~quaderr.sensor.calibration_schema`, the C header in
 :mod:`~quaderr.sensor.export_c`.
@@ -39,8 +40,6 @@ This module imports only numpy and scipy (the pure numerical core).
 from __future__ import annotations
 
 import json
-import numbers
-import warnings
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Literal
@@ -48,11 +47,16 @@ from typing import TYPE_CHECKING, Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from quaderr._warnings import QuaderrWarning
 from quaderr.model.distortion import Distortion
 from quaderr.sensor import calibration_schema
 from quaderr.sensor.assessment import CorrectionAssessment, assess_chunks
-from quaderr.sensor.chunks import ChunkSource, Counted, check_source, frame_alignment, triple
+from quaderr.sensor.calibration_fit import (
+    CalibrationModel,
+    aligned_frame,
+    choose_model,
+    fit_info,
+)
+from quaderr.sensor.chunks import ChunkSource, Counted, check_source, triple
 from quaderr.sensor.ellipse import EllipseFit, fit_ellipse_chunks
 from quaderr.sensor.harmonic import HarmonicFit, fit_harmonic_chunks
 from quaderr.sensor.inverse_table import (
@@ -69,7 +73,6 @@ if TYPE_CHECKING:  # pragma: no cover - typing only
 __all__ = ["Calibration"]
 
 FloatArray = NDArray[np.float64]
-CalibrationModel = Literal["ellipse", "harmonic"]
 
 
 def _single(d: Distortion, name: str = "distortion") -> Distortion:
@@ -92,10 +95,10 @@ def _check_direction(direction: Any) -> int:
 class Calibration:
     """A correction ``(sin, cos) -> angle`` built from a fitted signal model.
 
-    Build one with :meth:`fit` (from a recording), :meth:`fit_chunks` (from a recording too large
-    for memory, in chunks) or :meth:`from_distortion`; apply it with :meth:`correct`; check it
-    with :meth:`assess` or :meth:`assess_chunks`; store it with :meth:`to_json` /
-    :meth:`from_json`; export it to C with :func:`export_c`.
+    Build one with :meth:`fit` (from arrays or a recording), :meth:`fit_chunks` (from a
+    recording too large for memory, in chunks) or :meth:`from_distortion`; apply it with
+    :meth:`correct`; check it with :meth:`assess` or :meth:`assess_chunks`; store it with
+    :meth:`to_json` / :meth:`from_json`; export it to C with :func:`~quaderr.export_c`.
 
     Parameters
     ----------
@@ -134,11 +137,11 @@ class Calibration:
     ``y = h21 (Cos - A0) + h22 (Sin - B0)`` and ``psi = atan2(y, x)``; the harmonic model
     then computes ``j = floor((psi + pi) N / 2 pi)`` and returns ``G_j psi + H_j``.
 
-    The class is about 400 lines, above the house limit of ~250, because it is the public face
-    of correction: half of it is the docstrings of its constructors and methods, and every
-    method body delegates in a few lines to the modules named in the module docstring (the
-    inverse, chunks, assessment, schema).  Splitting it further would split one user-facing
-    object across types.
+    The class is about 430 lines, above the house limit of ~250, because it is the public face
+    of correction: half of it (about 210 lines) is the docstrings of its constructors and
+    methods, and every method body delegates in a few lines to the modules named in the module
+    docstring (the inverse, the fit decisions, chunks, assessment, schema).  Splitting it
+    further would split one user-facing object across types.
     """
 
     model: CalibrationModel
@@ -220,23 +223,28 @@ class Calibration:
     @classmethod
     def fit(
         cls,
-        recording: Recording,
+        sin: Recording | ArrayLike,
+        cos: ArrayLike | None = None,
+        reference: ArrayLike | None = None,
+        *,
         model: Literal["auto", "ellipse", "harmonic"] = "auto",
         harmonics: int | Literal["auto"] = "auto",
-        *,
         table_tolerance: float = DEFAULT_TABLE_TOLERANCE,
         table_size: int | None = None,
     ) -> Calibration:
-        """Fit a calibration to a recording.
+        """Fit a calibration to a recording: arrays ``(sin, cos[, reference])`` or a Recording.
 
         Parameters
         ----------
-        recording : quaderr.sensor.recording.Recording
-            Samples ``sin``, ``cos`` and optionally a ``reference`` angle (radians).
+        sin, cos : array_like, shape ``(n,)``, or a Recording and None
+            The two channels; or a :class:`~quaderr.sensor.recording.Recording` as the only
+            data argument, whose ``sin``, ``cos`` and ``reference`` (if any) are used.
+        reference : array_like, shape ``(n,)``, optional
+            Reference angle in radians, as recorded (either counting direction, any zero).
         model : {"auto", "ellipse", "harmonic"}
-            ``"auto"`` picks the model the recording supports best: ``"harmonic"`` with an
-            automatic number of harmonics when it has a reference angle, ``"ellipse"`` when it
-            has none (the reason is stored in ``info["model_reason"]``).  ``"harmonic"`` needs a
+            ``"auto"`` picks the model the data support best: ``"harmonic"`` with an automatic
+            number of harmonics when there is a reference angle, ``"ellipse"`` when there is
+            none (the reason is stored in ``info["model_reason"]``).  ``"harmonic"`` needs a
             reference angle.
         harmonics : int or "auto"
             Highest harmonic order K of the harmonic model (``"auto"``: chosen by
@@ -248,41 +256,60 @@ class Calibration:
         -------
         Calibration
 
+        Raises
+        ------
+        TypeError
+            ``sin`` is neither a Recording nor an array with ``cos`` given.
+
         Notes
         -----
-        Harmonic: :func:`~quaderr.fit_harmonic` gives the distortion, the direction and
-        the reference offset (``theta = direction * reference + offset``).  Ellipse:
+        Harmonic: :func:`~quaderr.fit_harmonic` gives the distortion, the direction and the
+        reference offset (``theta = direction * reference + offset``).  Ellipse:
         :func:`~quaderr.fit_ellipse` gives the distortion from the signals alone; with a
         reference the output frame is then aligned to it: the direction is the sign ``s`` that
         maximises ``|mean exp(i (phi - s ref))|`` and the offset is that mean's argument, where
         ``phi`` is the ellipse-corrected angle.  This runs the same code as :meth:`fit_chunks`
-        with the recording as a single chunk (the chunked estimators
-        :func:`~quaderr.fit_harmonic_chunks` and
-        :func:`~quaderr.fit_ellipse_chunks`, equal to the array ones to rounding).
+        with the data as a single chunk (the chunked estimators
+        :func:`~quaderr.fit_harmonic_chunks` and :func:`~quaderr.fit_ellipse_chunks`, equal to
+        the array ones to rounding).
         """
-        for name in ("sin", "cos"):
-            if not hasattr(recording, name):
+        chunk: Any
+        if hasattr(sin, "sin") and hasattr(sin, "cos"):
+            if cos is not None or reference is not None:
                 raise TypeError(
-                    "recording must be a quaderr.sensor.recording.Recording, got "
-                    f"{type(recording).__name__}"
+                    "give either a Recording alone or the arrays (sin, cos[, reference]), not a "
+                    "Recording together with cos or reference"
                 )
+            chunk = sin
+            has_reference = getattr(sin, "reference", None) is not None
+            source = str(getattr(sin, "source", "<memory>"))
+        elif cos is None:
+            raise TypeError(
+                "Calibration.fit takes arrays (sin, cos[, reference]) or a "
+                f"quaderr.sensor.recording.Recording; got {type(sin).__name__} for sin and "
+                "no cos"
+            )
+        else:
+            chunk = (sin, cos) if reference is None else (sin, cos, reference)
+            has_reference = reference is not None
+            source = "<arrays>"
         return _fit_chunks(
-            lambda: [recording],
-            getattr(recording, "reference", None) is not None,
+            lambda: [chunk],
+            has_reference,
             model,
             harmonics,
             table_tolerance,
             table_size,
-            str(getattr(recording, "source", "<memory>")),
+            source,
         )
 
     @classmethod
     def fit_chunks(
         cls,
         make_chunks: ChunkSource,
+        *,
         model: Literal["auto", "ellipse", "harmonic"] = "auto",
         harmonics: int | Literal["auto"] = "auto",
-        *,
         table_tolerance: float = DEFAULT_TABLE_TOLERANCE,
         table_size: int | None = None,
         source: str = "<chunks>",
@@ -361,7 +388,7 @@ class Calibration:
             reference_offset=offset,
             table_tolerance=table_tolerance,
             table_size=table_size,
-            info=_fit_info(fitted, n_samples, reason, source),
+            info=fit_info(fitted, n_samples, reason, source),
         )
 
     # ------------------------------------------------------------------ properties
@@ -500,67 +527,6 @@ class Calibration:
         )
 
 
-def _choose_model(
-    model: Any, harmonics: Any, has_reference: bool, source: str
-) -> tuple[CalibrationModel, str]:
-    """The model :meth:`Calibration.fit` uses, and the reason stored in ``info``."""
-    if model not in ("auto", "ellipse", "harmonic"):
-        raise ValueError(f"model must be 'auto', 'ellipse' or 'harmonic', got {model!r}")
-    if not (
-        harmonics == "auto"
-        or (isinstance(harmonics, numbers.Integral) and not isinstance(harmonics, bool))
-    ):
-        raise TypeError(f"harmonics must be an integer or 'auto', got {harmonics!r}")
-    if model == "auto":
-        chosen: CalibrationModel = "harmonic" if has_reference else "ellipse"
-        reason = (
-            "chosen automatically: the recording has a reference angle"
-            + ("; K chosen automatically" if harmonics == "auto" else f"; K = {harmonics}")
-            if has_reference
-            else "chosen automatically: the recording has no reference angle (signals only)"
-        )
-    else:
-        chosen = model
-        reason = "requested" + (
-            "; K chosen automatically"
-            if model == "harmonic" and harmonics == "auto"
-            else ""
-        )
-    if chosen == "harmonic" and not has_reference:
-        raise ValueError(
-            "model='harmonic' needs a reference angle, but the recording "
-            f"{source!r} has none; use model='ellipse'"
-        )
-    if chosen == "ellipse" and harmonics not in ("auto", 1):
-        raise ValueError(
-            f"model='ellipse' has no harmonics to choose, got harmonics={harmonics!r}"
-        )
-    return chosen, reason
-
-
-def _fit_info(fitted: HarmonicFit | EllipseFit, n_samples: int, reason: str, source: str) -> dict[
-    str, Any
-]:
-    """``info`` of a calibration built from ``fitted``: the facts of the fit, JSON-safe."""
-    if isinstance(fitted, HarmonicFit):
-        fit_info: dict[str, Any] = dict(
-            estimator="fit_harmonic",
-            harmonics=int(fitted.harmonics),
-            criterion=calibration_schema.json_safe(getattr(fitted, "criterion", None)),
-        )
-    else:
-        fit_info = dict(estimator="fit_ellipse", harmonics=1)
-    return {
-        "model_reason": reason,
-        "source": source,
-        "n_samples": int(n_samples),
-        **fit_info,
-        "noise_rms": float(fitted.noise_rms),
-        "fit_warnings": [str(w) for w in (getattr(fitted, "warnings", ()) or ())],
-        "stderr": calibration_schema.named_values(fitted.parameter_names, fitted.stderr),
-    }
-
-
 def _fit_chunks(
     make_chunks: ChunkSource,
     has_reference: bool,
@@ -571,7 +537,7 @@ def _fit_chunks(
     source: str,
 ) -> Calibration:
     """:meth:`Calibration.fit` and :meth:`Calibration.fit_chunks`: choose, fit, align."""
-    chosen, reason = _choose_model(model, harmonics, has_reference, source)
+    chosen, reason = choose_model(model, harmonics, has_reference, source)
     counted = Counted(make_chunks, need_reference=chosen == "harmonic")
     fitted: HarmonicFit | EllipseFit
     if chosen == "harmonic":
@@ -593,22 +559,11 @@ def _fit_chunks(
 
 def _aligned_to_chunks(calibration: Calibration, make_chunks: ChunkSource) -> Calibration:
     """Same correction with the output frame aligned to a reference (ellipse fits)."""
-    direction, mean, strength = frame_alignment(calibration.correct, make_chunks)
-    if strength < 0.5:
-        warnings.warn(
-            f"the reference angle does not follow the signals (coherence {strength:.2f}); "
-            "the output frame of the ellipse calibration is unreliable",
-            QuaderrWarning,
-            stacklevel=3,
-        )
-    # phi = theta_e ~ direction * ref + offset (the frame convention of fit_harmonic).
-    offset = calibration.direction * float(np.angle(mean)) + calibration.reference_offset
-    info = dict(calibration.info)
-    info["frame"] = "aligned to the reference angle (circular mean)"
+    direction, offset, info = aligned_frame(calibration, make_chunks)
     return Calibration(
         model=calibration.model,
         distortion=calibration.distortion,
-        direction=direction * calibration.direction,
+        direction=direction,
         reference_offset=offset,
         table_tolerance=calibration.table_tolerance,
         table_size=calibration.table_size,
