@@ -32,6 +32,12 @@ WINGS = {
         "ErrorFit", "HarmonicFit", "Recording", "RecordingError", "attribute", "export_c",
         "fit_ellipse", "fit_ellipse_chunks", "fit_error", "fit_harmonic", "fit_harmonic_chunks",
         "iter_recording", "read_recording",
+        # the front ends (issue 13)
+        "BiasDetection", "Demodulation", "DifferentialSignals", "PeriodsAnalysis",
+        "Quantisation", "TimeReferenceFit", "WindowFits", "analyze_periods", "demodulate",
+        "detect_bias", "detect_quantisation", "differential", "displacement",
+        "fit_time_reference", "fit_windows", "read_differential", "remove_bias",
+        "shift_calibration",
     },
 }
 

@@ -12,7 +12,11 @@ its inverse table in :mod:`~quaderr.sensor.inverse_table`, model choice in
 :mod:`~quaderr.sensor.chunks`, before/after figures in :mod:`~quaderr.sensor.assessment`, the
 file format in :mod:`~quaderr.sensor.calibration_schema`, the C header in
 :mod:`~quaderr.sensor.export_c`) -> :mod:`~quaderr.sensor.analysis` (the pipeline behind
-``quaderr analyze``).  :mod:`~quaderr.sensor.report` and :mod:`~quaderr.sensor.plots` present an
+``quaderr analyze``).  Real front ends: :mod:`~quaderr.sensor.frontend` (rail-referenced and
+differential signals, coarse ADCs), :mod:`~quaderr.sensor.resolver` (carrier demodulation),
+:mod:`~quaderr.sensor.time_reference` (time as the reference), :mod:`~quaderr.sensor.periods`
+(many periods per turn) and :mod:`~quaderr.sensor.drift` (parameters drifting over windows).
+:mod:`~quaderr.sensor.report` and :mod:`~quaderr.sensor.plots` present an
 analysis; no compute module imports them.
 
 This wing uses the exact model (:mod:`quaderr.model`) and nothing of the other wings.
@@ -21,29 +25,62 @@ This wing uses the exact model (:mod:`quaderr.model`) and nothing of the other w
 from quaderr.sensor.assessment import CorrectionAssessment
 from quaderr.sensor.attribution import Attribution, Contribution, attribute
 from quaderr.sensor.calibration import Calibration
+from quaderr.sensor.drift import WindowFits, displacement, fit_windows
 from quaderr.sensor.ellipse import EllipseFit, fit_ellipse, fit_ellipse_chunks
 from quaderr.sensor.error_fit import ErrorFit, fit_error
 from quaderr.sensor.export_c import export_c
+from quaderr.sensor.frontend import (
+    BiasDetection,
+    DifferentialSignals,
+    Quantisation,
+    detect_bias,
+    detect_quantisation,
+    differential,
+    read_differential,
+    remove_bias,
+    shift_calibration,
+)
 from quaderr.sensor.harmonic import HarmonicFit, fit_harmonic, fit_harmonic_chunks
+from quaderr.sensor.periods import PeriodsAnalysis, analyze_periods
 from quaderr.sensor.recording import Recording, RecordingError, iter_recording, read_recording
+from quaderr.sensor.resolver import Demodulation, demodulate
+from quaderr.sensor.time_reference import TimeReferenceFit, fit_time_reference
 
 __all__ = [
     "Attribution",
+    "BiasDetection",
     "Calibration",
     "Contribution",
     "CorrectionAssessment",
+    "Demodulation",
+    "DifferentialSignals",
     "EllipseFit",
     "ErrorFit",
     "HarmonicFit",
+    "PeriodsAnalysis",
+    "Quantisation",
     "Recording",
     "RecordingError",
+    "TimeReferenceFit",
+    "WindowFits",
+    "analyze_periods",
     "attribute",
+    "demodulate",
+    "detect_bias",
+    "detect_quantisation",
+    "differential",
+    "displacement",
     "export_c",
     "fit_ellipse",
     "fit_ellipse_chunks",
     "fit_error",
     "fit_harmonic",
     "fit_harmonic_chunks",
+    "fit_time_reference",
+    "fit_windows",
     "iter_recording",
+    "read_differential",
     "read_recording",
+    "remove_bias",
+    "shift_calibration",
 ]
