@@ -19,6 +19,7 @@ Usage in a command module::
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Annotated
@@ -26,6 +27,8 @@ from typing import Annotated
 import typer
 
 from quaderr.cli._app import CliError
+from quaderr.sensor import read_differential
+from quaderr.sensor.frontend import DIFFERENTIAL_ROLES
 from quaderr.sensor.recording import PRESETS, ROLES, Recording, iter_recording, read_recording
 
 __all__ = [
@@ -53,7 +56,8 @@ ColumnsOption = Annotated[
         help=(
             "Column of each role as role=NAME or role=INDEX (0-based), comma separated; roles: "
             + ", ".join(ROLES)
-            + ". Example: sin=y0003,cos=y0004,reference=y0000."
+            + "; or, for differential pairs, sin_p, sin_n, cos_p, cos_n instead of sin and cos "
+            "(the signals are the differences). Example: sin=y0003,cos=y0004,reference=y0000."
         ),
     ),
 ]
@@ -87,12 +91,25 @@ def parse_columns(text: str | None) -> dict[str, str | int] | None:
         role, key = role.strip(), key.strip()
         if not sep or not role or not key:
             raise CliError(f"--columns expects role=NAME or role=INDEX pairs, got {item!r}")
-        if role not in ROLES:
-            raise CliError(f"--columns: unknown role {role!r}; roles are {', '.join(ROLES)}")
+        if role not in ROLES and role not in DIFFERENTIAL_ROLES:
+            raise CliError(f"--columns: unknown role {role!r}; roles are "
+                           f"{', '.join(ROLES + DIFFERENTIAL_ROLES)}")
         if role in result:
             raise CliError(f"--columns names the role {role!r} twice")
         result[role] = int(key) if key.isdigit() else key
+    pairs = [role for role in DIFFERENTIAL_ROLES if role in result]
+    if pairs:
+        missing = [role for role in DIFFERENTIAL_ROLES if role not in result]
+        if missing:
+            raise CliError(f"--columns: differential pairs need all of "
+                           f"{', '.join(DIFFERENTIAL_ROLES)}; missing {', '.join(missing)}")
+        if "sin" in result or "cos" in result:
+            raise CliError("--columns: give sin/cos or sin_p/sin_n/cos_p/cos_n, not both")
     return result
+
+
+def _is_differential(columns: dict[str, str | int] | None) -> bool:
+    return columns is not None and "sin_p" in columns
 
 
 def _check(preset: str | None, reference_unit: str | None) -> None:
@@ -112,10 +129,22 @@ def load_recording(
 ) -> Recording:
     """Read a recording with the shared CLI options (errors become one-line CLI errors)."""
     _check(preset, reference_unit)
+    chosen = parse_columns(columns)
+    if _is_differential(chosen):
+        assert chosen is not None
+        recording, pairs = read_differential(
+            path, columns=chosen, preset=preset, reference_unit=reference_unit,
+            skip_invalid=skip_invalid,
+        )
+        return dataclasses.replace(
+            recording, metadata={**recording.metadata, "common_mode": pairs.diagnosis(),
+                                 "common_mode_means": (pairs.sin_common.mean,
+                                                       pairs.cos_common.mean)},
+        )
     return read_recording(
         path,
         preset=preset,
-        columns=parse_columns(columns),
+        columns=chosen,
         reference_unit=reference_unit,  # type: ignore[arg-type]
         skip_invalid=skip_invalid,
     )
@@ -132,11 +161,39 @@ def iter_recording_chunks(
 ) -> Iterator[Recording]:
     """Chunked reading with the shared CLI options (see :func:`~quaderr.sensor.iter_recording`)."""
     _check(preset, reference_unit)
+    chosen = parse_columns(columns)
+    if _is_differential(chosen):
+        assert chosen is not None
+        return _differential_chunks(path, chosen, preset, reference_unit, skip_invalid,
+                                    chunk_size)
     return iter_recording(
         path,
         preset=preset,
-        columns=parse_columns(columns),
+        columns=chosen,
         reference_unit=reference_unit,  # type: ignore[arg-type]
         skip_invalid=skip_invalid,
         chunk_size=chunk_size,
     )
+
+
+def _differential_chunks(
+    path: Path,
+    chosen: dict[str, str | int],
+    preset: str | None,
+    reference_unit: str | None,
+    skip_invalid: bool,
+    chunk_size: int,
+) -> Iterator[Recording]:
+    """Chunks of the differences: the p and n members read side by side."""
+    others = {r: k for r, k in chosen.items() if r not in DIFFERENTIAL_ROLES}
+    options = dict(preset=preset, reference_unit=reference_unit, skip_invalid=skip_invalid,
+                   chunk_size=chunk_size)
+    positive = iter_recording(path, columns={"sin": chosen["sin_p"], "cos": chosen["cos_p"],
+                                             **others}, **options)  # type: ignore[arg-type]
+    negative = iter_recording(path, columns={"sin": chosen["sin_n"], "cos": chosen["cos_n"]},
+                              **options)  # type: ignore[arg-type]
+    for p, n in zip(positive, negative, strict=True):
+        if p.n_samples != n.n_samples:
+            raise CliError(f"{path}: the p and n columns keep different rows after skipping "
+                           "invalid ones; clean the file or drop --skip-invalid")
+        yield dataclasses.replace(p, sin=p.sin - n.sin, cos=p.cos - n.cos)

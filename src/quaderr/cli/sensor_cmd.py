@@ -67,8 +67,25 @@ def analyze(
         str, typer.Option("--harmonics", help="Signal harmonics K of the model, or 'auto'.")
     ] = "auto",
     force: Annotated[bool, typer.Option("--force", help="Overwrite existing output.")] = False,
+    no_centre: Annotated[bool, typer.Option(
+        "--no-centre", help="Keep a front-end bias (signals around mid-supply) in the figures "
+        "instead of analysing the centred signals.")] = False,
+    periods_per_turn: Annotated[int, typer.Option(
+        "--periods-per-turn", help="Signal periods per turn of the reference (encoder scales, "
+        "multi-pole rings): the analysis is per period, plus the mechanical spectrum.")] = 1,
+    window: Annotated[int | None, typer.Option(
+        "--window", help="Fit the distortion in windows of W periods (drifting parameters); "
+        "writes windows.csv and drift.png.")] = None,
+    wavelength: Annotated[float | None, typer.Option(
+        "--wavelength", help="Interferometer wavelength: write the unwrapped phase as "
+        "displacement (displacement.csv), lambda/(4 pi) per rad (double pass).")] = None,
+    single_pass: Annotated[bool, typer.Option(
+        "--single-pass", help="With --wavelength: a single-pass interferometer, "
+        "lambda/(2 pi) per rad.")] = False,
 ) -> None:
     """Diagnose a sensor from its recording: report.html, report.md, results.json, PNGs."""
+    from quaderr.cli import frontend_cmd
+
     k = _harmonics(harmonics)
     if file is None:
         file = packaged_recording()
@@ -83,6 +100,8 @@ def analyze(
         **{f"{key}.png": out / f"{key}.png" for key in ("lissajous", "error", "spectrum",
                                                         "attribution")},
     }
+    names.update(frontend_cmd.output_names(out, periods=periods_per_turn, window=window,
+                                           wavelength=wavelength))
     if out.exists() and not out.is_dir():
         raise CliError(f"--out {str(out)!r} exists and is not a folder")
     for path in names.values():
@@ -94,10 +113,15 @@ def analyze(
     console = Console()
     recording = load_recording(file, preset=preset, columns=columns,
                                reference_unit=reference_unit, skip_invalid=skip_invalid)
+    with console.status("front end: bias, ADC, periods, windows ..."):
+        front = frontend_cmd.prepare(recording, no_centre=no_centre,
+                                     periods_per_turn=periods_per_turn, window=window,
+                                     wavelength=wavelength, single_pass=single_pass,
+                                     harmonics=k)
     with console.status("estimating, attributing and calibrating ..."), \
             warnings.catch_warnings():
         warnings.simplefilter("ignore", QuaderrWarning)  # collected in analysis.warnings
-        analysis = analyze_recording(recording, harmonics=k)  # type: ignore[arg-type]
+        analysis = analyze_recording(front.recording, harmonics=k)  # type: ignore[arg-type]
 
     import matplotlib
 
@@ -127,7 +151,9 @@ def analyze(
     atomic_write_text(names["report.md"],
                       to_markdown(analysis, {key: f"{key}.png" for key in FIGURES}))
     atomic_write_text(names["report.html"], to_html(analysis, images))
+    frontend_cmd.finish(front, names)
     _print_summary(console, analysis, out)
+    frontend_cmd.print_lines(console, front)
 
 
 def _print_summary(console: Console, analysis: object, out: Path) -> None:

@@ -58,6 +58,10 @@ DIFFERENTIAL_ROLES: tuple[str, ...] = ("sin_p", "sin_n", "cos_p", "cos_n")
 #: Offsets above this fraction of the amplitude are a front-end bias (the issue's "about half").
 BIAS_RATIO = 0.5
 
+#: Gaps within this fraction of a step of a whole number of steps lie on the grid (values
+#: printed with few digits, or scaled by a calibration gain, are not exact multiples).
+_GRID_TOLERANCE = 0.05
+
 #: A grid of more steps than this is not an ADC grid (24 bits).
 _MAX_GRID = float(2**24)
 
@@ -483,9 +487,9 @@ def detect_quantisation(values: ArrayLike, *, max_levels: int = 4096) -> Quantis
 
     Notes
     -----
-    The step is the smallest gap between sorted distinct values; the values lie on the grid
-    when every gap is an integer multiple of it to 1e-3 of the step and the span is at most
-    2^24 steps.
+    The step is the mean of the gaps between sorted distinct values that are below 1.5 times
+    the smallest; the values lie on the grid when every gap is a whole number of steps to
+    5 % of a step and the span is at most 2^24 steps.
     A float recording with continuous values has no grid (``step`` NaN, not coarse).
     """
     x = _signal("values", values)
@@ -495,11 +499,12 @@ def detect_quantisation(values: ArrayLike, *, max_levels: int = 4096) -> Quantis
     if distinct.size < 2:
         raise InputError("values are constant; no ADC grid can be found")
     gaps = np.diff(distinct)
-    step = float(gaps.min())
+    smallest = float(gaps.min())
+    step = float(np.mean(gaps[gaps < 1.5 * smallest]))  # the unit gaps, rounding averaged
     multiples = gaps / step
     span = float(distinct[-1] - distinct[0])
     on_grid = bool(span / step <= _MAX_GRID and np.all(
-        np.abs(multiples - np.round(multiples)) < 1e-3))
+        np.abs(multiples - np.round(multiples)) < _GRID_TOLERANCE))
     if not on_grid:
         return Quantisation(coarse=False, step=math.nan, levels_used=int(distinct.size),
                             levels_spanned=int(distinct.size), noise_rms=0.0)

@@ -16,8 +16,11 @@ import numpy as np
 from matplotlib.axes import Axes
 
 from quaderr.sensor.analysis import SensorAnalysis
+from quaderr.sensor.drift import WindowFits
+from quaderr.sensor.periods import PeriodsAnalysis
 
-__all__ = ["plot_attribution", "plot_error", "plot_lissajous", "plot_spectrum"]
+__all__ = ["plot_attribution", "plot_error", "plot_lissajous", "plot_periods_spectrum",
+           "plot_spectrum", "plot_windows"]
 
 _DEG = 180.0 / np.pi
 
@@ -140,3 +143,42 @@ def plot_attribution(analysis: SensorAnalysis, *, ax: Axes | None = None) -> Axe
     ax.set_title("Attribution (exact model, each cause alone)")
     ax.tick_params(axis="y", labelsize=8)
     return ax
+
+
+def plot_periods_spectrum(result: PeriodsAnalysis, *, ax: Axes | None = None) -> Axes:
+    """Error spectrum against the mechanical angle, the multiples of N marked (vendor tables)."""
+    ax = _axes(ax, (7.2, 4.0))
+    orders = result.orders
+    amp = result.amplitude * _DEG
+    colours = np.where(result.at_multiple, "tab:red", "tab:blue")
+    ax.bar(orders, amp, color=colours, width=0.8)
+    ax.errorbar(orders, amp, yerr=result.amplitude_stderr * _DEG, fmt="none", ecolor="k",
+                elinewidth=0.6)
+    top = float(np.max(amp)) if amp.size else 1.0
+    for order, label in result.marked():
+        ax.annotate(f"{order}: {label}", (order, amp[order - 1]), rotation=90, fontsize=7,
+                    xytext=(0, 4), textcoords="offset points", ha="center", va="bottom")
+    ax.set_ylim(0, 1.6 * top if top > 0 else 1.0)
+    ax.set_xlabel(f"harmonic of the mechanical angle (N = {result.periods_per_turn}; "
+                  "multiples of N in red)")
+    ax.set_ylabel("amplitude (mechanical deg)")
+    ax.set_title(f"eccentricity {result.eccentricity * _DEG:.4f} deg, period spread "
+                 f"{result.spread_rms * _DEG:.4f} deg rms", fontsize=9)
+    return ax
+
+
+def plot_windows(fits: WindowFits, *, axes: Any = None) -> Any:
+    """Each ellipse parameter against time with its standard error (one panel each)."""
+    names = list(fits.values)
+    if axes is None:
+        _, axes = plt.subplots(len(names), 1, figsize=(6.4, 1.6 * len(names)), sharex=True,
+                               layout="constrained")
+    for ax, name in zip(np.atleast_1d(axes), names, strict=True):
+        scale = _DEG if name == "phase_difference" else 1.0
+        ax.errorbar(fits.time, fits.values[name] * scale, yerr=fits.stderr[name] * scale,
+                    fmt="o-", ms=3, capsize=2,
+                    color="tab:red" if name in fits.drifting else "tab:blue")
+        unit = " (deg)" if name == "phase_difference" else ""
+        ax.set_ylabel(name.replace("_", " ") + unit, fontsize=7)
+    np.atleast_1d(axes)[-1].set_xlabel("time (window centre)")
+    return axes

@@ -1,0 +1,303 @@
+"""Real front ends on the command line: ``quaderr demodulate`` and the front-end steps of analyze.
+
+``quaderr demodulate`` turns a resolver's carrier-modulated windings and its excitation into
+baseband sin/cos (a CSV that every other command reads).  :func:`prepare` and :func:`finish`
+are the front-end steps of ``quaderr analyze``: the bias of rail-referenced signals
+(``--no-centre`` keeps it), the ADC grid, the common mode of differential pairs
+(``--columns sin_p=..``), many periods per turn (``--periods-per-turn``), windows of drifting
+parameters (``--window``) and an interferometer's displacement (``--wavelength``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import io
+import json
+import math
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Annotated, Any
+
+import numpy as np
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from quaderr._atomic import atomic_open, atomic_write_bytes, atomic_write_text
+from quaderr._warnings import QuaderrWarning
+from quaderr.cli._app import CliError, app
+from quaderr.cli._common import check_output_path
+from quaderr.sensor import (
+    BiasDetection,
+    PeriodsAnalysis,
+    Recording,
+    WindowFits,
+    analyze_periods,
+    demodulate,
+    detect_bias,
+    detect_quantisation,
+    displacement,
+    fit_windows,
+    read_recording,
+    remove_bias,
+)
+from quaderr.sensor.frontend import angle_quantisation_noise
+
+__all__ = ["FrontEnd", "demodulate_command", "finish", "output_names", "prepare",
+           "print_lines"]
+
+_DEG = 180.0 / math.pi
+
+
+@dataclass
+class FrontEnd:
+    """What the front-end steps found, and the recording analyze goes on with."""
+
+    recording: Recording
+    lines: list[tuple[str, str]] = field(default_factory=list)
+    facts: dict[str, Any] = field(default_factory=dict)
+    bias: BiasDetection | None = None
+    periods: PeriodsAnalysis | None = None
+    windows: WindowFits | None = None
+    wavelength: float | None = None
+    passes: int = 2
+
+
+def output_names(out: Path, *, periods: int, window: int | None,
+                 wavelength: float | None) -> dict[str, Path]:
+    """The extra files analyze writes for the front ends."""
+    names = {"frontend.json": out / "frontend.json"}
+    if periods > 1:
+        names["periods.png"] = out / "periods.png"
+    if window is not None:
+        names["windows.csv"] = out / "windows.csv"
+        names["drift.png"] = out / "drift.png"
+    if wavelength is not None:
+        names["displacement.csv"] = out / "displacement.csv"
+    return names
+
+
+def prepare(
+    recording: Recording,
+    *,
+    no_centre: bool,
+    periods_per_turn: int,
+    window: int | None,
+    wavelength: float | None,
+    single_pass: bool,
+    harmonics: str | int,
+) -> FrontEnd:
+    """Front-end steps before the analysis: bias, ADC grid, common mode, periods, windows."""
+    if periods_per_turn < 1:
+        raise CliError(f"--periods-per-turn must be an integer >= 1, got {periods_per_turn}")
+    if window is not None and window < 1:
+        raise CliError(f"--window must be an integer >= 1 (periods), got {window}")
+    if wavelength is not None and not (math.isfinite(wavelength) and wavelength > 0):
+        raise CliError(f"--wavelength must be a positive number, got {wavelength}")
+    if periods_per_turn > 1 and recording.reference is None:
+        raise CliError("--periods-per-turn needs a reference angle (the mechanical angle)")
+    front = FrontEnd(recording=recording, wavelength=wavelength, passes=1 if single_pass else 2)
+    common = recording.metadata.get("common_mode")
+    if common:
+        front.lines.append(("common mode", str(common)))
+        front.facts["common_mode"] = {"diagnosis": common,
+                                      "means": recording.metadata.get("common_mode_means")}
+    grids = {name: detect_quantisation(getattr(recording, name)) for name in ("sin", "cos")}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", QuaderrWarning)
+        bias = detect_bias(recording.sin, recording.cos, reference=recording.reference,
+                           harmonics=harmonics)  # type: ignore[arg-type]
+    front.facts["bias"] = dataclasses.asdict(bias) | {"removed": bias.is_bias and not no_centre}
+    if bias.is_bias and not no_centre:
+        front.bias = bias
+        front.recording = remove_bias(recording, bias)
+        front.lines.append(("front-end bias", bias.reason + "; the figures are those of the "
+                            "centred signals (--no-centre keeps it)"))
+    elif bias.is_bias:
+        front.lines.append(("front-end bias", bias.reason + "; kept (--no-centre)"))
+    if grids["sin"].coarse or grids["cos"].coarse:
+        q = angle_quantisation_noise(
+            grids["sin"].step if grids["sin"].coarse else 0.0,
+            grids["cos"].step if grids["cos"].coarse else 0.0,
+            bias.sin_amplitude, bias.cos_amplitude)
+        spans = ", ".join(f"{name} {g.levels_spanned} levels (step {g.step:.4g})"
+                          for name, g in grids.items() if g.coarse)
+        front.lines.append(("coarse ADC", f"{spans}; rounding adds {q * _DEG:.4f} deg rms "
+                            "of angle noise (Delta^2/12 per channel)"))
+        front.facts["quantisation"] = {name: dataclasses.asdict(g) for name, g in grids.items()}
+        front.facts["quantisation"]["angle_noise_rms"] = q
+    if periods_per_turn > 1:
+        rec = front.recording
+        assert rec.reference is not None
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", QuaderrWarning)
+            front.periods = analyze_periods(rec.sin, rec.cos, rec.reference,
+                                            periods_per_turn=periods_per_turn,
+                                            harmonics=harmonics)  # type: ignore[arg-type]
+        p = front.periods
+        front.lines.append(("periods per turn", (
+            f"N = {p.periods_per_turn}: electrical error {p.electrical_rms * _DEG:.4f}, "
+            f"eccentricity {p.eccentricity * _DEG:.4f} +- {p.eccentricity_stderr * _DEG:.4f}, "
+            f"period spread {p.spread_rms * _DEG:.4f} (mechanical deg); after calibration "
+            f"per period {p.after_period * _DEG:.4f}, per turn {p.after_turn * _DEG:.4f} "
+            "deg rms")))
+        front.facts["periods"] = {
+            "periods_per_turn": p.periods_per_turn, "electrical_rms": p.electrical_rms,
+            "eccentricity": p.eccentricity, "eccentricity_stderr": p.eccentricity_stderr,
+            "spread_rms": p.spread_rms, "after_period": p.after_period,
+            "after_turn": p.after_turn,
+        }
+        # the analysis that follows is the per-period (electrical) one
+        front.recording = dataclasses.replace(rec, reference=periods_per_turn * rec.reference)
+        front.lines.append(("analysis frame", "electrical: the reference times N"))
+    if window is not None:
+        rec = front.recording
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", QuaderrWarning)
+            front.windows = fit_windows(rec.sin, rec.cos, periods_per_window=window,
+                                        time=rec.time)
+        front.lines.append(("drift", front.windows.sentence()))
+        front.facts["windows"] = {"drifting": list(front.windows.drifting),
+                                  "p_value": front.windows.p_value,
+                                  "n_windows": int(front.windows.time.size)}
+    return front
+
+
+def finish(front: FrontEnd, names: dict[str, Path]) -> None:
+    """Write the front-end files (frontend.json, and the periods, windows, displacement files)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from quaderr.sensor import plots
+
+    def png(figure: Any) -> bytes:
+        buffer = io.BytesIO()
+        figure.savefig(buffer, format="png", dpi=110)
+        plt.close(figure)
+        return buffer.getvalue()
+
+    if front.periods is not None:
+        ax = plots.plot_periods_spectrum(front.periods)
+        atomic_write_bytes(names["periods.png"], png(ax.get_figure(root=True)))
+    if front.windows is not None:
+        w = front.windows
+        axes = plots.plot_windows(w)
+        atomic_write_bytes(names["drift.png"], png(np.atleast_1d(axes)[0].get_figure(root=True)))
+        with atomic_open(names["windows.csv"], "w") as handle:
+            header = ["time"] + [f"{n}{s}" for n in w.values for s in ("", "_stderr")]
+            handle.write(",".join(header) + "\n")
+            for i, t in enumerate(w.time):
+                row = [repr(float(t))] + [repr(float(x)) for n in w.values
+                                          for x in (w.values[n][i], w.stderr[n][i])]
+                handle.write(",".join(row) + "\n")
+    if front.wavelength is not None:
+        rec = front.recording
+        time = rec.time if rec.time is not None else np.arange(rec.n_samples, dtype=float)
+        if front.windows is not None and front.windows.drifting:
+            angle = front.windows.calibration.correct(rec.sin, rec.cos, time)
+            how = "the time-varying calibration"
+        else:
+            from quaderr.sensor import Calibration, fit_ellipse
+
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", QuaderrWarning)
+                angle = Calibration.from_fit(fit_ellipse(rec.sin, rec.cos),
+                                             n_samples=rec.n_samples).correct(rec.sin, rec.cos)
+            how = "the ellipse calibration"
+        moved = displacement(angle, wavelength=front.wavelength,
+                             passes=front.passes)  # type: ignore[arg-type]
+        with atomic_open(names["displacement.csv"], "w") as handle:
+            handle.write("time,displacement\n")
+            for t, d in zip(time, moved, strict=True):
+                handle.write(f"{t!r},{d!r}\n")
+        front.lines.append(("displacement", (
+            f"{moved[-1]:.6g} (unit of --wavelength) over the recording, "
+            f"{'double' if front.passes == 2 else 'single'} pass, from {how}")))
+        front.facts["displacement"] = {"total": float(moved[-1]), "passes": front.passes,
+                                       "wavelength": front.wavelength}
+    if front.lines:
+        atomic_write_text(names["frontend.json"],
+                          json.dumps(_json_safe(front.facts), indent=2) + "\n")
+
+
+def _json_safe(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {str(k): _json_safe(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_json_safe(v) for v in value]
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def print_lines(console: Console, front: FrontEnd) -> None:
+    """The front-end findings as a small table (nothing when there are none)."""
+    if not front.lines:
+        return
+    table = Table(title="front end", show_header=False)
+    table.add_column("", style="bold")
+    table.add_column("")
+    for key, text in front.lines:
+        table.add_row(key, text)
+    console.print(table)
+    console.print("wrote the front-end facts to frontend.json")
+
+
+@app.command("demodulate")
+def demodulate_command(
+    file: Annotated[Path, typer.Argument(help="Recording of the windings and the excitation "
+                                               "(CSV, Parquet or NPZ).")],
+    output: Annotated[Path, typer.Option("--output", "-o",
+                                         help="CSV to write: time,sin,cos (baseband).")],
+    sin: Annotated[str, typer.Option("--sin", help="Column of the sin winding.")] = "sin",
+    cos: Annotated[str, typer.Option("--cos", help="Column of the cos winding.")] = "cos",
+    excitation: Annotated[str, typer.Option("--excitation",
+                                            help="Column of the excitation.")] = "excitation",
+    sample_rate: Annotated[float, typer.Option("--sample-rate",
+                                               help="Samples per second.")] = 0.0,
+    cutoff: Annotated[float | None, typer.Option(
+        "--cutoff", help="Low-pass cut-off in Hz (default a quarter of the carrier).")] = None,
+    force: Annotated[bool, typer.Option("--force", help="Overwrite the output.")] = False,
+) -> None:
+    """Synchronous demodulation of a resolver: carrier-modulated sin/cos to baseband."""
+    if not file.is_file():
+        raise CliError(f"recording {str(file)!r} does not exist or is not a file")
+    if not (math.isfinite(sample_rate) and sample_rate > 0):
+        raise CliError(f"--sample-rate must be a positive number of samples per second, got "
+                       f"{sample_rate}")
+    check_output_path(output, inputs=(file,), force=force)
+
+    def key(text: str) -> str | int:
+        return int(text) if text.isdigit() else text
+
+    windings = read_recording(file, columns={"sin": key(sin), "cos": key(cos)})
+    carrier = read_recording(file, columns={"sin": key(excitation), "cos": key(excitation)})
+    console = Console()
+    with console.status("demodulating ..."):
+        result = demodulate(windings.sin, windings.cos, carrier.sin, sample_rate=sample_rate,
+                            cutoff=cutoff)
+    with atomic_open(output, "w") as handle:
+        handle.write("time,sin,cos\n")
+        for t, s, c in zip(result.time, result.sin, result.cos, strict=True):
+            handle.write(f"{t!r},{s!r},{c!r}\n")
+    table = Table(title=f"quaderr demodulate: {file.name}", show_header=False)
+    table.add_column("", style="bold")
+    table.add_column("")
+    table.add_row("carrier", f"{result.carrier_frequency:.6g} Hz "
+                             f"({sample_rate / result.carrier_frequency:.1f} samples per period)")
+    table.add_row("carrier phase shift", f"{math.degrees(result.phase_shift):.3f} deg "
+                                         "(windings against the excitation)")
+    table.add_row("quadrature residual", f"{result.quadrature_rms:.2e} of the in-phase rms"
+                  + (" (the windings' phase shifts differ)" if result.quadrature_rms > 0.01
+                     else ""))
+    table.add_row("filter", result.filter)
+    step = int(result.index[1] - result.index[0]) if result.index.size > 1 else 1
+    table.add_row("output", f"{result.sin.size} samples at {sample_rate / step:.6g} Hz, "
+                            "the ends (6 / cutoff) dropped")
+    console.print(table)
+    console.print(f"wrote {output}; analyse it with: quaderr analyze {output}")
