@@ -62,6 +62,7 @@ class FrontEnd:
     windows: WindowFits | None = None
     wavelength: float | None = None
     passes: int = 2
+    write_file: bool = False  # frontend.json: with a bias, differential pairs or an option
 
 
 def output_names(out: Path, *, periods: int, window: int | None,
@@ -97,18 +98,24 @@ def prepare(
         raise CliError(f"--wavelength must be a positive number, got {wavelength}")
     if periods_per_turn > 1 and recording.reference is None:
         raise CliError("--periods-per-turn needs a reference angle (the mechanical angle)")
-    front = FrontEnd(recording=recording, wavelength=wavelength, passes=1 if single_pass else 2)
+    front = FrontEnd(recording=recording, wavelength=wavelength, passes=1 if single_pass else 2,
+                     write_file=periods_per_turn > 1 or window is not None
+                     or wavelength is not None)
     common = recording.metadata.get("common_mode")
     if common:
+        front.write_file = True
         front.lines.append(("common mode", str(common)))
         front.facts["common_mode"] = {"diagnosis": common,
                                       "means": recording.metadata.get("common_mode_means")}
     grids = {name: detect_quantisation(getattr(recording, name)) for name in ("sin", "cos")}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", QuaderrWarning)
-        bias = detect_bias(recording.sin, recording.cos, reference=recording.reference,
+        electrical = (None if recording.reference is None
+                      else periods_per_turn * recording.reference)
+        bias = detect_bias(recording.sin, recording.cos, reference=electrical,
                            harmonics=harmonics)  # type: ignore[arg-type]
     front.facts["bias"] = dataclasses.asdict(bias) | {"removed": bias.is_bias and not no_centre}
+    front.write_file |= bias.is_bias
     if bias.is_bias and not no_centre:
         front.bias = bias
         front.recording = remove_bias(recording, bias)
@@ -212,13 +219,13 @@ def finish(front: FrontEnd, names: dict[str, Path]) -> None:
         with atomic_open(names["displacement.csv"], "w") as handle:
             handle.write("time,displacement\n")
             for t, d in zip(time, moved, strict=True):
-                handle.write(f"{t!r},{d!r}\n")
+                handle.write(f"{float(t)!r},{float(d)!r}\n")
         front.lines.append(("displacement", (
             f"{moved[-1]:.6g} (unit of --wavelength) over the recording, "
             f"{'double' if front.passes == 2 else 'single'} pass, from {how}")))
         front.facts["displacement"] = {"total": float(moved[-1]), "passes": front.passes,
                                        "wavelength": front.wavelength}
-    if front.lines:
+    if front.write_file:
         atomic_write_text(names["frontend.json"],
                           json.dumps(_json_safe(front.facts), indent=2) + "\n")
 
@@ -245,7 +252,8 @@ def print_lines(console: Console, front: FrontEnd) -> None:
     for key, text in front.lines:
         table.add_row(key, text)
     console.print(table)
-    console.print("wrote the front-end facts to frontend.json")
+    if front.write_file:
+        console.print("wrote the front-end facts to frontend.json")
 
 
 @app.command("demodulate")
@@ -284,7 +292,7 @@ def demodulate_command(
     with atomic_open(output, "w") as handle:
         handle.write("time,sin,cos\n")
         for t, s, c in zip(result.time, result.sin, result.cos, strict=True):
-            handle.write(f"{t!r},{s!r},{c!r}\n")
+            handle.write(f"{float(t)!r},{float(s)!r},{float(c)!r}\n")
     table = Table(title=f"quaderr demodulate: {file.name}", show_header=False)
     table.add_column("", style="bold")
     table.add_column("")

@@ -262,8 +262,14 @@ class CommonMode:
     noise_rms: float
 
     def significant(self, k_sigma: float = 3.0) -> tuple[int, ...]:
-        """Harmonic orders whose ripple exceeds ``k_sigma`` standard errors."""
-        return tuple(int(k) + 1 for k in np.flatnonzero(self.ripple > k_sigma * self.ripple_stderr))
+        """Harmonic orders whose ripple exceeds ``k_sigma`` standard errors.
+
+        A ripple below 1e-9 of the common mode's level is rounding, not a ripple, whatever
+        its standard error (noise-free data).
+        """
+        floor = 1e-9 * (abs(self.mean) + float(np.max(self.ripple)))
+        big = (self.ripple > k_sigma * self.ripple_stderr) & (self.ripple > floor)
+        return tuple(int(k) + 1 for k in np.flatnonzero(big))
 
 
 @dataclass(frozen=True, eq=False)

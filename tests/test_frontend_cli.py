@@ -1,0 +1,157 @@
+"""The front ends on the command line: analyze's options, calibrate/correct on raw signals,
+differential columns and `quaderr demodulate`."""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from quaderr import Distortion
+from quaderr.cli import main
+from quaderr.sensor import read_recording
+
+DATA = Path(__file__).parent / "data" / "rm44"
+
+
+def _write(path: Path, header: str, columns: list[np.ndarray]) -> Path:
+    np.savetxt(path, np.column_stack(columns), delimiter=",", header=header, comments="",
+               fmt="%.17g")
+    return path
+
+
+def _top_cause(printed: str) -> str:
+    return printed.split("mean-square error comes from ", 1)[1]
+
+
+@pytest.fixture(autouse=True)
+def _wide_console(monkeypatch):
+    monkeypatch.setenv("COLUMNS", "400")  # Rich wraps table cells at the terminal width
+
+
+@pytest.fixture(scope="module")
+def rm44():
+    return read_recording(DATA / "xs_250u.csv", preset="rm44")
+
+
+def test_rail_referenced_recording_is_centred_and_the_calibration_corrects_raw(
+        tmp_path, capsys, rm44):
+    turns = rm44.reference / (2 * np.pi)
+    rail = _write(tmp_path / "rail.csv", "sin,cos,reference",
+                  [rm44.sin + 2.5, rm44.cos + 2.5, turns])
+    plain = _write(tmp_path / "plain.csv", "sin,cos,reference", [rm44.sin, rm44.cos, turns])
+    assert main(["analyze", str(rail), "-o", str(tmp_path / "a")]) == 0
+    printed = " ".join(capsys.readouterr().out.split())
+    assert "treated as a front-end bias" in printed
+    assert not _top_cause(printed).startswith("the offsets")  # no longer blamed
+    facts = json.loads((tmp_path / "a" / "frontend.json").read_text())
+    assert facts["bias"]["removed"] is True
+    assert facts["bias"]["cos_centre"] == pytest.approx(2.5, abs=0.02)
+    assert main(["analyze", str(rail), "-o", str(tmp_path / "b"), "--no-centre"]) == 0
+    kept = " ".join(capsys.readouterr().out.split())
+    assert _top_cause(kept).startswith("the offsets")  # today's behaviour, kept
+    # calibrate + correct on the raw rail signals = the same on the centred recording
+    angles = []
+    for name, source in (("rail", rail), ("plain", plain)):
+        cal = tmp_path / f"{name}.json"
+        out = tmp_path / f"{name}_angle.csv"
+        assert main(["calibrate", str(source), "-o", str(cal)]) == 0
+        assert main(["correct", str(source), "--calibration", str(cal), "-o", str(out),
+                     "--unit", "rad"]) == 0
+        with out.open() as handle:
+            rows = list(csv.DictReader(handle))
+        key = next(k for k in rows[0] if "corrected" in k or "angle" in k)
+        angles.append(np.array([float(r[key]) for r in rows]))
+    assert np.max(np.abs(np.angle(np.exp(1j * (angles[0] - angles[1]))))) < 1e-9
+
+
+def test_synthetic_0_to_5_volt_12_bit_capture(tmp_path, capsys):
+    rng = np.random.default_rng(0)
+    theta = np.sort(rng.uniform(-np.pi, np.pi, 8000))
+    s, c = Distortion(cos_amplitude=1.1, sin_amplitude=1.1,
+                      sin_phase=np.radians(9.0)).signals(theta)
+    step = 5.0 / 4096
+
+    def adc(x):
+        return np.round((2.4 + x + 2e-3 * rng.standard_normal(x.size)) / step) * step
+
+    path = _write(tmp_path / "scope.csv", "sin,cos,reference",
+                  [adc(s), adc(c), theta / (2 * np.pi)])
+    assert main(["analyze", str(path), "-o", str(tmp_path / "o")]) == 0
+    printed = " ".join(capsys.readouterr().out.split())
+    assert "coarse ADC" in printed
+    assert "1812 levels" in printed  # 2.2 V of a 5 V, 12-bit range
+    assert _top_cause(printed).startswith("the phase shifts")
+    assert "100 % of the mean-square error" in printed
+
+
+def test_differential_columns(tmp_path, capsys, rm44):
+    cm = 2.5 + 0.01 * np.cos(2 * rm44.reference)  # a ripple on the sin pair
+    path = _write(tmp_path / "pairs.csv", "a,b,c,d,ref",
+                  [cm + rm44.sin / 2, cm - rm44.sin / 2, 2.5 + rm44.cos / 2,
+                   2.5 - rm44.cos / 2, rm44.reference / (2 * np.pi)])
+    cols = "sin_p=a,sin_n=b,cos_p=c,cos_n=d,reference=ref"
+    assert main(["analyze", str(path), "--columns", cols, "-o", str(tmp_path / "o")]) == 0
+    printed = " ".join(capsys.readouterr().out.split())
+    assert "sin pair ripples at harmonic(s) 2" in printed
+    cal = tmp_path / "cal.json"
+    assert main(["calibrate", str(path), "--columns", cols, "-o", str(cal)]) == 0
+    assert main(["correct", str(path), "--columns", cols, "--calibration", str(cal),
+                 "-o", str(tmp_path / "angle.csv")]) == 0
+    assert main(["analyze", str(path), "--columns", "sin_p=a,sin_n=b",
+                 "-o", str(tmp_path / "x")]) == 2
+    assert "missing cos_p, cos_n" in capsys.readouterr().err
+
+
+def test_periods_window_and_wavelength(tmp_path, capsys):
+    rng = np.random.default_rng(1)
+    n, periods = 6000, 8
+    m = np.sort(rng.uniform(0, 2 * np.pi, n))
+    s, c = Distortion(cos_offset=0.02).signals(periods * (m + 1e-3 * np.sin(m)))
+    path = _write(tmp_path / "ring.csv", "sin,cos,reference",
+                  [s + 1e-3 * rng.standard_normal(n), c, m / (2 * np.pi)])
+    assert main(["analyze", str(path), "--periods-per-turn", "8", "-o", str(tmp_path / "p")]) == 0
+    printed = " ".join(capsys.readouterr().out.split())
+    assert "N = 8" in printed
+    assert "eccentricity 0.057" in printed  # 1e-3 rad
+    assert (tmp_path / "p" / "periods.png").read_bytes()[:4] == b"\x89PNG"
+    # an interferometer: 60 periods, a drifting offset, no reference
+    t = np.linspace(0, 6, 9000)
+    phase = 2 * np.pi * 10 * t
+    s, c = np.sin(phase) + 0.05 * t / 6, np.cos(phase)
+    path = _write(tmp_path / "ifo.csv", "sin,cos,time",
+                  [s + 1e-3 * rng.standard_normal(t.size), c, t])
+    out = tmp_path / "w"
+    assert main(["analyze", str(path), "--window", "10", "--wavelength", "633",
+                 "-o", str(out)]) == 0
+    printed = " ".join(capsys.readouterr().out.split())
+    assert "sin_offset drift" in printed
+    rows = (out / "displacement.csv").read_text().splitlines()
+    assert rows[0] == "time,displacement"
+    assert float(rows[-1].split(",")[1]) == pytest.approx(60 * 633 / 2, rel=1e-3)
+    assert len((out / "windows.csv").read_text().splitlines()) == 7
+    assert main(["analyze", str(path), "--periods-per-turn", "4", "-o", str(tmp_path / "z")]) == 2
+    assert "needs a reference" in capsys.readouterr().err
+
+
+def test_demodulate_command(tmp_path, capsys):
+    rate, carrier = 150_000.0, 10_000.0
+    t = np.arange(15_000) / rate
+    theta = 2 * np.pi * 20 * t
+    wave = np.cos(2 * np.pi * carrier * t + 0.5)
+    path = _write(tmp_path / "res.csv", "s,c,e",
+                  [np.sin(theta) * wave, np.cos(theta) * wave, np.cos(2 * np.pi * carrier * t)])
+    out = tmp_path / "base.csv"
+    assert main(["demodulate", str(path), "--sin", "s", "--cos", "c", "--excitation", "e",
+                 "--sample-rate", "150000", "-o", str(out)]) == 0
+    printed = " ".join(capsys.readouterr().out.split())
+    assert "28.648 deg" in printed  # 0.5 rad
+    assert "Butterworth" in printed
+    base = read_recording(out, columns={"sin": "sin", "cos": "cos", "time": "time"})
+    np.testing.assert_allclose(base.sin, np.sin(2 * np.pi * 20 * base.time), atol=1e-4)
+    assert main(["demodulate", str(path), "--sin", "s", "--cos", "c", "--excitation", "e",
+                 "-o", str(tmp_path / "x.csv")]) == 2
+    assert "--sample-rate" in capsys.readouterr().err
