@@ -59,6 +59,8 @@ def test_rail_referenced_recording_is_centred_and_the_calibration_corrects_raw(
         cal = tmp_path / f"{name}.json"
         out = tmp_path / f"{name}_angle.csv"
         assert main(["calibrate", str(source), "-o", str(cal)]) == 0
+        said = " ".join(capsys.readouterr().out.split())
+        assert ("treated as a front-end bias" in said) == (name == "rail")
         assert main(["correct", str(source), "--calibration", str(cal), "-o", str(out),
                      "--unit", "rad"]) == 0
         with out.open() as handle:
@@ -135,6 +137,23 @@ def test_periods_window_and_wavelength(tmp_path, capsys):
     assert len((out / "windows.csv").read_text().splitlines()) == 7
     assert main(["analyze", str(path), "--periods-per-turn", "4", "-o", str(tmp_path / "z")]) == 2
     assert "needs a reference" in capsys.readouterr().err
+
+
+def test_time_as_the_reference(tmp_path, capsys):
+    out = tmp_path / "t"
+    assert main(["analyze", str(DATA / "xs_325u.csv"), "--preset", "rm44",
+                 "--time-reference", "1", "-o", str(out)]) == 0
+    printed = " ".join(capsys.readouterr().out.split())
+    assert "separated partly over 1.00 turns" in printed
+    assert "noise floor with ADC" in printed
+    facts = json.loads((out / "frontend.json").read_text())["time_reference"]
+    # the motor deviates ~0.21 deg from constant speed: the time-based result is near that
+    assert 0.2 < np.degrees(facts["rms_time_based"]) < 0.25
+    assert np.degrees(facts["rms_reference_based"]) < 0.1
+    no_time = _write(tmp_path / "nt.csv", "sin,cos", [np.ones(100), np.ones(100)])
+    assert main(["analyze", str(no_time), "--time-reference", "1",
+                 "-o", str(tmp_path / "u")]) == 2
+    assert "needs a time column" in capsys.readouterr().err
 
 
 def test_demodulate_command(tmp_path, capsys):

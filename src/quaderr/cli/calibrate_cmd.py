@@ -311,6 +311,16 @@ def calibrate(
     if check is not None:
         _assessment_rows(table, check, unit)
     console.print(table)
+    if source.recording is not None:  # in memory: say whether the centre is a front-end bias
+        from quaderr.sensor import detect_bias
+
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            bias = detect_bias(source.recording.sin, source.recording.cos,
+                               reference=source.recording.reference)
+        if bias.is_bias:
+            console.print(f"front end: {bias.reason}; the calibration includes it, so "
+                          "`quaderr correct` works on the raw signals")
     console.print("wrote " + ", ".join(str(p) for p in outputs))
     _report_warnings(console, caught)
 

@@ -88,14 +88,27 @@ def prepare(
     wavelength: float | None,
     single_pass: bool,
     harmonics: str | int,
+    time_reference: int | None = None,
 ) -> FrontEnd:
-    """Front-end steps before the analysis: bias, ADC grid, common mode, periods, windows."""
+    """Front-end steps before the analysis.
+
+    The bias, ADC grid, common mode, time as the reference (``time_reference``: polynomial
+    degree of the angle), periods and windows.
+    """
     if periods_per_turn < 1:
         raise CliError(f"--periods-per-turn must be an integer >= 1, got {periods_per_turn}")
     if window is not None and window < 1:
         raise CliError(f"--window must be an integer >= 1 (periods), got {window}")
     if wavelength is not None and not (math.isfinite(wavelength) and wavelength > 0):
         raise CliError(f"--wavelength must be a positive number, got {wavelength}")
+    if time_reference is not None:
+        if time_reference < 1:
+            raise CliError(f"--time-reference must be a polynomial degree >= 1, got "
+                           f"{time_reference}")
+        if recording.time is None:
+            raise CliError("--time-reference needs a time column (--columns ...,time=NAME)")
+        if periods_per_turn > 1:
+            raise CliError("--time-reference and --periods-per-turn cannot be combined yet")
     if periods_per_turn > 1 and recording.reference is None:
         raise CliError("--periods-per-turn needs a reference angle (the mechanical angle)")
     front = FrontEnd(recording=recording, wavelength=wavelength, passes=1 if single_pass else 2,
@@ -134,6 +147,8 @@ def prepare(
                             "of angle noise (Delta^2/12 per channel)"))
         front.facts["quantisation"] = {name: dataclasses.asdict(g) for name, g in grids.items()}
         front.facts["quantisation"]["angle_noise_rms"] = q
+    if time_reference is not None:
+        _use_time(front, time_reference)
     if periods_per_turn > 1:
         rec = front.recording
         assert rec.reference is not None
@@ -169,6 +184,46 @@ def prepare(
                                   "p_value": front.windows.p_value,
                                   "n_windows": int(front.windows.time.size)}
     return front
+
+
+def _use_time(front: FrontEnd, order: int) -> None:
+    """Replace the reference by the angle fitted against time.
+
+    A recorded reference, if any, is used only to say how well that did.
+    """
+    from quaderr.sensor import Calibration, fit_time_reference
+
+    rec = front.recording
+    assert rec.time is not None
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", QuaderrWarning)
+        fit = fit_time_reference(rec.sin, rec.cos, rec.time, order=order)
+    front.write_file = True
+    front.lines.append(("time as reference", fit.sentence()))
+    front.facts["time_reference"] = {
+        "order": order, "turns": fit.turns, "separation": fit.separation.tolist(),
+        "residual_rms": fit.residual_rms, "noise_floor": fit.noise_floor,
+    }
+    if rec.reference is not None:
+        ref = np.unwrap(rec.reference)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", QuaderrWarning)
+            timed = fit.calibration(rec.sin, rec.cos).correct(rec.sin, rec.cos)
+            referenced = Calibration.fit(rec).correct(rec.sin, rec.cos)
+
+        def rms(angle: np.ndarray) -> float:
+            best = math.inf
+            for sign in (1, -1):
+                e = np.unwrap(angle - sign * ref)
+                best = min(best, float(np.sqrt(np.mean((e - e.mean()) ** 2))))
+            return best
+
+        front.lines.append(("checked on the reference", (
+            f"time-based calibration {rms(timed) * _DEG:.4f} deg rms against the recorded "
+            f"reference; reference-based {rms(referenced) * _DEG:.4f} deg rms")))
+        front.facts["time_reference"]["rms_time_based"] = rms(timed)
+        front.facts["time_reference"]["rms_reference_based"] = rms(referenced)
+    front.recording = dataclasses.replace(rec, reference=fit.theta, sensor_angle=None)
 
 
 def finish(front: FrontEnd, names: dict[str, Path]) -> None:
@@ -242,8 +297,18 @@ def _json_safe(value: Any) -> Any:
     return value
 
 
-def print_lines(console: Console, front: FrontEnd) -> None:
-    """The front-end findings as a small table (nothing when there are none)."""
+def print_lines(console: Console, front: FrontEnd, noise_floor: float | None = None) -> None:
+    """The front-end findings as a small table (nothing when there are none).
+
+    With ``noise_floor`` (rad rms, the estimator's) and a coarse ADC, the floor with the
+    rounding noise added in quadrature is shown too.
+    """
+    quantisation = front.facts.get("quantisation")
+    if quantisation is not None and noise_floor is not None:
+        q = float(quantisation["angle_noise_rms"])
+        front.lines.append(("noise floor with ADC", (
+            f"{math.hypot(noise_floor, q) * _DEG:.4f} deg rms (fit {noise_floor * _DEG:.4f} "
+            f"and rounding {q * _DEG:.4f} in quadrature)")))
     if not front.lines:
         return
     table = Table(title="front end", show_header=False)

@@ -82,6 +82,10 @@ def analyze(
     single_pass: Annotated[bool, typer.Option(
         "--single-pass", help="With --wavelength: a single-pass interferometer, "
         "lambda/(2 pi) per rad.")] = False,
+    time_reference: Annotated[int | None, typer.Option(
+        "--time-reference", help="No reference encoder: use time as the reference, the angle "
+        "a polynomial of this degree in time (needs a time column and several turns at "
+        "roughly constant speed); a recorded reference only measures how well it did.")] = None,
 ) -> None:
     """Diagnose a sensor from its recording: report.html, report.md, results.json, PNGs."""
     from quaderr.cli import frontend_cmd
@@ -117,7 +121,7 @@ def analyze(
         front = frontend_cmd.prepare(recording, no_centre=no_centre,
                                      periods_per_turn=periods_per_turn, window=window,
                                      wavelength=wavelength, single_pass=single_pass,
-                                     harmonics=k)
+                                     harmonics=k, time_reference=time_reference)
     with console.status("estimating, attributing and calibrating ..."), \
             warnings.catch_warnings():
         warnings.simplefilter("ignore", QuaderrWarning)  # collected in analysis.warnings
@@ -153,7 +157,7 @@ def analyze(
     atomic_write_text(names["report.html"], to_html(analysis, images))
     frontend_cmd.finish(front, names)
     _print_summary(console, analysis, out)
-    frontend_cmd.print_lines(console, front)
+    frontend_cmd.print_lines(console, front, analysis.noise_floor)
 
 
 def _print_summary(console: Console, analysis: object, out: Path) -> None:
