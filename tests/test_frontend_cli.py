@@ -135,6 +135,9 @@ def test_periods_window_and_wavelength(tmp_path, capsys):
     assert rows[0] == "time,displacement"
     assert float(rows[-1].split(",")[1]) == pytest.approx(60 * 633 / 2, rel=1e-3)
     assert len((out / "windows.csv").read_text().splitlines()) == 7
+    assert (out / "drift.png").read_bytes()[:4] == b"\x89PNG"
+    assert json.loads((out / "frontend.json").read_text())["windows"]["drifting"] == [
+        "sin_offset"]
     assert main(["analyze", str(path), "--periods-per-turn", "4", "-o", str(tmp_path / "z")]) == 2
     assert "needs a reference" in capsys.readouterr().err
 
