@@ -138,6 +138,11 @@ def test_periods_window_and_wavelength(tmp_path, capsys):
     assert (out / "drift.png").read_bytes()[:4] == b"\x89PNG"
     assert json.loads((out / "frontend.json").read_text())["windows"]["drifting"] == [
         "sin_offset"]
+    single = tmp_path / "single"
+    assert main(["analyze", str(path), "--wavelength", "633", "--single-pass",
+                 "-o", str(single)]) == 0
+    rows = (single / "displacement.csv").read_text().splitlines()
+    assert float(rows[-1].split(",")[1]) == pytest.approx(60 * 633, rel=1e-3)
     assert main(["analyze", str(path), "--periods-per-turn", "4", "-o", str(tmp_path / "z")]) == 2
     assert "needs a reference" in capsys.readouterr().err
 
