@@ -120,6 +120,17 @@ def test_periods_window_and_wavelength(tmp_path, capsys):
     assert "N = 8" in printed
     assert "eccentricity 0.057" in printed  # 1e-3 rad
     assert (tmp_path / "p" / "periods.png").read_bytes()[:4] == b"\x89PNG"
+    # per-period calibration: correct counts the periods with the reference
+    cal = tmp_path / "ring.json"
+    assert main(["calibrate", str(path), "--periods-per-turn", "8", "-o", str(cal)]) == 0
+    angle_csv = tmp_path / "ring_angle.csv"
+    assert main(["correct", str(path), "--periods-per-turn", "8", "--calibration", str(cal),
+                 "--unit", "rad", "-o", str(angle_csv)]) == 0
+    assert "mechanical angle" in " ".join(capsys.readouterr().out.split())
+    table = np.loadtxt(angle_csv, delimiter=",", skiprows=1)
+    np.testing.assert_allclose(table[:, 1], m, atol=1e-12)
+    left = table[:, 0] - m  # the per-period model leaves the eccentricity, 1e-3 rad
+    assert np.std(left) == pytest.approx(1e-3 / np.sqrt(2), rel=0.05)
     # an interferometer: 60 periods, a drifting offset, no reference
     t = np.linspace(0, 6, 9000)
     phase = 2 * np.pi * 10 * t

@@ -10,6 +10,7 @@ to rounding; the corrected CSV is written incrementally either way.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import warnings
 from collections.abc import Iterator
@@ -50,6 +51,10 @@ _STREAM_BYTES = 64 * 2**20
 _CHUNK_SAMPLES = 1_000_000
 
 ForceOption = Annotated[bool, typer.Option("--force", help="Overwrite existing output files.")]
+PeriodsOption = Annotated[int, typer.Option(
+    "--periods-per-turn", help="Signal periods per turn of the reference: the calibration is "
+    "per period (fitted against N times the reference); `correct` then counts the periods "
+    "with the reference and writes the mechanical angle.")]
 UnitOption = Annotated[
     str,
     typer.Option("--unit", help="Angle unit of the output: deg, arcmin, arcsec or rad."),
@@ -110,21 +115,31 @@ class _Source:
         columns: str | None,
         reference_unit: str | None,
         skip_invalid: bool,
+        periods: int = 1,
     ) -> None:
         _existing(file, "recording")
+        if periods < 1:
+            raise CliError(f"--periods-per-turn must be an integer >= 1, got {periods}")
+        self.periods = periods  # the reference is scaled to the electrical angle
         self.stream = file.stat().st_size > _STREAM_BYTES
         self._options = dict(
             preset=preset, columns=columns, reference_unit=reference_unit,
             skip_invalid=skip_invalid,
         )
         self._file = file
-        self.recording = None if self.stream else _load(file, preset, columns, reference_unit,
-                                                         skip_invalid)
+        self.recording = None if self.stream else self._electrical(
+            _load(file, preset, columns, reference_unit, skip_invalid))
         self.n_samples = 0 if self.recording is None else self.recording.n_samples
         self.skipped = 0 if self.recording is None else self.recording.skipped
         self.has_reference = self.recording is not None and self.recording.has_reference
         self.progress: Progress | None = None
         self._passes = 0
+
+    def _electrical(self, chunk: Recording) -> Recording:
+        """``N`` times the reference with ``--periods-per-turn N`` (the per-period model)."""
+        if self.periods == 1 or chunk.reference is None:
+            return chunk
+        return dataclasses.replace(chunk, reference=self.periods * chunk.reference)
 
     def __call__(self) -> Iterator[Recording]:
         if self.recording is not None:
@@ -147,7 +162,7 @@ class _Source:
                 skipped += chunk.skipped
                 if task is not None and self.progress is not None:
                     self.progress.advance(task, chunk.n_samples)
-                yield chunk
+                yield self._electrical(chunk)
             self.n_samples, self.skipped = n, skipped
         finally:
             if task is not None and self.progress is not None:
@@ -247,6 +262,7 @@ def calibrate(
     reference_unit: ReferenceUnitOption = None,
     skip_invalid: SkipInvalidOption = False,
     force: ForceOption = False,
+    periods_per_turn: PeriodsOption = 1,
 ) -> None:
     """Fit a correction to a recording and write it as a calibration file."""
     if model not in _MODELS:
@@ -258,7 +274,7 @@ def calibrate(
         raise CliError("--output and --c-header must be different files")
     for target in outputs:
         check_output_path(target, inputs=(file,), force=force)
-    source = _Source(file, preset, columns, reference_unit, skip_invalid)
+    source = _Source(file, preset, columns, reference_unit, skip_invalid, periods_per_turn)
     with (
         _progress("reading", disable=not source.stream) as progress,
         warnings.catch_warnings(record=True) as caught,
@@ -339,6 +355,7 @@ def correct(
     reference_unit: ReferenceUnitOption = None,
     skip_invalid: SkipInvalidOption = False,
     force: ForceOption = False,
+    periods_per_turn: PeriodsOption = 1,
 ) -> None:
     """Apply a calibration: write the corrected angle of every sample as CSV."""
     factor = unit_factor(unit)
@@ -348,7 +365,7 @@ def correct(
         calibration = Calibration.from_json(calibration_file.read_bytes())
     except ValueError as exc:
         raise CliError(f"calibration {str(calibration_file)!r}: {exc}") from None
-    source = _Source(file, preset, columns, reference_unit, skip_invalid)
+    source = _Source(file, preset, columns, reference_unit, skip_invalid, periods_per_turn)
     if source.stream:  # look at the first chunk: is there a reference angle?
         for _ in source():
             break
@@ -370,7 +387,11 @@ def correct(
             if has_reference:
                 if chunk.reference is None:
                     raise CliError(f"recording {str(file)!r}: a chunk lacks the reference")
-                columns_out.append(chunk.reference * factor)
+                columns_out = [angle * factor, chunk.reference * factor]
+                if periods_per_turn > 1:  # the reference counts the periods: mechanical angle
+                    period = np.round((chunk.reference - angle) / (2 * np.pi))
+                    columns_out = [(angle + 2 * np.pi * period) / periods_per_turn * factor,
+                                   chunk.reference / periods_per_turn * factor]
             _write_csv_rows(handle, columns_out)
             progress.advance(task, angle.size)
 
@@ -385,6 +406,9 @@ def correct(
         f"corrected {source.n_samples} samples with the {calibration.model} calibration"
         + (f" (K = {calibration.harmonics})" if calibration.model == "harmonic" else "")
         + f"; wrote {output} (angles in {UNIT_SYMBOLS[unit]})"
+        + (("; per period of {0}: mechanical angle, periods counted by the reference"
+            if has_reference else "; per period of {0}: the electrical angle (no reference "
+            "to count the periods)").format(periods_per_turn) if periods_per_turn > 1 else "")
         + (f"; {source.skipped} invalid rows skipped" if source.skipped else "")
     )
     if check is not None:
