@@ -169,6 +169,15 @@ def test_time_as_the_reference(tmp_path, capsys):
     # the motor deviates ~0.21 deg from constant speed: the time-based result is near that
     assert 0.2 < np.degrees(facts["rms_time_based"]) < 0.25
     assert np.degrees(facts["rms_reference_based"]) < 0.1
+    spline = tmp_path / "s"
+    assert main(["analyze", str(DATA / "xs_325u.csv"), "--preset", "rm44",
+                 "--time-reference", "spline:1", "-o", str(spline)]) == 0
+    assert json.loads((spline / "frontend.json").read_text())["time_reference"]["basis"] == (
+        "spline")
+    capsys.readouterr()
+    assert main(["analyze", str(DATA / "xs_325u.csv"), "--preset", "rm44",
+                 "--time-reference", "fourier:2", "-o", str(tmp_path / "f")]) == 2
+    assert "--time-reference must be" in capsys.readouterr().err
     no_time = _write(tmp_path / "nt.csv", "sin,cos", [np.ones(100), np.ones(100)])
     assert main(["analyze", str(no_time), "--time-reference", "1",
                  "-o", str(tmp_path / "u")]) == 2

@@ -88,12 +88,13 @@ def prepare(
     wavelength: float | None,
     single_pass: bool,
     harmonics: str | int,
-    time_reference: int | None = None,
+    time_reference: str | None = None,
 ) -> FrontEnd:
     """Front-end steps before the analysis.
 
-    The bias, ADC grid, common mode, time as the reference (``time_reference``: polynomial
-    degree of the angle), periods and windows.
+    The bias, ADC grid, common mode, time as the reference (``time_reference``: ``"D"``, the
+    angle a polynomial of degree D in time, or ``"spline:P"``, a cubic spline of P pieces),
+    periods and windows.
     """
     if periods_per_turn < 1:
         raise CliError(f"--periods-per-turn must be an integer >= 1, got {periods_per_turn}")
@@ -101,10 +102,8 @@ def prepare(
         raise CliError(f"--window must be an integer >= 1 (periods), got {window}")
     if wavelength is not None and not (math.isfinite(wavelength) and wavelength > 0):
         raise CliError(f"--wavelength must be a positive number, got {wavelength}")
+    time_model = None if time_reference is None else _time_model(time_reference)
     if time_reference is not None:
-        if time_reference < 1:
-            raise CliError(f"--time-reference must be a polynomial degree >= 1, got "
-                           f"{time_reference}")
         if recording.time is None:
             raise CliError("--time-reference needs a time column (--columns ...,time=NAME)")
         if periods_per_turn > 1:
@@ -147,8 +146,8 @@ def prepare(
                             "of angle noise (Delta^2/12 per channel)"))
         front.facts["quantisation"] = {name: dataclasses.asdict(g) for name, g in grids.items()}
         front.facts["quantisation"]["angle_noise_rms"] = q
-    if time_reference is not None:
-        _use_time(front, time_reference)
+    if time_model is not None:
+        _use_time(front, *time_model)
     if periods_per_turn > 1:
         rec = front.recording
         assert rec.reference is not None
@@ -168,7 +167,9 @@ def prepare(
             "periods_per_turn": p.periods_per_turn, "electrical_rms": p.electrical_rms,
             "eccentricity": p.eccentricity, "eccentricity_stderr": p.eccentricity_stderr,
             "spread_rms": p.spread_rms, "after_period": p.after_period,
-            "after_turn": p.after_turn,
+            "after_turn": p.after_turn, "orders": p.orders.tolist(),
+            "amplitude": p.amplitude.tolist(), "amplitude_stderr": p.amplitude_stderr.tolist(),
+            "marked": [list(item) for item in p.marked()],
         }
         # the analysis that follows is the per-period (electrical) one
         front.recording = dataclasses.replace(rec, reference=periods_per_turn * rec.reference)
@@ -186,7 +187,17 @@ def prepare(
     return front
 
 
-def _use_time(front: FrontEnd, order: int) -> None:
+def _time_model(text: str) -> tuple[str, int]:
+    """``"3"`` -> ("polynomial", 3); ``"spline:8"`` -> ("spline", 8)."""
+    basis, _, order = text.rpartition(":")
+    basis = basis or "polynomial"
+    if basis not in ("polynomial", "spline") or not order.isdigit() or int(order) < 1:
+        raise CliError(f"--time-reference must be a degree D >= 1 or spline:P (P >= 1 "
+                       f"pieces), got {text!r}")
+    return basis, int(order)
+
+
+def _use_time(front: FrontEnd, basis: str, order: int) -> None:
     """Replace the reference by the angle fitted against time.
 
     A recorded reference, if any, is used only to say how well that did.
@@ -197,11 +208,12 @@ def _use_time(front: FrontEnd, order: int) -> None:
     assert rec.time is not None
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", QuaderrWarning)
-        fit = fit_time_reference(rec.sin, rec.cos, rec.time, order=order)
+        fit = fit_time_reference(rec.sin, rec.cos, rec.time, order=order,
+                                 basis=basis)  # type: ignore[arg-type]
     front.write_file = True
     front.lines.append(("time as reference", fit.sentence()))
     front.facts["time_reference"] = {
-        "order": order, "turns": fit.turns, "separation": fit.separation.tolist(),
+        "basis": basis, "order": order, "turns": fit.turns, "separation": fit.separation.tolist(),
         "residual_rms": fit.residual_rms, "noise_floor": fit.noise_floor,
     }
     if rec.reference is not None:

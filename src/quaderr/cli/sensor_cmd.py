@@ -82,10 +82,11 @@ def analyze(
     single_pass: Annotated[bool, typer.Option(
         "--single-pass", help="With --wavelength: a single-pass interferometer, "
         "lambda/(2 pi) per rad.")] = False,
-    time_reference: Annotated[int | None, typer.Option(
+    time_reference: Annotated[str | None, typer.Option(
         "--time-reference", help="No reference encoder: use time as the reference, the angle "
-        "a polynomial of this degree in time (needs a time column and several turns at "
-        "roughly constant speed); a recorded reference only measures how well it did.")] = None,
+        "a polynomial of degree D in time (D) or a cubic spline of P pieces (spline:P); needs "
+        "a time column and several turns at roughly constant speed. A recorded reference "
+        "only measures how well it did.")] = None,
 ) -> None:
     """Diagnose a sensor from its recording: report.html, report.md, results.json, PNGs."""
     from quaderr.cli import frontend_cmd
