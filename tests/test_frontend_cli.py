@@ -61,6 +61,8 @@ def test_rail_referenced_recording_is_centred_and_the_calibration_corrects_raw(
         assert main(["calibrate", str(source), "-o", str(cal)]) == 0
         said = " ".join(capsys.readouterr().out.split())
         assert ("treated as a front-end bias" in said) == (name == "rail")
+        assert ("0.7485 deg rms, 3.168 deg p-p vs reference (bias removed)" in said) == (
+            name == "rail")  # the centred raw-atan2 error, as analyze reports it
         assert main(["correct", str(source), "--calibration", str(cal), "-o", str(out),
                      "--unit", "rad"]) == 0
         with out.open() as handle:

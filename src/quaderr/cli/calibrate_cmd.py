@@ -326,19 +326,41 @@ def calibrate(
         table.add_row("output frame", "the fitted model's angle (no reference angle)")
     if check is not None:
         _assessment_rows(table, check, unit)
+    bias_line = _front_end_bias(source, calibration, table, unit)
     console.print(table)
-    if source.recording is not None:  # in memory: say whether the centre is a front-end bias
-        from quaderr.sensor import detect_bias
-
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            bias = detect_bias(source.recording.sin, source.recording.cos,
-                               reference=source.recording.reference)
-        if bias.is_bias:
-            console.print(f"front end: {bias.reason}; the calibration includes it, so "
-                          "`quaderr correct` works on the raw signals")
+    if bias_line:
+        console.print(bias_line)
     console.print("wrote " + ", ".join(str(p) for p in outputs))
     _report_warnings(console, caught)
+
+
+def _front_end_bias(source: _Source, calibration: Calibration, table: Table, unit: str) -> str:
+    """Say whether the centre is a front-end bias (in-memory recordings).
+
+    If so, with a reference, add the raw-atan2 error of the centred signals to the table: the
+    figure the bias would otherwise hide.
+    """
+    recording = source.recording
+    if recording is None:
+        return ""
+    from quaderr.model import wrap
+    from quaderr.sensor import detect_bias
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        bias = detect_bias(recording.sin, recording.cos, reference=recording.reference)
+    if not bias.is_bias:
+        return ""
+    if recording.reference is not None:
+        phi = np.arctan2(recording.sin - bias.sin_centre, recording.cos - bias.cos_centre)
+        theta = calibration.direction * recording.reference + calibration.reference_offset
+        error = np.asarray(wrap(phi - theta))
+        error = np.asarray(wrap(error - np.angle(np.mean(np.exp(1j * error)))))
+        table.add_row("centred signals, raw atan2",
+                      f"{_fmt(float(np.sqrt(np.mean(error**2))), unit)} rms, "
+                      f"{_fmt(float(np.ptp(error)), unit)} p-p vs reference (bias removed)")
+    return (f"front end: {bias.reason}; the calibration includes it, so `quaderr correct` "
+            "works on the raw signals")
 
 
 @app.command("correct", help=_CORRECT_HELP)
