@@ -45,6 +45,7 @@ CONTROLS: tuple[tuple[str, str, float, float, float], ...] = (
     ("common_cos", "common_cos Delta_c", -1.0, 1.0, 0.001),
     ("common_sin", "common_sin Delta_s", -1.0, 1.0, 0.001),
 )
+_CHOOSE = "choose a preset ..."
 _GROUPS = (("Offsets", 0, 2), ("Amplitudes", 2, 4), ("Phases", 4, 6), ("Common signals", 6, 8))
 
 _CSS = """
@@ -145,7 +146,8 @@ class ExplorerPage:
     def _build(self) -> None:
         cfg = self.config
         self.preset = pn.widgets.Select(
-            name="Preset", options={p.label: p.key for p in cfg.presets}, value=None,
+            name="Preset", options={_CHOOSE: "", **{p.label: p.key for p in cfg.presets}},
+            value="",
             sizing_mode="stretch_width", css_classes=["qx-preset"],
         )
         self.preset.param.watch(self._on_preset, "value")
@@ -161,6 +163,11 @@ class ExplorerPage:
         self.show_recording.param.watch(self._on_display, "value")
         self.message = pn.pane.HTML("", sizing_mode="stretch_width", visible=False,
                                     css_classes=["qx-message"])
+        # The URL query follows the state (history.replaceState: no entry per slider step).
+        self._url = pn.widgets.TextInput(value="", visible=False)
+        self._url.jscallback(value="window.history.replaceState(null, '', "
+                                   "window.location.pathname + (cb_obj.value === '?' ? '' : "
+                                   "cb_obj.value))")
         self.sliders = {key: _number(key, label, start, end, step, 0.0)
                         for key, label, start, end, step in CONTROLS}
         for widget in self.sliders.values():
@@ -194,7 +201,7 @@ class ExplorerPage:
         controls = pn.Column(
             self.preset, self._preset_note,
             pn.Row(pn.pane.HTML("error unit", margin=(8, 6)), self.unit),
-            self.brute, self.show_recording, self.message, *groups,
+            self.brute, self.show_recording, self.message, self._url, *groups,
             pn.pane.HTML("<b>Input harmonics</b> (order k &ge; 2, once per channel)",
                          margin=(8, 6, 0, 6)),
             self.harmonics, self.add_harmonic,
@@ -233,7 +240,7 @@ class ExplorerPage:
 
     def _build_figures(self) -> None:
         tools = "pan,wheel_zoom,box_zoom,reset,save"
-        self.src_curve = ColumnDataSource({"x": [], "y": []})
+        self.src_curve = ColumnDataSource({"x": [], "y": []}, name="qx-curve")
         self.src_circle = ColumnDataSource({"x": [], "y": []})
         fig = figure(title="Lissajous (dashed: ideal circle, +: origin)", width=320,
                      height=320, match_aspect=True, tools=tools, x_axis_label="Cos",
@@ -245,8 +252,10 @@ class ExplorerPage:
         self.lissajous = fig
         self.lissajous_pane = pn.pane.Bokeh(fig)
 
-        self.src_error = ColumnDataSource({"x": [], "exact": [], "printed": [], "corrected": []})
-        self.src_rec = ColumnDataSource({"x": [], "measured": [], "fitted": [], "after": []})
+        self.src_error = ColumnDataSource({"x": [], "exact": [], "printed": [], "corrected": []},
+                                          name="qx-error")
+        self.src_rec = ColumnDataSource({"x": [], "measured": [], "fitted": [], "after": []},
+                                        name="qx-recording")
         err = figure(title="Angle error", height=300, min_width=380, tools=tools,
                      sizing_mode="stretch_width", x_axis_label="theta (deg)",
                      y_axis_label="error (deg)", x_range=(0, 360), css_classes=["qx-error-plot"],
@@ -259,7 +268,7 @@ class ExplorerPage:
         self.r_after = err.scatter("x", "after", source=self.src_rec, size=3, color="#2ca02c")
         self.r_exact = err.line("x", "exact", source=self.src_error, color="#1f77b4",
                                 line_width=2)
-        self.src_brute = ColumnDataSource({"x": [], "brute": []})
+        self.src_brute = ColumnDataSource({"x": [], "brute": []}, name="qx-brute")
         self.r_brute = err.scatter("x", "brute", source=self.src_brute, size=4,
                                    color="#d62728", marker="circle")
         self.r_printed = err.line("x", "printed", source=self.src_error, color="#9467bd",
@@ -278,7 +287,7 @@ class ExplorerPage:
         self.error_fig = err
         self.error_pane = pn.pane.Bokeh(err)
 
-        self.src_spec = ColumnDataSource({"n": [], "c": []})
+        self.src_spec = ColumnDataSource({"n": [], "c": []}, name="qx-spectrum")
         spec = figure(title="Spectrum C_n", height=220, min_width=300, tools=tools,
                       sizing_mode="stretch_width", x_axis_label="harmonic n",
                       y_axis_label="C_n (deg)", css_classes=["qx-spectrum-plot"],
@@ -327,7 +336,7 @@ class ExplorerPage:
             self._schedule()
 
     def _on_preset(self, event: Any) -> None:
-        if event.new is None:
+        if not event.new:
             return
         preset = self.config.preset(event.new)
         if event.new in self.config.overlays:
@@ -335,8 +344,13 @@ class ExplorerPage:
         state = ExplorerState(values=preset.state.values, harmonics=preset.state.harmonics,
                               unit=self.unit.value, brute_force=bool(self.brute.value))
         self._set_widgets(state)
-        self._preset_note.object = (f"<p class='qx-small'>{views._e(preset.note)}</p>"
-                                    if preset.note else "")
+        self._preset_note.object = (f"<p class='qx-small'>{views._e(preset.label)}: "
+                                    f"{views._e(preset.note)}</p>")
+        self._quiet = True
+        try:
+            self.preset.value = ""  # the same preset can be chosen again
+        finally:
+            self._quiet = False
         self._schedule()
 
     def _on_add(self, _event: object = None) -> None:
@@ -389,8 +403,8 @@ class ExplorerPage:
         self._draw(snap, state.unit)
         self.command.value = state.command_line()
         self.json.value = state.distortion_json()
-        if push_url and pn.state.location is not None:
-            pn.state.location.search = state.query_string()
+        if push_url:
+            self._url.value = state.query_string() or "?"
 
     def _draw(self, snap: Snapshot, unit: str) -> None:
         factor = UNITS[unit]
