@@ -80,7 +80,7 @@ class ExplorerConfig:
 def _number(key: str, label: str, start: float, end: float, step: float,
             value: float) -> pn.widgets.EditableFloatSlider:
     return pn.widgets.EditableFloatSlider(
-        name=label, start=start, end=end, step=step, value=value, format="0[.]000000",
+        label=label, start=start, end=end, step=step, value=value, format="0[.]000000",
         sizing_mode="stretch_width", css_classes=["qx-control", f"qx-{key}"], margin=(2, 6),
     )
 
@@ -97,7 +97,7 @@ class HarmonicRow:
                                          margin=(2, 4))
         self.amplitude = _number("amplitude", "amplitude", 0.0, 0.3, 0.0005, item.amplitude)
         self.phase = _number("phase_deg", "phase (deg)", -180.0, 180.0, 0.5, item.phase_deg)
-        self.remove = pn.widgets.Button(name="remove", width=70, button_type="light",
+        self.remove = pn.widgets.Button(label="remove", width=70, color="light",
                                         css_classes=["qx-remove"], margin=(2, 4))
         for widget in (self.channel, self.order, self.amplitude, self.phase):
             widget.param.watch(on_change, "value")
@@ -146,19 +146,19 @@ class ExplorerPage:
     def _build(self) -> None:
         cfg = self.config
         self.preset = pn.widgets.Select(
-            name="Preset", options={_CHOOSE: "", **{p.label: p.key for p in cfg.presets}},
+            label="Preset", options={_CHOOSE: "", **{p.label: p.key for p in cfg.presets}},
             value="",
             sizing_mode="stretch_width", css_classes=["qx-preset"],
         )
         self.preset.param.watch(self._on_preset, "value")
         self._preset_note = pn.pane.HTML("", sizing_mode="stretch_width", margin=(0, 6))
         self.unit = pn.widgets.RadioButtonGroup(options=list(UNITS), value="deg",
-                                                css_classes=["qx-unit"], button_type="light")
+                                                css_classes=["qx-unit"], color="light")
         self.unit.param.watch(self._on_display, "value")
-        self.brute = pn.widgets.Checkbox(name="overlay brute-force atan2", value=False,
+        self.brute = pn.widgets.Checkbox(label="overlay brute-force atan2", value=False,
                                          css_classes=["qx-brute"])
         self.brute.param.watch(self._on_change, "value")
-        self.show_recording = pn.widgets.Checkbox(name="show the recording", value=True,
+        self.show_recording = pn.widgets.Checkbox(label="show the recording", value=True,
                                                   visible=bool(cfg.overlays))
         self.show_recording.param.watch(self._on_display, "value")
         self.message = pn.pane.HTML("", sizing_mode="stretch_width", visible=False,
@@ -178,24 +178,24 @@ class ExplorerPage:
             groups.append(pn.pane.HTML(f"<b>{title}</b>", margin=(6, 6, 0, 6)))
             groups.extend(items)
         self.harmonics = pn.Column(sizing_mode="stretch_width", css_classes=["qx-harmonics"])
-        self.add_harmonic = pn.widgets.Button(name="+ add harmonic", button_type="primary",
+        self.add_harmonic = pn.widgets.Button(label="+ add harmonic", color="primary",
                                               css_classes=["qx-add-harmonic"], width=130)
         self.add_harmonic.on_click(self._on_add)
-        self.command = pn.widgets.TextAreaInput(name="Equivalent command", height=70,
+        self.command = pn.widgets.TextAreaInput(label="Equivalent command", height=70,
                                                 sizing_mode="stretch_width",
                                                 css_classes=["qx-command"])
-        self.json = pn.widgets.TextAreaInput(name="Distortion (JSON, radians)", height=120,
+        self.json = pn.widgets.TextAreaInput(label="Distortion (JSON, radians)", height=120,
                                              sizing_mode="stretch_width",
                                              css_classes=["qx-json"])
-        copy_cmd = pn.widgets.Button(name="copy command", css_classes=["qx-copy-command"],
+        copy_cmd = pn.widgets.Button(label="copy command", css_classes=["qx-copy-command"],
                                      width=110, margin=(2, 3))
         copy_cmd.js_on_click(args={"src": self.command},
                              code="navigator.clipboard.writeText(src.value)")
-        copy_json = pn.widgets.Button(name="copy JSON", css_classes=["qx-copy-json"], width=90,
+        copy_json = pn.widgets.Button(label="copy JSON", css_classes=["qx-copy-json"], width=90,
                                       margin=(2, 3))
         copy_json.js_on_click(args={"src": self.json},
                               code="navigator.clipboard.writeText(src.value)")
-        copy_link = pn.widgets.Button(name="copy link", css_classes=["qx-copy-link"], width=80,
+        copy_link = pn.widgets.Button(label="copy link", css_classes=["qx-copy-link"], width=80,
                                       margin=(2, 3))
         copy_link.js_on_click(code="navigator.clipboard.writeText(window.location.href)")
         controls = pn.Column(
