@@ -48,8 +48,11 @@ def test_snapshot_agrees_with_the_model_and_brute_force(d: Distortion) -> None:
     for name in ("peak", "peak_to_peak", "rms", "dc"):
         assert snap.metric(name) == float(getattr(m, name))
     np.testing.assert_array_equal(snap.spectrum.amplitude, error_spectrum(d, 16).amplitude)
-    shares = sum(c.share for c in snap.attribution.contributions)
-    assert shares == pytest.approx(1.0 if snap.attribution.total_rms > 0 else 0.0, abs=1e-12)
+    from quaderr import attribute
+
+    ref = attribute(d, n_samples=2048, n_harmonics=16)
+    shares = [c.share for c in snap.attribution.contributions]
+    np.testing.assert_allclose(shares, [c.share for c in ref.contributions], rtol=0, atol=1e-12)
     sin, cos = d.signals(THETA)
     np.testing.assert_array_equal(snap.sin, sin)
     np.testing.assert_array_equal(snap.cos, cos)
@@ -224,3 +227,26 @@ def test_the_cli_does_not_import_panel() -> None:
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True).stdout
     assert out.strip() == "False"
+
+
+@pytest.mark.parametrize("d", [COMBINED, Distortion(), Distortion(cos_offset=0.2),
+                               Distortion(cos_offset=1.4, sin_phase=0.3),
+                               Distortion(sin_amplitude=1.3, cos_harmonics={2: (0.0, 1.0)},
+                                          sin_harmonics={4: (0.02, 0.3), 2: (0.01, -2.0)})])
+def test_the_batched_attribution_equals_quaderr_attribute(d: Distortion) -> None:
+    from quaderr import attribute
+    from quaderr.explore.attribution import fast_attribution
+
+    mine = fast_attribution(d, exact_error(THETA, d), n_harmonics=16)
+    ref = attribute(d, n_samples=2048, n_harmonics=16)
+    assert [c.name for c in mine.contributions] == [c.name for c in ref.contributions]
+    assert [c.label for c in mine.contributions] == [c.label for c in ref.contributions]
+    for a, b in zip(mine.contributions, ref.contributions, strict=True):
+        # angle_error vs exact_error and FFT vs exact spectrum: equal to rounding
+        assert a.share == pytest.approx(b.share, abs=1e-12)
+        assert a.rms == pytest.approx(b.rms, abs=1e-13)
+        assert a.peak_to_peak == pytest.approx(b.peak_to_peak, abs=1e-13)
+        assert [n for n, _ in a.dominant] == [n for n, _ in b.dominant]
+    assert mine.total_rms == pytest.approx(ref.total_rms, abs=1e-14)
+    if ref.total_rms > 0 and abs(d.cos_offset) < 1:  # no wrap in the interaction
+        assert sum(c.share for c in mine.contributions) == pytest.approx(1.0, abs=1e-12)

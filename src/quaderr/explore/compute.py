@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from quaderr.explore.attribution import fast_attribution
 from quaderr.explore.paper_match import PaperMatch, match_equation
 from quaderr.model import (
     Distortion,
@@ -26,7 +27,7 @@ from quaderr.model import (
     theory,
     wrap,
 )
-from quaderr.sensor import Attribution, attribute
+from quaderr.sensor import Attribution
 
 __all__ = ["N_HARMONICS", "N_POINTS", "Snapshot", "brute_force_error", "compute",
            "winding_words"]
@@ -63,7 +64,8 @@ class Snapshot:
     winding_text : str
         The class in words.
     attribution : Attribution
-        The error split among its causes (on the same grid).
+        The error split among its causes on the same grid (as :func:`quaderr.attribute`,
+        batched: :func:`~quaderr.explore.attribution.fast_attribution`).
     paper : PaperMatch
         The applicable paper equation, or why none applies.
     notes : tuple of str
@@ -178,7 +180,7 @@ def compute(
         m, text = winding_words(d)
         spectrum = error_spectrum(d, n_harmonics)
         metrics = error_metrics(d)
-        attribution = attribute(d, n_samples=n_points, n_harmonics=n_harmonics)
+        attribution = fast_attribution(d, error, n_harmonics=n_harmonics)
         paper = match_equation(d, theta, error)
         overlay = brute_force_error(theta, d) if brute_force else None
     notes = tuple(dict.fromkeys(str(item.message) for item in caught))
