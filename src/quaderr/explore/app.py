@@ -264,7 +264,7 @@ class ExplorerPage:
         self.r_measured = err.scatter("x", "measured", source=self.src_rec, size=3,
                                       color="#bbbbbb")
         self.r_fitted = err.line("x", "fitted", source=self.src_rec, color="#ff7f0e",
-                                 line_width=2)
+                                 line_width=6, alpha=0.7)  # under the exact line, wider
         self.r_after = err.scatter("x", "after", source=self.src_rec, size=3, color="#2ca02c")
         self.r_exact = err.line("x", "exact", source=self.src_error, color="#1f77b4",
                                 line_width=2)
