@@ -129,7 +129,8 @@ def main() -> None:
             peak_gap = max(peak_gap, abs(b["peak"] - float(m.peak)))  # type: ignore[operator]
             rms_gap = max(rms_gap, abs(b["rms"] - float(m.rms)))  # type: ignore[operator]
             spec_gap = max(spec_gap, float(np.max(np.abs(b["amplitude"] - spec.amplitude))))
-        rows.append({"input_harmonics": n_input, "origin_outside": outside, "quaderr_ms": q_ms, "brute_force_ms": b_ms,
+        rows.append({"input_harmonics": n_input, "origin_outside": outside, "quaderr_ms": q_ms,
+                     "brute_force_ms": b_ms,
                      "ratio": b_ms / q_ms, "quaderr_grid_vs_atan2_deg": grid * DEG,
                      "brute_peak_error_deg": peak_gap * DEG, "brute_rms_error_deg": rms_gap * DEG,
                      "brute_spectrum_error_deg": spec_gap * DEG,
@@ -139,7 +140,8 @@ def main() -> None:
         return
     print(f"server work per change, median of {args.changes} changes, {N_POINTS} points, "
           f"{N_HARMONICS} error harmonics (target < {TARGET_MS:.0f} ms)")
-    print(f"{'K':>3} {'class':>5} {'quaderr ms':>11} {'brute ms':>9} {'brute/q':>8} {'q grid err':>11} "
+    print(f"{'K':>3} {'class':>5} {'quaderr ms':>11} {'brute ms':>9} {'brute/q':>8} "
+          f"{'q grid err':>11} "
           f"{'bf peak err':>12} {'bf rms err':>11} {'bf C_n err':>11}")
     for r in rows:
         print(f"{r['input_harmonics']:>3} {'m=1' if r['origin_outside'] else 'm=0':>5} "

@@ -17,7 +17,7 @@ if os.environ.get("CI") == "true":
 else:
     pytest.importorskip("panel", reason="the explore extra (Panel) is not installed")
 
-from quaderr.explore.app import ExplorerConfig, ExplorerPage  # noqa: E402
+from quaderr.explore.app import ExplorerConfig, ExplorerPage
 
 THETA = 2 * np.pi * np.arange(2048) / 2048
 
@@ -113,7 +113,8 @@ def test_presets_apply_and_can_be_chosen_again(page: ExplorerPage) -> None:
     page.preset.value = "eq-26"
     assert page.state.distortion() == Distortion(common_cos=0.3)
     assert page.preset.value == ""
-    assert "eq-26" not in page._preset_note.object and "(26)" in page._preset_note.object
+    assert "eq-26" not in page._preset_note.object
+    assert "(26)" in page._preset_note.object
     page.sliders["common_cos"].value = 0.1
     page.preset.value = "eq-26"
     assert page.state.values["common_cos"] == 0.3
@@ -128,7 +129,8 @@ def test_changes_are_coalesced_into_one_recomputation() -> None:
     for step in range(1, 6):
         page.sliders["cos_offset"].value = 0.01 * step
         page.sliders["sin_phase_deg"].value = float(step)
-    assert len(doc.callbacks) == 1 and doc.callbacks[0][1] == 40
+    assert len(doc.callbacks) == 1
+    assert doc.callbacks[0][1] == 40
     assert page.state == ExplorerState()  # nothing recomputed yet
     doc.run()
     assert page.state.values["cos_offset"] == 0.05

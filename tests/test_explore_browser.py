@@ -299,7 +299,7 @@ def test_slider_and_number_box_update_the_views(page: object, server: _Server) -
     state = _settled(page)
     assert state.values["cos_phase_deg"] == 3.5  # type: ignore[attr-defined]
     curve = _source(page, "qx-curve", "x")[:2048]
-    sin, cos = state.distortion().signals(2 * np.pi * np.arange(2048) / 2048)  # type: ignore[attr-defined]
+    _sin, cos = state.distortion().signals(2 * np.pi * np.arange(2048) / 2048)  # type: ignore[attr-defined]
     np.testing.assert_allclose(curve, cos, rtol=0, atol=1e-12)
     _shot(page, "4-value-typed")
 
@@ -402,5 +402,7 @@ def test_usable_in_a_narrow_window(page: object, server: _Server) -> None:
     assert width <= 800
     for selector in (".qx-controls", ".qx-error-plot", ".qx-lissajous"):
         box = page.locator(selector).first.bounding_box()  # type: ignore[attr-defined]
-        assert box is not None and box["x"] >= 0 and box["x"] + box["width"] <= 800, selector
+        assert box is not None, selector
+        assert box["x"] >= 0, selector
+        assert box["x"] + box["width"] <= 800, selector
     _shot(page, "11-narrow-800")

@@ -95,7 +95,8 @@ def test_each_paper_case_finds_its_own_equation(eq_id: str, params: dict[str, fl
     exact = exact_error(THETA, d)
     match = match_equation(d, THETA, exact)
     assert match.eq_id == eq_id
-    assert match.printed is not None and match.corrected is not None
+    assert match.printed is not None
+    assert match.corrected is not None
     if entry.convergence == "geometric":
         # a corrected geometric series summed to ratio^n < 1e-13 matches the exact error
         assert match.corrected_deviation < 1e-10
@@ -130,7 +131,8 @@ def test_errata_show_as_a_deviation_of_the_printed_form(eq_id: str) -> None:
 )
 def test_why_no_paper_equation_applies(d: Distortion, why: str) -> None:
     match = match_equation(d, THETA, exact_error(THETA, d))
-    assert match.eq_id is None and match.printed is None
+    assert match.eq_id is None
+    assert match.printed is None
     assert why in match.reason
 
 
@@ -166,11 +168,12 @@ def test_calibration_preset(tmp_path: Path) -> None:
     path = tmp_path / "cal.json"
     path.write_text(Calibration.from_distortion(d).to_json(), encoding="utf-8")
     preset = calibration_preset(path)
-    assert "cal.json" in preset.label and "divided by 0.51" in preset.note
+    assert "cal.json" in preset.label
+    assert "divided by 0.51" in preset.note
     np.testing.assert_allclose(exact_error(THETA, preset.state.distortion()),
                                exact_error(THETA, d), rtol=0, atol=1e-14)
     (tmp_path / "bad.json").write_text("{}", encoding="utf-8")
-    with pytest.raises(InputError, match="bad.json.*not a quaderr calibration"):
+    with pytest.raises(InputError, match=r"bad.json.*not a quaderr calibration"):
         calibration_preset(tmp_path / "bad.json")
     with pytest.raises(InputError, match="cannot be read"):
         calibration_preset(tmp_path / "missing.json")
@@ -218,7 +221,9 @@ def test_explore_cli_refuses_bad_options(tmp_path: Path,
         capsys.readouterr()
         assert main(argv) == 2
         err = capsys.readouterr().err
-        assert message in err and err.count("\n") == 1 and "Traceback" not in err
+        assert message in err
+        assert err.count("\n") == 1
+        assert "Traceback" not in err
 
 
 def test_the_cli_does_not_import_panel() -> None:

@@ -39,7 +39,8 @@ def test_default_state_is_the_ideal_sensor_and_an_empty_query() -> None:
 def test_distortion_round_trips_through_the_query() -> None:
     state = ExplorerState.from_distortion(FULL, unit="arcsec", brute_force=True)
     query = state.query_string()
-    assert "cos_phase_deg=" in query and "sin_harmonic_2_phase_deg=-35.0" in query
+    assert "cos_phase_deg=" in query
+    assert "sin_harmonic_2_phase_deg=-35.0" in query
     assert "sin_harmonic_5_phase_deg" not in query  # zero phase left out
     back = parse_query(query)
     assert back == state
@@ -50,7 +51,8 @@ def test_distortion_round_trips_through_the_query() -> None:
     # degrees -> radians -> degrees may move the last bit only
     assert d.cos_phase == pytest.approx(FULL.cos_phase, rel=1e-15)
     assert d.sin_harmonics[2][1] == pytest.approx(FULL.sin_harmonics[2][1], rel=1e-15)
-    assert back.unit == "arcsec" and back.brute_force
+    assert back.unit == "arcsec"
+    assert back.brute_force
 
 
 def test_query_as_a_server_mapping_of_byte_lists() -> None:
@@ -86,7 +88,8 @@ def test_bad_query_parameters_are_refused_by_name(query: str, message: str) -> N
         parse_query(query)
     assert message in str(info.value)
     state, problems = restore_query(query)
-    assert len(problems) == 1 and message in problems[0]
+    assert len(problems) == 1
+    assert message in problems[0]
     assert isinstance(state, ExplorerState)
 
 
@@ -102,7 +105,7 @@ def test_restore_keeps_the_good_parameters() -> None:
 @pytest.mark.parametrize("value", [math.nan, math.inf, -math.inf, "nan", "-inf", "1e400", True,
                                    None, [1.0]])
 def test_check_value_refuses_non_finite_and_non_numbers(value: object) -> None:
-    with pytest.raises(InputError, match="^x must be"):
+    with pytest.raises(InputError, match=r"^x must be"):
         check_value("x", value)
 
 

@@ -18,14 +18,15 @@ from typing import Any
 
 import numpy as np
 import panel as pn
-from bokeh.models import ColumnDataSource, Legend, LegendItem
+from bokeh.models import ColumnDataSource, Range1d
+from bokeh.models.annotations import Legend, LegendItem, Title
 from bokeh.plotting import figure
 
+from quaderr._errors import InputError
+from quaderr.explore import html as views
 from quaderr.explore.compute import Snapshot, compute
 from quaderr.explore.sources import Preset, RecordingOverlay, paper_presets
 from quaderr.explore.state import UNITS, ExplorerState, Harmonic, restore_query
-from quaderr._errors import InputError
-from quaderr.explore import html as views
 
 __all__ = ["THROTTLE_MS", "ExplorerConfig", "ExplorerPage", "create_page"]
 
@@ -75,6 +76,13 @@ class ExplorerConfig:
             if item.key == key:
                 return item
         raise KeyError(key)
+
+
+def _title(fig: Any) -> Title:
+    """The title annotation of a Bokeh figure (always a Title when set through ``title=``)."""
+    title = fig.title
+    assert isinstance(title, Title)
+    return title
 
 
 def _number(key: str, label: str, start: float, end: float, step: float,
@@ -172,7 +180,7 @@ class ExplorerPage:
                         for key, label, start, end, step in CONTROLS}
         for widget in self.sliders.values():
             widget.param.watch(self._on_change, "value")
-        groups = []
+        groups: list[Any] = []
         for title, first, last in _GROUPS:
             items = [self.sliders[key] for key, *_ in CONTROLS[first:last]]
             groups.append(pn.pane.HTML(f"<b>{title}</b>", margin=(6, 6, 0, 6)))
@@ -245,7 +253,7 @@ class ExplorerPage:
         fig = figure(title="Lissajous (dashed: ideal circle, +: origin)", width=320,
                      height=320, match_aspect=True, tools=tools, x_axis_label="Cos",
                      y_axis_label="Sin", css_classes=["qx-lissajous"])
-        fig.title.text_font_size = "9pt"
+        _title(fig).text_font_size = "9pt"
         fig.line("x", "y", source=self.src_circle, color="#999", line_dash="dashed")
         fig.line("x", "y", source=self.src_curve, color="#1f77b4", line_width=2)
         fig.scatter([0.0], [0.0], marker="cross", size=14, color="black", line_width=2)
@@ -258,8 +266,8 @@ class ExplorerPage:
                                         name="qx-recording")
         err = figure(title="Angle error", height=300, min_width=380, tools=tools,
                      sizing_mode="stretch_width", x_axis_label="theta (deg)",
-                     y_axis_label="error (deg)", x_range=(0, 360), css_classes=["qx-error-plot"],
-                     styles={"flex": "1 1 380px"})
+                     y_axis_label="error (deg)", x_range=Range1d(start=0, end=360),
+                     css_classes=["qx-error-plot"], styles={"flex": "1 1 380px"})
         err.xaxis.ticker = [0, 45, 90, 135, 180, 225, 270, 315, 360]
         self.r_measured = err.scatter("x", "measured", source=self.src_rec, size=3,
                                       color="#bbbbbb")
@@ -275,14 +283,15 @@ class ExplorerPage:
                                   line_dash="dashed", line_width=2)
         self.r_corrected = err.line("x", "corrected", source=self.src_error, color="#8c564b",
                                     line_dash="dotted", line_width=3)
-        self._legend_items = (
+        self._legend_items: tuple[tuple[str, Any], ...] = (
             ("exact", self.r_exact), ("brute-force atan2", self.r_brute),
             ("paper, printed", self.r_printed), ("paper, corrected", self.r_corrected),
             ("recording: measured", self.r_measured), ("fitted model", self.r_fitted),
             ("after correction", self.r_after),
         )
         self.legend = Legend(items=[], orientation="horizontal", label_text_font_size="8pt",
-                             click_policy="mute", spacing=4, padding=2, margin=2)
+                             click_policy="mute", spacing=4)
+        self.legend.margin = 2
         err.add_layout(self.legend, "below")
         self.error_fig = err
         self.error_pane = pn.pane.Bokeh(err)
@@ -445,7 +454,7 @@ class ExplorerPage:
         self.legend.items = [LegendItem(label=label, renderers=[renderer])
                              for label, renderer in self._legend_items if renderer.visible]
         self.error_fig.yaxis.axis_label = f"error ({unit})"
-        self.error_fig.title.text = f"Angle error ({unit})"
+        _title(self.error_fig).text = f"Angle error ({unit})"
         self.spectrum_fig.yaxis.axis_label = f"C_n ({unit})"
         self.src_spec.data = {"n": snap.spectrum.orders.astype(float),
                               "c": snap.spectrum.amplitude * factor}

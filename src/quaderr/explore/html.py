@@ -52,7 +52,8 @@ def metrics_html(snap: Snapshot, unit: str) -> str:
         )
     return (
         "<table class='qx-table'><thead><tr><th>exact error</th>"
-        f"<th>{_e(unit)}</th><th>deg (9 digits)</th></tr></thead><tbody>{''.join(rows)}</tbody></table>"
+        f"<th>{_e(unit)}</th><th>deg (9 digits)</th></tr></thead>"
+        f"<tbody>{''.join(rows)}</tbody></table>"
         f"<p class='qx-winding' data-testid='winding-class'>{_e(snap.winding_text)}</p>"
     )
 

@@ -39,6 +39,8 @@ __all__ = [
 ]
 
 Channel = Literal["cos", "sin"]
+#: A query as text (``"?a=1&b=2"``) or as a web server's mapping ``{key: [values]}``.
+Query = str | Mapping[str, str | bytes | Sequence[str | bytes]]
 Unit = Literal["deg", "arcmin", "arcsec"]
 
 #: Query keys of the scalar fields, in the order of the page, with their defaults.
@@ -286,7 +288,7 @@ class ExplorerState:
         return json.dumps(self.distortion().describe(), indent=2)
 
 
-def _items(query: str | Mapping[str, str | Sequence[str]]) -> list[tuple[str, str]]:
+def _items(query: Query) -> list[tuple[str, str]]:
     if isinstance(query, str):
         return parse_qsl(query.lstrip("?"), keep_blank_values=True)
     items: list[tuple[str, str]] = []
@@ -302,7 +304,7 @@ def _items(query: str | Mapping[str, str | Sequence[str]]) -> list[tuple[str, st
 
 
 def restore_query(
-    query: str | Mapping[str, str | Sequence[str]],
+    query: Query,
 ) -> tuple[ExplorerState, tuple[str, ...]]:
     """The state a URL query describes, and a message for each parameter that was refused.
 
@@ -369,7 +371,7 @@ def restore_query(
     return state, tuple(problems)
 
 
-def parse_query(query: str | Mapping[str, str | Sequence[str]]) -> ExplorerState:
+def parse_query(query: Query) -> ExplorerState:
     """The state a URL query describes; InputError naming the first refused parameter."""
     state, problems = restore_query(query)
     if problems:
