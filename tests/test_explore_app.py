@@ -137,3 +137,27 @@ def test_changes_are_coalesced_into_one_recomputation() -> None:
     assert page.state.values["sin_phase_deg"] == 5.0
     page.sliders["cos_offset"].value = 0.2
     assert len(doc.callbacks) == 1  # the next change schedules anew
+
+
+def test_a_recording_draws_measured_fitted_and_corrected_errors() -> None:
+    from pathlib import Path
+
+    from quaderr.explore.sources import paper_presets, recording_preset
+
+    preset, overlay = recording_preset(Path(__file__).parent / "data" / "rm44" / "xs_250u.csv",
+                                       key="recording-1", preset="rm44")
+    assert overlay is not None
+    config = ExplorerConfig(presets=(*paper_presets(), preset),
+                            overlays={preset.key: overlay}, initial=preset.key)
+    page = ExplorerPage(config)
+    assert page.state == preset.state
+    order = np.argsort(overlay.theta)
+    np.testing.assert_array_equal(page.src_rec.data["measured"],
+                                  overlay.measured[order] * UNITS["deg"])
+    np.testing.assert_array_equal(page.src_rec.data["after"],
+                                  overlay.corrected[order] * UNITS["deg"])
+    assert page.r_fitted.visible
+    assert "xs_250u.csv: 1000 samples" in page.recording_note.object
+    page.show_recording.value = False
+    assert not page.r_measured.visible
+    assert len(page.src_rec.data["x"]) == 0

@@ -388,11 +388,14 @@ def test_bad_input_is_refused_with_a_message(page: object, server: _Server) -> N
     value = page.locator(".qx-sin_offset input")  # type: ignore[attr-defined]
     value.fill("1e999")
     value.press("Enter")
-    page.wait_for_timeout(500)  # type: ignore[attr-defined]
-    # a value beyond float range is either refused with the message or never sent
-    if page.get_by_test_id("input-error").is_visible():  # type: ignore[attr-defined]
-        assert "must be finite" in page.get_by_test_id("input-error").inner_text()  # type: ignore[attr-defined]
+    # the browser sends Infinity for a number beyond the float range: refused by name
+    message.wait_for()
+    deadline = time.monotonic() + 10
+    while "sin_offset must be finite" not in message.inner_text():
+        assert time.monotonic() < deadline
+        page.wait_for_timeout(50)  # type: ignore[attr-defined]
     assert "inf" not in page.url.lower()  # type: ignore[attr-defined]
+    _shot(page, "11-not-finite")
 
 
 def test_usable_in_a_narrow_window(page: object, server: _Server) -> None:
@@ -405,4 +408,4 @@ def test_usable_in_a_narrow_window(page: object, server: _Server) -> None:
         assert box is not None, selector
         assert box["x"] >= 0, selector
         assert box["x"] + box["width"] <= 800, selector
-    _shot(page, "11-narrow-800")
+    _shot(page, "12-narrow-800")

@@ -406,7 +406,7 @@ class ExplorerPage:
             snap = compute(state.distortion(), brute_force=state.brute_force)
         except ValueError as exc:  # e.g. both amplitudes zero: no angle at all
             log.info("refused state %s: %s", state.query_string(), exc)
-            self._show_problems([*self._problems, str(exc)])
+            self._show_problems([*self._problems, f"this distortion cannot be evaluated: {exc}"])
             return
         self._show_problems(self._problems)
         self._draw(snap, state.unit)
