@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from quaderr.model import Distortion, wrap
+from quaderr.model import Distortion, theory, wrap
 from quaderr.paper import EQUATIONS, DomainError
 
 __all__ = ["PaperMatch", "active_kinds", "match_equation"]
@@ -65,10 +65,10 @@ class PaperMatch:
     printed, corrected : ndarray or None
         The two series on the grid (radians, wrapped); None when none applies.
     printed_deviation, corrected_deviation : float
-        ``max |wrap(series - exact)|`` on the grid (radians; ``inf`` where the series diverges).
+        ``max |wrap(series - exact)|`` on the grid (radians; ``inf`` where the series diverges),
+        leaving out the samples within JUMP_MARGIN of a jump of the error.
     printed_rms, corrected_rms : float
-        The rms of ``wrap(series - exact)`` on the grid (radians; ``inf`` where it diverges):
-        for conditionally convergent series the maximum sits at the jump, the rms does not.
+        The rms of ``wrap(series - exact)`` on the same samples.
     reason : str
         One sentence: which equation applies and how well, or why none does.
     """
@@ -150,11 +150,27 @@ def _wrapped(series: FloatArray) -> FloatArray:
     return np.where(finite, wrap(np.where(finite, series, 0.0)), np.nan)
 
 
-def _deviation(series: FloatArray, exact: FloatArray) -> tuple[float, float]:
-    """Maximum and rms of ``wrap(series - exact)``; ``inf`` for a divergent series."""
+#: Samples this close to a jump of the error are left out of the deviations (radians): a
+#: Fourier series takes the mid value at a jump and rings beside it (Gibbs).
+JUMP_MARGIN = math.radians(3.0)
+
+
+def _away_from_jumps(d: Distortion, theta: FloatArray) -> NDArray[np.bool_]:
+    """Grid points farther than JUMP_MARGIN from every jump of the wrapped error."""
+    angles = np.asarray(theory.jump_points(d).angle, dtype=np.float64)
+    angles = angles[np.isfinite(angles)]
+    if angles.size == 0:
+        return np.ones(theta.shape, dtype=bool)
+    gap = np.abs(wrap(theta[:, None] - angles[None, :]))
+    return np.asarray(np.min(gap, axis=-1) > JUMP_MARGIN)
+
+
+def _deviation(series: FloatArray, exact: FloatArray,
+               keep: NDArray[np.bool_]) -> tuple[float, float]:
+    """Maximum and rms of ``wrap(series - exact)`` where ``keep``; ``inf`` if divergent."""
     if not np.all(np.isfinite(series)):
         return math.inf, math.inf
-    gap = wrap(series - exact)
+    gap = wrap(series - exact)[keep]
     return float(np.max(np.abs(gap))), float(math.sqrt(np.mean(gap * gap)))
 
 
@@ -219,8 +235,9 @@ def match_equation(d: Distortion, theta: FloatArray, exact: FloatArray) -> Paper
             corrected = _wrapped(entry.corrected(theta, params, n_terms))
     except DomainError as exc:  # pragma: no cover - in_domain was checked just above
         return _none(kinds, str(exc))
-    printed_deviation, printed_rms = _deviation(printed, exact)
-    corrected_deviation, corrected_rms = _deviation(corrected, exact)
+    keep = _away_from_jumps(d, theta)
+    printed_deviation, printed_rms = _deviation(printed, exact, keep)
+    corrected_deviation, corrected_rms = _deviation(corrected, exact, keep)
     how = "geometric" if entry.convergence == "geometric" else "conditionally convergent"
     if entry.has_correction:
         verdict = (f"deviation from the exact error as printed: max {_deg(printed_deviation)}, "
@@ -229,8 +246,9 @@ def match_equation(d: Distortion, theta: FloatArray, exact: FloatArray) -> Paper
     else:
         verdict = (f"printed correctly (no erratum); deviation from the exact error: max "
                    f"{_deg(corrected_deviation)}, rms {_deg(corrected_rms)}")
-    if entry.convergence != "geometric":
-        verdict += " (the maximum sits at the jump, where a Fourier series cannot follow)"
+    if not np.all(keep):
+        verdict += (f" (farther than {math.degrees(JUMP_MARGIN):g} deg from the jumps, where a "
+                    "Fourier series rings)")
     reason = f"eq. {entry.number} applies ({how}, {n_terms} terms): {verdict}"
     return PaperMatch(
         kinds=kinds,
