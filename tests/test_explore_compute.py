@@ -102,7 +102,7 @@ def test_each_paper_case_finds_its_own_equation(eq_id: str, params: dict[str, fl
         assert match.corrected_deviation < 1e-10
     else:
         # conditionally convergent: the maximum sits at the jump, the rms is what converges
-        assert match.corrected_rms < math.radians(10)
+        assert match.corrected_rms < math.radians(1)
     assert html.escape(entry.number) in paper_html(compute(d))
 
 

@@ -40,6 +40,12 @@ def _e(text: object) -> str:
     return html.escape(str(text), quote=True)
 
 
+def _percent(share: float, digits: int) -> str:
+    """``100 share`` with the given decimals, without a minus sign on a rounded zero."""
+    text = f"{100.0 * share:.{digits}f}"
+    return text.lstrip("-") if float(text) == 0.0 else text
+
+
 def metrics_html(snap: Snapshot, unit: str) -> str:
     """Table of peak, peak-to-peak, rms and DC in ``unit`` and in degrees, and the class."""
     factor = UNITS[unit]
@@ -84,11 +90,14 @@ def attribution_html(snap: Snapshot, unit: str) -> str:
     for item in att.ranked():
         dominant = ", ".join(f"n={n}" for n, _ in item.dominant)
         rows.append(
-            f"<tr><td>{_e(item.label)}</td><td class='num'>{item.share_percent:.1f} %</td>"
+            f"<tr><td>{_e(item.label)}</td><td class='num'>{_percent(item.share, 1)} %</td>"
             f"<td class='num'>{item.rms * factor:.4g}</td>"
             f"<td class='num'>{item.peak_to_peak * factor:.4g}</td><td>{_e(dominant)}</td></tr>"
         )
-    sentences = "".join(f"<li>{_e(s)}</li>" for s in att.sentences(3))
+    sentences = "".join(
+        f"<li>{_percent(item.share, 0)} % of the mean-square error comes from the "
+        f"{_e(item.label)}</li>" for item in att.ranked()[:3]
+    )
     return (
         f"<ul data-testid='attribution'>{sentences}</ul>"
         "<table class='qx-table'><thead><tr><th>cause</th><th>share</th>"
@@ -110,8 +119,10 @@ def paper_html(snap: Snapshot) -> str:
                     f"<p>corrected: <code>{_e(match.corrected_text)}</code></p>")
     else:
         formulas = f"<p>printed (correct): <code>{_e(match.printed_text)}</code></p>"
-    return (f"<p data-testid='paper-equation' data-eq='{_e(match.eq_id)}'><b>eq. "
-            f"{_e(match.number)}</b> &mdash; {_e(match.reason)}.</p>{formulas}")
+    label = _e(f"eq. {match.number}")
+    reason = _e(match.reason).replace(label, f"<b>{label}</b>", 1)
+    return (f"<p data-testid='paper-equation' data-eq='{_e(match.eq_id)}'>{reason}.</p>"
+            f"{formulas}")
 
 
 def error_html(messages: tuple[str, ...] | list[str]) -> str:
