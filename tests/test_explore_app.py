@@ -161,3 +161,18 @@ def test_a_recording_draws_measured_fitted_and_corrected_errors() -> None:
     page.show_recording.value = False
     assert not page.r_measured.visible
     assert len(page.src_rec.data["x"]) == 0
+
+
+def test_a_port_in_use_is_one_line_and_exit_code_2(capsys: pytest.CaptureFixture[str]) -> None:
+    import socket
+
+    from quaderr.cli import main
+
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as busy:
+        busy.bind(("127.0.0.1", 0))
+        busy.listen(1)
+        port = busy.getsockname()[1]
+        assert main(["explore", "--port", str(port), "--no-browser"]) == 2
+    err = capsys.readouterr().err
+    assert f"--port {port} is already in use" in err
+    assert err.count("\n") == 1

@@ -25,6 +25,20 @@ def free_port(address: str = "127.0.0.1") -> int:
         return int(probe.getsockname()[1])
 
 
+def _check_free(address: str, port: int) -> int:
+    """``port`` if it can be bound on ``address`` now; InputError naming it otherwise."""
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as probe:
+        probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            probe.bind((address, port))
+        except OSError as exc:
+            if exc.errno == errno.EADDRINUSE:
+                raise InputError(f"--port {port} is already in use; choose another or pass "
+                                 "--port 0") from None
+            raise InputError(f"cannot listen on {address}:{port}: {exc.strerror}") from None
+    return port
+
+
 def page_url(port: int) -> str:
     """The address of the page: ``http://localhost:PORT/``."""
     return f"http://localhost:{port}/"
@@ -52,7 +66,7 @@ def make_server(config: ExplorerConfig, *, port: int = 5006,
 
     if isinstance(port, bool) or not isinstance(port, int) or not 0 <= port <= 65535:
         raise InputError(f"--port must be an integer in [0, 65535], got {port!r}")
-    chosen = free_port(address) if port == 0 else port
+    chosen = free_port(address) if port == 0 else _check_free(address, port)
     origins = [f"localhost:{chosen}", f"127.0.0.1:{chosen}"]
 
     def factory() -> Any:
