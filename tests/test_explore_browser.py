@@ -256,6 +256,13 @@ def test_query_restores_the_state_and_the_metrics_are_exact(
     # the "copy" control: the command line reproduces the metrics with `quaderr error`
     command = page.locator(".qx-command textarea").input_value()  # type: ignore[attr-defined]
     assert command == state.command_line()
+    # the copy buttons put the command, the JSON and the link on the clipboard
+    page.context.grant_permissions(["clipboard-read", "clipboard-write"])  # type: ignore[attr-defined]
+    for button, expected in ((".qx-copy-command", command),
+                             (".qx-copy-json", state.distortion_json()),
+                             (".qx-copy-link", page.url)):  # type: ignore[attr-defined]
+        page.locator(f"{button} button").click()  # type: ignore[attr-defined]
+        assert page.evaluate("navigator.clipboard.readText()") == expected  # type: ignore[attr-defined]
     assert json.loads(page.locator(".qx-json textarea").input_value()) == d.describe()  # type: ignore[attr-defined]
     _shot(page, "1-query-1280x800")
     capsys.readouterr()
