@@ -97,13 +97,26 @@ def calibration_file(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 @pytest.fixture(scope="module")
-def server(sync_api: object, calibration_file: Path) -> Iterator[_Server]:
+def server_process(sync_api: object,
+                   calibration_file: Path) -> Iterator[subprocess.Popen[str]]:
+    """The server starting (it boots while the browser launches)."""
     code = "import sys; from quaderr.cli import main; sys.exit(main())"
     proc = subprocess.Popen(
         [sys.executable, "-c", code, "explore", "--port", "0", "--no-browser",
          "--address", "127.0.0.1", "--calibration", str(calibration_file)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )
+    try:
+        yield proc
+    finally:
+        if proc.poll() is None:  # the server fixture did not take it over
+            proc.kill()
+            proc.communicate(timeout=10)
+
+
+@pytest.fixture(scope="module")
+def server(server_process: subprocess.Popen[str], context: object) -> Iterator[_Server]:
+    proc = server_process
     assert proc.stdout is not None
     line = proc.stdout.readline()
     match = re.search(r"http://localhost:(\d+)/", line)
@@ -122,7 +135,8 @@ def server(sync_api: object, calibration_file: Path) -> Iterator[_Server]:
 
 
 @pytest.fixture(scope="module")
-def context(sync_api: object, tmp_path_factory: pytest.TempPathFactory) -> Iterator[object]:
+def context(sync_api: object, server_process: subprocess.Popen[str],
+            tmp_path_factory: pytest.TempPathFactory) -> Iterator[object]:
     user_data = tmp_path_factory.mktemp("chromium-profile")
     ARTIFACTS.mkdir(parents=True, exist_ok=True)
     with sync_api.sync_playwright() as p:  # type: ignore[attr-defined]
