@@ -56,7 +56,7 @@ def test_the_query_sets_the_controls_and_the_views(page: ExplorerPage) -> None:
     assert page.sliders["cos_offset"].value == 0.1
     assert page.unit.value == "arcmin"
     assert _peak(page) == _expected_peak(Distortion(cos_offset=0.1))
-    np.testing.assert_array_equal(page.src_error.data["exact"],
+    np.testing.assert_array_equal(page.figures.src_error.data["exact"],
                                   exact_error(THETA, Distortion(cos_offset=0.1))
                                   * UNITS["arcmin"])
     assert page.command.value == parse_query("?cos_offset=0.1&unit=arcmin").command_line()
@@ -152,15 +152,15 @@ def test_a_recording_draws_measured_fitted_and_corrected_errors() -> None:
     page = ExplorerPage(config)
     assert page.state == preset.state
     order = np.argsort(overlay.theta)
-    np.testing.assert_array_equal(page.src_rec.data["measured"],
+    np.testing.assert_array_equal(page.figures.src_rec.data["measured"],
                                   overlay.measured[order] * UNITS["deg"])
-    np.testing.assert_array_equal(page.src_rec.data["after"],
+    np.testing.assert_array_equal(page.figures.src_rec.data["after"],
                                   overlay.corrected[order] * UNITS["deg"])
-    assert page.r_fitted.visible
+    assert page.figures.r_fitted.visible
     assert "xs_250u.csv: 1000 samples" in page.recording_note.object
     page.show_recording.value = False
-    assert not page.r_measured.visible
-    assert len(page.src_rec.data["x"]) == 0
+    assert not page.figures.r_measured.visible
+    assert len(page.figures.src_rec.data["x"]) == 0
 
 
 def test_a_port_in_use_is_one_line_and_exit_code_2(capsys: pytest.CaptureFixture[str]) -> None:

@@ -2,10 +2,12 @@
 
 Data flow: :mod:`~quaderr.explore.state` (the page's state, its URL query, command line and
 JSON) -> :mod:`~quaderr.explore.compute` (the work per change: error, spectrum, metrics,
-winding class, attribution, with :mod:`~quaderr.explore.paper_match` for the paper equation)
-; :mod:`~quaderr.explore.sources` turns the paper's cases, calibrations and recordings into
-presets.  :mod:`~quaderr.explore.app` builds the Panel page on top of them and
-:mod:`~quaderr.explore.server` serves it; only those two import Panel (the ``explore`` extra).
+winding class; the batched :mod:`~quaderr.explore.attribution`; the paper equation from
+:mod:`~quaderr.explore.paper_match`) -> :mod:`~quaderr.explore.html` (the text views).
+:mod:`~quaderr.explore.sources` turns the paper's cases, calibrations and recordings into
+presets.  :mod:`~quaderr.explore.app` (with its Bokeh :mod:`~quaderr.explore.figures`)
+builds the Panel page on top of them and :mod:`~quaderr.explore.server` serves it; only these
+three import Panel or Bokeh (the ``explore`` extra), and this package imports none of them.
 """
 
 from quaderr.explore.compute import Snapshot, compute
