@@ -28,6 +28,7 @@ from quaderr.model import Distortion
 
 __all__ = [
     "DEFAULTS",
+    "MAX_ORDER",
     "SCALAR_KEYS",
     "UNITS",
     "ExplorerState",
@@ -55,6 +56,10 @@ DEFAULTS: dict[str, float] = {
     "common_sin": 0.0,
 }
 SCALAR_KEYS: tuple[str, ...] = tuple(DEFAULTS)
+
+#: Highest input-harmonic order the page accepts (its grid resolves far more; the model's
+#: polynomial has degree 2K, so a typo like 10000 would stall the server).
+MAX_ORDER = 64
 
 #: Multiply radians by this factor to get the unit.
 UNITS: dict[str, float] = {
@@ -106,6 +111,9 @@ def _check_order(name: str, value: object) -> int:
         raise InputError(f"{name} must be an integer >= 2, got {value!r}")
     if order < 2:
         raise InputError(f"{name} must be an integer >= 2, got {value!r}")
+    if order > MAX_ORDER:
+        raise InputError(f"{name} must be at most {MAX_ORDER} (the page draws 2048 points), "
+                         f"got {value!r}")
     return order
 
 
