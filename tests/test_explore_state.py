@@ -75,7 +75,7 @@ def test_query_as_a_server_mapping_of_byte_lists() -> None:
         ("?cos_harmonic_0_amplitude=0.1", "must be an integer >= 2"),
         ("?sin_harmonic_-3_amplitude=0.1", "must be an integer >= 2"),
         ("?sin_harmonic_2.5_amplitude=0.1", "must be an integer >= 2"),
-        ("?sin_harmonic_65_amplitude=0.1", "must be at most 64"),
+        ("?sin_harmonic_21_amplitude=0.1", "must be at most 20"),
         ("?cos_harmonic_3_amplitude=0.1&cos_harmonic_03_amplitude=0.2", "given twice"),
         ("?cos_offset=0.1&cos_offset=0.2", "cos_offset is given twice"),
         ("?cos_harmonic_3_amplitude=nan", "cos_harmonic_3_amplitude must be finite"),
@@ -123,9 +123,9 @@ def test_harmonic_order_below_2_or_not_an_integer_is_refused(order: object) -> N
 
 
 def test_harmonic_order_is_capped() -> None:
-    assert Harmonic("sin", 64, 0.1).order == 64
-    with pytest.raises(InputError, match="sin harmonic order must be at most 64"):
-        Harmonic("sin", 65, 0.1)
+    assert Harmonic("sin", 20, 0.1).order == 20
+    with pytest.raises(InputError, match="sin harmonic order must be at most 20"):
+        Harmonic("sin", 21, 0.1)
 
 
 def test_repeated_harmonic_order_in_one_channel_is_refused() -> None:

@@ -57,9 +57,9 @@ DEFAULTS: dict[str, float] = {
 }
 SCALAR_KEYS: tuple[str, ...] = tuple(DEFAULTS)
 
-#: Highest input-harmonic order the page accepts (its grid resolves far more; the model's
-#: polynomial has degree 2K, so a typo like 10000 would stall the server).
-MAX_ORDER = 64
+#: Highest input-harmonic order the page accepts: the per-change work grows with the order
+#: (about 40 ms at K = 10, 0.2 s at K = 20, 3 s at K = 64), and a typo must not stall the server.
+MAX_ORDER = 20
 
 #: Multiply radians by this factor to get the unit.
 UNITS: dict[str, float] = {
