@@ -46,8 +46,7 @@ def explore(
 ) -> None:
     """Serve the explorer: sliders for every distortion, the exact error, spectrum and metrics.
 
-    The page is at http://localhost:PORT/ (printed); its URL query holds the state, so a link
-    restores it.  Stop the server with Ctrl-C.
+    The page is at http://localhost:PORT/ (printed); a link restores the state. Ctrl-C stops it.
     """
     if calibration is not None and recording:
         raise CliError("give either --calibration or --recording, not both")
