@@ -124,6 +124,14 @@ def test_error_fit_uncertainties_are_honest_over_200_seeds():
             z.setdefault(name, []).append(value)
     coverage = _coverage(z)
     assert min(coverage.values()) >= 0.95, coverage
+    # Coverage alone would pass standard errors 1.5x too small (3 of them still cover 2 true
+    # sigma: 95.4 %).  The z-scores must have unit spread: the std of 200 unit normals scatters
+    # by 1/sqrt(400) = 0.05, so (0.8, 1.25) is 4 of those; measured 0.94 .. 1.01.  Their mean
+    # scatters by 1/sqrt(200) = 0.07; |mean| < 0.3 is 4 of those (measured at most 0.15).
+    spread = {name: float(np.std(v)) for name, v in z.items()}
+    assert all(0.8 < s < 1.25 for s in spread.values()), spread
+    bias = {name: float(np.mean(v)) for name, v in z.items()}
+    assert all(abs(b) < 0.3 for b in bias.values()), bias
 
 
 def test_harmonic_fit_detects_direction_offset_and_order():
@@ -245,3 +253,18 @@ def test_error_fit_on_a_partial_arc_is_a_clear_error_or_a_warning():
     assert 1 <= fit.harmonics <= 2
     with pytest.raises(ValueError, match="reference covers too little of a turn"):
         fit_error(error, np.zeros(arc.size))
+
+
+def test_ill_conditioning_warning_names_the_order():
+    # 120 deg of a turn with K = 4: condition number ~6e8, above the 1e8 warning level
+    rng = np.random.default_rng(0)
+    theta = np.linspace(0, np.radians(120), 2000)
+    s, c = Distortion(cos_harmonics={3: (0.004, 0.3)}).signals(theta)
+    s = s + 1e-4 * rng.standard_normal(theta.size)
+    c = c + 1e-4 * rng.standard_normal(theta.size)
+    with pytest.warns(QuaderrWarning) as record:
+        fit_harmonic(s, c, theta, harmonics=4)
+    messages = [str(w.message) for w in record if "ill-conditioned" in str(w.message)]
+    assert messages
+    assert "too little of a turn for K = 4" in messages[0]
+    assert "{order}" not in messages[0]

@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
+from quaderr._errors import InputError
 from quaderr._warnings import QuaderrWarning
 from quaderr.sensor import calibration_schema
 from quaderr.sensor.chunks import ChunkSource, frame_alignment
@@ -36,7 +37,7 @@ def choose_model(
     Raises ValueError or TypeError for a model or ``harmonics`` the data cannot support.
     """
     if model not in ("auto", "ellipse", "harmonic"):
-        raise ValueError(f"model must be 'auto', 'ellipse' or 'harmonic', got {model!r}")
+        raise InputError(f"model must be 'auto', 'ellipse' or 'harmonic', got {model!r}")
     if not (
         harmonics == "auto"
         or (isinstance(harmonics, numbers.Integral) and not isinstance(harmonics, bool))
@@ -58,12 +59,12 @@ def choose_model(
             else ""
         )
     if chosen == "harmonic" and not has_reference:
-        raise ValueError(
+        raise InputError(
             "model='harmonic' needs a reference angle, but the recording "
             f"{source!r} has none; use model='ellipse'"
         )
     if chosen == "ellipse" and harmonics not in ("auto", 1):
-        raise ValueError(
+        raise InputError(
             f"model='ellipse' has no harmonics to choose, got harmonics={harmonics!r}"
         )
     return chosen, reason
