@@ -7,6 +7,7 @@ every usage error and every package error into one line on stderr and exit code 
 
 from __future__ import annotations
 
+from quaderr.cli import budget_cmd as _budget_cmd  # noqa: F401  (registers `quaderr budget`)
 from quaderr.cli import calibrate_cmd as _calibrate_cmd  # noqa: F401
 from quaderr.cli import error_cmd as _error_cmd  # noqa: F401  (registers `quaderr error`)
 from quaderr.cli import paper_cmd as _paper_cmd  # noqa: F401
