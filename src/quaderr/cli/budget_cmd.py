@@ -93,8 +93,10 @@ def budget_command(
         bool, typer.Option(help="Progress bars on stderr.")
     ] = True,
 ) -> None:
-    """Tolerance budget of a spec: exact worst case, first order, Monte Carlo yield,
-    sensitivities and allowed tolerances.
+    """Tolerance budget of a spec: worst case, first order, yield, sensitivities, allowed.
+
+    The worst case is exact (normal counts as +-3 sigma, truncnormal as +-limit); the Monte
+    Carlo samples normal untruncated.  --json prints only the JSON object on stdout.
     """
     if samples < 1:
         raise CliError(f"--samples must be >= 1, got {samples}")
