@@ -14,7 +14,9 @@ The TOML format (issue 9; other tools read it, so it is fixed)::
     cos_harmonic_3_phase_deg = { uniform = [-180, 180] }
 
 plus the optional ``correlations = [["cos_offset", "sin_offset", 0.5], ...]`` (a list of key
-pairs with a coefficient; ``{pair = [a, b], coefficient = r}`` tables work too).
+pairs with a coefficient; ``{pair = [a, b], coefficient = r}`` tables work too) and the
+optional ``courses = "courses.json"`` (a file that ``quaderr budget-sweep`` writes, relative to
+the spec): its quantity, e.g. ``displacement_um``, becomes a key of the spec.
 
 Keys (the *spec keys*): ``cos_offset``, ``sin_offset``, ``cos_amplitude``, ``sin_amplitude``,
 ``cos_phase_deg``, ``sin_phase_deg``, ``common_cos``, ``common_sin`` and, for an input harmonic
@@ -24,11 +26,14 @@ of order ``k >= 2``, ``cos_harmonic_<k>_amplitude``, ``cos_harmonic_<k>_phase_de
 
 A spec may also carry *quantities*: physical parameters (e.g. ``displacement_um``) that map
 onto distortion fields through fitted courses (see :mod:`quaderr.budget.sweep`).  They are
-passed to :func:`parse_spec` as ``quantities=``; their keys are then valid spec keys.
+passed to :func:`parse_spec` as ``quantities=`` (or named by ``courses =`` in the TOML); their
+keys are then valid spec keys, and the fields they set default to their course at the
+quantity's nominal value.
 """
 
 from __future__ import annotations
 
+import json
 import math
 import re
 import tomllib
@@ -42,6 +47,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy import special, stats
 
 from quaderr._errors import InputError
+from quaderr.budget.courses import CourseMap
 from quaderr.model import Distortion
 
 __all__ = [
@@ -72,7 +78,7 @@ _SCALAR_KEYS: dict[str, str] = {
 }
 _DEFAULTS: dict[str, float] = {"cos_amplitude": 1.0, "sin_amplitude": 1.0}
 _HARMONIC = re.compile(r"^(cos|sin)_harmonic_(\d+)_(amplitude|phase_deg)$")
-_TOP_LEVEL = ("metric", "target_deg", "nominal", "tolerances", "correlations")
+_TOP_LEVEL = ("metric", "target_deg", "nominal", "tolerances", "correlations", "courses")
 
 
 class Quantity(Protocol):
@@ -537,6 +543,8 @@ def parse_spec(
     target = _number(mapping["target_deg"], "target_deg")
     if target <= 0:
         raise InputError(f"target_deg must be > 0, got {target!r}")
+    if "courses" in mapping and not quantities:
+        raise InputError("courses: a file of courses is read by load_spec (give a path there)")
     raw_nominal = mapping.get("nominal", {})
     if not isinstance(raw_nominal, Mapping):
         raise InputError(f"nominal must be a table, got {raw_nominal!r}")
@@ -555,6 +563,14 @@ def parse_spec(
         tolerances[key] = _parse_tolerance(key, value)
     for key in tolerances:
         nominal.setdefault(key, _DEFAULTS.get(key, 0.0) if key not in quantities else 0.0)
+    for key, quantity in quantities.items():
+        if key not in nominal:
+            continue
+        # the fields a quantity sets default to their course at the quantity's nominal
+        at_nominal = quantity.evaluate(np.asarray(nominal[key]))
+        for name in quantity.fields:
+            if name not in nominal:
+                nominal[name] = float(at_nominal[name])
     keys = tuple(tolerances)
     pairs, matrix = _parse_correlations(mapping.get("correlations"), keys)
     spec = BudgetSpec(
@@ -605,4 +621,24 @@ def load_spec(
         mapping = tomllib.loads(text.decode("utf-8"))
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise InputError(f"{file}: not valid TOML: {exc}") from None
-    return parse_spec(mapping, source=str(file), quantities=quantities)
+    extra = dict(quantities or {})
+    if "courses" in mapping:
+        courses = _load_courses(file.parent, mapping["courses"])
+        extra[courses.quantity] = courses
+    return parse_spec(mapping, source=str(file), quantities=extra)
+
+
+def _load_courses(folder: Path, value: Any) -> CourseMap:
+    """The :class:`~quaderr.budget.courses.CourseMap` of a spec's ``courses = "file.json"``."""
+    if not isinstance(value, str):
+        raise InputError(f"courses must be the path of a courses.json file, got {value!r}")
+    path = folder / value
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise InputError(f"courses: cannot read {str(path)!r}: {exc.strerror}") from None
+    except json.JSONDecodeError as exc:
+        raise InputError(f"courses: {str(path)!r} is not JSON: {exc}") from None
+    if not isinstance(data, dict):
+        raise InputError(f"courses: {str(path)!r} is not a courses file from budget-sweep")
+    return CourseMap.from_json(data, source=str(path))

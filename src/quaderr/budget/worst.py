@@ -9,7 +9,9 @@ from nominal).  The search never trusts one method:
 3. round 1, a batched projected-gradient ascent from the best distinct points of 1-2;
 4. round 2 and later, scipy's ``differential_evolution`` (seeded, vectorised) followed by the
    same ascent from its best member; rounds repeat while a round still improves the best value
-   by more than ``improvement_tol`` (at most ``max_rounds``).
+   by more than ``improvement_tol`` (at most ``max_rounds``).  With one or two active keys a
+   dense grid (1025 points, or 65 x 65) and an ascent from its best points replace these
+   rounds.
 
 The result states the method and the improvement of the last round.
 """
@@ -106,7 +108,7 @@ class _Objective:
 
 
 def _ascent(
-    f: _Objective, starts: FloatArray, *, max_iter: int = 150, step0: float = 0.05
+    f: _Objective, starts: FloatArray, *, max_iter: int = 120, step0: float = 0.05
 ) -> None:
     """Batched projected-gradient ascent in ``[0, 1]^m`` (best point is tracked by ``f``).
 
@@ -153,7 +155,7 @@ def _ascent(
         u[moved], fu[moved], g[moved] = trial[better], ft[better], gt[better]
         step[moved] *= 1.6
         step[idx[~better]] *= 0.3
-        alive = step > 1e-10
+        alive = step > 1e-8
         alive[idx[stuck]] = False
         step = np.minimum(step, 0.5)
 
@@ -283,6 +285,19 @@ def worst_case(
         f"projected-gradient ascent from {len(start_points)} starts",
     ]
     de_rounds = 0
+    if m <= 2 and max_rounds > 0:
+        # low dimension: a dense grid is the global round (1025 points, or 65 x 65)
+        before = f.best_value
+        side = 1025 if m == 1 else 65
+        axes = [np.linspace(0.0, 1.0, side)] * m
+        grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, m)
+        grid_values = f(grid)
+        _ascent(f, _distinct_best(grid, grid_values, 4))
+        last = f.best_value - before
+        rounds.append((f"dense grid of {grid.shape[0]} points + ascent", f.best_value))
+        methods.append(f"a dense grid of {grid.shape[0]} points + ascent from its best 4")
+        tick(1)
+        max_rounds = 0
     for r in range(max_rounds):
         before = f.best_value
         best_u = _normalised(f, f.best_point)
