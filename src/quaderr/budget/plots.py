@@ -11,11 +11,12 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from quaderr.budget.analysis import Budget, error_curve
+from quaderr.budget.sweep import SweepBudget
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
 
-__all__ = ["plot_histogram", "plot_tornado", "plot_worst_curve"]
+__all__ = ["plot_histogram", "plot_sweep", "plot_tornado", "plot_worst_curve"]
 
 _LABELS = {"peak": "peak |error|", "peak_to_peak": "peak-to-peak error", "rms": "rms error"}
 
@@ -80,4 +81,34 @@ def plot_worst_curve(budget: Budget, *, ax: Axes | None = None) -> Axes:
     ax.grid(True, alpha=0.3)
     ax.set_title(f"error at the worst case ({budget.worst.value_deg:.4g} deg {budget.spec.metric})",
                  fontsize=10)
+    return ax
+
+
+def plot_sweep(sb: SweepBudget, *, ax: Axes | None = None) -> Axes:
+    """The metric against the quantity: recordings, courses' prediction, leave-one-out."""
+    ax = _axes(ax)
+    lo, hi = sb.courses.x_range
+    margin = 0.25 * (hi - lo)
+    x = np.linspace(lo - margin, hi + margin, 301)
+    inside = (x >= lo) & (x <= hi)
+    curve = np.degrees(sb.predict(x))
+    ax.plot(x[inside], curve[inside], color="tab:blue", lw=1.5, label="courses (exact metric)")
+    ax.plot(x[x < lo], curve[x < lo], color="tab:blue", lw=1, ls="--", label="extrapolated")
+    ax.plot(x[x > hi], curve[x > hi], color="tab:blue", lw=1, ls="--")
+    values = [p.value for p in sb.points]
+    ax.plot(values, [np.degrees(p.metric) for p in sb.points], "o", color="k", ms=4,
+            label="fitted distortion of each recording")
+    ax.plot(values, [np.degrees(p.measured) for p in sb.points], "x", color="0.5", ms=4,
+            label="recorded error samples")
+    ax.plot(sb.loo.values, np.degrees(sb.loo.predicted), "s", mfc="none", color="tab:orange",
+            ms=6, label="leave-one-out prediction")
+    for tol in sb.tolerances:
+        ax.axhline(tol.target_deg, color="tab:green", lw=0.8, ls=":")
+        if tol.half_width:
+            ax.axvspan(tol.best_value - tol.half_width, tol.best_value + tol.half_width,
+                       color="tab:green", alpha=0.07)
+    ax.set_xlabel(sb.quantity)
+    ax.set_ylabel(f"uncalibrated {_LABELS[sb.metric]} [deg]")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7)
     return ax

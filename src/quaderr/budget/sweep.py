@@ -21,7 +21,7 @@ from dataclasses import dataclass
 from typing import Any, Literal
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import minimize_scalar
 
 from quaderr._errors import InputError
@@ -181,6 +181,13 @@ class SweepBudget:
     tolerances: tuple[InstallationTolerance, ...]
     families: tuple[str, ...] | None
 
+    def predict(self, x: ArrayLike) -> FloatArray:
+        """The metric (radians) the courses predict at quantity values ``x``, exact."""
+        lo = self.courses.x_range[0]
+        spec = _quantity_spec(self.courses, self.metric, 1.0, lo)
+        values = np.asarray(x, dtype=np.float64)
+        return _metric_of(spec.distortion({self.quantity: values - lo}), self.metric)
+
     def spec(self, target_deg: float, nominal: float, half_width: float) -> BudgetSpec:
         """A budget spec on the quantity alone: ``nominal +- half_width``."""
         return _quantity_spec(self.courses, self.metric, target_deg, nominal, half_width)
@@ -251,17 +258,19 @@ def fit_points(
     for r in recordings:
         if r.reference is None:
             raise InputError(f"{r.source}: the sweep needs a reference angle column")
+    references = [np.asarray(r.reference, dtype=np.float64) for r in recordings]
     if harmonics == "auto":
-        chosen = [fit_harmonic(r.sin, r.cos, r.reference).harmonics for r in recordings]
+        chosen = [fit_harmonic(r.sin, r.cos, ref).harmonics
+                  for r, ref in zip(recordings, references, strict=True)]
         counts = Counter(chosen)
         order = max(counts, key=lambda k: (counts[k], k))
     else:
         order = int(harmonics)
     points = []
-    for r, x in zip(recordings, values, strict=True):
-        fit = fit_harmonic(r.sin, r.cos, r.reference, harmonics=order)
+    for r, ref, x in zip(recordings, references, values, strict=True):
+        fit = fit_harmonic(r.sin, r.cos, ref, harmonics=order)
         comps, errors = _normalised_components(fit, range(2, order + 1))
-        theta = fit.true_angle(r.reference)
+        theta = fit.true_angle(ref)
         recorded = wrap(np.arctan2(r.sin, r.cos) - theta)
         points.append(SweepPoint(
             source=r.source, value=float(x), components=comps, stderr=errors,

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import io
 import json
+import math
+import re
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -17,6 +19,12 @@ from rich.table import Table
 from quaderr._atomic import atomic_write_bytes, atomic_write_text
 from quaderr.budget import load_spec, run_budget
 from quaderr.cli._app import CliError, app
+from quaderr.cli._recording_opts import (
+    ColumnsOption,
+    PresetOption,
+    ReferenceUnitOption,
+    load_recording,
+)
 
 _FIGURES = {
     "histogram.png": "Monte Carlo metric with the target and the worst case",
@@ -157,3 +165,119 @@ def _write_reports(budget: Any, out: Path) -> None:
         out / "report.html", report.to_html(budget, {_FIGURES[n]: b for n, b in images.items()})
     )
 
+
+
+def _value_from_name(pattern: re.Pattern[str], path: Path) -> float:
+    match = pattern.search(path.name)
+    if match is None:
+        raise CliError(f"--value-from-name {pattern.pattern!r} does not match {path.name!r}")
+    text = match.group(1) if match.groups() else match.group(0)
+    try:
+        value = float(text)
+    except ValueError:
+        raise CliError(
+            f"--value-from-name: {text!r} from {path.name!r} is not a number"
+        ) from None
+    if not math.isfinite(value):
+        raise CliError(f"--value-from-name: {text!r} from {path.name!r} is not finite")
+    return value
+
+
+@app.command("budget-sweep")
+def budget_sweep_command(
+    files: Annotated[list[Path], typer.Argument(help="Recordings of the sweep, one per value.")],
+    value_from_name: Annotated[
+        str, typer.Option(help="Regular expression whose first group is the value in a name.")
+    ],
+    quantity: Annotated[
+        str, typer.Option(help="Name of the swept quantity with its unit, e.g. displacement_um.")
+    ],
+    preset: PresetOption = None,
+    columns: ColumnsOption = None,
+    reference_unit: ReferenceUnitOption = None,
+    target_deg: Annotated[
+        list[float] | None,
+        typer.Option(help="Target of the uncalibrated metric, deg (repeatable; default 0.5, 1)."),
+    ] = None,
+    metric: Annotated[str, typer.Option(help="peak, peak_to_peak or rms.")] = "peak",
+    harmonics: Annotated[
+        str, typer.Option(help="Signal harmonics of the fits: auto or an integer >= 1.")
+    ] = "auto",
+    as_json: Annotated[bool, typer.Option("--json", help="Print only JSON on stdout.")] = False,
+    out: Annotated[
+        Path | None,
+        typer.Option(help="Folder for courses.json, sweep_report.html/.md and sweep.png."),
+    ] = None,
+    progress: Annotated[bool, typer.Option(help="Progress bars on stderr.")] = True,
+) -> None:
+    r"""Installation tolerance from a measured sweep: courses, leave-one-out, tolerance.
+
+    Example: quaderr budget-sweep tests/data/rm44/xs_*.csv --value-from-name 'xs_(\\d+)u'
+    --quantity displacement_um --preset rm44 --out sweep_report
+    """
+    from quaderr.budget.sweep import sweep_budget
+    from quaderr.budget.sweep_report import results_dict
+
+    try:
+        pattern = re.compile(value_from_name)
+    except re.error as exc:
+        raise CliError(f"--value-from-name is not a regular expression: {exc}") from None
+    if metric not in ("peak", "peak_to_peak", "rms"):
+        raise CliError(f"--metric must be peak, peak_to_peak or rms, got {metric!r}")
+    if harmonics == "auto":
+        order: Any = "auto"
+    elif harmonics.isdigit() and int(harmonics) >= 1:
+        order = int(harmonics)
+    else:
+        raise CliError(f"--harmonics must be auto or an integer >= 1, got {harmonics!r}")
+    targets = list(target_deg) if target_deg else [0.5, 1.0]
+    for t in targets:
+        if not (math.isfinite(t) and t > 0):
+            raise CliError(f"--target-deg must be > 0, got {t!r}")
+    if out is not None:
+        _check_out(out, tuple(files), ("courses.json", "sweep_report.html", "sweep_report.md",
+                                       "sweep.png"))
+    values = [_value_from_name(pattern, f) for f in files]
+    recordings = [load_recording(f, preset=preset, columns=columns,
+                                 reference_unit=reference_unit) for f in files]
+    with _stage_bars(progress) as bars:
+        sb = sweep_budget(recordings, values, quantity=quantity, targets_deg=targets,
+                          metric=metric, harmonics=order,  # type: ignore[arg-type]
+                          progress=bars)
+    if as_json:
+        typer.echo(json.dumps(results_dict(sb), indent=2, allow_nan=False))
+    else:
+        _print_sweep(sb)
+    if out is not None:
+        _write_sweep(sb, out)
+
+
+def _print_sweep(sb: Any) -> None:
+    from quaderr.budget.sweep_report import answer
+
+    console = Console()
+    table = Table(title=f"courses against {sb.quantity}")
+    for column in ("component", "family (BIC)", "chi2/dof", "course"):
+        table.add_column(column)
+    for c in sb.choices:
+        table.add_row(c.component, c.family,
+                      "n/a" if math.isnan(c.chi2_dof) else f"{c.chi2_dof:.2f}", c.expression)
+    console.print(table)
+    console.print(
+        f"leave-one-out prediction error of the {sb.metric}: rms "
+        f"{math.degrees(sb.loo.rms_error):.4f} deg, max {math.degrees(sb.loo.max_error):.4f} deg"
+    )
+    for tol in sb.tolerances:
+        console.print("* " + answer(sb, tol))
+
+
+def _write_sweep(sb: Any, out: Path) -> None:
+    from quaderr.budget import plots, sweep_report
+
+    png = _png(lambda ax: plots.plot_sweep(sb, ax=ax))
+    caption = f"uncalibrated {sb.metric} against {sb.quantity}"
+    out.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(out / "courses.json", json.dumps(sb.courses.to_json(), indent=2))
+    atomic_write_bytes(out / "sweep.png", png)
+    atomic_write_text(out / "sweep_report.md", sweep_report.to_markdown(sb, {caption: "sweep.png"}))
+    atomic_write_text(out / "sweep_report.html", sweep_report.to_html(sb, {caption: png}))
