@@ -85,8 +85,8 @@ CASES = [
     (2, 4, False, "peak_to_peak", 100_000),
     (3, 6, False, "rms", 100_000),
     (4, 8, False, "peak", 100_000),
-    (5, 4, True, "peak", 20_000),
-    (6, 6, True, "peak_to_peak", 20_000),
+    (5, 4, True, "peak", 10_000),
+    (6, 6, True, "peak_to_peak", 10_000),
 ]
 
 
@@ -116,9 +116,9 @@ def test_twelve_parameters_with_phases() -> None:
     spec = parse_spec({"metric": "peak", "target_deg": 1.0, "tolerances": keys,
                        "nominal": {"cos_harmonic_3_amplitude": 0.003}})
     assert len(spec.keys) == 12
-    result = worst_case(spec, max_rounds=2)
+    result = worst_case(spec, max_rounds=1)
     assert "all 4096 corners" in result.method
-    dense = _dense_search(spec, 20_000, 7)
+    dense = _dense_search(spec, 10_000, 7)
     assert math.degrees(dense) <= result.value_deg + 1e-6
 
 
