@@ -37,17 +37,24 @@ import json
 import math
 import re
 import tomllib
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal, Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy import special, stats
+from scipy import special
 
 from quaderr._errors import InputError
 from quaderr.budget.courses import CourseMap
+from quaderr.budget.tolerance import (
+    Tolerance,
+    number,
+    parse_correlations,
+    parse_tolerance,
+    psd_sqrt,
+)
 from quaderr.model import Distortion
 
 __all__ = [
@@ -63,7 +70,6 @@ __all__ = [
 FloatArray = NDArray[np.float64]
 Metric = Literal["peak", "peak_to_peak", "rms"]
 METRICS: tuple[str, ...] = ("peak", "peak_to_peak", "rms")
-Kind = Literal["uniform", "normal", "truncnormal"]
 
 #: Plain scalar keys and the Distortion field each sets (phases in degrees in the spec).
 _SCALAR_KEYS: dict[str, str] = {
@@ -122,166 +128,6 @@ def _is_angle(key: str) -> bool:
 
 
 @dataclass(frozen=True)
-class Tolerance:
-    """One toleranced key: its distribution, as an offset from nominal in the key's units.
-
-    Attributes
-    ----------
-    kind : "uniform", "normal" or "truncnormal"
-    lo, hi : float
-        ``uniform``: the interval; otherwise the worst-case box (``-+3 sigma`` for
-        ``normal``, ``-+limit`` for ``truncnormal``).
-    sigma : float
-        Standard deviation of ``normal`` / ``truncnormal`` (0 for ``uniform``).
-    limit : float
-        Truncation of ``truncnormal`` (``3 sigma`` for ``normal``, ``max(|lo|, |hi|)`` for
-        ``uniform``).
-    """
-
-    kind: Kind
-    lo: float
-    hi: float
-    sigma: float = 0.0
-    limit: float = 0.0
-
-    @property
-    def bounds(self) -> tuple[float, float]:
-        """The worst-case interval ``(lo, hi)`` of offsets."""
-        return self.lo, self.hi
-
-    def scaled(self, factor: float) -> Tolerance:
-        """The tolerance scaled by ``factor`` (``[s lo, s hi]``, ``s sigma``, ``s limit``)."""
-        s = float(factor)
-        return Tolerance(self.kind, s * self.lo, s * self.hi, s * self.sigma, s * self.limit)
-
-    @classmethod
-    def symmetric(cls, half_width: float) -> Tolerance:
-        """A uniform tolerance ``[-t, t]``."""
-        t = float(half_width)
-        return cls("uniform", -t, t, 0.0, t)
-
-    def ppf(self, u: FloatArray) -> FloatArray:
-        """Offsets for uniform variates ``u`` in (0, 1): the inverse distribution function."""
-        if self.kind == "uniform":
-            return self.lo + (self.hi - self.lo) * u
-        if self.sigma == 0.0:
-            return np.zeros_like(u)
-        if self.kind == "normal":
-            return self.sigma * special.ndtri(u)
-        a = self.limit / self.sigma
-        if a == 0.0:
-            return np.zeros_like(u)
-        return np.asarray(self.sigma * stats.truncnorm.ppf(u, -a, a), dtype=np.float64)
-
-    def describe(self) -> dict[str, Any]:
-        """The TOML form: ``{"uniform": [lo, hi]}``, ``{"normal": s}``, ``{"truncnormal": ..}``."""
-        if self.kind == "uniform":
-            return {"uniform": [self.lo, self.hi]}
-        if self.kind == "normal":
-            return {"normal": self.sigma}
-        return {"truncnormal": [self.sigma, self.limit]}
-
-
-def _number(value: Any, key: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise InputError(f"{key} must be a number, got {value!r}")
-    number = float(value)
-    if not math.isfinite(number):
-        raise InputError(f"{key} must be finite, got {value!r}")
-    return number
-
-
-def _parse_tolerance(key: str, raw: Any) -> Tolerance:
-    where = f"tolerances.{key}"
-    if not isinstance(raw, Mapping):
-        raise InputError(
-            f"{where} must be a table like {{ uniform = [lo, hi] }}, {{ normal = sigma }} or "
-            f"{{ truncnormal = [sigma, limit] }}, got {raw!r}"
-        )
-    kinds = [k for k in raw if k in ("uniform", "normal", "truncnormal")]
-    unknown = [k for k in raw if k not in ("uniform", "normal", "truncnormal")]
-    if unknown:
-        raise InputError(
-            f"{where}.{unknown[0]}: unknown distribution; use uniform, normal or truncnormal"
-        )
-    if len(kinds) != 1:
-        raise InputError(f"{where} must give exactly one distribution, got {sorted(raw)}")
-    kind = kinds[0]
-    value = raw[kind]
-    if kind == "normal":
-        sigma = _number(value, f"{where}.normal")
-        if sigma < 0:
-            raise InputError(f"{where}.normal: sigma must be >= 0, got {sigma!r}")
-        return Tolerance("normal", -3.0 * sigma, 3.0 * sigma, sigma, 3.0 * sigma)
-    if not isinstance(value, Sequence) or isinstance(value, str) or len(value) != 2:
-        form = "[lo, hi]" if kind == "uniform" else "[sigma, limit]"
-        raise InputError(f"{where}.{kind} must be a pair {form}, got {value!r}")
-    first = _number(value[0], f"{where}.{kind}[0]")
-    second = _number(value[1], f"{where}.{kind}[1]")
-    if kind == "uniform":
-        if first > second:
-            raise InputError(f"{where}.uniform: lo > hi ({first!r} > {second!r})")
-        return Tolerance("uniform", first, second, 0.0, max(abs(first), abs(second)))
-    if first < 0:
-        raise InputError(f"{where}.truncnormal: sigma must be >= 0, got {first!r}")
-    if second < 0:
-        raise InputError(f"{where}.truncnormal: limit must be >= 0, got {second!r}")
-    return Tolerance("truncnormal", -second, second, first, second)
-
-
-def _parse_correlations(
-    raw: Any, keys: tuple[str, ...]
-) -> tuple[tuple[tuple[str, str, float], ...], FloatArray | None]:
-    if raw is None:
-        return (), None
-    if not isinstance(raw, Sequence) or isinstance(raw, str):
-        raise InputError(f"correlations must be a list of [key, key, coefficient], got {raw!r}")
-    pairs: list[tuple[str, str, float]] = []
-    index = {k: i for i, k in enumerate(keys)}
-    matrix = np.eye(len(keys))
-    for n, item in enumerate(raw):
-        where = f"correlations[{n}]"
-        if isinstance(item, Mapping):
-            extra = sorted(set(item) - {"pair", "coefficient"})
-            if extra:
-                raise InputError(f"{where}.{extra[0]}: unknown field; use pair and coefficient")
-            pair = item.get("pair")
-            coefficient = item.get("coefficient")
-            if not isinstance(pair, Sequence) or isinstance(pair, str) or len(pair) != 2:
-                raise InputError(f"{where}.pair must be [key, key], got {pair!r}")
-            a, b = pair
-        elif isinstance(item, Sequence) and not isinstance(item, str) and len(item) == 3:
-            a, b, coefficient = item
-        else:
-            raise InputError(f"{where} must be [key, key, coefficient], got {item!r}")
-        for name in (a, b):
-            if name not in index:
-                raise InputError(
-                    f"{where}: {name!r} is not a toleranced key (toleranced: {list(keys)})"
-                )
-        if a == b:
-            raise InputError(f"{where}: a key cannot be correlated with itself ({a!r})")
-        rho = _number(coefficient, f"{where} coefficient")
-        if not -1.0 <= rho <= 1.0:
-            raise InputError(f"{where} coefficient must be in [-1, 1], got {rho!r}")
-        i, j = index[a], index[b]
-        if matrix[i, j] != 0.0:
-            raise InputError(f"{where}: the pair ({a!r}, {b!r}) is given twice")
-        matrix[i, j] = matrix[j, i] = rho
-        pairs.append((str(a), str(b), rho))
-    if not pairs:
-        return (), None
-    eigen = np.linalg.eigvalsh(matrix)
-    if eigen.min() < -1e-12:
-        raise InputError(
-            f"correlations: the correlation matrix is not positive semi-definite "
-            f"(smallest eigenvalue {eigen.min():.3g})"
-        )
-    matrix.setflags(write=False)
-    return tuple(pairs), matrix
-
-
-@dataclass(frozen=True)
 class BudgetSpec:
     """A tolerance budget: nominal distortion, tolerances, metric and target.
 
@@ -335,7 +181,7 @@ class BudgetSpec:
         if extra:
             raise InputError(f"tolerances: {extra[0]!r} is not a toleranced key of the spec")
         pairs = tuple(p for p in self.correlations if p[0] in keys and p[1] in keys)
-        _, matrix = _parse_correlations([list(p) for p in pairs] or None, keys)
+        _, matrix = parse_correlations([list(p) for p in pairs] or None, keys)
         return BudgetSpec(
             metric=self.metric,
             target_deg=self.target_deg,
@@ -350,7 +196,7 @@ class BudgetSpec:
 
     def with_target(self, target_deg: float) -> BudgetSpec:
         """A copy with another target (degrees, > 0)."""
-        value = _number(target_deg, "target_deg")
+        value = number(target_deg, "target_deg")
         if value <= 0:
             raise InputError(f"target_deg must be > 0, got {value!r}")
         return BudgetSpec(
@@ -391,7 +237,7 @@ class BudgetSpec:
         m = len(self.keys)
         z = generator.standard_normal((int(n), m))
         if self._correlation is not None:
-            z = z @ _psd_sqrt(self._correlation).T
+            z = z @ psd_sqrt(self._correlation).T
         out: dict[str, FloatArray] = {}
         for j, key in enumerate(self.keys):
             tol = self.tolerances[key]
@@ -485,15 +331,6 @@ class BudgetSpec:
         return out
 
 
-def _psd_sqrt(matrix: FloatArray) -> FloatArray:
-    """A square root ``L`` with ``L L^T = matrix`` (Cholesky, or eigen for singular ones)."""
-    try:
-        return np.asarray(np.linalg.cholesky(matrix), dtype=np.float64)
-    except np.linalg.LinAlgError:
-        w, v = np.linalg.eigh(matrix)
-        return np.asarray(v * np.sqrt(np.clip(w, 0.0, None)), dtype=np.float64)
-
-
 def _check_key(key: Any, where: str, quantities: Mapping[str, Quantity]) -> str:
     if not isinstance(key, str):
         raise InputError(f"{where}: keys must be strings, got {key!r}")
@@ -540,7 +377,7 @@ def parse_spec(
         raise InputError(f"metric must be one of {', '.join(METRICS)}, got {metric!r}")
     if "target_deg" not in mapping:
         raise InputError("target_deg: missing (the target for the metric, degrees)")
-    target = _number(mapping["target_deg"], "target_deg")
+    target = number(mapping["target_deg"], "target_deg")
     if target <= 0:
         raise InputError(f"target_deg must be > 0, got {target!r}")
     if "courses" in mapping and not quantities:
@@ -556,11 +393,11 @@ def parse_spec(
     nominal: dict[str, float] = {}
     for key, value in raw_nominal.items():
         _check_key(key, "nominal", quantities)
-        nominal[key] = _number(value, f"nominal.{key}")
+        nominal[key] = number(value, f"nominal.{key}")
     tolerances: dict[str, Tolerance] = {}
     for key, value in raw_tol.items():
         _check_key(key, "tolerances", quantities)
-        tolerances[key] = _parse_tolerance(key, value)
+        tolerances[key] = parse_tolerance(key, value)
     for key in tolerances:
         nominal.setdefault(key, _DEFAULTS.get(key, 0.0) if key not in quantities else 0.0)
     for key, quantity in quantities.items():
@@ -572,7 +409,7 @@ def parse_spec(
             if name not in nominal:
                 nominal[name] = float(at_nominal[name])
     keys = tuple(tolerances)
-    pairs, matrix = _parse_correlations(mapping.get("correlations"), keys)
+    pairs, matrix = parse_correlations(mapping.get("correlations"), keys)
     spec = BudgetSpec(
         metric=metric,
         target_deg=target,
