@@ -25,7 +25,8 @@ SPEC = {
 def test_alone_is_tight(key: str) -> None:
     spec = parse_spec(SPEC)
     t = allowed_alone(spec, key)
-    assert t is not None and t > 0
+    assert t is not None
+    assert t > 0
     target = spec.target
 
     def worst(half: float) -> float:
@@ -61,7 +62,8 @@ def test_nominal_beyond_target_gives_zero() -> None:
 def test_scale_all_is_tight() -> None:
     spec = parse_spec(SPEC)
     s = allowed_scale(spec)
-    assert s is not None and s > 0
+    assert s is not None
+    assert s > 0
 
     def worst(factor: float) -> float:
         scaled = {k: spec.tolerances[k].scaled(factor) for k in spec.keys}

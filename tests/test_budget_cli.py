@@ -42,7 +42,7 @@ def run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict[str, objec
 
 
 def test_stdout_is_exactly_one_json_object(run: tuple[Path, dict[str, object], str]) -> None:
-    _, data, text = run
+    _, _, text = run
     decoder = json.JSONDecoder()
     obj, end = decoder.raw_decode(text.strip())
     assert end == len(text.strip())  # nothing but the object
@@ -54,7 +54,8 @@ def test_json_fields(run: tuple[Path, dict[str, object], str]) -> None:
     folder, data, _ = run
     spec = load_spec(folder / "spec.toml")
     keys = set(spec.keys)
-    assert data["metric"] == "peak" and data["target_deg"] == 0.5
+    assert data["metric"] == "peak"
+    assert data["target_deg"] == 0.5
     wc = data["worst_case"]
     assert isinstance(wc, dict)
     assert set(wc["at"]) == keys
@@ -63,17 +64,20 @@ def test_json_fields(run: tuple[Path, dict[str, object], str]) -> None:
     again = math.degrees(float(error_metrics(spec.distortion(wc["at"])).peak))
     assert again == pytest.approx(wc["value_deg"], abs=1e-12)
     fo = data["first_order"]
-    assert isinstance(fo, dict) and {"worst_case_deg", "rss_deg"} <= set(fo)
+    assert isinstance(fo, dict)
+    assert {"worst_case_deg", "rss_deg"} <= set(fo)
     mc = data["monte_carlo"]
     assert isinstance(mc, dict)
-    assert mc["samples"] == 800 and mc["seed"] == 5
+    assert mc["samples"] == 800
+    assert mc["seed"] == 5
     assert set(mc["quantiles_deg"]) == {"0.5", "0.9", "0.99", "0.999"}
     assert set(mc["quantiles_ci95_deg"]) == {"0.5", "0.9", "0.99", "0.999"}
     assert 0.0 <= mc["yield"] <= 1.0
     lo, hi = mc["yield_ci95"]
     assert lo <= mc["yield"] <= hi
     sens = data["sensitivity"]
-    assert isinstance(sens, list) and {s["parameter"] for s in sens} == keys
+    assert isinstance(sens, list)
+    assert {s["parameter"] for s in sens} == keys
     shares = [s["variance_share"] for s in sens]
     assert shares == sorted(shares, reverse=True)
     allowed = data["allowed"]
@@ -94,7 +98,8 @@ def test_reports_written(run: tuple[Path, dict[str, object], str]) -> None:
         assert (out / name).stat().st_size > 0, name
     md = (out / "report.md").read_text()
     assert f"{data['worst_case']['value_deg']:.6g}" in md  # type: ignore[index]
-    assert "3 sigma" in md and "untruncated" in md
+    assert "3 sigma" in md
+    assert "untruncated" in md
     assert (out / "histogram.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
@@ -104,7 +109,8 @@ def test_rich_table_mode(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> 
                     'cos_offset = { uniform = [-0.002, 0.002] }\n')
     assert main(["budget", str(spec), "--samples", "200", "--no-progress"]) == 0
     out = capsys.readouterr().out
-    assert "exact worst case" in out and "cos_offset" in out
+    assert "exact worst case" in out
+    assert "cos_offset" in out
 
 
 @pytest.mark.parametrize(
@@ -127,7 +133,8 @@ def test_bad_spec_one_line_exit_2(
     captured = capsys.readouterr()
     assert captured.out == ""
     lines = captured.err.strip().splitlines()
-    assert len(lines) == 1 and named in lines[0]
+    assert len(lines) == 1
+    assert named in lines[0]
     assert "Traceback" not in captured.err
 
 

@@ -56,7 +56,8 @@ def test_agrees_with_an_independent_sampler() -> None:
     se = (hi - lo) / (2 * 1.96) * math.sqrt(1 + ratio**2)
     assert abs(mc.yield_fraction - reference_yield) / se < 3.5
     assert 0.0 < mc.yield_fraction < 1.0
-    assert mc.samples == 4000 and mc.values.shape == (4000,)
+    assert mc.samples == 4000
+    assert mc.values.shape == (4000,)
 
 
 def test_seeded_and_chunk_independent_of_memory() -> None:
@@ -65,7 +66,8 @@ def test_seeded_and_chunk_independent_of_memory() -> None:
     b = monte_carlo(spec, 500, rng=3, chunk=128)
     assert np.array_equal(a.values, b.values)
     c = monte_carlo(spec, 500, rng=3, chunk=128, keep_offsets=False)
-    assert c.offsets is None and np.array_equal(a.values, c.values)
+    assert c.offsets is None
+    assert np.array_equal(a.values, c.values)
 
 
 def test_interval_coverage_over_seeds() -> None:
@@ -98,7 +100,8 @@ def test_wilson_and_order_statistic_intervals() -> None:
     assert lo == pytest.approx(0.0, abs=1e-15)
     assert hi == pytest.approx(1.96**2 / (100 + 1.96**2), rel=1e-3)  # z^2 / (n + z^2) at k = 0
     lo, hi = wilson_interval(50, 100)
-    assert lo == pytest.approx(0.4038, abs=1e-4) and hi == pytest.approx(0.5962, abs=1e-4)
+    assert lo == pytest.approx(0.4038, abs=1e-4)
+    assert hi == pytest.approx(0.5962, abs=1e-4)
     values = np.arange(1.0, 101.0)
     lo, hi = quantile_interval(values, 0.5)
     # binomial(100, 0.5): ranks 40 and 61 bracket the median at >= 95 %
@@ -113,7 +116,8 @@ def test_sampling_until_the_yield_interval_is_narrow() -> None:
     mc = monte_carlo(spec, 400, rng=2, yield_ci_width=0.05, keep_offsets=False)
     lo, hi = mc.yield_interval
     assert hi - lo < 0.05
-    assert mc.samples > 400 and mc.samples % 400 == 0
+    assert mc.samples > 400
+    assert mc.samples % 400 == 0
 
 
 def test_first_order_indices_of_an_additive_model() -> None:

@@ -36,7 +36,8 @@ def test_points_and_courses(sweep: SweepBudget) -> None:
     assert all(p.harmonics == 3 for p in sweep.points)
     # the uncalibrated peak grows with the displacement from ~0.5 deg to ~3.2 deg
     peaks = np.degrees([p.metric for p in sweep.points])
-    assert 0.4 < peaks.min() < 0.6 and 3.0 < peaks[-1] < 3.3
+    assert 0.4 < peaks.min() < 0.6
+    assert 3.0 < peaks[-1] < 3.3
     # the recorded error samples carry noise and unmodelled harmonics on top of the fit
     recorded = np.degrees([p.measured for p in sweep.points])
     assert np.all(np.abs(recorded - peaks) < 0.25)
@@ -67,15 +68,13 @@ def test_tolerances_tight(sweep: SweepBudget) -> None:
     for tol in sweep.tolerances:
         assert 0 < tol.best_value < 100  # the magnet's best position lies near 40 um
         t = tol.half_width
-        assert t is not None and t > 0
+        assert t is not None
+        assert t > 0
         spec = sweep.spec(tol.target_deg, tol.best_value, 1.0)
-
-        def worst(half: float) -> float:
-            box = spec.with_tolerances({"displacement_um": Tolerance.symmetric(half)})
-            return worst_case(box).value
-
-        assert worst(t) <= math.radians(tol.target_deg)
-        assert worst(1.01 * t) > math.radians(tol.target_deg)
+        boxes = [spec.with_tolerances({"displacement_um": Tolerance.symmetric(h)})
+                 for h in (t, 1.01 * t)]
+        assert worst_case(boxes[0]).value <= math.radians(tol.target_deg)
+        assert worst_case(boxes[1]).value > math.radians(tol.target_deg)
     one = sweep.tolerances[1]
     assert one.extrapolated  # best - t < 0 um: below the measured range
     assert one.within_sweep is not None
@@ -121,7 +120,8 @@ def test_cli(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     captured = capsys.readouterr()
     assert code == 0, captured.err
     data = json.loads(captured.out)
-    assert data["quantity"] == "displacement_um" and len(data["points"]) == 7
+    assert data["quantity"] == "displacement_um"
+    assert len(data["points"]) == 7
     assert "keep displacement_um within +-" in data["tolerances"][0]["answer"]
     for name in ("courses.json", "sweep_report.md", "sweep_report.html", "sweep.png"):
         assert (tmp_path / "out" / name).stat().st_size > 0
@@ -129,4 +129,6 @@ def test_cli(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     code = main(["budget-sweep", *files, "--value-from-name", r"zz_(\d+)",
                  "--quantity", "displacement_um", "--preset", "rm44"])
     err = capsys.readouterr().err.strip().splitlines()
-    assert code == 2 and len(err) == 1 and "value-from-name" in err[0]
+    assert code == 2
+    assert len(err) == 1
+    assert "value-from-name" in err[0]

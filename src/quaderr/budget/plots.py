@@ -60,7 +60,7 @@ def plot_tornado(budget: Budget, *, ax: Axes | None = None) -> Axes:
     twin.plot([s.worst_case_alone_deg for s in rows], y, "o", color="tab:red",
               label="worst case alone [deg]")
     twin.set_xlabel("worst case with only this tolerance [deg]", color="tab:red")
-    ax.set_title("Sensitivities (tighten the top one first)", fontsize=10)
+    ax.set_title("Sensitivities (tighten the top one first)", fontsize=10, pad=34)
     return ax
 
 
