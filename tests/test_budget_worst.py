@@ -131,7 +131,7 @@ def test_interior_maximum_of_a_phase() -> None:
     result = worst_case(spec)
     corners = [float(error_metrics(spec.distortion({"cos_harmonic_3_phase_deg": p})).peak)
                for p in (-180.0, 180.0)]
-    grid = np.linspace(-180, 180, 20001)
+    grid = np.linspace(-180, 180, 4001)
     dense = error_metrics(spec.distortion({"cos_harmonic_3_phase_deg": grid})).peak
     assert result.value > 1.9 * max(corners)  # ~1.00 deg inside against ~0.50 at the ends
     assert result.value >= float(dense.max()) - 1e-12

@@ -19,6 +19,14 @@ QUADERR = {
     "paper", "read_recording", "spectrum_of", "sweep", "theory", "wrap",
 }
 WINGS = {
+    "quaderr.budget": {
+        "METRICS", "QUANTILE_LEVELS", "WORST_CASE_CONVENTION", "Allowed", "Budget",
+        "BudgetSpec", "FirstOrder", "MonteCarlo", "Quantity", "Sensitivity", "Tolerance",
+        "WorstCase", "allowed_alone", "allowed_scale", "allowed_tolerances", "first_order",
+        "first_order_error", "first_order_indices", "load_spec", "metric_of", "metric_values",
+        "monte_carlo", "parse_spec", "quantile_interval", "run_budget", "sensitivities",
+        "wilson_interval", "worst_case",
+    },
     "quaderr.model": {
         "Distortion", "ErrorMetrics", "Spectrum", "angle_error", "error_metrics",
         "error_spectrum", "exact_error", "spectrum_of", "theory", "wrap",

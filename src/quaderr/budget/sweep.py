@@ -292,7 +292,7 @@ def _fit_quiet(x: FloatArray, y: FloatArray, families: Sequence[str] | None) -> 
     with warnings.catch_warnings():
         # an ill-conditioned family still ranks; BIC then decides, and the choice is shown
         warnings.simplefilter("ignore", category=Warning)
-        return fit_course(x, y) if families is None else fit_course(x, y, families)
+        return fit_course(x, y) if families is None else fit_course(x, y, families=families)
 
 
 def _has_pole(fit: FamilyFit, lo: float, hi: float) -> bool:
@@ -329,7 +329,7 @@ def _choose(component: str, x: FloatArray, y: FloatArray, sigma: float,
     dof = max(best.n_points - best.n_parameters, 1)
     chi2 = best.sse / (sigma * sigma * dof) if sigma > 0 and math.isfinite(sigma) else math.nan
     ranking = tuple((f.family, float(f.sse), _bic(f)) for f in course.fits)
-    return best, CourseChoice(component, best.family, best.expression(4), ranking, chi2)
+    return best, CourseChoice(component, best.family, best.expression(digits=4), ranking, chi2)
 
 
 def fit_courses(

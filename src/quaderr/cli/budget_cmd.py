@@ -215,8 +215,8 @@ def budget_sweep_command(
     Example: quaderr budget-sweep tests/data/rm44/xs_*.csv --value-from-name 'xs_(\\d+)u'
     --quantity displacement_um --preset rm44 --out sweep_report
     """
+    from quaderr.budget.report import sweep_results
     from quaderr.budget.sweep import sweep_budget
-    from quaderr.budget.sweep_report import results_dict
 
     try:
         pattern = re.compile(value_from_name)
@@ -245,7 +245,7 @@ def budget_sweep_command(
                           metric=metric, harmonics=order,  # type: ignore[arg-type]
                           progress=bars)
     if as_json:
-        typer.echo(json.dumps(results_dict(sb), indent=2, allow_nan=False))
+        typer.echo(json.dumps(sweep_results(sb), indent=2, allow_nan=False))
     else:
         _print_sweep(sb)
     if out is not None:
@@ -253,7 +253,7 @@ def budget_sweep_command(
 
 
 def _print_sweep(sb: Any) -> None:
-    from quaderr.budget.sweep_report import answer
+    from quaderr.budget.report import sweep_answer
 
     console = Console()
     table = Table(title=f"courses against {sb.quantity}")
@@ -268,16 +268,16 @@ def _print_sweep(sb: Any) -> None:
         f"{math.degrees(sb.loo.rms_error):.4f} deg, max {math.degrees(sb.loo.max_error):.4f} deg"
     )
     for tol in sb.tolerances:
-        console.print("* " + answer(sb, tol))
+        console.print("* " + sweep_answer(sb, tol))
 
 
 def _write_sweep(sb: Any, out: Path) -> None:
-    from quaderr.budget import plots, sweep_report
+    from quaderr.budget import plots, report
 
     png = _png(lambda ax: plots.plot_sweep(sb, ax=ax))
     caption = f"uncalibrated {sb.metric} against {sb.quantity}"
     out.mkdir(parents=True, exist_ok=True)
     atomic_write_text(out / "courses.json", json.dumps(sb.courses.to_json(), indent=2))
     atomic_write_bytes(out / "sweep.png", png)
-    atomic_write_text(out / "sweep_report.md", sweep_report.to_markdown(sb, {caption: "sweep.png"}))
-    atomic_write_text(out / "sweep_report.html", sweep_report.to_html(sb, {caption: png}))
+    atomic_write_text(out / "sweep_report.md", report.sweep_to_markdown(sb, {caption: "sweep.png"}))
+    atomic_write_text(out / "sweep_report.html", report.sweep_to_html(sb, {caption: png}))
