@@ -138,10 +138,11 @@ def test_interior_maximum_of_a_phase() -> None:
     assert -170 < result.at["cos_harmonic_3_phase_deg"] < 170
 
 
-def test_first_order_matches_exact_for_small_tolerances() -> None:
-    # offsets and mismatch at 1e-4: the linear worst case is exact to O(t^2)
+@pytest.mark.parametrize("metric", ["peak", "peak_to_peak", "rms"])
+def test_first_order_matches_exact_for_small_tolerances(metric: str) -> None:
+    # offset, mismatch and quadrature error: the linear worst case is exact to first order
     def spec_at(t: float) -> BudgetSpec:
-        return parse_spec({"metric": "peak", "target_deg": 1.0, "tolerances": {
+        return parse_spec({"metric": metric, "target_deg": 1.0, "tolerances": {
             "cos_offset": {"uniform": [-t, t]}, "sin_amplitude": {"uniform": [-t, t]},
             "sin_phase_deg": {"uniform": [-math.degrees(t), math.degrees(t)]}}})
 
@@ -151,7 +152,7 @@ def test_first_order_matches_exact_for_small_tolerances() -> None:
         exact = worst_case(spec).value
         linear = first_order(spec)
         errors.append(abs(linear.worst_case - exact) / exact)
-        assert linear.rss <= linear.worst_case
+        assert linear.rss <= linear.worst_case + 1e-15
     assert errors[1] < 2e-3
     # the relative error falls with t (first order correct, error O(t))
     assert errors[1] < errors[0] / 5

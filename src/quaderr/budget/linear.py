@@ -64,9 +64,10 @@ class FirstOrder:
     Attributes
     ----------
     worst_case : float
-        Worst case of the linear model over the box (peak: exact for the linear model,
-        ``max_theta |e_c| + sum_j r_j |g_j|``; peak-to-peak and rms: the stack
-        ``M(e_c) + sum_j M(r_j g_j)``).
+        Worst case of the linear model over the box, for the peak
+        ``max_theta |e_c| + sum_j r_j |g_j|``, for the peak-to-peak
+        ``max_{a,b} e_c(a) - e_c(b) + sum_j r_j |g_j(a) - g_j(b)|``, for the rms its largest
+        value over the corners (it is convex in the offsets).
     rss : float
         ``M(e_c) + sqrt(sum_j M(r_j g_j)^2)``, the root-sum-square of the contributions.
     nominal : float
@@ -97,6 +98,55 @@ def _metric(wave: FloatArray, metric: str) -> FloatArray:
     if metric == "peak_to_peak":
         return np.asarray(np.ptp(wave, axis=-1))
     return np.asarray(np.sqrt(np.mean(wave**2, axis=-1)))
+
+
+def _linear_peak_to_peak(centred: FloatArray, parts: FloatArray, step: int = 4) -> float:
+    """``max_s [max e - min e]`` of ``e = e_c + sum_j s_j p_j``, ``|s_j| <= 1``.
+
+    Equal to ``max_{a,b} e_c(a) - e_c(b) + sum_j |p_j(a) - p_j(b)|`` over angle pairs, taken
+    on every ``step``-th angle (1024 of the 4096) in blocks of rows.
+    """
+    e = centred[::step]
+    p = parts[:, ::step]
+    best = -np.inf
+    for start in range(0, e.size, 128):
+        rows = slice(start, start + 128)
+        value = e[rows, None] - e[None, :]
+        value = value + np.sum(np.abs(p[:, rows, None] - p[:, None, :]), axis=0)
+        best = max(best, float(value.max()))
+    return best
+
+
+def _linear_rms(centred: FloatArray, parts: FloatArray) -> float:
+    """``max_s rms(e_c + sum_j s_j p_j)``, ``|s_j| <= 1``: convex, so at a corner of the box.
+
+    ``rms^2 = c + 2 b.s + s^T Q s`` with the Gram matrix ``Q``; all ``2^m`` corners up to 16
+    keys, beyond that the best of 2^16 random corners improved by single flips.
+    """
+    n = centred.size
+    q = parts @ parts.T / n
+    b = parts @ centred / n
+    c = float(centred @ centred / n)
+    m = b.size
+    if m <= 16:
+        corners = 1.0 - 2.0 * ((np.arange(2**m)[:, None] >> np.arange(m)) & 1)
+    else:
+        rng = np.random.default_rng(0)
+        corners = rng.choice([-1.0, 1.0], size=(2**16, m))
+    values = c + 2.0 * corners @ b + np.einsum("ij,jk,ik->i", corners, q, corners)
+    s = corners[int(np.argmax(values))].copy()
+    best = float(values.max())
+    improved = m > 16
+    while improved:
+        improved = False
+        for j in range(m):
+            s[j] = -s[j]
+            value = c + 2.0 * s @ b + s @ q @ s
+            if value > best + 1e-18:
+                best, improved = float(value), True
+            else:
+                s[j] = -s[j]
+    return math.sqrt(max(best, 0.0))
 
 
 def first_order(spec: BudgetSpec) -> FirstOrder:
@@ -131,8 +181,10 @@ def first_order(spec: BudgetSpec) -> FirstOrder:
     contributions = _metric(parts, spec.metric)
     if spec.metric == "peak":
         worst = float(np.max(np.abs(centred) + np.sum(np.abs(parts), axis=0)))
+    elif spec.metric == "peak_to_peak":
+        worst = _linear_peak_to_peak(centred, parts)
     else:
-        worst = nominal + float(np.sum(contributions))
+        worst = _linear_rms(centred, parts)
     rss = nominal + float(np.sqrt(np.sum(contributions**2)))
     return FirstOrder(
         worst_case=worst,
