@@ -104,6 +104,18 @@ def test_courses_round_trip_and_spec(sweep: SweepBudget, tmp_path: Path) -> None
     peak = worst_case(spec).value
     assert peak == pytest.approx(float(np.max(sweep.predict(np.linspace(-60, 140, 2001)))),
                                  abs=1e-9)
+    # a field the courses set may carry a tolerance of its own: offsets from its course
+    (tmp_path / "both.toml").write_text(
+        'target_deg = 1.0\ncourses = "courses.json"\n[nominal]\ndisplacement_um = 40\n'
+        "[tolerances]\ndisplacement_um = { uniform = [-10, 10] }\n"
+        "cos_offset = { uniform = [-0.001, 0.001] }\n")
+    both = load_spec(tmp_path / "both.toml")
+    course_offset = float(sweep.courses.evaluate(np.array(40.0))["cos_offset"])
+    assert both.nominal["cos_offset"] == pytest.approx(course_offset, rel=1e-12)
+    assert course_offset != 0.0
+    moved = both.distortion({"displacement_um": 5.0, "cos_offset": 0.001})
+    expected = float(sweep.courses.evaluate(np.array(45.0))["cos_offset"]) + 0.001
+    assert float(moved.cos_offset) == pytest.approx(expected, rel=1e-12)
     (tmp_path / "bad.toml").write_text(
         'target_deg = 1.0\ncourses = "missing.json"\n[tolerances]\n'
         "displacement_um = { uniform = [-1, 1] }\n")

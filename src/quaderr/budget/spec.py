@@ -398,16 +398,19 @@ def parse_spec(
     for key, value in raw_tol.items():
         _check_key(key, "tolerances", quantities)
         tolerances[key] = parse_tolerance(key, value)
-    for key in tolerances:
-        nominal.setdefault(key, _DEFAULTS.get(key, 0.0) if key not in quantities else 0.0)
     for key, quantity in quantities.items():
+        if key in tolerances:
+            nominal.setdefault(key, 0.0)
         if key not in nominal:
             continue
-        # the fields a quantity sets default to their course at the quantity's nominal
+        # the fields a quantity sets default to their course at the quantity's nominal (also
+        # when they are toleranced themselves: their offsets are then offsets from the course)
         at_nominal = quantity.evaluate(np.asarray(nominal[key]))
         for name in quantity.fields:
             if name not in nominal:
                 nominal[name] = float(at_nominal[name])
+    for key in tolerances:
+        nominal.setdefault(key, _DEFAULTS.get(key, 0.0))
     keys = tuple(tolerances)
     pairs, matrix = parse_correlations(mapping.get("correlations"), keys)
     spec = BudgetSpec(
