@@ -17,6 +17,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from quaderr._errors import InputError
 from quaderr.model.distortion import Distortion
 
 __all__ = [
@@ -36,7 +37,7 @@ Params = Mapping[str, ArrayLike]
 MAX_TERMS = 100_000
 
 
-class DomainError(ValueError):
+class DomainError(InputError):
     """A formula was evaluated outside the validity domain the paper states for it."""
 
 
@@ -173,7 +174,7 @@ class PaperEquation:
                 problems.append(f"missing {missing}")
             if unknown:
                 problems.append(f"unknown {unknown}")
-            raise ValueError(
+            raise InputError(
                 f"eq. {self.id} params: {'; '.join(problems)}; it takes: {expected}"
             )
         out: dict[str, FloatArray] = {}
@@ -183,7 +184,7 @@ class PaperEquation:
                 raise TypeError(f"eq. {self.id} parameter {name} must be real, got {given[name]!r}")
             value = value.astype(np.float64)
             if not np.all(np.isfinite(value)):
-                raise ValueError(
+                raise InputError(
                     f"eq. {self.id} parameter {name} must be finite, got {given[name]!r}"
                 )
             out[name] = value
@@ -191,7 +192,7 @@ class PaperEquation:
             shape = np.broadcast_shapes(*(v.shape for v in out.values()))
         except ValueError:
             shapes = {k: v.shape for k, v in out.items()}
-            raise ValueError(
+            raise InputError(
                 f"eq. {self.id} parameters must broadcast to one shape, got {shapes}"
             ) from None
         return {k: np.broadcast_to(v, shape) for k, v in out.items()}
@@ -255,7 +256,7 @@ class PaperEquation:
         count = _check_terms(n_terms)
         values = self._checked(params)
         if formula.series is None:
-            raise ValueError(f"eq. {self.id} is a closed formula in theta, not a series")
+            raise InputError(f"eq. {self.id} is a closed formula in theta, not a series")
         return formula.series(values, count)
 
     def _evaluate(
@@ -279,7 +280,7 @@ def _check_terms(n_terms: object) -> int:
     if isinstance(n_terms, bool | np.bool_) or not isinstance(n_terms, numbers.Integral):
         raise TypeError(f"n_terms must be an integer >= 1, got {n_terms!r}")
     if not 1 <= int(n_terms) <= MAX_TERMS:
-        raise ValueError(f"n_terms must be an integer in [1, {MAX_TERMS}], got {n_terms!r}")
+        raise InputError(f"n_terms must be an integer in [1, {MAX_TERMS}], got {n_terms!r}")
     return int(n_terms)
 
 
@@ -289,7 +290,7 @@ def _check_theta(theta: ArrayLike) -> FloatArray:
         raise TypeError(f"theta must be real numbers, got dtype {angles.dtype}")
     angles = angles.astype(np.float64)
     if not np.all(np.isfinite(angles)):
-        raise ValueError("theta must be finite")
+        raise InputError("theta must be finite")
     return angles
 
 
