@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 from scipy.special import spence
 
+from quaderr._warnings import QuaderrWarning
+from quaderr.model._trig import EPS
 from quaderr.model.distortion import Distortion
 from quaderr.model.theory import (
     _eval_laurent,
@@ -15,11 +18,34 @@ from quaderr.model.theory import (
     harmonic_components,
     jump_points,
     unit_circle_roots,
+    warn_uncertain,
 )
 
 __all__ = ["ErrorMetrics", "error_metrics", "stationary_points"]
 
 FloatArray = NDArray[np.float64]
+TWO_PI_F = 2.0 * np.pi
+
+#: Accuracy promised for peak and peak-to-peak (1e-6 deg, in radians).  Where the one-sided limit
+#: +-pi at a crossing is approached within this only in a window narrower than the float64 spacing
+#: of theta there, ``error_metrics`` warns with that window's width (docs/theory.md 4.5).
+PEAK_TOL = np.radians(1e-6)
+#: Rounding bound of the Parseval double sum, in units of ``EPS * sum |c_a c_b Li2|`` (one
+#: rounding per product and per addition of ``N^2`` terms, pairwise summation: ``4 log2(N^2) + 8``
+#: is below 64 for N < 2^7 components).  A computed power below ``-bound`` cannot be rounding: it
+#: raises instead of being clamped to zero (docs/theory.md 4.6).
+PARSEVAL_FACTOR = 64.0
+
+
+def _nonnegative_power(power: FloatArray, bound: FloatArray) -> FloatArray:
+    """``sum_n |n H_n|^2 / n^2`` is a sum of squares: clamp rounding noise within ``bound``."""
+    if np.any(power < -bound):
+        worst = float(np.min(power + bound))
+        raise ArithmeticError(
+            f"Parseval sum is negative beyond its rounding bound (by {-worst:.3g}): the jump "
+            "points or roots are inconsistent; please report this distortion"
+        )
+    return np.maximum(power, 0.0)
 
 
 @dataclass(frozen=True)
@@ -55,7 +81,8 @@ def stationary_points(d: Distortion) -> tuple[FloatArray, NDArray[np.bool_]]:
     -----
     ``d eps/d theta = Im(conj(w) w') / |w|^2`` with ``w = z e^{-i theta}``, so the stationary
     points are the real zeros of the trigonometric polynomial ``Im(conj(w) w')`` of degree
-    ``2K``; they are found as unit-circle roots and refined by Newton's method.
+    ``2K``.  All of them are found by certified isolation of the ``4K`` roots of its half-angle
+    polynomial (docs/theory.md 4.1): no grid, no acceptance threshold.
     """
     gamma = d.laurent_coefficients()
     shape = gamma.shape[:-1]
@@ -70,7 +97,7 @@ def stationary_points(d: Distortion) -> tuple[FloatArray, NDArray[np.bool_]]:
         start = width - 1 - i
         prod[:, start : start + width] += np.conj(flat[:, i, None]) * dw
     f = (prod - np.conj(prod[:, ::-1])) / 2j  # powers -2K .. 2K
-    theta, ok = unit_circle_roots(f, -2 * order, accept=1e-3)
+    theta, ok = unit_circle_roots(f, -2 * order)
     return theta.reshape(*shape, -1), ok.reshape(*shape, -1)
 
 
@@ -95,6 +122,7 @@ def error_metrics(d: Distortion) -> ErrorMetrics:
         raise TypeError(f"d must be a Distortion, got {type(d).__name__}")
     fac = factorize(d)
     jumps = jump_points(fac)
+    warn_uncertain(jumps, "error_metrics")
     comps = harmonic_components(fac, jumps)
     shape = fac.batch_shape
     batch = comps.dc.shape[0]
@@ -106,8 +134,10 @@ def error_metrics(d: Distortion) -> ErrorMetrics:
     pair = base[:, :, None] * np.conj(base[:, None, :])
     coupling = weight[:, :, None] * np.conj(weight[:, None, :])
     li2 = spence(1.0 - pair)
-    power = np.sum(coupling * li2, axis=(-1, -2)).real
-    mean_square = comps.dc**2 + 0.5 * np.maximum(power, 0.0)
+    terms = coupling * li2
+    power = np.sum(terms, axis=(-1, -2)).real
+    bound = PARSEVAL_FACTOR * EPS * np.sum(np.abs(terms), axis=(-1, -2))
+    mean_square = comps.dc**2 + 0.5 * _nonnegative_power(power, bound)
     rms = np.sqrt(mean_square)
 
     # extrema
@@ -127,6 +157,23 @@ def error_metrics(d: Distortion) -> ErrorMetrics:
     has_crossing = np.any(crossing, axis=-1)
     maximum = np.where(has_crossing, np.pi, maximum)
     minimum = np.where(has_crossing, -np.pi, minimum)
+    # Width of the window in which a crossing's limit +-pi is approached within PEAK_TOL.
+    slope = np.abs(jumps.slope.reshape(batch, -1))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        window = np.where(crossing, PEAK_TOL / slope, 0.0)
+    widest = np.max(window, axis=-1, initial=0.0)
+    spacing = np.spacing(TWO_PI_F)
+    narrow = has_crossing & (widest < spacing)
+    if np.any(narrow):
+        index = int(np.flatnonzero(narrow)[0])
+        where = f" (batch member {np.unravel_index(index, shape)})" if shape else ""
+        warnings.warn(
+            f"error_metrics{where}: the error reaches +-180 deg only inside a window "
+            f"{widest[index]:.3g} rad wide, below the float64 resolution of theta "
+            f"({spacing:.3g} rad); peak and peak-to-peak are suprema no sample can show",
+            QuaderrWarning,
+            stacklevel=2,
+        )
     if np.any(origin):
         theta0 = np.where(origin, angle, 0.0)
         powers = np.arange(-(order + 1), order).astype(np.float64)

@@ -23,11 +23,14 @@ Every statement was checked against brute-force atan2 (see ``tests/test_theory.p
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
+from quaderr._warnings import QuaderrWarning
+from quaderr.model._trig import EPS, error_bound, horner, trig_zeros
 from quaderr.model.distortion import Distortion
 
 __all__ = [
@@ -50,11 +53,21 @@ IntArray = NDArray[np.int64]
 
 TWO_PI = 2.0 * np.pi
 
-#: Coefficients below this fraction of the largest one are treated as exactly zero
-#: (a root at 0 or at infinity).  The induced error is of the same relative size.
-ZERO_COEFFICIENT_TOL = 1e-14
-#: Roots with | |r| - 1 | below this are put exactly on the unit circle (curve through origin).
-UNIT_CIRCLE_TOL = 1e-12
+#: Leading or trailing coefficients below this fraction of the largest are dropped (a root at
+#: infinity or at 0).  Dropping changes ``z`` by at most ``EPS^2 sum|gamma|``, ``1/EPS`` times below
+#: the rounding of ``z`` itself, so no result moves; it only keeps companion matrices and root
+#: powers within the float64 range (a coefficient of 1e-300 would give a root of 1e300).
+NEGLIGIBLE = EPS * EPS
+#: Half-width, in units of the rounding bound ``sigma`` of ``z`` (see ``_trig.error_bound``), of
+#: the band in which the float64 curve is taken to pass *through* the origin: a root ``r`` is put
+#: on the unit circle when ``|z(arg r)| <= ORIGIN_FACTOR * sigma_z``, and a zero of ``Im w`` with
+#: ``|w| <= ORIGIN_FACTOR * sigma_w`` is that passage, not a crossing.  Inside the band the side on
+#: which the curve passes the origin is below float64 resolution (docs/theory.md 4.3); outside it
+#: the root keeps its computed modulus, so a curve 1e-13 from the origin is not snapped.
+ORIGIN_FACTOR = 2.0
+#: Accuracy promised for the DC and the harmonics (1e-9 deg, in radians); where the rounding of
+#: ``Im w`` moves the jump points by more (a crossing next to a tangency), a warning says so.
+SPECTRUM_TOL = np.radians(1e-9)
 
 
 # ----------------------------------------------------------------------------- polynomials
@@ -71,7 +84,20 @@ def _quadratic_roots(c0: ComplexArray, c1: ComplexArray, c2: ComplexArray) -> Co
 
 
 def _polish(coeffs: ComplexArray, r: ComplexArray, steps: int = 2) -> ComplexArray:
-    """A few Newton steps on the polynomial (ascending ``coeffs``) at the roots ``r``."""
+    """A few Newton steps on the polynomial (ascending ``coeffs``) at the roots ``r``.
+
+    Roots outside the unit circle are polished as roots ``1/r`` of the reversed polynomial, so
+    that Horner's scheme never forms ``r^D`` (no overflow for huge roots).
+    """
+    outside = np.abs(r) > 1.0
+    if np.any(outside):
+        inner = _polish_inner(coeffs, np.where(outside, 1.0, r), steps)
+        outer = _polish_inner(coeffs[..., ::-1], 1.0 / np.where(outside, r, 1.0), steps)
+        return np.where(outside, 1.0 / outer, inner)
+    return _polish_inner(coeffs, r, steps)
+
+
+def _polish_inner(coeffs: ComplexArray, r: ComplexArray, steps: int) -> ComplexArray:
     degree = coeffs.shape[-1] - 1
     for _ in range(steps):
         value = np.zeros_like(r)
@@ -112,8 +138,10 @@ def polynomial_roots(
 
     Notes
     -----
-    Coefficients below ``ZERO_COEFFICIENT_TOL`` times the largest are treated as zero.  Degree 1
-    and 2 use closed forms; higher degrees use companion-matrix eigenvalues polished by Newton.
+    Only coefficients below ``NEGLIGIBLE`` (``EPS^2``) times the largest give roots at 0 or at
+    infinity: a tiny but larger coefficient gives a tiny or a huge root, which enters every
+    formula through ``r`` or ``1/r`` and so costs no accuracy (docs/theory.md 4.2).  Degree 1 and 2 use closed forms;
+    higher degrees use companion-matrix eigenvalues (balanced by LAPACK) polished by Newton.
     Rows are grouped by their pattern of zero coefficients so that each group is solved in one
     vectorised call.
     """
@@ -121,7 +149,7 @@ def polynomial_roots(
     degree = width - 1
     scale = np.max(np.abs(coeffs), axis=-1, keepdims=True)
     normalized = coeffs / scale
-    nonzero = np.abs(normalized) > ZERO_COEFFICIENT_TOL
+    nonzero = np.abs(normalized) > NEGLIGIBLE
     lowest = np.argmax(nonzero, axis=-1)  # first nonzero = multiplicity of u = 0
     highest = degree - np.argmax(nonzero[:, ::-1], axis=-1)
     roots = np.full((batch, degree), np.nan + 0j, dtype=np.complex128)
@@ -165,49 +193,8 @@ def _eval_laurent(coeffs: ComplexArray, lowest_power: int, theta: FloatArray) ->
     return value * u**lowest_power
 
 
-def _eval_with_slope(
-    coeffs: ComplexArray, lowest_power: int, theta: FloatArray
-) -> tuple[FloatArray, FloatArray]:
-    """Real parts of ``f`` and ``df/dtheta`` for ``f = sum_j c_j e^{i (j + lowest) theta}``.
-
-    One Horner pass for ``F(u) = sum_j c_j u^j`` and ``F'(u)``; then
-    ``f = u^L F`` and ``f' = i (L u^L F + u^{L+1} F')``.
-    """
-    u = np.exp(1j * theta)
-    value = np.zeros(theta.shape, dtype=np.complex128)
-    deriv = np.zeros(theta.shape, dtype=np.complex128)
-    for j in range(coeffs.shape[-1] - 1, -1, -1):
-        deriv = deriv * u + value
-        value = value * u + coeffs[:, j, None]
-    u_low = u**lowest_power
-    f = value * u_low
-    slope = 1j * (lowest_power * f + u * u_low * deriv)
-    return f.real, slope.real
-
-
-#: Shift of the half-angle substitution, so that the point at infinity (theta = shift + pi)
-#: is not one of the special angles (0, pi/2, pi, ...) where degenerate cases put their roots.
-_HALF_ANGLE_SHIFT = 0.7316
-
-
-def _half_angle_matrix(half_degree: int) -> NDArray[np.complex128]:
-    """``M[p, k]``: coefficient of ``t^k`` in ``(1 + i t)^{P+p} (1 - i t)^{P-p}``, p = -P..P."""
-    size = 2 * half_degree + 1
-    plus = np.polynomial.polynomial
-    matrix = np.zeros((size, size), dtype=np.complex128)
-    for index in range(size):
-        p = index - half_degree
-        poly = plus.polymul(
-            plus.polypow([1.0, 1j], half_degree + p), plus.polypow([1.0, -1j], half_degree - p)
-        )
-        matrix[index, : poly.size] = poly
-    return matrix
-
-
-def unit_circle_roots(
-    coeffs: ComplexArray, lowest_power: int, *, accept: float = 1e-6, newton_steps: int = 4
-) -> tuple[FloatArray, BoolArray]:
-    """Real zeros of the real trigonometric polynomial ``f = sum_p c_p e^{i p theta}``.
+def unit_circle_roots(coeffs: ComplexArray, lowest_power: int) -> tuple[FloatArray, BoolArray]:
+    """Every real zero of the real trigonometric polynomial ``f = sum_p c_p e^{i p theta}``.
 
     Parameters
     ----------
@@ -215,11 +202,6 @@ def unit_circle_roots(
         Hermitian Laurent coefficients (``c_{-p} = conj(c_p)``) of powers ``-P .. P``.
     lowest_power : int
         Power of ``coeffs[..., 0]``; must be ``-P``.
-    accept : float
-        Candidates: roots ``t`` of the half-angle polynomial with
-        ``|Im t| / (1 + |t|^2) < accept`` (about the distance of ``u`` from the unit circle).
-    newton_steps : int
-        Newton steps on ``f(theta)`` that refine each candidate to full precision.
 
     Returns
     -------
@@ -230,43 +212,14 @@ def unit_circle_roots(
 
     Notes
     -----
-    With ``theta = s + 2 atan(t)`` (a fixed shift ``s``), ``e^{i p theta} (1 + t^2)^P =
-    e^{i p s} (1 + i t)^{P+p} (1 - i t)^{P-p}``, so the zeros are the real roots of a real
-    polynomial of degree ``2P`` (real companion matrices, polished by Newton in ``theta``).
+    Certified isolation of the roots of the half-angle polynomial, see
+    :func:`quaderr.model._trig.trig_zeros` and docs/theory.md 4.1.
     """
-    batch, width = coeffs.shape
-    half = (width - 1) // 2
+    half = (coeffs.shape[-1] - 1) // 2
     if lowest_power != -half:
-        raise ValueError(f"lowest_power must be -{half} for {width} coefficients")
-    degree = 2 * half
-    out = np.full((batch, degree), np.nan)
-    good = np.zeros((batch, degree), dtype=bool)
-    scale = np.max(np.abs(coeffs), axis=-1)
-    rows = np.flatnonzero(scale > 0)
-    if rows.size == 0 or degree == 0:
-        return out, good
-    sub = coeffs[rows] / scale[rows, None]
-    shifted = sub * np.exp(1j * _HALF_ANGLE_SHIFT * np.arange(-half, half + 1))
-    poly = (shifted @ _half_angle_matrix(half)).real
-    t, valid, zeros = polynomial_roots(poly, polish=False)
-    # t = 0 roots (trailing zero coefficients) are the angle theta = shift.
-    t = np.where(valid, t, np.nan)
-    extra = np.arange(degree)[None, :] < zeros[:, None]
-    t = np.where(~valid & extra, 0.0, t)
-    valid = valid | extra
-    safe_t = np.where(valid, t, 0.0)
-    near = valid & (np.abs(safe_t.imag) / (1.0 + np.abs(safe_t) ** 2) < accept)
-    theta = _HALF_ANGLE_SHIFT + 2.0 * np.arctan(np.where(near, safe_t.real, 0.0))
-    for _ in range(newton_steps):
-        value, slope = _eval_with_slope(sub, -half, theta)
-        step = np.where(slope != 0, value / np.where(slope == 0, 1.0, slope), 0.0)
-        theta = theta - np.clip(step, -0.1, 0.1)
-    residual = np.abs(_eval_laurent(sub, -half, theta).real)
-    ok = near & (residual <= 1e-9)
-    width_out = min(degree, theta.shape[-1])
-    out[rows, :width_out] = np.where(ok, np.mod(theta, TWO_PI), np.nan)[:, :width_out]
-    good[rows, :width_out] = ok[:, :width_out]
-    return out, good
+        raise ValueError(f"lowest_power must be -{half} for {coeffs.shape[-1]} coefficients")
+    zeros = trig_zeros(coeffs)
+    return zeros.angle, np.isfinite(zeros.angle)
 
 
 # ----------------------------------------------------------------------------- factorisation
@@ -331,14 +284,19 @@ def factorize(d: Distortion) -> Factorization:
     order = (flat.shape[-1] - 1) // 2
     r, valid, zero_roots = polynomial_roots(flat)
     modulus = np.abs(np.where(valid, r, 0))
-    on_circle = valid & (np.abs(modulus - 1.0) < UNIT_CIRCLE_TOL)
+    # On the circle: the float64 curve passes through the origin at theta = arg r, i.e. |z| there
+    # is within ORIGIN_FACTOR rounding bounds of 0 (relative, not a fixed distance).
+    direction = np.angle(np.where(valid, r, 1.0))
+    z_there = np.abs(horner(flat, -order, direction) + 1j * horner(-1j * flat, -order, direction))
+    sigma_z = error_bound(flat)[:, None]
+    on_circle = valid & (z_there <= ORIGIN_FACTOR * sigma_z)
     r = np.where(on_circle, r / np.where(on_circle, modulus, 1.0), r)
     inside = valid & ((modulus < 1.0) | on_circle)
     outside = valid & ~inside
     n_inside = np.sum(inside, axis=-1) + zero_roots
     winding = (order + 1 - n_inside).astype(np.int64)
     normalized = flat / scale[:, None]
-    nonzero = np.abs(normalized) > ZERO_COEFFICIENT_TOL
+    nonzero = np.abs(normalized) > NEGLIGIBLE
     top = normalized.shape[-1] - 1 - np.argmax(nonzero[:, ::-1], axis=-1)
     lead = normalized[np.arange(flat.shape[0]), top]
     constant = np.angle(lead) + np.sum(np.where(outside, np.angle(-np.where(outside, r, 1)), 0), -1)
@@ -393,27 +351,40 @@ class JumpPoints:
         passage through the origin (the correction to the lift's own ``+pi``); 0 where unused.
     through_origin : bool ndarray, shape ``(*batch, J)``
         Whether the point is a passage of the curve through the origin.
+    slope : ndarray, shape ``(*batch, J)``
+        ``d eps / d theta`` just beside a crossing (``nan`` elsewhere): the one-sided limits
+        ``+-pi`` are approached within ``tol`` only in a window ``tol / |slope|`` wide.
+    uncertainty : ndarray, shape ``(*batch,)``
+        Bound (radians) on the error that float64 rounding of ``Im w`` causes in the DC and in
+        every harmonic through the jump positions, docs/theory.md 4.4:
+        ``2 (sum_j sigma_f / |f'(theta_j)| + width of an undecidable tangency)``.
     """
 
     angle: FloatArray
     size: FloatArray
     through_origin: BoolArray
+    slope: FloatArray
+    uncertainty: FloatArray
 
 
-def _w_coefficients(gamma: ComplexArray) -> ComplexArray:
-    """Coefficients of ``w = z e^{-i theta}``: powers ``-K-1 .. K-1`` (same array as gamma)."""
-    return gamma
-
-
-def crossing_points(fac: Factorization) -> tuple[FloatArray, FloatArray]:
+def crossing_points(fac: Factorization) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
     """Crossings of ``w`` over the negative real axis and their jumps ``+-2 pi`` (flat batch).
+
+    Returns
+    -------
+    angle, size, slope : ndarray, shape ``(B, 2K + 2)``
+        Crossing angles (``nan``-padded), jumps, and ``d eps / d theta`` there.
+    uncertainty : ndarray, shape ``(B,)``
+        See :class:`JumpPoints`.
 
     Notes
     -----
     ``Im w = sum_p c_p u^p`` with ``c_p = (d_p - conj(d_{-p})) / (2i)`` and ``d_p = gamma_{p+1}``
-    (theory.md 3.4, 3.6).  Its real zeros with ``Re w < 0`` are the crossings; the jump is
-    ``+2 pi`` where ``d Im w / d theta > 0``.  Members whose lift provably stays inside
-    ``(-pi, pi)`` (class 0, ``|K_c| + sum asin|r| < pi``) are skipped.
+    (docs/theory.md 3.4, 3.6).  All its real zeros are found by certified isolation
+    (:func:`quaderr.model._trig.trig_zeros`); those with ``Re w < 0`` are the crossings, and the
+    jump is ``+2 pi`` where ``Im w`` goes from negative to positive.  A zero with ``|w|`` within
+    ``ORIGIN_FACTOR`` rounding bounds of 0 is a passage through the origin (handled by
+    :func:`jump_points`).  A near-tangency is decided by the sign of ``Im w`` at its extremum.
     """
     gamma = fac.gamma.reshape(-1, fac.gamma.shape[-1])
     batch, width = gamma.shape
@@ -422,54 +393,27 @@ def crossing_points(fac: Factorization) -> tuple[FloatArray, FloatArray]:
     d = np.zeros((batch, width + 2), dtype=np.complex128)
     d[:, :width] = gamma
     c = (d - np.conj(d[:, ::-1])) / 2j  # powers -(K+1) .. K+1
-    winding = fac.winding.reshape(-1)
-    r = fac.roots.reshape(batch, -1)
-    inside = fac.inside.reshape(batch, -1)
-    outside = fac.outside.reshape(batch, -1)
-    on_circle = fac.on_circle.reshape(batch, -1)
-    modulus = np.abs(np.where(inside | outside, r, 0))
-    bound_terms = np.where(inside, np.arcsin(np.minimum(modulus, 1.0)), 0.0) + np.where(
-        outside, np.arcsin(np.minimum(1.0 / np.where(outside, modulus, 1.0), 1.0)), 0.0
-    )
-    constant = np.angle(np.exp(1j * fac.constant.reshape(-1)))
-    bound = np.abs(constant) + np.sum(bound_terms, axis=-1)
-    need = (winding != 0) | np.any(on_circle, axis=-1) | (bound >= np.pi - 1e-9)
-    n_slots = width + 1
-    angles = np.full((batch, n_slots), np.nan)
-    sizes = np.zeros((batch, n_slots))
-    rows = np.flatnonzero(need)
-    if rows.size == 0:
-        return angles, sizes
-    theta, ok = unit_circle_roots(c[rows], -(order + 1))
+    zeros = trig_zeros(c)
+    theta = zeros.angle
+    ok = np.isfinite(theta)
     safe = np.where(ok, theta, 0.0)
-    w = _eval_laurent(gamma[rows], -(order + 1), safe)
-    powers = np.arange(-(order + 1), order + 2).astype(np.float64)
-    slope = _eval_laurent(1j * powers * c[rows], -(order + 1), safe).real
-    # Exclude zeros of Im w that are passages through the origin (handled separately).
-    origin = on_circle[rows]
-    theta0 = np.angle(np.where(origin, r[rows], 1.0))
-    gap = np.abs(np.angle(np.exp(1j * (safe[:, :, None] - theta0[:, None, :]))))
-    near_origin = np.any(origin[:, None, :] & (gap < 1e-6), axis=-1)
-    crossing = ok & (w.real < 0) & ~near_origin & (slope != 0)
-    # Deduplicate (a double zero gives two candidates at one point: a tangency, no jump).
-    order_idx = np.argsort(np.where(crossing, safe, np.inf), axis=-1)
-    sorted_theta = np.take_along_axis(np.where(crossing, safe, np.inf), order_idx, -1)
-    sorted_slope = np.take_along_axis(slope, order_idx, -1)
-    dup = np.zeros_like(crossing)
-    finite_sorted = np.where(np.isfinite(sorted_theta), sorted_theta, 1e300)
-    close = np.abs(np.diff(finite_sorted, axis=-1)) < 1e-9
-    dup[:, 1:] |= close
-    dup[:, :-1] |= close
-    keep = np.isfinite(sorted_theta) & ~dup
-    jump = np.where(keep, np.where(sorted_slope > 0, TWO_PI, -TWO_PI), 0.0)
-    m = sorted_theta.shape[-1]
-    angles[rows, :m] = np.where(keep, sorted_theta, np.nan)
-    sizes[rows, :m] = jump
-    return angles, sizes
+    w = _eval_laurent(gamma, -(order + 1), safe)
+    sigma_w = error_bound(gamma)[:, None]
+    sigma_f = error_bound(c)[:, None]
+    slope_f = horner(c, -(order + 1), safe, 1)
+    crossing = ok & (w.real < 0) & (np.abs(w) > ORIGIN_FACTOR * sigma_w)
+    sizes = np.where(crossing, zeros.direction * TWO_PI, 0.0)
+    angles = np.where(crossing, theta, np.nan)
+    # d eps / d theta = d Im w / d theta / Re w on the negative real axis (Im w = 0 there).
+    slopes = np.where(crossing, slope_f / np.where(crossing, w.real, 1.0), np.nan)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        shift = np.where(crossing, sigma_f / np.abs(slope_f), 0.0)
+    uncertainty = 2.0 * (np.sum(shift, axis=-1) + zeros.unresolved)
+    return angles, sizes, slopes, uncertainty
 
 
 def jump_points(d: Distortion | Factorization) -> JumpPoints:
-    """All jump points of the wrapped error (theory.md 3.4), shape ``(*batch, J)``.
+    """All jump points of the wrapped error (docs/theory.md 3.4), shape ``(*batch, J)``.
 
     Notes
     -----
@@ -483,7 +427,7 @@ def jump_points(d: Distortion | Factorization) -> JumpPoints:
     gamma = fac.gamma.reshape(-1, fac.gamma.shape[-1])
     batch = gamma.shape[0]
     order = fac.order
-    cross_angle, cross_size = crossing_points(fac)
+    cross_angle, cross_size, cross_slope, uncertainty = crossing_points(fac)
     r = fac.roots.reshape(batch, -1)
     on_circle = fac.on_circle.reshape(batch, -1)
     theta0 = np.mod(np.angle(np.where(on_circle, r, 1.0)), TWO_PI)
@@ -494,11 +438,14 @@ def jump_points(d: Distortion | Factorization) -> JumpPoints:
     origin_angle = np.where(on_circle, theta0, np.nan)
     angle = np.concatenate([cross_angle, origin_angle], axis=-1)
     size = np.concatenate([cross_size, origin_size], axis=-1)
+    slope = np.concatenate([cross_slope, np.full(origin_angle.shape, np.nan)], axis=-1)
     through = np.concatenate([np.zeros_like(cross_size, dtype=bool), on_circle], axis=-1)
     return JumpPoints(
         angle=angle.reshape(*shape, -1),
         size=size.reshape(*shape, -1),
         through_origin=through.reshape(*shape, -1),
+        slope=slope.reshape(*shape, -1),
+        uncertainty=uncertainty.reshape(shape),
     )
 
 
@@ -583,6 +530,23 @@ def harmonic_components(fac: Factorization, jumps: JumpPoints) -> HarmonicCompon
     return HarmonicComponents(weight=weight, base=base, dc=dc)
 
 
+def warn_uncertain(jumps: JumpPoints, caller: str) -> None:
+    """QuaderrWarning where the jump positions are uncertain beyond ``SPECTRUM_TOL``."""
+    uncertainty = np.asarray(jumps.uncertainty)
+    bad = uncertainty > SPECTRUM_TOL
+    if np.any(bad):
+        index = int(np.argmax(np.where(bad, uncertainty, -np.inf)))
+        shape = uncertainty.shape
+        where = f" (batch member {np.unravel_index(index, shape)})" if shape else ""
+        warnings.warn(
+            f"{caller}{where}: a crossing of the negative real axis lies next to a tangency "
+            f"that float64 barely resolves; the DC, harmonics and rms are uncertain by up to "
+            f"{uncertainty.reshape(-1)[index]:.3g} rad",
+            QuaderrWarning,
+            stacklevel=3,
+        )
+
+
 def exact_harmonics(d: Distortion, n_harmonics: int) -> tuple[FloatArray, ComplexArray]:
     """Exact DC and complex harmonics ``H_n = C_n e^{i phi_n}``, ``n = 1..n_harmonics`` (radians).
 
@@ -598,7 +562,9 @@ def exact_harmonics(d: Distortion, n_harmonics: int) -> tuple[FloatArray, Comple
     The powers are computed by repeated multiplication.
     """
     fac = factorize(d)
-    comps = harmonic_components(fac, jump_points(fac))
+    jumps = jump_points(fac)
+    warn_uncertain(jumps, "error_spectrum")
+    comps = harmonic_components(fac, jumps)
     shape = fac.batch_shape
     batch = comps.dc.shape[0]
     harmonics = np.empty((batch, n_harmonics), dtype=np.complex128)

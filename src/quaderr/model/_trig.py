@@ -1,0 +1,299 @@
+"""Every real zero of a batch of real trigonometric polynomials, found by certified isolation.
+
+A real trigonometric polynomial ``g(theta) = sum_{p=-P}^{P} c_p e^{i p theta}``
+(``c_{-p} = conj(c_p)``) has at most ``2P`` zeros per turn.  The half-angle substitution
+``theta = s + 2 atan(t)`` turns it into the real polynomial
+``p(t) = (1 + t^2)^P g(theta)`` of degree ``2P`` (docs/theory.md section 4.1).  Its ``2P`` complex
+roots are computed as companion eigenvalues, and the Weierstrass (Braess-Hadeler) inclusion
+theorem turns them into disks
+
+    |t - t_j| <= 2P |p(t_j)| / |lead * prod_{k != j} (t_j - t_k)|
+
+whose union contains *every* root of ``p``, a connected union of ``m`` disks holding exactly
+``m`` roots.  Outside the disks that meet the real axis ``g`` has no zero, so the real zeros are
+found interval by interval: one disk with a sign change is one zero (bracketed Newton); two disks
+(a near-double zero, e.g. a tangency) hold two zeros or none, decided by the sign of ``g`` at its
+extremum between them; three or more are sampled densely.  Nothing rests on a grid being fine
+enough; the only approximation is the rounding of ``g`` itself, ``sigma`` of :func:`error_bound`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+FloatArray = NDArray[np.float64]
+ComplexArray = NDArray[np.complex128]
+IntArray = NDArray[np.int64]
+
+EPS = float(np.finfo(np.float64).eps)
+TWO_PI = 2.0 * np.pi
+
+#: Rounding bound factor of complex Horner evaluation: ``|fl(g) - g| <= HORNER_FACTOR * n * EPS
+#: * sum |c_p|`` for ``n`` coefficients on ``|u| = 1``.  One complex multiply-add costs at most
+#: ``2 sqrt(2) + 1 < 4`` roundings (Higham, ASNA 2nd ed., 3.6) and ``u = e^{i theta}`` itself is
+#: off by ``EPS`` per power, both absorbed by the factor 4 (tested against mpmath).
+HORNER_FACTOR = 4.0
+#: Bracketed Newton iterations; each one at least halves the bracket, so 80 reach one ulp from a
+#: bracket of width 2 pi (2 pi 2^-80 < 1e-23).
+BRACKET_ITERATIONS = 80
+
+
+def horner(coeffs: ComplexArray, lowest: int, theta: FloatArray, derivative: int = 0) -> FloatArray:
+    """Real part of ``d^k/dtheta^k sum_j coeffs[:, j] e^{i (j + lowest) theta}`` at ``theta``.
+
+    ``coeffs`` has shape ``(B, n)`` and ``theta`` shape ``(B, M)``.
+    """
+    powers = np.arange(lowest, lowest + coeffs.shape[-1]).astype(np.float64)
+    c = coeffs * (1j * powers) ** derivative if derivative else coeffs
+    u = np.exp(1j * theta)
+    value = np.zeros(theta.shape, dtype=np.complex128)
+    for j in range(c.shape[-1] - 1, -1, -1):
+        value = value * u + c[:, j, None]
+    return (value * u**lowest).real
+
+
+def error_bound(coeffs: ComplexArray, derivative: int = 0) -> FloatArray:
+    """``sigma``: bound on the rounding error of :func:`horner`, shape ``(B,)``."""
+    n = coeffs.shape[-1]
+    half = (n - 1) // 2
+    weight = np.abs(np.arange(-half, n - half, dtype=np.float64)) ** derivative
+    return HORNER_FACTOR * n * EPS * np.sum(np.abs(coeffs) * weight, axis=-1)
+
+
+def _half_angle_matrix(half: int) -> ComplexArray:
+    """``M[p, k]``: coefficient of ``t^k`` in ``(1 + i t)^{P+p} (1 - i t)^{P-p}``, p = -P..P."""
+    size = 2 * half + 1
+    poly = np.polynomial.polynomial
+    matrix = np.zeros((size, size), dtype=np.complex128)
+    for index in range(size):
+        p = index - half
+        row = poly.polymul(poly.polypow([1.0, 1j], half + p), poly.polypow([1.0, -1j], half - p))
+        matrix[index, : row.size] = row
+    return matrix
+
+
+def _poly_eval(coeffs: NDArray[np.generic], x: ComplexArray) -> ComplexArray:
+    value = np.zeros(x.shape, dtype=np.complex128)
+    for j in range(coeffs.shape[-1] - 1, -1, -1):
+        value = value * x + coeffs[:, j, None]
+    return value
+
+
+@dataclass(frozen=True)
+class TrigZeros:
+    """Real zeros of a batch of trigonometric polynomials.
+
+    Attributes
+    ----------
+    angle : ndarray, shape ``(B, 2P)``
+        Zeros in ``[0, 2 pi)``, ``nan``-padded.
+    direction : ndarray, shape ``(B, 2P)``
+        ``+1`` where ``g`` goes from negative to positive, ``-1`` the other way, 0 unused.
+    unresolved : ndarray, shape ``(B,)``
+        Width (radians) of the widest near-double zero whose existence float64 cannot decide
+        (``|g| <= sigma`` at the extremum): 0 when every zero is certain.
+    unresolved_angle : ndarray, shape ``(B,)``
+        Where that near-double zero lies (``nan`` if none).
+    """
+
+    angle: FloatArray
+    direction: FloatArray
+    unresolved: FloatArray
+    unresolved_angle: FloatArray
+
+
+def _choose_shift(coeffs: ComplexArray) -> FloatArray:
+    """Per row, a shift ``s`` with ``g(s)`` and ``g(s + pi)`` both far from zero.
+
+    ``g`` has at most ``2P`` zeros, so among ``2P + 2`` shifts spaced ``pi / (2P + 2)`` apart
+    (each testing ``s`` and ``s + pi``) at least two avoid every zero; the best one is taken.
+    Then ``p(t)`` has no root at ``t = 0`` or at infinity.
+    """
+    half = (coeffs.shape[-1] - 1) // 2
+    count = 2 * half + 2
+    shifts = 0.7316 + np.pi * np.arange(count) / count
+    grid = np.broadcast_to(np.concatenate([shifts, shifts + np.pi]), (coeffs.shape[0], 2 * count))
+    values = np.abs(horner(coeffs, -half, np.ascontiguousarray(grid)))
+    score = np.minimum(values[:, :count], values[:, count:])
+    return np.asarray(shifts[np.argmax(score, axis=-1)], dtype=np.float64)
+
+
+def _bracket_solve(
+    coeffs: ComplexArray, lowest: int, lo: FloatArray, hi: FloatArray, derivative: int = 0
+) -> FloatArray:
+    """Zero of ``g^(derivative)`` in ``[lo, hi]`` where it changes sign (safeguarded Newton)."""
+    f_lo = horner(coeffs, lowest, lo[:, None], derivative)[:, 0]
+    x = 0.5 * (lo + hi)
+    lo, hi = lo.copy(), hi.copy()
+    for _ in range(BRACKET_ITERATIONS):
+        fx = horner(coeffs, lowest, x[:, None], derivative)[:, 0]
+        dfx = horner(coeffs, lowest, x[:, None], derivative + 1)[:, 0]
+        same = np.sign(fx) == np.sign(f_lo)
+        lo = np.where(same, x, lo)
+        hi = np.where(same, hi, x)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            newton = x - fx / dfx
+        inside = np.isfinite(newton) & (newton > lo) & (newton < hi)
+        new_x = np.where(inside, newton, 0.5 * (lo + hi))
+        # Converged: an exact zero, a Newton step of at most two ulps, or a bracket of two ulps.
+        ulp2 = 2.0 * np.spacing(np.abs(x) + 1.0)
+        done = (fx == 0) | (inside & (np.abs(newton - x) <= ulp2)) | (hi - lo <= ulp2)
+        x = np.where(fx == 0, x, new_x)
+        if np.all(done):
+            break
+    return np.asarray(x, dtype=np.float64)
+
+
+def trig_zeros(coeffs: ComplexArray) -> TrigZeros:
+    """All real zeros in one turn of ``g = sum_{p=-P}^{P} c_p e^{i p theta}`` (``(B, 2P+1)``).
+
+    Rows that are identically zero have no zeros.  See the module docstring for the method.
+    """
+    batch, width = coeffs.shape
+    half = (width - 1) // 2
+    degree = 2 * half
+    angle = np.full((batch, max(degree, 1)), np.nan)
+    direction = np.zeros((batch, max(degree, 1)))
+    unresolved = np.zeros(batch)
+    unresolved_angle = np.full(batch, np.nan)
+    scale = np.max(np.abs(coeffs), axis=-1)
+    rows = np.flatnonzero(scale > 0)
+    if rows.size == 0 or degree == 0:
+        return TrigZeros(angle, direction, unresolved, unresolved_angle)
+    sub = coeffs[rows] / scale[rows, None]
+    sigma = error_bound(sub)
+    shift = _choose_shift(sub)
+    shifted = sub * np.exp(1j * shift[:, None] * np.arange(-half, half + 1))
+    matrix = _half_angle_matrix(half)
+    poly = (shifted @ matrix).real
+    # Rounding of the coefficients of p (one inner product each), added to |p(t_j)| below so
+    # that the disks enclose the roots of the exact p, not only of the rounded one.
+    poly_err = (degree + 2) * EPS * (np.abs(shifted) @ np.abs(matrix))
+    lead = poly[:, -1]
+    monic = poly[:, :-1] / lead[:, None]
+    companion = np.zeros((rows.size, degree, degree))
+    companion[:, 1:, :-1] = np.eye(degree - 1)
+    companion[:, :, -1] = -monic
+    t = np.linalg.eigvals(companion).astype(np.complex128)
+    # Weierstrass inclusion radii (Braess & Hadeler 1973): all roots lie in the union of the
+    # disks |t - t_j| <= degree |W_j|, a component of m disks holding exactly m roots.
+    value = np.abs(_poly_eval(poly, t)) + HORNER_FACTOR * (degree + 1) * EPS * np.abs(
+        _poly_eval(np.abs(poly), np.abs(t))
+    ) + np.abs(_poly_eval(poly_err, np.abs(t)))
+    diff = t[:, :, None] - t[:, None, :]
+    diff[:, np.arange(degree), np.arange(degree)] = 1.0
+    denom = np.abs(lead)[:, None] * np.prod(np.abs(diff), axis=-1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        radius = np.where(denom > 0, degree * value / denom, np.inf)
+    real_touch = np.abs(t.imag) <= radius
+    # Real intervals in theta (theta = s + 2 atan(t) is increasing), one per touching disk.
+    t_lo = np.where(real_touch, t.real - radius, np.inf)
+    t_hi = np.where(real_touch, t.real + radius, np.inf)
+    a = shift[:, None] + 2.0 * np.arctan(t_lo)
+    b = shift[:, None] + 2.0 * np.arctan(t_hi)
+    a = np.where(real_touch, a - 8 * EPS * (1 + np.abs(a)), np.inf)
+    b = np.where(real_touch, b + 8 * EPS * (1 + np.abs(b)), np.inf)
+    # Merge overlapping intervals: a group starts where its start exceeds all earlier ends.
+    order = np.argsort(a, axis=-1)
+    a = np.take_along_axis(a, order, -1)
+    b = np.take_along_axis(b, order, -1)
+    b_run = np.maximum.accumulate(np.where(np.isfinite(a), b, -np.inf), axis=-1)
+    starts = np.ones_like(a, dtype=bool)
+    starts[:, 1:] = a[:, 1:] > b_run[:, :-1]
+    starts &= np.isfinite(a)
+    group = np.cumsum(starts, axis=-1) - 1
+    # Per group: first start, last running end, and the number of disks.
+    items_row, items_group, items_a, items_b, items_m = [], [], [], [], []
+    for g in range(degree):
+        member = np.isfinite(a) & (group == g)
+        has = np.any(member, axis=-1)
+        if not np.any(has):
+            break
+        first = np.argmax(member, axis=-1)
+        last = degree - 1 - np.argmax(member[:, ::-1], axis=-1)
+        idx = np.flatnonzero(has)
+        items_row.append(idx)
+        items_group.append(np.full(idx.size, g))
+        items_a.append(a[idx, first[idx]])
+        items_b.append(b_run[idx, last[idx]])
+        items_m.append(np.sum(member[idx], axis=-1))
+    if not items_row:
+        return TrigZeros(angle, direction, unresolved, unresolved_angle)
+    item_row = np.concatenate(items_row)
+    lo = np.concatenate(items_a)
+    hi = np.concatenate(items_b)
+    m = np.concatenate(items_m)
+    # A disk reaching t = +-infinity spans the whole turn: fall back to dense sampling of it.
+    wide = hi - lo >= TWO_PI
+    hi = np.where(wide, lo + TWO_PI, hi)
+    m = np.where(wide, np.maximum(m, 3), m)
+    c_items = sub[item_row]
+    found_row: list[IntArray] = []
+    found_theta: list[FloatArray] = []
+    found_dir: list[FloatArray] = []
+
+    def add_brackets(sel: IntArray, x0: FloatArray, x1: FloatArray) -> None:
+        """Zeros where g changes sign between x0 and x1 (items ``sel``)."""
+        g0 = horner(c_items[sel], -half, x0[:, None])[:, 0]
+        g1 = horner(c_items[sel], -half, x1[:, None])[:, 0]
+        change = np.sign(g0) * np.sign(g1) < 0
+        if not np.any(change):
+            return
+        s = sel[change]
+        zero = _bracket_solve(c_items[s], -half, x0[change], x1[change])
+        found_row.append(item_row[s])
+        found_theta.append(zero)
+        found_dir.append(np.sign(g1[change]))
+
+    single = np.flatnonzero(m == 1)
+    if single.size:
+        add_brackets(single, lo[single], hi[single])
+    double = np.flatnonzero(m == 2)
+    if double.size:
+        # The extremum of g between the two zeros: a zero of g' (if g' changes sign).
+        d0 = horner(c_items[double], -half, lo[double, None], 1)[:, 0]
+        d1 = horner(c_items[double], -half, hi[double, None], 1)[:, 0]
+        turn = np.sign(d0) * np.sign(d1) < 0
+        mono = double[~turn]
+        if mono.size:
+            add_brackets(mono, lo[mono], hi[mono])
+        tw = double[turn]
+        if tw.size:
+            e = _bracket_solve(c_items[tw], -half, lo[tw], hi[tw], derivative=1)
+            add_brackets(tw, lo[tw], e)
+            add_brackets(tw, e, hi[tw])
+            ge = horner(c_items[tw], -half, e[:, None])[:, 0]
+            g2 = np.abs(horner(c_items[tw], -half, e[:, None], 2)[:, 0])
+            sig = sigma[item_row[tw]]
+            undecided = np.abs(ge) <= sig
+            if np.any(undecided):
+                width_u = 2.0 * np.sqrt(2.0 * sig / np.where(g2 > 0, g2, np.inf))
+                width_u = np.where(undecided, np.maximum(width_u, 0.0), 0.0)
+                r_u = item_row[tw]
+                better = width_u > unresolved[rows[r_u]]
+                np.maximum.at(unresolved, rows[r_u], width_u)
+                unresolved_angle[rows[r_u[better]]] = np.mod(e[better], TWO_PI)
+    dense = np.flatnonzero(m >= 3)
+    if dense.size:
+        n_s = 16 * int(np.max(m[dense])) + 1
+        frac = np.linspace(0.0, 1.0, n_s)
+        for k in range(n_s - 1):
+            x0 = lo[dense] + frac[k] * (hi[dense] - lo[dense])
+            x1 = lo[dense] + frac[k + 1] * (hi[dense] - lo[dense])
+            add_brackets(dense, x0, x1)
+    if found_row:
+        fr = rows[np.concatenate(found_row)]
+        ft = np.mod(np.concatenate(found_theta), TWO_PI)
+        fd = np.concatenate(found_dir)
+        order_f = np.lexsort((ft, fr))
+        fr, ft, fd = fr[order_f], ft[order_f], fd[order_f]
+        # Slot of each zero within its row.
+        first_of_row = np.searchsorted(fr, fr, side="left")
+        slot = np.arange(fr.size) - first_of_row
+        keep = slot < angle.shape[-1]
+        angle[fr[keep], slot[keep]] = ft[keep]
+        direction[fr[keep], slot[keep]] = fd[keep]
+    return TrigZeros(angle, direction, unresolved, unresolved_angle)
