@@ -1,0 +1,91 @@
+"""Seeded distortions at controlled distances from every boundary of the exact theory (issue 7).
+
+Each member is ``(family, distance, Distortion)``; ``distance`` is the controlled parameter
+(root distance from the unit circle, rotation past a tangency, amplitude of a small harmonic,
+distance of the curve from the origin).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from quaderr import Distortion, angle_error
+
+
+def _rotate(d: Distortion, angle: float) -> Distortion:
+    return Distortion.from_laurent(d.laurent_coefficients() * np.exp(1j * angle))
+
+
+def _base(rng: np.random.Generator, order: int) -> Distortion:
+    return Distortion(
+        cos_offset=rng.normal(0, 0.1), sin_offset=rng.normal(0, 0.1),
+        sin_amplitude=rng.uniform(0.8, 1.2), sin_phase=rng.normal(0, 0.2),
+        cos_harmonics={order: (rng.uniform(0.05, 0.3), rng.uniform(-np.pi, np.pi))},
+    )
+
+
+def from_roots(rng: np.random.Generator, order: int, n_inside: int, distance: float) -> Distortion:
+    """``u^K z = gamma_D prod (u - r_j)`` with one root ``distance`` from the unit circle."""
+    n = 2 * order
+    inside = np.sqrt(rng.uniform(0.0, 0.7, n_inside)) * np.exp(1j * rng.uniform(0, 2 * np.pi, n_inside))
+    outside = (1.0 / np.sqrt(rng.uniform(0.0, 0.7, n - n_inside))) * np.exp(
+        1j * rng.uniform(0, 2 * np.pi, n - n_inside))
+    roots = np.concatenate([inside, outside])
+    # the controlled root: just inside or just outside
+    sign = -1.0 if n_inside > 0 and rng.random() < 0.5 else 1.0
+    if n_inside == 0:
+        sign = 1.0
+    k = 0 if sign < 0 else n - 1
+    roots[k] = (1.0 + sign * distance) * np.exp(1j * rng.uniform(0, 2 * np.pi))
+    coeffs = np.polynomial.polynomial.polyfromroots(roots)
+    coeffs = coeffs / np.max(np.abs(coeffs)) * rng.uniform(0.5, 2.0)
+    return Distortion.from_laurent(coeffs)
+
+
+def population(per_point: int, seed: int = 20261215, max_order: int = 15) -> list[tuple[str, float, Distortion]]:
+    rng = np.random.default_rng(seed)
+    out: list[tuple[str, float, Distortion]] = []
+    root_distances = [10.0**-k for k in range(1, 14)]
+    for delta in root_distances:
+        for _ in range(per_point):
+            psi = rng.uniform(0, 2 * np.pi)
+            s = rng.choice([-1.0, 1.0])
+            r = 1 + s * delta
+            out.append(("offset", delta, Distortion(cos_offset=r * np.cos(psi), sin_offset=r * np.sin(psi))))
+            out.append(("common", delta, Distortion(common_cos=-(1 + s * delta))))
+            order = int(rng.integers(1, max_order + 1))
+            n_in = order + 1 - int(rng.integers(0, 3))  # classes m = 0, 1, 2
+            n_in = min(max(n_in, 0), 2 * order)
+            out.append(("roots", delta, from_roots(rng, order, n_in, delta)))
+    for j in range(6, 16):
+        for _ in range(per_point):
+            k = int(rng.integers(2, max_order + 1))
+            base = _base(rng, 2)
+            amp = 10.0**-j * rng.uniform(1, 9)
+            harm = dict(base.sin_harmonics)
+            harm[k] = (amp, rng.uniform(-np.pi, np.pi))
+            out.append(("small harmonic", amp, base.replace(sin_harmonics=harm)))
+    theta = np.linspace(0, 2 * np.pi, 1 << 16, endpoint=False)
+    for j in range(3, 14):
+        for _ in range(per_point):
+            order = int(rng.integers(2, max_order + 1))
+            base = _base(rng, order)
+            e = angle_error(theta, base)
+            i = int(np.argmax(e))
+            # refine the maximum by a parabola through three samples
+            y0, y1, y2 = angle_error(theta[[i - 1, i, (i + 1) % theta.size]], base)
+            top = y1 + (y0 - y2) ** 2 / (8 * (2 * y1 - y0 - y2))
+            s = rng.choice([-1.0, 1.0])
+            out.append(("tangent", s * 10.0**-j, _rotate(base, np.pi - top + s * 10.0**-j)))
+    for j in range(3, 13):
+        for _ in range(per_point):
+            order = int(rng.integers(2, max_order + 1))
+            base = _base(rng, order)
+            t0 = rng.uniform(0, 2 * np.pi)
+            s0, c0 = base.signals(np.array(t0))
+            psi = rng.uniform(0, 2 * np.pi)
+            dist = 10.0**-j
+            out.append(("origin", dist, base.replace(
+                cos_offset=base.cos_offset - float(c0) + dist * np.cos(psi),
+                sin_offset=base.sin_offset - float(s0) + dist * np.sin(psi))))
+    return out

@@ -1,0 +1,107 @@
+"""Exactness near every boundary of the theory, against the mpmath oracle (issue 7).
+
+The population (tests/edge_population.py) sits at controlled distances from each boundary.  By
+default a seeded subset runs; with CI=true (or QUADERR_FULL_EDGES=1) the whole population does.
+Targets: pointwise max(1e-9 deg, 1e-13/|z| deg); DC, H_1..H_16 and rms 1e-9 deg; peak and
+peak-to-peak 1e-6 deg -- or a QuaderrWarning whose stated bound covers the deviation.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import warnings
+from functools import cache
+
+import numpy as np
+import pytest
+
+from edge_population import population
+from oracle import Oracle
+from quaderr import Distortion, angle_error, error_spectrum, exact_error, wrap
+from quaderr._warnings import QuaderrWarning
+from quaderr.model import error_metrics
+from quaderr.model.metrics import _nonnegative_power
+
+DEG = 180 / np.pi
+SPEC_TOL = np.radians(1e-9)
+PEAK_TOL = np.radians(1e-6)
+N_HARM = 16
+FULL = os.environ.get("CI") == "true" or os.environ.get("QUADERR_FULL_EDGES") == "1"
+MEMBERS = population(1)
+SELECTED = range(len(MEMBERS)) if FULL else range(0, len(MEMBERS), 7)
+
+
+def _ids(i: int) -> str:
+    family, distance, _ = MEMBERS[i]
+    return f"{i}-{family}-{distance:.0e}"
+
+
+@cache
+def _oracle(i: int) -> tuple[Oracle, float, np.ndarray, float, float, float]:
+    o = Oracle(MEMBERS[i][2])
+    dc, harm, rms = o.spectrum(N_HARM)
+    sup, inf = o.extrema()
+    return o, dc, harm, rms, sup, inf
+
+
+def _run(fn, *args):  # type: ignore[no-untyped-def]
+    """Call fn, collecting QuaderrWarnings (any other warning is an error)."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("error")
+        warnings.simplefilter("always", QuaderrWarning)
+        out = fn(*args)
+    return out, [str(w.message) for w in caught]
+
+
+def _stated(messages: list[str], pattern: str) -> float:
+    """The largest number stated in warnings matching pattern (0 if none)."""
+    values = [float(m.group(1)) for text in messages if (m := re.search(pattern, text))]
+    return max(values, default=0.0)
+
+
+@pytest.mark.parametrize("i", SELECTED, ids=_ids)
+def test_pointwise_matches_oracle(i: int) -> None:
+    o, *_ = _oracle(i)
+    d = MEMBERS[i][2]
+    rng = np.random.default_rng(i)
+    theta = [rng.uniform(0, 2 * np.pi, 24)]
+    for t, dist in o.singular:  # right next to every near-singularity
+        t = float(t)
+        theta.append(t + float(dist) * np.array([-3.0, -1.0, 0.0, 1.0, 3.0]))
+    theta.append(np.array([float(t) for t, _ in o.crossings]))
+    angles = np.concatenate(theta)
+    truth = o.error(angles)
+    sin, cos = d.signals(angles)
+    tol = np.maximum(1e-9, 1e-13 / np.hypot(sin, cos)) / DEG
+    for name, value in (("exact_error", exact_error(angles, d)), ("atan2", angle_error(angles, d))):
+        dev = np.abs(wrap(value - truth))
+        assert np.all(dev <= tol), (name, np.max(dev / tol), angles[np.argmax(dev / tol)])
+
+
+@pytest.mark.parametrize("i", SELECTED, ids=_ids)
+def test_spectrum_and_rms_match_oracle(i: int) -> None:
+    _, dc, harm, rms, _, _ = _oracle(i)
+    d = MEMBERS[i][2]
+    spec, msgs = _run(error_spectrum, d, N_HARM)
+    metrics, msgs2 = _run(error_metrics, d)
+    allowed = max(SPEC_TOL, _stated(msgs + msgs2, r"uncertain by up to ([0-9.e+-]+) rad"))
+    assert abs(float(spec.dc) - dc) <= allowed
+    assert np.max(np.abs(spec.harmonics - harm)) <= allowed
+    assert abs(float(metrics.rms) - rms) <= max(allowed, 1e-14)
+    assert abs(float(metrics.dc) - dc) <= allowed
+
+
+@pytest.mark.parametrize("i", SELECTED, ids=_ids)
+def test_peaks_match_oracle(i: int) -> None:
+    _, _, _, _, sup, inf = _oracle(i)
+    d = MEMBERS[i][2]
+    metrics, msgs = _run(error_metrics, d)
+    window = _stated(msgs, r"window ([0-9.e+-]+) rad wide")
+    if window:  # the supremum hides in a sub-ulp window: it must still be the true one
+        assert window < np.spacing(2 * np.pi)
+    assert abs(float(metrics.maximum) - sup) <= PEAK_TOL
+    assert abs(float(metrics.minimum) - inf) <= PEAK_TOL
+    peak = max(abs(sup), abs(inf))
+    assert abs(float(metrics.peak) - peak) <= PEAK_TOL
+    assert abs(float(metrics.peak_to_peak) - (sup - inf)) <= PEAK_TOL
