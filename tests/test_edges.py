@@ -105,3 +105,67 @@ def test_peaks_match_oracle(i: int) -> None:
     peak = max(abs(sup), abs(inf))
     assert abs(float(metrics.peak) - peak) <= PEAK_TOL
     assert abs(float(metrics.peak_to_peak) - (sup - inf)) <= PEAK_TOL
+
+
+# ---------------------------------------------------------------- the reported failures
+def test_offset_just_beyond_amplitude_is_not_snapped() -> None:
+    d = Distortion(cos_offset=1 + 5e-13)
+    theta = np.array([np.pi, np.pi - 1e-12, np.pi + 1e-12, 1.0])
+    truth = Oracle(d).error(theta)
+    assert np.max(np.abs(wrap(exact_error(theta, d) - truth))) * DEG < 1e-9
+    with pytest.warns(QuaderrWarning, match="window"):
+        metrics = error_metrics(d)
+    assert float(metrics.peak) == np.pi  # the supremum, 180 deg (was 90 deg)
+
+
+def _tangent(delta: float) -> Distortion:
+    base = Distortion(sin_amplitude=1.2, sin_phase=0.2, cos_harmonics={2: (0.25, 0.4)})
+    top = 0.32651890127625427  # max of its error, refined with mpmath below
+    return Distortion.from_laurent(base.laurent_coefficients() * np.exp(1j * (np.pi - top + delta)))
+
+
+@pytest.mark.parametrize("delta", [1e-6, -1e-6, 1e-8, -1e-8])
+def test_split_tangency_against_oracle(delta: float) -> None:
+    d = _tangent(delta)
+    o = Oracle(d)
+    assert len(o.crossings) == (2 if delta > 0 else 0)
+    spec, msgs = _run(error_spectrum, d, N_HARM)
+    metrics, _ = _run(error_metrics, d)
+    dc, harm, _ = o.spectrum(N_HARM)
+    assert not msgs  # resolved well above float64 rounding: no warning, full accuracy
+    assert np.max(np.abs(spec.harmonics - harm)) < SPEC_TOL
+    sup, inf = o.extrema()
+    assert abs(float(metrics.peak_to_peak) - (sup - inf)) < PEAK_TOL
+
+
+def test_undecidable_tangency_warns() -> None:
+    with pytest.warns(QuaderrWarning, match="uncertain by up to"):
+        error_spectrum(_tangent(0.0), 4)
+
+
+# ---------------------------------------------------------------- completeness, clamps, phases
+def test_crowded_stationary_points_of_high_orders() -> None:
+    rng = np.random.default_rng(3)
+    for _ in range(3):
+        d = Distortion(
+            cos_harmonics={15: (0.05, rng.uniform(-3, 3)), 11: (0.04, rng.uniform(-3, 3))},
+            sin_harmonics={13: (0.05, rng.uniform(-3, 3))},
+        )
+        sup, inf = Oracle(d).extrema()
+        m = error_metrics(d)
+        assert abs(float(m.maximum) - sup) < 1e-12
+        assert abs(float(m.minimum) - inf) < 1e-12
+
+
+def test_parseval_clamp_only_within_rounding() -> None:
+    bound = np.array([1e-15])
+    assert _nonnegative_power(np.array([-0.5e-15]), bound)[0] == 0.0
+    with pytest.raises(ArithmeticError, match="Parseval"):
+        _nonnegative_power(np.array([-3e-15]), bound)
+
+
+def test_tiny_harmonic_keeps_its_phase() -> None:
+    # Sin offset y: H_n = (i y)^n / n, so H_2 = -y^2/2 (phase pi) even at 5e-15 rad.
+    spec = error_spectrum(Distortion(sin_offset=1e-7), 3)
+    assert spec.amplitude[1] == pytest.approx(5e-15, rel=1e-6)
+    assert spec.phase[1] == pytest.approx(np.pi)

@@ -3,7 +3,7 @@
 A real trigonometric polynomial ``g(theta) = sum_{p=-P}^{P} c_p e^{i p theta}``
 (``c_{-p} = conj(c_p)``) has at most ``2P`` zeros per turn.  The half-angle substitution
 ``theta = s + 2 atan(t)`` turns it into the real polynomial
-``p(t) = (1 + t^2)^P g(theta)`` of degree ``2P`` (docs/theory.md section 4.1).  Its ``2P`` complex
+``p(t) = (1 + t^2)^P g(theta)`` of degree ``2P`` (docs/theory.md 6.2).  Its ``2P`` complex
 roots are computed as companion eigenvalues, and the Weierstrass (Braess-Hadeler) inclusion
 theorem turns them into disks
 

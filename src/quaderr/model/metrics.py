@@ -28,12 +28,12 @@ TWO_PI_F = 2.0 * np.pi
 
 #: Accuracy promised for peak and peak-to-peak (1e-6 deg, in radians).  Where the one-sided limit
 #: +-pi at a crossing is approached within this only in a window narrower than the float64 spacing
-#: of theta there, ``error_metrics`` warns with that window's width (docs/theory.md 4.5).
+#: of theta there, ``error_metrics`` warns with that window's width (docs/theory.md 6.6).
 PEAK_TOL = np.radians(1e-6)
 #: Rounding bound of the Parseval double sum, in units of ``EPS * sum |c_a c_b Li2|`` (one
 #: rounding per product and per addition of ``N^2`` terms, pairwise summation: ``4 log2(N^2) + 8``
 #: is below 64 for N < 2^7 components).  A computed power below ``-bound`` cannot be rounding: it
-#: raises instead of being clamped to zero (docs/theory.md 4.6).
+#: raises instead of being clamped to zero (docs/theory.md 6.7).
 PARSEVAL_FACTOR = 64.0
 
 
@@ -82,7 +82,7 @@ def stationary_points(d: Distortion) -> tuple[FloatArray, NDArray[np.bool_]]:
     ``d eps/d theta = Im(conj(w) w') / |w|^2`` with ``w = z e^{-i theta}``, so the stationary
     points are the real zeros of the trigonometric polynomial ``Im(conj(w) w')`` of degree
     ``2K``.  All of them are found by certified isolation of the ``4K`` roots of its half-angle
-    polynomial (docs/theory.md 4.1): no grid, no acceptance threshold.
+    polynomial (docs/theory.md 6.2): no grid, no acceptance threshold.
     """
     gamma = d.laurent_coefficients()
     shape = gamma.shape[:-1]

@@ -62,7 +62,7 @@ NEGLIGIBLE = EPS * EPS
 #: the band in which the float64 curve is taken to pass *through* the origin: a root ``r`` is put
 #: on the unit circle when ``|z(arg r)| <= ORIGIN_FACTOR * sigma_z``, and a zero of ``Im w`` with
 #: ``|w| <= ORIGIN_FACTOR * sigma_w`` is that passage, not a crossing.  Inside the band the side on
-#: which the curve passes the origin is below float64 resolution (docs/theory.md 4.3); outside it
+#: which the curve passes the origin is below float64 resolution (docs/theory.md 6.4); outside it
 #: the root keeps its computed modulus, so a curve 1e-13 from the origin is not snapped.
 ORIGIN_FACTOR = 2.0
 #: Accuracy promised for the DC and the harmonics (1e-9 deg, in radians); where the rounding of
@@ -140,7 +140,7 @@ def polynomial_roots(
     -----
     Only coefficients below ``NEGLIGIBLE`` (``EPS^2``) times the largest give roots at 0 or at
     infinity: a tiny but larger coefficient gives a tiny or a huge root, which enters every
-    formula through ``r`` or ``1/r`` and so costs no accuracy (docs/theory.md 4.2).  Degree 1 and 2 use closed forms;
+    formula through ``r`` or ``1/r`` and so costs no accuracy (docs/theory.md 6.3).  Degree 1 and 2 use closed forms;
     higher degrees use companion-matrix eigenvalues (balanced by LAPACK) polished by Newton.
     Rows are grouped by their pattern of zero coefficients so that each group is solved in one
     vectorised call.
@@ -213,7 +213,7 @@ def unit_circle_roots(coeffs: ComplexArray, lowest_power: int) -> tuple[FloatArr
     Notes
     -----
     Certified isolation of the roots of the half-angle polynomial, see
-    :func:`quaderr.model._trig.trig_zeros` and docs/theory.md 4.1.
+    :func:`quaderr.model._trig.trig_zeros` and docs/theory.md 6.2.
     """
     half = (coeffs.shape[-1] - 1) // 2
     if lowest_power != -half:
@@ -356,7 +356,7 @@ class JumpPoints:
         ``+-pi`` are approached within ``tol`` only in a window ``tol / |slope|`` wide.
     uncertainty : ndarray, shape ``(*batch,)``
         Bound (radians) on the error that float64 rounding of ``Im w`` causes in the DC and in
-        every harmonic through the jump positions, docs/theory.md 4.4:
+        every harmonic through the jump positions, docs/theory.md 6.5:
         ``2 (sum_j sigma_f / |f'(theta_j)| + width of an undecidable tangency)``.
     """
 
