@@ -25,19 +25,21 @@ def _base(rng: np.random.Generator, order: int) -> Distortion:
 
 
 def from_roots(rng: np.random.Generator, order: int, n_inside: int, distance: float) -> Distortion:
-    """``u^K z = gamma_D prod (u - r_j)`` with one root ``distance`` from the unit circle."""
-    n = 2 * order
-    inside = np.sqrt(rng.uniform(0.0, 0.7, n_inside)) * np.exp(1j * rng.uniform(0, 2 * np.pi, n_inside))
-    outside = (1.0 / np.sqrt(rng.uniform(0.0, 0.7, n - n_inside))) * np.exp(
-        1j * rng.uniform(0, 2 * np.pi, n - n_inside))
-    roots = np.concatenate([inside, outside])
-    # the controlled root: just inside or just outside
-    sign = -1.0 if n_inside > 0 and rng.random() < 0.5 else 1.0
-    if n_inside == 0:
-        sign = 1.0
-    k = 0 if sign < 0 else n - 1
-    roots[k] = (1.0 + sign * distance) * np.exp(1j * rng.uniform(0, 2 * np.pi))
-    coeffs = np.polynomial.polynomial.polyfromroots(roots)
+    """``u^K z = (u - r0)(u^a - c1)(u^b - c2)``, ``a + b = 2K - 1``: one root ``distance`` from
+    the unit circle, ``a`` roots evenly spread inside (modulus 0.3..0.8), ``b`` outside
+    (1.3..2).  Sparse factors keep the coefficients O(1) and the curve O(1) away from r0."""
+    inside_r0 = n_inside > 0 and (n_inside > 2 * order - 1 or rng.random() < 0.5)
+    a = n_inside - (1 if inside_r0 else 0)
+    b = 2 * order - 1 - a
+    r0 = (1.0 + (-distance if inside_r0 else distance)) * np.exp(1j * rng.uniform(0, 2 * np.pi))
+    c1 = rng.uniform(0.3, 0.8) ** a * np.exp(1j * rng.uniform(0, 2 * np.pi))
+    c2 = rng.uniform(1.3, 2.0) ** b * np.exp(1j * rng.uniform(0, 2 * np.pi))
+    poly = np.polynomial.polynomial
+    f1 = np.zeros(a + 1, complex)
+    f1[0], f1[-1] = -c1, 1.0
+    f2 = np.zeros(b + 1, complex)
+    f2[0], f2[-1] = -c2, 1.0
+    coeffs = poly.polymul(poly.polymul([-r0, 1.0], f1), f2)
     coeffs = coeffs / np.max(np.abs(coeffs)) * rng.uniform(0.5, 2.0)
     return Distortion.from_laurent(coeffs)
 
@@ -55,7 +57,7 @@ def population(per_point: int, seed: int = 20261215, max_order: int = 15) -> lis
             out.append(("common", delta, Distortion(common_cos=-(1 + s * delta))))
             order = int(rng.integers(1, max_order + 1))
             n_in = order + 1 - int(rng.integers(0, 3))  # classes m = 0, 1, 2
-            n_in = min(max(n_in, 0), 2 * order)
+            n_in = min(max(n_in, 1), 2 * order)
             out.append(("roots", delta, from_roots(rng, order, n_in, delta)))
     for j in range(6, 16):
         for _ in range(per_point):

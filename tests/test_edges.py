@@ -73,7 +73,10 @@ def test_pointwise_matches_oracle(i: int) -> None:
     angles = np.concatenate(theta)
     truth = o.error(angles)
     sin, cos = d.signals(angles)
-    tol = np.maximum(1e-9, 1e-13 / np.hypot(sin, cos)) / DEG
+    # |z| relative to the size of the coefficients (1 for an ideal sensor): the condition
+    # number of Arg z under rounding of the signals.
+    scale = np.sum(np.abs(d.laurent_coefficients()))
+    tol = np.maximum(1e-9, 1e-13 * scale / np.hypot(sin, cos)) / DEG
     for name, value in (("exact_error", exact_error(angles, d)), ("atan2", angle_error(angles, d))):
         dev = np.abs(wrap(value - truth))
         assert np.all(dev <= tol), (name, np.max(dev / tol), angles[np.argmax(dev / tol)])
@@ -132,8 +135,13 @@ def test_split_tangency_against_oracle(delta: float) -> None:
     spec, msgs = _run(error_spectrum, d, N_HARM)
     metrics, _ = _run(error_metrics, d)
     dc, harm, _ = o.spectrum(N_HARM)
-    assert not msgs  # resolved well above float64 rounding: no warning, full accuracy
-    assert np.max(np.abs(spec.harmonics - harm)) < SPEC_TOL
+    stated = _stated(msgs, r"uncertain by up to ([0-9.e+-]+) rad")
+    if abs(delta) >= 1e-6:
+        assert not msgs  # resolved well above float64 rounding: no warning, full accuracy
+    # Within 1e-8 of the tangency the rigorous rounding bound may exceed 1e-9 deg: then it
+    # must be stated, and it must hold.
+    assert abs(float(spec.dc) - dc) < max(SPEC_TOL, stated)
+    assert np.max(np.abs(spec.harmonics - harm)) < max(SPEC_TOL, stated)
     sup, inf = o.extrema()
     assert abs(float(metrics.peak_to_peak) - (sup - inf)) < PEAK_TOL
 
