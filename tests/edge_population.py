@@ -44,7 +44,9 @@ def from_roots(rng: np.random.Generator, order: int, n_inside: int, distance: fl
     return Distortion.from_laurent(coeffs)
 
 
-def population(per_point: int, seed: int = 20261215, max_order: int = 15) -> list[tuple[str, float, Distortion]]:
+def population(
+    per_point: int, seed: int = 20261215, max_order: int = 15
+) -> list[tuple[str, float, Distortion]]:
     rng = np.random.default_rng(seed)
     out: list[tuple[str, float, Distortion]] = []
     root_distances = [10.0**-k for k in range(1, 14)]
@@ -53,7 +55,8 @@ def population(per_point: int, seed: int = 20261215, max_order: int = 15) -> lis
             psi = rng.uniform(0, 2 * np.pi)
             s = rng.choice([-1.0, 1.0])
             r = 1 + s * delta
-            out.append(("offset", delta, Distortion(cos_offset=r * np.cos(psi), sin_offset=r * np.sin(psi))))
+            offset = Distortion(cos_offset=r * np.cos(psi), sin_offset=r * np.sin(psi))
+            out.append(("offset", delta, offset))
             out.append(("common", delta, Distortion(common_cos=-(1 + s * delta))))
             order = int(rng.integers(1, max_order + 1))
             n_in = order + 1 - int(rng.integers(0, 3))  # classes m = 0, 1, 2

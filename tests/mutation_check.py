@@ -28,8 +28,10 @@ MUTATIONS = [
     ("_trig.py", r"^BRACKET_ITERATIONS = 80$", "BRACKET_ITERATIONS = 1", "BRACKET_ITERATIONS /80"),
     ("_trig.py", r"poly_err = \(degree \+ 2\) \* EPS", "poly_err = 100 * (degree + 2) * EPS",
      "coefficient rounding of p x100"),
-    ("_trig.py", r"ulp2 = 2.0 \* np.spacing", "ulp2 = 200.0 * np.spacing", "Newton stop 2 ulp x100"),
-    ("metrics.py", r"^PEAK_TOL = np.radians\(1e-6\)$", "PEAK_TOL = np.radians(1e-4)", "PEAK_TOL x100"),
+    ("_trig.py", r"ulp2 = 2.0 \* np.spacing", "ulp2 = 200.0 * np.spacing",
+     "Newton stop 2 ulp x100"),
+    ("metrics.py", r"^PEAK_TOL = np.radians\(1e-6\)$", "PEAK_TOL = np.radians(1e-4)",
+     "PEAK_TOL x100"),
     ("metrics.py", r"^PARSEVAL_FACTOR = 64.0$", "PARSEVAL_FACTOR = 6400.0", "PARSEVAL_FACTOR x100"),
     ("spectrum.py", r"^PHASE_FLOOR = 1e-15$", "PHASE_FLOOR = 1e-13", "PHASE_FLOOR x100"),
 ]

@@ -15,6 +15,7 @@ mpmath and gives:
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 
 import mpmath as mp
@@ -51,7 +52,9 @@ def _gammas(d: Distortion) -> dict[int, mp.mpc]:
     return g
 
 
-def _real_circle_roots(coeffs_asc: list[mp.mpc]) -> tuple[list[mp.mpf], list[tuple[mp.mpf, mp.mpf]]]:
+def _real_circle_roots(
+    coeffs_asc: list[mp.mpc],
+) -> tuple[list[mp.mpf], list[tuple[mp.mpf, mp.mpf]]]:
     """Roots of a polynomial: arguments of those on |u| = 1, and (arg, distance) of the rest."""
     while coeffs_asc and coeffs_asc[-1] == 0:
         coeffs_asc = coeffs_asc[:-1]
@@ -142,7 +145,7 @@ class Oracle:
         points = self._breakpoints()
         ends = [*points, points[0] + 2 * mp.pi]
         nodes, weights = [], []
-        for a, b in zip(ends[:-1], ends[1:], strict=True):
+        for a, b in itertools.pairwise(ends):
             if b - a <= 0:
                 continue
             half = (b - a) / 2
@@ -189,8 +192,8 @@ class Oracle:
                 best = [values[i] for i in picks]
                 for i in picks:
                     try:
-                        t = mp.findroot(slope, (nodes[max(i - 1, 0)], nodes[min(i + 1, len(nodes) - 1)]),
-                                        solver="anderson")
+                        bracket = (nodes[max(i - 1, 0)], nodes[min(i + 1, len(nodes) - 1)])
+                        t = mp.findroot(slope, bracket, solver="anderson")
                         best.append(self.eps(t))
                     except (ValueError, ZeroDivisionError):
                         pass

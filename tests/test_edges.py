@@ -138,6 +138,8 @@ def test_split_tangency_against_oracle(delta: float) -> None:
     stated = _stated(msgs, r"uncertain by up to ([0-9.e+-]+) rad")
     if abs(delta) >= 1e-6:
         assert not msgs  # resolved well above float64 rounding: no warning, full accuracy
+    if delta == 1e-8:  # the certified bound (about 1e-10 rad) exceeds 1e-9 deg: it is stated
+        assert 1e-11 < stated < 1e-9
     # Within 1e-8 of the tangency the rigorous rounding bound may exceed 1e-9 deg: then it
     # must be stated, and it must hold.
     assert abs(float(spec.dc) - dc) < max(SPEC_TOL, stated)
@@ -177,3 +179,22 @@ def test_tiny_harmonic_keeps_its_phase() -> None:
     spec = error_spectrum(Distortion(sin_offset=1e-7), 3)
     assert spec.amplitude[1] == pytest.approx(5e-15, rel=1e-6)
     assert spec.phase[1] == pytest.approx(np.pi)
+
+
+@pytest.mark.parametrize("amplitude", [1e-300, 1e-30, 1e-17, 1e-12, 1e-9])
+@pytest.mark.parametrize("order", [2, 7, 15])
+def test_tiny_harmonic_next_to_order_one(amplitude: float, order: int) -> None:
+    # Roots lost by the eigenvalue solver for wide coefficient ranges (Aberth fallback) and the
+    # rms of a tiny error (Parseval summed after the cancellation, not before).
+    for base in ({"cos_amplitude": 2.0}, {}, {"sin_amplitude": -0.5}):
+        d = Distortion(sin_harmonics={order: (amplitude, 0.3)}, **base)
+        plain = Distortion(**base)
+        theta = np.linspace(0.1, 6.0, 9)
+        change = np.abs(exact_error(theta, d) - exact_error(theta, plain))
+        assert np.max(change) <= 3 * amplitude + 1e-14
+        h, h0 = error_spectrum(d, 6).harmonics, error_spectrum(plain, 6).harmonics
+        assert np.max(np.abs(h - h0)) <= 3 * amplitude + 1e-14
+    if amplitude >= 1e-12:
+        d = Distortion(sin_harmonics={order: (amplitude, 0.3)})
+        _, _, rms = Oracle(d).spectrum(2)
+        assert float(error_metrics(d).rms) == pytest.approx(rms, rel=1e-6)

@@ -77,8 +77,9 @@ def _half_angle_matrix(half: int) -> ComplexArray:
 
 def _poly_eval(coeffs: NDArray[np.generic], x: ComplexArray) -> ComplexArray:
     value = np.zeros(x.shape, dtype=np.complex128)
-    for j in range(coeffs.shape[-1] - 1, -1, -1):
-        value = value * x + coeffs[:, j, None]
+    c = np.asarray(coeffs, dtype=np.complex128)
+    for j in range(c.shape[-1] - 1, -1, -1):
+        value = value * x + c[:, j, None]
     return value
 
 
@@ -180,9 +181,12 @@ def trig_zeros(coeffs: ComplexArray) -> TrigZeros:
     t = np.linalg.eigvals(companion).astype(np.complex128)
     # Weierstrass inclusion radii (Braess & Hadeler 1973): all roots lie in the union of the
     # disks |t - t_j| <= degree |W_j|, a component of m disks holding exactly m roots.
-    value = np.abs(_poly_eval(poly, t)) + HORNER_FACTOR * (degree + 1) * EPS * np.abs(
-        _poly_eval(np.abs(poly), np.abs(t))
-    ) + np.abs(_poly_eval(poly_err, np.abs(t)))
+    abs_t = np.abs(t).astype(np.complex128)
+    value = (
+        np.abs(_poly_eval(poly, t))
+        + HORNER_FACTOR * (degree + 1) * EPS * np.abs(_poly_eval(np.abs(poly), abs_t))
+        + np.abs(_poly_eval(poly_err, abs_t))
+    )
     diff = t[:, :, None] - t[:, None, :]
     diff[:, np.arange(degree), np.arange(degree)] = 1.0
     denom = np.abs(lead)[:, None] * np.prod(np.abs(diff), axis=-1)

@@ -37,6 +37,49 @@ PEAK_TOL = np.radians(1e-6)
 PARSEVAL_FACTOR = 64.0
 
 
+#: Harmonics summed directly before the closed-form remainder; for ``|x| <= 1/2`` the
+#: remainder ``sum_{n>60} x^n / n^2 < 2^-60 / 3600`` is below ``EPS^2``.
+DILOG_TERMS = 60
+
+
+def _parseval_power(
+    weight: NDArray[np.complex128], base: NDArray[np.complex128]
+) -> tuple[FloatArray, FloatArray]:
+    """``sum_n |H_n|^2`` with ``n H_n = sum_a weight_a base_a^n``, and its rounding bound.
+
+    The first ``DILOG_TERMS`` harmonics are summed directly (squares after the cancellation
+    inside each ``H_n``, so clustered roots cost nothing); the rest in closed form,
+    ``sum_{a,b} c_a conj(c_b) [Li2(x_ab) - sum_{n<=N} x_ab^n / n^2]``, which only pairs with
+    ``|x_ab| > 1/2`` feed (for the others the remainder is below ``EPS^2``).
+    """
+    head = np.zeros(weight.shape[0])
+    power_n = np.ones_like(base)
+    for n in range(1, DILOG_TERMS + 1):
+        power_n = power_n * base
+        head += np.abs(np.sum(weight * power_n, axis=-1)) ** 2 / (n * n)
+    pair = base[:, :, None] * np.conj(base[:, None, :])
+    coupling = weight[:, :, None] * np.conj(weight[:, None, :])
+    big = (np.abs(pair) > 0.5) & (coupling != 0)
+    tail = np.zeros(weight.shape[0])
+    bound = PARSEVAL_FACTOR * EPS * head
+    if np.any(big):
+        x = pair[big]
+        partial = np.zeros_like(x)
+        size = np.zeros(x.shape)
+        px = np.ones_like(x)
+        for n in range(1, DILOG_TERMS + 1):
+            px = px * x
+            partial += px / (n * n)
+            size += np.abs(px) / (n * n)
+        li2 = spence(1.0 - x)
+        rest = coupling[big] * (li2 - partial)
+        rows = np.nonzero(big)[0]
+        np.add.at(tail, rows, rest.real)
+        scale = np.abs(coupling[big]) * (np.abs(li2) + size)
+        np.add.at(bound, rows, PARSEVAL_FACTOR * EPS * scale)
+    return head + tail, bound
+
+
 def _nonnegative_power(power: FloatArray, bound: FloatArray) -> FloatArray:
     """``sum_n |n H_n|^2 / n^2`` is a sum of squares: clamp rounding noise within ``bound``."""
     if np.any(power < -bound):
@@ -115,8 +158,8 @@ def error_metrics(d: Distortion) -> ErrorMetrics:
       limits at each jump: ``+-pi`` at a crossing of the negative real axis, ``Arg(+-w')`` where
       the curve passes through the origin.
     * rms: Parseval with the exact harmonics ``H_n = (1/n) sum_a c_a z_a^n``:
-      ``mean eps^2 = C0^2 + (1/2) sum_{a,b} c_a conj(c_b) Li2(z_a conj(z_b))``, with the
-      dilogarithm ``Li2(x) = spence(1 - x)`` -- a closed form, no truncation.
+      ``mean eps^2 = C0^2 + (1/2) sum_n |H_n|^2``, the first 60 terms summed directly and the
+      rest in closed form with the dilogarithm ``Li2(x) = spence(1 - x)`` -- no truncation.
     """
     if not isinstance(d, Distortion):
         raise TypeError(f"d must be a Distortion, got {type(d).__name__}")
@@ -131,12 +174,7 @@ def error_metrics(d: Distortion) -> ErrorMetrics:
 
     # rms via Parseval + dilogarithm
     weight, base = comps.weight, comps.base
-    pair = base[:, :, None] * np.conj(base[:, None, :])
-    coupling = weight[:, :, None] * np.conj(weight[:, None, :])
-    li2 = spence(1.0 - pair)
-    terms = coupling * li2
-    power = np.sum(terms, axis=(-1, -2)).real
-    bound = PARSEVAL_FACTOR * EPS * np.sum(np.abs(terms), axis=(-1, -2))
+    power, bound = _parseval_power(weight, base)
     mean_square = comps.dc**2 + 0.5 * _nonnegative_power(power, bound)
     rms = np.sqrt(mean_square)
 
