@@ -16,9 +16,18 @@ ROOT = Path(__file__).resolve().parents[1]
 MODEL = ROOT / "src" / "quaderr" / "model"
 TESTS = ["tests/test_edges.py", "tests/test_theory.py", "tests/test_metrics.py",
          "tests/test_spectrum.py", "tests/test_error.py", "tests/test_accuracy.py"]
+if len(sys.argv) > 1:  # only the mutations whose label contains this text
+    ONLY = sys.argv[1]
+else:
+    ONLY = ""
 # (file, regex of the assignment's right-hand side, replacement, description)
 MUTATIONS = [
     ("theory.py", r"^NEGLIGIBLE = EPS \* EPS$", "NEGLIGIBLE = 100 * EPS * EPS", "NEGLIGIBLE x100"),
+    ("theory.py", r"^NEGLIGIBLE = EPS \* EPS$", "NEGLIGIBLE = 0.0", "NEGLIGIBLE -> 0 (tightened)"),
+    ("theory.py", r"bad = np.any\(residual > 4 \* \(n_roots", "bad = np.any(residual > 400 * (n_roots",
+     "Aberth trigger residual x100"),
+    ("theory.py", r"gap <= np.sqrt\(EPS\)", "gap <= 0.01 * np.sqrt(EPS)", "Aberth trigger gap /100"),
+    ("metrics.py", r"^DILOG_TERMS = 60$", "DILOG_TERMS = 1", "DILOG_TERMS 60 -> 1"),
     ("theory.py", r"^ORIGIN_FACTOR = 2.0$", "ORIGIN_FACTOR = 200.0", "ORIGIN_FACTOR x100"),
     ("theory.py", r"^SPECTRUM_TOL = np.radians\(1e-9\)$", "SPECTRUM_TOL = np.radians(1e-7)",
      "SPECTRUM_TOL x100"),
@@ -41,6 +50,8 @@ def main() -> int:
     env = dict(os.environ, PYTHONPATH=str(ROOT / "src"))
     rows = []
     for name, pattern, replacement, label in MUTATIONS:
+        if ONLY not in label:
+            continue
         path = MODEL / name
         original = path.read_text()
         mutated, count = re.subn(pattern, replacement, original, flags=re.M)
