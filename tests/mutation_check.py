@@ -22,11 +22,14 @@ else:
     ONLY = ""
 # (file, regex of the assignment's right-hand side, replacement, description)
 MUTATIONS = [
-    ("theory.py", r"^NEGLIGIBLE = EPS \* EPS$", "NEGLIGIBLE = 100 * EPS * EPS", "NEGLIGIBLE x100"),
-    ("theory.py", r"^NEGLIGIBLE = EPS \* EPS$", "NEGLIGIBLE = 0.0", "NEGLIGIBLE -> 0 (tightened)"),
-    ("theory.py", r"bad = np.any\(residual > 4 \* \(n_roots", "bad = np.any(residual > 400 * (n_roots",
-     "Aberth trigger residual x100"),
-    ("theory.py", r"gap <= np.sqrt\(EPS\)", "gap <= 0.01 * np.sqrt(EPS)", "Aberth trigger gap /100"),
+    ("theory.py", r"^NEGLIGIBLE = EPS \* EPS$", "NEGLIGIBLE = 100 * EPS * EPS",
+     "NEGLIGIBLE x100"),
+    ("theory.py", r"^NEGLIGIBLE = EPS \* EPS$", "NEGLIGIBLE = 0.0",
+     "NEGLIGIBLE -> 0 (tightened)"),
+    ("theory.py", r"bad = np.any\(residual > 4 \* \(n_roots",
+     "bad = np.any(residual > 400 * (n_roots", "Aberth trigger residual x100"),
+    ("theory.py", r"gap <= np.sqrt\(EPS\)", "gap <= 0.01 * np.sqrt(EPS)",
+     "Aberth trigger gap /100"),
     ("metrics.py", r"^DILOG_TERMS = 60$", "DILOG_TERMS = 1", "DILOG_TERMS 60 -> 1"),
     ("theory.py", r"^ORIGIN_FACTOR = 2.0$", "ORIGIN_FACTOR = 200.0", "ORIGIN_FACTOR x100"),
     ("theory.py", r"^SPECTRUM_TOL = np.radians\(1e-9\)$", "SPECTRUM_TOL = np.radians(1e-7)",

@@ -30,8 +30,8 @@ ComplexArray = NDArray[np.complex128]
 #: Amplitudes below this (radians) have no meaningful phase; their phase is reported as 0.
 #: The error is an angle, so an absolute floor is the relative one: ``H_n`` is computed from
 #: O(1) weights with an absolute rounding of a few ``EPS`` (2.2e-16), and 1e-15 is about 5 EPS.
-#: An amplitude above it keeps its phase (``tests/test_edges.py::test_tiny_harmonic_keeps_its_phase``:
-#: ``H_2 = -y^2/2`` of a Sin offset ``y = 1e-7`` is 5e-15 rad with phase pi).
+#: An amplitude above it keeps its phase: ``H_2 = -y^2/2`` of a Sin offset ``y = 1e-7`` is
+#: 5e-15 rad with phase pi (tests/test_edges.py::test_tiny_harmonic_keeps_its_phase).
 PHASE_FLOOR = 1e-15
 
 
@@ -180,7 +180,8 @@ def error_spectrum(d: Distortion, n_harmonics: int = 15) -> Spectrum:
     + sum_j (J_j/pi) e^{-i n theta_j}]`` with the roots ``r`` of ``u^K z(u)`` and the jumps
     ``J_j`` of the wrapped error at ``theta_j``.  The DC follows the general rule of
     docs/theory.md 3.4.  Where rounding makes the jump positions uncertain beyond 1e-9 deg
-    (a crossing next to a tangency, docs/theory.md 6.5) a QuaderrWarning states the bound.  Correct in every winding class, input harmonics included.
+    (a crossing next to a tangency, docs/theory.md 6.5) a QuaderrWarning states the bound.
+    Correct in every winding class, input harmonics included.
     """
     if not isinstance(d, Distortion):
         raise TypeError(f"d must be a Distortion, got {type(d).__name__}")
