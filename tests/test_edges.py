@@ -198,3 +198,16 @@ def test_tiny_harmonic_next_to_order_one(amplitude: float, order: int) -> None:
         d = Distortion(sin_harmonics={order: (amplitude, 0.3)})
         _, _, rms = Oracle(d).spectrum(2)
         assert float(error_metrics(d).rms) == pytest.approx(rms, rel=1e-6)
+
+
+def test_peak_window_warning_threshold() -> None:
+    # A0 = 1 + delta: eps -> 180 deg at theta = pi with slope ~ 1/delta, so |eps| is within
+    # 1e-6 deg of 180 deg only in a window of about PEAK_TOL * delta.
+    with pytest.warns(QuaderrWarning, match="window") as record:
+        m = error_metrics(Distortion(cos_offset=1 + 1e-9))
+    width = float(re.search(r"window ([0-9.e+-]+) rad", str(record[0].message)).group(1))
+    assert width == pytest.approx(PEAK_TOL * 1e-9, rel=0.01)
+    assert float(m.peak) == np.pi
+    metrics, msgs = _run(error_metrics, Distortion(cos_offset=1 + 1e-6))  # 1.7e-14 rad: visible
+    assert not msgs
+    assert float(metrics.peak) == np.pi
