@@ -23,7 +23,6 @@ Every statement was checked against brute-force atan2 (see ``tests/test_theory.p
 
 from __future__ import annotations
 
-import itertools
 import warnings
 from dataclasses import dataclass
 
@@ -31,7 +30,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from quaderr._warnings import QuaderrWarning
-from quaderr.model._trig import EPS, error_bound, horner, trig_zeros
+from quaderr.model._trig import EPS, aberth, backward_error, error_bound, horner, trig_zeros
 from quaderr.model.distortion import Distortion
 
 __all__ = [
@@ -116,95 +115,6 @@ def _polish_inner(coeffs: ComplexArray, r: ComplexArray, steps: int) -> ComplexA
     return r
 
 
-def _ratio_terms(
-    coeffs: ComplexArray, r: ComplexArray
-) -> tuple[ComplexArray, FloatArray, ComplexArray]:
-    """``p(r)``-scaled pieces without overflow: ``(p/p', |p| / sum|c||r|^k, ...)`` per root.
-
-    For ``|r| > 1`` the reversed polynomial ``q(x) = x^D p(1/x)`` is evaluated at ``x = 1/r``:
-    ``p/p' = r q / (D q - x q')`` and the relative residual is the same for ``p`` and ``q``.
-    """
-    degree = coeffs.shape[-1] - 1
-    outside = np.abs(r) > 1.0
-    x = np.where(outside, 1.0 / np.where(outside, r, 1.0), r)
-    value = np.zeros_like(r)
-    deriv = np.zeros_like(r)
-    size = np.zeros(r.shape)
-    value_q = np.zeros_like(r)
-    deriv_q = np.zeros_like(r)
-    size_q = np.zeros(r.shape)
-    ax = np.abs(x)
-    for j in range(degree, -1, -1):
-        deriv = deriv * x + value
-        value = value * x + coeffs[..., j, None]
-        size = size * ax + np.abs(coeffs[..., j, None])
-        deriv_q = deriv_q * x + value_q
-        value_q = value_q * x + coeffs[..., degree - j, None]
-        size_q = size_q * ax + np.abs(coeffs[..., degree - j, None])
-    with np.errstate(divide="ignore", invalid="ignore"):
-        ratio_in = value / deriv
-        ratio_out = r * value_q / (degree * value_q - x * deriv_q)
-        rel = np.where(outside, np.abs(value_q) / size_q, np.abs(value) / size)
-    return np.where(outside, ratio_out, ratio_in), rel, x
-
-
-def _backward_error(coeffs: ComplexArray, r: ComplexArray) -> FloatArray:
-    """``|p(r)| / sum_k |c_k| |r|^k`` (about ``D EPS`` for an accurately computed root)."""
-    return _ratio_terms(coeffs, r)[1]
-
-
-def _newton_polygon_guess(coeffs: ComplexArray) -> ComplexArray:
-    """Starting points from the Newton polygon (Bini 1996).
-
-    Per edge ``i -> j`` of the upper convex hull of ``(k, log|c_k|)``: ``m = j - i`` points on
-    the circle of radius ``(|c_i| / |c_j|)^(1/m)``.
-    """
-    batch, width = coeffs.shape
-    degree = width - 1
-    out = np.empty((batch, degree), dtype=np.complex128)
-    with np.errstate(divide="ignore"):
-        logs = np.log(np.abs(coeffs))
-    for b in range(batch):
-        hull: list[int] = []
-        for k in range(width):
-            if not np.isfinite(logs[b, k]):
-                continue
-            while len(hull) >= 2:
-                i, j = hull[-2], hull[-1]
-                # drop j if it lies below the segment i -> k
-                if (logs[b, j] - logs[b, i]) * (k - i) <= (logs[b, k] - logs[b, i]) * (j - i):
-                    hull.pop()
-                else:
-                    break
-            hull.append(k)
-        slot = 0
-        for e, (i, j) in enumerate(itertools.pairwise(hull)):
-            m = j - i
-            radius = np.exp((logs[b, i] - logs[b, j]) / m)
-            angles = TWO_PI * (np.arange(m) + 0.25) / m + 0.7 * e + 0.4
-            out[b, slot : slot + m] = radius * np.exp(1j * angles)
-            slot += m
-    return out
-
-
-def _aberth(coeffs: ComplexArray, iterations: int = 200) -> ComplexArray:
-    """All roots by Aberth-Ehrlich iteration from Newton-polygon starting points."""
-    r = _newton_polygon_guess(coeffs)
-    degree = r.shape[-1]
-    eye = np.eye(degree, dtype=bool)
-    for _ in range(iterations):
-        ratio, rel, _ = _ratio_terms(coeffs, r)
-        diff = r[:, :, None] - r[:, None, :]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            inv = np.where(eye, 0.0, 1.0 / np.where(eye, 1.0, diff))
-            step = ratio / (1.0 - ratio * np.sum(inv, axis=-1))
-        step = np.where(np.isfinite(step), step, 0.0)
-        r = r - step
-        if np.all((np.abs(step) <= 4 * EPS * np.abs(r)) | (rel <= 4 * (degree + 1) * EPS)):
-            break
-    return r
-
-
 def polynomial_roots(
     coeffs: ComplexArray, *, polish: bool = True
 ) -> tuple[ComplexArray, BoolArray, IntArray]:
@@ -272,7 +182,7 @@ def polynomial_roots(
                 # can be lost.  Rows whose roots do not satisfy p(r) = 0 to a few ulps of
                 # sum |c_k| |r|^k are solved again by Aberth's method from Newton-polygon
                 # starting points (docs/theory.md 6.3).
-                residual = _backward_error(trimmed, found)
+                residual = backward_error(trimmed, found)
                 bad = np.any(residual > 4 * (n_roots + 1) * EPS, axis=-1)
                 # Lost roots also show up as duplicates (several eigenvalues polished onto
                 # one root): a relative gap below sqrt(EPS) triggers the same re-solve, which
@@ -281,7 +191,7 @@ def polynomial_roots(
                 gap[:, np.arange(n_roots), np.arange(n_roots)] = np.inf
                 bad |= np.any(gap <= np.sqrt(EPS) * np.abs(found)[:, :, None], axis=(-1, -2))
                 if np.any(bad):
-                    found[bad] = _aberth(trimmed[bad])
+                    found[bad] = aberth(trimmed[bad])
         roots[rows, :n_roots] = found
         valid[rows, :n_roots] = True
     return roots, valid, lowest.astype(np.int64)
