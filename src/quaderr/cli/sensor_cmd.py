@@ -66,9 +66,35 @@ def analyze(
     harmonics: Annotated[
         str, typer.Option("--harmonics", help="Signal harmonics K of the model, or 'auto'.")
     ] = "auto",
+    folds: Annotated[
+        int, typer.Option("--folds", min=2, help="Folds of the out-of-sample assessment of the "
+                                                 "correction (interleaved K-fold).")
+    ] = 5,
     force: Annotated[bool, typer.Option("--force", help="Overwrite existing output.")] = False,
+    no_centre: Annotated[bool, typer.Option(
+        "--no-centre", help="Keep a front-end bias (signals around mid-supply) in the figures "
+        "instead of analysing the centred signals.")] = False,
+    periods_per_turn: Annotated[int, typer.Option(
+        "--periods-per-turn", help="Signal periods per turn of the reference (encoder scales, "
+        "multi-pole rings): the analysis is per period, plus the mechanical spectrum.")] = 1,
+    window: Annotated[int | None, typer.Option(
+        "--window", help="Fit the distortion in windows of W periods (drifting parameters); "
+        "writes windows.csv and drift.png.")] = None,
+    wavelength: Annotated[float | None, typer.Option(
+        "--wavelength", help="Interferometer wavelength: write the unwrapped phase as "
+        "displacement (displacement.csv), lambda/(4 pi) per rad (double pass).")] = None,
+    single_pass: Annotated[bool, typer.Option(
+        "--single-pass", help="With --wavelength: a single-pass interferometer, "
+        "lambda/(2 pi) per rad.")] = False,
+    time_reference: Annotated[str | None, typer.Option(
+        "--time-reference", help="No reference encoder: use time as the reference, the angle "
+        "a polynomial of degree D in time (D) or a cubic spline of P pieces (spline:P); needs "
+        "a time column and several turns at roughly constant speed. A recorded reference "
+        "only measures how well it did.")] = None,
 ) -> None:
     """Diagnose a sensor from its recording: report.html, report.md, results.json, PNGs."""
+    from quaderr.cli import frontend_cmd
+
     k = _harmonics(harmonics)
     if file is None:
         file = packaged_recording()
@@ -83,6 +109,8 @@ def analyze(
         **{f"{key}.png": out / f"{key}.png" for key in ("lissajous", "error", "spectrum",
                                                         "attribution")},
     }
+    names.update(frontend_cmd.output_names(out, periods=periods_per_turn, window=window,
+                                           wavelength=wavelength))
     if out.exists() and not out.is_dir():
         raise CliError(f"--out {str(out)!r} exists and is not a folder")
     for path in names.values():
@@ -94,10 +122,16 @@ def analyze(
     console = Console()
     recording = load_recording(file, preset=preset, columns=columns,
                                reference_unit=reference_unit, skip_invalid=skip_invalid)
+    with console.status("front end: bias, ADC, periods, windows ..."):
+        front = frontend_cmd.prepare(recording, no_centre=no_centre,
+                                     periods_per_turn=periods_per_turn, window=window,
+                                     wavelength=wavelength, single_pass=single_pass,
+                                     harmonics=k, time_reference=time_reference)
     with console.status("estimating, attributing and calibrating ..."), \
             warnings.catch_warnings():
         warnings.simplefilter("ignore", QuaderrWarning)  # collected in analysis.warnings
-        analysis = analyze_recording(recording, harmonics=k)  # type: ignore[arg-type]
+        analysis = analyze_recording(front.recording, harmonics=k,  # type: ignore[arg-type]
+                                     folds=folds)
 
     import matplotlib
 
@@ -127,11 +161,14 @@ def analyze(
     atomic_write_text(names["report.md"],
                       to_markdown(analysis, {key: f"{key}.png" for key in FIGURES}))
     atomic_write_text(names["report.html"], to_html(analysis, images))
+    frontend_cmd.finish(front, names)
     _print_summary(console, analysis, out)
+    frontend_cmd.print_lines(console, front, analysis.noise_floor)
 
 
 def _print_summary(console: Console, analysis: object, out: Path) -> None:
     from quaderr.sensor.analysis import SensorAnalysis
+    from quaderr.sensor.report import corrected_error_text, predicted_error_text
 
     assert isinstance(analysis, SensorAnalysis)
     rec = analysis.recording
@@ -146,12 +183,24 @@ def _print_summary(console: Console, analysis: object, out: Path) -> None:
         table.add_row("model", f"harmonic, K = {h.harmonics} ({how}); direction {h.direction:+d}")
     else:
         table.add_row("model", "ellipse (no reference angle)")
-    table.add_row("noise floor", f"{analysis.noise_floor * _DEG:.4f} deg rms")
-    if analysis.before is not None and analysis.after is not None:
+    noise = analysis.noise
+    if noise.along_curve_rms is not None:
+        floor = (f"{noise.angle_rms * _DEG:.4f} deg rms: fit residuals along the curve, "
+                 f"projected onto the angle ({noise.degrees_of_freedom} dof); per channel / "
+                 f"amplitude would be {noise.isotropic_angle_rms * _DEG:.4f} (the noise is "
+                 f"mostly across the curve, Sin-Cos correlation {noise.channel_correlation:.2f})")
+    else:
+        floor = (f"{noise.angle_rms * _DEG:.4f} deg rms: noise normal to the ellipse over the "
+                 "amplitude (assumed the same along it; not observable without a reference)")
+    table.add_row("noise floor", floor)
+    if analysis.before is not None:
         table.add_row("error before", f"{analysis.before.rms * _DEG:.4f} deg rms, "
                                       f"{analysis.before.peak_to_peak * _DEG:.3f} deg p-p")
-        table.add_row("after correction", f"{analysis.after.rms * _DEG:.4f} deg rms "
-                                          f"({analysis.improvement:.1f}x better)")
+    corrected = corrected_error_text(analysis)
+    if corrected is not None and analysis.improvement is not None:
+        table.add_row("after correction", f"{corrected} ({analysis.improvement:.1f}x better "
+                                          "out of sample)")
+    table.add_row("predicted error", predicted_error_text(analysis))
     if analysis.prediction_ratio is not None:
         table.add_row("measured vs predicted",
                       f"{analysis.prediction_ratio:.2f} x noise floor (rms)")

@@ -15,6 +15,7 @@ from collections.abc import Mapping
 import numpy as np
 from numpy.typing import NDArray
 
+from quaderr._errors import InputError
 from quaderr.model.distortion import Distortion
 from quaderr.model.error import angle_error, wrap
 from quaderr.model.spectrum import spectrum_of
@@ -96,7 +97,7 @@ def brute_force_coefficients(
     ``H_n += (J / pi) e^{-i n theta_j} / n``.
     """
     if n_samples < 8 * n_orders:
-        raise ValueError(f"n_samples must be >= 8 * n_orders = {8 * n_orders}, got {n_samples}")
+        raise InputError(f"n_samples must be >= 8 * n_orders = {8 * n_orders}, got {n_samples}")
     single = d.batch_shape == ()
     batch = d if not single else d.replace(cos_offset=np.atleast_1d(d.cos_offset))
     count = int(np.prod(batch.batch_shape))
@@ -194,7 +195,6 @@ def pointwise_deviation(
     entry: PaperEquation,
     kind: str,
     params: dict[str, FloatArray],
-    d: Distortion,
     n_terms: int,
     theta: FloatArray,
     refs: tuple[FloatArray, FloatArray],
