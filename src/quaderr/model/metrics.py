@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 from scipy.special import spence
 
+from quaderr._warnings import QuaderrWarning
+from quaderr.model._trig import EPS
 from quaderr.model.distortion import Distortion
 from quaderr.model.theory import (
     _eval_laurent,
@@ -15,11 +18,77 @@ from quaderr.model.theory import (
     harmonic_components,
     jump_points,
     unit_circle_roots,
+    warn_uncertain,
 )
 
 __all__ = ["ErrorMetrics", "error_metrics", "stationary_points"]
 
 FloatArray = NDArray[np.float64]
+TWO_PI_F = 2.0 * np.pi
+
+#: Accuracy promised for peak and peak-to-peak (1e-6 deg, in radians).  Where the one-sided limit
+#: +-pi at a crossing is approached within this only in a window narrower than the float64 spacing
+#: of theta there, ``error_metrics`` warns with that window's width (docs/theory.md 6.6).
+PEAK_TOL = np.radians(1e-6)
+#: Rounding bound of the Parseval double sum, in units of ``EPS * sum |c_a c_b Li2|`` (one
+#: rounding per product and per addition of ``N^2`` terms, pairwise summation: ``4 log2(N^2) + 8``
+#: is below 64 for N < 2^7 components).  A computed power below ``-bound`` cannot be rounding: it
+#: raises instead of being clamped to zero (docs/theory.md 6.7).
+PARSEVAL_FACTOR = 64.0
+
+
+#: Harmonics summed directly before the closed-form remainder; for ``|x| <= 1/2`` the
+#: remainder ``sum_{n>60} x^n / n^2 < 2^-60 / 3600`` is below ``EPS^2``.
+DILOG_TERMS = 60
+
+
+def _parseval_power(
+    weight: NDArray[np.complex128], base: NDArray[np.complex128]
+) -> tuple[FloatArray, FloatArray]:
+    """``sum_n |H_n|^2`` with ``n H_n = sum_a weight_a base_a^n``, and its rounding bound.
+
+    The first ``DILOG_TERMS`` harmonics are summed directly (squares after the cancellation
+    inside each ``H_n``, so clustered roots cost nothing); the rest in closed form,
+    ``sum_{a,b} c_a conj(c_b) [Li2(x_ab) - sum_{n<=N} x_ab^n / n^2]``, which only pairs with
+    ``|x_ab| > 1/2`` feed (for the others the remainder is below ``EPS^2``).
+    """
+    head = np.zeros(weight.shape[0])
+    power_n = np.ones_like(base)
+    for n in range(1, DILOG_TERMS + 1):
+        power_n = power_n * base
+        head += np.abs(np.sum(weight * power_n, axis=-1)) ** 2 / (n * n)
+    pair = base[:, :, None] * np.conj(base[:, None, :])
+    coupling = weight[:, :, None] * np.conj(weight[:, None, :])
+    big = (np.abs(pair) > 0.5) & (coupling != 0)
+    tail = np.zeros(weight.shape[0])
+    bound = PARSEVAL_FACTOR * EPS * head
+    if np.any(big):
+        x = pair[big]
+        partial = np.zeros_like(x)
+        size = np.zeros(x.shape)
+        px = np.ones_like(x)
+        for n in range(1, DILOG_TERMS + 1):
+            px = px * x
+            partial += px / (n * n)
+            size += np.abs(px) / (n * n)
+        li2 = spence(1.0 - x)
+        rest = coupling[big] * (li2 - partial)
+        rows = np.nonzero(big)[0]
+        np.add.at(tail, rows, rest.real)
+        scale = np.abs(coupling[big]) * (np.abs(li2) + size)
+        np.add.at(bound, rows, PARSEVAL_FACTOR * EPS * scale)
+    return head + tail, bound
+
+
+def _nonnegative_power(power: FloatArray, bound: FloatArray) -> FloatArray:
+    """``sum_n |n H_n|^2 / n^2`` is a sum of squares: clamp rounding noise within ``bound``."""
+    if np.any(power < -bound):
+        worst = float(np.min(power + bound))
+        raise ArithmeticError(
+            f"Parseval sum is negative beyond its rounding bound (by {-worst:.3g}): the jump "
+            "points or roots are inconsistent; please report this distortion"
+        )
+    return np.maximum(power, 0.0)
 
 
 @dataclass(frozen=True)
@@ -55,7 +124,8 @@ def stationary_points(d: Distortion) -> tuple[FloatArray, NDArray[np.bool_]]:
     -----
     ``d eps/d theta = Im(conj(w) w') / |w|^2`` with ``w = z e^{-i theta}``, so the stationary
     points are the real zeros of the trigonometric polynomial ``Im(conj(w) w')`` of degree
-    ``2K``; they are found as unit-circle roots and refined by Newton's method.
+    ``2K``.  All of them are found by certified isolation of the ``4K`` roots of its half-angle
+    polynomial (docs/theory.md 6.2): no grid, no acceptance threshold.
     """
     gamma = d.laurent_coefficients()
     shape = gamma.shape[:-1]
@@ -70,7 +140,7 @@ def stationary_points(d: Distortion) -> tuple[FloatArray, NDArray[np.bool_]]:
         start = width - 1 - i
         prod[:, start : start + width] += np.conj(flat[:, i, None]) * dw
     f = (prod - np.conj(prod[:, ::-1])) / 2j  # powers -2K .. 2K
-    theta, ok = unit_circle_roots(f, -2 * order, accept=1e-3)
+    theta, ok = unit_circle_roots(f, -2 * order)
     return theta.reshape(*shape, -1), ok.reshape(*shape, -1)
 
 
@@ -88,13 +158,14 @@ def error_metrics(d: Distortion) -> ErrorMetrics:
       limits at each jump: ``+-pi`` at a crossing of the negative real axis, ``Arg(+-w')`` where
       the curve passes through the origin.
     * rms: Parseval with the exact harmonics ``H_n = (1/n) sum_a c_a z_a^n``:
-      ``mean eps^2 = C0^2 + (1/2) sum_{a,b} c_a conj(c_b) Li2(z_a conj(z_b))``, with the
-      dilogarithm ``Li2(x) = spence(1 - x)`` -- a closed form, no truncation.
+      ``mean eps^2 = C0^2 + (1/2) sum_n |H_n|^2``, the first 60 terms summed directly and the
+      rest in closed form with the dilogarithm ``Li2(x) = spence(1 - x)`` -- no truncation.
     """
     if not isinstance(d, Distortion):
         raise TypeError(f"d must be a Distortion, got {type(d).__name__}")
     fac = factorize(d)
     jumps = jump_points(fac)
+    warn_uncertain(jumps, "error_metrics")
     comps = harmonic_components(fac, jumps)
     shape = fac.batch_shape
     batch = comps.dc.shape[0]
@@ -103,11 +174,8 @@ def error_metrics(d: Distortion) -> ErrorMetrics:
 
     # rms via Parseval + dilogarithm
     weight, base = comps.weight, comps.base
-    pair = base[:, :, None] * np.conj(base[:, None, :])
-    coupling = weight[:, :, None] * np.conj(weight[:, None, :])
-    li2 = spence(1.0 - pair)
-    power = np.sum(coupling * li2, axis=(-1, -2)).real
-    mean_square = comps.dc**2 + 0.5 * np.maximum(power, 0.0)
+    power, bound = _parseval_power(weight, base)
+    mean_square = comps.dc**2 + 0.5 * _nonnegative_power(power, bound)
     rms = np.sqrt(mean_square)
 
     # extrema
@@ -127,6 +195,23 @@ def error_metrics(d: Distortion) -> ErrorMetrics:
     has_crossing = np.any(crossing, axis=-1)
     maximum = np.where(has_crossing, np.pi, maximum)
     minimum = np.where(has_crossing, -np.pi, minimum)
+    # Width of the window in which a crossing's limit +-pi is approached within PEAK_TOL.
+    slope = np.abs(jumps.slope.reshape(batch, -1))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        window = np.where(crossing, PEAK_TOL / slope, 0.0)
+    widest = np.max(window, axis=-1, initial=0.0)
+    spacing = np.spacing(TWO_PI_F)
+    narrow = has_crossing & (widest < spacing)
+    if np.any(narrow):
+        index = int(np.flatnonzero(narrow)[0])
+        where = f" (batch member {np.unravel_index(index, shape)})" if shape else ""
+        warnings.warn(
+            f"error_metrics{where}: the error reaches +-180 deg only inside a window "
+            f"{widest[index]:.3g} rad wide, below the float64 resolution of theta "
+            f"({spacing:.3g} rad); peak and peak-to-peak are suprema no sample can show",
+            QuaderrWarning,
+            stacklevel=2,
+        )
     if np.any(origin):
         theta0 = np.where(origin, angle, 0.0)
         powers = np.arange(-(order + 1), order).astype(np.float64)
