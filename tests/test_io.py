@@ -193,3 +193,112 @@ def test_recording_validates_its_fields():
         Recording(sin=np.ones(2), cos=np.ones(2), reference=np.ones(3))
     with pytest.raises(ValueError, match="must be finite"):
         Recording(sin=np.array([1.0, np.nan]), cos=np.ones(2))
+
+
+# ----------------------------------------------------------------- the pyarrow fast path
+# Fields pyarrow and float() might read differently; each either parses to float()'s value
+# or sends the row to the exact parser, which accepts or names it exactly as before.
+_TRICKY = [" 1.5", "1.5 ", "+1.5", ".5", "5.", "1E+05", "00012", "-0", "4.9e-324", "1e-400",
+           "1_0", "\u0661", "1e", "0x10", "1.5f", "1d5", "NA", "null", "true", "nan", "inf",
+           "Infinity", "1e400", '"1.5"', ""]
+
+
+def _exact(field: str) -> float | None:
+    try:
+        value = float(field.strip())
+    except ValueError:
+        return None
+    return value if np.isfinite(value) else None
+
+
+def _slow_only(monkeypatch):
+    from quaderr.sensor import recording
+
+    monkeypatch.setattr(recording, "_fast_available", lambda delimiter: False)
+
+
+@pytest.mark.parametrize("field", _TRICKY)
+def test_fast_path_reads_every_field_as_the_exact_parser(tmp_path, field, monkeypatch):
+    rows = _rows(300)
+    rows[150] = f"0.25,{field},0.5"
+    path = _write_csv(tmp_path / "r.csv", rows)
+    expected = _exact(field)
+    if expected is None:
+        with pytest.raises(RecordingError, match=r"line 152 column 'cos' \(cos\)"):
+            read_recording(path)
+        rec = read_recording(path, skip_invalid=True)
+        assert (rec.n_samples, rec.skipped) == (299, 1)
+        return
+    rec = read_recording(path)
+    assert rec.cos[150] == expected
+    assert str(rec.cos[150]) == str(expected)  # also the sign of zero
+    _slow_only(monkeypatch)
+    np.testing.assert_array_equal(read_recording(path).cos, rec.cos)
+
+
+@pytest.mark.parametrize("block", [64, 200, 1 << 22])
+def test_bad_lines_far_into_the_file_are_located_exactly(tmp_path, monkeypatch, block):
+    from quaderr.sensor import recording
+
+    monkeypatch.setattr(recording, "_FAST_BLOCK", block)
+    rows = _rows(2000)
+    bad = {1234: "0.1,0.2,x", 1500: "", 1777: "0.1,0.2", 1800: "nan,0.2,0.3",
+           1801: "0.1,0.2,0.3,4"}
+    for index, text in bad.items():
+        rows[index] = text
+    path = _write_csv(tmp_path / "r.csv", rows)
+    with pytest.raises(RecordingError, match=r"line 1236 column 'reference'.*'x' is not a"):
+        read_recording(path, chunk_size=333)
+    fast = read_recording(path, chunk_size=333, skip_invalid=True)
+    chunks = list(iter_recording(path, chunk_size=333, skip_invalid=True))
+    _slow_only(monkeypatch)
+    slow = read_recording(path, chunk_size=333, skip_invalid=True)
+    # The extra field of row 1801 is in no used column: both parsers keep that row.
+    assert (fast.n_samples, fast.skipped) == (slow.n_samples, slow.skipped) == (1996, 4)
+    for role in ("sin", "cos", "reference"):
+        np.testing.assert_array_equal(getattr(fast, role), getattr(slow, role))
+    assert [c.n_samples for c in chunks] == [333] * 5 + [331]
+    assert sum(c.skipped for c in chunks) == 4
+
+
+def test_blank_line_is_a_sample_error_except_at_the_end(tmp_path, monkeypatch):
+    from quaderr.sensor import recording
+
+    rows = _rows(100)
+    path = _write_csv(tmp_path / "end.csv", [*rows, ""])
+    assert read_recording(path).n_samples == 100
+    rows[40] = ""
+    path = _write_csv(tmp_path / "mid.csv", rows)
+    for block in (64, 1 << 22):
+        monkeypatch.setattr(recording, "_FAST_BLOCK", block)
+        for chunk_size in (41, 1000):  # the blank line ends a block of the exact parser
+            with pytest.raises(RecordingError, match=r"line 42 column 'sin'.*empty field"):
+                read_recording(path, chunk_size=chunk_size)
+
+
+def test_clean_files_never_touch_the_exact_parser(monkeypatch):
+    from quaderr.sensor import recording
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("the exact parser ran on a clean file")
+
+    monkeypatch.setattr(recording, "_parse_lines", refuse)
+    rec = read_recording(DATA / "xs_250u.csv", preset="rm44", chunk_size=64)
+    raw = np.genfromtxt(DATA / "xs_250u.csv", delimiter=",", skip_header=1)
+    np.testing.assert_array_equal(rec.sin, raw[:, 7])
+    np.testing.assert_array_equal(rec.time, raw[:, 0] * 1e-3)
+
+
+def test_crlf_and_headerless_files_read_the_same_on_both_paths(tmp_path, monkeypatch):
+    rows = _rows(50)
+    crlf = tmp_path / "crlf.csv"
+    crlf.write_bytes(("sin,cos,reference\r\n" + "\r\n".join(rows) + "\r\n").encode())
+    bare = tmp_path / "bare.csv"
+    bare.write_text("\n".join(rows) + "\n")
+    fast = [read_recording(crlf), read_recording(bare, columns={"sin": 0, "cos": 1})]
+    _slow_only(monkeypatch)
+    slow = [read_recording(crlf), read_recording(bare, columns={"sin": 0, "cos": 1})]
+    for a, b in zip(fast, slow, strict=True):
+        assert a.n_samples == b.n_samples == 50
+        np.testing.assert_array_equal(a.sin, b.sin)
+        np.testing.assert_array_equal(a.cos, b.cos)
