@@ -414,7 +414,9 @@ def _check_theta(theta: ArrayLike, name: str = "theta") -> FloatArray:
     if raw.dtype.kind not in "iuf":
         raise TypeError(f"{name} must be real numbers, got dtype {raw.dtype} ({theta!r:.80})")
     angles = raw.astype(np.float64, copy=False)
-    if not np.all(np.isfinite(angles)):
+    # A finite sum proves every value finite (nan and inf propagate) without an n-sized mask;
+    # only an infinite or nan sum (or an overflowing one) needs the elementwise look.
+    if not np.isfinite(np.add.reduce(angles, axis=None)) and not np.all(np.isfinite(angles)):
         bad = float(angles[~np.isfinite(angles)].ravel()[0])
         raise ValueError(f"{name} must be finite, got {bad!r}")
     return angles

@@ -11,6 +11,7 @@ the output plus a few chunk-sized temporaries, whatever the number of samples.
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -97,6 +98,69 @@ def _finish_wrap(out: FloatArray) -> None:
     out[out <= -np.pi] += TWO_PI
 
 
+#: Highest degree in ``u = tan(theta/2)`` evaluated by :func:`_arg_of_polynomial`.  The
+#: polynomials of the fundamental model have degree <= 6; their Horner sums have condition
+#: numbers near 1 for small distortions.
+_MAX_DEGREE = 6
+
+
+def _poly_mul(a: NDArray[np.complex128], b: NDArray[np.complex128]) -> NDArray[np.complex128]:
+    """Row-wise product of polynomials (coefficients, lowest degree first, on the last axis)."""
+    out = np.zeros((a.shape[0], a.shape[1] + b.shape[1] - 1), dtype=np.complex128)
+    for k in range(b.shape[1]):
+        out[:, k:k + a.shape[1]] += a * b[:, k:k + 1]
+    return out
+
+
+def _horner(u: FloatArray, coef: list[Any], out: FloatArray) -> None:
+    """``out = sum_k coef[k] u^k`` in place (Horner); coefficients are floats or columns."""
+    degree = len(coef) - 1
+    if degree == 0:
+        out[...] = coef[0]
+        return
+    np.multiply(u, coef[degree], out=out)
+    for k in range(degree - 1, 0, -1):
+        out += coef[k]
+        out *= u
+    out += coef[0]
+
+
+def _arg_of_polynomial(
+    flat: FloatArray, coef: NDArray[np.complex128], out: FloatArray
+) -> None:
+    """``out = arg G(tan(theta/2))`` in ``(-pi, pi]`` for a complex polynomial ``G`` per row.
+
+    ``coef`` has shape ``(rows, degree + 1)``, lowest degree first.  One ``tan``, two real
+    Horner sums (the real and the imaginary part, ``u`` being real) and one ``arctan2`` per
+    sample; a single row uses Python-float coefficients (numpy's fast scalar loops).  ``+0.0``
+    turns a ``-0`` imaginary part into ``+0``, so ``arctan2`` never returns ``-pi``.
+    """
+    rows, n = flat.shape
+    needs_zero_fix = bool(np.any(coef[:, 0].imag == 0))
+    single = rows == 1
+    width = min(n, CHUNK) if n >= CHUNK else n * max(1, min(rows, CHUNK // n))
+    u_buf, p_buf, q_buf = np.empty(width), np.empty(width), np.empty(width)
+    for r0, r1, c0, c1 in _blocks(rows, n):
+        t = flat[r0:r1, c0:c1]
+        size = t.size
+        u = u_buf[:size].reshape(t.shape)
+        p = p_buf[:size].reshape(t.shape)
+        q = q_buf[:size].reshape(t.shape)
+        np.multiply(t, 0.5, out=u)
+        np.tan(u, out=u)
+        if single:
+            im_k: list[Any] = [float(v) for v in coef[0].imag]
+            re_k: list[Any] = [float(v) for v in coef[0].real]
+        else:
+            im_k = list(np.ascontiguousarray(coef[r0:r1].imag.T)[:, :, None])
+            re_k = list(np.ascontiguousarray(coef[r0:r1].real.T)[:, :, None])
+        _horner(u, im_k, p)
+        _horner(u, re_k, q)
+        if needs_zero_fix:
+            p += 0.0
+        np.arctan2(p, q, out=out[r0:r1, c0:c1])
+
+
 def angle_error(theta: ArrayLike, d: Distortion) -> FloatArray:
     """The angle error by definition: ``wrap(atan2(Sin, Cos) - theta)`` in ``(-pi, pi]``.
 
@@ -135,6 +199,17 @@ def angle_error(theta: ArrayLike, d: Distortion) -> FloatArray:
     b0 = expand(np.asarray(d.sin_offset))
     a0 = expand(np.asarray(d.cos_offset))
     order = d.max_order
+    if order <= 1:
+        # W = 1 + u^2, u = tan(t/2): W (Cos + i Sin) = g0 + g1 u + g2 u^2 and
+        # W e^{-it} = (1 - iu)^2, so W^2 (re + i im) = W (Cos + i Sin) (1 - iu)^2.
+        quad = np.concatenate(
+            [a0 + p_cc + 1j * (b0 + p_sc), 2.0 * (p_cs + 1j * p_ss),
+             a0 - p_cc + 1j * (b0 - p_sc)], axis=1,
+        )
+        rotation = np.broadcast_to(np.array([[1.0, -2.0j, -1.0]]), (rows, 3))
+        out = np.empty((rows, n), dtype=np.float64)
+        _arg_of_polynomial(flat, _poly_mul(quad, rotation), out)
+        return out.reshape(shape)
     # Harmonic k contributes to Sin: b_k (sin kt cos beta + cos kt sin beta), to Cos:
     # a_k (cos kt cos alpha - sin kt sin alpha).
     harm: dict[int, tuple[FloatArray, FloatArray, FloatArray, FloatArray]] = {}
@@ -168,11 +243,10 @@ def angle_error(theta: ArrayLike, d: Distortion) -> FloatArray:
                 sig_c += h_cc[r0:r1] * ck + h_cs[r0:r1] * sk
         im = sig_s * c
         im -= sig_c * s
+        im += 0.0  # -0 -> +0: arctan2 then never returns -pi
         re = sig_c * c
         re += sig_s * s
-        block = out[r0:r1, c0:c1]
-        np.arctan2(im, re, out=block)
-        _finish_wrap(block)
+        np.arctan2(im, re, out=out[r0:r1, c0:c1])
     return out.reshape(shape)
 
 
@@ -217,6 +291,10 @@ def exact_error(theta: ArrayLike, d: Distortion) -> FloatArray:
     const = expand(fac.constant)
     wind = expand(fac.winding.astype(np.float64))
     out = np.empty((rows, n), dtype=np.float64)
+    max_wind = int(np.max(np.abs(wind))) if wind.size else 0
+    if 2 * len(used_slots) + 2 * max_wind <= _MAX_DEGREE:
+        _exact_kernel(flat, used_slots, rho_re, rho_im, sgn, const, wind, max_wind, out)
+        return out.reshape(shape)
     for r0, r1, c0, c1 in _blocks(rows, n):
         t = flat[r0:r1, c0:c1]
         c, s = sincos(t)
@@ -240,3 +318,49 @@ def exact_error(theta: ArrayLike, d: Distortion) -> FloatArray:
         np.subtract(acc, TWO_PI * np.round(acc / TWO_PI), out=block)
         _finish_wrap(block)
     return out.reshape(shape)
+
+
+def _exact_kernel(
+    flat: FloatArray,
+    used_slots: list[int],
+    rho_re: dict[int, FloatArray],
+    rho_im: dict[int, FloatArray],
+    sgn: dict[int, FloatArray],
+    const: FloatArray,
+    wind: FloatArray,
+    max_wind: int,
+    out: FloatArray,
+) -> None:
+    """:func:`exact_error` as the argument of one polynomial in ``u = tan(theta/2)``.
+
+    Notes
+    -----
+    With ``W = 1 + u^2``, ``W (1 - rho e^{-i theta}) = (1 - rho) + 2 i rho u + (1 + rho) u^2``
+    and ``W e^{-i theta} = (1 - iu)^2``.  The sum of arguments is the argument of the product
+    (mod 2 pi, which the wrap discards anyway), the factor ``s_j = -1`` enters conjugated,
+    ``K_c`` as the rotation ``e^{i K_c}`` and ``-m theta`` as ``(1 -+ iu)^{2|m|}``; the
+    positive powers of ``W`` do not change the argument.  So
+    ``eps = arg(e^{i K_c} (1 - iu)^{2m} prod_j f_j(u)^{(s_j)})``, wrapped to ``(-pi, pi]`` by
+    ``arctan2`` itself.
+    """
+    rows = flat.shape[0]
+    poly = np.ones((rows, 1), dtype=np.complex128) * np.exp(1j * const)
+    one = np.zeros((rows, 3), dtype=np.complex128)
+    one[:, 0] = 1.0
+    for j in used_slots:
+        rho = (rho_re[j] + 1j * rho_im[j])[:, 0]
+        sign = sgn[j][:, 0]
+        factor = np.stack([1.0 - rho, 2j * rho, 1.0 + rho], axis=1)
+        factor = np.where((sign < 0)[:, None], np.conj(factor), factor)
+        poly = _poly_mul(poly, np.where((sign == 0)[:, None], one, factor))
+    if max_wind:
+        m = wind[:, 0].astype(np.int64)
+        turn = np.zeros((rows, 2 * max_wind + 1), dtype=np.complex128)
+        for index in range(rows):
+            base = np.array([1.0, -1j if m[index] > 0 else 1j])
+            term = np.ones(1, dtype=np.complex128)
+            for _ in range(2 * abs(int(m[index]))):
+                term = np.convolve(term, base)
+            turn[index, :term.size] = term
+        poly = _poly_mul(poly, turn)
+    _arg_of_polynomial(flat, poly, out)
