@@ -1,19 +1,27 @@
-"""Reading a recording too large for memory: 10^8 samples in bounded memory.
+"""quaderr calibrate on a recording too large for memory, against its floor and a baseline.
 
-Writes a synthetic recording (sin, cos, reference; float64) of ``--samples`` samples chunk by
-chunk, as an uncompressed NPZ (2.4 GB for 10^8 samples), a Parquet file or a CSV file, then
-reads it back in a fresh process with :func:`quaderr.sensor.recording.iter_recording` and accumulates the
-normal equations of the harmonic model (K = 3) chunk by chunk, which is all a harmonic fit
-needs.  Reports the reading throughput and the peak resident memory (``ru_maxrss``) of the
-reading process, which must stay far below the size of the data.
+Writes a synthetic recording (sin, cos, reference; float64; 1000 samples per turn, an offset,
+an amplitude error and a 3rd harmonic, noise 7e-4) of ``--samples`` samples chunk by chunk, as
+an uncompressed NPZ (2.4 GB for 10^8 samples) or a Parquet file, and a small one of
+``--small`` samples.  On each file, each as a fresh subprocess:
 
-Then runs the two commands end to end on the same file, each as a fresh subprocess:
-``quaderr calibrate FILE -o cal.json`` (harmonic model, automatic K, plus the assessment
-against the reference) and ``quaderr correct FILE --calibration cal.json -o out.csv`` (one CSV
-row per sample), and reports each one's wall time and peak RSS (``ru_maxrss`` of that child,
-from ``os.wait4``); the target is below 1 GB.  ``--skip-cli`` skips them.
-Usage: python benchmarks/bench_large_recording.py [--samples N] [--format npz|parquet|csv]
-       [--dir DIR] [--skip-cli]
+* floor: a plain chunked read of the three arrays (numpy slices of the NPZ members,
+  ``pyarrow.parquet`` record batches) plus one ``np.arctan2`` pass;
+* baseline: the same chunked read plus the normal equations of a *fixed* K = 3 harmonic model
+  by design-matrix products (columns by angle addition, ``X.T @ X`` and ``X.T @ Y`` in BLAS):
+  what a competent numpy user writes, doing less than calibrate (no choice of K, no
+  assessment);
+* ``quaderr calibrate FILE -o cal.json`` (harmonic model, K chosen automatically up to 15,
+  plus the assessment against the reference: two passes over the file).
+
+Per-sample costs are ``(time on the large file - time on the small one) / (difference of
+samples)``, so the process start and imports do not count.  Targets: calibrate faster than the
+baseline and within 10x of the floor.  Peak RSS (``ru_maxrss`` of each child, from
+``os.wait4``) must stay far below the data size.  ``--correct`` also runs ``quaderr correct``
+on the large file (it writes one CSV row per sample: minutes at 10^8).
+
+Usage: python benchmarks/bench_large_recording.py [--samples N] [--small N]
+       [--format npz|parquet] [--dir DIR] [--json] [--correct]
 """
 
 from __future__ import annotations
@@ -27,12 +35,14 @@ import tempfile
 import time
 import zipfile
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from quaderr import Distortion
 
 CHUNK = 1_000_000
+TARGET_FLOOR_FACTOR = 10.0
 
 
 def _chunks(n: int):
@@ -55,7 +65,7 @@ def write(path: Path, n: int, kind: str) -> None:
                     np.lib.format.write_array_header_2_0(handle, header)
                     for chunk in _chunks(n):
                         handle.write(chunk[index].tobytes())
-    elif kind == "parquet":
+    else:
         import pyarrow as pa
         import pyarrow.parquet as pq
 
@@ -64,96 +74,169 @@ def write(path: Path, n: int, kind: str) -> None:
         with pq.ParquetWriter(path, schema) as writer:
             for s, c, r in _chunks(n):
                 writer.write_table(pa.table({"sin": s, "cos": c, "reference": r}))
-    else:
-        with path.open("w") as handle:
-            handle.write("sin,cos,reference\n")
-            for s, c, r in _chunks(n):
-                np.savetxt(handle, np.column_stack([s, c, r]), delimiter=",", fmt="%.9g")
 
 
-READER = r"""
-import json, resource, sys, time
+# A plain chunked reader, shared by the floor and the baseline (no quaderr code).
+PLAIN_READER = r"""
+import json, resource, struct, sys, time, zipfile
 import numpy as np
-from quaderr.sensor.recording import iter_recording
-from quaderr.sensor.estimate import _normal_equations
-path, unit = sys.argv[1], sys.argv[2]
+path, what = sys.argv[1], sys.argv[2]
+CHUNK = 1_000_000
+
+def npz_chunks(path):
+    offsets = {}
+    with zipfile.ZipFile(path) as zf, open(path, "rb") as raw:
+        for info in zf.infolist():
+            raw.seek(info.header_offset)
+            local = raw.read(30)
+            name_len, extra_len = struct.unpack("<HH", local[26:30])
+            raw.seek(info.header_offset + 30 + name_len + extra_len)
+            np.lib.format.read_magic(raw)
+            shape, _, dtype = np.lib.format.read_array_header_2_0(raw)
+            offsets[info.filename[:-4]] = raw.tell()
+    n = shape[0]
+    handles = {k: open(path, "rb") for k in ("sin", "cos", "reference")}
+    for k, h in handles.items():
+        h.seek(offsets[k])
+    for start in range(0, n, CHUNK):
+        m = min(CHUNK, n - start)
+        yield tuple(np.fromfile(handles[k], dtype="<f8", count=m)
+                    for k in ("sin", "cos", "reference"))
+
+def parquet_chunks(path):
+    import pyarrow.parquet as pq
+    for batch in pq.ParquetFile(path).iter_batches(batch_size=CHUNK,
+                                                  columns=["sin", "cos", "reference"]):
+        yield tuple(batch.column(i).to_numpy() for i in range(3))
+
+chunks = npz_chunks(path) if path.endswith(".npz") else parquet_chunks(path)
 start = time.perf_counter()
 total = 0
-gram = 0
-for chunk in iter_recording(path, reference_unit=unit, chunk_size=1_000_000):
-    g, rhs, yy = _normal_equations(chunk.reference, (chunk.sin, chunk.cos), 3)
-    gram = gram + g
-    total += chunk.n_samples
-elapsed = time.perf_counter() - start
-print(json.dumps({"samples": total, "seconds": elapsed,
-                  "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
+if what == "floor":
+    acc = 0.0
+    for s, c, r in chunks:
+        acc += float(np.arctan2(s, c)[-1])
+        total += s.size
+else:  # fixed K = 3 normal equations by design-matrix products
+    K = 3
+    gram = np.zeros((2 * K + 1, 2 * K + 1))
+    rhs = np.zeros((2 * K + 1, 2))
+    for s, c, r in chunks:
+        design = np.empty((r.size, 2 * K + 1))
+        design[:, 0] = 1.0
+        c1, s1 = np.cos(r), np.sin(r)
+        ck, sk = c1, s1
+        for k in range(1, K + 1):
+            design[:, 2 * k - 1] = ck
+            design[:, 2 * k] = sk
+            ck, sk = ck * c1 - sk * s1, sk * c1 + ck * s1
+        gram += design.T @ design
+        rhs += design.T @ np.column_stack([s, c])
+        total += r.size
+    coef = np.linalg.solve(gram, rhs)
+print(json.dumps({"samples": total, "seconds": time.perf_counter() - start}))
 """
 
 
-def run_cli(args: list[str], folder: Path) -> tuple[float, float, str]:
-    """Run ``quaderr ARGS`` in a fresh process: wall seconds, peak RSS (MiB), stdout."""
-    out_path, err_path = folder / "cli.out", folder / "cli.err"
+def run_child(args: list[str], folder: Path) -> tuple[float, float, str]:
+    """Run ``python ARGS`` in a fresh process: wall seconds, peak RSS (MiB), stdout."""
+    out_path, err_path = folder / "child.out", folder / "child.err"
+    env = {**os.environ, "CI": "true"}
     with out_path.open("w") as out, err_path.open("w") as err:
         start = time.perf_counter()
-        process = subprocess.Popen(
-            [sys.executable, "-c",
-             "import sys; from quaderr.cli import main; sys.exit(main())", *args],
-            stdout=out, stderr=err,
-        )
+        process = subprocess.Popen([sys.executable, *args], stdout=out, stderr=err, env=env)
         _, status, usage = os.wait4(process.pid, 0)  # reaps the child with its own rusage
         seconds = time.perf_counter() - start
-    process.returncode = os.waitstatus_to_exitcode(status)
-    if process.returncode != 0:
-        raise SystemExit(f"quaderr {' '.join(args)} failed:\n{err_path.read_text()}")
+    if os.waitstatus_to_exitcode(status) != 0:
+        raise SystemExit(f"{' '.join(args)} failed:\n{err_path.read_text()}")
     return seconds, usage.ru_maxrss / 1024, out_path.read_text()
+
+
+def cli(args: list[str]) -> list[str]:
+    return ["-c", "import sys; from quaderr.cli import main; sys.exit(main())", *args]
+
+
+def measure(path: Path, folder: Path) -> dict[str, Any]:
+    row: dict[str, Any] = {}
+    for what in ("floor", "baseline"):
+        seconds, rss, text = run_child(["-c", PLAIN_READER, str(path), what], folder)
+        row[what] = {"wall_s": seconds, "inner_s": json.loads(text)["seconds"],
+                     "peak_rss_mib": rss}
+    cal = folder / f"{path.stem}.json"
+    seconds, rss, text = run_child(
+        cli(["calibrate", str(path), "-o", str(cal), "--reference-unit", "rad",
+             "--model", "harmonic", "--force"]), folder)
+    row["calibrate"] = {"wall_s": seconds, "peak_rss_mib": rss,
+                        "summary": text.splitlines()[0] if text else ""}
+    row["calibration"] = json.loads(cal.read_text())
+    return row
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--samples", type=int, default=100_000_000)
-    parser.add_argument("--format", choices=("npz", "parquet", "csv"), default="npz")
+    parser.add_argument("--small", type=int, default=1_000_000)
+    parser.add_argument("--format", choices=("npz", "parquet"), default="npz")
     parser.add_argument("--dir", type=Path, default=None)
-    parser.add_argument("--skip-cli", action="store_true")
+    parser.add_argument("--json", action="store_true")
+    parser.add_argument("--correct", action="store_true")
     args = parser.parse_args()
-    with tempfile.TemporaryDirectory(dir=args.dir) as folder:
-        path = Path(folder) / f"large.{args.format}"
-        start = time.perf_counter()
-        write(path, args.samples, args.format)
-        written = time.perf_counter() - start
-        size = path.stat().st_size
-        result = json.loads(subprocess.run(
-            [sys.executable, "-c", READER, str(path), "rad"], check=True, capture_output=True,
-            text=True,
-        ).stdout)
-        cli: dict[str, tuple[float, float]] = {}
-        if not args.skip_cli:
-            cal, out = Path(folder) / "cal.json", Path(folder) / "out.csv"
-            common = ["--reference-unit", "rad"]
-            seconds, rss, text = run_cli(["calibrate", str(path), "-o", str(cal), *common],
-                                         Path(folder))
-            cli["calibrate"] = (seconds, rss)
-            print(text.splitlines()[0])
-            seconds, rss, _ = run_cli(["correct", str(path), "--calibration", str(cal), "-o",
-                                       str(out), *common], Path(folder))
-            cli["correct"] = (seconds, rss)
-            with out.open() as handle:
-                rows = sum(1 for _ in handle) - 1
-            out_size = out.stat().st_size
-            assert rows == args.samples, (rows, args.samples)
-    data_mb = args.samples * 3 * 8 / 2**20
-    print(f"{args.format}: {args.samples:.0e} samples, file {size / 2**30:.2f} GiB "
-          f"(written in {written:.1f} s)")
-    print(f"read + harmonic normal equations: {result['seconds']:.1f} s = "
-          f"{result['samples'] / result['seconds'] / 1e6:.1f} M samples/s")
-    print(f"peak RSS of the reading process: {result['peak_rss_mb']:.0f} MiB "
-          f"(the samples alone are {data_mb:.0f} MiB as float64)")
-    assert result["samples"] == args.samples
-    for name, (seconds, rss) in cli.items():
-        print(f"quaderr {name}: {seconds:.1f} s = {args.samples / seconds / 1e6:.2f} M samples/s,"
-              f" peak RSS {rss:.0f} MiB ({'below' if rss < 1024 else 'ABOVE'} the 1 GiB target;"
-              f" {rss / data_mb:.3f} of the samples' size)")
-    if "correct" in cli:
-        print(f"quaderr correct wrote {rows} rows, {out_size / 2**30:.2f} GiB of CSV")
+    result: dict[str, Any] = {"format": args.format, "samples": args.samples,
+                              "small": args.small}
+    with tempfile.TemporaryDirectory(dir=args.dir) as folder_name:
+        folder = Path(folder_name)
+        runs = {}
+        for label, n in (("small", args.small), ("large", args.samples)):
+            path = folder / f"{label}.{args.format}"
+            start = time.perf_counter()
+            write(path, n, args.format)
+            runs[label] = {"samples": n, "file_gib": path.stat().st_size / 2**30,
+                           "write_s": time.perf_counter() - start, **measure(path, folder)}
+            if label == "large" and args.correct:
+                out = folder / "out.csv"
+                seconds, rss, _ = run_child(
+                    cli(["correct", str(path), "--calibration", str(folder / "large.json"),
+                         "-o", str(out), "--reference-unit", "rad"]), folder)
+                runs[label]["correct"] = {"wall_s": seconds, "peak_rss_mib": rss,
+                                          "csv_gib": out.stat().st_size / 2**30}
+                out.unlink()
+            path.unlink()
+    dn = args.samples - args.small
+    per_sample = {
+        what: (runs["large"][what]["wall_s"] - runs["small"][what]["wall_s"]) / dn * 1e9
+        for what in ("floor", "baseline", "calibrate")
+    }
+    result["runs"] = {k: {kk: vv for kk, vv in v.items() if kk != "calibration"}
+                      for k, v in runs.items()}
+    result["harmonics_chosen"] = runs["large"]["calibration"]["distortion"].get(
+        "cos_harmonics", {}) and max(
+        int(k) for k in {**runs["large"]["calibration"]["distortion"]["cos_harmonics"],
+                         **runs["large"]["calibration"]["distortion"]["sin_harmonics"]})
+    result["ns_per_sample"] = per_sample
+    result["calibrate_vs_baseline"] = per_sample["baseline"] / per_sample["calibrate"]
+    result["calibrate_over_floor"] = per_sample["calibrate"] / per_sample["floor"]
+    result["meets_targets"] = bool(result["calibrate_vs_baseline"] > 1.0
+                                   and result["calibrate_over_floor"] <= TARGET_FLOOR_FACTOR)
+    if args.json:
+        print(json.dumps(result, indent=2))
+        return
+    large = runs["large"]
+    print(f"{args.format}: {args.samples:.0e} samples ({large['file_gib']:.2f} GiB), small file "
+          f"{args.small:.0e}; per-sample cost = (large - small) / difference of samples")
+    print(f"{'':34s} {'ns/sample':>10s} {'large wall s':>13s} {'peak RSS MiB':>13s}")
+    for what, name in (("floor", "floor: chunked read + arctan2"),
+                       ("baseline", "baseline: read + fixed-K=3 normal eq."),
+                       ("calibrate", "quaderr calibrate (auto K <= 15)")):
+        print(f"{name:34s} {per_sample[what]:10.1f} {large[what]['wall_s']:13.1f} "
+              f"{large[what]['peak_rss_mib']:13.0f}")
+    print(f"calibrate is {result['calibrate_vs_baseline']:.2f}x the baseline's speed (target > 1)"
+          f" and {result['calibrate_over_floor']:.1f}x the floor's time (target <= "
+          f"{TARGET_FLOOR_FACTOR:.0f}); K chosen: {result['harmonics_chosen']}")
+    print(f"calibrate said: {large['calibrate']['summary']}")
+    if "correct" in large:
+        c = large["correct"]
+        print(f"quaderr correct: {c['wall_s']:.1f} s, peak RSS {c['peak_rss_mib']:.0f} MiB, "
+              f"{c['csv_gib']:.2f} GiB of CSV")
 
 
 if __name__ == "__main__":

@@ -1,0 +1,178 @@
+"""Sufficient statistics of a Fourier design in O(K) work per sample.
+
+The harmonic fit regresses the two channels on the Fourier design of order ``K``, whose
+columns are ``1, cos t, sin t, cos 2t, sin 2t, ..., cos Kt, sin Kt``.  Its normal equations
+need the Gram matrix ``G = X^T X`` and the cross-moments ``b = X^T Y``.  Forming ``X^T X``
+from the design costs ``(2K + 1)^2`` products per sample; but a product of two columns is a
+single frequency again, so the sums
+
+    C_m = sum_n cos(m t_n),   S_m = sum_n sin(m t_n),   m = 0 .. 2K
+
+give every entry of ``G`` (:func:`gram_from_moments`), and ``b`` needs ``2K + 1`` products per
+sample and channel.  The columns up to ``K`` come from the Chebyshev recurrence; the moments
+above ``K`` from one more product each (``cos (K + j) t = cos Kt cos jt - sin Kt sin jt``),
+all of it one small matrix product per block.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["FourierMoments", "fourier_rows", "gram_from_moments"]
+
+FloatArray = NDArray[np.float64]
+
+#: Samples per block: ``2K + 2`` rows of 4096 float64 stay in the L2 cache for K <= 30.
+BLOCK = 1 << 12
+
+
+def _half_angle(t: FloatArray, cos: FloatArray, sin: FloatArray) -> None:
+    """``cos t``, ``sin t`` from one ``tan(t/2)`` (numpy's ``tan`` is vectorised)."""
+    np.multiply(t, 0.5, out=sin)
+    np.tan(sin, out=sin)
+    np.multiply(sin, sin, out=cos)
+    np.add(cos, 1.0, out=cos)
+    np.divide(sin, cos, out=sin)  # u / (1 + u^2)
+    np.multiply(sin, 2.0, out=sin)  # sin t = 2u / (1 + u^2)
+    # cos t = (1 - u^2) / (1 + u^2) = 2 / (1 + u^2) - 1
+    np.divide(2.0, cos, out=cos)
+    np.subtract(cos, 1.0, out=cos)
+
+
+def fourier_rows(t: FloatArray, order: int, out: FloatArray | None = None) -> FloatArray:
+    """Rows ``cos kt`` (``k = 0..K``) then ``sin kt`` (``k = 0..K``), shape ``(2K + 2, n)``.
+
+    Notes
+    -----
+    Chebyshev recurrence: ``cos kt = 2 cos t cos (k-1)t - cos (k-2)t`` and the same for
+    ``sin kt``, two operations per row and sample; ``cos t`` and ``sin t`` come from one
+    half-angle tangent.
+    """
+    n = t.size
+    rows = np.empty((2 * order + 2, n)) if out is None else out[:, :n]
+    c, s = rows[: order + 1], rows[order + 1 :]
+    c[0] = 1.0
+    s[0] = 0.0
+    if order == 0:
+        return rows
+    _half_angle(t, c[1], s[1])
+    if order == 1:
+        return rows
+    two_c = np.multiply(c[1], 2.0)
+    # k = 2 from the double angle, then the three-term recurrence
+    np.multiply(two_c, c[1], out=c[2])
+    c[2] -= 1.0
+    np.multiply(two_c, s[1], out=s[2])
+    for k in range(3, order + 1):
+        np.multiply(two_c, c[k - 1], out=c[k])
+        c[k] -= c[k - 2]
+        np.multiply(two_c, s[k - 1], out=s[k])
+        s[k] -= s[k - 2]
+    return rows
+
+
+def gram_from_moments(cos_sums: FloatArray, sin_sums: FloatArray, order: int) -> FloatArray:
+    """The Gram matrix ``X^T X`` of the Fourier design of ``order`` from its moments.
+
+    Parameters
+    ----------
+    cos_sums, sin_sums : ndarray, shape ``(>= 2K + 1,)``
+        ``C_m = sum cos(m t)`` and ``S_m = sum sin(m t)`` for ``m = 0..2K``.
+    order : int
+        ``K``; the design columns are ``1, cos t, sin t, ..., cos Kt, sin Kt``.
+
+    Returns
+    -------
+    ndarray, shape ``(2K + 1, 2K + 1)``
+
+    Notes
+    -----
+    ``cos jt cos kt = (cos (j-k)t + cos (j+k)t) / 2``,
+    ``sin jt sin kt = (cos (j-k)t - cos (j+k)t) / 2``,
+    ``cos jt sin kt = (sin (j+k)t - sin (j-k)t) / 2``, with ``C_{-m} = C_m`` and
+    ``S_{-m} = -S_m``.
+    """
+    p = 2 * order + 1
+    index = np.arange(p)
+    freq = (index + 1) // 2  # 0, 1, 1, 2, 2, ...
+    is_sin = (index % 2 == 0) & (index > 0)
+    j, k = freq[:, None], freq[None, :]
+    diff, total = np.abs(j - k), j + k
+    sign_diff = np.sign(j - k)
+    c_diff, c_total = cos_sums[diff], cos_sums[total]
+    s_diff, s_total = sin_sums[diff] * sign_diff, sin_sums[total]
+    cc = 0.5 * (c_diff + c_total)
+    ss = 0.5 * (c_diff - c_total)
+    cs = 0.5 * (s_total - s_diff)  # cos(j t) sin(k t)
+    sc = 0.5 * (s_total + s_diff)  # sin(j t) cos(k t)
+    a_sin, b_sin = is_sin[:, None], is_sin[None, :]
+    gram = np.where(a_sin, np.where(b_sin, ss, sc), np.where(b_sin, cs, cc))
+    return np.asarray(gram, dtype=np.float64)
+
+
+class FourierMoments:
+    """Running moments ``C_m, S_m`` (``m = 0..2K``) and ``X^T Y`` of a Fourier design.
+
+    Parameters
+    ----------
+    order : int
+        ``K``, at least 1.
+    channels : int
+        Columns of ``Y``.
+
+    Notes
+    -----
+    Per block of samples one matrix product ``R W`` gives everything: ``R`` holds the rows
+    ``cos kt, sin kt`` (``k = 0..K``) of :func:`fourier_rows`, ``W`` the columns
+    ``1, cos Kt, sin Kt`` and the channels.  ``R 1`` are the moments up to ``K``;
+    ``C_{K+j} = sum (cos Kt cos jt - sin Kt sin jt)`` and
+    ``S_{K+j} = sum (sin Kt cos jt + cos Kt sin jt)`` the moments above; ``R Y`` is ``X^T Y``.
+    About ``4K + 5 (2K + 2)`` operations per sample instead of ``(2K + 1)^2``.
+    """
+
+    def __init__(self, order: int, channels: int) -> None:
+        if order < 1:
+            raise ValueError(f"order must be >= 1, got {order}")
+        self.order = order
+        self.channels = channels
+        self.cos_sums = np.zeros(2 * order + 1)
+        self.sin_sums = np.zeros(2 * order + 1)
+        self.cross = np.zeros((2 * order + 2, channels))  # rows cos 0..K, sin 0..K
+        self._rows = np.empty((2 * order + 2, BLOCK))
+        self._weights = np.empty((BLOCK, 3 + channels))
+
+    def add(self, t: FloatArray, ys: FloatArray) -> None:
+        """Add samples ``t`` (n,) with channel values ``ys`` (n, channels)."""
+        k_top = self.order
+        for start in range(0, t.size, BLOCK):
+            tt = t[start : start + BLOCK]
+            m = tt.size
+            rows = fourier_rows(tt, k_top, self._rows)
+            weights = self._weights[:m]
+            weights[:, 0] = 1.0
+            weights[:, 1] = rows[k_top]
+            weights[:, 2] = rows[2 * k_top + 1]
+            weights[:, 3:] = ys[start : start + m]
+            prod = rows @ weights
+            c_rows, s_rows = prod[: k_top + 1], prod[k_top + 1 :]
+            self.cos_sums[: k_top + 1] += c_rows[:, 0]
+            self.sin_sums[: k_top + 1] += s_rows[:, 0]
+            # m = K + j, j = 1..K
+            self.cos_sums[k_top + 1 :] += c_rows[1:, 1] - s_rows[1:, 2]
+            self.sin_sums[k_top + 1 :] += s_rows[1:, 1] + c_rows[1:, 2]
+            self.cross += prod[:, 3:]
+
+    def gram(self, order: int | None = None) -> FloatArray:
+        """``X^T X`` of the design of ``order`` (default: all of it)."""
+        return gram_from_moments(self.cos_sums, self.sin_sums,
+                                 self.order if order is None else order)
+
+    def rhs(self) -> FloatArray:
+        """``X^T Y`` in the design's column order, shape ``(2K + 1, channels)``."""
+        k_top = self.order
+        out = np.empty((2 * k_top + 1, self.channels))
+        out[0] = self.cross[0]
+        out[1::2] = self.cross[1 : k_top + 1]
+        out[2::2] = self.cross[k_top + 2 :]
+        return out

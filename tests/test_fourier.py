@@ -1,0 +1,79 @@
+"""The O(K) Fourier moments against the direct design-matrix products."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from quaderr.sensor.fourier import FourierMoments, fourier_rows, gram_from_moments
+
+
+def _direct(t: np.ndarray, order: int) -> np.ndarray:
+    """The design with every column from np.cos / np.sin (independent of the recurrence)."""
+    k = np.arange(1, order + 1)
+    design = np.empty((t.size, 2 * order + 1))
+    design[:, 0] = 1.0
+    design[:, 1::2] = np.cos(np.outer(t, k))
+    design[:, 2::2] = np.sin(np.outer(t, k))
+    return design
+
+
+def _scaled_error(fast: np.ndarray, direct: np.ndarray) -> float:
+    """Entrywise error over the Cauchy-Schwarz scale sqrt(G_jj G_kk) of each entry."""
+    diag = np.sqrt(np.diag(direct))
+    return float(np.max(np.abs(fast - direct) / np.outer(diag, diag)))
+
+
+@pytest.mark.parametrize("order", [1, 15, 40])
+@pytest.mark.parametrize("arc", [2 * np.pi * 0.3, 2 * np.pi * 0.97, 2 * np.pi * 5])
+def test_gram_and_rhs_equal_the_direct_products(order: int, arc: float) -> None:
+    rng = np.random.default_rng(order)
+    n = 5003  # not a multiple of the block
+    t = np.sort(rng.uniform(-1.0, -1.0 + arc, n))
+    ys = rng.standard_normal((n, 2)) + np.column_stack([np.sin(3 * t), np.cos(t)])
+    moments = FourierMoments(order, 2)
+    moments.add(t[:1234], ys[:1234])
+    moments.add(t[1234:], ys[1234:])
+    design = _direct(t, order)
+    gram = design.T @ design
+    # 1e-12 relative: the recurrence (k * eps per row) and the sums (n * eps) are both far
+    # below it even at K = 40; a wrong sign or index in any identity is O(1).
+    assert _scaled_error(moments.gram(), gram) < 1e-12
+    rhs = design.T @ ys
+    scale = np.sqrt(np.outer(np.diag(gram), np.sum(ys**2, axis=0)))
+    assert float(np.max(np.abs(moments.rhs() - rhs) / scale)) < 1e-12
+    for lower in (1, order // 2 or 1):
+        p = 2 * lower + 1
+        assert _scaled_error(moments.gram(lower), gram[:p, :p]) < 1e-12
+
+
+def test_partial_arc_gram_is_ill_conditioned_yet_matches() -> None:
+    # a fifth of a turn at K = 15: the Gram matrix is numerically singular, its entries are not
+    t = np.linspace(0.2, 0.2 + 2 * np.pi / 5, 4000)
+    moments = FourierMoments(15, 1)
+    moments.add(t, np.ones((t.size, 1)))
+    gram = _direct(t, 15).T @ _direct(t, 15)
+    assert np.linalg.cond(gram) > 1e12
+    assert _scaled_error(moments.gram(), gram) < 1e-12
+
+
+def test_rows_follow_cos_and_sin() -> None:
+    t = np.linspace(-50, 50, 1001)
+    rows = fourier_rows(t, 12)
+    k = np.arange(13)[:, None]
+    np.testing.assert_allclose(rows[:13], np.cos(k * t), atol=1e-13)
+    np.testing.assert_allclose(rows[13:], np.sin(k * t), atol=1e-13)
+
+
+def test_gram_from_moments_of_a_single_sample() -> None:
+    # one sample: G = x x^T exactly, from the moments cos(m t), sin(m t)
+    t = 0.7
+    m = np.arange(7)
+    gram = gram_from_moments(np.cos(m * t), np.sin(m * t), 3)
+    x = _direct(np.array([t]), 3)[0]
+    np.testing.assert_allclose(gram, np.outer(x, x), atol=1e-15)
+
+
+def test_order_must_be_positive() -> None:
+    with pytest.raises(ValueError, match="order must be >= 1"):
+        FourierMoments(0, 2)
