@@ -184,3 +184,46 @@ def test_half_angle_sincos_matches_numpy(scale: float) -> None:
     cos, sin = error.sincos(theta)
     assert np.max(np.abs(cos - np.cos(theta))) <= 2.3e-16
     assert np.max(np.abs(sin - np.sin(theta))) <= 2.3e-16
+
+
+def _root_sum_reference(theta: np.ndarray, d: Distortion) -> np.ndarray:
+    """theory.md 3.3 term by term: K_c - m theta + sum_j s_j arg(1 - rho_j e^{-i theta})."""
+    from quaderr.model.theory import factorize
+
+    fac = factorize(d)
+    total = fac.constant - fac.winding * theta
+    for r, inside, outside in zip(fac.roots, fac.inside, fac.outside, strict=True):
+        if inside:
+            total = total + np.angle(1 - r * np.exp(-1j * theta))
+        elif outside:
+            total = total - np.angle(1 - np.conj(1 / r) * np.exp(-1j * theta))
+    return wrap(total)
+
+
+@pytest.mark.parametrize(
+    "d",
+    [
+        Distortion(cos_offset=0.01, sin_offset=-0.02, sin_amplitude=1.02, sin_phase=0.01,
+                   common_cos=0.01),
+        Distortion(cos_offset=1.7, sin_offset=0.4),  # origin outside: winding 1
+        Distortion(sin_amplitude=-1.0),  # reversed: winding 2
+        Distortion(sin_amplitude=-0.7, cos_offset=0.2, common_sin=0.1),
+        Distortion(cos_amplitude=0.3, sin_amplitude=1.9, cos_phase=2.0),
+        Distortion(),
+    ],
+)
+def test_product_kernel_equals_the_sum_of_root_arguments(d: Distortion) -> None:
+    # The fast kernels (one polynomial in tan(theta/2), one arctan2) against the formula summed
+    # term by term with np.angle and complex exponentials; rounding only (1e-13 rad).
+    theta = np.concatenate([np.linspace(-40, 40, 20001), [np.pi, -np.pi, 0.0]])
+    sin, cos = d.signals(theta)
+    far = np.hypot(sin, cos) > 1e-3
+    reference = _root_sum_reference(theta, d)
+    for fn in (exact_error, angle_error):
+        out = fn(theta, d)
+        assert np.all((out > -np.pi) & (out <= np.pi))
+        assert np.max(np.abs(wrap(out - reference))[far]) < 1e-12
+    batch = Distortion(cos_offset=np.array([0.01, 1.7]), sin_amplitude=np.array([1.0, -1.0]))
+    rows = exact_error(theta[:500], batch)
+    for i in range(2):
+        np.testing.assert_allclose(rows[i], exact_error(theta[:500], batch[i]), atol=1e-15)

@@ -1,0 +1,100 @@
+"""Per-unit cost for fleets: read, fit, choose K, calibrate and assess one 1000-sample recording.
+
+One RM44 recording of the thesis (tests/data/rm44, 1000 samples, preset rm44) goes through the
+whole per-unit path on one core (BLAS limited to one thread before numpy loads):
+
+* read: ``read_recording(path, preset="rm44")``;
+* fit: ``fit_harmonic`` with the K that the automatic choice finds (a fixed-K fit);
+* K selection: ``fit_harmonic(harmonics="auto")`` minus the fixed-K fit (the extra cost of
+  trying K = 1..15 by BIC);
+* calibration: ``Calibration.from_fit`` (the inverse table);
+* assessment: ``Calibration.assess`` against the reference.
+
+The total is read + automatic fit + calibration + assessment; target <= 5 ms median.
+Every step is timed in interleaved rounds over all 24 recordings; figures are medians.
+Usage: python benchmarks/bench_unit.py [--json] [--rounds N]
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("MKL_NUM_THREADS", "1")
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+from typing import Any  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+from quaderr.sensor import Calibration, fit_harmonic, read_recording  # noqa: E402
+
+DATA = Path(__file__).resolve().parents[1] / "tests" / "data" / "rm44"
+TARGET_MS = 5.0
+
+
+def one_unit(path: Path) -> dict[str, float]:
+    """Seconds of each step for one recording."""
+    times: dict[str, float] = {}
+    start = time.perf_counter()
+    rec = read_recording(path, preset="rm44")
+    times["read"] = time.perf_counter() - start
+    assert rec.reference is not None
+    start = time.perf_counter()
+    auto = fit_harmonic(rec.sin, rec.cos, rec.reference, harmonics="auto")
+    times["fit (auto K)"] = time.perf_counter() - start
+    start = time.perf_counter()
+    fit_harmonic(rec.sin, rec.cos, rec.reference, harmonics=auto.harmonics)
+    times["fit (fixed K)"] = time.perf_counter() - start
+    start = time.perf_counter()
+    calibration = Calibration.from_fit(auto, n_samples=rec.n_samples)
+    times["calibration"] = time.perf_counter() - start
+    start = time.perf_counter()
+    calibration.assess(rec.sin, rec.cos, rec.reference)
+    times["assessment"] = time.perf_counter() - start
+    times["K selection"] = times["fit (auto K)"] - times["fit (fixed K)"]
+    times["total"] = times["read"] + times["fit (auto K)"] + times["calibration"] + times[
+        "assessment"]
+    return times
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--json", action="store_true")
+    parser.add_argument("--rounds", type=int, default=10)
+    args = parser.parse_args()
+    files = sorted(DATA.glob("*.csv"))
+    for path in files:
+        one_unit(path)  # warm up
+    samples: dict[str, list[float]] = {}
+    for _ in range(args.rounds):
+        for path in files:
+            for name, seconds in one_unit(path).items():
+                samples.setdefault(name, []).append(seconds)
+    result: dict[str, Any] = {
+        "recordings": len(files),
+        "rounds": args.rounds,
+        "median_ms": {name: 1e3 * float(np.median(v)) for name, v in samples.items()},
+        "p90_ms": {name: 1e3 * float(np.percentile(v, 90)) for name, v in samples.items()},
+        "target_ms": TARGET_MS,
+    }
+    result["meets_target"] = bool(result["median_ms"]["total"] <= TARGET_MS)
+    if args.json:
+        print(json.dumps(result, indent=2))
+        return
+    print(f"per unit (one 1000-sample RM44 recording, one core), {len(files)} files x "
+          f"{args.rounds} rounds")
+    print(f"{'step':16s} {'median ms':>10s} {'p90 ms':>8s}")
+    for name in ("read", "fit (fixed K)", "K selection", "fit (auto K)", "calibration",
+                 "assessment", "total"):
+        print(f"{name:16s} {result['median_ms'][name]:10.3f} {result['p90_ms'][name]:8.3f}")
+    print(f"target: total <= {TARGET_MS} ms median: "
+          f"{'ok' if result['meets_target'] else 'MISS'}")
+
+
+if __name__ == "__main__":
+    main()
