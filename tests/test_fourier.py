@@ -77,3 +77,39 @@ def test_gram_from_moments_of_a_single_sample() -> None:
 def test_order_must_be_positive() -> None:
     with pytest.raises(ValueError, match="order must be >= 1"):
         FourierMoments(0, 2)
+
+
+# The automatic K on the 24 RM44 recordings, as chosen with the direct X^T X construction
+# before the O(K) moments replaced it (recorded with the code of commit 664de73).
+RM44_K = {
+    "xd_000u.csv": 6, "xd_250u.csv": 6, "xd_500u.csv": 7, "xd_750u.csv": 7, "xd_999u.csv": 7,
+    "xs_000u.csv": 6, "xs_025u.csv": 6, "xs_050u.csv": 6, "xs_075u.csv": 9, "xs_100u.csv": 6,
+    "xs_125u.csv": 6, "xs_150u.csv": 6, "xs_175u.csv": 6, "xs_200u.csv": 6, "xs_225u.csv": 6,
+    "xs_250u.csv": 6, "xs_275u.csv": 6, "xs_300u.csv": 8, "xs_325u.csv": 6, "xs_350u.csv": 6,
+    "xs_375u.csv": 6, "xs_400u.csv": 6, "xs_425u.csv": 7, "xs_450u.csv": 6,
+}
+
+
+@pytest.mark.parametrize("name", sorted(RM44_K))
+def test_automatic_k_on_rm44_is_unchanged_and_bic_matches_lstsq(name: str) -> None:
+    from pathlib import Path
+
+    from quaderr.sensor import fit_harmonic, read_recording
+
+    rec = read_recording(Path(__file__).parent / "data" / "rm44" / name, preset="rm44")
+    assert rec.reference is not None
+    fit = fit_harmonic(rec.sin, rec.cos, rec.reference)
+    assert fit.harmonics == RM44_K[name]
+    # the BIC at the minimum and its neighbours against an independent least-squares solve
+    # on the explicit design (abs 1e-6 on values of order 1e4)
+    n = rec.n_samples
+    ys = np.column_stack([rec.sin, rec.cos])
+    chosen = fit.harmonics
+    for k, value in fit.bic.items():
+        if abs(k - chosen) > 1:
+            continue
+        design = _direct(rec.reference, k)
+        _, rss, _, _ = np.linalg.lstsq(design, ys, rcond=None)
+        p = 2 * k + 1
+        direct = 2 * n * np.log(rss.sum() / (2 * n)) + 2 * p * np.log(2 * n)
+        assert value == pytest.approx(direct, abs=1e-6)

@@ -139,11 +139,16 @@ class FourierMoments:
         self.cos_sums = np.zeros(2 * order + 1)
         self.sin_sums = np.zeros(2 * order + 1)
         self.cross = np.zeros((2 * order + 2, channels))  # rows cos 0..K, sin 0..K
+        self.yy = np.zeros(channels)
         self._rows = np.empty((2 * order + 2, BLOCK))
         self._weights = np.empty((BLOCK, 3 + channels))
 
-    def add(self, t: FloatArray, ys: FloatArray) -> None:
-        """Add samples ``t`` (n,) with channel values ``ys`` (n, channels)."""
+    def add(self, t: FloatArray, ys: FloatArray, pilot: FloatArray | None = None) -> None:
+        """Add samples ``t`` (n,) with channel values ``ys`` (n, channels).
+
+        With ``pilot`` (3, channels), the channels enter as ``Y - X_1 pilot`` (``X_1``: the
+        columns ``1, cos t, sin t``), subtracted here from the rows already computed.
+        """
         k_top = self.order
         for start in range(0, t.size, BLOCK):
             tt = t[start : start + BLOCK]
@@ -153,7 +158,12 @@ class FourierMoments:
             weights[:, 0] = 1.0
             weights[:, 1] = rows[k_top]
             weights[:, 2] = rows[2 * k_top + 1]
-            weights[:, 3:] = ys[start : start + m]
+            values = weights[:, 3:]
+            values[...] = ys[start : start + m]
+            if pilot is not None:
+                values -= pilot[0]
+                values -= rows[1, :, None] * pilot[1]
+                values -= rows[k_top + 2, :, None] * pilot[2]
             prod = rows @ weights
             c_rows, s_rows = prod[: k_top + 1], prod[k_top + 1 :]
             self.cos_sums[: k_top + 1] += c_rows[:, 0]
@@ -162,6 +172,12 @@ class FourierMoments:
             self.cos_sums[k_top + 1 :] += c_rows[1:, 1] - s_rows[1:, 2]
             self.sin_sums[k_top + 1 :] += s_rows[1:, 1] + c_rows[1:, 2]
             self.cross += prod[:, 3:]
+            self.yy += np.einsum("ij,ij->j", values, values)
+
+    def flip(self) -> None:
+        """Turn the moments into those of ``-t``: ``S_m -> -S_m``, the sine rows of ``X^T Y``."""
+        self.sin_sums *= -1.0
+        self.cross[self.order + 1 :] *= -1.0
 
     def gram(self, order: int | None = None) -> FloatArray:
         """``X^T X`` of the design of ``order`` (default: all of it)."""

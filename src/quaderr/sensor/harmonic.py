@@ -21,11 +21,11 @@ import scipy.linalg
 import scipy.optimize
 from numpy.typing import ArrayLike, NDArray
 
+from quaderr.sensor.fourier import FourierMoments
 from quaderr.sensor.lstsq import (
     ARC_BINS,
     CHUNK,
     FitResult,
-    add_block,
     angle_histogram,
     as_signal,
     check_lengths,
@@ -129,24 +129,37 @@ class _HarmonicSums:
     def __init__(self, order: int) -> None:
         p = 2 * order + 1
         self.order = order
-        self.gram = np.zeros((p, p))
-        self.rhs = np.zeros((p, 2))
-        self.yy = np.zeros(2)
+        self.moments = FourierMoments(order, 2)
+        self._rhs_shift = np.zeros((p, 2))  # moves blocks added before the pilot onto it
+        self._yy_shift = np.zeros(2)
         self.pilot = np.zeros((3, 2))
         self.has_pilot = False
         self.histogram = np.zeros(ARC_BINS, dtype=np.int64)
         self.n = 0
 
+    @property
+    def gram(self) -> FloatArray:
+        """``G = X^T X`` from the moments ``sum cos(m r)``, ``sum sin(m r)`` (O(K) per sample)."""
+        return self.moments.gram()
+
+    @property
+    def rhs(self) -> FloatArray:
+        """``b = X^T Y'``."""
+        return self.moments.rhs() + self._rhs_shift
+
+    @property
+    def yy(self) -> FloatArray:
+        """``Y'^T Y'`` per channel."""
+        return self.moments.yy + self._yy_shift
+
     def add(self, sin: FloatArray, cos: FloatArray, reference: FloatArray) -> None:
         """Add a chunk of checked float64 samples of equal length."""
         for start in range(0, reference.size, CHUNK):
             t = reference[start:start + CHUNK]
-            design = fourier_design(t, self.order)
             ys = np.stack([sin[start:start + CHUNK], cos[start:start + CHUNK]], axis=1)
             if not self.has_pilot:
-                self._try_pilot(design[:, :3], ys)
-            ys -= design[:, :3] @ self.pilot
-            add_block(design, ys, self.gram, self.rhs, self.yy)
+                self._try_pilot(fourier_design(t, 1), ys)
+            self.moments.add(t, ys, self.pilot if self.has_pilot else None)
             self.histogram += angle_histogram(t)
         self.n += reference.size
 
@@ -158,11 +171,11 @@ class _HarmonicSums:
             return
         pilot = np.asarray(np.linalg.solve(g3, design1.T @ ys), dtype=np.float64)
         # shift the sums already accumulated about 0 onto Y - X_1 P
-        g13 = self.gram[:, :3]
-        self.yy += -2.0 * np.einsum("ij,ij->j", pilot, self.rhs[:3]) + np.einsum(
-            "ij,ik,kj->j", pilot, self.gram[:3, :3], pilot
+        gram, rhs = self.gram, self.rhs
+        self._yy_shift += -2.0 * np.einsum("ij,ij->j", pilot, rhs[:3]) + np.einsum(
+            "ij,ik,kj->j", pilot, gram[:3, :3], pilot
         )
-        self.rhs -= g13 @ pilot
+        self._rhs_shift -= gram[:, :3] @ pilot
         self.pilot = pilot
         self.has_pilot = True
 
@@ -170,19 +183,20 @@ class _HarmonicSums:
         """Turn the sums into those against ``t = -reference`` (in place).
 
         ``cos kt = cos kr``, ``sin kt = -sin kr``: ``X_t = X D`` with
-        ``D = diag(1, 1, -1, 1, -1, ...)``, so ``G -> D G D``, ``b -> D b``, ``P -> D P``;
-        ``Y'^T Y'`` and the covered arc do not change.
+        ``D = diag(1, 1, -1, 1, -1, ...)``, so ``G -> D G D`` (the moments ``S_m`` change
+        sign), ``b -> D b``, ``P -> D P``; ``Y'^T Y'`` and the covered arc do not change.
         """
-        d = np.ones(self.gram.shape[0])
+        d = np.ones(2 * self.order + 1)
         d[2::2] = -1.0
-        self.gram *= np.outer(d, d)
-        self.rhs *= d[:, None]
+        self.moments.flip()
+        self._rhs_shift *= d[:, None]
         self.pilot *= d[:3, None]
 
     def solve(self, p: int) -> tuple[FloatArray, float]:
         """Coefficients ``(p, 2)`` of the model with the first ``p`` columns, and its RSS."""
-        relative = solve_gram(self.gram[:p, :p], self.rhs[:p])
-        rss = float(np.sum(self.yy - np.einsum("ij,ij->j", self.rhs[:p], relative)))
+        rhs = self.rhs[:p]
+        relative = solve_gram(self.moments.gram((p - 1) // 2), rhs)
+        rss = float(np.sum(self.yy - np.einsum("ij,ij->j", rhs, relative)))
         coef = relative.copy()
         coef[:3] += self.pilot
         return coef, rss
