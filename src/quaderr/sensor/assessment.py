@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from quaderr.model.error import sincos
 from quaderr.sensor.chunks import ChunkSource, check_source, triple
 
 __all__ = ["CorrectionAssessment", "assess_chunks"]
@@ -83,15 +84,28 @@ class _Spread:
     def add(self, error: FloatArray) -> None:
         if error.size == 0:
             return
-        z = np.exp(1j * error)
         if self.centre is None:
-            self.centre = float(np.angle(np.mean(z)))
-        self.total += complex(np.sum(z))
-        centred = (error - self.centre + math.pi) % TWO_PI - math.pi
+            cos_e, sin_e = sincos(error)
+            self.centre = math.atan2(float(np.sum(sin_e)), float(np.sum(cos_e)))
+        # wrap(e - m0) in [-pi, pi): subtract the nearest multiple of 2 pi, then +pi -> -pi
+        centred = error - self.centre
+        turns = np.multiply(centred, 1.0 / TWO_PI)
+        np.rint(turns, out=turns)
+        turns *= TWO_PI
+        centred -= turns
+        high, low = float(np.max(centred)), float(np.min(centred))
+        if high >= math.pi or low < -math.pi:  # ties and rounding at +-pi
+            centred[centred >= math.pi] -= TWO_PI
+            centred[centred < -math.pi] += TWO_PI
+            high, low = float(np.max(centred)), float(np.min(centred))
+        # sum exp(i e) = exp(i m0) sum exp(i c), with cos and sin from one half-angle tangent
+        cos_c, sin_c = sincos(centred)
+        self.total += complex(math.cos(self.centre), math.sin(self.centre)) * complex(
+            float(np.sum(cos_c)), float(np.sum(sin_c)))
         self.s1 += float(np.sum(centred))
         self.s2 += float(np.dot(centred, centred))
-        self.low = min(self.low, float(np.min(centred)))
-        self.high = max(self.high, float(np.max(centred)))
+        self.low = min(self.low, low)
+        self.high = max(self.high, high)
         self.n += error.size
 
     def mean(self) -> float:
