@@ -245,3 +245,23 @@ def test_error_fit_on_a_partial_arc_is_a_clear_error_or_a_warning():
     assert 1 <= fit.harmonics <= 2
     with pytest.raises(ValueError, match="reference covers too little of a turn"):
         fit_error(error, np.zeros(arc.size))
+
+
+@pytest.mark.parametrize("order", [1, 2, 6])
+def test_batched_parameter_map_equals_the_distortion_route(order: int) -> None:
+    # _params_of_coefs (all rows at once) against Distortion.from_laurent row by row.
+    from quaderr.sensor.harmonic import _laurent_from_coefs, _params_of_coefs
+    from quaderr.sensor.lstsq import distortion_from_laurent, distortion_vector
+
+    rng = np.random.default_rng(order)
+    p = 2 * order + 1
+    rows = 0.05 * rng.standard_normal((9, 2 * p))
+    rows[:, 2] += 1.0  # Sin ~ sin t
+    rows[:, p + 1] += 1.0  # Cos ~ cos t
+    fast = _params_of_coefs(rows, order)
+    for row, got in zip(rows, fast, strict=True):
+        g = _laurent_from_coefs(row[:p], row[p:], order)
+        offset = float(np.angle(g[1]))
+        d = distortion_from_laurent({k: v * np.exp(-1j * k * offset) for k, v in g.items()})
+        expected = np.append(distortion_vector(d, list(range(2, order + 1))), offset)
+        np.testing.assert_allclose(got, expected, rtol=1e-13, atol=1e-15)

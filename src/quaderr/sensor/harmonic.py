@@ -30,13 +30,12 @@ from quaderr.sensor.lstsq import (
     as_signal,
     check_lengths,
     distortion_from_laurent,
-    distortion_vector,
     emit_warnings,
     fourier_design,
     parameter_names_for,
     partial_arc_warning,
-    propagate,
-    ratio_and_difference_stderr,
+    propagate_batch,
+    ratio_and_difference_from,
     solve_gram,
     stderr_of,
 )
@@ -230,6 +229,37 @@ def _laurent_from_coefs(coefs_sin: FloatArray, coefs_cos: FloatArray, order: int
     return g
 
 
+def _params_of_coefs(rows: FloatArray, order: int) -> FloatArray:
+    """Distortion parameters and reference offset of coefficient rows ``(m, 2 (2K + 1))``.
+
+    Each row holds the Sin then the Cos coefficients; the result rows are
+    ``distortion_vector(d, [2..K])`` followed by the offset, for
+    ``d = distortion_from_laurent({k: gamma_k e^{-i k o}})`` and ``o = arg gamma_1``
+    (see :func:`_laurent_from_coefs` and ``Distortion.from_laurent``), for all rows at once.
+    """
+    p = 2 * order + 1
+    s, c = rows[:, :p], rows[:, p:]
+    k = np.arange(1, order + 1)
+    cc, cs = c[:, 2 * k - 1], c[:, 2 * k]
+    sc, ss = s[:, 2 * k - 1], s[:, 2 * k]
+    plus = 0.5 * ((cc + ss) + 1j * (sc - cs))  # gamma_k
+    minus = 0.5 * ((cc - ss) + 1j * (sc + cs))  # gamma_-k
+    offset = np.angle(plus[:, 0])
+    turn = np.exp(-1j * k[None, :] * offset[:, None])
+    plus = plus * turn
+    minus = minus * np.conj(turn)
+    a = plus + np.conj(minus)  # cos channel: amplitude and phase
+    b = plus - np.conj(minus)  # sin channel
+    out = np.empty((rows.shape[0], 4 * order + 3))
+    out[:, 0], out[:, 1] = c[:, 0], s[:, 0]
+    out[:, 2], out[:, 3] = np.abs(a[:, 0]), np.abs(b[:, 0])
+    out[:, 4], out[:, 5] = np.angle(a[:, 0]), np.angle(b[:, 0])
+    out[:, 6:-1:4], out[:, 7:-1:4] = np.abs(a[:, 1:]), np.angle(a[:, 1:])
+    out[:, 8:-1:4], out[:, 9:-1:4] = np.abs(b[:, 1:]), np.angle(b[:, 1:])
+    out[:, -1] = offset
+    return out
+
+
 def _check_harmonic_options(harmonics: Literal["auto"] | int, max_harmonics: int) -> int:
     """Validate the options; return the order at which to accumulate the sums."""
     if isinstance(max_harmonics, bool) or not isinstance(max_harmonics, int) or (
@@ -335,20 +365,15 @@ def _fit_harmonic(
     names = (*names_list, "reference_offset")
     is_phase = np.array([*phase_list, True])
 
-    def to_params(c: FloatArray) -> FloatArray:
-        g = _laurent_from_coefs(c[:p], c[p:], order)
-        offset = float(np.angle(g[1]))
-        rotated = {k: v * np.exp(-1j * k * offset) for k, v in g.items()}
-        d_ = distortion_from_laurent(rotated)
-        return np.append(distortion_vector(d_, orders), offset)
-
     x0 = np.concatenate([coef[:, 0], coef[:, 1]])
-    values, cov = propagate(to_params, x0, cov_coef, is_phase)
+    values, cov, _ = propagate_batch(
+        lambda rows: _params_of_coefs(rows, order), x0, cov_coef, is_phase
+    )
     offset = float(values[-1])
     g = _laurent_from_coefs(coef[:, 0], coef[:, 1], order)
     d = distortion_from_laurent({k: v * np.exp(-1j * k * offset) for k, v in g.items()})
     stderr = stderr_of(names, cov)
-    stderr.update(ratio_and_difference_stderr(to_params, x0, cov_coef))
+    stderr.update(ratio_and_difference_from(values, cov))
     fit = HarmonicFit(
         distortion=d,
         stderr=stderr,

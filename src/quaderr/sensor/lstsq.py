@@ -55,6 +55,8 @@ __all__ = [
     "parameter_vector",
     "partial_arc_warning",
     "propagate",
+    "propagate_batch",
+    "ratio_and_difference_from",
     "ratio_and_difference_stderr",
     "solve_gram",
     "stderr_of",
@@ -179,6 +181,48 @@ def propagate(
         xm[j] -= h
         jac[:, j] = _phase_diff(func(xp), func(xm), is_phase) / (2 * h)
     return y0, jac @ cov @ jac.T
+
+
+def propagate_batch(
+    func: Callable[[FloatArray], FloatArray],
+    x: FloatArray,
+    cov: FloatArray,
+    is_phase: NDArray[np.bool_],
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """:func:`propagate` for a ``func`` that maps rows ``(m, q) -> (m, r)``: one call.
+
+    Returns the value, its covariance and the Jacobian; the steps are those of
+    :func:`propagate`, so the results agree with it to rounding.
+    """
+    q = x.size
+    scale = max(float(np.max(np.abs(x))), 1e-300)
+    steps = 1e-7 * np.maximum(scale, np.abs(x))
+    points = np.repeat(x[None, :], 2 * q + 1, axis=0)
+    index = np.arange(q)
+    points[1 + index, index] += steps
+    points[1 + q + index, index] -= steps
+    values = func(points)
+    diff = values[1 : q + 1] - values[q + 1 :]
+    diff[:, is_phase] = wrap(diff[:, is_phase])
+    jac = (diff / (2 * steps[:, None])).T
+    return values[0], jac @ cov @ jac.T, jac
+
+
+def ratio_and_difference_from(values: FloatArray, cov: FloatArray) -> dict[str, float]:
+    """Standard errors of ``B1/A1`` and ``wrap(phi_s - phi_c)`` from propagated parameters.
+
+    ``values`` and ``cov`` begin with ``(A0, B0, A1, B1, phi_c, phi_s)``; the delta method
+    composed with the exact derivatives ``d(B1/A1) = (-B1/A1^2, 1/A1)`` and ``(-1, 1)``.
+    """
+    a1, b1 = float(values[2]), float(values[3])
+    grad_ratio = np.zeros(values.size)
+    grad_ratio[2], grad_ratio[3] = -b1 / a1**2, 1.0 / a1
+    grad_diff = np.zeros(values.size)
+    grad_diff[4], grad_diff[5] = -1.0, 1.0
+    return {
+        "amplitude_ratio": float(math.sqrt(max(grad_ratio @ cov @ grad_ratio, 0.0))),
+        "phase_difference": float(math.sqrt(max(grad_diff @ cov @ grad_diff, 0.0))),
+    }
 
 
 def stderr_of(names: tuple[str, ...], cov: FloatArray) -> dict[str, float]:
