@@ -25,7 +25,7 @@ from scipy.linalg.blas import drotm
 
 from quaderr._warnings import QuaderrWarning
 from quaderr.model.distortion import Distortion
-from quaderr.model.error import angle_error
+from quaderr.model.error import angle_error, sincos
 
 __all__ = [
     "CHUNK",
@@ -62,15 +62,49 @@ _MAX_TABLE_SIZE = 1 << 20
 _HIGH_GAIN = 4.0
 
 
+def _laurent_horner(
+    gamma: ComplexArray, psi: FloatArray
+) -> tuple[ComplexArray, ComplexArray, FloatArray]:
+    """``P(u)``, ``u P'(u)`` and ``u`` for ``z(psi) = u^{-K} P(u)``, ``u = e^{i psi}``.
+
+    ``P(u) = sum_j gamma_{j-K} u^j``; both by Horner's rule, with ``cos psi`` and ``sin psi``
+    from one half-angle tangent.
+    """
+    cos, sin = sincos(np.asarray(psi, dtype=np.float64))
+    u = cos + 1j * sin
+    degree = gamma.size - 1
+    value = np.full(u.shape, gamma[degree], dtype=np.complex128)
+    deriv = np.zeros(u.shape, dtype=np.complex128)
+    for j in range(degree - 1, -1, -1):
+        deriv *= u
+        deriv += value
+        value *= u
+        value += gamma[j]
+    return value, deriv * u, u
+
+
 def _laurent_eval(gamma: ComplexArray, psi: FloatArray) -> tuple[ComplexArray, ComplexArray]:
-    """``z(psi) = sum_k gamma_k e^{ik psi}`` and its derivative ``z'(psi)`` (Horner in ``u``)."""
+    """``z(psi) = sum_k gamma_k e^{ik psi}`` and its derivative ``z'(psi)`` (Horner in ``u``).
+
+    Notes
+    -----
+    ``z = u^{-K} P(u)`` and ``z' = i u^{-K} (u P'(u) - K P(u))``.
+    """
     order = (gamma.size - 1) // 2
-    u = np.exp(1j * psi)
-    powers = np.arange(-order, order + 1)
-    # numpy.polyval wants the highest power first.
-    z = np.polyval(gamma[::-1], u) * u ** (-order)
-    dz = np.polyval((1j * powers * gamma)[::-1], u) * u ** (-order)
-    return z, dz
+    value, u_deriv, u = _laurent_horner(gamma, psi)
+    back = np.conj(u) ** order  # u^{-K} on the unit circle
+    return value * back, 1j * back * (u_deriv - order * value)
+
+
+def _arg_and_slope(gamma: ComplexArray, psi: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """``arg P(u(psi))`` and the slope ``d arg z / d psi`` of ``z = u^{-K} P(u)``.
+
+    Returns ``arg P(u(psi))`` (so ``arg z = arg P - K psi``) and
+    ``d arg z / d psi = Re(u P' / P) - K``.
+    """
+    order = (gamma.size - 1) // 2
+    value, u_deriv, _ = _laurent_horner(gamma, psi)
+    return np.angle(value), (u_deriv / value).real - order
 
 
 @dataclass(frozen=True)
@@ -137,25 +171,37 @@ def phase_error(psi: FloatArray, model: Distortion) -> FloatArray:
 
 
 def _invert(
-    targets: FloatArray, model: Distortion, gamma: ComplexArray, max_iter: int = 40
+    targets: FloatArray,
+    model: Distortion,
+    gamma: ComplexArray,
+    max_iter: int = 40,
+    start: FloatArray | None = None,
 ) -> FloatArray:
     """Solve ``psi + eps(psi) = target (mod 2 pi)`` by Newton's method (all targets at once).
 
     Notes
     -----
-    ``phi(psi) = arg z(psi)`` with ``d phi / d psi = Im(z' / z)``; ``eps`` is the exact error
-    of the ellipse-corrected model from :func:`quaderr.angle_error`.  The start
-    ``psi_0 = t - eps(t)`` is already first-order accurate.
+    ``phi(psi) = arg z(psi)`` with ``d phi / d psi = Im(z' / z)``.  The iteration evaluates
+    ``z = u^{-K} P(u)`` by Horner's rule (:func:`_arg_and_slope`); the converged result is
+    checked against ``eps`` of the ellipse-corrected model from :func:`quaderr.angle_error`
+    (the core definition).  The default start ``psi_0 = t - eps(t)`` is already first-order
+    accurate; ``start`` may give a better one (e.g. a table's value).
     """
-    psi = targets - phase_error(targets, model)
+    order = (gamma.size - 1) // 2
+    psi = targets - phase_error(targets, model) if start is None else np.array(start)
+    previous = math.inf
     for _ in range(max_iter):
-        residual = (psi + phase_error(psi, model) - targets + math.pi) % TWO_PI - math.pi
-        z, dz = _laurent_eval(gamma, psi)
-        slope = (dz / z).imag
+        arg, slope = _arg_and_slope(gamma, psi)
+        residual = arg - order * psi - targets
+        residual -= TWO_PI * np.rint(residual / TWO_PI)
         step = residual / slope
         psi = psi - step
-        if float(np.max(np.abs(step))) < 1e-15:
+        largest = float(np.max(np.abs(step)))
+        # Converged, or at the rounding floor (K psi costs ~K ulps): Newton's quadratic
+        # convergence shrinks the step by far more than 10x per iteration until then.
+        if largest < 1e-15 or (largest < 1e-12 and largest > 0.1 * previous):
             break
+        previous = largest
     residual = (psi + phase_error(psi, model) - targets + math.pi) % TWO_PI - math.pi
     worst = float(np.max(np.abs(residual)))
     if worst > 1e-12:
@@ -221,7 +267,7 @@ def build_table(frame: Frame, size: int) -> Table:
     # The table's own error: compared with the exact inverse at 3 points inside every cell,
     # and bounded by h^2/8 max|T''| (second differences), whichever is larger.
     inner = (-math.pi + h * (np.arange(size)[:, None] + np.array([0.25, 0.5, 0.75]))).ravel()
-    exact = _invert(inner, model, frame.laurent)
+    exact = _invert(inner, model, frame.laurent, start=table_lookup(inner, table))
     sampled = float(
         np.max(np.abs((table_lookup(inner, table) - exact + math.pi) % TWO_PI - math.pi))
     )
