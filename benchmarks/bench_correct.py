@@ -9,9 +9,9 @@ Methods timed on the same arrays (each allocates its output):
 * bare ``np.arctan2(sin, cos)``: the baseline of the targets (no correction at all);
 * numpy one-liner ellipse correction: the same affine map written as a plain expression
   (N-sized temporaries), then ``np.arctan2``;
-* ``Calibration.correct`` with the ellipse model (target >= 0.5x of bare arctan2);
+* ``Calibration.correct`` with the ellipse model (target >= 0.9x of bare arctan2);
 * one-liner ellipse + ``np.interp`` on the same correction table (a common peer approach);
-* ``Calibration.correct`` with the harmonic model (target >= 0.2x of bare arctan2).
+* ``Calibration.correct`` with the harmonic model (target >= 0.8x of bare arctan2).
 
 Accuracy: the maximum error against the exact inverse on noise-free model samples, and the
 peak extra memory of each call beyond its output (tracemalloc).  The methods are timed in
@@ -38,7 +38,7 @@ from quaderr.sensor.calibration import Calibration
 from quaderr.sensor.recording import read_recording
 
 DATA = Path(__file__).resolve().parents[1] / "tests" / "data" / "rm44" / "xs_250u.csv"
-TARGETS = {"Calibration.correct (ellipse)": 0.5, "Calibration.correct (harmonic)": 0.2}
+TARGETS = {"Calibration.correct (ellipse)": 0.9, "Calibration.correct (harmonic)": 0.8}
 
 
 def peak_extra_bytes(fn: Callable[[], np.ndarray]) -> int:

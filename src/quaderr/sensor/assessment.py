@@ -22,6 +22,8 @@ __all__ = ["CorrectionAssessment", "assess_chunks"]
 
 FloatArray = NDArray[np.float64]
 TWO_PI = 2.0 * math.pi
+#: Samples per block of the one-pass statistics (a few 512 KiB temporaries stay in cache).
+_BLOCK = 1 << 16
 
 
 @dataclass(frozen=True)
@@ -64,7 +66,7 @@ class _Spread:
     Notes
     -----
     One pass accumulates ``sum exp(i e)`` and, for ``c = wrap(e - m0)`` about a provisional
-    centre ``m0`` (the first chunk's circular mean, or ``centre``), ``sum c``, ``sum c^2``,
+    centre ``m0`` (the first block's circular mean, or ``centre``), ``sum c``, ``sum c^2``,
     ``min c`` and ``max c``.  With the final mean ``m`` and ``s = wrap(m - m0)``,
     ``wrap(e - m) = c - s`` for every sample when ``min c - s >= -pi`` and
     ``max c - s < pi``; then ``mean((c - s)^2) = mean(c^2) - 2 s mean(c) + s^2`` and the
@@ -82,8 +84,13 @@ class _Spread:
         self.high = -math.inf
 
     def add(self, error: FloatArray) -> None:
+        """Add a chunk of errors (radians), in cache-sized blocks."""
         if error.size == 0:
             return
+        for start in range(0, error.size, _BLOCK):
+            self._add_block(error[start:start + _BLOCK])
+
+    def _add_block(self, error: FloatArray) -> None:
         if self.centre is None:
             cos_e, sin_e = sincos(error)
             self.centre = math.atan2(float(np.sum(sin_e)), float(np.sum(cos_e)))
