@@ -184,11 +184,16 @@ def _invert(
     ``phi(psi) = arg z(psi)`` with ``d phi / d psi = Im(z' / z)``.  The iteration evaluates
     ``z = u^{-K} P(u)`` by Horner's rule (:func:`_arg_and_slope`); the converged result is
     checked against ``eps`` of the ellipse-corrected model from :func:`quaderr.angle_error`
-    (the core definition).  The default start ``psi_0 = t - eps(t)`` is already first-order
-    accurate; ``start`` may give a better one (e.g. a table's value).
+    (the core definition).  The default start ``psi_0 = t - eps(t)`` (``eps`` by Horner too) is
+    already first-order accurate; ``start`` may give a better one (e.g. a table's value).
     """
     order = (gamma.size - 1) // 2
-    psi = targets - phase_error(targets, model) if start is None else np.array(start)
+    if start is None:
+        arg, _ = _arg_and_slope(gamma, targets)
+        eps = arg - (order + 1) * targets  # arg z(t) - t
+        psi = targets - (eps - TWO_PI * np.rint(eps / TWO_PI))
+    else:
+        psi = np.array(start)
     previous = math.inf
     for _ in range(max_iter):
         arg, slope = _arg_and_slope(gamma, psi)
@@ -197,9 +202,10 @@ def _invert(
         step = residual / slope
         psi = psi - step
         largest = float(np.max(np.abs(step)))
-        # Converged, or at the rounding floor (K psi costs ~K ulps): Newton's quadratic
-        # convergence shrinks the step by far more than 10x per iteration until then.
-        if largest < 1e-15 or (largest < 1e-12 and largest > 0.1 * previous):
+        # Newton converges quadratically: after a step of 1e-9 the error left is of order
+        # 1e-18 (times |phi''/phi'|), below the rounding of psi itself; and a step that no
+        # longer shrinks is the rounding floor (K psi costs ~K ulps).
+        if largest < 1e-9 or (largest < 1e-12 and largest > 0.1 * previous):
             break
         previous = largest
     residual = (psi + phase_error(psi, model) - targets + math.pi) % TWO_PI - math.pi
