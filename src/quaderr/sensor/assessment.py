@@ -15,15 +15,15 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from quaderr.model.error import sincos
 from quaderr.sensor.chunks import ChunkSource, check_source, triple
+from quaderr.sensor.fourier import half_angle as _half_angle
 
 __all__ = ["CorrectionAssessment", "assess_chunks"]
 
 FloatArray = NDArray[np.float64]
 TWO_PI = 2.0 * math.pi
-#: Samples per block of the one-pass statistics (a few 512 KiB temporaries stay in cache).
-_BLOCK = 1 << 16
+#: Samples per block of the one-pass statistics (64 KiB buffers, reused).
+_BLOCK = 1 << 13
 
 
 @dataclass(frozen=True)
@@ -84,36 +84,43 @@ class _Spread:
         self.high = -math.inf
 
     def add(self, error: FloatArray) -> None:
-        """Add a chunk of errors (radians), in cache-sized blocks."""
-        if error.size == 0:
-            return
+        """Add a chunk of errors (radians), block by block in preallocated buffers."""
         for start in range(0, error.size, _BLOCK):
             self._add_block(error[start:start + _BLOCK])
 
+    def _buffers(self, m: int) -> tuple[FloatArray, FloatArray, FloatArray]:
+        if not hasattr(self, "_buf"):
+            self._buf = np.empty((3, _BLOCK))
+        return self._buf[0, :m], self._buf[1, :m], self._buf[2, :m]
+
     def _add_block(self, error: FloatArray) -> None:
+        m = error.size
+        if m == 0:
+            return
+        centred, work, other = self._buffers(m)
         if self.centre is None:
-            cos_e, sin_e = sincos(error)
-            self.centre = math.atan2(float(np.sum(sin_e)), float(np.sum(cos_e)))
+            _half_angle(error, work, other)
+            self.centre = math.atan2(float(np.sum(other)), float(np.sum(work)))
         # wrap(e - m0) in [-pi, pi): subtract the nearest multiple of 2 pi, then +pi -> -pi
-        centred = error - self.centre
-        turns = np.multiply(centred, 1.0 / TWO_PI)
-        np.rint(turns, out=turns)
-        turns *= TWO_PI
-        centred -= turns
+        np.subtract(error, self.centre, out=centred)
+        np.multiply(centred, 1.0 / TWO_PI, out=work)
+        np.rint(work, out=work)
+        work *= TWO_PI
+        centred -= work
         high, low = float(np.max(centred)), float(np.min(centred))
         if high >= math.pi or low < -math.pi:  # ties and rounding at +-pi
             centred[centred >= math.pi] -= TWO_PI
             centred[centred < -math.pi] += TWO_PI
             high, low = float(np.max(centred)), float(np.min(centred))
         # sum exp(i e) = exp(i m0) sum exp(i c), with cos and sin from one half-angle tangent
-        cos_c, sin_c = sincos(centred)
+        _half_angle(centred, work, other)
         self.total += complex(math.cos(self.centre), math.sin(self.centre)) * complex(
-            float(np.sum(cos_c)), float(np.sum(sin_c)))
+            float(np.sum(work)), float(np.sum(other)))
         self.s1 += float(np.sum(centred))
         self.s2 += float(np.dot(centred, centred))
         self.low = min(self.low, low)
         self.high = max(self.high, high)
-        self.n += error.size
+        self.n += m
 
     def mean(self) -> float:
         return float(np.angle(self.total / self.n))
@@ -143,16 +150,28 @@ def assess_chunks(
     """
     check_source(make_chunks)
 
+    before_buf, after_buf = np.empty(_BLOCK), np.empty(_BLOCK)
+
     def errors(make: ChunkSource, first: bool) -> Iterator[tuple[FloatArray, FloatArray]]:
+        # Blocks of preallocated buffers: no chunk-sized temporaries (their page faults cost
+        # as much as the arithmetic).
         for index, item in enumerate(make()):
             s, c, r = triple(item, index)
             ref = _checked_reference(s, r)
             corrected = correct(s, c)
             if first and on_chunk is not None:
                 on_chunk(item, corrected)
-            raw = np.arctan2(np.asarray(s, dtype=np.float64), np.asarray(c, dtype=np.float64))
-            before = direction * (raw - reference_offset) - ref
-            yield before, corrected - ref
+            s_arr, c_arr = np.asarray(s), np.asarray(c)
+            for start in range(0, ref.size, _BLOCK):
+                stop = min(start + _BLOCK, ref.size)
+                before, after = before_buf[: stop - start], after_buf[: stop - start]
+                np.arctan2(s_arr[start:stop], c_arr[start:stop], out=before, dtype=np.float64)
+                before -= reference_offset
+                if direction != 1:
+                    before *= direction
+                before -= ref[start:stop]
+                np.subtract(corrected[start:stop], ref[start:stop], out=after)
+                yield before, after
 
     spreads = (_Spread(), _Spread())
     for before, after in errors(make_chunks, True):
@@ -193,7 +212,8 @@ def _checked_reference(sin: Any, reference: Any) -> FloatArray:
     shape = np.shape(sin)
     if ref.shape != shape:
         raise ValueError(f"reference must have the shape of sin {shape}, got {ref.shape}")
-    if not np.all(np.isfinite(ref)):
+    # a finite sum proves every value finite; only otherwise look elementwise
+    if not math.isfinite(float(np.add.reduce(ref, axis=None))) and not np.all(np.isfinite(ref)):
         raise ValueError("reference must be finite")
     return ref
 

@@ -16,10 +16,12 @@ all of it one small matrix product per block.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["FourierMoments", "fourier_rows", "gram_from_moments"]
+__all__ = ["FourierMoments", "fourier_rows", "gram_from_moments", "half_angle"]
 
 FloatArray = NDArray[np.float64]
 
@@ -27,8 +29,11 @@ FloatArray = NDArray[np.float64]
 BLOCK = 1 << 12
 
 
-def _half_angle(t: FloatArray, cos: FloatArray, sin: FloatArray) -> None:
-    """``cos t``, ``sin t`` from one ``tan(t/2)`` (numpy's ``tan`` is vectorised)."""
+def half_angle(t: FloatArray, cos: FloatArray, sin: FloatArray) -> None:
+    """``cos t``, ``sin t`` into ``cos`` and ``sin`` from one ``tan(t/2)``, no temporaries.
+
+    numpy's ``tan`` is vectorised, its ``sin`` and ``cos`` are not.
+    """
     np.multiply(t, 0.5, out=sin)
     np.tan(sin, out=sin)
     np.multiply(sin, sin, out=cos)
@@ -56,7 +61,7 @@ def fourier_rows(t: FloatArray, order: int, out: FloatArray | None = None) -> Fl
     s[0] = 0.0
     if order == 0:
         return rows
-    _half_angle(t, c[1], s[1])
+    half_angle(t, c[1], s[1])
     if order == 1:
         return rows
     two_c = np.multiply(c[1], 2.0)
@@ -143,8 +148,13 @@ class FourierMoments:
         self._rows = np.empty((2 * order + 2, BLOCK))
         self._weights = np.empty((BLOCK, 3 + channels))
 
-    def add(self, t: FloatArray, ys: FloatArray, pilot: FloatArray | None = None) -> None:
-        """Add samples ``t`` (n,) with channel values ``ys`` (n, channels).
+    def add(
+        self,
+        t: FloatArray,
+        ys: FloatArray | Sequence[FloatArray],
+        pilot: FloatArray | None = None,
+    ) -> None:
+        """Add samples ``t`` (n,) with channel values ``ys`` (n, channels) or 1-D per channel.
 
         With ``pilot`` (3, channels), the channels enter as ``Y - X_1 pilot`` (``X_1``: the
         columns ``1, cos t, sin t``), subtracted here from the rows already computed.
@@ -159,7 +169,11 @@ class FourierMoments:
             weights[:, 1] = rows[k_top]
             weights[:, 2] = rows[2 * k_top + 1]
             values = weights[:, 3:]
-            values[...] = ys[start : start + m]
+            if isinstance(ys, np.ndarray):
+                values[...] = ys[start : start + m]
+            else:
+                for j, channel in enumerate(ys):
+                    values[:, j] = channel[start : start + m]
             if pilot is not None:
                 values -= pilot[0]
                 values -= rows[1, :, None] * pilot[1]

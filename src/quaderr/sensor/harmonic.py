@@ -155,10 +155,10 @@ class _HarmonicSums:
         """Add a chunk of checked float64 samples of equal length."""
         for start in range(0, reference.size, CHUNK):
             t = reference[start:start + CHUNK]
-            ys = np.stack([sin[start:start + CHUNK], cos[start:start + CHUNK]], axis=1)
+            channels = (sin[start:start + CHUNK], cos[start:start + CHUNK])
             if not self.has_pilot:
-                self._try_pilot(fourier_design(t, 1), ys)
-            self.moments.add(t, ys, self.pilot if self.has_pilot else None)
+                self._try_pilot(fourier_design(t, 1), np.stack(channels, axis=1))
+            self.moments.add(t, channels, self.pilot if self.has_pilot else None)
             self.histogram += angle_histogram(t)
         self.n += reference.size
 

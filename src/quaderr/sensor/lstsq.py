@@ -79,7 +79,10 @@ def as_signal(name: str, value: ArrayLike) -> FloatArray:
     if array.ndim != 1:
         raise ValueError(f"{name} must be one-dimensional (n_samples,), got shape {array.shape}")
     array = array.astype(np.float64, copy=False)
-    if not np.all(np.isfinite(array)):
+    # a finite sum proves every value finite; only otherwise look elementwise
+    if not math.isfinite(float(np.add.reduce(array, axis=None))) and not np.all(
+        np.isfinite(array)
+    ):
         index = int(np.flatnonzero(~np.isfinite(array))[0])
         raise ValueError(f"{name} must be finite, got {array[index]!r} at sample {index}")
     return array
@@ -101,9 +104,13 @@ ARC_BINS = 3600  # 0.1 deg bins for the coverage of a turn
 
 def angle_histogram(angles: FloatArray) -> NDArray[np.int64]:
     """Counts of ``angles`` (radians, any range) in the 3600 bins of 0.1 deg of a turn."""
-    index = np.floor(np.mod(angles, 2 * np.pi) * (ARC_BINS / (2 * np.pi))).astype(np.int64)
-    np.clip(index, 0, ARC_BINS - 1, out=index)
-    return np.bincount(index, minlength=ARC_BINS)
+    counts = np.zeros(ARC_BINS, dtype=np.int64)
+    for start in range(0, angles.size, 8192):  # small temporaries, reused from the heap
+        part = angles[start:start + 8192]
+        index = np.floor(np.mod(part, 2 * np.pi) * (ARC_BINS / (2 * np.pi))).astype(np.int64)
+        np.clip(index, 0, ARC_BINS - 1, out=index)
+        counts += np.bincount(index, minlength=ARC_BINS)
+    return counts
 
 
 def _coverage(histogram: NDArray[np.int64]) -> tuple[float, float]:

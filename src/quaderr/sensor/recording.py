@@ -167,7 +167,10 @@ class Recording:
                     f"Recording.{role} must be one-dimensional, got shape {array.shape}"
                 )
             array = array.astype(np.float64, copy=False)
-            if not np.all(np.isfinite(array)):
+            # a finite sum proves every value finite; only otherwise look elementwise
+            if not math.isfinite(float(np.add.reduce(array, axis=None))) and not np.all(
+                np.isfinite(array)
+            ):
                 index = int(np.flatnonzero(~np.isfinite(array))[0])
                 raise ValueError(
                     f"Recording.{role} must be finite, got {array[index]!r} at sample {index}"
@@ -316,9 +319,9 @@ def _finish_chunk(
     t_scale: float,
 ) -> dict[str, FloatArray]:
     out = dict(values)
-    if "reference" in out:
+    if "reference" in out and ref_factor != 1.0:
         out["reference"] = out["reference"] * ref_factor
-    if "sensor_angle" in out:
+    if "sensor_angle" in out and sen_factor != 1.0:
         out["sensor_angle"] = out["sensor_angle"] * sen_factor
     if "time" in out and t_scale != 1.0:
         out["time"] = out["time"] * t_scale
