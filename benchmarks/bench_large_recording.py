@@ -139,7 +139,10 @@ print(json.dumps({"samples": total, "seconds": time.perf_counter() - start}))
 
 
 def run_child(args: list[str], folder: Path) -> tuple[float, float, str]:
-    """Run ``python ARGS`` in a fresh process: wall seconds, peak RSS (MiB), stdout."""
+    """Run ``python ARGS`` in a fresh process: wall seconds, peak RSS (MiB), stdout.
+
+    The child's CPU seconds (user + system, from the same rusage) are kept in ``LAST_CPU``.
+    """
     out_path, err_path = folder / "child.out", folder / "child.err"
     env = {**os.environ, "CI": "true"}
     with out_path.open("w") as out, err_path.open("w") as err:
@@ -149,7 +152,11 @@ def run_child(args: list[str], folder: Path) -> tuple[float, float, str]:
         seconds = time.perf_counter() - start
     if os.waitstatus_to_exitcode(status) != 0:
         raise SystemExit(f"{' '.join(args)} failed:\n{err_path.read_text()}")
+    LAST_CPU[0] = usage.ru_utime + usage.ru_stime
     return seconds, usage.ru_maxrss / 1024, out_path.read_text()
+
+
+LAST_CPU = [0.0]
 
 
 def cli(args: list[str]) -> list[str]:
@@ -160,13 +167,13 @@ def measure(path: Path, folder: Path) -> dict[str, Any]:
     row: dict[str, Any] = {}
     for what in ("floor", "baseline"):
         seconds, rss, text = run_child(["-c", PLAIN_READER, str(path), what], folder)
-        row[what] = {"wall_s": seconds, "inner_s": json.loads(text)["seconds"],
-                     "peak_rss_mib": rss}
+        row[what] = {"wall_s": seconds, "cpu_s": LAST_CPU[0],
+                     "inner_s": json.loads(text)["seconds"], "peak_rss_mib": rss}
     cal = folder / f"{path.stem}.json"
     seconds, rss, text = run_child(
         cli(["calibrate", str(path), "-o", str(cal), "--reference-unit", "rad",
              "--model", "harmonic", "--force"]), folder)
-    row["calibrate"] = {"wall_s": seconds, "peak_rss_mib": rss,
+    row["calibrate"] = {"wall_s": seconds, "cpu_s": LAST_CPU[0], "peak_rss_mib": rss,
                         "summary": text.splitlines()[0] if text else ""}
     row["calibration"] = json.loads(cal.read_text())
     return row
@@ -213,6 +220,10 @@ def main() -> None:
         int(k) for k in {**runs["large"]["calibration"]["distortion"]["cos_harmonics"],
                          **runs["large"]["calibration"]["distortion"]["sin_harmonics"]})
     result["ns_per_sample"] = per_sample
+    result["cpu_ns_per_sample"] = {
+        what: (runs["large"][what]["cpu_s"] - runs["small"][what]["cpu_s"]) / dn * 1e9
+        for what in ("floor", "baseline", "calibrate")
+    }
     result["calibrate_vs_baseline"] = per_sample["baseline"] / per_sample["calibrate"]
     result["calibrate_over_floor"] = per_sample["calibrate"] / per_sample["floor"]
     result["meets_targets"] = bool(result["calibrate_vs_baseline"] > 1.0
@@ -232,6 +243,11 @@ def main() -> None:
     print(f"calibrate is {result['calibrate_vs_baseline']:.2f}x the baseline's speed (target > 1)"
           f" and {result['calibrate_over_floor']:.1f}x the floor's time (target <= "
           f"{TARGET_FLOOR_FACTOR:.0f}); K chosen: {result['harmonics_chosen']}")
+    cpu = result["cpu_ns_per_sample"]
+    print(f"CPU time per sample (user + system, less sensitive to a shared machine): floor "
+          f"{cpu['floor']:.1f} ns, baseline {cpu['baseline']:.1f} ns, calibrate "
+          f"{cpu['calibrate']:.1f} ns: calibrate {cpu['baseline'] / cpu['calibrate']:.2f}x the "
+          f"baseline's speed, {cpu['calibrate'] / cpu['floor']:.1f}x the floor's")
     print(f"calibrate said: {large['calibrate']['summary']}")
     if "correct" in large:
         c = large["correct"]

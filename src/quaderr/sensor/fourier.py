@@ -45,35 +45,42 @@ def half_angle(t: FloatArray, cos: FloatArray, sin: FloatArray) -> None:
     np.subtract(cos, 1.0, out=cos)
 
 
+def _pair_rows(t: FloatArray, order: int, out: FloatArray) -> FloatArray:
+    """``out[k] = (cos kt, sin kt)`` for ``k = 0..K``, shape ``(K + 1, 2, n)``.
+
+    Notes
+    -----
+    Chebyshev recurrence on both rows at once: ``e^{ikt} = 2 cos t e^{i(k-1)t} - e^{i(k-2)t}``,
+    two operations per order and sample pair; ``cos t`` and ``sin t`` come from one
+    half-angle tangent.
+    """
+    n = t.size
+    rows = out[:, :, :n]
+    rows[0, 0] = 1.0
+    rows[0, 1] = 0.0
+    if order == 0:
+        return rows
+    half_angle(t, rows[1, 0], rows[1, 1])
+    if order == 1:
+        return rows
+    two_c = np.multiply(rows[1, 0], 2.0)
+    for k in range(2, order + 1):
+        np.multiply(two_c, rows[k - 1], out=rows[k])
+        rows[k] -= rows[k - 2]
+    return rows
+
+
 def fourier_rows(t: FloatArray, order: int, out: FloatArray | None = None) -> FloatArray:
     """Rows ``cos kt`` (``k = 0..K``) then ``sin kt`` (``k = 0..K``), shape ``(2K + 2, n)``.
 
     Notes
     -----
-    Chebyshev recurrence: ``cos kt = 2 cos t cos (k-1)t - cos (k-2)t`` and the same for
-    ``sin kt``, two operations per row and sample; ``cos t`` and ``sin t`` come from one
-    half-angle tangent.
+    The Chebyshev recurrence of :func:`_pair_rows`, reordered.
     """
-    n = t.size
-    rows = np.empty((2 * order + 2, n)) if out is None else out[:, :n]
-    c, s = rows[: order + 1], rows[order + 1 :]
-    c[0] = 1.0
-    s[0] = 0.0
-    if order == 0:
-        return rows
-    half_angle(t, c[1], s[1])
-    if order == 1:
-        return rows
-    two_c = np.multiply(c[1], 2.0)
-    # k = 2 from the double angle, then the three-term recurrence
-    np.multiply(two_c, c[1], out=c[2])
-    c[2] -= 1.0
-    np.multiply(two_c, s[1], out=s[2])
-    for k in range(3, order + 1):
-        np.multiply(two_c, c[k - 1], out=c[k])
-        c[k] -= c[k - 2]
-        np.multiply(two_c, s[k - 1], out=s[k])
-        s[k] -= s[k - 2]
+    pairs = _pair_rows(t, order, np.empty((order + 1, 2, t.size)))
+    rows = np.empty((2 * order + 2, t.size)) if out is None else out[:, : t.size]
+    rows[: order + 1] = pairs[:, 0]
+    rows[order + 1 :] = pairs[:, 1]
     return rows
 
 
@@ -145,8 +152,9 @@ class FourierMoments:
         self.sin_sums = np.zeros(2 * order + 1)
         self.cross = np.zeros((2 * order + 2, channels))  # rows cos 0..K, sin 0..K
         self.yy = np.zeros(channels)
-        self._rows = np.empty((2 * order + 2, BLOCK))
+        self._rows = np.empty((order + 1, 2, BLOCK))
         self._weights = np.empty((BLOCK, 3 + channels))
+        self._work = np.empty((2, BLOCK))
 
     def add(
         self,
@@ -160,33 +168,37 @@ class FourierMoments:
         columns ``1, cos t, sin t``), subtracted here from the rows already computed.
         """
         k_top = self.order
+        columns = [ys[:, j] for j in range(ys.shape[1])] if isinstance(ys, np.ndarray) else ys
         for start in range(0, t.size, BLOCK):
             tt = t[start : start + BLOCK]
             m = tt.size
-            rows = fourier_rows(tt, k_top, self._rows)
+            pairs = _pair_rows(tt, k_top, self._rows)
+            rows = pairs.reshape(2 * k_top + 2, m)  # cos 0, sin 0, cos 1, sin 1, ...
             weights = self._weights[:m]
             weights[:, 0] = 1.0
-            weights[:, 1] = rows[k_top]
-            weights[:, 2] = rows[2 * k_top + 1]
-            values = weights[:, 3:]
-            if isinstance(ys, np.ndarray):
-                values[...] = ys[start : start + m]
-            else:
-                for j, channel in enumerate(ys):
-                    values[:, j] = channel[start : start + m]
-            if pilot is not None:
-                values -= pilot[0]
-                values -= rows[1, :, None] * pilot[1]
-                values -= rows[k_top + 2, :, None] * pilot[2]
+            weights[:, 1] = pairs[k_top, 0]
+            weights[:, 2] = pairs[k_top, 1]
+            work, term = self._work[0, :m], self._work[1, :m]
+            for j, channel in enumerate(columns):
+                # Y - X_1 pilot on contiguous rows, then one strided copy into the weights
+                np.copyto(work, channel[start : start + m])
+                if pilot is not None:
+                    work -= pilot[0, j]
+                    np.multiply(pairs[1, 0], pilot[1, j], out=term)
+                    work -= term
+                    np.multiply(pairs[1, 1], pilot[2, j], out=term)
+                    work -= term
+                weights[:, 3 + j] = work
+                self.yy[j] += float(np.dot(work, work))
             prod = rows @ weights
-            c_rows, s_rows = prod[: k_top + 1], prod[k_top + 1 :]
+            c_rows, s_rows = prod[0::2], prod[1::2]
             self.cos_sums[: k_top + 1] += c_rows[:, 0]
             self.sin_sums[: k_top + 1] += s_rows[:, 0]
             # m = K + j, j = 1..K
             self.cos_sums[k_top + 1 :] += c_rows[1:, 1] - s_rows[1:, 2]
             self.sin_sums[k_top + 1 :] += s_rows[1:, 1] + c_rows[1:, 2]
-            self.cross += prod[:, 3:]
-            self.yy += np.einsum("ij,ij->j", values, values)
+            self.cross[: k_top + 1] += c_rows[:, 3:]
+            self.cross[k_top + 1 :] += s_rows[:, 3:]
 
     def flip(self) -> None:
         """Turn the moments into those of ``-t``: ``S_m -> -S_m``, the sine rows of ``X^T Y``."""
