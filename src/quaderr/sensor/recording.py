@@ -695,7 +695,10 @@ def _iter_parquet(
         bad = np.zeros(batch.num_rows, dtype=bool)
         for role, index in used.items():
             column = batch.column(batch.schema.get_field_index(names[index]))
-            array = column.to_numpy(zero_copy_only=False).astype(np.float64)
+            array = column.to_numpy(zero_copy_only=False).astype(np.float64, copy=False)
+            if column.null_count == 0 and math.isfinite(float(np.add.reduce(array))):
+                values[role] = array  # all finite: no mask needed
+                continue
             invalid = ~np.isfinite(array)
             if invalid.any() and not skip_invalid:
                 first = int(np.flatnonzero(invalid)[0])
@@ -799,6 +802,9 @@ def _iter_npz(
             bad = np.zeros(min(chunk_size, total - start), dtype=bool)
             for role, array in arrays.items():
                 part = np.asarray(array[start:start + chunk_size], dtype=np.float64)
+                if math.isfinite(float(np.add.reduce(part))):  # all finite: no mask needed
+                    values[role] = part
+                    continue
                 invalid = ~np.isfinite(part)
                 if invalid.any() and not skip_invalid:
                     first = int(np.flatnonzero(invalid)[0])
