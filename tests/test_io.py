@@ -302,3 +302,22 @@ def test_crlf_and_headerless_files_read_the_same_on_both_paths(tmp_path, monkeyp
         assert a.n_samples == b.n_samples == 50
         np.testing.assert_array_equal(a.sin, b.sin)
         np.testing.assert_array_equal(a.cos, b.cos)
+def test_parquet_errors_are_named_and_other_errors_pass_through(tmp_path, monkeypatch):
+    pytest.importorskip("pyarrow")
+    import pyarrow.parquet as pq
+
+    fake = tmp_path / "fake.parquet"
+    fake.write_bytes(b"not a parquet file\n" * 4)
+    with pytest.raises(RecordingError, match=r"fake\.parquet: not a readable Parquet file"):
+        read_recording(fake)
+    # a file error stays a file error, and a bug stays a bug: neither is relabelled as a
+    # bad recording (the reader used to catch every Exception here)
+    for exc in (OSError(5, "Input/output error"), ZeroDivisionError("a bug")):
+
+        def failing(*args, error=exc, **kwargs):
+            raise error
+
+        monkeypatch.setattr(pq, "ParquetFile", failing)
+        with pytest.raises(type(exc)) as caught:
+            read_recording(fake)
+        assert not isinstance(caught.value, RecordingError)

@@ -31,6 +31,7 @@ from numpy.typing import NDArray
 
 from quaderr._warnings import QuaderrWarning
 from quaderr.model._trig import EPS, error_bound, horner, trig_zeros
+from quaderr._errors import InputError
 from quaderr.model.distortion import Distortion
 
 __all__ = [
@@ -277,7 +278,7 @@ def factorize(d: Distortion) -> Factorization:
     if np.any(scale == 0):
         index = int(np.flatnonzero(scale == 0)[0])
         where = f" (batch member {np.unravel_index(index, shape)})" if shape else ""
-        raise ValueError(
+        raise InputError(
             f"the signal is identically zero{where}: Sin = Cos = 0 for every angle, so "
             "atan2 defines no angle"
         )

@@ -226,13 +226,13 @@ def diagnose(
         and n_terms < auto_terms
         and np.max(worst_dev[~pointwise], initial=0.0) < TOL
     ):
-        e, b = pointwise_deviation(entry, kind, p_params, point_d, auto_terms, theta, point_ref)
+        e, b = pointwise_deviation(entry, kind, p_params, auto_terms, theta, point_ref)
         if max(float(np.max(e)), float(np.max(b))) < TOL:
             needed = auto_terms
             lo, hi = n_terms, auto_terms
             while hi - lo > 1:
                 mid = (lo + hi) // 2
-                e, b = pointwise_deviation(entry, kind, p_params, point_d, mid, theta, point_ref)
+                e, b = pointwise_deviation(entry, kind, p_params, mid, theta, point_ref)
                 if max(float(np.max(e)), float(np.max(b))) < TOL:
                     hi = mid
                 else:
