@@ -16,9 +16,21 @@ ROOT = Path(__file__).resolve().parents[1]
 MODEL = ROOT / "src" / "quaderr" / "model"
 TESTS = ["tests/test_edges.py", "tests/test_theory.py", "tests/test_metrics.py",
          "tests/test_spectrum.py", "tests/test_error.py", "tests/test_accuracy.py"]
+if len(sys.argv) > 1:  # only the mutations whose label contains this text
+    ONLY = sys.argv[1]
+else:
+    ONLY = ""
 # (file, regex of the assignment's right-hand side, replacement, description)
 MUTATIONS = [
-    ("theory.py", r"^NEGLIGIBLE = EPS \* EPS$", "NEGLIGIBLE = 100 * EPS * EPS", "NEGLIGIBLE x100"),
+    ("theory.py", r"^NEGLIGIBLE = EPS \* EPS$", "NEGLIGIBLE = 100 * EPS * EPS",
+     "NEGLIGIBLE x100"),
+    ("theory.py", r"^NEGLIGIBLE = EPS \* EPS$", "NEGLIGIBLE = 0.0",
+     "NEGLIGIBLE -> 0 (tightened)"),
+    ("theory.py", r"bad = np.any\(residual > 4 \* \(n_roots",
+     "bad = np.any(residual > 400 * (n_roots", "Aberth trigger residual x100"),
+    ("theory.py", r"gap <= np.sqrt\(EPS\)", "gap <= 0.01 * np.sqrt(EPS)",
+     "Aberth trigger gap /100"),
+    ("metrics.py", r"^DILOG_TERMS = 60$", "DILOG_TERMS = 1", "DILOG_TERMS 60 -> 1"),
     ("theory.py", r"^ORIGIN_FACTOR = 2.0$", "ORIGIN_FACTOR = 200.0", "ORIGIN_FACTOR x100"),
     ("theory.py", r"^SPECTRUM_TOL = np.radians\(1e-9\)$", "SPECTRUM_TOL = np.radians(1e-7)",
      "SPECTRUM_TOL x100"),
@@ -28,8 +40,10 @@ MUTATIONS = [
     ("_trig.py", r"^BRACKET_ITERATIONS = 80$", "BRACKET_ITERATIONS = 1", "BRACKET_ITERATIONS /80"),
     ("_trig.py", r"poly_err = \(degree \+ 2\) \* EPS", "poly_err = 100 * (degree + 2) * EPS",
      "coefficient rounding of p x100"),
-    ("_trig.py", r"ulp2 = 2.0 \* np.spacing", "ulp2 = 200.0 * np.spacing", "Newton stop 2 ulp x100"),
-    ("metrics.py", r"^PEAK_TOL = np.radians\(1e-6\)$", "PEAK_TOL = np.radians(1e-4)", "PEAK_TOL x100"),
+    ("_trig.py", r"ulp2 = 2.0 \* np.spacing", "ulp2 = 200.0 * np.spacing",
+     "Newton stop 2 ulp x100"),
+    ("metrics.py", r"^PEAK_TOL = np.radians\(1e-6\)$", "PEAK_TOL = np.radians(1e-4)",
+     "PEAK_TOL x100"),
     ("metrics.py", r"^PARSEVAL_FACTOR = 64.0$", "PARSEVAL_FACTOR = 6400.0", "PARSEVAL_FACTOR x100"),
     ("spectrum.py", r"^PHASE_FLOOR = 1e-15$", "PHASE_FLOOR = 1e-13", "PHASE_FLOOR x100"),
 ]
@@ -39,6 +53,8 @@ def main() -> int:
     env = dict(os.environ, PYTHONPATH=str(ROOT / "src"))
     rows = []
     for name, pattern, replacement, label in MUTATIONS:
+        if ONLY not in label:
+            continue
         path = MODEL / name
         original = path.read_text()
         mutated, count = re.subn(pattern, replacement, original, flags=re.M)

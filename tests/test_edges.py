@@ -73,7 +73,10 @@ def test_pointwise_matches_oracle(i: int) -> None:
     angles = np.concatenate(theta)
     truth = o.error(angles)
     sin, cos = d.signals(angles)
-    tol = np.maximum(1e-9, 1e-13 / np.hypot(sin, cos)) / DEG
+    # |z| relative to the size of the coefficients (1 for an ideal sensor): the condition
+    # number of Arg z under rounding of the signals.
+    scale = np.sum(np.abs(d.laurent_coefficients()))
+    tol = np.maximum(1e-9, 1e-13 * scale / np.hypot(sin, cos)) / DEG
     for name, value in (("exact_error", exact_error(angles, d)), ("atan2", angle_error(angles, d))):
         dev = np.abs(wrap(value - truth))
         assert np.all(dev <= tol), (name, np.max(dev / tol), angles[np.argmax(dev / tol)])
@@ -132,8 +135,15 @@ def test_split_tangency_against_oracle(delta: float) -> None:
     spec, msgs = _run(error_spectrum, d, N_HARM)
     metrics, _ = _run(error_metrics, d)
     dc, harm, _ = o.spectrum(N_HARM)
-    assert not msgs  # resolved well above float64 rounding: no warning, full accuracy
-    assert np.max(np.abs(spec.harmonics - harm)) < SPEC_TOL
+    stated = _stated(msgs, r"uncertain by up to ([0-9.e+-]+) rad")
+    if abs(delta) >= 1e-6:
+        assert not msgs  # resolved well above float64 rounding: no warning, full accuracy
+    if delta == 1e-8:  # the certified bound (about 1e-10 rad) exceeds 1e-9 deg: it is stated
+        assert 1e-11 < stated < 1e-9
+    # Within 1e-8 of the tangency the rigorous rounding bound may exceed 1e-9 deg: then it
+    # must be stated, and it must hold.
+    assert abs(float(spec.dc) - dc) < max(SPEC_TOL, stated)
+    assert np.max(np.abs(spec.harmonics - harm)) < max(SPEC_TOL, stated)
     sup, inf = o.extrema()
     assert abs(float(metrics.peak_to_peak) - (sup - inf)) < PEAK_TOL
 
@@ -169,3 +179,35 @@ def test_tiny_harmonic_keeps_its_phase() -> None:
     spec = error_spectrum(Distortion(sin_offset=1e-7), 3)
     assert spec.amplitude[1] == pytest.approx(5e-15, rel=1e-6)
     assert spec.phase[1] == pytest.approx(np.pi)
+
+
+@pytest.mark.parametrize("amplitude", [1e-300, 1e-30, 1e-17, 1e-12, 1e-9])
+@pytest.mark.parametrize("order", [2, 7, 15])
+def test_tiny_harmonic_next_to_order_one(amplitude: float, order: int) -> None:
+    # Roots lost by the eigenvalue solver for wide coefficient ranges (Aberth fallback) and the
+    # rms of a tiny error (Parseval summed after the cancellation, not before).
+    for base in ({"cos_amplitude": 2.0}, {}, {"sin_amplitude": -0.5}):
+        d = Distortion(sin_harmonics={order: (amplitude, 0.3)}, **base)
+        plain = Distortion(**base)
+        theta = np.linspace(0.1, 6.0, 9)
+        change = np.abs(exact_error(theta, d) - exact_error(theta, plain))
+        assert np.max(change) <= 3 * amplitude + 1e-14
+        h, h0 = error_spectrum(d, 6).harmonics, error_spectrum(plain, 6).harmonics
+        assert np.max(np.abs(h - h0)) <= 3 * amplitude + 1e-14
+    if amplitude >= 1e-12:
+        d = Distortion(sin_harmonics={order: (amplitude, 0.3)})
+        _, _, rms = Oracle(d).spectrum(2)
+        assert float(error_metrics(d).rms) == pytest.approx(rms, rel=1e-6)
+
+
+def test_peak_window_warning_threshold() -> None:
+    # A0 = 1 + delta: eps -> 180 deg at theta = pi with slope ~ 1/delta, so |eps| is within
+    # 1e-6 deg of 180 deg only in a window of about PEAK_TOL * delta.
+    with pytest.warns(QuaderrWarning, match="window") as record:
+        m = error_metrics(Distortion(cos_offset=1 + 1e-9))
+    width = float(re.search(r"window ([0-9.e+-]+) rad", str(record[0].message)).group(1))
+    assert width == pytest.approx(PEAK_TOL * 1e-9, rel=0.01)
+    assert float(m.peak) == np.pi
+    metrics, msgs = _run(error_metrics, Distortion(cos_offset=1 + 1e-6))  # 1.7e-14 rad: visible
+    assert not msgs
+    assert float(metrics.peak) == np.pi
