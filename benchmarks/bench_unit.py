@@ -23,15 +23,15 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("MKL_NUM_THREADS", "1")
 
-import argparse  # noqa: E402
-import json  # noqa: E402
-import time  # noqa: E402
-from pathlib import Path  # noqa: E402
-from typing import Any  # noqa: E402
+import argparse
+import json
+import time
+from pathlib import Path
+from typing import Any
 
-import numpy as np  # noqa: E402
+import numpy as np
 
-from quaderr.sensor import Calibration, fit_harmonic, read_recording  # noqa: E402
+from quaderr.sensor import Calibration, fit_harmonic, read_recording
 
 DATA = Path(__file__).resolve().parents[1] / "tests" / "data" / "rm44"
 TARGET_MS = 5.0

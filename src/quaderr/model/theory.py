@@ -30,9 +30,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from quaderr._errors import InputError
 from quaderr._warnings import QuaderrWarning
 from quaderr.model._trig import EPS, error_bound, horner, trig_zeros
-from quaderr._errors import InputError
 from quaderr.model.distortion import Distortion
 
 __all__ = [

@@ -233,8 +233,8 @@ def ratio_and_difference_from(values: FloatArray, cov: FloatArray) -> dict[str, 
     grad_diff = np.zeros(values.size)
     grad_diff[4], grad_diff[5] = -1.0, 1.0
     return {
-        "amplitude_ratio": float(math.sqrt(max(grad_ratio @ cov @ grad_ratio, 0.0))),
-        "phase_difference": float(math.sqrt(max(grad_diff @ cov @ grad_diff, 0.0))),
+        "amplitude_ratio": math.sqrt(max(float(grad_ratio @ cov @ grad_ratio), 0.0)),
+        "phase_difference": math.sqrt(max(float(grad_diff @ cov @ grad_diff), 0.0)),
     }
 
 
