@@ -22,23 +22,22 @@ import scipy.optimize
 from numpy.typing import ArrayLike, NDArray
 
 from quaderr._errors import InputError
+from quaderr.sensor.fourier import FourierMoments
 from quaderr.sensor.lstsq import (
     ARC_BINS,
     CHUNK,
     EPS,
     FitResult,
-    add_block,
     angle_histogram,
     as_signal,
     check_lengths,
     distortion_from_laurent,
-    distortion_vector,
     emit_warnings,
     fourier_design,
     parameter_names_for,
     partial_arc_warning,
-    propagate,
-    ratio_and_difference_stderr,
+    propagate_batch,
+    ratio_and_difference_from,
     residual_sums,
     rss_resolution,
     solve_gram,
@@ -143,27 +142,41 @@ class _HarmonicSums:
     def __init__(self, order: int) -> None:
         p = 2 * order + 1
         self.order = order
-        self.gram = np.zeros((p, p))
-        self.rhs = np.zeros((p, 2))
-        self.yy = np.zeros(2)
+        self.moments = FourierMoments(order, 2)
+        self._rhs_shift = np.zeros((p, 2))  # moves blocks added before the pilot onto it
+        self._yy_shift = np.zeros(2)
         self.pilot = np.zeros((3, 2))
         self.has_pilot = False
         self.histogram = np.zeros(ARC_BINS, dtype=np.int64)
         self.n = 0
         self.scale = 0.0  # max |Sin|, |Cos|: the size of the samples
 
+    @property
+    def gram(self) -> FloatArray:
+        """``G = X^T X`` from the moments ``sum cos(m r)``, ``sum sin(m r)`` (O(K) per sample)."""
+        return self.moments.gram()
+
+    @property
+    def rhs(self) -> FloatArray:
+        """``b = X^T Y'``."""
+        return self.moments.rhs() + self._rhs_shift
+
+    @property
+    def yy(self) -> FloatArray:
+        """``Y'^T Y'`` per channel."""
+        return self.moments.yy + self._yy_shift
+
     def add(self, sin: FloatArray, cos: FloatArray, reference: FloatArray) -> None:
         """Add a chunk of checked float64 samples of equal length."""
         for start in range(0, reference.size, CHUNK):
             t = reference[start:start + CHUNK]
-            design = fourier_design(t, self.order)
-            ys = np.stack([sin[start:start + CHUNK], cos[start:start + CHUNK]], axis=1)
-            if ys.size:
-                self.scale = max(self.scale, float(np.max(np.abs(ys))))
+            channels = (sin[start:start + CHUNK], cos[start:start + CHUNK])
+            for channel in channels:
+                if channel.size:
+                    self.scale = max(self.scale, float(np.max(np.abs(channel))))
             if not self.has_pilot:
-                self._try_pilot(design[:, :3], ys)
-            ys -= design[:, :3] @ self.pilot
-            add_block(design, ys, self.gram, self.rhs, self.yy)
+                self._try_pilot(fourier_design(t, 1), np.stack(channels, axis=1))
+            self.moments.add(t, channels, self.pilot if self.has_pilot else None)
             self.histogram += angle_histogram(t)
         self.n += reference.size
 
@@ -175,11 +188,11 @@ class _HarmonicSums:
             return
         pilot = np.asarray(np.linalg.solve(g3, design1.T @ ys), dtype=np.float64)
         # shift the sums already accumulated about 0 onto Y - X_1 P
-        g13 = self.gram[:, :3]
-        self.yy += -2.0 * np.einsum("ij,ij->j", pilot, self.rhs[:3]) + np.einsum(
-            "ij,ik,kj->j", pilot, self.gram[:3, :3], pilot
+        gram, rhs = self.gram, self.rhs
+        self._yy_shift += -2.0 * np.einsum("ij,ij->j", pilot, rhs[:3]) + np.einsum(
+            "ij,ik,kj->j", pilot, gram[:3, :3], pilot
         )
-        self.rhs -= g13 @ pilot
+        self._rhs_shift -= gram[:, :3] @ pilot
         self.pilot = pilot
         self.has_pilot = True
 
@@ -187,19 +200,20 @@ class _HarmonicSums:
         """Turn the sums into those against ``t = -reference`` (in place).
 
         ``cos kt = cos kr``, ``sin kt = -sin kr``: ``X_t = X D`` with
-        ``D = diag(1, 1, -1, 1, -1, ...)``, so ``G -> D G D``, ``b -> D b``, ``P -> D P``;
-        ``Y'^T Y'`` and the covered arc do not change.
+        ``D = diag(1, 1, -1, 1, -1, ...)``, so ``G -> D G D`` (the moments ``S_m`` change
+        sign), ``b -> D b``, ``P -> D P``; ``Y'^T Y'`` and the covered arc do not change.
         """
-        d = np.ones(self.gram.shape[0])
+        d = np.ones(2 * self.order + 1)
         d[2::2] = -1.0
-        self.gram *= np.outer(d, d)
-        self.rhs *= d[:, None]
+        self.moments.flip()
+        self._rhs_shift *= d[:, None]
         self.pilot *= d[:3, None]
 
     def solve(self, p: int) -> tuple[FloatArray, float]:
         """Coefficients ``(p, 2)`` of the model with the first ``p`` columns, and its RSS."""
-        relative = solve_gram(self.gram[:p, :p], self.rhs[:p])
-        rss = float(np.sum(self.yy - np.einsum("ij,ij->j", self.rhs[:p], relative)))
+        rhs = self.rhs[:p]
+        relative = solve_gram(self.moments.gram((p - 1) // 2), rhs)
+        rss = float(np.sum(self.yy - np.einsum("ij,ij->j", rhs, relative)))
         coef = relative.copy()
         coef[:3] += self.pilot
         return coef, rss
@@ -246,6 +260,37 @@ def _laurent_from_coefs(coefs_sin: FloatArray, coefs_cos: FloatArray, order: int
         g[k] = complex(cc + ss, sc - cs) / 2
         g[-k] = complex(cc - ss, sc + cs) / 2
     return g
+
+
+def _params_of_coefs(rows: FloatArray, order: int) -> FloatArray:
+    """Distortion parameters and reference offset of coefficient rows ``(m, 2 (2K + 1))``.
+
+    Each row holds the Sin then the Cos coefficients; the result rows are
+    ``distortion_vector(d, [2..K])`` followed by the offset, for
+    ``d = distortion_from_laurent({k: gamma_k e^{-i k o}})`` and ``o = arg gamma_1``
+    (see :func:`_laurent_from_coefs` and ``Distortion.from_laurent``), for all rows at once.
+    """
+    p = 2 * order + 1
+    s, c = rows[:, :p], rows[:, p:]
+    k = np.arange(1, order + 1)
+    cc, cs = c[:, 2 * k - 1], c[:, 2 * k]
+    sc, ss = s[:, 2 * k - 1], s[:, 2 * k]
+    plus = 0.5 * ((cc + ss) + 1j * (sc - cs))  # gamma_k
+    minus = 0.5 * ((cc - ss) + 1j * (sc + cs))  # gamma_-k
+    offset = np.angle(plus[:, 0])
+    turn = np.exp(-1j * k[None, :] * offset[:, None])
+    plus = plus * turn
+    minus = minus * np.conj(turn)
+    a = plus + np.conj(minus)  # cos channel: amplitude and phase
+    b = plus - np.conj(minus)  # sin channel
+    out = np.empty((rows.shape[0], 4 * order + 3))
+    out[:, 0], out[:, 1] = c[:, 0], s[:, 0]
+    out[:, 2], out[:, 3] = np.abs(a[:, 0]), np.abs(b[:, 0])
+    out[:, 4], out[:, 5] = np.angle(a[:, 0]), np.angle(b[:, 0])
+    out[:, 6:-1:4], out[:, 7:-1:4] = np.abs(a[:, 1:]), np.angle(a[:, 1:])
+    out[:, 8:-1:4], out[:, 9:-1:4] = np.abs(b[:, 1:]), np.angle(b[:, 1:])
+    out[:, -1] = offset
+    return out
 
 
 def _check_harmonic_options(harmonics: Literal["auto"] | int, max_harmonics: int) -> int:
@@ -384,20 +429,15 @@ def _fit_harmonic(
     names = (*names_list, "reference_offset")
     is_phase = np.array([*phase_list, True])
 
-    def to_params(c: FloatArray) -> FloatArray:
-        g = _laurent_from_coefs(c[:p], c[p:], order)
-        offset = float(np.angle(g[1]))
-        rotated = {k: v * np.exp(-1j * k * offset) for k, v in g.items()}
-        d_ = distortion_from_laurent(rotated)
-        return np.append(distortion_vector(d_, orders), offset)
-
     x0 = np.concatenate([coef[:, 0], coef[:, 1]])
-    values, cov = propagate(to_params, x0, cov_coef, is_phase)
+    values, cov, _ = propagate_batch(
+        lambda rows: _params_of_coefs(rows, order), x0, cov_coef, is_phase
+    )
     offset = float(values[-1])
     g = _laurent_from_coefs(coef[:, 0], coef[:, 1], order)
     d = distortion_from_laurent({k: v * np.exp(-1j * k * offset) for k, v in g.items()})
     stderr = stderr_of(names, cov)
-    stderr.update(ratio_and_difference_stderr(to_params, x0, cov_coef))
+    stderr.update(ratio_and_difference_from(values, cov))
     fit = HarmonicFit(
         distortion=d,
         stderr=stderr,

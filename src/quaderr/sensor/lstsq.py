@@ -57,6 +57,8 @@ __all__ = [
     "parameter_vector",
     "partial_arc_warning",
     "propagate",
+    "propagate_batch",
+    "ratio_and_difference_from",
     "ratio_and_difference_stderr",
     "residual_sums",
     "rss_resolution",
@@ -81,7 +83,10 @@ def as_signal(name: str, value: ArrayLike) -> FloatArray:
     if array.ndim != 1:
         raise InputError(f"{name} must be one-dimensional (n_samples,), got shape {array.shape}")
     array = array.astype(np.float64, copy=False)
-    if not np.all(np.isfinite(array)):
+    # a finite sum proves every value finite; only otherwise look elementwise
+    if not math.isfinite(float(np.add.reduce(array, axis=None))) and not np.all(
+        np.isfinite(array)
+    ):
         index = int(np.flatnonzero(~np.isfinite(array))[0])
         raise InputError(f"{name} must be finite, got {array[index]!r} at sample {index}")
     return array
@@ -103,9 +108,13 @@ ARC_BINS = 3600  # 0.1 deg bins for the coverage of a turn
 
 def angle_histogram(angles: FloatArray) -> NDArray[np.int64]:
     """Counts of ``angles`` (radians, any range) in the 3600 bins of 0.1 deg of a turn."""
-    index = np.floor(np.mod(angles, 2 * np.pi) * (ARC_BINS / (2 * np.pi))).astype(np.int64)
-    np.clip(index, 0, ARC_BINS - 1, out=index)
-    return np.bincount(index, minlength=ARC_BINS)
+    counts = np.zeros(ARC_BINS, dtype=np.int64)
+    for start in range(0, angles.size, 8192):  # small temporaries, reused from the heap
+        part = angles[start:start + 8192]
+        index = np.floor(np.mod(part, 2 * np.pi) * (ARC_BINS / (2 * np.pi))).astype(np.int64)
+        np.clip(index, 0, ARC_BINS - 1, out=index)
+        counts += np.bincount(index, minlength=ARC_BINS)
+    return counts
 
 
 def _coverage(histogram: NDArray[np.int64]) -> tuple[float, float]:
@@ -185,6 +194,48 @@ def propagate(
         xm[j] -= h
         jac[:, j] = _phase_diff(func(xp), func(xm), is_phase) / (2 * h)
     return y0, jac @ cov @ jac.T
+
+
+def propagate_batch(
+    func: Callable[[FloatArray], FloatArray],
+    x: FloatArray,
+    cov: FloatArray,
+    is_phase: NDArray[np.bool_],
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """:func:`propagate` for a ``func`` that maps rows ``(m, q) -> (m, r)``: one call.
+
+    Returns the value, its covariance and the Jacobian; the steps are those of
+    :func:`propagate`, so the results agree with it to rounding.
+    """
+    q = x.size
+    scale = max(float(np.max(np.abs(x))), 1e-300)
+    steps = 1e-7 * np.maximum(scale, np.abs(x))
+    points = np.repeat(x[None, :], 2 * q + 1, axis=0)
+    index = np.arange(q)
+    points[1 + index, index] += steps
+    points[1 + q + index, index] -= steps
+    values = func(points)
+    diff = values[1 : q + 1] - values[q + 1 :]
+    diff[:, is_phase] = wrap(diff[:, is_phase])
+    jac = (diff / (2 * steps[:, None])).T
+    return values[0], jac @ cov @ jac.T, jac
+
+
+def ratio_and_difference_from(values: FloatArray, cov: FloatArray) -> dict[str, float]:
+    """Standard errors of ``B1/A1`` and ``wrap(phi_s - phi_c)`` from propagated parameters.
+
+    ``values`` and ``cov`` begin with ``(A0, B0, A1, B1, phi_c, phi_s)``; the delta method
+    composed with the exact derivatives ``d(B1/A1) = (-B1/A1^2, 1/A1)`` and ``(-1, 1)``.
+    """
+    a1, b1 = float(values[2]), float(values[3])
+    grad_ratio = np.zeros(values.size)
+    grad_ratio[2], grad_ratio[3] = -b1 / a1**2, 1.0 / a1
+    grad_diff = np.zeros(values.size)
+    grad_diff[4], grad_diff[5] = -1.0, 1.0
+    return {
+        "amplitude_ratio": math.sqrt(max(float(grad_ratio @ cov @ grad_ratio), 0.0)),
+        "phase_difference": math.sqrt(max(float(grad_diff @ cov @ grad_diff), 0.0)),
+    }
 
 
 def stderr_of(names: tuple[str, ...], cov: FloatArray) -> dict[str, float]:
