@@ -33,6 +33,7 @@ import pyarrow.csv as pacsv
 from quaderr._atomic import atomic_open
 from quaderr.cli.calibrate_cmd import _write_csv_rows
 from quaderr.sensor import recording as rec
+from quaderr.sensor import recording_csv as rec_csv
 
 
 def write_synthetic(path: Path, rows: int) -> None:
@@ -95,12 +96,12 @@ def quaderr_reader(path: Path, **options: Any) -> Callable[[], int]:
 
 def old_reader(path: Path, **options: Any) -> Callable[[], int]:
     def run() -> int:
-        saved = rec._fast_available
-        rec._fast_available = lambda delimiter: False  # type: ignore[assignment]
+        saved = rec_csv._fast_available
+        rec_csv._fast_available = lambda delimiter: False  # type: ignore[assignment]
         try:
             return sum(c.n_samples for c in rec.iter_recording(path, **options))
         finally:
-            rec._fast_available = saved  # type: ignore[assignment]
+            rec_csv._fast_available = saved  # type: ignore[assignment]
 
     return run
 

@@ -212,9 +212,9 @@ def _exact(field: str) -> float | None:
 
 
 def _slow_only(monkeypatch):
-    from quaderr.sensor import recording
+    from quaderr.sensor import recording_csv
 
-    monkeypatch.setattr(recording, "_fast_available", lambda delimiter: False)
+    monkeypatch.setattr(recording_csv, "_fast_available", lambda delimiter: False)
 
 
 @pytest.mark.parametrize("field", _TRICKY)
@@ -238,9 +238,9 @@ def test_fast_path_reads_every_field_as_the_exact_parser(tmp_path, field, monkey
 
 @pytest.mark.parametrize("block", [64, 200, 1 << 22])
 def test_bad_lines_far_into_the_file_are_located_exactly(tmp_path, monkeypatch, block):
-    from quaderr.sensor import recording
+    from quaderr.sensor import recording_csv
 
-    monkeypatch.setattr(recording, "_FAST_BLOCK", block)
+    monkeypatch.setattr(recording_csv, "_FAST_BLOCK", block)
     rows = _rows(2000)
     bad = {1234: "0.1,0.2,x", 1500: "", 1777: "0.1,0.2", 1800: "nan,0.2,0.3",
            1801: "0.1,0.2,0.3,4"}
@@ -262,7 +262,7 @@ def test_bad_lines_far_into_the_file_are_located_exactly(tmp_path, monkeypatch, 
 
 
 def test_blank_line_is_a_sample_error_except_at_the_end(tmp_path, monkeypatch):
-    from quaderr.sensor import recording
+    from quaderr.sensor import recording_csv
 
     rows = _rows(100)
     path = _write_csv(tmp_path / "end.csv", [*rows, ""])
@@ -270,19 +270,19 @@ def test_blank_line_is_a_sample_error_except_at_the_end(tmp_path, monkeypatch):
     rows[40] = ""
     path = _write_csv(tmp_path / "mid.csv", rows)
     for block in (64, 1 << 22):
-        monkeypatch.setattr(recording, "_FAST_BLOCK", block)
+        monkeypatch.setattr(recording_csv, "_FAST_BLOCK", block)
         for chunk_size in (41, 1000):  # the blank line ends a block of the exact parser
             with pytest.raises(RecordingError, match=r"line 42 column 'sin'.*empty field"):
                 read_recording(path, chunk_size=chunk_size)
 
 
 def test_clean_files_never_touch_the_exact_parser(monkeypatch):
-    from quaderr.sensor import recording
+    from quaderr.sensor import recording_csv
 
     def refuse(*args, **kwargs):
         raise AssertionError("the exact parser ran on a clean file")
 
-    monkeypatch.setattr(recording, "_parse_lines", refuse)
+    monkeypatch.setattr(recording_csv, "_parse_lines", refuse)
     rec = read_recording(DATA / "xs_250u.csv", preset="rm44", chunk_size=64)
     raw = np.genfromtxt(DATA / "xs_250u.csv", delimiter=",", skip_header=1)
     np.testing.assert_array_equal(rec.sin, raw[:, 7])
