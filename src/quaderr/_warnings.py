@@ -2,8 +2,17 @@
 
 from __future__ import annotations
 
-__all__ = ["QuaderrWarning"]
+__all__ = ["JumpUncertaintyWarning", "QuaderrWarning"]
 
 
 class QuaderrWarning(UserWarning):
     """Numerical trouble that does not stop a computation (partial arc, ill-conditioned fit)."""
+
+
+class JumpUncertaintyWarning(QuaderrWarning):
+    """The ±360° jump positions are uncertain beyond the spectrum tolerance (near a tangency).
+
+    The DC, the harmonics and the rms carry the uncertainty the message states; the pointwise
+    error and the peaks do not depend on where exactly a jump lies, so a caller that uses only
+    peaks may filter this class.
+    """

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from quaderr._warnings import JumpUncertaintyWarning
 from quaderr.budget.spec import BudgetSpec
 from quaderr.model import error_metrics
 
@@ -29,7 +31,13 @@ def metric_of(spec: BudgetSpec, offsets: Mapping[str, ArrayLike]) -> FloatArray:
     the rms ``sqrt(mean eps^2)`` of the wrapped error over one turn in closed form (stationary
     points as polynomial roots; Parseval with the dilogarithm), so no angle grid is involved.
     """
-    metrics = error_metrics(spec.distortion(offsets))
+    with warnings.catch_warnings():
+        if spec.metric != "rms":
+            # Uncertain jump positions (near a tangency) affect the DC, harmonics and rms only;
+            # peak and peak-to-peak come from the stationary points and are exact regardless.
+            # A sweep over a full phase circle passes such tangencies; for rms it is reported.
+            warnings.simplefilter("ignore", JumpUncertaintyWarning)
+        metrics = error_metrics(spec.distortion(offsets))
     return np.asarray(getattr(metrics, spec.metric), dtype=np.float64)
 
 

@@ -30,7 +30,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from quaderr._errors import InputError
-from quaderr._warnings import QuaderrWarning
+from quaderr._warnings import JumpUncertaintyWarning
 from quaderr.model._trig import EPS, aberth, backward_error, error_bound, horner, trig_zeros
 from quaderr.model.distortion import Distortion
 
@@ -548,18 +548,19 @@ def harmonic_components(fac: Factorization, jumps: JumpPoints) -> HarmonicCompon
 
 
 def warn_uncertain(jumps: JumpPoints, caller: str) -> None:
-    """QuaderrWarning where the jump positions are uncertain beyond ``SPECTRUM_TOL``."""
+    """A JumpUncertaintyWarning where the jump positions are uncertain beyond ``SPECTRUM_TOL``."""
     uncertainty = np.asarray(jumps.uncertainty)
     bad = uncertainty > SPECTRUM_TOL
     if np.any(bad):
         index = int(np.argmax(np.where(bad, uncertainty, -np.inf)))
         shape = uncertainty.shape
-        where = f" (batch member {np.unravel_index(index, shape)})" if shape else ""
+        member = tuple(int(i) for i in np.unravel_index(index, shape))
+        where = f" (batch member {member})" if shape else ""
         warnings.warn(
             f"{caller}{where}: a crossing of the negative real axis lies next to a tangency "
             f"that float64 barely resolves; the DC, harmonics and rms are uncertain by up to "
             f"{uncertainty.reshape(-1)[index]:.3g} rad",
-            QuaderrWarning,
+            JumpUncertaintyWarning,
             stacklevel=3,
         )
 
