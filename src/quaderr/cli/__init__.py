@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from quaderr.cli import calibrate_cmd as _calibrate_cmd  # noqa: F401
 from quaderr.cli import error_cmd as _error_cmd  # noqa: F401  (registers `quaderr error`)
+from quaderr.cli import fleet_cmd as _fleet_cmd  # noqa: F401  (`quaderr fleet`, `simulate`)
 from quaderr.cli import paper_cmd as _paper_cmd  # noqa: F401
 from quaderr.cli import sensor_cmd as _sensor_cmd  # noqa: F401  (registers `quaderr analyze`)
 from quaderr.cli._app import app, main

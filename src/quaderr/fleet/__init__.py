@@ -14,7 +14,7 @@ and never imports typer or rich: progress is a callback.
 from quaderr.fleet.engine import FleetError, FleetProgress, read_table, run
 from quaderr.fleet.inputs import expand_inputs
 from quaderr.fleet.limits import Limit, Limits, load_limits, parse_limits, valid_names
-from quaderr.fleet.simulate import simulate_recordings
+from quaderr.fleet.simulate import simulate_recordings, simulate_spec
 from quaderr.fleet.summary import clopper_pearson, summarize, summary_json
 from quaderr.fleet.unit import UnitOptions, error_figures, out_of_sample, process_unit
 
@@ -34,6 +34,7 @@ __all__ = [
     "read_table",
     "run",
     "simulate_recordings",
+    "simulate_spec",
     "summarize",
     "summary_json",
     "valid_names",

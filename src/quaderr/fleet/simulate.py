@@ -22,7 +22,7 @@ from quaderr._atomic import atomic_write_text
 from quaderr._errors import InputError
 from quaderr.model import Distortion
 
-__all__ = ["simulate_recordings", "unit_csv"]
+__all__ = ["simulate_recordings", "simulate_spec", "unit_csv"]
 
 
 def unit_csv(distortion: Distortion, *, samples: int, noise: float,
@@ -104,3 +104,41 @@ def simulate_recordings(
     record = {"samples": samples, "noise": noise, "units": units, **(truth or {})}
     atomic_write_text(folder / "truth.json", json.dumps(record, indent=1, allow_nan=False))
     return paths
+
+
+def simulate_spec(
+    spec: Any,
+    units: int,
+    out: str | os.PathLike[str],
+    *,
+    samples: int = 1000,
+    noise: float = 1e-4,
+    rng: np.random.Generator | int | None = None,
+    progress: Callable[[int], None] | None = None,
+) -> list[Path]:
+    """Write ``units`` recordings whose distortions are drawn from a tolerance spec.
+
+    Parameters
+    ----------
+    spec : quaderr.budget.BudgetSpec
+        The tolerance spec (:func:`quaderr.budget.load_spec`); its ``sample(n, rng=...)``
+        draws the offsets from nominal and ``distortion(offsets)`` makes the batch.
+    units : int
+        Number of units (>= 1).
+    out, samples, noise, rng, progress
+        As for :func:`simulate_recordings`; one generator draws the distortions, then the
+        reference starts and the noise.
+
+    Returns
+    -------
+    list of Path
+    """
+    if isinstance(units, bool) or not isinstance(units, int) or units < 1:
+        raise InputError(f"units must be an integer >= 1, got {units!r}")
+    generator = np.random.default_rng(rng)
+    offsets = spec.sample(units, rng=generator)
+    distortions = spec.distortion(offsets)
+    truth = {"offsets": {key: np.asarray(value, dtype=float).tolist()
+                         for key, value in offsets.items()}}
+    return simulate_recordings(distortions, out, samples=samples, noise=noise, rng=generator,
+                               truth=truth, progress=progress)

@@ -33,12 +33,14 @@ from quaderr.sensor import Calibration, Recording, fit_harmonic, read_recording
 
 __all__ = [
     "FAILING_WARNINGS",
+    "UnitCurves",
     "UnitOptions",
     "calibration_name",
     "error_figures",
     "out_of_sample",
     "process_unit",
     "sha256_of",
+    "unit_curves",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -283,6 +285,48 @@ def process_unit(
     return table_row(row), text
 
 
+@dataclass(frozen=True, eq=False)
+class UnitCurves:
+    """A unit's samples and errors for its figure (radians; errors None without a reference)."""
+
+    sin: FloatArray
+    cos: FloatArray
+    angle: FloatArray
+    before: FloatArray | None
+    after: FloatArray | None
+
+
+def unit_curves(path: str, options: UnitOptions) -> UnitCurves:
+    """Read and calibrate one unit again and return its curves (for the report's figures).
+
+    ``angle`` is the reference angle (radians, as recorded) or, without one, the corrected
+    angle; ``before`` and ``after`` are the errors of :func:`process_unit` (after: out of
+    sample).  Raises for a bad file, unlike :func:`process_unit`.
+    """
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", QuaderrWarning)
+        recording = read_recording(path, preset=options.preset, columns=options.columns,
+                                   reference_unit=options.reference_unit,
+                                   skip_invalid=options.skip_invalid)
+        calibration, _ = _calibrate(recording, options.model, options.harmonics)
+        if recording.reference is None:
+            return UnitCurves(recording.sin, recording.cos,
+                              calibration.correct(recording.sin, recording.cos), None, None)
+        before, after = _errors(recording, calibration, options)
+    return UnitCurves(recording.sin, recording.cos, recording.reference, before, after)
+
+
+def _errors(recording: Recording, calibration: Calibration,
+            options: UnitOptions) -> tuple[FloatArray, FloatArray]:
+    assert recording.reference is not None
+    raw = np.arctan2(recording.sin, recording.cos)
+    before = np.asarray(wrap(calibration.direction * (raw - calibration.reference_offset)
+                             - recording.reference))
+    after = out_of_sample(recording, model=calibration.model,
+                          harmonics=calibration.harmonics, folds=options.folds)
+    return before, after
+
+
 def _figures(recording: Recording, calibration: Calibration, fit: Any,
              options: UnitOptions) -> dict[str, Any]:
     info = calibration.info
@@ -300,13 +344,9 @@ def _figures(recording: Recording, calibration: Calibration, fit: Any,
         "_stderr": dict(info.get("stderr", {}) or {}),
     }
     if recording.reference is not None:
-        raw = np.arctan2(recording.sin, recording.cos)
-        before = np.asarray(wrap(calibration.direction * (raw - calibration.reference_offset)
-                                 - recording.reference))
+        before, after = _errors(recording, calibration, options)
         after_in = np.asarray(wrap(calibration.correct(recording.sin, recording.cos)
                                    - recording.reference))
-        after = out_of_sample(recording, model=calibration.model,
-                              harmonics=calibration.harmonics, folds=options.folds)
         for key, values in (("before", before), ("after", after),
                             ("after_in_sample", after_in)):
             peak, rms, p2p = error_figures(values)
