@@ -12,7 +12,8 @@ its inverse table in :mod:`~quaderr.sensor.inverse_table`, chunk plumbing in
 file format in :mod:`~quaderr.sensor.calibration_schema`, the C header in
 :mod:`~quaderr.sensor.export_c`) -> :mod:`~quaderr.sensor.analysis` (the pipeline behind
 ``quaderr analyze``).  :mod:`~quaderr.sensor.report` and :mod:`~quaderr.sensor.plots` present an
-analysis; no compute module imports them.
+analysis; no compute module imports them.  :mod:`~quaderr.sensor.crossval` assesses a
+calibration out of sample (interleaved K-fold).
 
 This wing uses the exact model (:mod:`quaderr.model`) and nothing of the other wings.
 """
@@ -20,6 +21,7 @@ This wing uses the exact model (:mod:`quaderr.model`) and nothing of the other w
 from quaderr.sensor.assessment import CorrectionAssessment
 from quaderr.sensor.attribution import Attribution, Contribution, attribute
 from quaderr.sensor.calibration import Calibration
+from quaderr.sensor.crossval import CrossValidation, cross_validate
 from quaderr.sensor.ellipse import EllipseFit, fit_ellipse, fit_ellipse_chunks
 from quaderr.sensor.error_fit import ErrorFit, fit_error
 from quaderr.sensor.export_c import export_c
@@ -31,12 +33,14 @@ __all__ = [
     "Calibration",
     "Contribution",
     "CorrectionAssessment",
+    "CrossValidation",
     "EllipseFit",
     "ErrorFit",
     "HarmonicFit",
     "Recording",
     "RecordingError",
     "attribute",
+    "cross_validate",
     "export_c",
     "fit_ellipse",
     "fit_ellipse_chunks",
