@@ -33,6 +33,7 @@ __all__ = [
     "PresetOption",
     "ReferenceUnitOption",
     "SkipInvalidOption",
+    "check_recording_options",
     "iter_recording_chunks",
     "load_recording",
     "parse_columns",
@@ -93,6 +94,11 @@ def parse_columns(text: str | None) -> dict[str, str | int] | None:
             raise CliError(f"--columns names the role {role!r} twice")
         result[role] = int(key) if key.isdigit() else key
     return result
+
+
+def check_recording_options(preset: str | None, reference_unit: str | None) -> None:
+    """CliError for an unknown ``--preset`` or ``--reference-unit``."""
+    _check(preset, reference_unit)
 
 
 def _check(preset: str | None, reference_unit: str | None) -> None:

@@ -18,6 +18,7 @@ from quaderr.cli._recording_opts import (
     PresetOption,
     ReferenceUnitOption,
     SkipInvalidOption,
+    check_recording_options,
     parse_columns,
 )
 
@@ -73,6 +74,8 @@ def fleet(
     batch_size: Annotated[int | None, typer.Option(
         "--batch-size", help="Units per Dask task (default: about 8 tasks per worker).")]
     = None,
+    worst: Annotated[int, typer.Option(
+        "--worst", help="Worst units listed and drawn in the report.")] = 10,
 ) -> None:
     """Fit, calibrate and judge every unit of a lot: units.parquet, summary.json, report.html."""
     from quaderr.fleet import FleetError, FleetProgress, load_limits, run, summarize, summary_json
@@ -86,8 +89,11 @@ def fleet(
         raise CliError(f"--workers must be >= 1, got {workers}")
     if workers is not None and scheduler is not None:
         raise CliError("give --scheduler or --workers, not both")
+    if worst < 0:
+        raise CliError(f"--worst must be >= 0, got {worst}")
     if batch_size is not None and batch_size < 1:
         raise CliError(f"--batch-size must be >= 1, got {batch_size}")
+    check_recording_options(preset, reference_unit)
     parsed_limits = load_limits(limits) if limits is not None else None
     parsed_columns = parse_columns(columns)
     options: dict[str, Any] = dict(preset=preset, columns=parsed_columns,
@@ -113,7 +119,8 @@ def fleet(
     atomic_write_text(out / "summary.json", summary_json(summary))
     with console.status("drawing the report ..."), warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        write_report(out, table, summary, limits=parsed_limits, options=UnitOptions(**options))
+        write_report(out, table, summary, limits=parsed_limits, options=UnitOptions(**options),
+                     worst=worst)
     _print_summary(Console(highlight=False), summary, out)
 
 

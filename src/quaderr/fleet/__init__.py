@@ -16,7 +16,7 @@ from quaderr.fleet.inputs import expand_inputs
 from quaderr.fleet.limits import Limit, Limits, load_limits, parse_limits, valid_names
 from quaderr.fleet.simulate import simulate_recordings, simulate_spec
 from quaderr.fleet.summary import clopper_pearson, summarize, summary_json
-from quaderr.fleet.unit import UnitOptions, error_figures, out_of_sample, process_unit
+from quaderr.fleet.unit import UnitOptions, error_figures, process_unit
 
 __all__ = [
     "FleetError",
@@ -28,7 +28,6 @@ __all__ = [
     "error_figures",
     "expand_inputs",
     "load_limits",
-    "out_of_sample",
     "parse_limits",
     "process_unit",
     "read_table",

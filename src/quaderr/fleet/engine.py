@@ -297,10 +297,10 @@ def _run_dask(todo: Batch, options: UnitOptions, *, client: Any, scheduler: str 
         if client is None:
             if scheduler is not None:
                 try:
-                    client = Client(scheduler, timeout="10s")
-                except (OSError, TimeoutError) as exc:
-                    raise InputError(f"cannot connect to the Dask scheduler {scheduler!r}: "
-                                     f"{exc}") from None
+                    client = Client(scheduler, timeout="3s")
+                except (OSError, TimeoutError, ValueError) as exc:
+                    raise FleetError(f"cannot connect to the Dask scheduler {scheduler!r}: "
+                                     f"{' '.join(str(exc).split())}") from None
             else:
                 count = workers or os.cpu_count() or 1
                 cluster = LocalCluster(n_workers=count, threads_per_worker=1, processes=True,

@@ -84,7 +84,9 @@ def _grid(names: Sequence[str]) -> tuple[Any, Any]:
     columns = 2 if len(names) > 1 else 1
     rows = math.ceil(len(names) / columns)
     figure, axes = plt.subplots(rows, columns, figsize=(5.2 * columns, 3.0 * rows),
-                                squeeze=False, layout="constrained")
+                                squeeze=False)
+    figure.subplots_adjust(left=0.09, right=0.98, bottom=0.5 / rows, top=1 - 0.25 / rows,
+                           wspace=0.28, hspace=0.45)
     for ax in axes.flat[len(names):]:
         ax.set_visible(False)
     return figure, axes.flat
@@ -125,7 +127,9 @@ def _unit_figure(row: Mapping[str, Any], options: UnitOptions) -> bytes:
     import matplotlib.pyplot as plt
 
     curves = unit_curves(str(row["path"]), options)
-    figure, (left, right) = plt.subplots(1, 2, figsize=(10.5, 3.6), layout="constrained")
+    figure, (left, right) = plt.subplots(1, 2, figsize=(10.5, 3.6),
+                                         gridspec_kw={"width_ratios": (1, 2)})
+    figure.subplots_adjust(left=0.07, right=0.98, bottom=0.15, top=0.9, wspace=0.25)
     left.plot(curves.cos, curves.sin, ".", markersize=1.5)
     left.set_aspect("equal", adjustable="datalim")
     left.set_xlabel("Cos")

@@ -11,7 +11,8 @@ identity
     ``warnings`` (fit warnings of an ok unit), ``calibration`` (file name in
     ``calibrations/``), ``seconds`` (time spent on the unit).
 fit
-    ``n_samples``, ``skipped``, ``model``, ``harmonics`` (K), ``direction``, ``noise_rms``,
+    ``n_samples``, ``skipped``, ``model``, ``harmonics`` (K), ``direction``, ``folds`` (of the
+    cross-validation), ``noise_rms``,
     ``angle_noise_rms_deg``, every Distortion parameter (``cos_offset``, ``sin_offset``,
     ``cos_amplitude``, ``sin_amplitude``, ``cos_phase_deg``, ``sin_phase_deg``,
     ``cos_harmonic_<k>_amplitude``, ``cos_harmonic_<k>_phase_deg`` and the same for ``sin``),
@@ -19,8 +20,8 @@ fit
     for each its standard error in ``<name>_stderr``.
 error
     ``error_before_{peak,rms,peak_to_peak}_deg`` (raw atan2 against the reference, in the
-    fitted frame), ``error_after_*_deg`` (after calibration, out of sample: interleaved
-    K-fold) and ``error_after_in_sample_*_deg`` (the same calibration applied to the samples
+    fitted frame), ``error_after_*_deg`` (after calibration, out of sample:
+    :func:`quaderr.sensor.cross_validate`, interleaved K-fold, as ``quaderr analyze``) and ``error_after_in_sample_*_deg`` (the same calibration applied to the samples
     it was fitted on).  All about the error's circular mean.
 verdict
     ``limit_<figure>`` (True when the figure is within its limit) for every limit, ``verdict``
@@ -64,6 +65,7 @@ IDENTITY_COLUMNS: tuple[tuple[str, pa.DataType], ...] = (
     ("model", pa.string()),
     ("harmonics", pa.int64()),
     ("direction", pa.int64()),
+    ("folds", pa.int64()),
 )
 
 _BASE_PARAMETERS = ("cos_offset", "sin_offset", "cos_amplitude", "sin_amplitude",

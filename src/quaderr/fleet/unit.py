@@ -5,9 +5,10 @@ load the data themselves, as Dask advises), never raises for a bad file, and ret
 of the per-unit table as a plain ``dict`` (JSON-safe scalars), plus the unit's calibration as
 JSON text.  A bad file becomes a row with ``status = "failed"`` and the reason in ``error``.
 
-The out-of-sample error after calibration is an interleaved K-fold (:func:`out_of_sample`):
-sample ``i`` belongs to fold ``i mod F``; each fold is corrected by a calibration fitted on the
-other folds, with the model and the number of signal harmonics chosen on the whole recording.
+The error after calibration is reported out of sample as ``quaderr analyze`` reports it:
+:func:`quaderr.sensor.cross_validate`, interleaved K-fold (sample ``i`` is in fold ``i mod K``,
+each fold corrected by a calibration fitted on the others, with the same model and the same
+choice of the number of harmonics as the unit's own calibration).
 """
 
 from __future__ import annotations
@@ -29,7 +30,14 @@ from quaderr._atomic import atomic_write_text
 from quaderr._warnings import QuaderrWarning
 from quaderr.fleet.table import table_row
 from quaderr.model import wrap
-from quaderr.sensor import Calibration, Recording, fit_harmonic, read_recording
+from quaderr.sensor import (
+    Calibration,
+    CrossValidation,
+    Recording,
+    cross_validate,
+    fit_harmonic,
+    read_recording,
+)
 
 __all__ = [
     "FAILING_WARNINGS",
@@ -37,7 +45,6 @@ __all__ = [
     "UnitOptions",
     "calibration_name",
     "error_figures",
-    "out_of_sample",
     "process_unit",
     "sha256_of",
     "unit_curves",
@@ -178,53 +185,6 @@ def _calibrate(recording: Recording, model: ModelName,
     return calibration, None
 
 
-def out_of_sample(
-    recording: Recording,
-    *,
-    model: Literal["ellipse", "harmonic"],
-    harmonics: int,
-    folds: int = 5,
-) -> FloatArray:
-    """Error after calibration of every sample, each corrected by a fit that did not see it.
-
-    Parameters
-    ----------
-    recording : Recording
-        With a reference angle.
-    model : {"ellipse", "harmonic"}
-        The model chosen on the whole recording.
-    harmonics : int
-        Its number of signal harmonics (chosen on the whole recording).
-    folds : int
-        Interleaved folds: sample ``i`` is in fold ``i mod folds``.
-
-    Returns
-    -------
-    ndarray, shape ``(n_samples,)``
-        ``wrap(correct_f(Sin_i, Cos_i) - reference_i)`` with ``f`` the fold of sample ``i``
-        (radians).
-
-    Notes
-    -----
-    Interleaving keeps every fold spread over the whole turn, so that each training set covers
-    the arc its test samples lie on.
-    """
-    if recording.reference is None:
-        raise ValueError("out-of-sample assessment needs a reference angle")
-    n = recording.n_samples
-    index = np.arange(n)
-    error = np.empty(n)
-    for fold in range(folds):
-        test = index % folds == fold
-        train = ~test
-        part = Recording(sin=recording.sin[train], cos=recording.cos[train],
-                         reference=recording.reference[train], source=recording.source)
-        calibration = Calibration.fit(part, model, harmonics if model == "harmonic" else "auto")
-        psi = calibration.correct(recording.sin[test], recording.cos[test])
-        error[test] = wrap(psi - recording.reference[test])
-    return error
-
-
 def _failed(row: dict[str, Any], exc: BaseException) -> tuple[dict[str, Any], None]:
     return {key: row[key] for key in ("order", "path", "name", "sha256")} | {
         "status": "failed", "error": _message(exc)}, None
@@ -312,19 +272,21 @@ def unit_curves(path: str, options: UnitOptions) -> UnitCurves:
         if recording.reference is None:
             return UnitCurves(recording.sin, recording.cos,
                               calibration.correct(recording.sin, recording.cos), None, None)
-        before, after = _errors(recording, calibration, options)
-    return UnitCurves(recording.sin, recording.cos, recording.reference, before, after)
+        before, checked = _errors(recording, calibration, options)
+    return UnitCurves(recording.sin, recording.cos, recording.reference, before,
+                      np.asarray(checked.out_of_sample_error))
 
 
 def _errors(recording: Recording, calibration: Calibration,
-            options: UnitOptions) -> tuple[FloatArray, FloatArray]:
+            options: UnitOptions) -> tuple[FloatArray, CrossValidation]:
+    """Error before calibration (fitted frame) and the cross-validation of the calibration."""
     assert recording.reference is not None
     raw = np.arctan2(recording.sin, recording.cos)
     before = np.asarray(wrap(calibration.direction * (raw - calibration.reference_offset)
                              - recording.reference))
-    after = out_of_sample(recording, model=calibration.model,
-                          harmonics=calibration.harmonics, folds=options.folds)
-    return before, after
+    checked = cross_validate(recording, folds=options.folds, model=calibration.model,
+                             harmonics=options.harmonics, calibration=calibration)
+    return before, checked
 
 
 def _figures(recording: Recording, calibration: Calibration, fit: Any,
@@ -344,10 +306,11 @@ def _figures(recording: Recording, calibration: Calibration, fit: Any,
         "_stderr": dict(info.get("stderr", {}) or {}),
     }
     if recording.reference is not None:
-        before, after = _errors(recording, calibration, options)
+        before, checked = _errors(recording, calibration, options)
         after_in = np.asarray(wrap(calibration.correct(recording.sin, recording.cos)
                                    - recording.reference))
-        for key, values in (("before", before), ("after", after),
+        out["folds"] = checked.folds
+        for key, values in (("before", before), ("after", checked.out_of_sample_error),
                             ("after_in_sample", after_in)):
             peak, rms, p2p = error_figures(values)
             out[f"error_{key}_peak"] = peak

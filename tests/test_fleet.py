@@ -1,0 +1,329 @@
+"""quaderr.fleet without a cluster: units, faults, limits, summary, resume, the CLI, agreement."""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+from fleet_data import FAULTS, make_fleet
+
+from quaderr.cli import main
+from quaderr.fleet import (
+    FleetProgress,
+    Limits,
+    clopper_pearson,
+    load_limits,
+    parse_limits,
+    process_unit,
+    run,
+    summarize,
+)
+from quaderr.fleet.unit import UnitOptions
+from quaderr.sensor import cross_validate, read_recording
+
+RM44 = Path(__file__).parent / "data" / "rm44"
+LIMITS = """
+[limits]
+error_after_peak_deg = { max = 0.05 }
+amplitude_ratio = { min = 0.97, max = 1.03 }
+phase_difference_deg = { min = -0.8, max = 0.8 }
+"""
+
+
+@pytest.fixture(scope="module")
+def fleet(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, list[Path], dict[Path, str]]:
+    folder = tmp_path_factory.mktemp("fleet")
+    good, bad = make_fleet(folder, 9)
+    return folder, good, bad
+
+
+@pytest.fixture(scope="module")
+def serial(fleet, tmp_path_factory):  # type: ignore[no-untyped-def]
+    """The whole fleet, serial, with limits, written to a folder."""
+    folder, _, _ = fleet
+    out = tmp_path_factory.mktemp("serial-out")
+    table = run([folder], out=out, workers=1, limits=parse_limits(LIMITS), batch_size=4)
+    return out, table
+
+
+# ----------------------------------------------------------------------------- limits
+def test_limits_parse_and_judge() -> None:
+    limits = parse_limits(LIMITS)
+    assert limits.names == ("error_after_peak_deg", "amplitude_ratio", "phase_difference_deg")
+    assert limits.items[1].passes(0.97) and limits.items[1].passes(1.03)
+    assert not limits.items[1].passes(0.9699) and not limits.items[1].passes(1.0301)
+    assert not limits.items[0].passes(math.nan) and not limits.items[0].passes(None)
+    assert parse_limits("[limits]\ncos_harmonic_3_amplitude = { max = 0.01 }").names
+    assert parse_limits("[limits]\namplitude_ratio_stderr = { max = 0.01 }").names
+
+
+@pytest.mark.parametrize(
+    ("text", "words"),
+    [
+        ("[limits]\nerror_peak = { max = 1 }", "unknown figure 'error_peak'"),
+        ("[limits]\namplitude_ratio = { min = 2, max = 1 }", "min 2 > max 1"),
+        ("[limits]\namplitude_ratio = { maximum = 1 }", "unknown key 'maximum'"),
+        ("[limits]\namplitude_ratio = { max = 'x' }", "limits.amplitude_ratio.max"),
+        ("[limits]\namplitude_ratio = {}", "needs min and/or max"),
+        ("[limit]\namplitude_ratio = { max = 1 }", "'limit'"),
+        ("[limits\n", "not valid TOML"),
+        ("[limits]\ncos_harmonic_1_amplitude = { max = 1 }", "unknown figure"),
+    ],
+)
+def test_limits_errors(text: str, words: str) -> None:
+    with pytest.raises(ValueError) as info:
+        parse_limits(text)
+    assert words in str(info.value)
+
+
+def test_unknown_limit_lists_valid_names_exit_2(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    file = tmp_path / "limits.toml"
+    file.write_text("[limits]\nerror_after_peak = { max = 0.2 }\n")
+    code = main(["fleet", str(RM44 / "xs_000u.csv"), "--out", str(tmp_path / "o"),
+                 "--limits", str(file), "--preset", "rm44", "--workers", "1"])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert "unknown figure 'error_after_peak'" in err
+    assert "error_after_peak_deg" in err and "amplitude_ratio" in err  # the valid names
+    assert len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "o").exists()
+
+
+# ----------------------------------------------------------------------------- units
+def test_faults_are_failed_rows_and_the_rest_is_right(serial, fleet) -> None:  # type: ignore[no-untyped-def]
+    _, table = serial
+    folder, good, bad = fleet
+    rows = {Path(r["path"]).name: r for r in table.to_pylist()}
+    assert len(rows) == len(good) + len(bad) == table.num_rows
+    for path, reason in bad.items():
+        row = rows[path.name]
+        assert row["status"] == "failed", path.name
+        assert reason in row["error"], (path.name, row["error"])
+        assert row["verdict"] is None and row["error_after_peak_deg"] is None
+    truth = json.loads((folder / "truth.json").read_text())["units"]
+    for unit in truth:
+        row = rows[unit["name"]]
+        assert row["status"] == "ok", row["error"]
+        assert row["verdict"] in ("pass", "fail")
+        # parameters recovered within 6 standard errors of the fit (noise 2e-4, 400 samples)
+        for name in ("cos_offset", "sin_offset", "sin_amplitude"):
+            assert abs(row[name] - unit["distortion"][name]) < 6 * row[f"{name}_stderr"], name
+        # phases are fitted in the reference's frame: their difference is the invariant
+        phase = math.degrees(unit["distortion"]["sin_phase"] - unit["distortion"]["cos_phase"])
+        assert abs(row["phase_difference_deg"] - phase) < 6 * row["phase_difference_deg_stderr"]
+        assert row["cos_harmonic_3_amplitude"] == pytest.approx(
+            unit["distortion"]["cos_harmonics"]["3"][0], abs=6 * row[
+                "cos_harmonic_3_amplitude_stderr"])
+    # the duplicate names the unit it duplicates, which is itself ok
+    assert good[0].name in rows["w-duplicate.csv"]["error"]
+
+
+def test_verdicts_follow_the_limits(serial) -> None:  # type: ignore[no-untyped-def]
+    out, table = serial
+    limits = parse_limits(LIMITS)
+    for row in table.to_pylist():
+        if row["status"] != "ok":
+            continue
+        expected = [lim.figure for lim in limits.items if not lim.passes(row[lim.figure])]
+        assert row["verdict"] == ("fail" if expected else "pass")
+        assert (row["failed_limits"] or "") == ", ".join(expected)
+        for lim in limits.items:
+            assert row[f"limit_{lim.figure}"] is (lim.figure not in expected)
+    on_disk = pq.read_table(out / "units.parquet")
+    assert on_disk.equals(table)
+    assert not (out / "parts").exists()
+    calibrations = sorted((out / "calibrations").iterdir())
+    assert len(calibrations) == sum(r["status"] == "ok" for r in table.to_pylist())
+
+
+def test_summary_counts_yield_and_quantiles(serial) -> None:  # type: ignore[no-untyped-def]
+    _, table = serial
+    limits = parse_limits(LIMITS)
+    summary = summarize(table, limits)
+    rows = table.to_pylist()
+    ok = [r for r in rows if r["status"] == "ok"]
+    passing = sum(r["verdict"] == "pass" for r in ok)
+    assert summary["counts"] == {"units": len(rows), "ok": len(ok), "failed": len(FAULTS),
+                                 "pass": passing, "fail": len(ok) - passing}
+    assert summary["yield"] == passing / len(ok)
+    lo, hi = summary["yield_ci95"]
+    assert lo <= summary["yield"] <= hi
+    fails = {lim["figure"]: lim["failing"] for lim in summary["limits"]}
+    assert fails == {lim.figure: sum(r[f"limit_{lim.figure}"] is False for r in ok)
+                     for lim in limits.items}
+    assert summary["most_failing"] == max(fails, key=fails.get)
+    values = np.array([r["amplitude_ratio"] for r in ok])
+    assert summary["quantiles"]["amplitude_ratio"]["0.5"] == pytest.approx(np.median(values))
+
+
+def test_clopper_pearson_edges() -> None:
+    assert clopper_pearson(0, 10)[0] == 0.0 and clopper_pearson(10, 10)[1] == 1.0
+    # the textbook value: 0 of 10 -> upper bound 1 - 0.025^(1/10) = 0.3085
+    assert clopper_pearson(0, 10)[1] == pytest.approx(1 - 0.025 ** 0.1, rel=1e-9)
+    lo, hi = clopper_pearson(50, 100)
+    assert lo == pytest.approx(0.3983, abs=1e-4) and hi == pytest.approx(0.6017, abs=1e-4)
+
+
+def test_interrupted_run_resumed_equals_uninterrupted(fleet, serial, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    folder, _, _ = fleet
+    _, table = serial
+    out = tmp_path / "broken"
+    calls = []
+
+    def crash(state: FleetProgress) -> None:
+        calls.append(state)
+        if len(calls) == 3:  # after two batches of 4 units (and the decided rows)
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        run([folder], out=out, workers=1, limits=parse_limits(LIMITS), batch_size=4,
+            progress=crash)
+    assert not (out / "units.parquet").exists()
+    parts = sorted((out / "parts").glob("part-*.parquet"))
+    assert len(parts) == 3  # the decided rows, then two batches; nothing half-written
+    assert not list((out / "parts").glob(".*"))
+    with pytest.raises(ValueError, match="resume"):
+        run([folder], out=out, workers=1)
+    seen = []
+    resumed = run([folder], out=out, workers=1, limits=parse_limits(LIMITS), batch_size=4,
+                  resume=True, progress=seen.append)
+    assert seen[0].remaining == table.num_rows - 9  # 8 units and the duplicate were saved
+    assert resumed.drop_columns(["seconds"]).equals(table.drop_columns(["seconds"]))
+    # resuming a complete run does nothing and changes nothing
+    again = run([folder], out=out, workers=1, limits=parse_limits(LIMITS), resume=True)
+    assert again.equals(resumed)
+
+
+def test_process_unit_never_raises_for_bad_files(tmp_path: Path) -> None:
+    missing = tmp_path / "gone.csv"
+    missing.write_text("x")
+    row, text = process_unit(str(missing), UnitOptions(), sha256="0" * 64)
+    assert row["status"] == "failed" and text is None
+    assert "line break" in row["error"]
+
+
+# ----------------------------------------------------------------------------- agreement
+def test_ok_rows_agree_with_calibrate_and_analyze(tmp_path: Path) -> None:
+    file = RM44 / "xs_250u.csv"
+    table = run([file], out=tmp_path / "fleet", preset="rm44", workers=1)
+    row = table.to_pylist()[0]
+    assert row["status"] == "ok"
+    assert main(["calibrate", str(file), "--preset", "rm44", "-o", str(tmp_path / "c.json")]) == 0
+    calibration = json.loads((tmp_path / "c.json").read_text())
+    assert row["harmonics"] == calibration["harmonics"]
+    d = calibration["distortion"]
+    for name in ("cos_offset", "sin_offset", "cos_amplitude", "sin_amplitude"):
+        assert row[name] == pytest.approx(d[name], rel=1e-9, abs=1e-12)
+    for name in ("cos_phase", "sin_phase"):
+        assert row[f"{name}_deg"] == pytest.approx(math.degrees(d[name]), abs=1e-9)
+    for k, (amplitude, phase) in d["sin_harmonics"].items():
+        assert row[f"sin_harmonic_{k}_amplitude"] == pytest.approx(amplitude, rel=1e-8)
+        assert row[f"sin_harmonic_{k}_phase_deg"] == pytest.approx(math.degrees(phase),
+                                                                   abs=1e-7)
+    stderr = calibration["info"]["stderr"]
+    assert row["amplitude_ratio_stderr"] == pytest.approx(stderr["amplitude_ratio"], rel=1e-6)
+    assert row["noise_rms"] == pytest.approx(calibration["info"]["noise_rms"], rel=1e-9)
+    # the fleet's own calibration file is the same calibration
+    own = json.loads((tmp_path / "fleet" / "calibrations" / row["calibration"]).read_text())
+    assert own["distortion"]["sin_amplitude"] == pytest.approx(d["sin_amplitude"], rel=1e-9)
+
+    assert main(["analyze", str(file), "--preset", "rm44", "--out", str(tmp_path / "a")]) == 0
+    results = json.loads((tmp_path / "a" / "results.json").read_text())
+    deg = math.degrees
+    assert row["error_before_rms_deg"] == pytest.approx(deg(results["error_before_rad"]["rms"]),
+                                                        rel=1e-9)
+    assert row["error_before_peak_to_peak_deg"] == pytest.approx(
+        deg(results["error_before_rad"]["peak_to_peak"]), rel=1e-9)
+    out_of_sample = results.get("error_after_out_of_sample_rad")
+    if out_of_sample is not None:  # analyze reports the corrected error out of sample
+        assert row["error_after_rms_deg"] == pytest.approx(deg(out_of_sample["rms"]), rel=1e-9)
+        assert row["error_after_peak_deg"] == pytest.approx(deg(out_of_sample["peak"]),
+                                                            rel=1e-9)
+        in_sample = results["error_after_in_sample_rad"]
+    else:  # this branch's analyze: in sample only; out of sample as analyze will compute it
+        in_sample = results["error_after_rad"]
+        check = cross_validate(read_recording(file, preset="rm44"))
+        assert row["error_after_rms_deg"] == pytest.approx(deg(check.rms_out_of_sample),
+                                                           rel=1e-9)
+        assert row["error_after_peak_deg"] == pytest.approx(deg(check.peak_out_of_sample),
+                                                            rel=1e-9)
+    assert row["error_after_in_sample_rms_deg"] == pytest.approx(deg(in_sample["rms"]),
+                                                                 rel=1e-9)
+    assert row["error_after_rms_deg"] > row["error_after_in_sample_rms_deg"]
+
+
+# ----------------------------------------------------------------------------- CLI
+def test_cli_fleet_writes_everything_exit_0(fleet, tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    folder, good, bad = fleet
+    limits = tmp_path / "limits.toml"
+    limits.write_text(LIMITS)
+    out = tmp_path / "out"
+    code = main(["fleet", str(folder / "unit-*.csv"), str(folder / "f-*.csv"), "--out",
+                 str(out), "--limits", str(limits), "--workers", "1", "--worst", "3"])
+    captured = capsys.readouterr()
+    assert code == 0, captured.err
+    assert "yield" in captured.out
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["counts"]["units"] == len(good) + len(bad) - 1  # no w-duplicate.csv
+    html = (out / "report.html").read_text()
+    assert html.count("data:image/png;base64,") >= 3 and "src=\"http" not in html
+    assert "Most failing limit" in html and "Worst units" in html
+    assert "href='#unit-" in html and "id='unit-" in html
+    assert (out / "figures" / "histograms.png").stat().st_size > 1000
+    # a second run into the same folder needs --resume (exit 2), and with it does nothing new
+    code = main(["fleet", str(folder / "unit-*.csv"), "--out", str(out), "--workers", "1"])
+    assert code == 2 and "--resume" in capsys.readouterr().err
+    code = main(["fleet", str(folder / "unit-*.csv"), "--out", str(out), "--workers", "1",
+                 "--resume", "--limits", str(limits), "--worst", "0"])
+    assert code == 0
+
+
+@pytest.mark.parametrize(
+    ("args", "words"),
+    [
+        (["--model", "spline"], "--model"),
+        (["--harmonics", "0"], "--harmonics"),
+        (["--workers", "0"], "--workers"),
+        (["--preset", "nope"], "--preset"),
+        (["--columns", "sine=a"], "--columns"),
+        (["--workers", "2", "--scheduler", "tcp://127.0.0.1:1"], "not both"),
+    ],
+)
+def test_cli_bad_options_exit_2(args: list[str], words: str, tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    code = main(["fleet", str(RM44 / "xs_000u.csv"), "--out", str(tmp_path / "o"), *args])
+    err = capsys.readouterr().err
+    assert code == 2 and words in err and "Traceback" not in err
+
+
+def test_cli_missing_input_exit_2(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    code = main(["fleet", str(tmp_path / "nothing-*.csv"), "--out", str(tmp_path / "o")])
+    assert code == 2 and "matches no file" in capsys.readouterr().err
+
+
+def test_cli_unreachable_scheduler_exit_1(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    code = main(["fleet", str(RM44 / "xs_000u.csv"), "--out", str(tmp_path / "o"),
+                 "--preset", "rm44", "--scheduler", "tcp://127.0.0.1:9"])
+    err = capsys.readouterr().err
+    assert code == 1 and "scheduler" in err and "Traceback" not in err
+
+
+def test_limits_file_errors(tmp_path: Path) -> None:
+    with pytest.raises(ValueError, match="does not exist"):
+        load_limits(tmp_path / "none.toml")
+    assert isinstance(load_limits(_write(tmp_path / "l.toml", LIMITS)), Limits)
+
+
+def _write(path: Path, text: str) -> Path:
+    path.write_text(text)
+    return path
+
+
+def test_outputs_never_overwrite_inputs(tmp_path: Path) -> None:
+    shutil.copyfile(RM44 / "xs_000u.csv", tmp_path / "units.parquet.csv")
+    with pytest.raises(ValueError, match="not a folder"):
+        run([tmp_path / "units.parquet.csv"], out=tmp_path / "units.parquet.csv", workers=1)
