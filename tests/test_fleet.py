@@ -4,14 +4,15 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import shutil
 from pathlib import Path
 
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
-from fleet_data import FAULTS, make_fleet
 
+from fleet_data import FAULTS, make_fleet
 from quaderr.cli import main
 from quaderr.fleet import (
     FleetProgress,
@@ -55,9 +56,12 @@ def serial(fleet, tmp_path_factory):  # type: ignore[no-untyped-def]
 def test_limits_parse_and_judge() -> None:
     limits = parse_limits(LIMITS)
     assert limits.names == ("error_after_peak_deg", "amplitude_ratio", "phase_difference_deg")
-    assert limits.items[1].passes(0.97) and limits.items[1].passes(1.03)
-    assert not limits.items[1].passes(0.9699) and not limits.items[1].passes(1.0301)
-    assert not limits.items[0].passes(math.nan) and not limits.items[0].passes(None)
+    assert limits.items[1].passes(0.97)
+    assert limits.items[1].passes(1.03)
+    assert not limits.items[1].passes(0.9699)
+    assert not limits.items[1].passes(1.0301)
+    assert not limits.items[0].passes(math.nan)
+    assert not limits.items[0].passes(None)
     assert parse_limits("[limits]\ncos_harmonic_3_amplitude = { max = 0.01 }").names
     assert parse_limits("[limits]\namplitude_ratio_stderr = { max = 0.01 }").names
 
@@ -76,9 +80,8 @@ def test_limits_parse_and_judge() -> None:
     ],
 )
 def test_limits_errors(text: str, words: str) -> None:
-    with pytest.raises(ValueError) as info:
+    with pytest.raises(ValueError, match=re.escape(words)):
         parse_limits(text)
-    assert words in str(info.value)
 
 
 def test_unknown_limit_lists_valid_names_exit_2(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
@@ -89,7 +92,8 @@ def test_unknown_limit_lists_valid_names_exit_2(tmp_path: Path, capsys) -> None:
     err = capsys.readouterr().err
     assert code == 2
     assert "unknown figure 'error_after_peak'" in err
-    assert "error_after_peak_deg" in err and "amplitude_ratio" in err  # the valid names
+    assert "error_after_peak_deg" in err
+    assert "amplitude_ratio" in err
     assert len(err.strip().splitlines()) == 1
     assert not (tmp_path / "o").exists()
 
@@ -104,7 +108,8 @@ def test_faults_are_failed_rows_and_the_rest_is_right(serial, fleet) -> None:  #
         row = rows[path.name]
         assert row["status"] == "failed", path.name
         assert reason in row["error"], (path.name, row["error"])
-        assert row["verdict"] is None and row["error_after_peak_deg"] is None
+        assert row["verdict"] is None
+        assert row["error_after_peak_deg"] is None
     truth = json.loads((folder / "truth.json").read_text())["units"]
     for unit in truth:
         row = rows[unit["name"]]
@@ -162,11 +167,13 @@ def test_summary_counts_yield_and_quantiles(serial) -> None:  # type: ignore[no-
 
 
 def test_clopper_pearson_edges() -> None:
-    assert clopper_pearson(0, 10)[0] == 0.0 and clopper_pearson(10, 10)[1] == 1.0
+    assert clopper_pearson(0, 10)[0] == 0.0
+    assert clopper_pearson(10, 10)[1] == 1.0
     # the textbook value: 0 of 10 -> upper bound 1 - 0.025^(1/10) = 0.3085
     assert clopper_pearson(0, 10)[1] == pytest.approx(1 - 0.025 ** 0.1, rel=1e-9)
     lo, hi = clopper_pearson(50, 100)
-    assert lo == pytest.approx(0.3983, abs=1e-4) and hi == pytest.approx(0.6017, abs=1e-4)
+    assert lo == pytest.approx(0.3983, abs=1e-4)
+    assert hi == pytest.approx(0.6017, abs=1e-4)
 
 
 def test_interrupted_run_resumed_equals_uninterrupted(fleet, serial, tmp_path) -> None:  # type: ignore[no-untyped-def]
@@ -203,7 +210,8 @@ def test_process_unit_never_raises_for_bad_files(tmp_path: Path) -> None:
     missing = tmp_path / "gone.csv"
     missing.write_text("x")
     row, text = process_unit(str(missing), UnitOptions(), sha256="0" * 64)
-    assert row["status"] == "failed" and text is None
+    assert row["status"] == "failed"
+    assert text is None
     assert "line break" in row["error"]
 
 
@@ -271,13 +279,17 @@ def test_cli_fleet_writes_everything_exit_0(fleet, tmp_path: Path, capsys) -> No
     summary = json.loads((out / "summary.json").read_text())
     assert summary["counts"]["units"] == len(good) + len(bad) - 1  # no w-duplicate.csv
     html = (out / "report.html").read_text()
-    assert html.count("data:image/png;base64,") >= 3 and "src=\"http" not in html
-    assert "Most failing limit" in html and "Worst units" in html
-    assert "href='#unit-" in html and "id='unit-" in html
+    assert html.count("data:image/png;base64,") >= 3
+    assert "src=\"http" not in html
+    assert "Most failing limit" in html
+    assert "Worst units" in html
+    assert "href='#unit-" in html
+    assert "id='unit-" in html
     assert (out / "figures" / "histograms.png").stat().st_size > 1000
     # a second run into the same folder needs --resume (exit 2), and with it does nothing new
     code = main(["fleet", str(folder / "unit-*.csv"), "--out", str(out), "--workers", "1"])
-    assert code == 2 and "--resume" in capsys.readouterr().err
+    assert code == 2
+    assert "--resume" in capsys.readouterr().err
     code = main(["fleet", str(folder / "unit-*.csv"), "--out", str(out), "--workers", "1",
                  "--resume", "--limits", str(limits), "--worst", "0"])
     assert code == 0
@@ -297,19 +309,24 @@ def test_cli_fleet_writes_everything_exit_0(fleet, tmp_path: Path, capsys) -> No
 def test_cli_bad_options_exit_2(args: list[str], words: str, tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
     code = main(["fleet", str(RM44 / "xs_000u.csv"), "--out", str(tmp_path / "o"), *args])
     err = capsys.readouterr().err
-    assert code == 2 and words in err and "Traceback" not in err
+    assert code == 2
+    assert words in err
+    assert "Traceback" not in err
 
 
 def test_cli_missing_input_exit_2(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
     code = main(["fleet", str(tmp_path / "nothing-*.csv"), "--out", str(tmp_path / "o")])
-    assert code == 2 and "matches no file" in capsys.readouterr().err
+    assert code == 2
+    assert "matches no file" in capsys.readouterr().err
 
 
 def test_cli_unreachable_scheduler_exit_1(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
     code = main(["fleet", str(RM44 / "xs_000u.csv"), "--out", str(tmp_path / "o"),
                  "--preset", "rm44", "--scheduler", "tcp://127.0.0.1:9"])
     err = capsys.readouterr().err
-    assert code == 1 and "scheduler" in err and "Traceback" not in err
+    assert code == 1
+    assert "scheduler" in err
+    assert "Traceback" not in err
 
 
 def test_limits_file_errors(tmp_path: Path) -> None:

@@ -16,8 +16,8 @@ from pathlib import Path
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
-from fleet_data import FAULTS, make_fleet
 
+from fleet_data import FAULTS, make_fleet
 from quaderr import error_metrics
 from quaderr.cli import main
 from quaderr.fleet import clopper_pearson, parse_limits, run, simulate_spec, summarize
@@ -149,7 +149,8 @@ def _check_loop(result: dict[str, object]) -> None:
     lo, hi = summary["yield_ci95"]
     p_lo, p_hi = result["predicted_ci"]  # type: ignore[misc]
     # both intervals overlap, and the prediction lies inside the measured interval
-    assert lo <= p_hi and p_lo <= hi, (summary["yield"], result["predicted"])
+    assert lo <= p_hi, (summary["yield"], result["predicted"])
+    assert p_lo <= hi, (summary["yield"], result["predicted"])
     assert lo <= result["predicted"] <= hi  # type: ignore[operator]
     # unit by unit: noise 1e-5 on unit amplitudes moves the sampled peak-to-peak by < 0.01 deg
     difference = np.abs(result["measured"] - result["exact"])  # type: ignore[operator]

@@ -65,17 +65,15 @@ def _png(figure: Any) -> bytes:
 
 
 def _limit_lines(ax: Any, limits: Limits, name: str, vertical: bool) -> None:
+    label = "limit"
     for limit in limits.items:
         if limit.figure != name:
             continue
         for value in (limit.minimum, limit.maximum):
             if value is not None:
-                if vertical:
-                    ax.axvline(value, color="C3", linestyle="--", linewidth=1.5,
-                               label="limit")
-                else:
-                    ax.axhline(value, color="C3", linestyle="--", linewidth=1.5,
-                               label="limit")
+                line = ax.axvline if vertical else ax.axhline
+                line(value, color="C3", linestyle="--", linewidth=1.5, label=label)
+                label = "_nolegend_"
 
 
 def _grid(names: Sequence[str]) -> tuple[Any, Any]:
@@ -87,6 +85,11 @@ def _grid(names: Sequence[str]) -> tuple[Any, Any]:
                                 squeeze=False)
     figure.subplots_adjust(left=0.09, right=0.98, bottom=0.5 / rows, top=1 - 0.25 / rows,
                            wspace=0.28, hspace=0.45)
+    from matplotlib.ticker import MaxNLocator
+
+    for ax in axes.flat:
+        ax.xaxis.set_major_locator(MaxNLocator(6))
+        ax.ticklabel_format(axis="both", style="sci", scilimits=(-3, 4), useOffset=False)
     for ax in axes.flat[len(names):]:
         ax.set_visible(False)
     return figure, axes.flat
@@ -113,7 +116,7 @@ def _drift(rows: list[dict[str, Any]], names: Sequence[str], limits: Limits) -> 
         order = np.array([p[0] for p in pairs])
         values = np.array([p[1] for p in pairs])
         failing = np.array([r.get("verdict") == "fail" for r in rows if r.get(name) is not None])
-        ax.plot(order, values, ".-", color="C0", linewidth=0.6, markersize=4, label="pass")
+        ax.plot(order, values, ".-", color="C0", linewidth=0.6, markersize=4, label="units")
         if failing.any():
             ax.plot(order[failing], values[failing], "x", color="C3", label="fails a limit")
         _limit_lines(ax, limits, name, vertical=False)
@@ -166,8 +169,9 @@ def _img(data: bytes, alt: str) -> str:
 
 
 _STYLE = """body{font-family:system-ui,sans-serif;max-width:1150px;margin:2em auto;color:#222}
-table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #ccc;padding:3px 8px;
-text-align:right}th{background:#f3f3f3}td.l,th.l{text-align:left}img{max-width:100%}
+table{border-collapse:collapse;margin:1em 0;max-width:100%}th{overflow-wrap:anywhere}
+td,th{border:1px solid #ccc;padding:3px 8px;text-align:right}th{background:#f3f3f3}
+td.l,th.l{text-align:left}img{max-width:100%}
 .fail{color:#b00020;font-weight:600}.big{font-size:1.4em}"""
 
 
@@ -243,16 +247,18 @@ def write_report(
         drawn += 2
         if progress is not None:
             progress(drawn)
-        parts.append("<h2>Distributions</h2><p>Measured units; limits dashed red.</p>"
+        parts.append("<h2 id='distributions'>Distributions</h2>"
+                     "<p>Measured units; limits dashed red.</p>"
                      + _img(histogram, "histograms"))
-        parts.append("<h2>Against production order</h2><p>Drift of each figure over the "
+        parts.append("<h2 id='drift'>Against production order</h2><p>Drift of each figure over the "
                      "order of the inputs; units failing a limit marked x.</p>"
                      + _img(drift, "drift"))
     chosen = worst_units(table, limits, worst)
     if chosen:
         columns = [n for n in ("error_before_peak_deg", "error_after_peak_deg",
                                "amplitude_ratio", "phase_difference_deg") if n in names]
-        parts.append("<h2>Worst units</h2><table><tr><th>order</th><th class='l'>unit</th>"
+        parts.append("<h2 id='worst'>Worst units</h2><table><tr><th>order</th>"
+                     "<th class='l'>unit</th>"
                      "<th class='l'>verdict</th><th class='l'>failing limits</th>"
                      + "".join(f"<th>{html.escape(c)}</th>" for c in columns) + "</tr>")
         for row in chosen:
@@ -284,7 +290,8 @@ def write_report(
                              + _img(image, str(row["name"])))
     failed = [r for r in rows if r.get("status") != "ok"]
     if failed:
-        parts.append("<h2>Failed units</h2><table><tr><th>order</th><th class='l'>unit</th>"
+        parts.append("<h2 id='failed'>Failed units</h2><table><tr><th>order</th>"
+                     "<th class='l'>unit</th>"
                      "<th class='l'>reason</th></tr>")
         for row in failed:
             parts.append(f"<tr><td>{row['order']}</td><td class='l'>"
@@ -295,7 +302,8 @@ def write_report(
     shown = [n for n in names if n in quantiles]
     if shown:
         keys = ("0.01", "0.05", "0.5", "0.95", "0.99")
-        parts.append("<h2>Quantiles</h2><table><tr><th class='l'>figure</th><th>n</th>"
+        parts.append("<h2 id='quantiles'>Quantiles</h2><table><tr><th class='l'>figure</th>"
+                     "<th>n</th>"
                      + "".join(f"<th>{k}</th>" for k in keys) + "</tr>")
         for name in shown:
             q = quantiles[name]

@@ -21,7 +21,8 @@ fit
 error
     ``error_before_{peak,rms,peak_to_peak}_deg`` (raw atan2 against the reference, in the
     fitted frame), ``error_after_*_deg`` (after calibration, out of sample:
-    :func:`quaderr.sensor.cross_validate`, interleaved K-fold, as ``quaderr analyze``) and ``error_after_in_sample_*_deg`` (the same calibration applied to the samples
+    :func:`quaderr.sensor.cross_validate`, interleaved K-fold, as ``quaderr analyze``) and
+    ``error_after_in_sample_*_deg`` (the same calibration applied to the samples
     it was fitted on).  All about the error's circular mean.
 verdict
     ``limit_<figure>`` (True when the figure is within its limit) for every limit, ``verdict``
