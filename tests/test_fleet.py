@@ -344,3 +344,46 @@ def test_outputs_never_overwrite_inputs(tmp_path: Path) -> None:
     shutil.copyfile(RM44 / "xs_000u.csv", tmp_path / "units.parquet.csv")
     with pytest.raises(ValueError, match="not a folder"):
         run([tmp_path / "units.parquet.csv"], out=tmp_path / "units.parquet.csv", workers=1)
+
+
+SPEC = """
+metric = "peak"
+target_deg = 1.0
+[nominal]
+sin_amplitude = 1.0
+[tolerances]
+cos_offset = { uniform = [-0.01, 0.01] }
+sin_phase_deg = { normal = 0.2 }
+"""
+
+
+def test_cli_simulate_writes_a_seeded_lot(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    spec = _write(tmp_path / "spec.toml", SPEC)
+    for name in ("a", "b"):
+        code = main(["simulate", "--budget", str(spec), "--units", "4", "--out",
+                     str(tmp_path / name), "--samples", "64", "--seed", "5"])
+        assert code == 0, capsys.readouterr().err
+    files = sorted((tmp_path / "a").glob("unit-*.csv"))
+    assert [f.name for f in files] == [f"unit-0000{i}.csv" for i in range(1, 5)]
+    for file in files:  # the same seed gives the same lot
+        assert file.read_bytes() == (tmp_path / "b" / file.name).read_bytes()
+    truth = json.loads((tmp_path / "a" / "truth.json").read_text())
+    offsets = np.array(truth["offsets"]["cos_offset"])
+    assert offsets.shape == (4,)
+    assert np.all(np.abs(offsets) <= 0.01)
+    recording = read_recording(files[2])
+    assert recording.n_samples == 64
+    assert recording.reference is not None
+    expected = truth["units"][2]["distortion"]["cos_offset"]
+    assert expected == pytest.approx(offsets[2])
+    # the recorded signals are the distortion's (noise 1e-4 rms): the mean of Cos is A0
+    assert np.mean(recording.cos) == pytest.approx(expected, abs=1e-4)
+    # refused: an existing lot, a bad spec, a bad count
+    assert main(["simulate", "--budget", str(spec), "--units", "4", "--out",
+                 str(tmp_path / "a")]) == 2
+    bad = _write(tmp_path / "bad.toml", SPEC.replace("cos_offset", "cos_ofset"))
+    assert main(["simulate", "--budget", str(bad), "--units", "4", "--out",
+                 str(tmp_path / "c")]) == 2
+    assert "cos_ofset" in capsys.readouterr().err
+    assert main(["simulate", "--budget", str(spec), "--units", "0", "--out",
+                 str(tmp_path / "d")]) == 2

@@ -115,6 +115,10 @@ def fleet(
         except FleetError as exc:
             console.print(f"quaderr: error: {exc}", markup=False)
             raise typer.Exit(1) from None
+        except KeyboardInterrupt:
+            console.print("quaderr: interrupted; the finished batches are saved in "
+                          f"{out}/parts: rerun with --resume", markup=False)
+            raise typer.Exit(1) from None
     summary = summarize(table, parsed_limits)
     atomic_write_text(out / "summary.json", summary_json(summary))
     with console.status("drawing the report ..."), warnings.catch_warnings():

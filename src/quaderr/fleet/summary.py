@@ -60,6 +60,9 @@ def summarize(table: pa.Table, limits: Limits | None = None) -> dict[str, Any]:
     failed = [r for r in rows if r.get("status") != "ok"]
     passing = sum(1 for r in ok if r.get("verdict") == "pass")
     out: dict[str, Any] = {
+        "error_after": "out of sample: interleaved K-fold (quaderr.sensor.cross_validate), "
+                       "as quaderr analyze reports it",
+        "yield_definition": "units passing every limit / units measured (status ok)",
         "counts": {"units": len(rows), "ok": len(ok), "failed": len(failed),
                    "pass": passing if len(limits) else None,
                    "fail": len(ok) - passing if len(limits) else None},
