@@ -13,7 +13,9 @@ amplitude mismatch, quadrature error; noise 2e-4; written before any timing) are
 
 Each configuration runs in a fresh child process, timed around the call only (median of
 ``--repeats``), and reports its peak RSS (``ru_maxrss``); for the clusters, each worker's
-peak RSS too.  The accuracy line compares the fleet's per-unit figures with the plain loop's.
+peak RSS too.  The machine is shared, so the units are split into ``--rounds`` rounds and
+every round runs all four configurations back to back (the order rotated from round to
+round): the ratios are medians of the per-round ratios, which see the same load.  The accuracy line compares the fleet's per-unit figures with the plain loop's.
 Then ``quaderr fleet`` runs end to end as a subprocess on ``--big`` units (default: a local
 cluster with one worker per core, the report included), with its wall time and the peak RSS
 of its whole process tree (sampled every 0.2 s with psutil).
@@ -166,8 +168,14 @@ def main() -> None:
     parser.add_argument("--samples", type=int, default=1000)
     parser.add_argument("--big", type=int, default=10_000)
     parser.add_argument("--repeats", type=int, default=1)
+    parser.add_argument("--rounds", type=int, default=4,
+                        help="the units are split into this many rounds; each round runs "
+                             "every configuration (order rotated), so that all face the "
+                             "same load; ratios are medians over the rounds")
     parser.add_argument("--dir", type=Path, default=None)
     parser.add_argument("--json", action="store_true")
+    parser.add_argument("--skip-small", action="store_true",
+                        help="only the end-to-end run on --big units")
     parser.add_argument("--child", default=None)
     parser.add_argument("--workers", type=int, default=1)
     args = parser.parse_args()
@@ -175,29 +183,53 @@ def main() -> None:
         print(json.dumps(child(args.child, args.dir, args.repeats, args.workers)))
         return
     base = args.dir or Path(tempfile.mkdtemp(prefix="bench-fleet-"))
-    small = base / "units"
-    if not small.is_dir():
-        make_units(small, args.units, args.samples)
-    results = {
-        "plain loop": run_child("plain", small, args.repeats),
-        "fleet --workers 1": run_child("serial", small, args.repeats),
-        "LocalCluster 1 worker": run_child("cluster", small, args.repeats, 1),
-        "LocalCluster 2 workers": run_child("cluster", small, args.repeats, 2),
-    }
-    reference = results["plain loop"]["figures"]
-    assert isinstance(reference, dict)
-    for item in results.values():
-        figures = item.pop("figures")
-        assert isinstance(figures, dict)
-        item["max_abs_diff_vs_plain_deg"] = max(abs(figures[k] - reference[k])
-                                                for k in reference)
-    plain = float(results["plain loop"]["units_per_s"])  # type: ignore[arg-type]
-    one = float(results["LocalCluster 1 worker"]["units_per_s"])  # type: ignore[arg-type]
-    two = float(results["LocalCluster 2 workers"]["units_per_s"])  # type: ignore[arg-type]
-    serial = float(results["fleet --workers 1"]["units_per_s"])  # type: ignore[arg-type]
-    ratios = {"fleet --workers 1 / plain": serial / plain,
-              "LocalCluster 1 / plain": one / plain,
-              "LocalCluster 2 / LocalCluster 1": two / one}
+    configs = [("plain loop", "plain", 1), ("fleet --workers 1", "serial", 1),
+               ("LocalCluster 1 worker", "cluster", 1), ("LocalCluster 2 workers", "cluster", 2)]
+    results: dict[str, dict[str, object]] = {}
+    ratios: dict[str, float] = {}
+    if not args.skip_small:
+        per_round = math.ceil(args.units / args.rounds)
+        folders = []
+        for k in range(args.rounds):
+            folder = base / "units" / f"round-{k}"
+            if not folder.is_dir():
+                make_units(folder, per_round, args.samples, seed=100 + k)
+            folders.append(folder)
+        rates: dict[str, list[float]] = {name: [] for name, _, _ in configs}
+        figures: dict[str, dict[str, float]] = {name: {} for name, _, _ in configs}
+        for k, folder in enumerate(folders):  # every round runs every configuration, the
+            for name, kind, workers in configs[k % 4:] + configs[:k % 4]:  # order rotated
+                item = run_child(kind, folder, args.repeats, workers)
+                total = results.setdefault(name, {"seconds": 0.0, "units": 0,
+                                                  "peak_rss_mib": 0.0})
+                total["seconds"] = float(total["seconds"]) + float(item["seconds"])  # type: ignore[arg-type]
+                total["units"] = int(total["units"]) + int(item["units"])  # type: ignore[call-overload]
+                total["peak_rss_mib"] = max(float(total["peak_rss_mib"]),  # type: ignore[arg-type]
+                                            float(item["peak_rss_mib"]))  # type: ignore[arg-type]
+                if "worker_peak_rss_mib" in item:
+                    total["worker_peak_rss_mib"] = [round(max(a, b), 1) for a, b in zip(
+                        item["worker_peak_rss_mib"],  # type: ignore[call-overload]
+                        total.get("worker_peak_rss_mib", [0.0] * workers), strict=True)]
+                    total.setdefault("startup_s", []).append(item["startup_s"])  # type: ignore[union-attr]
+                rates[name].append(float(item["units_per_s"]))  # type: ignore[arg-type]
+                figures[name].update(item["figures"])  # type: ignore[arg-type]
+        reference = figures["plain loop"]
+        for name, total in results.items():
+            total["units_per_s"] = int(total["units"]) / float(total["seconds"])  # type: ignore[call-overload, arg-type]
+            total["round_units_per_s"] = [round(r, 3) for r in rates[name]]
+            total["max_abs_diff_vs_plain_deg"] = max(abs(figures[name][key] - reference[key])
+                                                     for key in reference)
+
+        def ratio(top: str, bottom: str) -> float:
+            return float(np.median([a / b for a, b in zip(rates[top], rates[bottom],
+                                                          strict=True)]))
+
+        ratios = {
+            "fleet --workers 1 / plain": ratio("fleet --workers 1", "plain loop"),
+            "LocalCluster 1 / plain": ratio("LocalCluster 1 worker", "plain loop"),
+            "LocalCluster 2 / LocalCluster 1": ratio("LocalCluster 2 workers",
+                                                     "LocalCluster 1 worker"),
+        }
     big: dict[str, float] | None = None
     if args.big:
         folder = base / f"units-{args.big}"
@@ -214,17 +246,19 @@ def main() -> None:
         print(json.dumps({"results": results, "ratios": ratios, "big": big,
                           "loadavg": load, "cpus": os.cpu_count()}, indent=2))
         return
-    print(f"{args.units} units x {args.samples} samples; {os.cpu_count()} cores; "
+    print(f"{args.units if results else 0} units x {args.samples} samples; "
+          f"{os.cpu_count()} cores; "
           f"load average {load[0]:.1f} (other processes share the machine)")
     print(f"{'configuration':<26}{'units/s':>9}{'peak RSS MiB':>14}  workers' peak RSS MiB"
           "   max |diff| vs plain (deg)")
     for name, item in results.items():
         workers = item.get("worker_peak_rss_mib", "")
-        startup = f" (start-up {item['startup_s']:.1f} s)" if "startup_s" in item else ""
+        startup = (f" (start-up {max(item['startup_s']):.1f} s)"  # type: ignore[call-overload]
+                   if "startup_s" in item else "")
         print(f"{name:<26}{item['units_per_s']:>9.2f}{item['peak_rss_mib']:>14.0f}  "
               f"{workers!s:<24}{item['max_abs_diff_vs_plain_deg']:.2g}{startup}")
     for name, value in ratios.items():
-        print(f"{name:<34}{value:.3f}")
+        print(f"{name:<34}{value:.3f} (median over the rounds)")
     if big is not None:
         print(f"quaderr fleet end to end, {args.big} units: {big['seconds']:.0f} s "
               f"({big['units_per_s']:.1f} units/s), peak RSS of the process tree "
