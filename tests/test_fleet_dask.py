@@ -20,7 +20,7 @@ import pytest
 from fleet_data import FAULTS, make_fleet
 from quaderr import error_metrics
 from quaderr.cli import main
-from quaderr.fleet import clopper_pearson, parse_limits, run, simulate_spec, summarize
+from quaderr.fleet import parse_limits, run, simulate_spec, summarize
 
 distributed = pytest.importorskip("distributed")
 
@@ -116,7 +116,7 @@ sin_phase_deg = { uniform = [-0.5, 0.5] }
 
 def _loop(client, folder: Path, units: int) -> dict[str, object]:  # type: ignore[no-untyped-def]
     """Simulate ``units`` of SPEC, measure their yield with the fleet, predict it exactly."""
-    from quaderr.budget import parse_spec
+    from quaderr.budget import monte_carlo, parse_spec
 
     spec = parse_spec(tomllib.loads(SPEC))
     simulate_spec(spec, units, folder, samples=256, noise=1e-5, rng=2026)
@@ -126,14 +126,11 @@ def _loop(client, folder: Path, units: int) -> dict[str, object]:  # type: ignor
     table = run([folder], client=client, limits=limits, harmonics=1)
     summary = summarize(table, limits)
     assert summary["counts"]["ok"] == units
-    # The prediction: the exact metric (error_metrics) on an independent Monte Carlo draw of
-    # the same spec (quaderr.budget has the spec sampler; its Monte Carlo command is not on
-    # this branch), 20 000 units.
-    draws = spec.distortion(spec.sample(20_000, rng=99))
-    metric = np.degrees(error_metrics(draws).peak_to_peak)
-    passing = int(np.count_nonzero(metric <= spec.target_deg))
-    predicted = passing / metric.size
-    predicted_ci = clopper_pearson(passing, metric.size)
+    # The prediction: the budget's Monte Carlo yield (exact metrics) with its 95 % interval,
+    # on 20 000 units of an independent seed.
+    predicted_mc = monte_carlo(spec, 20_000, rng=99, keep_offsets=False)
+    predicted = predicted_mc.yield_fraction
+    predicted_ci = predicted_mc.yield_interval
     # the measured per-unit figure agrees with the exact metric of the unit's true distortion
     truth = json.loads((folder / "truth.json").read_text())
     true_d = spec.distortion({k: np.asarray(v) for k, v in truth["offsets"].items()})

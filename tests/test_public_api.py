@@ -36,8 +36,9 @@ WINGS = {
         "SeriesCoefficients", "SweepResult", "equation", "equation_ids", "fit_course", "sweep",
     },
     "quaderr.sensor": {
-        "Attribution", "Calibration", "Contribution", "CorrectionAssessment", "EllipseFit",
-        "ErrorFit", "HarmonicFit", "Recording", "RecordingError", "attribute", "export_c",
+        "Attribution", "Calibration", "Contribution", "CorrectionAssessment", "CrossValidation",
+        "EllipseFit", "ErrorFit", "HarmonicFit", "Recording", "RecordingError", "attribute",
+        "cross_validate", "export_c",
         "fit_ellipse", "fit_ellipse_chunks", "fit_error", "fit_harmonic", "fit_harmonic_chunks",
         "iter_recording", "read_recording",
     },
