@@ -92,7 +92,7 @@ def test_with_the_right_model_the_two_figures_nearly_agree():
 
 def test_in_sample_figure_is_the_calibrations_own_assessment():
     rec = synthetic(300, 1e-3, seed=1)
-    calibration = Calibration.fit(rec, "harmonic", 3)
+    calibration = Calibration.fit(rec, model="harmonic", harmonics=3)
     cv = cross_validate(rec, folds=3, model="harmonic", harmonics=3, calibration=calibration)
     assert isinstance(cv, CrossValidation)
     assessment = calibration.assess(rec.sin, rec.cos, rec.reference)

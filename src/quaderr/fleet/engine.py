@@ -325,8 +325,7 @@ def _run_dask(todo: Batch, options: UnitOptions, *, client: Any, scheduler: str 
                 store(result)
                 future.release()
         finally:
-            for future in futures:
-                future.cancel()
+            client.cancel([f for f in futures if not f.done()])  # one call, not one per future
     finally:
         for item in owned:
             item.close()

@@ -119,6 +119,8 @@ def calibration_name(path: str, sha256: str) -> str:
 
 def _message(exc: BaseException) -> str:
     text = " ".join(str(exc).split()) or type(exc).__name__
+    if not isinstance(exc, ValueError):  # OSError, LinAlgError, ...: say which
+        text = f"{type(exc).__name__}: {text}"
     text = text.encode("ascii", "backslashreplace").decode("ascii")
     if len(text) > _MAX_MESSAGE:
         text = text[: _MAX_MESSAGE - 3] + "..."
@@ -181,7 +183,7 @@ def _calibrate(recording: Recording, model: ModelName,
         calibration = Calibration.from_fit(fit, n_samples=recording.n_samples, reason=reason,
                                            source=str(recording.source))
         return calibration, fit
-    calibration = Calibration.fit(recording, "ellipse")
+    calibration = Calibration.fit(recording, model="ellipse")
     return calibration, None
 
 
@@ -234,7 +236,9 @@ def process_unit(
                 raise ValueError(message)
         row.update(_figures(recording, calibration, fit, options))
         row["warnings"] = "; ".join(messages) or None
-    except (ValueError, TypeError, OSError, ArithmeticError, np.linalg.LinAlgError) as exc:
+    except (ValueError, OSError, ArithmeticError, np.linalg.LinAlgError) as exc:
+        # bad data: an unreadable or damaged file, a degenerate fit (InputError and
+        # RecordingError are ValueErrors); anything else is a bug and stops the run
         return _failed(row, exc)
     text = calibration.to_json()
     if options.calibrations is not None:

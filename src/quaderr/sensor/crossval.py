@@ -230,14 +230,14 @@ def cross_validate(
     for fold in range(k):
         held = labels == fold
         train = _subset(recording, ~held, f"training folds except {fold + 1} of {k}")
-        fitted = Calibration.fit(train, model, harmonics)
+        fitted = Calibration.fit(train, model=model, harmonics=harmonics)
         model_name = fitted.model
         harmonics_used.append(fitted.harmonics)
         sizes.append(int(np.count_nonzero(held)))
         corrected = fitted.correct(recording.sin[held], recording.cos[held])
         pooled[held] = wrap(corrected - reference[held])
     whole = calibration if calibration is not None else Calibration.fit(
-        recording, model, harmonics
+        recording, model=model, harmonics=harmonics
     )
     in_sample = wrap(whole.correct(recording.sin, recording.cos) - reference)
     centre, peak_out, rms_out = _spread(pooled)
