@@ -387,3 +387,15 @@ def test_cli_simulate_writes_a_seeded_lot(tmp_path: Path, capsys) -> None:  # ty
     assert "cos_ofset" in capsys.readouterr().err
     assert main(["simulate", "--budget", str(spec), "--units", "0", "--out",
                  str(tmp_path / "d")]) == 2
+
+
+def test_a_bug_is_not_a_failed_unit(monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    """Only bad data makes a failed row; a programming error stops the run."""
+    import quaderr.fleet.unit as unit
+
+    def broken(*args, **kwargs):  # type: ignore[no-untyped-def]
+        raise TypeError("a bug")
+
+    monkeypatch.setattr(unit, "_calibrate", broken)
+    with pytest.raises(TypeError, match="a bug"):
+        process_unit(str(RM44 / "xs_000u.csv"), UnitOptions(preset="rm44"))

@@ -2,7 +2,12 @@
 
 from __future__ import annotations
 
+import os
+import signal
+import threading
 import warnings
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -43,6 +48,31 @@ def _progress_bar(console: Console) -> Progress:
                    "{task.fields[remaining]} remaining"),
         TimeElapsedColumn(), console=console, transient=False,
     )
+
+
+@contextmanager
+def _second_interrupt_exits() -> Iterator[None]:
+    """Ctrl-C stops the run (KeyboardInterrupt); a second Ctrl-C exits at once (exit 1).
+
+    The finished batches are on disk (written atomically) either way; the second press is
+    for a cluster that is slow to shut down.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    pressed: list[int] = []
+
+    def handler(signum: int, frame: object) -> None:
+        if pressed:
+            os._exit(1)
+        pressed.append(signum)
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGINT, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 @app.command("fleet")
@@ -101,7 +131,7 @@ def fleet(
                                    model=model, harmonics=k)
     UnitOptions(**options)  # validate before any cluster starts
     console = Console(stderr=True, highlight=False)
-    with _progress_bar(console) as bar:
+    with _second_interrupt_exits(), _progress_bar(console) as bar:
         task = bar.add_task("units", total=None, ok=0, failed=0, remaining="?")
 
         def show(state: FleetProgress) -> None:
