@@ -86,7 +86,7 @@ def fleet(
     reference_unit: ReferenceUnitOption = None,
     skip_invalid: SkipInvalidOption = False,
     limits: Annotated[Path | None, typer.Option(
-        "--limits", help="TOML file with a [limits] table: figure = { min = .., max = .. }.")]
+        "--limits", help="TOML file whose limits table holds figure = { min = .., max = .. }.")]
     = None,
     model: Annotated[str, typer.Option(
         "--model", help="Calibration model: auto, ellipse or harmonic.")] = "auto",
