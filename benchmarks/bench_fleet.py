@@ -15,7 +15,8 @@ Each configuration runs in a fresh child process, timed around the call only (me
 ``--repeats``), and reports its peak RSS (``ru_maxrss``); for the clusters, each worker's
 peak RSS too.  The machine is shared, so the units are split into ``--rounds`` rounds and
 every round runs all four configurations back to back (the order rotated from round to
-round): the ratios are medians of the per-round ratios, which see the same load.  The accuracy line compares the fleet's per-unit figures with the plain loop's.
+round): the ratios are medians of the per-round ratios, which see the same load.  The
+accuracy column compares the fleet's per-unit figures with the plain loop's.
 Then ``quaderr fleet`` runs end to end as a subprocess on ``--big`` units (default: a local
 cluster with one worker per core, the report included), with its wall time and the peak RSS
 of its whole process tree (sampled every 0.2 s with psutil).

@@ -159,7 +159,8 @@ def test_loop_budget_prediction_and_measured_yield(client, tmp_path) -> None:  #
 
 
 @pytest.mark.skipif(os.environ.get("QUADERR_SLOW") != "1",
-                    reason="2000-unit loop (about 2 min on 2 cores): set QUADERR_SLOW=1")
+                    reason="2000-unit loop (6.4 min on the shared 2-core machine): "
+                    "set QUADERR_SLOW=1")
 def test_loop_2000_units(client, tmp_path) -> None:  # type: ignore[no-untyped-def]
     result = _loop(client, tmp_path / "sim", 2000)
     summary = result["summary"]
