@@ -92,6 +92,8 @@ def child(kind: str, folder: Path, repeats: int, workers: int) -> dict[str, obje
                                dashboard_address=None)
         client = Client(cluster)
         client.wait_for_workers(workers)
+        # the workers import quaderr before the timing, as this process did above
+        client.run(lambda: __import__("quaderr.fleet.unit"))
         result["startup_s"] = time.perf_counter() - start
     figures: dict[str, float] = {}
     for repeat in range(repeats):
