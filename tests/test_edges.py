@@ -1,0 +1,213 @@
+"""Exactness near every boundary of the theory, against the mpmath oracle (issue 7).
+
+The population (tests/edge_population.py) sits at controlled distances from each boundary.  By
+default a seeded subset runs; with CI=true (or QUADERR_FULL_EDGES=1) the whole population does.
+Targets: pointwise max(1e-9 deg, 1e-13/|z| deg); DC, H_1..H_16 and rms 1e-9 deg; peak and
+peak-to-peak 1e-6 deg -- or a QuaderrWarning whose stated bound covers the deviation.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import warnings
+from functools import cache
+
+import numpy as np
+import pytest
+
+from edge_population import population
+from oracle import Oracle
+from quaderr import Distortion, angle_error, error_spectrum, exact_error, wrap
+from quaderr._warnings import QuaderrWarning
+from quaderr.model import error_metrics
+from quaderr.model.metrics import _nonnegative_power
+
+DEG = 180 / np.pi
+SPEC_TOL = np.radians(1e-9)
+PEAK_TOL = np.radians(1e-6)
+N_HARM = 16
+FULL = os.environ.get("CI") == "true" or os.environ.get("QUADERR_FULL_EDGES") == "1"
+MEMBERS = population(1)
+SELECTED = range(len(MEMBERS)) if FULL else range(0, len(MEMBERS), 7)
+
+
+def _ids(i: int) -> str:
+    family, distance, _ = MEMBERS[i]
+    return f"{i}-{family}-{distance:.0e}"
+
+
+@cache
+def _oracle(i: int) -> tuple[Oracle, float, np.ndarray, float, float, float]:
+    o = Oracle(MEMBERS[i][2])
+    dc, harm, rms = o.spectrum(N_HARM)
+    sup, inf = o.extrema()
+    return o, dc, harm, rms, sup, inf
+
+
+def _run(fn, *args):  # type: ignore[no-untyped-def]
+    """Call fn, collecting QuaderrWarnings (any other warning is an error)."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("error")
+        warnings.simplefilter("always", QuaderrWarning)
+        out = fn(*args)
+    return out, [str(w.message) for w in caught]
+
+
+def _stated(messages: list[str], pattern: str) -> float:
+    """The largest number stated in warnings matching pattern (0 if none)."""
+    values = [float(m.group(1)) for text in messages if (m := re.search(pattern, text))]
+    return max(values, default=0.0)
+
+
+@pytest.mark.parametrize("i", SELECTED, ids=_ids)
+def test_pointwise_matches_oracle(i: int) -> None:
+    o, *_ = _oracle(i)
+    d = MEMBERS[i][2]
+    rng = np.random.default_rng(i)
+    theta = [rng.uniform(0, 2 * np.pi, 24)]
+    for t, dist in o.singular:  # right next to every near-singularity
+        t = float(t)
+        theta.append(t + float(dist) * np.array([-3.0, -1.0, 0.0, 1.0, 3.0]))
+    theta.append(np.array([float(t) for t, _ in o.crossings]))
+    angles = np.concatenate(theta)
+    truth = o.error(angles)
+    sin, cos = d.signals(angles)
+    # |z| relative to the size of the coefficients (1 for an ideal sensor): the condition
+    # number of Arg z under rounding of the signals.
+    scale = np.sum(np.abs(d.laurent_coefficients()))
+    tol = np.maximum(1e-9, 1e-13 * scale / np.hypot(sin, cos)) / DEG
+    for name, value in (("exact_error", exact_error(angles, d)), ("atan2", angle_error(angles, d))):
+        dev = np.abs(wrap(value - truth))
+        assert np.all(dev <= tol), (name, np.max(dev / tol), angles[np.argmax(dev / tol)])
+
+
+@pytest.mark.parametrize("i", SELECTED, ids=_ids)
+def test_spectrum_and_rms_match_oracle(i: int) -> None:
+    _, dc, harm, rms, _, _ = _oracle(i)
+    d = MEMBERS[i][2]
+    spec, msgs = _run(error_spectrum, d, N_HARM)
+    metrics, msgs2 = _run(error_metrics, d)
+    allowed = max(SPEC_TOL, _stated(msgs + msgs2, r"uncertain by up to ([0-9.e+-]+) rad"))
+    assert abs(float(spec.dc) - dc) <= allowed
+    assert np.max(np.abs(spec.harmonics - harm)) <= allowed
+    assert abs(float(metrics.rms) - rms) <= max(allowed, 1e-14)
+    assert abs(float(metrics.dc) - dc) <= allowed
+
+
+@pytest.mark.parametrize("i", SELECTED, ids=_ids)
+def test_peaks_match_oracle(i: int) -> None:
+    _, _, _, _, sup, inf = _oracle(i)
+    d = MEMBERS[i][2]
+    metrics, msgs = _run(error_metrics, d)
+    window = _stated(msgs, r"window ([0-9.e+-]+) rad wide")
+    if window:  # the supremum hides in a sub-ulp window: it must still be the true one
+        assert window < np.spacing(2 * np.pi)
+    assert abs(float(metrics.maximum) - sup) <= PEAK_TOL
+    assert abs(float(metrics.minimum) - inf) <= PEAK_TOL
+    peak = max(abs(sup), abs(inf))
+    assert abs(float(metrics.peak) - peak) <= PEAK_TOL
+    assert abs(float(metrics.peak_to_peak) - (sup - inf)) <= PEAK_TOL
+
+
+# ---------------------------------------------------------------- the reported failures
+def test_offset_just_beyond_amplitude_is_not_snapped() -> None:
+    d = Distortion(cos_offset=1 + 5e-13)
+    theta = np.array([np.pi, np.pi - 1e-12, np.pi + 1e-12, 1.0])
+    truth = Oracle(d).error(theta)
+    assert np.max(np.abs(wrap(exact_error(theta, d) - truth))) * DEG < 1e-9
+    with pytest.warns(QuaderrWarning, match="window"):
+        metrics = error_metrics(d)
+    assert float(metrics.peak) == np.pi  # the supremum, 180 deg (was 90 deg)
+
+
+def _tangent(delta: float) -> Distortion:
+    base = Distortion(sin_amplitude=1.2, sin_phase=0.2, cos_harmonics={2: (0.25, 0.4)})
+    top = 0.32651890127625427  # max of its error, refined with mpmath below
+    return Distortion.from_laurent(base.laurent_coefficients() * np.exp(1j * (np.pi - top + delta)))
+
+
+@pytest.mark.parametrize("delta", [1e-6, -1e-6, 1e-8, -1e-8])
+def test_split_tangency_against_oracle(delta: float) -> None:
+    d = _tangent(delta)
+    o = Oracle(d)
+    assert len(o.crossings) == (2 if delta > 0 else 0)
+    spec, msgs = _run(error_spectrum, d, N_HARM)
+    metrics, _ = _run(error_metrics, d)
+    dc, harm, _ = o.spectrum(N_HARM)
+    stated = _stated(msgs, r"uncertain by up to ([0-9.e+-]+) rad")
+    if abs(delta) >= 1e-6:
+        assert not msgs  # resolved well above float64 rounding: no warning, full accuracy
+    if delta == 1e-8:  # the certified bound (about 1e-10 rad) exceeds 1e-9 deg: it is stated
+        assert 1e-11 < stated < 1e-9
+    # Within 1e-8 of the tangency the rigorous rounding bound may exceed 1e-9 deg: then it
+    # must be stated, and it must hold.
+    assert abs(float(spec.dc) - dc) < max(SPEC_TOL, stated)
+    assert np.max(np.abs(spec.harmonics - harm)) < max(SPEC_TOL, stated)
+    sup, inf = o.extrema()
+    assert abs(float(metrics.peak_to_peak) - (sup - inf)) < PEAK_TOL
+
+
+def test_undecidable_tangency_warns() -> None:
+    with pytest.warns(QuaderrWarning, match="uncertain by up to"):
+        error_spectrum(_tangent(0.0), 4)
+
+
+# ---------------------------------------------------------------- completeness, clamps, phases
+def test_crowded_stationary_points_of_high_orders() -> None:
+    rng = np.random.default_rng(3)
+    for _ in range(3):
+        d = Distortion(
+            cos_harmonics={15: (0.05, rng.uniform(-3, 3)), 11: (0.04, rng.uniform(-3, 3))},
+            sin_harmonics={13: (0.05, rng.uniform(-3, 3))},
+        )
+        sup, inf = Oracle(d).extrema()
+        m = error_metrics(d)
+        assert abs(float(m.maximum) - sup) < 1e-12
+        assert abs(float(m.minimum) - inf) < 1e-12
+
+
+def test_parseval_clamp_only_within_rounding() -> None:
+    bound = np.array([1e-15])
+    assert _nonnegative_power(np.array([-0.5e-15]), bound)[0] == 0.0
+    with pytest.raises(ArithmeticError, match="Parseval"):
+        _nonnegative_power(np.array([-3e-15]), bound)
+
+
+def test_tiny_harmonic_keeps_its_phase() -> None:
+    # Sin offset y: H_n = (i y)^n / n, so H_2 = -y^2/2 (phase pi) even at 5e-15 rad.
+    spec = error_spectrum(Distortion(sin_offset=1e-7), 3)
+    assert spec.amplitude[1] == pytest.approx(5e-15, rel=1e-6)
+    assert spec.phase[1] == pytest.approx(np.pi)
+
+
+@pytest.mark.parametrize("amplitude", [1e-300, 1e-30, 1e-17, 1e-12, 1e-9])
+@pytest.mark.parametrize("order", [2, 7, 15])
+def test_tiny_harmonic_next_to_order_one(amplitude: float, order: int) -> None:
+    # Roots lost by the eigenvalue solver for wide coefficient ranges (Aberth fallback) and the
+    # rms of a tiny error (Parseval summed after the cancellation, not before).
+    for base in ({"cos_amplitude": 2.0}, {}, {"sin_amplitude": -0.5}):
+        d = Distortion(sin_harmonics={order: (amplitude, 0.3)}, **base)
+        plain = Distortion(**base)
+        theta = np.linspace(0.1, 6.0, 9)
+        change = np.abs(exact_error(theta, d) - exact_error(theta, plain))
+        assert np.max(change) <= 3 * amplitude + 1e-14
+        h, h0 = error_spectrum(d, 6).harmonics, error_spectrum(plain, 6).harmonics
+        assert np.max(np.abs(h - h0)) <= 3 * amplitude + 1e-14
+    if amplitude >= 1e-12:
+        d = Distortion(sin_harmonics={order: (amplitude, 0.3)})
+        _, _, rms = Oracle(d).spectrum(2)
+        assert float(error_metrics(d).rms) == pytest.approx(rms, rel=1e-6)
+
+
+def test_peak_window_warning_threshold() -> None:
+    # A0 = 1 + delta: eps -> 180 deg at theta = pi with slope ~ 1/delta, so |eps| is within
+    # 1e-6 deg of 180 deg only in a window of about PEAK_TOL * delta.
+    with pytest.warns(QuaderrWarning, match="window") as record:
+        m = error_metrics(Distortion(cos_offset=1 + 1e-9))
+    width = float(re.search(r"window ([0-9.e+-]+) rad", str(record[0].message)).group(1))
+    assert width == pytest.approx(PEAK_TOL * 1e-9, rel=0.01)
+    assert float(m.peak) == np.pi
+    metrics, msgs = _run(error_metrics, Distortion(cos_offset=1 + 1e-6))  # 1.7e-14 rad: visible
+    assert not msgs
+    assert float(metrics.peak) == np.pi
