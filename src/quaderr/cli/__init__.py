@@ -10,8 +10,8 @@ from __future__ import annotations
 from quaderr.cli import budget_cmd as _budget_cmd  # noqa: F401  (registers `quaderr budget`)
 from quaderr.cli import calibrate_cmd as _calibrate_cmd  # noqa: F401
 from quaderr.cli import error_cmd as _error_cmd  # noqa: F401  (registers `quaderr error`)
-from quaderr.cli import fleet_cmd as _fleet_cmd  # noqa: F401  (`quaderr fleet`, `simulate`)
 from quaderr.cli import explore_cmd as _explore_cmd  # noqa: F401  (Panel imported lazily)
+from quaderr.cli import fleet_cmd as _fleet_cmd  # noqa: F401  (`quaderr fleet`, `simulate`)
 from quaderr.cli import frontend_cmd as _frontend_cmd  # noqa: F401  (`quaderr demodulate`)
 from quaderr.cli import paper_cmd as _paper_cmd  # noqa: F401
 from quaderr.cli import sensor_cmd as _sensor_cmd  # noqa: F401  (registers `quaderr analyze`)
