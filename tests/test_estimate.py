@@ -124,6 +124,14 @@ def test_error_fit_uncertainties_are_honest_over_200_seeds():
             z.setdefault(name, []).append(value)
     coverage = _coverage(z)
     assert min(coverage.values()) >= 0.95, coverage
+    # Coverage alone would pass standard errors 1.5x too small (3 of them still cover 2 true
+    # sigma: 95.4 %).  The z-scores must have unit spread: the std of 200 unit normals scatters
+    # by 1/sqrt(400) = 0.05, so (0.8, 1.25) is 4 of those; measured 0.94 .. 1.01.  Their mean
+    # scatters by 1/sqrt(200) = 0.07; |mean| < 0.3 is 4 of those (measured at most 0.15).
+    spread = {name: float(np.std(v)) for name, v in z.items()}
+    assert all(0.8 < s < 1.25 for s in spread.values()), spread
+    bias = {name: float(np.mean(v)) for name, v in z.items()}
+    assert all(abs(b) < 0.3 for b in bias.values()), bias
 
 
 def test_harmonic_fit_detects_direction_offset_and_order():
@@ -245,3 +253,36 @@ def test_error_fit_on_a_partial_arc_is_a_clear_error_or_a_warning():
     assert 1 <= fit.harmonics <= 2
     with pytest.raises(ValueError, match="reference covers too little of a turn"):
         fit_error(error, np.zeros(arc.size))
+
+
+@pytest.mark.parametrize("order", [1, 2, 6])
+def test_batched_parameter_map_equals_the_distortion_route(order: int) -> None:
+    # _params_of_coefs (all rows at once) against Distortion.from_laurent row by row.
+    from quaderr.sensor.harmonic import _laurent_from_coefs, _params_of_coefs
+    from quaderr.sensor.lstsq import distortion_from_laurent, distortion_vector
+
+    rng = np.random.default_rng(order)
+    p = 2 * order + 1
+    rows = 0.05 * rng.standard_normal((9, 2 * p))
+    rows[:, 2] += 1.0  # Sin ~ sin t
+    rows[:, p + 1] += 1.0  # Cos ~ cos t
+    fast = _params_of_coefs(rows, order)
+    for row, got in zip(rows, fast, strict=True):
+        g = _laurent_from_coefs(row[:p], row[p:], order)
+        offset = float(np.angle(g[1]))
+        d = distortion_from_laurent({k: v * np.exp(-1j * k * offset) for k, v in g.items()})
+        expected = np.append(distortion_vector(d, list(range(2, order + 1))), offset)
+        np.testing.assert_allclose(got, expected, rtol=1e-13, atol=1e-15)
+def test_ill_conditioning_warning_names_the_order():
+    # 120 deg of a turn with K = 4: condition number ~6e8, above the 1e8 warning level
+    rng = np.random.default_rng(0)
+    theta = np.linspace(0, np.radians(120), 2000)
+    s, c = Distortion(cos_harmonics={3: (0.004, 0.3)}).signals(theta)
+    s = s + 1e-4 * rng.standard_normal(theta.size)
+    c = c + 1e-4 * rng.standard_normal(theta.size)
+    with pytest.warns(QuaderrWarning) as record:
+        fit_harmonic(s, c, theta, harmonics=4)
+    messages = [str(w.message) for w in record if "ill-conditioned" in str(w.message)]
+    assert messages
+    assert "too little of a turn for K = 4" in messages[0]
+    assert "{order}" not in messages[0]

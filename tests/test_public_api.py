@@ -9,14 +9,15 @@ import pytest
 
 import quaderr
 
-#: Exactly the names quaderr exported before the wings (commit b77947a); no more, no fewer.
+#: Exactly the names quaderr exported before the wings (commit b77947a), plus InputError (the
+#: validation error, issue 7); no more, no fewer.
 QUADERR = {
     "Attribution", "Calibration", "Contribution", "CorrectionAssessment", "CourseFit",
     "Distortion", "EllipseFit", "ErrorFit", "ErrorMetrics", "FamilyFit", "HarmonicFit",
-    "QuaderrWarning", "Recording", "Spectrum", "SweepResult", "__version__", "angle_error",
-    "attribute", "error_metrics", "error_spectrum", "exact_error", "export_c", "fit_course",
-    "fit_ellipse", "fit_ellipse_chunks", "fit_error", "fit_harmonic", "fit_harmonic_chunks",
-    "paper", "read_recording", "spectrum_of", "sweep", "theory", "wrap",
+    "InputError", "QuaderrWarning", "Recording", "Spectrum", "SweepResult", "__version__",
+    "angle_error", "attribute", "error_metrics", "error_spectrum", "exact_error", "export_c",
+    "fit_course", "fit_ellipse", "fit_ellipse_chunks", "fit_error", "fit_harmonic",
+    "fit_harmonic_chunks", "paper", "read_recording", "spectrum_of", "sweep", "theory", "wrap",
 }
 WINGS = {
     "quaderr.budget": {
@@ -41,6 +42,12 @@ WINGS = {
         "cross_validate", "export_c",
         "fit_ellipse", "fit_ellipse_chunks", "fit_error", "fit_harmonic", "fit_harmonic_chunks",
         "iter_recording", "read_recording",
+        # the front ends (issue 13)
+        "BiasDetection", "Demodulation", "DifferentialSignals", "PeriodsAnalysis",
+        "Quantisation", "TimeReferenceFit", "WindowFits", "analyze_periods", "demodulate",
+        "detect_bias", "detect_quantisation", "differential", "displacement",
+        "fit_time_reference", "fit_windows", "read_differential", "remove_bias",
+        "shift_calibration",
     },
 }
 

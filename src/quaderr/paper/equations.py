@@ -39,6 +39,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from quaderr._errors import InputError
 from quaderr.model.distortion import Distortion
 from quaderr.paper.formula import (
     Formula,
@@ -686,7 +687,7 @@ def equation(eq_id: str | int) -> PaperEquation:
     try:
         return EQUATIONS[key]
     except KeyError:
-        raise ValueError(
+        raise InputError(
             f"unknown equation id {eq_id!r}; valid ids are {', '.join(EQUATIONS)}"
         ) from None
 

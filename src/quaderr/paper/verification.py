@@ -33,6 +33,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import NDArray
 
+from quaderr._errors import InputError
 from quaderr.model.distortion import Distortion
 from quaderr.model.error import angle_error, exact_error, wrap
 from quaderr.model.spectrum import error_spectrum
@@ -224,7 +225,7 @@ def verify_equation(
     entry = eq_id if isinstance(eq_id, PaperEquation) else equation(eq_id)
     if n_terms is not None:
         if isinstance(n_terms, bool) or not isinstance(n_terms, int) or n_terms < 1:
-            raise ValueError(f"n_terms must be an integer >= 1, got {n_terms!r}")
+            raise InputError(f"n_terms must be an integer >= 1, got {n_terms!r}")
     params = _grid(entry)
     count = len(next(iter(params.values()))) if params else 1
     if entry.convergence == "closed":
@@ -270,7 +271,7 @@ def verify_equation(
         dev_exact = np.zeros(count)
         dev_brute = np.zeros(count)
         if n_point and point_ref is not None and point_d is not None:
-            e, b = pointwise_deviation(entry, kind, p_params, point_d, used_terms, theta, point_ref)
+            e, b = pointwise_deviation(entry, kind, p_params, used_terms, theta, point_ref)
             dev_exact[pointwise], dev_brute[pointwise] = e, b
         if n_coef and coef_ref is not None:
             coeffs = series_coefficients(entry, kind, c_params, coef_terms)

@@ -23,9 +23,10 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.linalg.blas import drotm
 
+from quaderr._errors import InputError
 from quaderr._warnings import QuaderrWarning
 from quaderr.model.distortion import Distortion
-from quaderr.model.error import angle_error
+from quaderr.model.error import angle_error, sincos
 
 __all__ = [
     "CHUNK",
@@ -62,15 +63,49 @@ _MAX_TABLE_SIZE = 1 << 20
 _HIGH_GAIN = 4.0
 
 
+def _laurent_horner(
+    gamma: ComplexArray, psi: FloatArray
+) -> tuple[ComplexArray, ComplexArray, FloatArray]:
+    """``P(u)``, ``u P'(u)`` and ``u`` for ``z(psi) = u^{-K} P(u)``, ``u = e^{i psi}``.
+
+    ``P(u) = sum_j gamma_{j-K} u^j``; both by Horner's rule, with ``cos psi`` and ``sin psi``
+    from one half-angle tangent.
+    """
+    cos, sin = sincos(np.asarray(psi, dtype=np.float64))
+    u = cos + 1j * sin
+    degree = gamma.size - 1
+    value = np.full(u.shape, gamma[degree], dtype=np.complex128)
+    deriv = np.zeros(u.shape, dtype=np.complex128)
+    for j in range(degree - 1, -1, -1):
+        deriv *= u
+        deriv += value
+        value *= u
+        value += gamma[j]
+    return value, deriv * u, u
+
+
 def _laurent_eval(gamma: ComplexArray, psi: FloatArray) -> tuple[ComplexArray, ComplexArray]:
-    """``z(psi) = sum_k gamma_k e^{ik psi}`` and its derivative ``z'(psi)`` (Horner in ``u``)."""
+    """``z(psi) = sum_k gamma_k e^{ik psi}`` and its derivative ``z'(psi)`` (Horner in ``u``).
+
+    Notes
+    -----
+    ``z = u^{-K} P(u)`` and ``z' = i u^{-K} (u P'(u) - K P(u))``.
+    """
     order = (gamma.size - 1) // 2
-    u = np.exp(1j * psi)
-    powers = np.arange(-order, order + 1)
-    # numpy.polyval wants the highest power first.
-    z = np.polyval(gamma[::-1], u) * u ** (-order)
-    dz = np.polyval((1j * powers * gamma)[::-1], u) * u ** (-order)
-    return z, dz
+    value, u_deriv, u = _laurent_horner(gamma, psi)
+    back = np.conj(u) ** order  # u^{-K} on the unit circle
+    return value * back, 1j * back * (u_deriv - order * value)
+
+
+def _arg_and_slope(gamma: ComplexArray, psi: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """``arg P(u(psi))`` and the slope ``d arg z / d psi`` of ``z = u^{-K} P(u)``.
+
+    Returns ``arg P(u(psi))`` (so ``arg z = arg P - K psi``) and
+    ``d arg z / d psi = Re(u P' / P) - K``.
+    """
+    order = (gamma.size - 1) // 2
+    value, u_deriv, _ = _laurent_horner(gamma, psi)
+    return np.angle(value), (u_deriv / value).real - order
 
 
 @dataclass(frozen=True)
@@ -106,7 +141,7 @@ def build_frame(d: Distortion, direction: int, reference_offset: float, rotation
     z0, alpha, beta = gamma[order], gamma[order + 1], gamma[order - 1]
     det = abs(alpha) ** 2 - abs(beta) ** 2
     if not abs(det) > 1e-9 * max(abs(alpha), abs(beta)) ** 2:
-        raise ValueError(
+        raise InputError(
             "the fundamental ellipse of the distortion is degenerate (|alpha| = |beta|: the "
             f"signals trace a line segment), got |alpha| = {abs(alpha):.6g}, "
             f"|beta| = {abs(beta):.6g}; it cannot be inverted"
@@ -137,29 +172,47 @@ def phase_error(psi: FloatArray, model: Distortion) -> FloatArray:
 
 
 def _invert(
-    targets: FloatArray, model: Distortion, gamma: ComplexArray, max_iter: int = 40
+    targets: FloatArray,
+    model: Distortion,
+    gamma: ComplexArray,
+    max_iter: int = 40,
+    start: FloatArray | None = None,
 ) -> FloatArray:
     """Solve ``psi + eps(psi) = target (mod 2 pi)`` by Newton's method (all targets at once).
 
     Notes
     -----
-    ``phi(psi) = arg z(psi)`` with ``d phi / d psi = Im(z' / z)``; ``eps`` is the exact error
-    of the ellipse-corrected model from :func:`quaderr.angle_error`.  The start
-    ``psi_0 = t - eps(t)`` is already first-order accurate.
+    ``phi(psi) = arg z(psi)`` with ``d phi / d psi = Im(z' / z)``.  The iteration evaluates
+    ``z = u^{-K} P(u)`` by Horner's rule (:func:`_arg_and_slope`); the converged result is
+    checked against ``eps`` of the ellipse-corrected model from :func:`quaderr.angle_error`
+    (the core definition).  The default start ``psi_0 = t - eps(t)`` (``eps`` by Horner too) is
+    already first-order accurate; ``start`` may give a better one (e.g. a table's value).
     """
-    psi = targets - phase_error(targets, model)
+    order = (gamma.size - 1) // 2
+    if start is None:
+        arg, _ = _arg_and_slope(gamma, targets)
+        eps = arg - (order + 1) * targets  # arg z(t) - t
+        psi = targets - (eps - TWO_PI * np.rint(eps / TWO_PI))
+    else:
+        psi = np.array(start)
+    previous = math.inf
     for _ in range(max_iter):
-        residual = (psi + phase_error(psi, model) - targets + math.pi) % TWO_PI - math.pi
-        z, dz = _laurent_eval(gamma, psi)
-        slope = (dz / z).imag
+        arg, slope = _arg_and_slope(gamma, psi)
+        residual = arg - order * psi - targets
+        residual -= TWO_PI * np.rint(residual / TWO_PI)
         step = residual / slope
         psi = psi - step
-        if float(np.max(np.abs(step))) < 1e-15:
+        largest = float(np.max(np.abs(step)))
+        # Newton converges quadratically: after a step of 1e-9 the error left is of order
+        # 1e-18 (times |phi''/phi'|), below the rounding of psi itself; and a step that no
+        # longer shrinks is the rounding floor (K psi costs ~K ulps).
+        if largest < 1e-9 or (largest < 1e-12 and largest > 0.1 * previous):
             break
+        previous = largest
     residual = (psi + phase_error(psi, model) - targets + math.pi) % TWO_PI - math.pi
     worst = float(np.max(np.abs(residual)))
     if worst > 1e-12:
-        raise ValueError(
+        raise InputError(
             f"the inversion of the fitted signal model did not converge (residual {worst:.3g} "
             "rad); the model is too strongly distorted to correct"
         )
@@ -221,7 +274,7 @@ def build_table(frame: Frame, size: int) -> Table:
     # The table's own error: compared with the exact inverse at 3 points inside every cell,
     # and bounded by h^2/8 max|T''| (second differences), whichever is larger.
     inner = (-math.pi + h * (np.arange(size)[:, None] + np.array([0.25, 0.5, 0.75]))).ravel()
-    exact = _invert(inner, model, frame.laurent)
+    exact = _invert(inner, model, frame.laurent, start=table_lookup(inner, table))
     sampled = float(
         np.max(np.abs((table_lookup(inner, table) - exact + math.pi) % TWO_PI - math.pi))
     )
@@ -261,7 +314,7 @@ def check_monotone(frame: Frame, samples: int) -> float:
     psi = -math.pi + TWO_PI * np.arange(samples) / samples
     z, dz = _laurent_eval(frame.laurent, psi)
     if float(np.min(np.abs(z))) <= 1e-12 * float(np.max(np.abs(z))):
-        raise ValueError(
+        raise InputError(
             "the fitted signal model passes through the origin; its angle cannot be inverted"
         )
     slope = (dz / z).imag
@@ -269,7 +322,7 @@ def check_monotone(frame: Frame, samples: int) -> float:
     worst = float(np.min(slope))
     if worst <= 0.0 or abs(winding - 1.0) > 1e-3:
         where = float(psi[int(np.argmin(slope))])
-        raise ValueError(
+        raise InputError(
             "the fitted signal model is not invertible: after the ellipse correction its angle "
             f"is not monotone in the true angle (slope {worst:.3g} at {math.degrees(where):.1f}"
             f" deg, winding {winding:.3f}); the harmonics are too large for a unique correction"
@@ -283,7 +336,7 @@ def check_finite(name: str, value: Any) -> float:
         raise TypeError(f"{name} must be a real number, got {value!r}")
     number = float(value)
     if not math.isfinite(number):
-        raise ValueError(f"{name} must be finite, got {number!r}")
+        raise InputError(f"{name} must be finite, got {number!r}")
     return number
 
 
@@ -291,7 +344,7 @@ def check_tolerance(tolerance: Any) -> float:
     """A table tolerance in ``(0, 1e-3 deg]`` (radians)."""
     value = check_finite("table_tolerance", tolerance)
     if not 0.0 < value <= MAX_TABLE_TOLERANCE:
-        raise ValueError(
+        raise InputError(
             f"table_tolerance must be in (0, {MAX_TABLE_TOLERANCE:.4g}] rad (1e-3 deg), "
             f"got {value!r}"
         )
@@ -306,7 +359,7 @@ def check_table_size(size: Any) -> int | None:
         raise TypeError(f"table_size must be an integer or None, got {size!r}")
     size = int(size)
     if size < 16 or size > _MAX_TABLE_SIZE or size % 2:
-        raise ValueError(
+        raise InputError(
             f"table_size must be an even integer in [16, {_MAX_TABLE_SIZE}], got {size}"
         )
     return size
@@ -317,7 +370,7 @@ def make_table(frame: Frame, size: int | None, tolerance: float) -> Table:
     if size is not None:
         table = build_table(frame, size)
         if table.error > tolerance:
-            raise ValueError(
+            raise InputError(
                 f"table_size={size} gives a table error of {table.error:.3g} rad, above "
                 f"table_tolerance={tolerance:.3g} rad; use a larger table_size or None"
             )
@@ -325,7 +378,8 @@ def make_table(frame: Frame, size: int | None, tolerance: float) -> Table:
     # Estimate the size from the curvature of a first table, then verify (and grow).
     probe = build_table(frame, 1 << 10)
     curvature = (probe.error - 1e-15) / (TWO_PI / (1 << 10)) ** 2 * 8.0  # max |T''|
-    needed = TWO_PI * math.sqrt(max(curvature, 1e-300) / (8.0 * tolerance))
+    # a probe error at its 1e-15 floor means no measurable curvature: the smallest table
+    needed = TWO_PI * math.sqrt(max(curvature, 0.0) / (8.0 * tolerance))
     size = _MIN_TABLE_SIZE
     while size < needed * 1.1 and size < _MAX_TABLE_SIZE:
         size *= 2
@@ -334,7 +388,7 @@ def make_table(frame: Frame, size: int | None, tolerance: float) -> Table:
         size *= 2
         table = build_table(frame, size)
     if table.error > tolerance:
-        raise ValueError(
+        raise InputError(
             f"no table of up to {_MAX_TABLE_SIZE} cells reaches table_tolerance="
             f"{tolerance:.3g} rad (best {table.error:.3g} rad); the model is too strongly "
             "distorted"
@@ -398,7 +452,7 @@ class Inverse:
             if arr.dtype.kind not in "iuf":
                 raise TypeError(f"{name} must be real numbers, got dtype {arr.dtype}")
         if s_arr.shape != c_arr.shape:
-            raise ValueError(
+            raise InputError(
                 f"sin and cos must have the same shape, got {s_arr.shape} and {c_arr.shape}"
             )
         if out is None:
@@ -407,7 +461,7 @@ class Inverse:
             if not isinstance(out, np.ndarray) or out.dtype != np.float64:
                 raise TypeError("out must be a float64 numpy array")
             if out.shape != s_arr.shape:
-                raise ValueError(f"out must have shape {s_arr.shape}, got {out.shape}")
+                raise InputError(f"out must have shape {s_arr.shape}, got {out.shape}")
             result = out
         if s_arr.size == 0:
             return result
@@ -468,10 +522,10 @@ def _raise_non_finite(s: NDArray[Any], c: NDArray[Any], start: int) -> None:
     for name, arr in (("sin", s), ("cos", c)):
         bad = np.flatnonzero(~np.isfinite(arr))
         if bad.size:
-            raise ValueError(
+            raise InputError(
                 f"{name} must be finite, got {arr[bad[0]]!r} at sample {start + int(bad[0])}"
             )
-    raise ValueError(  # pragma: no cover - finite inputs cannot overflow for sane signals
+    raise InputError(  # pragma: no cover - finite inputs cannot overflow for sane signals
         f"sin/cos near sample {start} are too large to correct (overflow)"
     )
 

@@ -32,6 +32,7 @@ import scipy.linalg
 import scipy.optimize
 from numpy.typing import ArrayLike, NDArray
 
+from quaderr._errors import InputError
 from quaderr._warnings import QuaderrWarning
 from quaderr.model.distortion import Distortion
 from quaderr.model.error import wrap
@@ -39,6 +40,7 @@ from quaderr.model.error import wrap
 __all__ = [
     "ARC_BINS",
     "CHUNK",
+    "EPS",
     "FitResult",
     "add_block",
     "angle_histogram",
@@ -55,7 +57,11 @@ __all__ = [
     "parameter_vector",
     "partial_arc_warning",
     "propagate",
+    "propagate_batch",
+    "ratio_and_difference_from",
     "ratio_and_difference_stderr",
+    "residual_sums",
+    "rss_resolution",
     "solve_gram",
     "stderr_of",
 ]
@@ -75,11 +81,14 @@ def as_signal(name: str, value: ArrayLike) -> FloatArray:
     if array.dtype.kind not in "iuf":
         raise TypeError(f"{name} must be real numbers, got dtype {array.dtype}")
     if array.ndim != 1:
-        raise ValueError(f"{name} must be one-dimensional (n_samples,), got shape {array.shape}")
+        raise InputError(f"{name} must be one-dimensional (n_samples,), got shape {array.shape}")
     array = array.astype(np.float64, copy=False)
-    if not np.all(np.isfinite(array)):
+    # a finite sum proves every value finite; only otherwise look elementwise
+    if not math.isfinite(float(np.add.reduce(array, axis=None))) and not np.all(
+        np.isfinite(array)
+    ):
         index = int(np.flatnonzero(~np.isfinite(array))[0])
-        raise ValueError(f"{name} must be finite, got {array[index]!r} at sample {index}")
+        raise InputError(f"{name} must be finite, got {array[index]!r} at sample {index}")
     return array
 
 
@@ -87,10 +96,10 @@ def check_lengths(**arrays: FloatArray) -> int:
     """The common length of ``arrays`` (at least 16 samples), or ValueError naming them."""
     sizes = {name: a.size for name, a in arrays.items()}
     if len(set(sizes.values())) != 1:
-        raise ValueError(f"the signals must have equal lengths, got {sizes}")
+        raise InputError(f"the signals must have equal lengths, got {sizes}")
     n = next(iter(sizes.values()))
     if n < 16:
-        raise ValueError(f"at least 16 samples are needed, got {n}")
+        raise InputError(f"at least 16 samples are needed, got {n}")
     return n
 
 
@@ -99,9 +108,13 @@ ARC_BINS = 3600  # 0.1 deg bins for the coverage of a turn
 
 def angle_histogram(angles: FloatArray) -> NDArray[np.int64]:
     """Counts of ``angles`` (radians, any range) in the 3600 bins of 0.1 deg of a turn."""
-    index = np.floor(np.mod(angles, 2 * np.pi) * (ARC_BINS / (2 * np.pi))).astype(np.int64)
-    np.clip(index, 0, ARC_BINS - 1, out=index)
-    return np.bincount(index, minlength=ARC_BINS)
+    counts = np.zeros(ARC_BINS, dtype=np.int64)
+    for start in range(0, angles.size, 8192):  # small temporaries, reused from the heap
+        part = angles[start:start + 8192]
+        index = np.floor(np.mod(part, 2 * np.pi) * (ARC_BINS / (2 * np.pi))).astype(np.int64)
+        np.clip(index, 0, ARC_BINS - 1, out=index)
+        counts += np.bincount(index, minlength=ARC_BINS)
+    return counts
 
 
 def _coverage(histogram: NDArray[np.int64]) -> tuple[float, float]:
@@ -170,7 +183,9 @@ def propagate(
     """
     y0 = func(x)
     jac = np.empty((y0.size, x.size))
-    scale = max(float(np.max(np.abs(x))), 1e-300)
+    scale = float(np.max(np.abs(x)))
+    if not scale > 0.0:  # pragma: no cover - every caller has refused a zero fundamental
+        raise InputError("the fitted coefficients are all zero: the model has no scale")
     for j in range(x.size):
         h = 1e-7 * max(scale, abs(float(x[j])))
         xp = x.copy()
@@ -179,6 +194,48 @@ def propagate(
         xm[j] -= h
         jac[:, j] = _phase_diff(func(xp), func(xm), is_phase) / (2 * h)
     return y0, jac @ cov @ jac.T
+
+
+def propagate_batch(
+    func: Callable[[FloatArray], FloatArray],
+    x: FloatArray,
+    cov: FloatArray,
+    is_phase: NDArray[np.bool_],
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """:func:`propagate` for a ``func`` that maps rows ``(m, q) -> (m, r)``: one call.
+
+    Returns the value, its covariance and the Jacobian; the steps are those of
+    :func:`propagate`, so the results agree with it to rounding.
+    """
+    q = x.size
+    scale = max(float(np.max(np.abs(x))), 1e-300)
+    steps = 1e-7 * np.maximum(scale, np.abs(x))
+    points = np.repeat(x[None, :], 2 * q + 1, axis=0)
+    index = np.arange(q)
+    points[1 + index, index] += steps
+    points[1 + q + index, index] -= steps
+    values = func(points)
+    diff = values[1 : q + 1] - values[q + 1 :]
+    diff[:, is_phase] = wrap(diff[:, is_phase])
+    jac = (diff / (2 * steps[:, None])).T
+    return values[0], jac @ cov @ jac.T, jac
+
+
+def ratio_and_difference_from(values: FloatArray, cov: FloatArray) -> dict[str, float]:
+    """Standard errors of ``B1/A1`` and ``wrap(phi_s - phi_c)`` from propagated parameters.
+
+    ``values`` and ``cov`` begin with ``(A0, B0, A1, B1, phi_c, phi_s)``; the delta method
+    composed with the exact derivatives ``d(B1/A1) = (-B1/A1^2, 1/A1)`` and ``(-1, 1)``.
+    """
+    a1, b1 = float(values[2]), float(values[3])
+    grad_ratio = np.zeros(values.size)
+    grad_ratio[2], grad_ratio[3] = -b1 / a1**2, 1.0 / a1
+    grad_diff = np.zeros(values.size)
+    grad_diff[4], grad_diff[5] = -1.0, 1.0
+    return {
+        "amplitude_ratio": math.sqrt(max(float(grad_ratio @ cov @ grad_ratio), 0.0)),
+        "phase_difference": math.sqrt(max(float(grad_diff @ cov @ grad_diff), 0.0)),
+    }
 
 
 def stderr_of(names: tuple[str, ...], cov: FloatArray) -> dict[str, float]:
@@ -233,7 +290,7 @@ def parameter_vector(d: Distortion) -> tuple[tuple[str, ...], FloatArray]:
     sin_harmonic_k_phase``.  The common signals are not included.
     """
     if d.batch_shape:
-        raise ValueError(f"d must be a single Distortion, got batch shape {d.batch_shape}")
+        raise InputError(f"d must be a single Distortion, got batch shape {d.batch_shape}")
     orders = sorted(set(d.cos_harmonics) | set(d.sin_harmonics))
     names, _ = parameter_names_for(orders)
     values = [d.cos_offset, d.sin_offset, d.cos_amplitude, d.sin_amplitude, d.cos_phase,
@@ -339,14 +396,47 @@ def fourier_fit(t: FloatArray, y: FloatArray, order: int) -> tuple[FloatArray, f
 
     Raises ValueError when the design is singular (``t`` covers too little of a turn).
     """
-    gram, rhs, yy = normal_equations(t, (y,), order)
+    gram, rhs, _ = normal_equations(t, (y,), order)
     cond = float(np.linalg.cond(gram))
     if not cond < 1e10:
-        raise ValueError(
+        raise InputError(
             f"a Fourier fit of {order} harmonic(s) is singular for these angles (condition "
             f"number {cond:.2g}): they cover too little of a turn"
         )
     coef = solve_gram(gram, rhs)
-    rss = float(yy[0] - rhs[:, 0] @ coef[:, 0])
-    return coef[:, 0], max(rss, 1e-300)
+    rss = float(residual_sums(t, (y,), order, coef)[0])
+    return coef[:, 0], max(rss, rss_resolution(y.size, float(np.max(np.abs(y)))))
+
+
+#: Unit roundoff of float64.
+EPS = float(np.finfo(np.float64).eps)
+
+
+def rss_resolution(n: int, scale: float) -> float:
+    """The smallest residual sum of squares float64 residuals resolve: ``n (eps scale / 2)^2``.
+
+    A residual ``y - model`` of samples of size ``scale`` is exact only to half an ulp of
+    ``scale``; an RSS below ``n`` such half-ulps squared is rounding, not noise.  Used as the
+    floor of an RSS that enters a logarithm (BIC): a fit that is exact to rounding scores as
+    rounding, never as ``log 0``.
+    """
+    return max(n, 1) * (0.5 * EPS * max(scale, np.finfo(np.float64).tiny)) ** 2
+
+
+def residual_sums(
+    theta: FloatArray, channels: tuple[FloatArray, ...], order: int, coef: FloatArray
+) -> FloatArray:
+    """Per-channel ``sum (y - X c)^2`` computed from the residuals themselves, chunked.
+
+    Unlike ``Y^T Y - b^T G^{-1} b`` from the normal equations, which cancels to a relative
+    error of about ``eps |Y|^2 / RSS`` (all digits lost once the noise is ~1e-8 of the
+    signal), the residuals are exact to rounding of the samples.
+    """
+    out = np.zeros(len(channels))
+    for start in range(0, theta.size, CHUNK):
+        design = fourier_design(theta[start:start + CHUNK], order)
+        for j, channel in enumerate(channels):
+            r = channel[start:start + CHUNK] - design @ coef[:, j]
+            out[j] += float(r @ r)
+    return out
 
