@@ -36,6 +36,7 @@ __all__ = [
     "PresetOption",
     "ReferenceUnitOption",
     "SkipInvalidOption",
+    "check_recording_options",
     "iter_recording_chunks",
     "load_recording",
     "parse_columns",
@@ -106,6 +107,11 @@ def parse_columns(text: str | None) -> dict[str, str | int] | None:
         if "sin" in result or "cos" in result:
             raise CliError("--columns: give sin/cos or sin_p/sin_n/cos_p/cos_n, not both")
     return result
+
+
+def check_recording_options(preset: str | None, reference_unit: str | None) -> None:
+    """CliError for an unknown ``--preset`` or ``--reference-unit``."""
+    _check(preset, reference_unit)
 
 
 def _is_differential(columns: dict[str, str | int] | None) -> bool:
