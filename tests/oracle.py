@@ -15,6 +15,7 @@ mpmath and gives:
 
 from __future__ import annotations
 
+import inspect
 import itertools
 from dataclasses import dataclass
 
@@ -52,6 +53,9 @@ def _gammas(d: Distortion) -> dict[int, mp.mpc]:
     return g
 
 
+_POLYROOTS_ASC = "asc" in inspect.signature(mp.polyroots).parameters
+
+
 def _real_circle_roots(
     coeffs_asc: list[mp.mpc],
 ) -> tuple[list[mp.mpf], list[tuple[mp.mpf, mp.mpf]]]:
@@ -64,7 +68,10 @@ def _real_circle_roots(
     coeffs_asc = coeffs_asc[lead:]
     if len(coeffs_asc) < 2:
         return [], []
-    roots = mp.polyroots(coeffs_asc[::-1], maxsteps=400, extraprec=120)
+    if _POLYROOTS_ASC:  # mpmath >= 1.4 deprecates the descending order
+        roots = mp.polyroots(coeffs_asc, maxsteps=400, extraprec=120, asc=True)
+    else:
+        roots = mp.polyroots(coeffs_asc[::-1], maxsteps=400, extraprec=120)
     on, off = [], []
     for r in roots:
         dist = abs(abs(r) - 1)
