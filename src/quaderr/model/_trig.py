@@ -19,6 +19,7 @@ enough; the only approximation is the rounding of ``g`` itself, ``sigma`` of :fu
 
 from __future__ import annotations
 
+import functools
 import itertools
 from dataclasses import dataclass
 
@@ -64,8 +65,13 @@ def error_bound(coeffs: ComplexArray, derivative: int = 0) -> FloatArray:
     return HORNER_FACTOR * n * EPS * np.sum(np.abs(coeffs) * weight, axis=-1)
 
 
+@functools.lru_cache(maxsize=64)
 def _half_angle_matrix(half: int) -> ComplexArray:
-    """``M[p, k]``: coefficient of ``t^k`` in ``(1 + i t)^{P+p} (1 - i t)^{P-p}``, p = -P..P."""
+    """``M[p, k]``: coefficient of ``t^k`` in ``(1 + i t)^{P+p} (1 - i t)^{P-p}``, p = -P..P.
+
+    Cached per degree (read-only): it is a constant, rebuilt with ``polypow`` it cost about a
+    quarter of the explorer's time per change.
+    """
     size = 2 * half + 1
     poly = np.polynomial.polynomial
     matrix = np.zeros((size, size), dtype=np.complex128)
@@ -73,6 +79,7 @@ def _half_angle_matrix(half: int) -> ComplexArray:
         p = index - half
         row = poly.polymul(poly.polypow([1.0, 1j], half + p), poly.polypow([1.0, -1j], half - p))
         matrix[index, : row.size] = row
+    matrix.flags.writeable = False
     return matrix
 
 
@@ -123,16 +130,39 @@ def _choose_shift(coeffs: ComplexArray) -> FloatArray:
     return np.asarray(shifts[np.argmax(score, axis=-1)], dtype=np.float64)
 
 
+def _value_and_slope(
+    coeffs: ComplexArray, lowest: int, x: FloatArray, derivative: int
+) -> tuple[FloatArray, FloatArray]:
+    """:func:`horner` of order ``derivative`` and ``derivative + 1`` at ``x`` ``(B,)``, one pass.
+
+    The same operations as two :func:`horner` calls (bit-identical), sharing ``u`` and its power.
+    """
+    powers = np.arange(lowest, lowest + coeffs.shape[-1]).astype(np.float64)
+    c0 = coeffs * (1j * powers) ** derivative if derivative else coeffs
+    c1 = coeffs * (1j * powers) ** (derivative + 1)
+    u = np.exp(1j * x)
+    value = np.zeros(x.shape, dtype=np.complex128)
+    slope = np.zeros(x.shape, dtype=np.complex128)
+    for j in range(coeffs.shape[-1] - 1, -1, -1):
+        value = value * u + c0[:, j]
+        slope = slope * u + c1[:, j]
+    shift = u**lowest
+    return (value * shift).real, (slope * shift).real
+
+
 def _bracket_solve(
     coeffs: ComplexArray, lowest: int, lo: FloatArray, hi: FloatArray, derivative: int = 0
 ) -> FloatArray:
-    """Zero of ``g^(derivative)`` in ``[lo, hi]`` where it changes sign (safeguarded Newton)."""
+    """Zero of ``g^(derivative)`` in ``[lo, hi]`` where it changes sign (safeguarded Newton).
+
+    Each item stops at its own convergence: only the items still running are evaluated.
+    """
     f_lo = horner(coeffs, lowest, lo[:, None], derivative)[:, 0]
-    x = 0.5 * (lo + hi)
-    lo, hi = lo.copy(), hi.copy()
+    out = 0.5 * (lo + hi)
+    active = np.arange(lo.size)
+    x, lo, hi, c, f_lo = out.copy(), lo.copy(), hi.copy(), coeffs, f_lo
     for _ in range(BRACKET_ITERATIONS):
-        fx = horner(coeffs, lowest, x[:, None], derivative)[:, 0]
-        dfx = horner(coeffs, lowest, x[:, None], derivative + 1)[:, 0]
+        fx, dfx = _value_and_slope(c, lowest, x, derivative)
         same = np.sign(fx) == np.sign(f_lo)
         lo = np.where(same, x, lo)
         hi = np.where(same, hi, x)
@@ -144,9 +174,14 @@ def _bracket_solve(
         ulp2 = 2.0 * np.spacing(np.abs(x) + 1.0)
         done = (fx == 0) | (inside & (np.abs(newton - x) <= ulp2)) | (hi - lo <= ulp2)
         x = np.where(fx == 0, x, new_x)
+        out[active] = x
         if np.all(done):
             break
-    return np.asarray(x, dtype=np.float64)
+        keep = ~done
+        active, x, lo, hi, f_lo, c = (
+            active[keep], x[keep], lo[keep], hi[keep], f_lo[keep], c[keep]
+        )
+    return np.asarray(out, dtype=np.float64)
 
 
 def trig_zeros(coeffs: ComplexArray) -> TrigZeros:
@@ -170,10 +205,19 @@ def trig_zeros(coeffs: ComplexArray) -> TrigZeros:
     shift = _choose_shift(sub)
     shifted = sub * np.exp(1j * shift[:, None] * np.arange(-half, half + 1))
     matrix = _half_angle_matrix(half)
-    poly = (shifted @ matrix).real
+    # The products run term by term, not through BLAS, whose rounding depends on the batch size:
+    # a member then gets the same polynomial (and the same zeros, to the bit) alone or in a batch.
+    poly_c = np.zeros((rows.size, width), dtype=np.complex128)
+    size_c = np.zeros((rows.size, width))
+    abs_shifted = np.abs(shifted)
+    abs_matrix = np.abs(matrix)
+    for index in range(width):
+        poly_c += shifted[:, index, None] * matrix[index]
+        size_c += abs_shifted[:, index, None] * abs_matrix[index]
+    poly = poly_c.real
     # Rounding of the coefficients of p (one inner product each), added to |p(t_j)| below so
     # that the disks enclose the roots of the exact p, not only of the rounded one.
-    poly_err = (degree + 2) * EPS * (np.abs(shifted) @ np.abs(matrix))
+    poly_err = (degree + 2) * EPS * size_c
     lead = poly[:, -1]
     monic = poly[:, :-1] / lead[:, None]
     companion = np.zeros((rows.size, degree, degree))

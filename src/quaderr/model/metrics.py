@@ -52,31 +52,52 @@ def _parseval_power(
     ``sum_{a,b} c_a conj(c_b) [Li2(x_ab) - sum_{n<=N} x_ab^n / n^2]``, which only pairs with
     ``|x_ab| > 1/2`` feed (for the others the remainder is below ``EPS^2``).
     """
+    # Components of zero weight add exact zeros: move the used ones of each row to the front
+    # (stable) and drop the columns no row uses.  The sum over components runs column by column
+    # so that a row's result does not depend on how many columns its batch keeps.
+    used = weight != 0
+    if not np.all(used):
+        order_idx = np.argsort(~used, axis=-1, kind="stable")
+        count = int(np.max(np.sum(used, axis=-1), initial=0))
+        weight = np.take_along_axis(weight, order_idx, -1)[:, :count]
+        base = np.take_along_axis(base, order_idx, -1)[:, :count]
     head = np.zeros(weight.shape[0])
     power_n = np.ones_like(base)
     for n in range(1, DILOG_TERMS + 1):
         power_n = power_n * base
-        head += np.abs(np.sum(weight * power_n, axis=-1)) ** 2 / (n * n)
+        term = weight * power_n
+        total = term[:, 0].copy() if term.shape[-1] else np.zeros(term.shape[0], complex)
+        for j in range(1, term.shape[-1]):
+            total += term[:, j]
+        head += np.abs(total) ** 2 / (n * n)
+    # The pair (b, a) is the conjugate of (a, b) (Li2(conj x) = conj Li2(x)): only a <= b is
+    # evaluated, the real part of an off-diagonal pair counted twice.
     pair = base[:, :, None] * np.conj(base[:, None, :])
     coupling = weight[:, :, None] * np.conj(weight[:, None, :])
-    big = (np.abs(pair) > 0.5) & (coupling != 0)
+    width = base.shape[-1]
+    upper = np.triu(np.ones((width, width), dtype=bool))
+    big = (np.abs(pair) > 0.5) & (coupling != 0) & upper
     tail = np.zeros(weight.shape[0])
     bound = PARSEVAL_FACTOR * EPS * head
     if np.any(big):
         x = pair[big]
+        rows, first, second = np.nonzero(big)
+        twice = np.where(first < second, 2.0, 1.0)
         partial = np.zeros_like(x)
         size = np.zeros(x.shape)
         px = np.ones_like(x)
+        abs_x = np.abs(x)
+        pa = np.ones(x.shape)
         for n in range(1, DILOG_TERMS + 1):
             px = px * x
-            partial += px / (n * n)
-            size += np.abs(px) / (n * n)
+            partial += px * (1.0 / (n * n))
+            pa = pa * abs_x
+            size += pa * (1.0 / (n * n))
         li2 = spence(1.0 - x)
         rest = coupling[big] * (li2 - partial)
-        rows = np.nonzero(big)[0]
-        np.add.at(tail, rows, rest.real)
+        np.add.at(tail, rows, twice * rest.real)
         scale = np.abs(coupling[big]) * (np.abs(li2) + size)
-        np.add.at(bound, rows, PARSEVAL_FACTOR * EPS * scale)
+        np.add.at(bound, rows, PARSEVAL_FACTOR * EPS * twice * scale)
     return head + tail, bound
 
 

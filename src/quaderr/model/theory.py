@@ -384,6 +384,20 @@ class JumpPoints:
     uncertainty: FloatArray
 
 
+def _may_cross(d: ComplexArray, order: int, sigma_w: FloatArray) -> IntArray:
+    """Rows of ``w = sum_p d_p u^p`` (``d`` holds powers ``-(K+1) .. K+1``) that may reach
+    ``Re w <= 0``: all but those with ``Re d_0 - sum_{p>0} |d_p + conj d_{-p}| > 4 sigma_w``.
+
+    The bound is exact arithmetic's minimum bound of ``Re w`` on ``|u| = 1``; its own rounding
+    (a few ``EPS sum |d_p|``) is far inside the margin ``4 sigma_w`` (``sigma_w`` is
+    ``HORNER_FACTOR n EPS sum |gamma|``).
+    """
+    centre = order + 1
+    pairs = d[:, centre + 1 :] + np.conj(d[:, centre - 1 :: -1])
+    low = d[:, centre].real - np.sum(np.abs(pairs), axis=-1)
+    return np.flatnonzero(~(low > 4.0 * sigma_w))
+
+
 def crossing_points(fac: Factorization) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
     """Crossings of ``w`` over the negative real axis and their jumps ``+-2 pi`` (flat batch).
 
@@ -410,22 +424,34 @@ def crossing_points(fac: Factorization) -> tuple[FloatArray, FloatArray, FloatAr
     d = np.zeros((batch, width + 2), dtype=np.complex128)
     d[:, :width] = gamma
     c = (d - np.conj(d[:, ::-1])) / 2j  # powers -(K+1) .. K+1
-    zeros = trig_zeros(c)
-    theta = zeros.angle
+    sigma_w = error_bound(gamma)[:, None]
+    # Rows whose curve w stays in the right half-plane have no crossing: Re w >= Re d_0 -
+    # sum_{p>0} |d_p + conj d_{-p}| everywhere, so where that bound exceeds the rounding of w
+    # (with margin) every zero of Im w has a computed Re w > 0 and none is a crossing.  Only the
+    # other rows are searched for zeros (the result is the same; a near-tangency of Im w on the
+    # positive real axis carries no jump, so no uncertainty either).
+    rows = _may_cross(d, order, sigma_w[:, 0])
+    theta = np.full((batch, 2 * order + 2), np.nan)
+    direction = np.zeros((batch, 2 * order + 2))
+    unresolved = np.zeros(batch)
+    if rows.size:
+        zeros = trig_zeros(c[rows])
+        theta[rows] = zeros.angle
+        direction[rows] = zeros.direction
+        unresolved[rows] = zeros.unresolved
     ok = np.isfinite(theta)
     safe = np.where(ok, theta, 0.0)
     w = _eval_laurent(gamma, -(order + 1), safe)
-    sigma_w = error_bound(gamma)[:, None]
     sigma_f = error_bound(c)[:, None]
     slope_f = horner(c, -(order + 1), safe, 1)
     crossing = ok & (w.real < 0) & (np.abs(w) > ORIGIN_FACTOR * sigma_w)
-    sizes = np.where(crossing, zeros.direction * TWO_PI, 0.0)
+    sizes = np.where(crossing, direction * TWO_PI, 0.0)
     angles = np.where(crossing, theta, np.nan)
     # d eps / d theta = d Im w / d theta / Re w on the negative real axis (Im w = 0 there).
     slopes = np.where(crossing, slope_f / np.where(crossing, w.real, 1.0), np.nan)
     with np.errstate(divide="ignore", invalid="ignore"):
         shift = np.where(crossing, sigma_f / np.abs(slope_f), 0.0)
-    uncertainty = 2.0 * (np.sum(shift, axis=-1) + zeros.unresolved)
+    uncertainty = 2.0 * (np.sum(shift, axis=-1) + unresolved)
     return angles, sizes, slopes, uncertainty
 
 
