@@ -41,6 +41,9 @@ HORNER_FACTOR = 4.0
 #: Bracketed Newton iterations; each one at least halves the bracket, so 80 reach one ulp from a
 #: bracket of width 2 pi (2 pi 2^-80 < 1e-23).
 BRACKET_ITERATIONS = 80
+#: A closed-form quartic root is kept where its inclusion radius is below this fraction of
+#: ``1 + |t|`` (and the disks are disjoint); looser rows go to the companion matrix.
+QUARTIC_TIGHT = 1e-8
 
 
 def horner(coeffs: ComplexArray, lowest: int, theta: FloatArray, derivative: int = 0) -> FloatArray:
@@ -89,6 +92,79 @@ def _poly_eval(coeffs: NDArray[np.generic], x: ComplexArray) -> ComplexArray:
     for j in range(c.shape[-1] - 1, -1, -1):
         value = value * x + c[:, j, None]
     return value
+
+
+def _inclusion_radii(poly: FloatArray, poly_err: FloatArray, t: ComplexArray) -> FloatArray:
+    """Weierstrass inclusion radii (Braess & Hadeler 1973) of the approximations ``t``.
+
+    All roots of ``poly`` (ascending, ``(B, D + 1)``, coefficient errors ``poly_err``) lie in the
+    union of the disks ``|t - t_j| <= D |W_j|``, a component of ``m`` disks holding ``m`` roots.
+    """
+    degree = t.shape[-1]
+    abs_t = np.abs(t).astype(np.complex128)
+    value = (
+        np.abs(_poly_eval(poly, t))
+        + HORNER_FACTOR * (degree + 1) * EPS * np.abs(_poly_eval(np.abs(poly), abs_t))
+        + np.abs(_poly_eval(poly_err, abs_t))
+    )
+    diff = t[:, :, None] - t[:, None, :]
+    diff[:, np.arange(degree), np.arange(degree)] = 1.0
+    denom = np.abs(poly[:, -1])[:, None] * np.prod(np.abs(diff), axis=-1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.asarray(np.where(denom > 0, degree * value / denom, np.inf), dtype=np.float64)
+
+
+def _quartic_roots(monic: FloatArray, poly: FloatArray) -> ComplexArray:
+    """Roots of ``x^4 + sum_k monic[:, k] x^k`` (Ferrari), polished by two Newton steps on ``poly``.
+
+    Only approximations: :func:`_inclusion_radii` certifies them, and rows it rejects are solved
+    again from the companion matrix.
+    """
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        return _ferrari(monic, poly)
+
+
+def _ferrari(monic: FloatArray, poly: FloatArray) -> ComplexArray:
+    c0, c1, c2, c3 = (monic[:, k].astype(np.complex128) for k in range(4))
+    shift = c3 / 4.0
+    p = c2 - 6.0 * shift**2
+    q = c1 - 2.0 * c2 * shift + 8.0 * shift**3
+    r = c0 - c1 * shift + c2 * shift**2 - 3.0 * shift**4
+    # Resolvent cubic m^3 - (p/2) m^2 - r m + (p r / 2 - q^2 / 8) = 0 (Cardano); of its three
+    # roots the one with the largest |2m - p| splits the depressed quartic best.
+    a2, a1, a0 = -p / 2.0, -r, p * r / 2.0 - q * q / 8.0
+    big_p = a1 - a2 * a2 / 3.0
+    big_q = 2.0 * a2**3 / 27.0 - a2 * a1 / 3.0 + a0
+    root = np.sqrt(big_q * big_q / 4.0 + big_p**3 / 27.0)
+    cube = np.where(np.abs(-big_q / 2 + root) >= np.abs(-big_q / 2 - root), -big_q / 2 + root,
+                    -big_q / 2 - root)
+    u = cube ** (1.0 / 3.0)
+    best = np.zeros_like(u)
+    score = np.full(u.shape, -1.0)
+    for k in range(3):
+        uk = u * np.exp(2j * np.pi * k / 3.0)
+        m = np.where(uk != 0, uk - big_p / (3.0 * uk), 0.0) - a2 / 3.0
+        s = np.abs(2.0 * m - p)
+        better = s > score
+        best = np.where(better, m, best)
+        score = np.where(better, s, score)
+    s = np.sqrt(2.0 * best - p)
+    half = np.where(s != 0, q / (2.0 * s), 0.0).astype(np.complex128)
+    one = np.ones_like(s)
+    y = np.concatenate(
+        [quadratic_roots(best + half, -s, one), quadratic_roots(best - half, s, one)], axis=-1
+    )
+    x = y - shift[:, None]
+    coeffs = poly.astype(np.complex128)
+    for _ in range(2):
+        value = np.zeros_like(x)
+        deriv = np.zeros_like(x)
+        for j in range(coeffs.shape[-1] - 1, -1, -1):
+            deriv = deriv * x + value
+            value = value * x + coeffs[:, j, None]
+        step = value / deriv
+        x = np.where(np.isfinite(step), x - step, x)
+    return np.asarray(x, dtype=np.complex128)
 
 
 @dataclass(frozen=True)
@@ -220,23 +296,26 @@ def trig_zeros(coeffs: ComplexArray) -> TrigZeros:
     poly_err = (degree + 2) * EPS * size_c
     lead = poly[:, -1]
     monic = poly[:, :-1] / lead[:, None]
-    companion = np.zeros((rows.size, degree, degree))
-    companion[:, 1:, :-1] = np.eye(degree - 1)
-    companion[:, :, -1] = -monic
-    t = np.linalg.eigvals(companion).astype(np.complex128)
-    # Weierstrass inclusion radii (Braess & Hadeler 1973): all roots lie in the union of the
-    # disks |t - t_j| <= degree |W_j|, a component of m disks holding exactly m roots.
-    abs_t = np.abs(t).astype(np.complex128)
-    value = (
-        np.abs(_poly_eval(poly, t))
-        + HORNER_FACTOR * (degree + 1) * EPS * np.abs(_poly_eval(np.abs(poly), abs_t))
-        + np.abs(_poly_eval(poly_err, abs_t))
-    )
-    diff = t[:, :, None] - t[:, None, :]
-    diff[:, np.arange(degree), np.arange(degree)] = 1.0
-    denom = np.abs(lead)[:, None] * np.prod(np.abs(diff), axis=-1)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        radius = np.where(denom > 0, degree * value / denom, np.inf)
+    # The inclusion below holds for any distinct approximations t_j.  Quartics (first-order
+    # signals) take closed-form roots; a row whose disks are not all tight and disjoint is solved
+    # again from the companion matrix, as every row of a higher degree is.
+    again = np.arange(rows.size)
+    t = np.empty((rows.size, degree), dtype=np.complex128)
+    radius = np.empty((rows.size, degree))
+    if degree == 4:
+        t = _quartic_roots(monic, poly)
+        radius = _inclusion_radii(poly, poly_err, t)
+        gap = np.abs(t[:, :, None] - t[:, None, :])
+        apart = gap > radius[:, :, None] + radius[:, None, :]
+        apart[:, np.arange(degree), np.arange(degree)] = True
+        tight = np.isfinite(radius) & (radius <= QUARTIC_TIGHT * (1.0 + np.abs(t)))
+        again = np.flatnonzero(~(np.all(apart, axis=(-1, -2)) & np.all(tight, axis=-1)))
+    if again.size:
+        companion = np.zeros((again.size, degree, degree))
+        companion[:, 1:, :-1] = np.eye(degree - 1)
+        companion[:, :, -1] = -monic[again]
+        t[again] = np.linalg.eigvals(companion).astype(np.complex128)
+        radius[again] = _inclusion_radii(poly[again], poly_err[again], t[again])
     real_touch = np.abs(t.imag) <= radius
     # Real intervals in theta (theta = s + 2 atan(t) is increasing), one per touching disk.
     t_lo = np.where(real_touch, t.real - radius, np.inf)
@@ -348,7 +427,32 @@ def trig_zeros(coeffs: ComplexArray) -> TrigZeros:
     return TrigZeros(angle, direction, unresolved, unresolved_angle)
 
 
+def may_reach_left_half_plane(d: ComplexArray, sigma: FloatArray) -> IntArray:
+    """Rows of ``w = sum_{p=-P}^{P} d_p e^{i p theta}`` that may have ``Re w <= 0`` somewhere.
+
+    Every row except those with ``Re d_0 - sum_{p>0} |d_p + conj d_{-p}| > 4 sigma``, a lower
+    bound of ``Re w`` on the whole circle; ``sigma`` is the rounding bound of the evaluation of
+    ``w`` (the bound's own rounding, a few ``EPS sum |d_p|``, is far inside the margin).
+    """
+    centre = (d.shape[-1] - 1) // 2
+    pairs = d[:, centre + 1 :] + np.conj(d[:, centre - 1 :: -1])
+    low = d[:, centre].real - np.sum(np.abs(pairs), axis=-1)
+    return np.flatnonzero(~(low > 4.0 * sigma))
+
+
 # ----------------------------------------------------------------------------- polynomials
+def quadratic_roots(c0: ComplexArray, c1: ComplexArray, c2: ComplexArray) -> ComplexArray:
+    """Both roots of ``c0 + c1 u + c2 u^2`` (``c2 != 0``, ``c0 != 0``), cancellation-free."""
+    disc = np.sqrt(c1 * c1 - 4.0 * c2 * c0)
+    # Pick the sign that adds |c1| and |disc| constructively.
+    sign = np.where((np.conj(c1) * disc).real >= 0.0, 1.0, -1.0)
+    q = -0.5 * (c1 + sign * disc)
+    out = np.empty((*c0.shape, 2), dtype=np.complex128)
+    out[..., 0] = q / c2
+    out[..., 1] = c0 / q
+    return out
+
+
 def _ratio_terms(
     coeffs: ComplexArray, r: ComplexArray
 ) -> tuple[ComplexArray, FloatArray, ComplexArray]:

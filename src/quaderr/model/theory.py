@@ -31,7 +31,16 @@ from numpy.typing import NDArray
 
 from quaderr._errors import InputError
 from quaderr._warnings import QuaderrWarning
-from quaderr.model._trig import EPS, aberth, backward_error, error_bound, horner, trig_zeros
+from quaderr.model._trig import (
+    EPS,
+    aberth,
+    backward_error,
+    error_bound,
+    horner,
+    may_reach_left_half_plane,
+    quadratic_roots,
+    trig_zeros,
+)
 from quaderr.model.distortion import Distortion
 
 __all__ = [
@@ -72,18 +81,6 @@ SPECTRUM_TOL = np.radians(1e-9)
 
 
 # ----------------------------------------------------------------------------- polynomials
-def _quadratic_roots(c0: ComplexArray, c1: ComplexArray, c2: ComplexArray) -> ComplexArray:
-    """Both roots of ``c0 + c1 u + c2 u^2`` (``c2 != 0``, ``c0 != 0``), cancellation-free."""
-    disc = np.sqrt(c1 * c1 - 4.0 * c2 * c0)
-    # Pick the sign that adds |c1| and |disc| constructively.
-    sign = np.where((np.conj(c1) * disc).real >= 0.0, 1.0, -1.0)
-    q = -0.5 * (c1 + sign * disc)
-    out = np.empty((*c0.shape, 2), dtype=np.complex128)
-    out[..., 0] = q / c2
-    out[..., 1] = c0 / q
-    return out
-
-
 def _polish(coeffs: ComplexArray, r: ComplexArray, steps: int = 2) -> ComplexArray:
     """A few Newton steps on the polynomial (ascending ``coeffs``) at the roots ``r``.
 
@@ -169,7 +166,7 @@ def polynomial_roots(
         if n_roots == 1:
             found = (-trimmed[:, 0] / trimmed[:, 1])[:, None]
         elif n_roots == 2:
-            found = _quadratic_roots(*(trimmed[:, i].astype(np.complex128) for i in range(3)))
+            found = quadratic_roots(*(trimmed[:, i].astype(np.complex128) for i in range(3)))
         else:
             monic = trimmed[:, :-1] / trimmed[:, -1:]
             companion = np.zeros((rows.size, n_roots, n_roots), dtype=trimmed.dtype)
@@ -384,20 +381,6 @@ class JumpPoints:
     uncertainty: FloatArray
 
 
-def _may_cross(d: ComplexArray, order: int, sigma_w: FloatArray) -> IntArray:
-    """Rows of ``w = sum_p d_p u^p`` (``d`` holds powers ``-(K+1) .. K+1``) that may reach
-    ``Re w <= 0``: all but those with ``Re d_0 - sum_{p>0} |d_p + conj d_{-p}| > 4 sigma_w``.
-
-    The bound is exact arithmetic's minimum bound of ``Re w`` on ``|u| = 1``; its own rounding
-    (a few ``EPS sum |d_p|``) is far inside the margin ``4 sigma_w`` (``sigma_w`` is
-    ``HORNER_FACTOR n EPS sum |gamma|``).
-    """
-    centre = order + 1
-    pairs = d[:, centre + 1 :] + np.conj(d[:, centre - 1 :: -1])
-    low = d[:, centre].real - np.sum(np.abs(pairs), axis=-1)
-    return np.flatnonzero(~(low > 4.0 * sigma_w))
-
-
 def crossing_points(fac: Factorization) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
     """Crossings of ``w`` over the negative real axis and their jumps ``+-2 pi`` (flat batch).
 
@@ -425,12 +408,9 @@ def crossing_points(fac: Factorization) -> tuple[FloatArray, FloatArray, FloatAr
     d[:, :width] = gamma
     c = (d - np.conj(d[:, ::-1])) / 2j  # powers -(K+1) .. K+1
     sigma_w = error_bound(gamma)[:, None]
-    # Rows whose curve w stays in the right half-plane have no crossing: Re w >= Re d_0 -
-    # sum_{p>0} |d_p + conj d_{-p}| everywhere, so where that bound exceeds the rounding of w
-    # (with margin) every zero of Im w has a computed Re w > 0 and none is a crossing.  Only the
-    # other rows are searched for zeros (the result is the same; a near-tangency of Im w on the
-    # positive real axis carries no jump, so no uncertainty either).
-    rows = _may_cross(d, order, sigma_w[:, 0])
+    # Where Re w > 0 is certified beyond its rounding no zero of Im w is a crossing (nor is a
+    # near-tangency on the positive real axis uncertain): only the other rows are searched.
+    rows = may_reach_left_half_plane(d, sigma_w[:, 0])
     theta = np.full((batch, 2 * order + 2), np.nan)
     direction = np.zeros((batch, 2 * order + 2))
     unresolved = np.zeros(batch)
