@@ -31,7 +31,16 @@ from numpy.typing import NDArray
 
 from quaderr._errors import InputError
 from quaderr._warnings import JumpUncertaintyWarning
-from quaderr.model._trig import EPS, aberth, backward_error, error_bound, horner, trig_zeros
+from quaderr.model._trig import (
+    EPS,
+    aberth,
+    backward_error,
+    error_bound,
+    horner,
+    may_reach_left_half_plane,
+    quadratic_roots,
+    trig_zeros,
+)
 from quaderr.model.distortion import Distortion
 
 __all__ = [
@@ -72,18 +81,6 @@ SPECTRUM_TOL = np.radians(1e-9)
 
 
 # ----------------------------------------------------------------------------- polynomials
-def _quadratic_roots(c0: ComplexArray, c1: ComplexArray, c2: ComplexArray) -> ComplexArray:
-    """Both roots of ``c0 + c1 u + c2 u^2`` (``c2 != 0``, ``c0 != 0``), cancellation-free."""
-    disc = np.sqrt(c1 * c1 - 4.0 * c2 * c0)
-    # Pick the sign that adds |c1| and |disc| constructively.
-    sign = np.where((np.conj(c1) * disc).real >= 0.0, 1.0, -1.0)
-    q = -0.5 * (c1 + sign * disc)
-    out = np.empty((*c0.shape, 2), dtype=np.complex128)
-    out[..., 0] = q / c2
-    out[..., 1] = c0 / q
-    return out
-
-
 def _polish(coeffs: ComplexArray, r: ComplexArray, steps: int = 2) -> ComplexArray:
     """A few Newton steps on the polynomial (ascending ``coeffs``) at the roots ``r``.
 
@@ -169,7 +166,7 @@ def polynomial_roots(
         if n_roots == 1:
             found = (-trimmed[:, 0] / trimmed[:, 1])[:, None]
         elif n_roots == 2:
-            found = _quadratic_roots(*(trimmed[:, i].astype(np.complex128) for i in range(3)))
+            found = quadratic_roots(*(trimmed[:, i].astype(np.complex128) for i in range(3)))
         else:
             monic = trimmed[:, :-1] / trimmed[:, -1:]
             companion = np.zeros((rows.size, n_roots, n_roots), dtype=trimmed.dtype)
@@ -410,22 +407,31 @@ def crossing_points(fac: Factorization) -> tuple[FloatArray, FloatArray, FloatAr
     d = np.zeros((batch, width + 2), dtype=np.complex128)
     d[:, :width] = gamma
     c = (d - np.conj(d[:, ::-1])) / 2j  # powers -(K+1) .. K+1
-    zeros = trig_zeros(c)
-    theta = zeros.angle
+    sigma_w = error_bound(gamma)[:, None]
+    # Where Re w > 0 is certified beyond its rounding no zero of Im w is a crossing (nor is a
+    # near-tangency on the positive real axis uncertain): only the other rows are searched.
+    rows = may_reach_left_half_plane(d, sigma_w[:, 0])
+    theta = np.full((batch, 2 * order + 2), np.nan)
+    direction = np.zeros((batch, 2 * order + 2))
+    unresolved = np.zeros(batch)
+    if rows.size:
+        zeros = trig_zeros(c[rows])
+        theta[rows] = zeros.angle
+        direction[rows] = zeros.direction
+        unresolved[rows] = zeros.unresolved
     ok = np.isfinite(theta)
     safe = np.where(ok, theta, 0.0)
     w = _eval_laurent(gamma, -(order + 1), safe)
-    sigma_w = error_bound(gamma)[:, None]
     sigma_f = error_bound(c)[:, None]
     slope_f = horner(c, -(order + 1), safe, 1)
     crossing = ok & (w.real < 0) & (np.abs(w) > ORIGIN_FACTOR * sigma_w)
-    sizes = np.where(crossing, zeros.direction * TWO_PI, 0.0)
+    sizes = np.where(crossing, direction * TWO_PI, 0.0)
     angles = np.where(crossing, theta, np.nan)
     # d eps / d theta = d Im w / d theta / Re w on the negative real axis (Im w = 0 there).
     slopes = np.where(crossing, slope_f / np.where(crossing, w.real, 1.0), np.nan)
     with np.errstate(divide="ignore", invalid="ignore"):
         shift = np.where(crossing, sigma_f / np.abs(slope_f), 0.0)
-    uncertainty = 2.0 * (np.sum(shift, axis=-1) + zeros.unresolved)
+    uncertainty = 2.0 * (np.sum(shift, axis=-1) + unresolved)
     return angles, sizes, slopes, uncertainty
 
 
