@@ -106,3 +106,20 @@ def test_metrics_batch_matches_members() -> None:
         mi = error_metrics(d[i])
         assert float(mi.rms) == pytest.approx(m.rms[i], abs=1e-15)
         assert float(mi.peak) == pytest.approx(m.peak[i], abs=1e-15)
+
+
+def test_error_extrema_equals_the_extremes_of_error_metrics() -> None:
+    # error_extrema is error_metrics without the DC and rms: the same numbers, bit for bit, on
+    # every winding class (crossings, reversed orientation), and it is checked against the
+    # refined independent extremum above through error_metrics.
+    from quaderr.model.metrics import error_extrema
+
+    d = random_population(500, seed=7)
+    full = error_metrics(d)
+    ext = error_extrema(d)
+    for name in ("peak", "peak_to_peak", "maximum", "minimum"):
+        np.testing.assert_array_equal(getattr(ext, name), getattr(full, name), err_msg=name)
+    one = error_extrema(Distortion(cos_offset=0.3, sin_amplitude=1.2))
+    assert one.peak.shape == ()
+    assert one.peak == pytest.approx(float(error_metrics(Distortion(cos_offset=0.3,
+                                                                    sin_amplitude=1.2)).peak))

@@ -2,17 +2,16 @@
 
 from __future__ import annotations
 
-import warnings
 from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from quaderr._warnings import JumpUncertaintyWarning
 from quaderr.budget.spec import BudgetSpec
-from quaderr.model import error_metrics
+from quaderr.model import Distortion, error_metrics
+from quaderr.model.metrics import error_extrema
 
-__all__ = ["DEFAULT_CHUNK", "metric_of", "metric_values"]
+__all__ = ["DEFAULT_CHUNK", "exact_metric", "metric_of", "metric_values"]
 
 FloatArray = NDArray[np.float64]
 Progress = Callable[[int], None]
@@ -31,14 +30,19 @@ def metric_of(spec: BudgetSpec, offsets: Mapping[str, ArrayLike]) -> FloatArray:
     the rms ``sqrt(mean eps^2)`` of the wrapped error over one turn in closed form (stationary
     points as polynomial roots; Parseval with the dilogarithm), so no angle grid is involved.
     """
-    with warnings.catch_warnings():
-        if spec.metric != "rms":
-            # Uncertain jump positions (near a tangency) affect the DC, harmonics and rms only;
-            # peak and peak-to-peak come from the stationary points and are exact regardless.
-            # A sweep over a full phase circle passes such tangencies; for rms it is reported.
-            warnings.simplefilter("ignore", JumpUncertaintyWarning)
-        metrics = error_metrics(spec.distortion(offsets))
-    return np.asarray(getattr(metrics, spec.metric), dtype=np.float64)
+    return exact_metric(spec.distortion(offsets), spec.metric)
+
+
+def exact_metric(d: Distortion, metric: str) -> FloatArray:
+    """``metric`` (peak, peak_to_peak or rms; radians) of the distortion(s) ``d``, exactly.
+
+    The peaks come from :func:`~quaderr.model.metrics.error_extrema` (the same code as
+    ``error_metrics``, without the harmonic components and the Parseval sum it does not need),
+    the rms from :func:`~quaderr.model.error_metrics`.
+    """
+    if metric == "rms":
+        return np.asarray(error_metrics(d).rms, dtype=np.float64)
+    return np.asarray(getattr(error_extrema(d), metric), dtype=np.float64)
 
 
 def metric_values(

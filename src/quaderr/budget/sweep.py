@@ -27,8 +27,9 @@ from scipy.optimize import minimize_scalar
 from quaderr._errors import InputError
 from quaderr.budget.allowed import allowed_alone
 from quaderr.budget.courses import SCALAR_COMPONENTS, CourseMap, harmonic_components
+from quaderr.budget.evaluate import exact_metric
 from quaderr.budget.spec import BudgetSpec, parse_spec
-from quaderr.model import Distortion, error_metrics, wrap
+from quaderr.model import Distortion, wrap
 from quaderr.paper import FamilyFit, fit_course
 from quaderr.sensor import Recording, fit_harmonic
 
@@ -226,7 +227,7 @@ def _normalised_components(fit: Any, orders: Sequence[int]) -> tuple[dict[str, f
 
 
 def _metric_of(d: Distortion, metric: Metric) -> FloatArray:
-    return np.asarray(getattr(error_metrics(d), metric), dtype=np.float64)
+    return exact_metric(d, metric)
 
 
 def _sampled_metric(error: FloatArray, metric: Metric) -> float:

@@ -13,6 +13,8 @@ from quaderr._warnings import QuaderrWarning
 from quaderr.model._trig import EPS
 from quaderr.model.distortion import Distortion
 from quaderr.model.theory import (
+    Factorization,
+    JumpPoints,
     _eval_laurent,
     factorize,
     harmonic_components,
@@ -21,7 +23,7 @@ from quaderr.model.theory import (
     warn_uncertain,
 )
 
-__all__ = ["ErrorMetrics", "error_metrics", "stationary_points"]
+__all__ = ["ErrorExtrema", "ErrorMetrics", "error_extrema", "error_metrics", "stationary_points"]
 
 FloatArray = NDArray[np.float64]
 TWO_PI_F = 2.0 * np.pi
@@ -113,6 +115,26 @@ def _nonnegative_power(power: FloatArray, bound: FloatArray) -> FloatArray:
 
 
 @dataclass(frozen=True)
+class ErrorExtrema:
+    """The extremes of the wrapped error ``eps`` over one turn (radians), each of shape ``batch``.
+
+    Attributes
+    ----------
+    peak : ndarray
+        ``max |eps|`` (a supremum: ``pi`` when the error jumps across ``+-pi``).
+    peak_to_peak : ndarray
+        ``max eps - min eps``.
+    maximum, minimum : ndarray
+        ``sup eps`` and ``inf eps``.
+    """
+
+    peak: FloatArray
+    peak_to_peak: FloatArray
+    maximum: FloatArray
+    minimum: FloatArray
+
+
+@dataclass(frozen=True)
 class ErrorMetrics:
     """Summary of the wrapped error ``eps`` over one turn (radians), each of shape ``batch``.
 
@@ -189,9 +211,6 @@ def error_metrics(d: Distortion) -> ErrorMetrics:
     warn_uncertain(jumps, "error_metrics")
     comps = harmonic_components(fac, jumps)
     shape = fac.batch_shape
-    batch = comps.dc.shape[0]
-    gamma = fac.gamma.reshape(batch, -1)
-    order = fac.order
 
     # rms via Parseval + dilogarithm
     weight, base = comps.weight, comps.base
@@ -199,7 +218,45 @@ def error_metrics(d: Distortion) -> ErrorMetrics:
     mean_square = comps.dc**2 + 0.5 * _nonnegative_power(power, bound)
     rms = np.sqrt(mean_square)
 
-    # extrema
+    extrema = _extrema(d, fac, jumps, "error_metrics")
+    return ErrorMetrics(
+        peak=extrema.peak,
+        peak_to_peak=extrema.peak_to_peak,
+        rms=rms.reshape(shape),
+        dc=comps.dc.reshape(shape),
+        maximum=extrema.maximum,
+        minimum=extrema.minimum,
+    )
+
+
+def error_extrema(d: Distortion) -> ErrorExtrema:
+    """Exact peak, peak-to-peak, maximum and minimum of the wrapped error of ``d``, alone.
+
+    The same values as :func:`error_metrics` (the same code computes them), without the DC and
+    the rms: where only the extremes are wanted (a tolerance budget on the peak) this skips the
+    harmonic components and the Parseval sum.  Jump positions enter only as the one-sided
+    limits ``+-pi``, so their uncertainty near a tangency (which :func:`error_metrics` warns
+    about for the DC and rms) does not concern these figures.
+
+    Returns
+    -------
+    ErrorExtrema
+        Arrays of the batch shape, radians.
+    """
+    if not isinstance(d, Distortion):
+        raise TypeError(f"d must be a Distortion, got {type(d).__name__}")
+    fac = factorize(d)
+    return _extrema(d, fac, jump_points(fac), "error_extrema")
+
+
+def _extrema(
+    d: Distortion, fac: Factorization, jumps: JumpPoints, caller: str
+) -> ErrorExtrema:
+    """Extremes from the stationary points and the one-sided limits at the jumps."""
+    shape = fac.batch_shape
+    batch = int(np.prod(shape, dtype=np.int64))
+    gamma = fac.gamma.reshape(batch, -1)
+    order = fac.order
     theta, ok = stationary_points(d)
     theta = theta.reshape(batch, -1)
     ok = ok.reshape(batch, -1)
@@ -225,13 +282,14 @@ def error_metrics(d: Distortion) -> ErrorMetrics:
     narrow = has_crossing & (widest < spacing)
     if np.any(narrow):
         index = int(np.flatnonzero(narrow)[0])
-        where = f" (batch member {np.unravel_index(index, shape)})" if shape else ""
+        member = tuple(int(i) for i in np.unravel_index(index, shape))
+        where = f" (batch member {member})" if shape else ""
         warnings.warn(
-            f"error_metrics{where}: the error reaches +-180 deg only inside a window "
+            f"{caller}{where}: the error reaches +-180 deg only inside a window "
             f"{widest[index]:.3g} rad wide, below the float64 resolution of theta "
             f"({spacing:.3g} rad); peak and peak-to-peak are suprema no sample can show",
             QuaderrWarning,
-            stacklevel=2,
+            stacklevel=3,
         )
     if np.any(origin):
         theta0 = np.where(origin, angle, 0.0)
@@ -241,11 +299,9 @@ def error_metrics(d: Distortion) -> ErrorMetrics:
             maximum = np.maximum(maximum, np.max(np.where(origin, limit, -np.inf), axis=-1))
             minimum = np.minimum(minimum, np.min(np.where(origin, limit, np.inf), axis=-1))
     peak = np.maximum(np.abs(maximum), np.abs(minimum))
-    return ErrorMetrics(
+    return ErrorExtrema(
         peak=peak.reshape(shape),
         peak_to_peak=(maximum - minimum).reshape(shape),
-        rms=rms.reshape(shape),
-        dc=comps.dc.reshape(shape),
         maximum=maximum.reshape(shape),
         minimum=minimum.reshape(shape),
     )
