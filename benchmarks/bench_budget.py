@@ -5,7 +5,7 @@ no input harmonics), so it is the typical budget of an encoder data sheet.  Unit
 once with ``BudgetSpec.sample`` (not timed); both methods then compute the peak error of the
 same units:
 
-* exact: :func:`quaderr.budget.metric_values` (``error_metrics``: stationary points as
+* exact: :func:`quaderr.budget.metric_values` (``error_extrema`` for the peaks: stationary points as
   polynomial roots, chunks of 4096 units);
 * brute force: what a competent numpy user writes: ``sin theta``/``cos theta`` on 4096 angles
   computed once, the channels by the angle-sum identity (no per-sample trigonometry),
@@ -164,7 +164,7 @@ def main() -> None:
         print(json.dumps(figures, indent=2))
         return
     print(f"6-parameter spec, {n_units} units, median of {rounds} interleaved rounds")
-    print(f"  exact (error_metrics) : {figures['exact_units_per_s']:12.0f} units/s, "
+    print(f"  exact (error_extrema): {figures['exact_units_per_s']:12.0f} units/s, "
           f"max error {figures['exact_max_abs_error_deg']:.2e} deg vs reference")
     print(f"  brute force {N_ANGLES} angles: {figures['brute_force_units_per_s']:12.0f} units/s, "
           f"max error {figures['brute_force_max_abs_error_deg']:.2e} deg vs reference "
