@@ -28,6 +28,16 @@ WINGS = {
         "monte_carlo", "parse_spec", "quantile_interval", "run_budget", "sensitivities",
         "wilson_interval", "worst_case",
     },
+    "quaderr.explore": {
+        "ExplorerState", "Harmonic", "PaperMatch", "Snapshot", "compute", "match_equation",
+        "parse_query", "restore_query",
+    },
+    "quaderr.fleet": {
+        "FleetError", "FleetProgress", "Limit", "Limits", "UnitOptions", "clopper_pearson",
+        "error_figures", "expand_inputs", "load_limits", "parse_limits", "process_unit",
+        "read_table", "run", "simulate_recordings", "simulate_spec", "summarize",
+        "summary_json", "valid_names",
+    },
     "quaderr.model": {
         "Distortion", "ErrorMetrics", "Spectrum", "angle_error", "error_metrics",
         "error_spectrum", "exact_error", "spectrum_of", "theory", "wrap",
