@@ -33,6 +33,7 @@ from quaderr._errors import InputError
 from quaderr.sensor.calibration import Calibration
 from quaderr.sensor.ellipse import EllipseFit, fit_ellipse
 from quaderr.sensor.harmonic import HarmonicFit, fit_harmonic
+from quaderr.sensor.lstsq import as_signal
 from quaderr.sensor.recording import Recording, read_recording
 
 __all__ = [
@@ -67,16 +68,9 @@ _MAX_GRID = float(2**24)
 
 
 def _signal(name: str, value: ArrayLike) -> FloatArray:
-    array = np.asarray(value)
-    if array.dtype.kind not in "iuf":
-        raise TypeError(f"{name} must be real numbers, got dtype {array.dtype}")
-    array = array.astype(np.float64, copy=False)
-    if array.ndim != 1:
-        raise InputError(f"{name} must be one-dimensional, got shape {array.shape}")
+    array = as_signal(name, value)
     if array.size < 16:
         raise InputError(f"{name} must have at least 16 samples, got {array.size}")
-    if not np.all(np.isfinite(array)):
-        raise InputError(f"{name} must be finite, got {array[~np.isfinite(array)][0]!r}")
     return array
 
 

@@ -17,6 +17,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy import signal
 
 from quaderr._errors import InputError
+from quaderr.sensor.lstsq import as_signal
 
 __all__ = ["Demodulation", "demodulate"]
 
@@ -60,18 +61,6 @@ class Demodulation:
     quadrature_rms: float
     cutoff: float
     filter: str
-
-
-def _checked(name: str, value: ArrayLike) -> FloatArray:
-    array = np.asarray(value)
-    if array.dtype.kind not in "iuf":
-        raise TypeError(f"{name} must be real numbers, got dtype {array.dtype}")
-    array = array.astype(np.float64, copy=False)
-    if array.ndim != 1:
-        raise InputError(f"{name} must be one-dimensional, got shape {array.shape}")
-    if not np.all(np.isfinite(array)):
-        raise InputError(f"{name} must be finite")
-    return array
 
 
 def demodulate(
@@ -119,9 +108,9 @@ def demodulate(
     Hilbert transform and the filter ring, are dropped.  The carrier frequency is the
     least-squares slope of ``unwrap(arg p)``.
     """
-    s = _checked("sin", sin)
-    c = _checked("cos", cos)
-    e = _checked("excitation", excitation)
+    s = as_signal("sin", sin)
+    c = as_signal("cos", cos)
+    e = as_signal("excitation", excitation)
     if not (s.size == c.size == e.size):
         raise InputError(f"sin, cos and excitation must have equal lengths, got {s.size}, "
                          f"{c.size}, {e.size}")
