@@ -1,78 +1,189 @@
-"""Loosen each tolerance constant of the exact model 100x and report which test fails (issue 7).
+"""Loosen each tolerance constant and threshold of the exact model and report which test fails.
 
-Run from the repository root: ``python tests/mutation_check.py``.  Each mutation rewrites one
-assignment in the source, runs the model tests (first failure stops), and restores the file.
+Issue 7: for every tolerance constant and threshold of ``quaderr.model`` (theory.py, metrics.py,
+spectrum.py, _trig.py, error.py), loosening it by 100x must make at least one test fail.
+
+Run from the repository root::
+
+    python tests/mutation_check.py [--markdown docs/mutation_table.md] [LABEL_FILTER]
+
+Each mutation rewrites one expression in the source, runs the model tests (``-x``: the first
+failure stops), and restores the file byte for byte.  The default suite runs first; only if it
+stays green is the suite run again with ``CI=true`` (the whole near-degenerate oracle
+population).  "Loosened" means in the direction in which the code checks less or accepts more:
+a larger acceptance threshold, a smaller safety margin, fewer iterations.  The exit status is 1
+if any mutation leaves both suites green (or its pattern is not found).
 """
 
 from __future__ import annotations
 
+import argparse
 import os
 import re
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 MODEL = ROOT / "src" / "quaderr" / "model"
-TESTS = ["tests/test_edges.py", "tests/test_theory.py", "tests/test_metrics.py",
-         "tests/test_spectrum.py", "tests/test_error.py", "tests/test_accuracy.py"]
-if len(sys.argv) > 1:  # only the mutations whose label contains this text
-    ONLY = sys.argv[1]
-else:
-    ONLY = ""
-# (file, regex of the assignment's right-hand side, replacement, description)
-MUTATIONS = [
-    ("theory.py", r"^NEGLIGIBLE = EPS \* EPS$", "NEGLIGIBLE = 100 * EPS * EPS",
-     "NEGLIGIBLE x100"),
-    ("theory.py", r"^NEGLIGIBLE = EPS \* EPS$", "NEGLIGIBLE = 0.0",
-     "NEGLIGIBLE -> 0 (tightened)"),
-    ("theory.py", r"bad = np.any\(residual > 4 \* \(n_roots",
-     "bad = np.any(residual > 400 * (n_roots", "Aberth trigger residual x100"),
-    ("theory.py", r"gap <= np.sqrt\(EPS\)", "gap <= 0.01 * np.sqrt(EPS)",
-     "Aberth trigger gap /100"),
-    ("metrics.py", r"^DILOG_TERMS = 60$", "DILOG_TERMS = 1", "DILOG_TERMS 60 -> 1"),
-    ("theory.py", r"^ORIGIN_FACTOR = 2.0$", "ORIGIN_FACTOR = 200.0", "ORIGIN_FACTOR x100"),
+# Targeted, fast tests first; the slow population cross-check last.
+TESTS = [
+    "tests/test_mutation_edges.py", "tests/test_edges.py", "tests/test_fast_paths.py",
+    "tests/test_theory.py", "tests/test_metrics.py", "tests/test_spectrum.py",
+    "tests/test_error.py", "tests/test_accuracy.py",
+]
+
+# (file, regex, replacement, constant, mutation tried)
+MUTATIONS: list[tuple[str, str, str, str, str]] = [
+    # ------------------------------------------------------------------ theory.py
+    ("theory.py", r"^NEGLIGIBLE = EPS / 8$", "NEGLIGIBLE = 100 * EPS / 8",
+     "theory.NEGLIGIBLE (dropped end coefficients)", "EPS/8 -> x100"),
+    ("theory.py", r"^NEGLIGIBLE = EPS / 8$", "NEGLIGIBLE = 0.0",
+     "theory.NEGLIGIBLE (dropped end coefficients)", "-> 0 (tightened: nothing dropped)"),
+    ("theory.py", r"^ORIGIN_FACTOR = 2.0$", "ORIGIN_FACTOR = 200.0",
+     "theory.ORIGIN_FACTOR (through-origin band)", "2 -> 200 (x100)"),
     ("theory.py", r"^SPECTRUM_TOL = np.radians\(1e-9\)$", "SPECTRUM_TOL = np.radians(1e-7)",
-     "SPECTRUM_TOL x100"),
+     "theory.SPECTRUM_TOL (jump-uncertainty warning)", "1e-9 deg -> 1e-7 deg (x100)"),
     ("theory.py", r"steps: int = 2\) -> ComplexArray:\n    \"\"\"A few",
-     "steps: int = 0) -> ComplexArray:\n    \"\"\"A few", "Newton polish steps 2 -> 0"),
-    ("_trig.py", r"^HORNER_FACTOR = 4.0$", "HORNER_FACTOR = 400.0", "HORNER_FACTOR x100"),
-    ("_trig.py", r"^BRACKET_ITERATIONS = 80$", "BRACKET_ITERATIONS = 1", "BRACKET_ITERATIONS /80"),
+     "steps: int = 0) -> ComplexArray:\n    \"\"\"A few",
+     "theory._polish steps (Newton polish of eigenvalues)", "2 -> 0"),
+    ("theory.py", r"bad = np.any\(residual > 4 \* \(n_roots",
+     "bad = np.any(residual > 400 * (n_roots",
+     "theory.polynomial_roots Aberth trigger: residual", "4 (n+1) EPS -> x100"),
+    ("theory.py", r"gap <= GAP_FACTOR \* EPS", "gap <= 0.01 * GAP_FACTOR * EPS",
+     "theory.GAP_FACTOR (Aberth trigger: duplicate roots)", "/100"),
+    ("theory.py", r"uncertainty = 2.0 \* \(np.sum", "uncertainty = 0.02 * (np.sum",
+     "theory.crossing_points uncertainty factor 2", "2 -> 0.02 (/100)"),
+    # ------------------------------------------------------------------ _trig.py
+    ("_trig.py", r"^HORNER_FACTOR = 4.0$", "HORNER_FACTOR = 400.0",
+     "_trig.HORNER_FACTOR (rounding bound sigma)", "4 -> 400 (x100)"),
+    ("_trig.py", r"^HORNER_FACTOR = 4.0$", "HORNER_FACTOR = 0.04",
+     "_trig.HORNER_FACTOR (rounding bound sigma)", "4 -> 0.04 (/100)"),
+    ("_trig.py", r"^BRACKET_ITERATIONS = 80$", "BRACKET_ITERATIONS = 1",
+     "_trig.BRACKET_ITERATIONS", "80 -> 1"),
+    ("_trig.py", r"^QUARTIC_TIGHT = 1e-8$", "QUARTIC_TIGHT = 1e-6",
+     "_trig.QUARTIC_TIGHT (closed-form quartic accepted)", "1e-8 -> 1e-6 (x100)"),
+    ("_trig.py", r"for _ in range\(2\):\n        value = np.zeros_like\(x\)",
+     "for _ in range(0):\n        value = np.zeros_like(x)",
+     "_trig._ferrari Newton steps", "2 -> 0"),
+    ("_trig.py", r"poly_err = \(degree \+ 2\) \* EPS", "poly_err = 0.01 * (degree + 2) * EPS",
+     "_trig coefficient rounding of p (inclusion disks)", "/100"),
     ("_trig.py", r"poly_err = \(degree \+ 2\) \* EPS", "poly_err = 100 * (degree + 2) * EPS",
-     "coefficient rounding of p x100"),
+     "_trig coefficient rounding of p (inclusion disks)", "x100 (wider disks)"),
+    ("_trig.py", r"real_touch = np.abs\(t.imag\) <= radius",
+     "real_touch = np.abs(t.imag) <= 0.01 * radius",
+     "_trig inclusion radius (disk meets the real axis)", "/100"),
+    ("_trig.py", r"a - 8 \* EPS \* \(1", "a - 0.08 * EPS * (1",
+     "_trig interval widening 8 EPS (lower end)", "/100"),
+    ("_trig.py", r"b \+ 8 \* EPS \* \(1", "b + 0.08 * EPS * (1",
+     "_trig interval widening 8 EPS (upper end)", "/100"),
+    ("_trig.py", r"n_s = 16 \* int", "n_s = 1 * int",
+     "_trig dense sampling 16 m + 1 (3+ merged disks)", "16 -> 1"),
+    ("_trig.py", r"undecided = np.abs\(ge\) <= sig$", "undecided = np.abs(ge) <= 0.01 * sig",
+     "_trig undecided tangency |g(e)| <= sigma", "/100"),
     ("_trig.py", r"ulp2 = 2.0 \* np.spacing", "ulp2 = 200.0 * np.spacing",
-     "Newton stop 2 ulp x100"),
+     "_trig._bracket_solve stop (2 ulp)", "x100"),
+    ("_trig.py", r"return np.flatnonzero\(~\(low > 4.0 \* sigma\)\)",
+     "return np.flatnonzero(~(low > 0.04 * sigma))",
+     "_trig.may_reach_left_half_plane margin 4 sigma", "/100"),
+    ("_trig.py", r"def aberth\(coeffs: ComplexArray, iterations: int = 200\)",
+     "def aberth(coeffs: ComplexArray, iterations: int = 2)",
+     "_trig.aberth iterations", "200 -> 2"),
+    ("_trig.py", r"np.abs\(step\) <= 4 \* EPS \* np.abs\(r\)\) \| \(rel <= 4 \*",
+     "np.abs(step) <= 400 * EPS * np.abs(r)) | (rel <= 400 *",
+     "_trig.aberth stop (step and residual 4 EPS)", "x100"),
+    # ------------------------------------------------------------------ metrics.py
     ("metrics.py", r"^PEAK_TOL = np.radians\(1e-6\)$", "PEAK_TOL = np.radians(1e-4)",
-     "PEAK_TOL x100"),
-    ("metrics.py", r"^PARSEVAL_FACTOR = 64.0$", "PARSEVAL_FACTOR = 6400.0", "PARSEVAL_FACTOR x100"),
-    ("spectrum.py", r"^PHASE_FLOOR = 1e-15$", "PHASE_FLOOR = 1e-13", "PHASE_FLOOR x100"),
+     "metrics.PEAK_TOL (sub-ulp window warning)", "1e-6 deg -> 1e-4 deg (x100)"),
+    ("metrics.py", r"^PARSEVAL_FACTOR = 16.0$", "PARSEVAL_FACTOR = 1600.0",
+     "metrics.PARSEVAL_FACTOR (negative-Parseval check)", "x100"),
+    ("metrics.py", r"^DILOG_TERMS = 60$", "DILOG_TERMS = 1",
+     "metrics.DILOG_TERMS", "60 -> 1"),
+    ("metrics.py", r"^DILOG_PAIR = 0.5$", "DILOG_PAIR = 0.5 * 100 ** (1 / 61)",
+     "metrics.DILOG_PAIR (pairs given a closed-form tail)",
+     "0.5 -> 0.539 (remainder bound x100)"),
+    ("metrics.py", r"narrow = has_crossing & \(widest < spacing\)",
+     "narrow = has_crossing & (widest < 0.01 * spacing)",
+     "metrics window < spacing(2 pi) (peak warning)", "/100"),
+    # ------------------------------------------------------------------ spectrum.py
+    ("spectrum.py", r"^PHASE_FLOOR = 1e-15$", "PHASE_FLOOR = 1e-13",
+     "spectrum.PHASE_FLOOR", "1e-15 -> 1e-13 (x100)"),
+    # ------------------------------------------------------------------ error.py
+    ("error.py", r"^_MAX_DEGREE = 6$", "_MAX_DEGREE = 600",
+     "error._MAX_DEGREE (one-polynomial kernel)", "6 -> 600 (x100)"),
 ]
 
 
-def main() -> int:
-    env = dict(os.environ, PYTHONPATH=str(ROOT / "src"))
-    rows = []
-    for name, pattern, replacement, label in MUTATIONS:
-        if ONLY not in label:
+def _run(env: dict[str, str]) -> str | None:
+    """The first failing test of the model suite under ``env``, or None."""
+    run = subprocess.run(
+        [sys.executable, "-m", "pytest", *TESTS, "-x", "-q", "-p", "no:cacheprovider"],
+        cwd=ROOT, env=env, capture_output=True, text=True, timeout=3600,
+    )
+    failed = re.findall(r"^(?:FAILED|ERROR) (\S+)", run.stdout, flags=re.M)
+    if failed:
+        return failed[0]
+    if run.returncode not in (0, 5):
+        return f"pytest exit {run.returncode}"
+    return None
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("only", nargs="?", default="", help="run mutations whose text has this")
+    parser.add_argument("--markdown", type=Path, help="write the table to this file")
+    parser.add_argument("--default-only", action="store_true", help="skip the CI=true stage")
+    args = parser.parse_args(argv)
+    base = {k: v for k, v in os.environ.items() if k not in ("CI", "QUADERR_FULL_EDGES")}
+    base |= {"PYTHONPATH": str(ROOT / "src"), "PYTHONDONTWRITEBYTECODE": "1"}
+    rows: list[tuple[str, str, str, str]] = []
+    start = time.monotonic()
+    for name, pattern, replacement, constant, tried in MUTATIONS:
+        if args.only not in f"{name} {constant} {tried}":
             continue
         path = MODEL / name
-        original = path.read_text()
-        mutated, count = re.subn(pattern, replacement, original, flags=re.M)
+        original = path.read_bytes()
+        text = original.decode()
+        mutated, count = re.subn(pattern, replacement, text, flags=re.M)
         if count != 1:
-            rows.append((label, f"pattern not found ({count})"))
+            rows.append((f"{name}: {constant}", tried, f"PATTERN FOUND {count} TIMES", "-"))
+            print(rows[-1], flush=True)
             continue
         path.write_text(mutated)
         try:
-            run = subprocess.run(
-                [sys.executable, "-m", "pytest", *TESTS, "-x", "-q", "-p", "no:cacheprovider"],
-                cwd=ROOT, env=env, capture_output=True, text=True, timeout=1800,
-            )
+            failed, suite = _run(base), "default"
+            if failed is None and not args.default_only:
+                failed, suite = _run(base | {"CI": "true"}), "CI=true"
         finally:
-            path.write_text(original)
-        failed = re.findall(r"^(?:FAILED|ERROR) (\S+)", run.stdout, flags=re.M)
-        rows.append((label, failed[0] if failed else "NOTHING FAILED"))
-        print(f"{label:34s} {rows[-1][1]}", flush=True)
-    return 0 if all("NOTHING" not in r[1] and "not found" not in r[1] for r in rows) else 1
+            path.write_bytes(original)
+        if path.read_bytes() != original:
+            raise SystemExit(f"{path} was not restored")
+        rows.append((constant, tried, failed or "NOTHING FAILED", suite if failed else "both"))
+        print(" | ".join(rows[-1]), flush=True)
+    minutes = (time.monotonic() - start) / 60
+    ok = all(r[2] not in ("NOTHING FAILED",) and not r[2].startswith("PATTERN") for r in rows)
+    if args.markdown:
+        lines = [
+            "# Mutation table of the exact model (issue 7)",
+            "",
+            "Generated by `python tests/mutation_check.py --markdown docs/mutation_table.md`",
+            "(do not edit by hand).  Each row loosens one tolerance constant or threshold of",
+            "`src/quaderr/model` (or tightens it, where so marked), runs the model tests with `-x`,",
+            "first the default suite and, only if that stays green, again with `CI=true` (the whole",
+            "near-degenerate oracle population), and restores the source.  \"Loosened\" is the",
+            "direction in which the code checks less or accepts more.",
+            "",
+            "| constant | mutation tried | first failing test | suite |",
+            "|---|---|---|---|",
+            *(f"| {c} | {t} | `{f}` | {s} |" for c, t, f, s in rows),
+            "",
+            f"{len(rows)} mutations, {'all red' if ok else 'NOT all red'}; "
+            f"{minutes:.0f} min on this machine.",
+            "",
+        ]
+        args.markdown.write_text("\n".join(lines))
+    return 0 if ok else 1
 
 
 if __name__ == "__main__":

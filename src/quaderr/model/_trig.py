@@ -182,12 +182,17 @@ class TrigZeros:
         (``|g| <= sigma`` at the extremum): 0 when every zero is certain.
     unresolved_angle : ndarray, shape ``(B,)``
         Where that near-double zero lies (``nan`` if none).
+    undecided_width, undecided_angle : ndarray, shape ``(B, 2P)``
+        Every such near-double zero of a row: its width and where it lies (0 and ``nan``
+        padded), so that a caller can keep only those that matter to it.
     """
 
     angle: FloatArray
     direction: FloatArray
     unresolved: FloatArray
     unresolved_angle: FloatArray
+    undecided_width: FloatArray
+    undecided_angle: FloatArray
 
 
 def _choose_shift(coeffs: ComplexArray) -> FloatArray:
@@ -272,10 +277,14 @@ def trig_zeros(coeffs: ComplexArray) -> TrigZeros:
     direction = np.zeros((batch, max(degree, 1)))
     unresolved = np.zeros(batch)
     unresolved_angle = np.full(batch, np.nan)
+    undecided_width = np.zeros((batch, max(degree, 1)))
+    undecided_angle = np.full((batch, max(degree, 1)), np.nan)
     scale = np.max(np.abs(coeffs), axis=-1)
     rows = np.flatnonzero(scale > 0)
     if rows.size == 0 or degree == 0:
-        return TrigZeros(angle, direction, unresolved, unresolved_angle)
+        return TrigZeros(
+            angle, direction, unresolved, unresolved_angle, undecided_width, undecided_angle
+        )
     sub = coeffs[rows] / scale[rows, None]
     sigma = error_bound(sub)
     shift = _choose_shift(sub)
@@ -349,7 +358,9 @@ def trig_zeros(coeffs: ComplexArray) -> TrigZeros:
         items_b.append(b_run[idx, last[idx]])
         items_m.append(np.sum(member[idx], axis=-1))
     if not items_row:
-        return TrigZeros(angle, direction, unresolved, unresolved_angle)
+        return TrigZeros(
+            angle, direction, unresolved, unresolved_angle, undecided_width, undecided_angle
+        )
     item_row = np.concatenate(items_row)
     lo = np.concatenate(items_a)
     hi = np.concatenate(items_b)
@@ -404,6 +415,12 @@ def trig_zeros(coeffs: ComplexArray) -> TrigZeros:
                 better = width_u > unresolved[rows[r_u]]
                 np.maximum.at(unresolved, rows[r_u], width_u)
                 unresolved_angle[rows[r_u[better]]] = np.mod(e[better], TWO_PI)
+                # Every undecided pair, in the order of its item (one slot per pair).
+                by_row = np.argsort(r_u[undecided], kind="stable")
+                u_row = rows[r_u[undecided]][by_row]
+                u_slot = np.arange(u_row.size) - np.searchsorted(u_row, u_row, side="left")
+                undecided_width[u_row, u_slot] = width_u[undecided][by_row]
+                undecided_angle[u_row, u_slot] = np.mod(e[undecided][by_row], TWO_PI)
     dense = np.flatnonzero(m >= 3)
     if dense.size:
         n_s = 16 * int(np.max(m[dense])) + 1
@@ -424,7 +441,9 @@ def trig_zeros(coeffs: ComplexArray) -> TrigZeros:
         keep = slot < angle.shape[-1]
         angle[fr[keep], slot[keep]] = ft[keep]
         direction[fr[keep], slot[keep]] = fd[keep]
-    return TrigZeros(angle, direction, unresolved, unresolved_angle)
+    return TrigZeros(
+        angle, direction, unresolved, unresolved_angle, undecided_width, undecided_angle
+    )
 
 
 def may_reach_left_half_plane(d: ComplexArray, sigma: FloatArray) -> IntArray:

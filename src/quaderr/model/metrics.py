@@ -39,9 +39,12 @@ PEAK_TOL = np.radians(1e-6)
 PARSEVAL_FACTOR = 64.0
 
 
-#: Harmonics summed directly before the closed-form remainder; for ``|x| <= 1/2`` the
+#: Harmonics summed directly before the closed-form remainder; for ``|x| <= DILOG_PAIR`` the
 #: remainder ``sum_{n>60} x^n / n^2 < 2^-60 / 3600`` is below ``EPS^2``.
 DILOG_TERMS = 60
+#: Pairs ``x_ab = base_a conj(base_b)`` with ``|x_ab|`` above this get the closed-form tail
+#: ``Li2(x) - sum_{n<=60} x^n / n^2``; for the others the tail is below ``EPS^2`` (above).
+DILOG_PAIR = 0.5
 
 
 def _parseval_power(
@@ -78,7 +81,7 @@ def _parseval_power(
     coupling = weight[:, :, None] * np.conj(weight[:, None, :])
     width = base.shape[-1]
     upper = np.triu(np.ones((width, width), dtype=bool))
-    big = (np.abs(pair) > 0.5) & (coupling != 0) & upper
+    big = (np.abs(pair) > DILOG_PAIR) & (coupling != 0) & upper
     tail = np.zeros(weight.shape[0])
     bound = PARSEVAL_FACTOR * EPS * head
     if np.any(big):

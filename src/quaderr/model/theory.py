@@ -64,10 +64,14 @@ IntArray = NDArray[np.int64]
 TWO_PI = 2.0 * np.pi
 
 #: Leading or trailing coefficients below this fraction of the largest are dropped (a root at
-#: infinity or at 0).  Dropping changes ``z`` by at most ``EPS^2 sum|gamma|``, ``1/EPS`` times below
-#: the rounding of ``z`` itself, so no result moves; it only keeps companion matrices and root
-#: powers within the float64 range (a coefficient of 1e-300 would give a root of 1e300).
-NEGLIGIBLE = EPS * EPS
+#: infinity or at 0).  Bound: the dropped coefficients, at most ``2K + 1 <= 63`` of them, each
+#: below ``EPS/8 max|gamma|``, change ``z`` on the circle by less than ``8 EPS max|gamma|``, so
+#: ``Arg z`` by less than ``8 EPS max|gamma| / |z|`` -- within the pointwise accuracy promised,
+#: ``1e-13 deg sum|gamma| / |z| = 7.9 EPS sum|gamma| / |z|``, since a curve near the origin has
+#: ``sum|gamma| >= 2 max|gamma|`` (docs/theory.md 6.3).  The spectrum moves by ``O(EPS)``.  100x
+#: more (12.5 EPS) drops a harmonic that turns the error 1.5x beyond that bound next to the
+#: origin (tests/test_mutation_edges.py::test_tiny_top_harmonic_next_to_the_origin).
+NEGLIGIBLE = EPS / 8
 #: Half-width, in units of the rounding bound ``sigma`` of ``z`` (see ``_trig.error_bound``), of
 #: the band in which the float64 curve is taken to pass *through* the origin: a root ``r`` is put
 #: on the unit circle when ``|z(arg r)| <= ORIGIN_FACTOR * sigma_z``, and a zero of ``Im w`` with
@@ -136,7 +140,7 @@ def polynomial_roots(
 
     Notes
     -----
-    Only coefficients below ``NEGLIGIBLE`` (``EPS^2``) times the largest give roots at 0 or at
+    Only coefficients below ``NEGLIGIBLE`` (``EPS/8``) times the largest give roots at 0 or at
     infinity: a tiny but larger coefficient gives a tiny or a huge root, which enters every
     formula through ``r`` or ``1/r`` and so costs no accuracy (docs/theory.md 6.3).  Degree 1
     and 2 use closed forms;
@@ -371,7 +375,8 @@ class JumpPoints:
     uncertainty : ndarray, shape ``(*batch,)``
         Bound (radians) on the error that float64 rounding of ``Im w`` causes in the DC and in
         every harmonic through the jump positions, docs/theory.md 6.5:
-        ``2 (sum_j sigma_f / |f'(theta_j)| + width of an undecidable tangency)``.
+        ``2 (sum_j sigma_f / |f'(theta_j)| + sum of the widths of the undecidable
+        tangencies of Im w that are not on the positive real axis)``.
     """
 
     angle: FloatArray
@@ -418,7 +423,14 @@ def crossing_points(fac: Factorization) -> tuple[FloatArray, FloatArray, FloatAr
         zeros = trig_zeros(c[rows])
         theta[rows] = zeros.angle
         direction[rows] = zeros.direction
-        unresolved[rows] = zeros.unresolved
+        # An undecidable near-tangency matters only on the negative real axis (a possible pair
+        # of jumps) or within rounding of the origin; one on the positive axis makes no jump
+        # whichever way float64 would decide it.
+        at = zeros.undecided_angle
+        has = np.isfinite(at)
+        w_at = _eval_laurent(gamma[rows], -(order + 1), np.where(has, at, 0.0))
+        matters = has & (w_at.real <= ORIGIN_FACTOR * sigma_w[rows])
+        unresolved[rows] = np.sum(np.where(matters, zeros.undecided_width, 0.0), axis=-1)
     ok = np.isfinite(theta)
     safe = np.where(ok, theta, 0.0)
     w = _eval_laurent(gamma, -(order + 1), safe)

@@ -1,0 +1,82 @@
+"""Constructed edge cases that make each tolerance of the exact model able to fail (issue 7).
+
+Each test here is the case that turns one loosened constant of ``quaderr.model`` red (see
+tests/mutation_check.py and docs/mutation_table.md); the constant it guards is named in the
+docstring.  Targets are the issue's: pointwise ``max(1e-9 deg, 1e-13 sum|gamma| / |z| deg)``,
+spectrum, rms and DC 1e-9 deg, peaks 1e-6 deg, against the mpmath oracle (tests/oracle.py).
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import mpmath as mp
+import numpy as np
+
+from oracle import Oracle
+from quaderr import Distortion, angle_error, error_spectrum, exact_error, wrap
+from quaderr.model import _trig, error_metrics
+from quaderr.model.theory import jump_points
+
+DEG = 180 / np.pi
+EPS = float(np.finfo(np.float64).eps)
+SPEC_TOL = np.radians(1e-9)
+PEAK_TOL = np.radians(1e-6)
+
+
+def _pointwise_tolerance(d: Distortion, theta: np.ndarray) -> np.ndarray:
+    sin, cos = d.signals(theta)
+    scale = np.sum(np.abs(d.laurent_coefficients()))
+    return np.maximum(1e-9, 1e-13 * scale / np.hypot(sin, cos)) / DEG
+
+
+def test_tiny_top_harmonic_next_to_the_origin() -> None:
+    """theory.NEGLIGIBLE: a top harmonic of 24 EPS (coefficients 12 EPS of the largest) is kept.
+
+    The curve passes 1e-7 from the origin at theta = pi, where the harmonic adds 24 EPS to Sin:
+    it turns the error by 5.3e-8 rad, 1.5x the pointwise bound there.  Dropping it (as a
+    cutoff of 12.5 EPS would) returns the error of the distortion without it.
+    """
+    gap = 1e-7
+    d = Distortion(cos_offset=1 - gap, sin_harmonics={2: (24 * EPS, np.pi / 2)})
+    theta = np.pi + gap * np.array([-2.0, -1.0, 0.0, 1.0, 2.0])
+    truth = Oracle(d).error(theta)
+    tol = _pointwise_tolerance(d, theta)
+    for fn in (exact_error, angle_error):
+        assert np.all(np.abs(wrap(fn(theta, d) - truth)) <= tol), fn.__name__
+    # The case is sharp: without the harmonic the error is off by more than the bound.
+    without = exact_error(theta, Distortion(cos_offset=1 - gap))
+    assert np.max(np.abs(wrap(without - truth)) / tol) > 1.4
+
+
+def _rotated_to_touch_zero(base: Distortion, theta0: float) -> Distortion:
+    """``base`` rotated so that its error has a local extremum of exactly 0 near ``theta0``."""
+    o = Oracle(base)
+    with mp.workdps(40):
+        t = mp.findroot(lambda x: mp.diff(o.eps, x), mp.mpf(theta0))
+        value = float(o.eps(t))
+    return Distortion.from_laurent(base.laurent_coefficients() * np.exp(-1j * value))
+
+
+def test_tangency_on_the_positive_axis_is_no_uncertainty() -> None:
+    """crossing_points: an undecidable tangency of Im w where Re w > 0 makes no jump.
+
+    The error touches 0 at a local extremum (w touches the positive real axis), in a row whose
+    crossing search cannot be skipped.  Float64 cannot decide that tangency, but either way
+    no jump appears: no uncertainty, no warning (before: 2e-7 rad stated), spectrum exact.
+    """
+    d = _rotated_to_touch_zero(Distortion(sin_amplitude=0.5, cos_harmonics={3: (0.7, 0.3)}), 0.41)
+    gamma = d.laurent_coefficients()[None]
+    padded = np.zeros((1, gamma.shape[1] + 2), complex)
+    padded[:, : gamma.shape[1]] = gamma
+    assert _trig.may_reach_left_half_plane(padded, _trig.error_bound(gamma)).size == 1
+    assert _trig.trig_zeros((padded - np.conj(padded[:, ::-1])) / 2j).unresolved[0] > 1e-8
+    assert float(jump_points(d).uncertainty) == 0.0
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        spec = error_spectrum(d, 16)
+        metrics = error_metrics(d)
+    dc, harm, rms = Oracle(d).spectrum(16)
+    assert abs(float(spec.dc) - dc) <= SPEC_TOL
+    assert np.max(np.abs(spec.harmonics - harm)) <= SPEC_TOL
+    assert abs(float(metrics.rms) - rms) <= SPEC_TOL
