@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import warnings
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Literal
@@ -397,17 +398,23 @@ def _fit_harmonic(
     p = 2 * order + 1
     gram_k = gram[:p, :p]
     cond = float(np.linalg.cond(gram_k))
+    arc = f"{math.degrees(covered):.1f} deg"
     if cond > 1e8:
         messages.append(
             f"the harmonic design is ill-conditioned (condition number {cond:.2g}); the "
-            f"reference covers too little of a turn for K = {order}"
+            f"reference covers only {arc}, too little of a turn for K = {order}"
         )
-    try:
-        coef, _ = sums.solve(p)
-    except (np.linalg.LinAlgError, ValueError):
-        raise InputError(
-            f"the harmonic model with K = {order} is singular for this reference angle"
-        ) from None
+    # LAPACK flags a design singular to float64 with a LinAlgWarning: that is this error.
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", scipy.linalg.LinAlgWarning)
+        try:
+            coef, _ = sums.solve(p)
+        except (np.linalg.LinAlgError, ValueError, scipy.linalg.LinAlgWarning):
+            raise InputError(
+                f"the harmonic model with K = {order} is singular for this reference angle: "
+                f"it covers {arc} of a turn and the design's condition number is {cond:.2g}; fit fewer "
+                "harmonics (harmonics='auto' stops where the condition number passes 1e10)"
+            ) from None
     design_inv = np.linalg.inv(gram_k)
     dof = max(n - p, 1)
     rss_sin, rss_cos = (float(v) for v in resolved_rss(order, coef))
