@@ -30,10 +30,10 @@ def random_population(size: int, seed: int = 20261212) -> Distortion:
     )
 
 
-#: Degenerate cases (theory.md 3.2 and 4: the curve through the origin, |r| = 1, reversed
-#: orientation, constant signals, the DC near 180 deg).  theory.md announces "the degenerate list
-#: in section 6", which the file does not contain; these are the cases its sections 3.2, 3.5 and
-#: 4 name.
+#: Degenerate cases: the list of docs/theory.md 6.1 (a root on |r| = 1, i.e. the curve through
+#: the origin; a vanishing coefficient; a constant signal) and the cases its sections 3.2, 3.5 and
+#: 4 name (reversed orientation, the DC near 180 deg).  Near-degenerate cases at controlled
+#: distances from these boundaries are in tests/edge_population.py.
 DEGENERATE: dict[str, Distortion] = {
     "segment (phi_s - phi_c = 90 deg)": Distortion(sin_phase=np.pi / 2),
     "phase difference -90 deg": Distortion(sin_phase=-0.3, cos_phase=np.pi / 2 - 0.3),

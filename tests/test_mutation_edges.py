@@ -12,6 +12,7 @@ import warnings
 
 import mpmath as mp
 import numpy as np
+import pytest
 
 from oracle import Oracle
 from quaderr import Distortion, angle_error, error_spectrum, exact_error, wrap
@@ -80,3 +81,27 @@ def test_tangency_on_the_positive_axis_is_no_uncertainty() -> None:
     assert abs(float(spec.dc) - dc) <= SPEC_TOL
     assert np.max(np.abs(spec.harmonics - harm)) <= SPEC_TOL
     assert abs(float(metrics.rms) - rms) <= SPEC_TOL
+
+
+def test_polished_eigenvalues_need_no_fallback_on_benign_signals(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """theory._polish: two Newton steps bring every eigenvalue to the residual bound.
+
+    On 2000 random combined distortions no row is re-solved by Aberth's method: the fast path
+    (companion eigenvalues + polish) is the one taken.  Unpolished, 4 % of the rows fail the
+    residual check (the results stay right, through the fallback, at several times the cost).
+    """
+    from population import random_population
+    from quaderr.model import theory
+
+    rows: list[int] = []
+    original = theory.aberth
+
+    def counting(coeffs: np.ndarray) -> np.ndarray:
+        rows.append(coeffs.shape[0])
+        return original(coeffs)
+
+    monkeypatch.setattr(theory, "aberth", counting)
+    theory.factorize(random_population(2000, seed=8))
+    assert sum(rows) == 0

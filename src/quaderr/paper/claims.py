@@ -108,8 +108,11 @@ def truncation_studies(
         for i in np.flatnonzero(above[1:] != above[:-1]):
             def gap(v: float, _build: Callable[[FloatArray], dict[str, FloatArray]] = build,
                     _entry: PaperEquation = entry) -> float:
+                # err / tol - 1 changes sign exactly where err crosses the tolerance; brentq
+                # needs only the sign change and continuity (no logarithm, so an error of
+                # exactly 0 at a bracket end needs no clamp).
                 err = _truncation_error(_entry, _build(np.array([v])), n_terms, theta)[0]
-                return math.log(max(float(err), 1e-300)) - math.log(tolerance_deg)
+                return float(err) / tolerance_deg - 1.0
 
             limits.append(float(brentq(gap, values[i], values[i + 1], xtol=1e-10)))
         out.append(TruncationStudy(key, name, values, errors, tolerance_deg, tuple(limits),
