@@ -1,4 +1,4 @@
-"""fit_harmonic on a short arc: the conditioning is reported by quaderr, never by scipy (issue 7)."""
+"""fit_harmonic on a short arc: quaderr reports the conditioning, never scipy (issue 7)."""
 
 from __future__ import annotations
 

@@ -17,7 +17,8 @@ import pytest
 from oracle import Oracle
 from quaderr import Distortion, angle_error, error_spectrum, exact_error, wrap
 from quaderr.model import _trig, error_metrics
-from quaderr.model.theory import jump_points
+from quaderr.model._trig import backward_error
+from quaderr.model.theory import jump_points, polynomial_roots
 
 DEG = 180 / np.pi
 EPS = float(np.finfo(np.float64).eps)
@@ -105,3 +106,22 @@ def test_polished_eigenvalues_need_no_fallback_on_benign_signals(
     monkeypatch.setattr(theory, "aberth", counting)
     theory.factorize(random_population(2000, seed=8))
     assert sum(rows) == 0
+
+
+@pytest.mark.parametrize("amplitude", [1.638061061012809e-15, 1.319212519623059e-13])
+def test_roots_meet_their_backward_error_bound(amplitude: float) -> None:
+    """theory.polynomial_roots, Aberth residual trigger: every root satisfies p(r) = 0 to the
+    rounding bound of its own evaluation, ``4 (n + 1) EPS sum |c_k| |r|^k``.
+
+    ``u^2 z`` of an ideal sensor with a tiny 2nd harmonic, ``a + u^3 + b u^4``, has three roots
+    of modulus ``a^(1/3)`` that companion eigenvalues plus two Newton steps leave at 31 and 9.7
+    times ``(n + 1) EPS`` (a trigger 100x looser keeps them); Aberth's method meets the bound.
+    The angle error cannot show this (those roots enter only through their power sums, fixed
+    by the coefficients), so the contract of the root finder is what is checked.
+    """
+    coeffs = Distortion(sin_harmonics={2: (amplitude, 0.3)}).laurent_coefficients()[None]
+    r, valid, _ = polynomial_roots(coeffs)
+    n = int(np.sum(valid))
+    assert n == 4
+    scaled = coeffs / np.max(np.abs(coeffs))
+    assert np.max(backward_error(scaled, r[valid][None])) <= 4 * (n + 1) * EPS
