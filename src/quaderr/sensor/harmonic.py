@@ -412,8 +412,9 @@ def _fit_harmonic(
         except (np.linalg.LinAlgError, ValueError, scipy.linalg.LinAlgWarning):
             raise InputError(
                 f"the harmonic model with K = {order} is singular for this reference angle: "
-                f"it covers {arc} of a turn and the design's condition number is {cond:.2g}; fit fewer "
-                "harmonics (harmonics='auto' stops where the condition number passes 1e10)"
+                f"it covers {arc} of a turn and the design's condition number is "
+                f"{cond:.2g}; fit fewer harmonics (harmonics='auto' stops where the condition "
+                "number passes 1e10)"
             ) from None
     design_inv = np.linalg.inv(gram_k)
     dof = max(n - p, 1)
