@@ -8,6 +8,7 @@ spectrum, rms and DC 1e-9 deg, peaks 1e-6 deg, against the mpmath oracle (tests/
 
 from __future__ import annotations
 
+import re
 import warnings
 
 import mpmath as mp
@@ -125,3 +126,32 @@ def test_roots_meet_their_backward_error_bound(amplitude: float) -> None:
     assert n == 4
     scaled = coeffs / np.max(np.abs(coeffs))
     assert np.max(backward_error(scaled, r[valid][None])) <= 4 * (n + 1) * EPS
+
+
+def _tangent(delta: float) -> Distortion:
+    """test_edges' tangency: the error's maximum rotated to 180 deg, plus ``delta``."""
+    base = Distortion(sin_amplitude=1.2, sin_phase=0.2, cos_harmonics={2: (0.25, 0.4)})
+    top = 0.32651890127625427
+    return Distortion.from_laurent(base.laurent_coefficients() * np.exp(1j * (np.pi - top + delta)))
+
+
+@pytest.mark.parametrize("delta", [-1e-15, 0.0, 1e-15])
+def test_undecidable_tangency_warns_on_both_sides(delta: float) -> None:
+    """_trig: the disks of a near-double zero must meet the real axis (``|Im t| <= radius``) and
+    an extremum within ``sigma`` of zero is undecided.
+
+    Within 1e-15 of the tangency float64 cannot tell two crossings from none: whichever it
+    returns, the warning must state a bound that covers the oracle's answer.  With the disks
+    shrunk 100x where they meet the axis (the complex pair is then ignored), or the undecided
+    band shrunk 100x, the warning is lost on the side without crossings.
+    """
+    d = _tangent(delta)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        spec = error_spectrum(d, 8)
+    stated = [float(m.group(1)) for w in caught
+              if (m := re.search(r"uncertain by up to ([0-9.e+-]+) rad", str(w.message)))]
+    assert stated, "no uncertainty warning"
+    dc, harm, _ = Oracle(d).spectrum(8)
+    assert abs(float(spec.dc) - dc) <= max(stated)
+    assert np.max(np.abs(spec.harmonics - harm)) <= max(stated)
