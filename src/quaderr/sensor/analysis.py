@@ -10,6 +10,7 @@ files, printing or plotting).  It returns a frozen :class:`SensorAnalysis` that 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import warnings
 from dataclasses import dataclass
@@ -18,6 +19,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import NDArray
 
+from quaderr._errors import InputError
 from quaderr._warnings import QuaderrWarning
 from quaderr.model.distortion import Distortion
 from quaderr.model.error import exact_error, wrap
@@ -28,6 +30,7 @@ from quaderr.sensor.calibration import Calibration
 from quaderr.sensor.crossval import DEFAULT_FOLDS, CrossValidation, cross_validate
 from quaderr.sensor.ellipse import EllipseFit, fit_ellipse
 from quaderr.sensor.error_fit import ErrorFit, fit_error
+from quaderr.sensor.frontend import detect_quantisation
 from quaderr.sensor.harmonic import HarmonicFit, fit_harmonic
 from quaderr.sensor.lstsq import fourier_fit
 from quaderr.sensor.recording import Recording
@@ -40,6 +43,7 @@ __all__ = [
     "analyze_recording",
     "angle_noise",
     "fourier_amplitudes",
+    "rounding_noise",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -110,7 +114,7 @@ class NoiseFloor:
     Attributes
     ----------
     angle_rms : float
-        The floor, radians rms of angle.
+        The floor, radians rms of angle: ``max(residual_rms, quantisation_rms)``.
     method : str
         Which noise, and how it is projected onto the angle, in words.
     isotropic_angle_rms : float
@@ -123,6 +127,15 @@ class NoiseFloor:
         Correlation of the Sin and Cos residuals (None without a reference).
     degrees_of_freedom : int
         Samples minus fitted coefficients per channel, the divisor of the mean square.
+    residual_rms : float or None
+        The fit residuals projected onto the angle (None: not set, then ``angle_rms``).  The
+        residuals are those of the quantised samples, so this holds the rounding noise too.
+    quantisation_rms : float or None
+        The rounding noise of the ADC alone, ``Delta^2 / 12`` per channel projected onto the
+        angle (None: no channel on a coarse ADC grid).
+    adc_steps : tuple of float or None
+        ``(Delta_sin, Delta_cos)`` used for ``quantisation_rms`` (0 for a channel that is on no
+        coarse grid).
     """
 
     angle_rms: float
@@ -132,6 +145,82 @@ class NoiseFloor:
     across_curve_rms: float | None
     channel_correlation: float | None
     degrees_of_freedom: int
+    residual_rms: float | None = None
+    quantisation_rms: float | None = None
+    adc_steps: tuple[float, float] | None = None
+
+    @property
+    def analog_rms(self) -> float | None:
+        """The noise other than the rounding, ``sqrt(max(residual^2 - quantisation^2, 0))``.
+
+        None without a quantisation term.
+        """
+        if self.quantisation_rms is None:
+            return None
+        residual = self.angle_rms if self.residual_rms is None else self.residual_rms
+        return math.sqrt(max(residual * residual - self.quantisation_rms ** 2, 0.0))
+
+    @property
+    def raised_to_quantisation(self) -> bool:
+        """Whether the floor is the rounding floor, the residuals being below it."""
+        return (self.quantisation_rms is not None and self.residual_rms is not None
+                and self.quantisation_rms > self.residual_rms)
+
+
+def _curve(d: Distortion, theta: FloatArray) -> tuple[NDArray[np.complex128],
+                                                        NDArray[np.complex128]]:
+    """Model point ``z = Cos + i Sin`` and ``dz / d theta`` at the true angles ``theta``."""
+    gamma = d.laurent_coefficients()
+    order = (gamma.size - 1) // 2
+    powers = np.arange(-order, order + 1)
+    phases = np.exp(1j * np.outer(theta, powers))
+    return phases @ gamma, phases @ (1j * powers * gamma)
+
+
+def rounding_noise(d: Distortion, theta: FloatArray, sin_step: float, cos_step: float) -> float:
+    """Angle noise (rad rms) that rounding each channel to its ADC step adds, on this curve.
+
+    Parameters
+    ----------
+    d : Distortion
+        The fitted distortion (the curve the samples lie on).
+    theta : ndarray
+        True angles of the samples (radians).
+    sin_step, cos_step : float
+        ADC steps ``Delta`` of the channels (0: not quantised).
+
+    Notes
+    -----
+    The rounding error of a channel is uniform on ``(-Delta/2, Delta/2)``, variance
+    ``Delta^2 / 12``, independent between the channels.  It moves the corrected angle by
+    ``delta psi = Im(conj(z) r) / Im(conj(z) z') = (Cos r_Sin - Sin r_Cos) / Im(conj(z) z')``
+    (the projection of :func:`angle_noise`), so its mean square over the samples is
+    ``mean((Cos^2 Delta_s^2 + Sin^2 Delta_c^2) / 12 / Im(conj(z) z')^2)``.  For an ideal
+    sensor of amplitude ``A`` and angles covering the turn this is
+    ``(Delta_s^2 + Delta_c^2) / (24 A^2)``
+    (:func:`quaderr.sensor.frontend.angle_quantisation_noise`).
+    """
+    z, dz = _curve(d, np.asarray(theta, dtype=np.float64))
+    slope = (np.conj(z) * dz).imag
+    variance = (z.real ** 2 * sin_step ** 2 + z.imag ** 2 * cos_step ** 2) / 12.0 / slope ** 2
+    return float(math.sqrt(float(np.mean(variance))))
+
+
+def _with_rounding(noise: NoiseFloor, rounding: float, steps: tuple[float, float]) -> NoiseFloor:
+    """The floor with the ADC's rounding stated, and used when the residuals hold less."""
+    residual = noise.angle_rms
+    if rounding > residual:
+        how = (f"; the residuals ({residual:.3g} rad) hold less than the ADC's rounding noise "
+               f"alone (Delta^2/12 per channel, projected: {rounding:.3g} rad), so the model "
+               "has followed part of the rounding pattern of these samples: the floor is the "
+               "rounding noise")
+    else:
+        how = (f"; this includes the ADC's rounding noise (Delta^2/12 per channel, projected: "
+               f"{rounding:.3g} rad), which is in the residuals of the quantised samples and "
+               "is not added again")
+    return dataclasses.replace(noise, angle_rms=max(residual, rounding),
+                               method=noise.method + how, residual_rms=residual,
+                               quantisation_rms=rounding, adc_steps=steps)
 
 
 def angle_noise(fit: HarmonicFit, reference: FloatArray) -> NoiseFloor:
@@ -164,14 +253,8 @@ def angle_noise(fit: HarmonicFit, reference: FloatArray) -> NoiseFloor:
         raise ValueError(  # pragma: no cover - analyze always passes an array fit
             "the harmonic fit keeps no residuals for this reference (a chunked fit)"
         )
-    d = fit.distortion
     theta = fit.true_angle(reference)
-    gamma = d.laurent_coefficients()
-    order = (gamma.size - 1) // 2
-    powers = np.arange(-order, order + 1)
-    phases = np.exp(1j * np.outer(theta, powers))
-    z = phases @ gamma
-    dz = phases @ (1j * powers * gamma)
+    z, dz = _curve(fit.distortion, theta)
     r = residuals[1] + 1j * residuals[0]
     cross = (np.conj(z) * r).imag
     delta = cross / (np.conj(z) * dz).imag
@@ -198,6 +281,7 @@ def angle_noise(fit: HarmonicFit, reference: FloatArray) -> NoiseFloor:
         across_curve_rms=float(math.sqrt(float(across @ across) / dof)),
         channel_correlation=correlation,
         degrees_of_freedom=dof,
+        residual_rms=float(math.sqrt(float(delta @ delta) / dof)),
     )
 
 
@@ -216,6 +300,7 @@ def _ellipse_noise(fit: EllipseFit, n_samples: int) -> NoiseFloor:
         across_curve_rms=float(fit.noise_rms),
         channel_correlation=None,
         degrees_of_freedom=max(n_samples - 5, 1),
+        residual_rms=float(fit.angle_noise_rms),
     )
 
 
@@ -260,9 +345,12 @@ class SensorAnalysis:
     prediction_rms : float or None
         rms of ``wrap(measured - predicted)``.
     noise : NoiseFloor
-        The angle noise and how it was obtained (see :func:`angle_noise`).
+        The angle noise and how it was obtained (see :func:`angle_noise`), with the rounding
+        noise of a coarse ADC stated as its own component (``noise.quantisation_rms``).
     noise_floor : float
-        ``noise.angle_rms``, radians rms.
+        ``noise.angle_rms``, radians rms: the fit residuals projected onto the angle (which
+        hold the rounding noise of a quantised recording as well as the analogue noise), or
+        the ADC's rounding noise alone when the residuals hold less than that.
     spectrum_before, spectrum_after, spectrum_predicted : ndarray
         Amplitudes ``C_n`` (rad) of harmonics ``n = 1..n_harmonics``; before/after from a
         least-squares Fourier fit on ``theta`` (non-uniform samples allowed), predicted from
@@ -335,12 +423,38 @@ def fourier_amplitudes(theta: FloatArray, values: FloatArray, n_harmonics: int) 
     return np.hypot(coef[1::2], coef[2::2])
 
 
+def _adc_steps(recording: Recording,
+               adc_steps: Literal["auto"] | tuple[float, float] | None
+               ) -> tuple[float, float] | None:
+    """The channels' ADC steps (None: no channel on a coarse grid, or none asked for)."""
+    if adc_steps is None:
+        return None
+    if isinstance(adc_steps, str):
+        if adc_steps != "auto":
+            raise InputError(f"adc_steps must be 'auto', None or (sin_step, cos_step), got "
+                             f"{adc_steps!r}")
+        grids = [detect_quantisation(values) for values in (recording.sin, recording.cos)]
+        if not any(g.coarse for g in grids):
+            return None
+        return (grids[0].step if grids[0].coarse else 0.0,
+                grids[1].step if grids[1].coarse else 0.0)
+    try:
+        steps = tuple(float(v) for v in adc_steps)
+    except (TypeError, ValueError):
+        raise InputError(f"adc_steps must be 'auto', None or (sin_step, cos_step), got "
+                         f"{adc_steps!r}") from None
+    if len(steps) != 2 or not all(math.isfinite(v) and v >= 0 for v in steps):
+        raise InputError(f"adc_steps must be two finite steps >= 0, got {adc_steps!r}")
+    return steps[0], steps[1]
+
+
 def analyze_recording(
     recording: Recording,
     *,
     harmonics: Literal["auto"] | int = "auto",
     n_harmonics: int = 10,
     folds: int = DEFAULT_FOLDS,
+    adc_steps: Literal["auto"] | tuple[float, float] | None = "auto",
 ) -> SensorAnalysis:
     """Diagnose a recording: estimate, attribute, calibrate, and compare.
 
@@ -355,15 +469,35 @@ def analyze_recording(
     folds : int
         Folds ``K`` of the out-of-sample assessment (interleaved K-fold, see
         :func:`quaderr.sensor.cross_validate`); it fits ``K`` more calibrations.
+    adc_steps : "auto", (float, float) or None
+        ADC steps ``(Delta_sin, Delta_cos)`` of the channels (recording units, 0 for one not
+        quantised).  ``"auto"`` detects a coarse grid in each channel
+        (:func:`quaderr.sensor.frontend.detect_quantisation`, at most 4096 levels); None
+        states no rounding noise.
 
     Returns
     -------
     SensorAnalysis
+
+    Notes
+    -----
+    The noise floor and the rounding of a coarse ADC.  A sample is ``Q(x) = x + e`` with the
+    rounding error ``e``.  With analogue noise of about half a step or more, ``e`` is uniform
+    and independent of the signal, variance ``Delta^2 / 12``, and the fit residuals hold
+    ``sigma^2 + Delta^2 / 12``; with less, ``e`` is a deterministic saw-tooth of the signal,
+    far above the fitted harmonics, and the residuals again hold about ``Delta^2 / 12``.
+    Either way the residual floor already contains the rounding, so ``Delta^2 / 12`` is never
+    added on top of it: it is stated as its own component, ``noise.quantisation_rms``
+    (:func:`rounding_noise`: per channel, projected onto the angle as the residuals are), with
+    the analogue rest ``noise.analog_rms = sqrt(floor^2 - quantisation^2)``.  Only when the
+    residual floor falls below the rounding floor (the model has followed part of the
+    rounding pattern, e.g. with many harmonics) is the floor raised to the rounding floor.
     """
     if not isinstance(recording, Recording):
         raise TypeError(
             f"recording must be a quaderr.sensor.Recording, got {type(recording).__name__}"
         )
+    steps = _adc_steps(recording, adc_steps)
     caught: list[str] = []
     with warnings.catch_warnings(record=True) as seen:
         warnings.simplefilter("always", QuaderrWarning)
@@ -420,6 +554,8 @@ def analyze_recording(
         measured = None
         corrected = None
         noise = _ellipse_noise(ellipse, recording.n_samples)
+    if steps is not None:
+        noise = _with_rounding(noise, rounding_noise(distortion, theta, *steps), steps)
     predicted_error = np.asarray(exact_error(theta, distortion))
     count = max(1, min(n_harmonics, recording.n_samples // 8))
     zeros = np.zeros(count)
