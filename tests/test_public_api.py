@@ -55,7 +55,7 @@ WINGS = {
         # the front ends (issue 13)
         "BiasDetection", "Demodulation", "DifferentialSignals", "PeriodsAnalysis",
         "Quantisation", "TimeReferenceFit", "WindowFits", "analyze_periods", "demodulate",
-        "detect_bias", "detect_quantisation", "differential", "displacement",
+        "bias_of_fit", "detect_bias", "detect_quantisation", "differential", "displacement",
         "fit_time_reference", "fit_windows", "read_differential", "remove_bias",
         "shift_calibration",
     },

@@ -106,6 +106,9 @@ def fleet(
     = None,
     worst: Annotated[int, typer.Option(
         "--worst", help="Worst units listed and drawn in the report.")] = 10,
+    no_centre: Annotated[bool, typer.Option(
+        "--no-centre", help="Keep a front-end bias (signals around mid-supply) in each unit's "
+        "figures instead of judging its centred signals.")] = False,
 ) -> None:
     """Fit, calibrate and judge every unit of a lot: units.parquet, summary.json, report.html."""
     from quaderr.fleet import FleetError, FleetProgress, load_limits, run, summarize, summary_json
@@ -128,7 +131,7 @@ def fleet(
     parsed_columns = parse_columns(columns)
     options: dict[str, Any] = dict(preset=preset, columns=parsed_columns,
                                    reference_unit=reference_unit, skip_invalid=skip_invalid,
-                                   model=model, harmonics=k)
+                                   model=model, harmonics=k, centre=not no_centre)
     UnitOptions(**options)  # validate before any cluster starts
     console = Console(stderr=True, highlight=False)
     with _second_interrupt_exits(), _progress_bar(console) as bar:
@@ -176,6 +179,9 @@ def _print_summary(console: Console, summary: dict[str, Any], out: Path) -> None
     for reason, count in list(summary.get("failures", {}).items())[:5]:
         table.add_row("[red]failed[/red]", f"{count} x {reason}")
     console.print(table)
+    bias = summary.get("front_end_bias")
+    if bias is not None and bias.get("units"):  # one line, never wrapped
+        console.print(f"front end: {bias['line']}", soft_wrap=True, markup=False)
     console.print(f"wrote {out}/units.parquet, summary.json, report.html, calibrations/, figures/")
 
 

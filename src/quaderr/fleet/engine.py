@@ -153,6 +153,7 @@ def run(
     model: Any = "auto",
     harmonics: int | str = "auto",
     folds: int = 5,
+    centre: bool = True,
     resume: bool = False,
     batch_size: int | None = None,
     progress: Callable[[FleetProgress], None] | None = None,
@@ -182,6 +183,9 @@ def run(
     model, harmonics, folds
         Calibration model, signal harmonics, and folds of the out-of-sample assessment
         (:class:`~quaderr.fleet.unit.UnitOptions`).
+    centre : bool
+        Treat a centre outside the Lissajous curve (or offsets above half the amplitude) as
+        a front-end bias and judge each unit on its centred signals (False: as recorded).
     resume : bool
         Keep the rows already in ``out`` and skip inputs whose sha256 is among them.
     batch_size : int, optional
@@ -215,7 +219,7 @@ def run(
     options = UnitOptions(preset=preset, columns=columns, reference_unit=reference_unit,
                           skip_invalid=skip_invalid, model=model,
                           harmonics=harmonics,  # type: ignore[arg-type]
-                          folds=folds)
+                          folds=folds, centre=centre)
     if folder is not None:
         options = replace(options, calibrations=str((folder / "calibrations").resolve()))
     paths = expand_inputs(inputs)  # type: ignore[arg-type]

@@ -217,6 +217,9 @@ def write_report(
              f"</title><style>{_STYLE}</style></head><body><h1>quaderr fleet report</h1>"]
     parts.append(f"<p>{counts['units']} units: {counts['ok']} measured, {counts['failed']} "
                  "failed (unreadable or not fittable; listed below).</p>")
+    bias = summary.get("front_end_bias")
+    if bias is not None and bias.get("units"):
+        parts.append(f"<p>Front-end bias: {html.escape(str(bias['line']))}.</p>")
     if summary.get("yield") is not None:
         lo, hi = summary["yield_ci95"]
         parts.append(f"<p class='big'>Yield {100 * summary['yield']:.2f} % "

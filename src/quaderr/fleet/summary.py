@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -14,7 +14,7 @@ from scipy import stats
 from quaderr.fleet.limits import Limits
 from quaderr.fleet.table import numeric_columns
 
-__all__ = ["QUANTILES", "clopper_pearson", "summarize", "summary_json"]
+__all__ = ["QUANTILES", "bias_summary", "clopper_pearson", "summarize", "summary_json"]
 
 #: Quantiles of every figure in the summary.
 QUANTILES: tuple[float, ...] = (0.01, 0.05, 0.5, 0.95, 0.99)
@@ -101,6 +101,40 @@ def summarize(table: pa.Table, limits: Limits | None = None) -> dict[str, Any]:
             r.get("error") or "").startswith("duplicate") else str(r.get("error") or "unknown")
         reasons[reason] = reasons.get(reason, 0) + 1
     out["failures"] = reasons
+    out["front_end_bias"] = bias_summary(ok)
+    return out
+
+
+def bias_summary(ok: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
+    """How many ok units were rail-referenced, their median centre, and one line saying so.
+
+    Returns ``units`` (with a bias), ``of`` (ok units), ``removed`` (of them centred),
+    ``cos_centre_median``/``sin_centre_median`` (over the biased units; None without any),
+    ``reason`` (the most common reason kind) and ``line``.
+    """
+    biased = [r for r in ok if r.get("bias_detected")]
+    removed = sum(1 for r in biased if r.get("bias_removed"))
+    out: dict[str, Any] = {"units": len(biased), "of": len(ok), "removed": removed,
+                           "cos_centre_median": None, "sin_centre_median": None}
+    if not biased:
+        out["line"] = f"no front-end bias: the centres of all {len(ok)} ok units are sensor offsets"
+        return out
+    cos_c = float(np.median([float(r["bias_cos_centre"]) for r in biased]))
+    sin_c = float(np.median([float(r["bias_sin_centre"]) for r in biased]))
+    outside = sum(1 for r in biased if r.get("bias_origin_inside") is False)
+    why = (f"the zero point outside the Lissajous curve in {outside}"
+           + (f", offsets above half the amplitude in {len(biased) - outside}"
+              if outside < len(biased) else ""))
+    if removed == len(biased):
+        then = "their figures are those of the centred signals (--no-centre keeps the bias)"
+    elif removed == 0:
+        then = "kept in their figures (--no-centre)"
+    else:  # pragma: no cover - one run centres all or none
+        then = f"{removed} of them centred"
+    out.update(cos_centre_median=cos_c, sin_centre_median=sin_c,
+               line=(f"{len(biased)} of {len(ok)} units rail-referenced: centre ~ "
+                     f"({cos_c:.4g}, {sin_c:.4g}) (cos, sin; median) treated as a front-end "
+                     f"bias ({why}); {then}"))
     return out
 
 

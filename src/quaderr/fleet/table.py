@@ -24,6 +24,14 @@ error
     :func:`quaderr.sensor.cross_validate`, interleaved K-fold, as ``quaderr analyze``) and
     ``error_after_in_sample_*_deg`` (the same calibration applied to the samples
     it was fitted on).  All about the error's circular mean.
+front-end bias
+    ``bias_detected`` (the centre is a front-end bias: outside the Lissajous curve, or offsets
+    above half the amplitude), ``bias_removed`` (the unit was then fitted and judged on its
+    centred signals; False with ``--no-centre``), ``bias_cos_centre``, ``bias_sin_centre``
+    (the centre found, recording units, bias or not), ``bias_offset_ratio``
+    (``max(|A0|/A1, |B0|/B1)``), ``bias_origin_inside`` and ``bias_reason`` (one line: the
+    centre and why).  With the bias removed, ``cos_offset``/``sin_offset`` and every error
+    figure are those of the centred signals; the unit's calibration includes the centre.
 verdict
     ``limit_<figure>`` (True when the figure is within its limit) for every limit, ``verdict``
     (``"pass"``/``"fail"``; null for a failed unit) and ``failed_limits`` (comma separated).
@@ -41,6 +49,7 @@ import pyarrow as pa
 from quaderr.model import Distortion
 
 __all__ = [
+    "BIAS_COLUMNS",
     "FIGURE_COLUMNS",
     "IDENTITY_COLUMNS",
     "KEY_FIGURES",
@@ -67,6 +76,17 @@ IDENTITY_COLUMNS: tuple[tuple[str, pa.DataType], ...] = (
     ("harmonics", pa.int64()),
     ("direction", pa.int64()),
     ("folds", pa.int64()),
+)
+
+#: The front-end bias of each unit (null for a failed unit).
+BIAS_COLUMNS: tuple[tuple[str, pa.DataType], ...] = (
+    ("bias_detected", pa.bool_()),
+    ("bias_removed", pa.bool_()),
+    ("bias_cos_centre", pa.float64()),
+    ("bias_sin_centre", pa.float64()),
+    ("bias_offset_ratio", pa.float64()),
+    ("bias_origin_inside", pa.bool_()),
+    ("bias_reason", pa.string()),
 )
 
 _BASE_PARAMETERS = ("cos_offset", "sin_offset", "cos_amplitude", "sin_amplitude",
@@ -154,13 +174,13 @@ def to_table(rows: Iterable[Mapping[str, Any]],
     for the largest K of the fleet; null where a unit has fewer), then the verdict columns.
     """
     items = sorted(rows, key=lambda r: int(r["order"]))
-    fixed = {name for name, _ in IDENTITY_COLUMNS}
+    fixed = {name for name, _ in (*IDENTITY_COLUMNS, *BIAS_COLUMNS)}
     verdict = {f"limit_{n}" for n in limit_names} | {"verdict", "failed_limits"}
     present: set[str] = set()
     for row in items:
         present.update(k for k in row if k not in fixed and k not in verdict)
     figures = sorted(present | set(FIGURE_COLUMNS), key=_sort_key)
-    fields = [pa.field(name, kind) for name, kind in IDENTITY_COLUMNS]
+    fields = [pa.field(name, kind) for name, kind in (*IDENTITY_COLUMNS, *BIAS_COLUMNS)]
     fields += [pa.field(name, pa.float64()) for name in figures]
     fields += [pa.field(f"limit_{n}", pa.bool_()) for n in limit_names]
     fields += [pa.field("verdict", pa.string()), pa.field("failed_limits", pa.string())]

@@ -31,12 +31,16 @@ from quaderr._warnings import QuaderrWarning
 from quaderr.fleet.table import table_row
 from quaderr.model import wrap
 from quaderr.sensor import (
+    BiasDetection,
     Calibration,
     CrossValidation,
     Recording,
+    bias_of_fit,
     cross_validate,
     fit_harmonic,
     read_recording,
+    remove_bias,
+    shift_calibration,
 )
 
 __all__ = [
@@ -80,6 +84,10 @@ class UnitOptions:
         Folds of the interleaved cross-validation of the error after calibration (>= 2).
     calibrations : str or None
         Folder for the units' calibration JSON files (None: not written).
+    centre : bool
+        A centre outside the Lissajous curve, or offsets above half the amplitude, is a
+        front-end bias (:func:`quaderr.sensor.bias_of_fit`): the unit is fitted and judged on
+        its centred signals and its calibration includes the centre (False: as recorded).
     """
 
     preset: str | None = None
@@ -90,6 +98,7 @@ class UnitOptions:
     harmonics: int | Literal["auto"] = "auto"
     folds: int = 5
     calibrations: str | None = None
+    centre: bool = True
     extra: Mapping[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -187,6 +196,31 @@ def _calibrate(recording: Recording, model: ModelName,
     return calibration, None
 
 
+def _front_end(recording: Recording, calibration: Calibration, fit: Any,
+               options: UnitOptions) -> tuple[Recording, Calibration, Any, BiasDetection, bool]:
+    """The bias rule of ``quaderr analyze``: a rail-referenced unit is refitted centred.
+
+    The decision comes from the unit's own fit (no second fit for a centred unit); a biased
+    unit is centred and fitted again, so that its figures are those of the centred signals.
+    Returns the recording, calibration and fit to judge, the bias, and whether it was removed.
+    """
+    stderr = calibration.info.get("stderr") or {}
+    bias = bias_of_fit(calibration.distortion, {k: v for k, v in stderr.items()
+                                                if v is not None})
+    if not (bias.is_bias and options.centre):
+        return recording, calibration, fit, bias, False
+    centred = remove_bias(recording, bias)
+    calibration, fit = _calibrate(centred, options.model, options.harmonics)
+    return centred, calibration, fit, bias, True
+
+
+def _bias_columns(bias: BiasDetection, removed: bool) -> dict[str, Any]:
+    return {"bias_detected": bias.is_bias, "bias_removed": removed,
+            "bias_cos_centre": bias.cos_centre, "bias_sin_centre": bias.sin_centre,
+            "bias_offset_ratio": bias.offset_ratio, "bias_origin_inside": bias.origin_inside,
+            "bias_reason": bias.reason}
+
+
 def _failed(row: dict[str, Any], exc: BaseException) -> tuple[dict[str, Any], None]:
     return {key: row[key] for key in ("order", "path", "name", "sha256")} | {
         "status": "failed", "error": _message(exc)}, None
@@ -228,19 +262,26 @@ def process_unit(
             recording = read_recording(path, preset=options.preset, columns=options.columns,
                                        reference_unit=options.reference_unit,
                                        skip_invalid=options.skip_invalid)
+            n_read = len(seen)
             calibration, fit = _calibrate(recording, options.model, options.harmonics)
-        messages = list(dict.fromkeys(str(w.message) for w in seen
+            n_raw = len(seen)
+            recording, calibration, fit, bias, removed = _front_end(recording, calibration,
+                                                                    fit, options)
+        kept = seen[:n_read] + (seen[n_raw:] if removed else seen[n_read:])  # the judged fit's
+        messages = list(dict.fromkeys(str(w.message) for w in kept
                                       if issubclass(w.category, QuaderrWarning)))
         for message in messages:
             if any(key in message for key in FAILING_WARNINGS):
                 raise ValueError(message)
         row.update(_figures(recording, calibration, fit, options))
+        row.update(_bias_columns(bias, removed))
         row["warnings"] = "; ".join(messages) or None
     except (ValueError, OSError, ArithmeticError, np.linalg.LinAlgError) as exc:
         # bad data: an unreadable or damaged file, a degenerate fit (InputError and
         # RecordingError are ValueErrors); anything else is a bug and stops the run
         return _failed(row, exc)
-    text = calibration.to_json()
+    # the calibration of the raw signals: with a removed bias it includes the centre
+    text = (shift_calibration(calibration, bias) if removed else calibration).to_json()
     if options.calibrations is not None:
         name = calibration_name(path, row["sha256"])
         atomic_write_text(Path(options.calibrations) / name, text)
@@ -263,6 +304,8 @@ class UnitCurves:
 def unit_curves(path: str, options: UnitOptions) -> UnitCurves:
     """Read and calibrate one unit again and return its curves (for the report's figures).
 
+    A unit whose front-end bias :func:`process_unit` removed gives its centred signals.
+
     ``angle`` is the reference angle (radians, as recorded) or, without one, the corrected
     angle; ``before`` and ``after`` are the errors of :func:`process_unit` (after: out of
     sample).  Raises for a bad file, unlike :func:`process_unit`.
@@ -272,7 +315,8 @@ def unit_curves(path: str, options: UnitOptions) -> UnitCurves:
         recording = read_recording(path, preset=options.preset, columns=options.columns,
                                    reference_unit=options.reference_unit,
                                    skip_invalid=options.skip_invalid)
-        calibration, _ = _calibrate(recording, options.model, options.harmonics)
+        calibration, fit = _calibrate(recording, options.model, options.harmonics)
+        recording, calibration, *_ = _front_end(recording, calibration, fit, options)
         if recording.reference is None:
             return UnitCurves(recording.sin, recording.cos,
                               calibration.correct(recording.sin, recording.cos), None, None)

@@ -30,6 +30,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from quaderr._errors import InputError
+from quaderr.model.distortion import Distortion
 from quaderr.sensor.calibration import Calibration
 from quaderr.sensor.ellipse import EllipseFit, fit_ellipse
 from quaderr.sensor.harmonic import HarmonicFit, fit_harmonic
@@ -43,6 +44,7 @@ __all__ = [
     "DifferentialSignals",
     "Quantisation",
     "angle_quantisation_noise",
+    "bias_of_fit",
     "detect_bias",
     "detect_quantisation",
     "differential",
@@ -170,7 +172,38 @@ def detect_bias(
         ref = _signal("reference", reference)
         _same_length(sin=s, reference=ref)
         fit = fit_harmonic(s, c, ref, harmonics=harmonics)
-    d = fit.distortion
+    return bias_of_fit(fit.distortion, fit.stderr, threshold=threshold)
+
+
+def bias_of_fit(
+    distortion: Distortion,
+    stderr: Mapping[str, float] | None = None,
+    *,
+    threshold: float = BIAS_RATIO,
+) -> BiasDetection:
+    """The bias decision of :func:`detect_bias` for a distortion already fitted.
+
+    Parameters
+    ----------
+    distortion : Distortion
+        Fitted to the raw signals (its ``cos_offset, sin_offset`` are the centre).
+    stderr : mapping, optional
+        Standard errors by parameter name (``cos_offset``, ``sin_offset``); NaN if missing.
+    threshold : float
+        Offsets above ``threshold`` times the amplitude are a bias.
+
+    Returns
+    -------
+    BiasDetection
+        Exactly what :func:`detect_bias` returns for the fit that gave ``distortion``
+        (``quaderr fleet`` uses it on each unit's own calibration fit, with no second fit).
+    """
+    if not isinstance(distortion, Distortion):
+        raise TypeError(f"distortion must be a Distortion, got {type(distortion).__name__}")
+    if not (isinstance(threshold, int | float) and math.isfinite(threshold) and threshold > 0):
+        raise InputError(f"threshold must be a positive finite number, got {threshold!r}")
+    d = distortion
+    errors = dict(stderr or {})
     a0, b0 = float(d.cos_offset), float(d.sin_offset)
     a1, b1 = float(d.cos_amplitude), float(d.sin_amplitude)
     t = np.linspace(0.0, 2 * math.pi, 1024, endpoint=False)
@@ -190,8 +223,8 @@ def detect_bias(
                   "point inside the curve")
     return BiasDetection(
         cos_centre=a0, sin_centre=b0,
-        cos_centre_stderr=float(fit.stderr["cos_offset"]),
-        sin_centre_stderr=float(fit.stderr["sin_offset"]),
+        cos_centre_stderr=float(errors.get("cos_offset", math.nan)),
+        sin_centre_stderr=float(errors.get("sin_offset", math.nan)),
         cos_amplitude=a1, sin_amplitude=b1, offset_ratio=float(ratio),
         origin_inside=bool(inside), is_bias=bool(is_bias), reason=reason,
     )
