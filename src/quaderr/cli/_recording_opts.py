@@ -145,7 +145,14 @@ def load_recording(
         return dataclasses.replace(
             recording, metadata={**recording.metadata, "common_mode": pairs.diagnosis(),
                                  "common_mode_means": (pairs.sin_common.mean,
-                                                       pairs.cos_common.mean)},
+                                                       pairs.cos_common.mean),
+                                 "common_mode_pairs": {
+                                     name: {"mean": cm.mean, "mean_stderr": cm.mean_stderr,
+                                            "ripple": cm.ripple.tolist(),
+                                            "ripple_stderr": cm.ripple_stderr.tolist(),
+                                            "noise_rms": cm.noise_rms}
+                                     for name, cm in (("sin", pairs.sin_common),
+                                                      ("cos", pairs.cos_common))}},
         )
     return read_recording(
         path,

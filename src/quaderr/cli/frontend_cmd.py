@@ -45,7 +45,7 @@ from quaderr.sensor import (
 from quaderr.sensor.frontend import angle_quantisation_noise
 
 __all__ = ["FrontEnd", "demodulate_command", "finish", "output_names", "prepare",
-           "print_lines"]
+           "print_lines", "record_noise"]
 
 _DEG = 180.0 / math.pi
 
@@ -118,7 +118,8 @@ def prepare(
         front.write_file = True
         front.lines.append(("common mode", str(common)))
         front.facts["common_mode"] = {"diagnosis": common,
-                                      "means": recording.metadata.get("common_mode_means")}
+                                      "means": recording.metadata.get("common_mode_means"),
+                                      "pairs": recording.metadata.get("common_mode_pairs")}
     grids = {name: detect_quantisation(getattr(recording, name)) for name in ("sin", "cos")}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", QuaderrWarning)
@@ -181,9 +182,16 @@ def prepare(
             front.windows = fit_windows(rec.sin, rec.cos, periods_per_window=window,
                                         time=rec.time)
         front.lines.append(("drift", front.windows.sentence()))
-        front.facts["windows"] = {"drifting": list(front.windows.drifting),
-                                  "p_value": front.windows.p_value,
-                                  "n_windows": int(front.windows.time.size)}
+        w = front.windows
+        front.facts["windows"] = {
+            "drifting": list(w.drifting), "p_value": w.p_value, "n_windows": int(w.time.size),
+            "periods_per_window": w.periods_per_window, "sentence": w.sentence(),
+            "parameters": {name: {"min": float(np.min(v)), "max": float(np.max(v)),
+                                  "stderr_median": float(np.median(w.stderr[name])),
+                                  "chi2": float(w.chi2[name]),
+                                  "p_value": float(w.p_value[name])}
+                           for name, v in w.values.items()},
+        }
     return front
 
 
@@ -215,6 +223,7 @@ def _use_time(front: FrontEnd, basis: str, order: int) -> None:
     front.facts["time_reference"] = {
         "basis": basis, "order": order, "turns": fit.turns, "separation": fit.separation.tolist(),
         "residual_rms": fit.residual_rms, "noise_floor": fit.noise_floor,
+        "sentence": fit.sentence(),
     }
     if rec.reference is not None:
         ref = np.unwrap(rec.reference)
@@ -238,8 +247,32 @@ def _use_time(front: FrontEnd, basis: str, order: int) -> None:
     front.recording = dataclasses.replace(rec, reference=fit.theta, sensor_angle=None)
 
 
-def finish(front: FrontEnd, names: dict[str, Path]) -> None:
-    """Write the front-end files (frontend.json, and the periods, windows, displacement files)."""
+def record_noise(front: FrontEnd, noise: Any) -> None:
+    """Add the analysis's noise floor and its rounding component to the ADC facts.
+
+    ``noise`` is the analysis's :class:`~quaderr.sensor.analysis.NoiseFloor`: the fit
+    residuals projected onto the angle, which hold the rounding of a coarse ADC; the rounding
+    alone is stated beside it, never added to it.
+    """
+    quantisation = front.facts.get("quantisation")
+    if quantisation is None or noise.quantisation_rms is None:
+        return
+    quantisation.update(floor_rms=noise.angle_rms, residual_rms=noise.residual_rms,
+                        rounding_rms=noise.quantisation_rms, analog_rms=noise.analog_rms,
+                        raised_to_quantisation=noise.raised_to_quantisation)
+    how = ("the residuals hold less than the rounding alone: the floor is the rounding"
+           if noise.raised_to_quantisation else
+           "the fit residuals, which hold the rounding; not added again")
+    front.lines.append(("noise floor with ADC", (
+        f"{noise.angle_rms * _DEG:.4f} deg rms ({how}); rounding alone "
+        f"{noise.quantisation_rms * _DEG:.4f}, analogue rest {noise.analog_rms * _DEG:.4f}")))
+
+
+def finish(front: FrontEnd, names: dict[str, Path]) -> dict[str, bytes]:
+    """Write the front-end files (frontend.json, and the periods, windows, displacement files).
+
+    Returns the front-end figures as PNG bytes by key (``periods``, ``drift``) for the reports.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -253,13 +286,16 @@ def finish(front: FrontEnd, names: dict[str, Path]) -> None:
         plt.close(figure)
         return buffer.getvalue()
 
+    images: dict[str, bytes] = {}
     if front.periods is not None:
         ax = plots.plot_periods_spectrum(front.periods)
-        atomic_write_bytes(names["periods.png"], png(ax.get_figure(root=True)))
+        images["periods"] = png(ax.get_figure(root=True))
+        atomic_write_bytes(names["periods.png"], images["periods"])
     if front.windows is not None:
         w = front.windows
         axes = plots.plot_windows(w)
-        atomic_write_bytes(names["drift.png"], png(np.atleast_1d(axes)[0].get_figure(root=True)))
+        images["drift"] = png(np.atleast_1d(axes)[0].get_figure(root=True))
+        atomic_write_bytes(names["drift.png"], images["drift"])
         with atomic_open(names["windows.csv"], "w") as handle:
             header = ["time"] + [f"{n}{s}" for n in w.values for s in ("", "_stderr")]
             handle.write(",".join(header) + "\n")
@@ -295,6 +331,7 @@ def finish(front: FrontEnd, names: dict[str, Path]) -> None:
     if front.write_file:
         atomic_write_text(names["frontend.json"],
                           json.dumps(_json_safe(front.facts), indent=2) + "\n")
+    return images
 
 
 def _json_safe(value: Any) -> Any:
@@ -309,18 +346,8 @@ def _json_safe(value: Any) -> Any:
     return value
 
 
-def print_lines(console: Console, front: FrontEnd, noise_floor: float | None = None) -> None:
-    """The front-end findings as a small table (nothing when there are none).
-
-    With ``noise_floor`` (rad rms, the estimator's) and a coarse ADC, the floor with the
-    rounding noise added in quadrature is shown too.
-    """
-    quantisation = front.facts.get("quantisation")
-    if quantisation is not None and noise_floor is not None:
-        q = float(quantisation["angle_noise_rms"])
-        front.lines.append(("noise floor with ADC", (
-            f"{math.hypot(noise_floor, q) * _DEG:.4f} deg rms (fit {noise_floor * _DEG:.4f} "
-            f"and rounding {q * _DEG:.4f} in quadrature)")))
+def print_lines(console: Console, front: FrontEnd) -> None:
+    """The front-end findings as a small table (nothing when there are none)."""
     if not front.lines:
         return
     table = Table(title="front end", show_header=False)

@@ -157,13 +157,16 @@ def analyze(
     out.mkdir(parents=True, exist_ok=True)
     for key, data in images.items():
         atomic_write_bytes(names[f"{key}.png"], data)
+    frontend_cmd.record_noise(front, analysis.noise)
+    front_images = frontend_cmd.finish(front, names)
     atomic_write_text(names["results.json"], to_json(analysis))
+    figures = {key: f"{key}.png" for key in (*FIGURES, *front_images)}
     atomic_write_text(names["report.md"],
-                      to_markdown(analysis, {key: f"{key}.png" for key in FIGURES}))
-    atomic_write_text(names["report.html"], to_html(analysis, images))
-    frontend_cmd.finish(front, names)
+                      to_markdown(analysis, figures, front_end=front.facts))
+    atomic_write_text(names["report.html"],
+                      to_html(analysis, {**images, **front_images}, front_end=front.facts))
     _print_summary(console, analysis, out)
-    frontend_cmd.print_lines(console, front, analysis.noise_floor)
+    frontend_cmd.print_lines(console, front)
 
 
 def _print_summary(console: Console, analysis: object, out: Path) -> None:

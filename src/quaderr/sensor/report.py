@@ -21,7 +21,10 @@ from quaderr.sensor.analysis import SensorAnalysis
 
 __all__ = [
     "FIGURES",
+    "FRONT_END_FIGURES",
+    "FrontEndSection",
     "corrected_error_text",
+    "front_end_sections",
     "noise_floor_text",
     "predicted_error_text",
     "results_dict",
@@ -39,6 +42,19 @@ FIGURES: dict[str, str] = {
     "spectrum": "Error spectrum before and after correction",
     "attribution": "Attribution of the mean-square angle error",
 }
+
+
+#: Front-end figure keys and captions (``analyze --periods-per-turn``, ``--window``).
+FRONT_END_FIGURES: dict[str, str] = {
+    "periods": "Error spectrum against the mechanical angle, the multiples of N marked",
+    "drift": "Parameters of the windows against time, with their standard errors",
+}
+
+#: The section that shows each front-end figure.
+_FRONT_END_FIGURE_OF = {"Many periods per turn": "periods", "Drifting parameters": "drift"}
+
+#: One front-end section: its title, its table rows and its sentences.
+FrontEndSection = tuple[str, list[tuple[str, str]], list[str]]
 
 
 def _is_angle(name: str) -> bool:
@@ -96,6 +112,179 @@ def _fit_dict(fit: Any) -> dict[str, Any]:
     return out
 
 
+def _deg(value: Any, digits: int = 4) -> str:
+    return "n/a" if value is None else f"{float(value) * _DEG:.{digits}f} deg"
+
+
+def _deg_err(value: Any) -> str:
+    return f"{float(value) * _DEG:.2g} deg"
+
+
+def _pm(value: Any, err: Any, digits: str = ".4g") -> str:
+    shown = f"{float(value):{digits}}"
+    return shown if err is None or not math.isfinite(float(err)) else (
+        f"{shown} +- {float(err):.2g}")
+
+
+def _bias_section(bias: Mapping[str, Any]) -> FrontEndSection:
+    removed = bool(bias.get("removed"))
+    rows = [
+        ("centre found (cos, sin)",
+         f"({_pm(bias['cos_centre'], bias.get('cos_centre_stderr'))}, "
+         f"{_pm(bias['sin_centre'], bias.get('sin_centre_stderr'))}) recording units"),
+        ("offsets over the amplitude", f"{float(bias['offset_ratio']):.3f}"),
+        ("zero point inside the Lissajous curve", "yes" if bias["origin_inside"] else "no"),
+        ("handled", "removed: every figure above is that of the centred signals; the "
+                    "calibration includes the centre, so correct works on the raw signals"
+         if removed else "kept in the figures (--no-centre)"),
+    ]
+    return ("Front-end bias", rows, [str(bias["reason"])])
+
+
+def _common_mode_section(common: Mapping[str, Any]) -> FrontEndSection:
+    rows: list[tuple[str, str]] = []
+    pairs = common.get("pairs") or {}
+    for name, cm in pairs.items():
+        rows.append((f"{name} pair: mean", _pm(cm["mean"], cm.get("mean_stderr"), ".6g")))
+        ripple = ", ".join(f"k={k}: {_pm(a, e, '.3g')}" for k, (a, e) in
+                           enumerate(zip(cm["ripple"], cm["ripple_stderr"], strict=True),
+                                     start=1))
+        rows.append((f"{name} pair: ripple at harmonic k of the angle", ripple))
+        rows.append((f"{name} pair: residual rms", f"{float(cm['noise_rms']):.3g}"))
+    if not pairs and common.get("means") is not None:
+        rows.append(("means (sin, cos)", ", ".join(f"{float(m):.6g}" for m in common["means"])))
+    return ("Differential pairs: the common mode", rows, [str(common["diagnosis"])])
+
+
+def _periods_section(p: Mapping[str, Any]) -> FrontEndSection:
+    amplitude = dict(zip(p["orders"], p["amplitude"], strict=True))
+    stderr = dict(zip(p["orders"], p["amplitude_stderr"], strict=True))
+    rows = [
+        ("periods per turn N", str(p["periods_per_turn"])),
+        ("electrical error (multiples of N)", f"{_deg(p['electrical_rms'])} rms, mechanical"),
+        ("eccentricity (order 1)", f"{_deg(p['eccentricity'])} +- "
+                                   f"{_deg_err(p['eccentricity_stderr'])}"),
+        ("period-to-period spread", f"{_deg(p['spread_rms'])} rms"),
+        ("after calibration per period", f"{_deg(p['after_period'])} rms"),
+        ("after calibration per turn", f"{_deg(p['after_turn'])} rms"),
+    ]
+    for order, cause in p.get("marked", []):
+        if order in amplitude:
+            rows.append((f"order {order} ({cause})",
+                         f"{_deg(amplitude[order])} +- {_deg_err(stderr[order])}"))
+    return ("Many periods per turn", rows,
+            ["The electrical model is fitted per period (against N times the reference); the "
+             "spectrum against the mechanical angle marks the multiples of N as in vendor "
+             "tables."])
+
+
+def _quantisation_section(q: Mapping[str, Any],
+                          analysis: SensorAnalysis | None) -> FrontEndSection:
+    rows = []
+    for name in ("sin", "cos"):
+        g = q.get(name)
+        if g is None:
+            continue
+        if g.get("coarse"):
+            rows.append((f"{name} ADC", f"{g['levels_spanned']} levels spanned "
+                                        f"({g['levels_used']} used), step {float(g['step']):.4g}"))
+        else:
+            rows.append((f"{name} ADC", "no coarse grid"))
+    sentences = []
+    noise = analysis.noise if analysis is not None else None
+    if noise is not None and noise.quantisation_rms is not None:
+        rows.append(("rounding noise, projected onto the angle",
+                     f"{_deg(noise.quantisation_rms)} rms (Delta^2/12 per channel)"))
+        rows.append(("noise floor", f"{_deg(noise.angle_rms)} rms"))
+        rows.append(("analogue rest", f"{_deg(noise.analog_rms)} rms"))
+        sentences.append(
+            "The floor is the fit residuals projected onto the angle; they hold the rounding "
+            "noise, so it is not added again."
+            if not noise.raised_to_quantisation else
+            "The residuals hold less than the rounding noise alone (the model followed part of "
+            "the rounding pattern), so the floor is the rounding noise.")
+    elif q.get("angle_noise_rms") is not None:
+        rows.append(("rounding noise, projected onto the angle",
+                     f"{_deg(q['angle_noise_rms'])} rms (Delta^2/12 per channel)"))
+    return ("Coarse ADC", rows, sentences)
+
+
+def _time_section(t: Mapping[str, Any]) -> FrontEndSection:
+    separation = [float(v) for v in t["separation"]]
+    rows = [
+        ("speed model", f"{t['basis']} of order {t['order']} in time"),
+        ("turns recorded", f"{float(t['turns']):.2f}"),
+        ("separation per harmonic (1 - R^2)", ", ".join(f"{v:.3f}" for v in separation)),
+        ("fit residual", f"{_deg(t['residual_rms'])} rms = "
+                         f"{float(t['residual_rms']) / float(t['noise_floor']):.2f} x the "
+                         "noise floor" if float(t["noise_floor"]) > 0 else
+                         _deg(t["residual_rms"])),
+    ]
+    if t.get("rms_time_based") is not None:
+        rows.append(("checked on the recorded reference",
+                     f"time-based {_deg(t['rms_time_based'])} rms, reference-based "
+                     f"{_deg(t['rms_reference_based'])} rms"))
+    return ("Time as the reference", rows, [str(t.get("sentence", ""))] if t.get("sentence")
+            else [])
+
+
+def _windows_section(w: Mapping[str, Any]) -> FrontEndSection:
+    rows = [("windows", str(w["n_windows"]))]
+    for name, item in (w.get("parameters") or {}).items():
+        scale = _DEG if "phase" in name else 1.0
+        unit = " deg" if scale != 1.0 else ""
+        rows.append((name, (
+            f"{item['min'] * scale:.5g} .. {item['max'] * scale:.5g}{unit} "
+            f"(median stderr {item['stderr_median'] * scale:.2g}{unit}); chi-square "
+            f"{item['chi2']:.3g}, p = {item['p_value']:.2g}"
+            + (": drifts" if name in w["drifting"] else ""))))
+    return ("Drifting parameters", rows, [str(w["sentence"])] if w.get("sentence") else [])
+
+
+def _displacement_section(d: Mapping[str, Any]) -> FrontEndSection:
+    passes = "double pass, lambda / (4 pi) per rad" if d["passes"] == 2 else (
+        "single pass, lambda / (2 pi) per rad")
+    return ("Displacement", [("total", f"{float(d['total']):.6g} (unit of the wavelength)"),
+                             ("wavelength", f"{float(d['wavelength']):.6g}"),
+                             ("interferometer", passes)], [])
+
+
+def front_end_sections(facts: Mapping[str, Any],
+                       analysis: SensorAnalysis | None = None) -> list[FrontEndSection]:
+    """The front-end facts of ``quaderr analyze`` as report sections (those present).
+
+    Parameters
+    ----------
+    facts : mapping
+        What ``frontend.json`` holds: ``bias``, ``common_mode``, ``periods``,
+        ``quantisation``, ``time_reference``, ``windows``, ``displacement`` (each optional).
+    analysis : SensorAnalysis, optional
+        For the noise floor and its rounding component.
+
+    Returns
+    -------
+    list of (title, rows, sentences)
+        Numbers formatted (angles in degrees); a bias only when one was found.
+    """
+    sections: list[FrontEndSection] = []
+    bias = facts.get("bias")
+    if bias and bias.get("is_bias"):
+        sections.append(_bias_section(bias))
+    if facts.get("common_mode"):
+        sections.append(_common_mode_section(facts["common_mode"]))
+    if facts.get("periods"):
+        sections.append(_periods_section(facts["periods"]))
+    if facts.get("quantisation"):
+        sections.append(_quantisation_section(facts["quantisation"], analysis))
+    if facts.get("time_reference"):
+        sections.append(_time_section(facts["time_reference"]))
+    if facts.get("windows"):
+        sections.append(_windows_section(facts["windows"]))
+    if facts.get("displacement"):
+        sections.append(_displacement_section(facts["displacement"]))
+    return sections
+
+
 def noise_floor_text(analysis: SensorAnalysis) -> str:
     """What the noise floor is, how it was projected onto the angle, and how to read it."""
     noise = analysis.noise
@@ -103,8 +292,8 @@ def noise_floor_text(analysis: SensorAnalysis) -> str:
     spread = 100.0 / math.sqrt(2.0 * noise.degrees_of_freedom)
     if noise.along_curve_rms is None:
         return (
-            f"Noise floor {floor:.4f} deg rms: {noise.method}. Without a reference no "
-            "corrected error is measured."
+            f"Noise floor {floor:.4f} deg rms: {noise.method}.{_rounding_text(analysis)} "
+            "Without a reference no corrected error is measured."
         )
     text = (
         f"Noise floor {floor:.4f} deg rms (an estimate, uncertain by about {spread:.1f} %): "
@@ -117,6 +306,7 @@ def noise_floor_text(analysis: SensorAnalysis) -> str:
         + ("overstates" if noise.isotropic_angle_rms > noise.angle_rms else "understates")
         + " the floor."
     )
+    text += _rounding_text(analysis)
     cv = analysis.out_of_sample
     if cv is not None:
         n = cv.n_samples
@@ -131,6 +321,23 @@ def noise_floor_text(analysis: SensorAnalysis) -> str:
             f"sqrt(1 + p/N_train) = {floor * math.sqrt(1 + p / train):.4f} deg)."
         )
     return text
+
+
+def _rounding_text(analysis: SensorAnalysis) -> str:
+    noise = analysis.noise
+    if noise.quantisation_rms is None or noise.adc_steps is None:
+        return ""
+    steps = ", ".join(f"{name} {step:.4g}" for name, step in zip(("sin", "cos"), noise.adc_steps,
+                                                                 strict=True) if step > 0)
+    residual = noise.angle_rms if noise.residual_rms is None else noise.residual_rms
+    analogue = noise.analog_rms or 0.0
+    return (
+        f" Coarse ADC (step {steps}): its rounding alone, Delta^2/12 per channel projected "
+        f"onto the angle, is {noise.quantisation_rms * _DEG:.4f} deg rms; the residual floor "
+        f"is {residual * _DEG:.4f} deg and the analogue rest {analogue * _DEG:.4f} deg"
+        + (", so the floor is the rounding noise." if noise.raised_to_quantisation
+           else " (the rounding is in the residuals and is not added again).")
+    )
 
 
 def corrected_error_text(analysis: SensorAnalysis) -> str | None:
@@ -178,6 +385,11 @@ def results_dict(analysis: SensorAnalysis) -> dict[str, Any]:
             "across_curve_rms": analysis.noise.across_curve_rms,
             "channel_correlation": analysis.noise.channel_correlation,
             "degrees_of_freedom": analysis.noise.degrees_of_freedom,
+            "residual_rms_rad": analysis.noise.residual_rms,
+            "quantisation_rms_rad": analysis.noise.quantisation_rms,
+            "analog_rms_rad": analysis.noise.analog_rms,
+            "adc_steps": analysis.noise.adc_steps,
+            "raised_to_quantisation": analysis.noise.raised_to_quantisation,
             "explanation": noise_floor_text(analysis),
         },
         "error_before_rad": vars(analysis.before) if analysis.before else None,
@@ -290,10 +502,21 @@ _ATTR_HEADER = ("cause", "share of mean-square error", "rms alone (deg)", "p-p a
                 "dominant harmonics (deg)")
 
 
-def to_markdown(analysis: SensorAnalysis, figures: Mapping[str, str] | None = None) -> str:
-    """``report.md``; ``figures`` maps keys of :data:`FIGURES` to image file names."""
+def to_markdown(analysis: SensorAnalysis, figures: Mapping[str, str] | None = None, *,
+                front_end: Mapping[str, Any] | None = None) -> str:
+    """``report.md``; ``figures`` maps keys of :data:`FIGURES` (and of
+    :data:`FRONT_END_FIGURES`) to image file names; ``front_end`` is what ``frontend.json``
+    holds (see :func:`front_end_sections`)."""
     parts = ["# quaderr sensor analysis", ""]
     parts.append(_md_table(("", ""), [(k, v) for k, v in _summary_lines(analysis)]))
+    for title, rows, sentences in front_end_sections(front_end or {}, analysis):
+        parts += ["", f"## Front end: {title}", ""]
+        if sentences:
+            parts += [" ".join(sentences), ""]
+        parts.append(_md_table(("", ""), rows))
+        key = _FRONT_END_FIGURE_OF.get(title)
+        if figures and key in figures:
+            parts += ["", f"![{FRONT_END_FIGURES[key]}]({figures[key]})"]
     parts += ["", "## The noise floor", "", noise_floor_text(analysis)]
     if analysis.out_of_sample is not None:
         parts += ["", f"Out of sample: {analysis.out_of_sample.scheme}."]
@@ -337,8 +560,26 @@ def _html_table(header: tuple[str, ...], rows: Sequence[tuple[str, ...]]) -> str
     return f"<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
 
 
-def to_html(analysis: SensorAnalysis, images: Mapping[str, bytes] | None = None) -> str:
-    """``report.html``, self-contained: ``images`` (PNG bytes by figure key) are embedded."""
+def _html_figure(data: bytes, caption: str) -> str:
+    encoded = base64.b64encode(data).decode("ascii")
+    return (f"<figure><img alt='{html.escape(caption)}' src='data:image/png;base64,{encoded}'>"
+            f"<figcaption>{html.escape(caption)}</figcaption></figure>")
+
+
+def to_html(analysis: SensorAnalysis, images: Mapping[str, bytes] | None = None, *,
+            front_end: Mapping[str, Any] | None = None) -> str:
+    """``report.html``, self-contained: ``images`` (PNG bytes by figure key, of
+    :data:`FIGURES` and :data:`FRONT_END_FIGURES`) are embedded; ``front_end`` is what
+    ``frontend.json`` holds (see :func:`front_end_sections`)."""
+    front: list[str] = []
+    for title, rows, sentences in front_end_sections(front_end or {}, analysis):
+        front.append(f"<h2>Front end: {html.escape(title)}</h2>")
+        if sentences:
+            front.append(f"<p>{html.escape(' '.join(sentences))}</p>")
+        front.append(_html_table(("", ""), rows))
+        key = _FRONT_END_FIGURE_OF.get(title)
+        if images and key in images:
+            front.append(_html_figure(images[key], FRONT_END_FIGURES[key]))
     style = (
         "body{font-family:system-ui,sans-serif;max-width:60rem;margin:2rem auto;padding:0 1rem;"
         "color:#222}table{border-collapse:collapse;margin:1rem 0}td,th{border:1px solid #ccc;"
@@ -351,6 +592,7 @@ def to_html(analysis: SensorAnalysis, images: Mapping[str, bytes] | None = None)
         f"<style>{style}</style></head><body>",
         "<h1>quaderr sensor analysis</h1>",
         _html_table(("", ""), [(k, v) for k, v in _summary_lines(analysis)]),
+        *front,
         "<h2>The noise floor</h2>",
         f"<p>{html.escape(noise_floor_text(analysis))}</p>",
         *(
@@ -375,10 +617,7 @@ def to_html(analysis: SensorAnalysis, images: Mapping[str, bytes] | None = None)
                      f"determined by these data: {html.escape(', '.join(fit.undetermined))}.</p>")
     for key, caption in FIGURES.items():
         if images and key in images:
-            data = base64.b64encode(images[key]).decode("ascii")
-            parts.append(f"<figure><img alt='{html.escape(caption)}' "
-                         f"src='data:image/png;base64,{data}'><figcaption>"
-                         f"{html.escape(caption)}</figcaption></figure>")
+            parts.append(_html_figure(images[key], caption))
     if analysis.warnings:
         parts.append("<h2>Warnings</h2><ul>")
         parts += [f"<li>{html.escape(w)}</li>" for w in analysis.warnings]
