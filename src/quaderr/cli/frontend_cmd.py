@@ -143,9 +143,11 @@ def prepare(
             bias.sin_amplitude, bias.cos_amplitude)
         spans = ", ".join(f"{name} {g.levels_spanned} levels (step {g.step:.4g})"
                           for name, g in grids.items() if g.coarse)
-        front.lines.append(("coarse ADC", f"{spans}; rounding adds {q * _DEG:.4f} deg rms "
-                            "of angle noise (Delta^2/12 per channel)"))
+        front.lines.append(("coarse ADC", f"{spans}; its rounding is Delta^2/12 per channel "
+                            "(see the noise floor with ADC)"))
         front.facts["quantisation"] = {name: dataclasses.asdict(g) for name, g in grids.items()}
+        # for an ideal sensor of the fitted amplitudes; record_noise replaces it with the
+        # rounding projected on the fitted curve, as the analysis states it
         front.facts["quantisation"]["angle_noise_rms"] = q
     if time_model is not None:
         _use_time(front, *time_model)
@@ -257,7 +259,7 @@ def record_noise(front: FrontEnd, noise: Any) -> None:
     quantisation = front.facts.get("quantisation")
     if quantisation is None or noise.quantisation_rms is None:
         return
-    quantisation.update(floor_rms=noise.angle_rms, residual_rms=noise.residual_rms,
+    quantisation.update(angle_noise_rms=noise.quantisation_rms, floor_rms=noise.angle_rms, residual_rms=noise.residual_rms,
                         rounding_rms=noise.quantisation_rms, analog_rms=noise.analog_rms,
                         raised_to_quantisation=noise.raised_to_quantisation)
     how = ("the residuals hold less than the rounding alone: the floor is the rounding"

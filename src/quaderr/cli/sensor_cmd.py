@@ -188,10 +188,13 @@ def _print_summary(console: Console, analysis: object, out: Path) -> None:
         table.add_row("model", "ellipse (no reference angle)")
     noise = analysis.noise
     if noise.along_curve_rms is not None:
+        ratio = noise.angle_rms / noise.isotropic_angle_rms if noise.isotropic_angle_rms else 1.0
+        where = ("mostly across the curve" if ratio < 0.8 else
+                 "mostly along the curve" if ratio > 1.25 else "about equal along and across")
         floor = (f"{noise.angle_rms * _DEG:.4f} deg rms: fit residuals along the curve, "
                  f"projected onto the angle ({noise.degrees_of_freedom} dof); per channel / "
                  f"amplitude would be {noise.isotropic_angle_rms * _DEG:.4f} (the noise is "
-                 f"mostly across the curve, Sin-Cos correlation {noise.channel_correlation:.2f})")
+                 f"{where}, Sin-Cos correlation {noise.channel_correlation:.2f})")
     else:
         floor = (f"{noise.angle_rms * _DEG:.4f} deg rms: noise normal to the ellipse over the "
                  "amplitude (assumed the same along it; not observable without a reference)")
