@@ -78,7 +78,8 @@ def test_rail_units_are_detected_and_the_centre_is_reported(lots):
         assert r["status"] == o["status"] == "ok"
         assert r["bias_detected"] is (i in RAILED)
         assert r["bias_removed"] is (i in RAILED)
-        assert o["bias_detected"] is False and o["bias_removed"] is False
+        assert o["bias_detected"] is False
+        assert o["bias_removed"] is False
         # the centre found: the rail plus the unit's own offset, to rounding
         shift = RAIL if i in RAILED else 0.0
         assert r["bias_cos_centre"] == pytest.approx(o["cos_offset"] + shift, abs=1e-9)
@@ -96,7 +97,8 @@ def test_rail_fleet_gives_the_centred_fleets_parameters_and_errors(lots):
     rail, original, centred = lots["rail"], lots["original"], lots["centred"]
     figures = [k for k, v in rail[0].items()
                if isinstance(v, float) and k not in ("seconds",) and not k.startswith("bias_")]
-    assert "error_after_rms_deg" in figures and "cos_harmonic_3_amplitude" in figures
+    assert "error_after_rms_deg" in figures
+    assert "cos_harmonic_3_amplitude" in figures
     for r, o, c in zip(rail, original, centred, strict=True):
         # against the centred lot: every figure, to 1e-9 relative (offsets ~0: 1e-12 absolute)
         for key in figures:
@@ -113,7 +115,8 @@ def test_rail_fleet_gives_the_centred_fleets_parameters_and_errors(lots):
         for key in SAME_UNDER_CENTRING:
             assert _close(r[key], o[key])
         if r["bias_removed"]:
-            assert abs(r["cos_offset"]) < 1e-9 and abs(r["sin_offset"]) < 1e-9
+            assert abs(r["cos_offset"]) < 1e-9
+            assert abs(r["sin_offset"]) < 1e-9
         # out-of-sample error after calibration: unchanged by the rail
         assert _close(r["error_after_rms_deg"], o["error_after_rms_deg"])
 
@@ -128,7 +131,8 @@ def test_the_calibration_of_a_rail_unit_corrects_its_raw_signals(lots):
     centred_cal = Calibration.from_json(
         (root / "out-centred" / "calibrations" / centred_row["calibration"]).read_text())
     direct = calibration.correct(raw.sin, raw.cos)
-    shifted = centred_cal.correct(raw.sin - row["bias_sin_centre"], raw.cos - row["bias_cos_centre"])
+    shifted = centred_cal.correct(raw.sin - row["bias_sin_centre"],
+                                  raw.cos - row["bias_cos_centre"])
     assert float(np.max(np.abs(wrap(direct - shifted)))) < 1e-9
     assert calibration.info["front_end_bias"]["cos"] == row["bias_cos_centre"]
 
@@ -146,7 +150,8 @@ def test_no_centre_keeps_the_bias_in_the_figures(lots):
 
 def test_cli_says_so_in_one_line_and_writes_the_columns(lots, tmp_path, capsys):
     out = tmp_path / "cli"
-    code = main(["fleet", str(lots["rail_dir"]), "--out", str(out), "--workers", "1", "--worst", "1"])
+    code = main(["fleet", str(lots["rail_dir"]), "--out", str(out), "--workers", "1",
+                 "--worst", "1"])
     captured = capsys.readouterr()
     assert code == 0, captured.err
     text = " ".join(captured.out.split())
@@ -154,7 +159,8 @@ def test_cli_says_so_in_one_line_and_writes_the_columns(lots, tmp_path, capsys):
     assert f"{len(RAILED)} of {N_UNITS} units rail-referenced: centre ~ ({cos_c:.4g}," in text
     assert "centred signals" in text
     summary = json.loads((out / "summary.json").read_text())["front_end_bias"]
-    assert summary["units"] == len(RAILED) and summary["removed"] == len(RAILED)
+    assert summary["units"] == len(RAILED)
+    assert summary["removed"] == len(RAILED)
     assert summary["cos_centre_median"] == pytest.approx(cos_c, rel=1e-12)
     assert math.isclose(summary["sin_centre_median"], RAIL, abs_tol=0.05)
     assert "rail-referenced" in (out / "report.html").read_text()
@@ -162,8 +168,8 @@ def test_cli_says_so_in_one_line_and_writes_the_columns(lots, tmp_path, capsys):
     for name in ("bias_detected", "bias_removed", "bias_cos_centre", "bias_sin_centre",
                  "bias_offset_ratio", "bias_origin_inside", "bias_reason"):
         assert name in columns
-    code = main(["fleet", str(lots["rail_dir"]), "--out", str(tmp_path / "kept"), "--workers", "1",
-                 "--worst", "0", "--no-centre"])
+    code = main(["fleet", str(lots["rail_dir"]), "--out", str(tmp_path / "kept"),
+                 "--workers", "1", "--worst", "0", "--no-centre"])
     captured = capsys.readouterr()
     assert code == 0, captured.err
     assert "kept in their figures" in " ".join(captured.out.split())

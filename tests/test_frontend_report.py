@@ -92,7 +92,8 @@ def spin(tmp_path_factory):
 def test_bias_section_with_the_centre_and_why(ring):
     md, page, facts, _ = _reports(ring)
     bias = facts["bias"]
-    assert bias["is_bias"] and bias["removed"]
+    assert bias["is_bias"]
+    assert bias["removed"]
     for text in (md, page):
         assert "Front end: Front-end bias" in text
         assert bias["reason"] in text
@@ -122,7 +123,8 @@ def test_quantisation_section_with_levels_and_the_floor(ring):
     floor = results["noise_floor"]
     assert floor["quantisation_rms_rad"] == pytest.approx(q["rounding_rms"], rel=1e-12)
     assert floor["angle_rms_rad"] == pytest.approx(q["floor_rms"], rel=1e-12)
-    assert q["sin"]["coarse"] and q["sin"]["levels_spanned"] > 50
+    assert q["sin"]["coarse"]
+    assert q["sin"]["levels_spanned"] > 50
     for text in (md, page):
         assert "Front end: Coarse ADC" in text
         assert f"{q['sin']['levels_spanned']} levels spanned" in text
@@ -179,7 +181,8 @@ def test_no_centre_says_the_bias_was_kept(tmp_path):
                    theta / (2 * np.pi)])
     assert main(["analyze", str(path), "--no-centre", "-o", str(tmp_path / "o")]) == 0
     md, page, facts, _ = _reports(tmp_path / "o")
-    assert facts["bias"]["is_bias"] and not facts["bias"]["removed"]
+    assert facts["bias"]["is_bias"]
+    assert not facts["bias"]["removed"]
     for text in (md, page):
         assert "kept in the figures (--no-centre)" in text
         assert "Coarse ADC" not in text  # float samples: no ADC grid

@@ -45,7 +45,8 @@ def test_rm44_plus_rail(name):
         centred_rec = remove_bias(raw, bias)
         centred = fit_harmonic(centred_rec.sin, centred_rec.cos, centred_rec.reference)
         plain = Calibration.fit(rec)
-    assert bias.is_bias and not bias.origin_inside
+    assert bias.is_bias
+    assert not bias.origin_inside
     assert "outside the Lissajous curve" in bias.reason
     # the complaint: as recorded, the offsets take (almost) all of the mean-square error
     assert attribute(naive.distortion).ranked()[0].name == "offsets"

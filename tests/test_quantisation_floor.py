@@ -10,7 +10,8 @@ import pytest
 
 from quaderr import Distortion
 from quaderr._errors import InputError
-from quaderr.sensor.analysis import analyze_recording, rounding_noise
+from quaderr.sensor import fit_harmonic
+from quaderr.sensor.analysis import analyze_recording, angle_noise, rounding_noise
 from quaderr.sensor.frontend import angle_quantisation_noise
 from quaderr.sensor.recording import Recording
 
@@ -98,3 +99,23 @@ def test_bad_adc_steps_are_named(bad):
     rec, *_ = _adc(8, 1.0, seed=1, n=200)
     with pytest.raises(InputError, match="adc_steps"):
         analyze_recording(rec, adc_steps=bad)
+
+
+@pytest.mark.parametrize(("bits", "noise_lsb"), [(6, 0.2), (8, 2.0)])
+def test_the_floor_covers_analogue_plus_rounding_over_seeds(bits, noise_lsb):
+    """The residual floor (what analyze's floor is unless raised) over seeds, K = 3."""
+    z, doubled = [], []
+    for seed in range(20):
+        rec, theta, step, sigma = _adc(bits, noise_lsb, seed=100 + seed, n=2000)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            noise = angle_noise(fit_harmonic(rec.sin, rec.cos, theta, harmonics=3), theta)
+        rounding = rounding_noise(TRUTH, theta, step, step)
+        analogue = rounding_noise(TRUTH, theta, math.sqrt(12) * sigma, math.sqrt(12) * sigma)
+        expected = math.hypot(analogue, rounding)
+        stderr = expected / math.sqrt(2 * noise.degrees_of_freedom)  # of an rms estimate
+        z.append((noise.angle_rms - expected) / stderr)
+        doubled.append((noise.angle_rms - math.hypot(expected, rounding)) / stderr)
+    assert np.mean(np.abs(z) <= 3.0) >= 0.95
+    if noise_lsb < 1:  # the rounding added twice would be tens of standard errors off
+        assert np.all(np.abs(doubled) > 10)

@@ -259,7 +259,8 @@ def record_noise(front: FrontEnd, noise: Any) -> None:
     quantisation = front.facts.get("quantisation")
     if quantisation is None or noise.quantisation_rms is None:
         return
-    quantisation.update(angle_noise_rms=noise.quantisation_rms, floor_rms=noise.angle_rms, residual_rms=noise.residual_rms,
+    quantisation.update(angle_noise_rms=noise.quantisation_rms, floor_rms=noise.angle_rms,
+                        residual_rms=noise.residual_rms,
                         rounding_rms=noise.quantisation_rms, analog_rms=noise.analog_rms,
                         raised_to_quantisation=noise.raised_to_quantisation)
     how = ("the residuals hold less than the rounding alone: the floor is the rounding"

@@ -504,9 +504,11 @@ _ATTR_HEADER = ("cause", "share of mean-square error", "rms alone (deg)", "p-p a
 
 def to_markdown(analysis: SensorAnalysis, figures: Mapping[str, str] | None = None, *,
                 front_end: Mapping[str, Any] | None = None) -> str:
-    """``report.md``; ``figures`` maps keys of :data:`FIGURES` (and of
-    :data:`FRONT_END_FIGURES`) to image file names; ``front_end`` is what ``frontend.json``
-    holds (see :func:`front_end_sections`)."""
+    """``report.md``; ``figures`` maps figure keys to image file names.
+
+    The keys are those of :data:`FIGURES` and :data:`FRONT_END_FIGURES`; ``front_end`` is what
+    ``frontend.json`` holds (see :func:`front_end_sections`).
+    """
     parts = ["# quaderr sensor analysis", ""]
     parts.append(_md_table(("", ""), [(k, v) for k, v in _summary_lines(analysis)]))
     for title, rows, sentences in front_end_sections(front_end or {}, analysis):
@@ -514,7 +516,7 @@ def to_markdown(analysis: SensorAnalysis, figures: Mapping[str, str] | None = No
         if sentences:
             parts += [" ".join(sentences), ""]
         parts.append(_md_table(("", ""), rows))
-        key = _FRONT_END_FIGURE_OF.get(title)
+        key = _FRONT_END_FIGURE_OF.get(title, "")
         if figures and key in figures:
             parts += ["", f"![{FRONT_END_FIGURES[key]}]({figures[key]})"]
     parts += ["", "## The noise floor", "", noise_floor_text(analysis)]
@@ -568,16 +570,18 @@ def _html_figure(data: bytes, caption: str) -> str:
 
 def to_html(analysis: SensorAnalysis, images: Mapping[str, bytes] | None = None, *,
             front_end: Mapping[str, Any] | None = None) -> str:
-    """``report.html``, self-contained: ``images`` (PNG bytes by figure key, of
-    :data:`FIGURES` and :data:`FRONT_END_FIGURES`) are embedded; ``front_end`` is what
-    ``frontend.json`` holds (see :func:`front_end_sections`)."""
+    """``report.html``, self-contained, with ``images`` (PNG bytes by figure key) embedded.
+
+    The keys are those of :data:`FIGURES` and :data:`FRONT_END_FIGURES`; ``front_end`` is what
+    ``frontend.json`` holds (see :func:`front_end_sections`).
+    """
     front: list[str] = []
     for title, rows, sentences in front_end_sections(front_end or {}, analysis):
         front.append(f"<h2>Front end: {html.escape(title)}</h2>")
         if sentences:
             front.append(f"<p>{html.escape(' '.join(sentences))}</p>")
         front.append(_html_table(("", ""), rows))
-        key = _FRONT_END_FIGURE_OF.get(title)
+        key = _FRONT_END_FIGURE_OF.get(title, "")
         if images and key in images:
             front.append(_html_figure(images[key], FRONT_END_FIGURES[key]))
     style = (
