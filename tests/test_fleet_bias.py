@@ -173,3 +173,22 @@ def test_cli_says_so_in_one_line_and_writes_the_columns(lots, tmp_path, capsys):
     captured = capsys.readouterr()
     assert code == 0, captured.err
     assert "kept in their figures" in " ".join(captured.out.split())
+
+
+def test_report_curves_and_the_ellipse_model_use_the_centred_signals(lots, tmp_path):
+    from quaderr.fleet.unit import UnitOptions, unit_curves
+
+    path = lots["rail_dir"] / lots["rail"][RAILED[0]]["name"]
+    centred = unit_curves(str(path), UnitOptions())
+    kept = unit_curves(str(path), UnitOptions(centre=False))
+    assert abs(float(np.mean(centred.cos))) < 0.05
+    assert float(np.mean(kept.cos)) == pytest.approx(RAIL, abs=0.05)
+    np.testing.assert_allclose(centred.after, kept.after, atol=1e-7)
+    # without a reference angle (the ellipse model) the rule is the same
+    rows = run([lots["rail_dir"]], workers=1, model="ellipse").to_pylist()
+    for i, row in enumerate(rows):
+        assert row["model"] == "ellipse"
+        assert row["bias_detected"] is (i in RAILED)
+        if i in RAILED:
+            assert abs(row["cos_offset"]) < 1e-9
+            assert row["bias_cos_centre"] == pytest.approx(RAIL, abs=0.05)
