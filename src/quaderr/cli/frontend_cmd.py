@@ -63,6 +63,7 @@ class FrontEnd:
     wavelength: float | None = None
     passes: int = 2
     write_file: bool = False  # frontend.json: with a bias, differential pairs or an option
+    adc_steps: tuple[float, float] | None = None  # (sin, cos) of a coarse ADC, for analyze
 
 
 def output_names(out: Path, *, periods: int, window: int | None,
@@ -145,6 +146,8 @@ def prepare(
                           for name, g in grids.items() if g.coarse)
         front.lines.append(("coarse ADC", f"{spans}; its rounding is Delta^2/12 per channel "
                             "(see the noise floor with ADC)"))
+        front.adc_steps = (grids["sin"].step if grids["sin"].coarse else 0.0,
+                           grids["cos"].step if grids["cos"].coarse else 0.0)
         front.facts["quantisation"] = {name: dataclasses.asdict(g) for name, g in grids.items()}
         # for an ideal sensor of the fitted amplitudes; record_noise replaces it with the
         # rounding projected on the fitted curve, as the analysis states it

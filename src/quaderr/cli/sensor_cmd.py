@@ -130,8 +130,9 @@ def analyze(
     with console.status("estimating, attributing and calibrating ..."), \
             warnings.catch_warnings():
         warnings.simplefilter("ignore", QuaderrWarning)  # collected in analysis.warnings
+        # the ADC grid was found on the raw channels (a removed bias does not move the step)
         analysis = analyze_recording(front.recording, harmonics=k,  # type: ignore[arg-type]
-                                     folds=folds)
+                                     folds=folds, adc_steps=front.adc_steps)
 
     import matplotlib
 
