@@ -115,6 +115,36 @@ MUTATIONS: list[tuple[str, str, str, str, str]] = [
      "error._MAX_DEGREE (one-polynomial kernel)", "6 -> 600 (x100)"),
 ]
 
+#: Why a row can stay green: the analysis behind each mutation that no test can catch, printed
+#: under the table for the rows that stayed green (keyed by the constant's label).
+NOTES: dict[str, str] = {
+    "theory.polynomial_roots Aberth trigger: duplicate roots": (
+        "With end coefficients of at least EPS/8 (NEGLIGIBLE) no input was found whose "
+        "polished eigenvalues hold two roots closer than sqrt(EPS)|r| (about 12 000 "
+        "constructed sparse and wide-range polynomials of degree 3-30, the edge population, "
+        "the tiny-harmonic tests): the rows that need Aberth (tiny roots of a + u^3 + b u^4) "
+        "fail the residual trigger first. Kept as a guard; no test reaches it."),
+    "_trig.QUARTIC_TIGHT (closed-form quartic accepted)": (
+        "Cannot change a result: the Weierstrass disks certify any approximations, a closed-"
+        "form row is kept only with disjoint finite disks (one root each), and the zeros are "
+        "then bracketed inside those intervals to 2 ulp, the same zeros as from the companion "
+        "matrix. A speed setting, not a tolerance."),
+    "_trig._ferrari Newton steps": (
+        "As QUARTIC_TIGHT: the polish only makes the closed-form roots tight enough to be "
+        "kept; the certified bracketing finds the same zeros either way (measured: unpolished "
+        "Ferrari roots still pass on 2000 first-order rows)."),
+    "_trig.may_reach_left_half_plane margin 4 sigma": (
+        "Cannot change a result: a crossing needs Re w = -|w| < -ORIGIN_FACTOR sigma_w, so "
+        "every row with a crossing has a lower bound below -2 sigma, far under any margin >= 0 "
+        "(the bound's own rounding is below sigma/2). The margin also keeps undecidable "
+        "tangencies within 2 sigma of the origin searched."),
+    "metrics.PARSEVAL_FACTOR (negative-Parseval check)": (
+        "Cannot change a result: the head is a float sum of squares (never negative), so the "
+        "check fires only for a tail below -bound, i.e. inconsistent roots or jumps (a bug); "
+        "no consistent input comes near it, looser or not. Tightened to 0 it would raise on "
+        "rounding (tests/test_edges.py::test_parseval_clamp_only_within_rounding)."),
+}
+
 
 def _run(env: dict[str, str]) -> str | None:
     """The first failing test of the model suite under ``env``, or None."""
@@ -200,6 +230,11 @@ def _report(rows: list[tuple[str, ...]], minutes: float, markdown: Path | None) 
             f"{minutes:.0f} min of runs on this machine.",
             "",
         ]
+        green = [r for r in rows if r[2] == "NOTHING FAILED"]
+        if green:
+            lines += ["## Rows that stay green, and why", ""]
+            for c, t, _f, _s in green:
+                lines += [f"* **{c}** ({t}): {NOTES.get(c, 'not analysed yet.')}", ""]
         markdown.write_text("\n".join(lines))
     return 0 if ok else 1
 
