@@ -143,6 +143,31 @@ NOTES: dict[str, str] = {
         "check fires only for a tail below -bound, i.e. inconsistent roots or jumps (a bug); "
         "no consistent input comes near it, looser or not. Tightened to 0 it would raise on "
         "rounding (tests/test_edges.py::test_parseval_clamp_only_within_rounding)."),
+    "_trig coefficient rounding of p (inclusion disks)": (
+        "A rigour margin (the disks must hold the roots of the exact p, not only of the "
+        "rounded one). 100x either way moved no result beyond what the code states: on the "
+        "split-tangency family (1e-9 .. 3e-16 past a tangency) DC and harmonics moved by at "
+        "most 2e-9 rad, inside the uncertainty the warning states there (>= 6e-7 rad), and "
+        "not at all where no warning is due. A failure needs a zero within rounding of a "
+        "disk's edge; not constructed."),
+    "_trig interval widening 8 EPS (lower end)": (
+        "A rigour margin for the rounding of theta = s + 2 atan(t); measured as the "
+        "coefficient-rounding margin (results move only inside the stated uncertainty). A "
+        "failure needs a sign change within a few ulp of an interval's end; not constructed."),
+    "_trig interval widening 8 EPS (upper end)": (
+        "As the lower end."),
+    "_trig dense sampling 16 m + 1 (3+ merged disks)": (
+        "Reached only by three or more overlapping disks (a near-triple zero) or a disk "
+        "reaching t = infinity; no test builds one."),
+    "_trig.aberth iterations": (
+        "Aberth runs only on the rows the triggers send; with NEGLIGIBLE = EPS/8 those are "
+        "tiny roots (a + u^3 + b u^4) that converge in a few iterations."),
+    "_trig.aberth stop (step and residual 4 EPS)": (
+        "As the iterations: the rows Aberth gets converge quadratically past the looser stop."),
+    "metrics.DILOG_PAIR (pairs given a closed-form tail)": (
+        "A skipped pair at |x| = 0.539 leaves a remainder below 1.1e-20 |c_a c_b| (below "
+        "EPS^2 at 0.5); the rms moves by its square root only where the rms itself is below "
+        "about 1e-10 rad, and no test distortion combines so small an rms with such pairs."),
 }
 
 
@@ -165,15 +190,22 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("only", nargs="?", default="", help="run mutations whose text has this")
     parser.add_argument("--markdown", type=Path, help="write the table to this file")
     parser.add_argument("--default-only", action="store_true", help="skip the CI=true stage")
+    parser.add_argument("--ci-only", action="store_true",
+                        help="one stage, CI=true (it runs every default test too)")
+    parser.add_argument("--start", type=int, default=0, help="first mutation index to run")
     parser.add_argument("--shard", default="1/1", help="K/N: run every N-th mutation from K")
     parser.add_argument("--rows", type=Path, help="write the rows as JSON (for --combine)")
     parser.add_argument("--combine", type=Path, nargs="*", help="table from --rows files only")
     args = parser.parse_args(argv)
     if args.combine:
-        rows = [tuple(r) for f in args.combine for r in json.loads(f.read_text())["rows"]]
+        # a later file's row replaces an earlier one of the same mutation (a rerun)
+        merged = {(r[0], r[1]): tuple(r) for f in args.combine
+                  for r in json.loads(f.read_text())["rows"]}
         minutes = sum(json.loads(f.read_text())["minutes"] for f in args.combine)
-        order = {m[3] + m[4]: i for i, m in enumerate(MUTATIONS)}
-        rows.sort(key=lambda r: order.get(r[0] + r[1], len(order)))
+        order = {(m[3], m[4]): i for i, m in enumerate(MUTATIONS)}
+        for key in order:
+            merged.setdefault(key, (*key, "NOT RUN in these parts", "-"))
+        rows = sorted(merged.values(), key=lambda r: order.get((r[0], r[1]), len(order)))
         return _report(rows, minutes, args.markdown)
     shard, shards = (int(v) for v in args.shard.split("/"))
     base = {k: v for k, v in os.environ.items() if k not in ("CI", "QUADERR_FULL_EDGES")}
@@ -181,7 +213,9 @@ def main(argv: list[str] | None = None) -> int:
     rows: list[tuple[str, str, str, str]] = []
     start = time.monotonic()
     for index, (name, pattern, replacement, constant, tried) in enumerate(MUTATIONS):
-        if index % shards != shard - 1 or args.only not in f"{name} {constant} {tried}":
+        if index < args.start or index % shards != shard - 1:
+            continue
+        if args.only not in f"{name} {constant} {tried}":
             continue
         path = MODEL / name
         original = path.read_bytes()
@@ -193,14 +227,18 @@ def main(argv: list[str] | None = None) -> int:
             continue
         path.write_text(mutated)
         try:
-            failed, suite = _run(base), "default"
-            if failed is None and not args.default_only:
+            if args.ci_only:
+                failed, suite = _run(base | {"CI": "true"}), "CI=true"
+            else:
+                failed, suite = _run(base), "default"
+            if failed is None and not args.default_only and not args.ci_only:
                 failed, suite = _run(base | {"CI": "true"}), "CI=true"
         finally:
             path.write_bytes(original)
         if path.read_bytes() != original:
             raise SystemExit(f"{path} was not restored")
-        rows.append((constant, tried, failed or "NOTHING FAILED", suite if failed else "both"))
+        green = "CI=true" if args.ci_only else "both"
+        rows.append((constant, tried, failed or "NOTHING FAILED", suite if failed else green))
         print(" | ".join(rows[-1]), flush=True)
     minutes = (time.monotonic() - start) / 60
     if args.rows:
@@ -209,17 +247,21 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _report(rows: list[tuple[str, ...]], minutes: float, markdown: Path | None) -> int:
-    ok = all(r[2] not in ("NOTHING FAILED",) and not r[2].startswith("PATTERN") for r in rows)
+    ok = all(r[2] not in ("NOTHING FAILED",) and not r[2].startswith(("PATTERN", "NOT RUN"))
+             for r in rows)
     if markdown:
         lines = [
             "# Mutation table of the exact model (issue 7)",
             "",
             "Generated by `python tests/mutation_check.py --markdown docs/mutation_table.md`",
-            "(in shards: `--shard K/N --rows partK.json`, then `--combine part*.json --markdown",
-            "...`); do not edit by hand.  Each row loosens one tolerance constant or threshold",
-            "of `src/quaderr/model` (or tightens it, where so marked), runs the model tests with",
-            "`-x`, first the default suite and, only if that stays green, again with `CI=true`",
-            "(the whole near-degenerate oracle population), and restores the source.",
+            "(or in parts: `--shard K/N`, `--start I`, `--ci-only`, each with `--rows part.json`,",
+            "then `--combine part*.json --markdown docs/mutation_table.md`; a later part's row",
+            "replaces an earlier one).  Do not edit by hand.  Each row loosens one tolerance",
+            "constant or threshold of `src/quaderr/model` (or tightens it, where so marked),",
+            "runs the model tests with `-x` and restores the source: first the default suite",
+            "and, only if that stays green, again with `CI=true` (the whole near-degenerate",
+            "oracle population); with `--ci-only` the `CI=true` suite alone, which runs every",
+            "default test too.  The suite column says which run failed (`both`: neither).",
             "\"Loosened\" is the direction in which the code checks less or accepts more.",
             "",
             "| constant | mutation tried | first failing test | suite |",
