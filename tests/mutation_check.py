@@ -246,6 +246,10 @@ def main(argv: list[str] | None = None) -> int:
     return _report(rows, minutes, args.markdown)
 
 
+def _cell(text: str) -> str:
+    return text.replace("|", "\\|")
+
+
 def _report(rows: list[tuple[str, ...]], minutes: float, markdown: Path | None) -> int:
     ok = all(r[2] not in ("NOTHING FAILED",) and not r[2].startswith(("PATTERN", "NOT RUN"))
              for r in rows)
@@ -266,7 +270,7 @@ def _report(rows: list[tuple[str, ...]], minutes: float, markdown: Path | None) 
             "",
             "| constant | mutation tried | first failing test | suite |",
             "|---|---|---|---|",
-            *(f"| {c} | {t} | `{f}` | {s} |" for c, t, f, s in rows),
+            *(f"| {_cell(c)} | {_cell(t)} | `{f}` | {s} |" for c, t, f, s in rows),
             "",
             f"{len(rows)} mutations, {'all red' if ok else 'NOT all red'}; "
             f"{minutes:.0f} min of runs on this machine.",
