@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from quaderr.model._kernels import compiled
 from quaderr.model.distortion import Distortion, _check_theta
 from quaderr.model.theory import factorize
 
@@ -161,6 +162,26 @@ def _arg_of_polynomial(
         np.arctan2(p, q, out=out[r0:r1, c0:c1])
 
 
+#: The compiled kernels of this module (numba, optional; see :mod:`quaderr.model._kernels`).
+_COMPILED = "quaderr.model._numba_kernels"
+
+
+def _harmonic_terms(
+    d: Distortion, k: int, expand: Callable[[ArrayLike], FloatArray]
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """Per-row ``(h_ss, h_sc, h_cc, h_cs)`` of input harmonic ``k`` (see :func:`angle_error`)."""
+    zero = np.zeros(d.batch_shape)
+    bk, betak = d.sin_harmonics.get(k, (zero, zero))
+    ak, alphak = d.cos_harmonics.get(k, (zero, zero))
+    bk, betak, ak, alphak = map(np.asarray, (bk, betak, ak, alphak))
+    return (
+        expand(bk * np.cos(betak)),  # times sin kt, into Sin
+        expand(bk * np.sin(betak)),  # times cos kt, into Sin
+        expand(ak * np.cos(alphak)),  # times cos kt, into Cos
+        expand(-ak * np.sin(alphak)),  # times sin kt, into Cos
+    )
+
+
 def angle_error(theta: ArrayLike, d: Distortion) -> FloatArray:
     """The angle error by definition: ``wrap(atan2(Sin, Cos) - theta)`` in ``(-pi, pi]``.
 
@@ -199,6 +220,16 @@ def angle_error(theta: ArrayLike, d: Distortion) -> FloatArray:
     b0 = expand(np.asarray(d.sin_offset))
     a0 = expand(np.asarray(d.cos_offset))
     order = d.max_order
+    fast = compiled(_COMPILED, flat.size)
+    if fast is not None:
+        fund = np.concatenate([p_ss, p_sc, p_cc, p_cs, b0, a0], axis=1)
+        harm_coef = np.stack(
+            [np.concatenate(_harmonic_terms(d, k, expand), axis=1) for k in range(2, order + 1)],
+            axis=1,
+        ) if order > 1 else np.zeros((rows, 0, 4))
+        out = np.empty((rows, n), dtype=np.float64)
+        if fast.angle_error_rows(flat, fund, harm_coef, out) == 0:
+            return out.reshape(shape)
     if order <= 1:
         # W = 1 + u^2, u = tan(t/2): W (Cos + i Sin) = g0 + g1 u + g2 u^2 and
         # W e^{-it} = (1 - iu)^2, so W^2 (re + i im) = W (Cos + i Sin) (1 - iu)^2.
@@ -212,18 +243,7 @@ def angle_error(theta: ArrayLike, d: Distortion) -> FloatArray:
         return out.reshape(shape)
     # Harmonic k contributes to Sin: b_k (sin kt cos beta + cos kt sin beta), to Cos:
     # a_k (cos kt cos alpha - sin kt sin alpha).
-    harm: dict[int, tuple[FloatArray, FloatArray, FloatArray, FloatArray]] = {}
-    for k in range(2, order + 1):
-        zero = np.zeros(d.batch_shape)
-        bk, betak = d.sin_harmonics.get(k, (zero, zero))
-        ak, alphak = d.cos_harmonics.get(k, (zero, zero))
-        bk, betak, ak, alphak = map(np.asarray, (bk, betak, ak, alphak))
-        harm[k] = (
-            expand(bk * np.cos(betak)),  # times sin kt, into Sin
-            expand(bk * np.sin(betak)),  # times cos kt, into Sin
-            expand(ak * np.cos(alphak)),  # times cos kt, into Cos
-            expand(-ak * np.sin(alphak)),  # times sin kt, into Cos
-        )
+    harm = {k: _harmonic_terms(d, k, expand) for k in range(2, order + 1)}
     out = np.empty((rows, n), dtype=np.float64)
     for r0, r1, c0, c1 in _blocks(rows, n):
         t = flat[r0:r1, c0:c1]
@@ -291,6 +311,17 @@ def exact_error(theta: ArrayLike, d: Distortion) -> FloatArray:
     const = expand(fac.constant)
     wind = expand(fac.winding.astype(np.float64))
     out = np.empty((rows, n), dtype=np.float64)
+    fast = compiled(_COMPILED, flat.size)
+    if fast is not None:
+        rho_coef = np.zeros((rows, max(len(used_slots), 1), 3))
+        for index, j in enumerate(used_slots):
+            rho_coef[:, index, 0] = rho_re[j][:, 0]
+            rho_coef[:, index, 1] = rho_im[j][:, 0]
+            rho_coef[:, index, 2] = sgn[j][:, 0]
+        turn = np.concatenate([np.cos(const), np.sin(const)], axis=1)
+        winding = np.ascontiguousarray(wind[:, 0].astype(np.int64))
+        if fast.exact_error_rows(flat, rho_coef, turn, winding, out) == 0:
+            return out.reshape(shape)
     max_wind = int(np.max(np.abs(wind))) if wind.size else 0
     if 2 * len(used_slots) + 2 * max_wind <= _MAX_DEGREE:
         _exact_kernel(flat, used_slots, rho_re, rho_im, sgn, const, wind, max_wind, out)

@@ -25,6 +25,7 @@ from scipy.linalg.blas import drotm
 
 from quaderr._errors import InputError
 from quaderr._warnings import QuaderrWarning
+from quaderr.model._kernels import compiled
 from quaderr.model.distortion import Distortion
 from quaderr.model.error import angle_error, sincos
 
@@ -51,6 +52,8 @@ TWO_PI = 2.0 * math.pi
 
 #: Samples per chunk in :meth:`Inverse.apply`: 2^14 float64 = 128 KiB per buffer.
 CHUNK = 1 << 14
+#: The compiled kernel of :meth:`Inverse.apply` (numba, optional; :mod:`quaderr.model._kernels`).
+_COMPILED = "quaderr.model._numba_kernels"
 
 #: Default bound on the lookup table's own interpolation error, radians (5.7e-6 deg).
 DEFAULT_TABLE_TOLERANCE = 1e-7
@@ -406,6 +409,12 @@ class Inverse:
     def __post_init__(self) -> None:
         # BLAS drotm with flag -1 applies the full matrix [[h11, h12], [h21, h22]].
         object.__setattr__(self, "_drotm", np.array([-1.0, *self.frame.matrix]))
+        frame = self.frame
+        affine = np.array([frame.cos_offset, frame.sin_offset, *frame.matrix])
+        object.__setattr__(self, "_affine", affine)
+        if self.table is not None:  # (G_0, H_0, G_1, H_1, ...) for the compiled kernel
+            pairs = np.stack([self.table.slope, self.table.intercept], axis=1).ravel()
+            object.__setattr__(self, "_pairs", pairs)
 
     @classmethod
     def build(
@@ -468,6 +477,11 @@ class Inverse:
         s2 = s_arr.reshape(1, -1) if s_arr.ndim <= 1 else s_arr
         c2 = c_arr.reshape(1, -1) if c_arr.ndim <= 1 else c_arr
         o2 = result.reshape(1, -1) if result.ndim <= 1 else result
+        fast = compiled(_COMPILED, s_arr.size)
+        if fast is not None:
+            for row in np.ndindex(s2.shape[:-1]):
+                self._apply_compiled(fast, s2[row], c2[row], o2[row])
+            return result
         n = s2.shape[-1]
         width = min(CHUNK, n)
         x = np.empty(width)
@@ -481,6 +495,38 @@ class Inverse:
                     s_row[start:stop], c_row[start:stop], o_row[start:stop], x, y, index, start
                 )
         return result
+
+    def _apply_compiled(
+        self, fast: Any, s: NDArray[Any], c: NDArray[Any], o: FloatArray
+    ) -> None:
+        """One row by the compiled kernel: whole if float64 and contiguous, else in chunks."""
+        table = self.table
+        affine = self._affine  # type: ignore[attr-defined]
+
+        def run(s_part: FloatArray, c_part: FloatArray, o_part: FloatArray) -> int:
+            if table is None:
+                return int(fast.correct_ellipse(s_part, c_part, affine, o_part))
+            pairs = self._pairs  # type: ignore[attr-defined]
+            return int(fast.correct_table(s_part, c_part, affine, pairs, o_part))
+
+        plain = all(
+            a.dtype == np.float64 and a.flags.c_contiguous for a in (s, c, o)
+        )
+        if plain:
+            if run(s, c, o):
+                _raise_non_finite(s, c, 0)
+            return
+        n = s.shape[0]
+        width = min(CHUNK, n)
+        s_buf, c_buf, o_buf = np.empty(width), np.empty(width), np.empty(width)
+        for start in range(0, n, width):
+            stop = min(start + width, n)
+            m = stop - start
+            np.copyto(s_buf[:m], s[start:stop], casting="unsafe")
+            np.copyto(c_buf[:m], c[start:stop], casting="unsafe")
+            if run(s_buf[:m], c_buf[:m], o_buf[:m]):
+                _raise_non_finite(s[start:stop], c[start:stop], start)
+            o[start:stop] = o_buf[:m]
 
     def _apply_chunk(
         self,

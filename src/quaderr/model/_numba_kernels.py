@@ -1,0 +1,386 @@
+"""Compiled (numba) kernels of the angle error: one fused, vectorised pass per sample block.
+
+Loaded only through :mod:`quaderr.model._kernels` (the switch and the numpy fallback); this
+module imports numba at the top and is never imported when numba is missing or the numpy path
+is chosen.  numpy's float64 ``arctan2`` is SIMD here but ``sin``/``cos`` are scalar libm, and a
+numba loop that calls ``math.atan2`` or ``math.sin`` is scalar too (the PyPI llvmlite has no
+SVML).  So the elementary functions are written out below as branch-free arithmetic (selects,
+one division, polynomials) that LLVM vectorises:
+
+* :func:`atan2_kernel`: reduction to ``|t| <= tan(pi/8)`` (one division), ``atan t = t + t^3
+  g(t^2)`` with ``g`` a degree-10 Chebyshev fit (its own error 3.2e-17 relative, computed with
+  mpmath), then the octant through a double-double multiple of ``pi/4``.  Measured against a
+  long-double atan2: within 2.4 ulp (numpy's own: 0.8 ulp).
+* :func:`sincos_kernel`: Cody-Waite reduction by ``pi/2`` with a 33-bit head (exact products for
+  ``|theta| <= 1e6``), the FreeBSD/fdlibm ``__kernel_sin`` / ``__kernel_cos`` polynomials on
+  ``[-pi/4, pi/4]`` and the quadrant by selects.  Absolute error within 2.3e-16 (tested).
+  Larger ``|theta|`` (and non-finite ones) are counted and the caller takes the numpy path.
+
+Every kernel is compiled with ``cache=True`` (the first call of a fresh install compiles it,
+later processes load it from ``__pycache__``), ``error_model="numpy"`` (no zero-division
+checks that would stop vectorisation) and ``fastmath={"contract"}`` (fused multiply-adds only:
+no reassociation, no finite-math assumptions).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = [
+    "SINCOS_LIMIT",
+    "angle_error_rows",
+    "atan2_array",
+    "correct_ellipse",
+    "correct_table",
+    "exact_error_rows",
+    "sincos_array",
+]
+
+FloatArray = NDArray[np.float64]
+
+_JIT = {"cache": True, "error_model": "numpy", "boundscheck": False, "fastmath": {"contract"}}
+_INLINE = {"inline": "always", "error_model": "numpy", "fastmath": {"contract"}}
+
+#: Samples per block of the blocked kernels: 4 buffers of 512 float64 stay in L1.
+BLOCK = 512
+#: Samples per block of :func:`correct_table` (two 8 KiB buffers, in L1 beside the table).
+_TABLE_BLOCK = 1024
+#: Largest ``|theta|`` the 33-bit Cody-Waite reduction keeps exact (``|j| < 2^20``).
+SINCOS_LIMIT = 1.0e6
+
+# g(z) = (atan(sqrt z) - sqrt z) / z^1.5 on [0, (1.0005 tan(pi/8))^2], highest degree first
+# (Chebyshev fit of degree 10, error 3.2e-17 relative; mpmath.chebyfit at 50 digits).
+_G = (
+    -0.019162065212984046, 0.03921954950592892, -0.0508503038794087, 0.058580687368012425,
+    -0.0666450221335991, 0.07692182534952383, -0.09090904549877533, 0.11111111014560839,
+    -0.1428571428465789, 0.1999999999999548, -0.3333333333333333,
+)
+_G0, _G1, _G2, _G3, _G4, _G5, _G6, _G7, _G8, _G9, _G10 = _G
+_TAN_PI_8 = 0.41421356237309503
+# multiples of pi/4 as double-double (hi, lo): lo = value - fl(value), mpmath at 40 digits
+_PI = math.pi
+_PI_LO = 1.2246467991473532e-16
+_HALF_PI = math.pi / 2.0
+_HALF_PI_LO = 6.123233995736766e-17
+_QUARTER_PI = math.pi / 4.0
+_QUARTER_PI_LO = 3.061616997868383e-17
+_THREE_QUARTER_PI = 3.0 * math.pi / 4.0
+_THREE_QUARTER_PI_LO = 9.184850993605148e-17
+# Cody-Waite: pi/2 = _P1 + _P1T to ~2^-86, _P1 with 33 significant bits (fdlibm's pio2_1).
+_TWO_OVER_PI = 6.36619772367581382433e-01
+_P1 = 1.57079632673412561417e00
+_P1T = 6.07710050650619224932e-11
+# fdlibm __kernel_sin / __kernel_cos (FreeBSD k_sin.c, k_cos.c)
+_S1 = -1.66666666666666324348e-01
+_S2 = 8.33333333332248946124e-03
+_S3 = -1.98412698298579493134e-04
+_S4 = 2.75573137070700676789e-06
+_S5 = -2.50507602534068634195e-08
+_S6 = 1.58969099521155010221e-10
+_C1 = 4.16666666666666019037e-02
+_C2 = -1.38888888888741095749e-03
+_C3 = 2.48015872894767294178e-05
+_C4 = -2.75573143513906633035e-07
+_C5 = 2.08757232129817482790e-09
+_C6 = -1.13596475577881948265e-11
+
+
+@numba.njit(**_INLINE)  # type: ignore[misc]
+def atan2_kernel(y: float, x: float) -> float:
+    """``atan2(y, x)`` in ``[-pi, pi]`` with numpy's signed-zero conventions; branch-free.
+
+    Notes
+    -----
+    First quadrant, ``a = |x|``, ``b = |y|``: ``atan(b/a)`` where ``b <= tan(pi/8) a``;
+    ``pi/2 + atan(-a/b)`` where ``a <= tan(pi/8) b``; ``pi/4 + atan((b - a)/(b + a))`` between.
+    Each argument ``t`` lies in ``[-tan(pi/8), tan(pi/8)]``, where ``atan t = t + t^3 g(t^2)``
+    (degree-10 fit).  ``x < 0`` (its sign bit) reflects to ``pi - .``; the sign of ``y`` is
+    copied last; the multiples of ``pi/4`` enter as double-doubles.  ``0/0`` is replaced by
+    ``0/1``.  One division per sample.
+    """
+    ax = abs(x)
+    ay = abs(y)
+    low = ay <= _TAN_PI_8 * ax
+    high = ax <= _TAN_PI_8 * ay
+    num = ay if low else (-ax if high else ay - ax)
+    den = ax if low else (ay if high else ay + ax)
+    den = den if den != 0.0 else 1.0
+    t = num / den
+    z = t * t
+    p = _G0
+    p = p * z + _G1
+    p = p * z + _G2
+    p = p * z + _G3
+    p = p * z + _G4
+    p = p * z + _G5
+    p = p * z + _G6
+    p = p * z + _G7
+    p = p * z + _G8
+    p = p * z + _G9
+    p = p * z + _G10
+    a = t + t * z * p
+    neg = math.copysign(1.0, x) < 0.0
+    if neg:  # pi - (base + a)
+        hi = _PI if low else (_HALF_PI if high else _THREE_QUARTER_PI)
+        lo = _PI_LO if low else (_HALF_PI_LO if high else _THREE_QUARTER_PI_LO)
+        a = -a
+    else:
+        hi = 0.0 if low else (_HALF_PI if high else _QUARTER_PI)
+        lo = 0.0 if low else (_HALF_PI_LO if high else _QUARTER_PI_LO)
+    return math.copysign(hi + (a + lo), y)
+
+
+@numba.njit(**_INLINE)  # type: ignore[misc]
+def sincos_kernel(theta: float) -> tuple[float, float]:
+    """``(cos theta, sin theta)`` for ``|theta| <= SINCOS_LIMIT``; branch-free.
+
+    Notes
+    -----
+    ``j = rint(2 theta / pi)``, ``r = (theta - j P1) - j P1t`` (``j P1`` exact), the fdlibm
+    polynomials for ``sin r`` and ``cos r``, then ``(cos, sin) = (c, s), (-s, c), (-c, -s),
+    (s, -c)`` for ``j mod 4 = 0, 1, 2, 3``.
+    """
+    j = math.floor(theta * _TWO_OVER_PI + 0.5)
+    r = (theta - j * _P1) - j * _P1T
+    z = r * r
+    w = z * z
+    rs = _S2 + z * (_S3 + z * _S4) + z * w * (_S5 + z * _S6)
+    s = r + (z * r) * (_S1 + z * rs)
+    rc = z * (_C1 + z * (_C2 + z * _C3)) + w * w * (_C4 + z * (_C5 + z * _C6))
+    hz = 0.5 * z
+    v = 1.0 - hz
+    c = v + (((1.0 - v) - hz) + z * rc)
+    q = np.int64(j) & 3
+    odd = (q & 1) == 1
+    cos_v = s if odd else c
+    sin_v = c if odd else s
+    cos_v = -cos_v if (q == 1 or q == 2) else cos_v
+    sin_v = -sin_v if q >= 2 else sin_v
+    return cos_v, sin_v
+
+
+@numba.njit(**_JIT)  # type: ignore[misc]
+def atan2_array(y: FloatArray, x: FloatArray, out: FloatArray) -> None:
+    """``out = atan2(y, x)`` elementwise (1-D float64), for tests and benchmarks."""
+    for i in range(y.shape[0]):
+        out[i] = atan2_kernel(y[i], x[i])
+
+
+@numba.njit(**_JIT)  # type: ignore[misc]
+def sincos_array(theta: FloatArray, cos: FloatArray, sin: FloatArray) -> int:
+    """``cos``, ``sin`` of ``theta`` (1-D); returns how many ``|theta|`` exceed the limit."""
+    bad = 0
+    for i in range(theta.shape[0]):
+        t = theta[i]
+        bad += not abs(t) <= SINCOS_LIMIT
+        cos[i], sin[i] = sincos_kernel(t)
+    return bad
+
+
+@numba.njit(**_INLINE)  # type: ignore[misc]
+def _wrap_pi(v: float) -> float:
+    """``-pi`` (atan2 of a negative zero or a tiny negative imaginary part) to ``+pi``."""
+    return _PI if v <= -_PI else v
+
+
+@numba.njit(**_JIT)  # type: ignore[misc]
+def angle_error_rows(
+    theta: FloatArray, fund: FloatArray, harm: FloatArray, out: FloatArray
+) -> int:
+    """``eps = arg(z e^{-i theta})`` per row of ``theta`` (rows, n); see ``angle_error``.
+
+    ``fund[r] = (p_ss, p_sc, p_cc, p_cs, B0, A0)``: ``Sin = B0 + p_ss s + p_sc c``,
+    ``Cos = A0 + p_cc c + p_cs s``; ``harm[r, k - 2] = (h_ss, h_sc, h_cc, h_cs)`` adds
+    ``h_ss sin kt + h_sc cos kt`` to Sin and ``h_cc cos kt + h_cs sin kt`` to Cos (the
+    angle-addition recurrence for ``cos kt``, ``sin kt``).  Returns the number of ``|theta|``
+    beyond :data:`SINCOS_LIMIT` (the caller then uses the numpy path).
+    """
+    rows, n = theta.shape
+    n_harm = harm.shape[1]
+    bad = 0
+    cb = np.empty(BLOCK)
+    sb = np.empty(BLOCK)
+    ck = np.empty(BLOCK)
+    sk = np.empty(BLOCK)
+    sig_s = np.empty(BLOCK)
+    sig_c = np.empty(BLOCK)
+    for r in range(rows):
+        p_ss, p_sc, p_cc, p_cs, b0, a0 = (
+            fund[r, 0], fund[r, 1], fund[r, 2], fund[r, 3], fund[r, 4], fund[r, 5]
+        )
+        if n_harm == 0:
+            for i in range(n):
+                t = theta[r, i]
+                bad += not abs(t) <= SINCOS_LIMIT
+                c, s = sincos_kernel(t)
+                vs = b0 + p_ss * s + p_sc * c
+                vc = a0 + p_cc * c + p_cs * s
+                out[r, i] = _wrap_pi(atan2_kernel(vs * c - vc * s, vc * c + vs * s))
+            continue
+        for start in range(0, n, BLOCK):
+            m = min(BLOCK, n - start)
+            for i in range(m):
+                t = theta[r, start + i]
+                bad += not abs(t) <= SINCOS_LIMIT
+                c, s = sincos_kernel(t)
+                cb[i] = c
+                sb[i] = s
+                ck[i] = c
+                sk[i] = s
+                sig_s[i] = b0 + p_ss * s + p_sc * c
+                sig_c[i] = a0 + p_cc * c + p_cs * s
+            for k in range(n_harm):
+                h_ss, h_sc, h_cc, h_cs = harm[r, k, 0], harm[r, k, 1], harm[r, k, 2], harm[r, k, 3]
+                for i in range(m):
+                    c1 = ck[i] * cb[i] - sk[i] * sb[i]
+                    s1 = sk[i] * cb[i] + ck[i] * sb[i]
+                    ck[i] = c1
+                    sk[i] = s1
+                    sig_s[i] += h_ss * s1 + h_sc * c1
+                    sig_c[i] += h_cc * c1 + h_cs * s1
+            for i in range(m):
+                c = cb[i]
+                s = sb[i]
+                im = sig_s[i] * c - sig_c[i] * s
+                re = sig_c[i] * c + sig_s[i] * s
+                out[r, start + i] = _wrap_pi(atan2_kernel(im, re))
+    return bad
+
+
+@numba.njit(**_JIT)  # type: ignore[misc]
+def exact_error_rows(
+    theta: FloatArray,
+    rho: FloatArray,
+    turn: FloatArray,
+    winding: NDArray[np.int64],
+    out: FloatArray,
+) -> int:
+    """``eps = arg(e^{i K_c} e^{-i m theta} prod_j f_j)`` per row; see ``exact_error``.
+
+    ``rho[r, j] = (Re rho_j, Im rho_j, s_j)`` with ``f_j = 1 - rho_j e^{-i theta}``, taken
+    conjugated for ``s_j = -1`` and skipped for ``s_j = 0``; ``turn[r] = (cos K_c, sin K_c)``;
+    ``winding[r] = m``.  The sum of the arguments of the closed form is the argument of the
+    product (mod 2 pi, which the wrap discards), so one atan2 per sample gives the wrapped error.
+    Returns the number of ``|theta|`` beyond :data:`SINCOS_LIMIT`.
+    """
+    rows, n = theta.shape
+    slots = rho.shape[1]
+    bad = 0
+    cb = np.empty(BLOCK)
+    sb = np.empty(BLOCK)
+    pr = np.empty(BLOCK)
+    pi_ = np.empty(BLOCK)
+    for r in range(rows):
+        k_re, k_im = turn[r, 0], turn[r, 1]
+        m = winding[r]
+        back = 1.0 if m > 0 else -1.0  # e^{-i theta} or e^{+i theta}, |m| times
+        for start in range(0, n, BLOCK):
+            width = min(BLOCK, n - start)
+            for i in range(width):
+                t = theta[r, start + i]
+                bad += not abs(t) <= SINCOS_LIMIT
+                c, s = sincos_kernel(t)
+                cb[i] = c
+                sb[i] = s
+                pr[i] = k_re
+                pi_[i] = k_im
+            for j in range(slots):
+                a, b, sign = rho[r, j, 0], rho[r, j, 1], rho[r, j, 2]
+                if sign == 0.0:
+                    continue
+                for i in range(width):
+                    c = cb[i]
+                    s = sb[i]
+                    fr = 1.0 - (a * c + b * s)
+                    fi = (a * s - b * c) * sign
+                    v = pr[i] * fr - pi_[i] * fi
+                    pi_[i] = pr[i] * fi + pi_[i] * fr
+                    pr[i] = v
+            for _ in range(abs(m)):
+                for i in range(width):
+                    c = cb[i]
+                    s = sb[i] * back
+                    v = pr[i] * c + pi_[i] * s
+                    pi_[i] = pi_[i] * c - pr[i] * s
+                    pr[i] = v
+            for i in range(width):
+                out[r, start + i] = _wrap_pi(atan2_kernel(pi_[i], pr[i]))
+    return bad
+
+
+# ---------------------------------------------------------------- Calibration.correct
+# The kernels of quaderr.sensor.inverse_table.Inverse.apply (its numpy code is the reference).
+# They live here, beside atan2_kernel, because numba's cache is keyed on the source file of
+# the compiled function only: a kernel in another file would keep a stale inlined atan2.
+# Per sample they do what the numpy chunks do in six passes: the offsets, the 2x2 map, atan2,
+# and for the harmonic model the table cell ``j = trunc(phi N / 2 pi + N / 2)`` (clipped to
+# ``[0, N]``) and ``psi = G_j phi + H_j``.  Non-finite samples are counted (``x * 0`` is NaN for
+# NaN and inf, and an infinite input makes ``x`` NaN or infinite whatever the matrix) and the
+# caller reports them with the numpy path's message.
+
+
+@numba.njit(**_JIT)  # type: ignore[misc]
+def correct_ellipse(
+    sin: FloatArray, cos: FloatArray, frame: FloatArray, out: FloatArray
+) -> int:
+    """``out = atan2(y, x)`` of the affine map ``frame = (A0, B0, h11, h21, h12, h22)``.
+
+    Returns the number of samples whose mapped ``x`` is not finite.
+    """
+    a0, b0, h11, h21, h12, h22 = frame[0], frame[1], frame[2], frame[3], frame[4], frame[5]
+    bad = 0
+    for i in range(sin.shape[0]):
+        xc = cos[i] - a0
+        ys = sin[i] - b0
+        x = h11 * xc + h12 * ys
+        y = h21 * xc + h22 * ys
+        bad += not x * 0.0 == 0.0
+        phi = atan2_kernel(y, x)
+        out[i] = _PI if phi <= -_PI else phi
+    return bad
+
+
+@numba.njit(**_JIT)  # type: ignore[misc]
+def correct_table(
+    sin: FloatArray, cos: FloatArray, frame: FloatArray, table: FloatArray, out: FloatArray
+) -> int:
+    """:func:`correct_ellipse`, then ``psi = G_j phi + H_j``; ``table = (G_0, H_0, G_1, ...)``.
+
+    The table has ``size + 1`` cells, interleaved so that one lookup reads one cache line.
+    Blocks of :data:`_TABLE_BLOCK` samples: the first loop (offsets, map, atan2, cell index) is
+    vectorised, the second (the table reads, which LLVM does not gather on this CPU) is scalar.
+    """
+    a0, b0, h11, h21, h12, h22 = frame[0], frame[1], frame[2], frame[3], frame[4], frame[5]
+    size = table.shape[0] // 2 - 1
+    top = float(size)
+    scale = size / (2.0 * _PI)
+    shift = size / 2.0
+    bad = 0
+    n = sin.shape[0]
+    phi_buf = np.empty(_TABLE_BLOCK)
+    cell = np.empty(_TABLE_BLOCK, dtype=np.int64)
+    for start in range(0, n, _TABLE_BLOCK):
+        m = min(_TABLE_BLOCK, n - start)
+        s_part = sin[start : start + m]
+        c_part = cos[start : start + m]
+        for k in range(m):
+            xc = c_part[k] - a0
+            ys = s_part[k] - b0
+            x = h11 * xc + h12 * ys
+            y = h21 * xc + h22 * ys
+            bad += not x * 0.0 == 0.0
+            phi = atan2_kernel(y, x)
+            phi_buf[k] = phi
+            f = phi * scale + shift
+            f = f if f > 0.0 else 0.0  # also maps NaN to cell 0
+            f = f if f < top else top
+            cell[k] = 2 * np.int64(f)
+        o_part = out[start : start + m]
+        for k in range(m):
+            j = cell[k]
+            o_part[k] = phi_buf[k] * table[j] + table[j + 1]
+    return bad
