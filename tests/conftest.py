@@ -44,3 +44,19 @@ POPULATION_SIZE = 10_000
 def population() -> Distortion:
     """10^4 random combined distortions (all winding classes, input harmonics)."""
     return random_population(POPULATION_SIZE)
+
+
+@pytest.fixture(params=["numpy", "numba"])
+def kernels(request: pytest.FixtureRequest) -> object:
+    """Run the test once on the numpy kernels and once on the compiled (numba) ones.
+
+    A test that compares calls of different sizes needs one path for all of them: in the
+    default ``"auto"`` mode large calls take the compiled kernels and small ones numpy.
+    """
+    from quaderr.model._kernels import set_kernels
+
+    if request.param == "numba":
+        pytest.importorskip("numba")
+    previous = set_kernels(request.param)
+    yield request.param
+    set_kernels(previous)

@@ -148,7 +148,7 @@ def test_output_stays_in_half_open_interval_at_the_seam() -> None:
 
 
 # ---------------------------------------------------------------------------- chunking / shapes
-def test_chunked_correct_matches_elementwise_for_any_shape_and_layout() -> None:
+def test_chunked_correct_matches_elementwise_for_any_shape_and_layout(kernels: str) -> None:
     cal = Calibration.from_distortion(HARMONIC["rm44-like"])
     rng = np.random.default_rng(5)
     n = 3 * CHUNK + 17  # not a multiple of the chunk
@@ -178,7 +178,7 @@ def test_chunked_correct_matches_elementwise_for_any_shape_and_layout() -> None:
 
 
 @pytest.mark.parametrize("model", ["ellipse", "harmonic"])
-def test_correct_allocates_no_sample_sized_temporaries(model: str) -> None:
+def test_correct_allocates_no_sample_sized_temporaries(model: str, kernels: str) -> None:
     d = HARMONIC["rm44-like"] if model == "harmonic" else FUNDAMENTAL["scaled, all"]
     cal = Calibration.from_distortion(d)
     n = 2_000_000  # 16 MB per float64 array
@@ -197,7 +197,7 @@ def test_correct_allocates_no_sample_sized_temporaries(model: str) -> None:
 
 
 # ---------------------------------------------------------------------------- bad input
-def test_bad_input_is_named() -> None:
+def test_bad_input_is_named(kernels: str) -> None:
     cal = Calibration.from_distortion(HARMONIC["rm44-like"])
     ok = np.zeros(5) + 0.4
     with pytest.raises(ValueError, match=r"same shape.*\(5,\).*\(4,\)"):

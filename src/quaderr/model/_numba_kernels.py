@@ -42,8 +42,8 @@ __all__ = [
 
 FloatArray = NDArray[np.float64]
 
-_JIT = {"cache": True, "error_model": "numpy", "boundscheck": False, "fastmath": {"contract"}}
-_INLINE = {"inline": "always", "error_model": "numpy", "fastmath": {"contract"}}
+_jit = numba.njit(cache=True, error_model="numpy", boundscheck=False, fastmath={"contract"})
+_inline = numba.njit(inline="always", error_model="numpy", fastmath={"contract"})
 
 #: Samples per block of the blocked kernels: 4 buffers of 512 float64 stay in L1.
 BLOCK = 512
@@ -89,7 +89,7 @@ _C5 = 2.08757232129817482790e-09
 _C6 = -1.13596475577881948265e-11
 
 
-@numba.njit(**_INLINE)  # type: ignore[misc]
+@_inline
 def atan2_kernel(y: float, x: float) -> float:
     """``atan2(y, x)`` in ``[-pi, pi]`` with numpy's signed-zero conventions; branch-free.
 
@@ -134,7 +134,7 @@ def atan2_kernel(y: float, x: float) -> float:
     return math.copysign(hi + (a + lo), y)
 
 
-@numba.njit(**_INLINE)  # type: ignore[misc]
+@_inline
 def sincos_kernel(theta: float) -> tuple[float, float]:
     """``(cos theta, sin theta)`` for ``|theta| <= SINCOS_LIMIT``; branch-free.
 
@@ -163,14 +163,14 @@ def sincos_kernel(theta: float) -> tuple[float, float]:
     return cos_v, sin_v
 
 
-@numba.njit(**_JIT)  # type: ignore[misc]
+@_jit
 def atan2_array(y: FloatArray, x: FloatArray, out: FloatArray) -> None:
     """``out = atan2(y, x)`` elementwise (1-D float64), for tests and benchmarks."""
     for i in range(y.shape[0]):
         out[i] = atan2_kernel(y[i], x[i])
 
 
-@numba.njit(**_JIT)  # type: ignore[misc]
+@_jit
 def sincos_array(theta: FloatArray, cos: FloatArray, sin: FloatArray) -> int:
     """``cos``, ``sin`` of ``theta`` (1-D); returns how many ``|theta|`` exceed the limit."""
     bad = 0
@@ -181,13 +181,13 @@ def sincos_array(theta: FloatArray, cos: FloatArray, sin: FloatArray) -> int:
     return bad
 
 
-@numba.njit(**_INLINE)  # type: ignore[misc]
+@_inline
 def _wrap_pi(v: float) -> float:
     """``-pi`` (atan2 of a negative zero or a tiny negative imaginary part) to ``+pi``."""
     return _PI if v <= -_PI else v
 
 
-@numba.njit(**_JIT)  # type: ignore[misc]
+@_jit
 def angle_error_rows(
     theta: FloatArray, fund: FloatArray, harm: FloatArray, out: FloatArray
 ) -> int:
@@ -251,7 +251,7 @@ def angle_error_rows(
     return bad
 
 
-@numba.njit(**_JIT)  # type: ignore[misc]
+@_jit
 def exact_error_rows(
     theta: FloatArray,
     rho: FloatArray,
@@ -323,7 +323,7 @@ def exact_error_rows(
 # caller reports them with the numpy path's message.
 
 
-@numba.njit(**_JIT)  # type: ignore[misc]
+@_jit
 def correct_ellipse(
     sin: FloatArray, cos: FloatArray, frame: FloatArray, out: FloatArray
 ) -> int:
@@ -344,7 +344,7 @@ def correct_ellipse(
     return bad
 
 
-@numba.njit(**_JIT)  # type: ignore[misc]
+@_jit
 def correct_table(
     sin: FloatArray, cos: FloatArray, frame: FloatArray, table: FloatArray, out: FloatArray
 ) -> int:
