@@ -13,6 +13,14 @@ Methods timed on the same arrays (each allocates its output):
 * one-liner ellipse + ``np.interp`` on the same correction table (a common peer approach);
 * ``Calibration.correct`` with the harmonic model (target >= 0.8x of bare arctan2).
 
+``Calibration.correct`` runs twice per model: on the compiled numba kernel of the ``fast``
+extra (``set_kernels("numba")``; the targets apply to these rows; without numba they run the
+numpy path and say so) and on the numpy path (``set_kernels("numpy")``, the fallback).  In the
+default ``auto`` mode a process switches to the compiled kernel after its first 2^25 samples
+of large calls (see quaderr.model._kernels).  The first call of
+the compiled kernel in a fresh process is timed separately in subprocesses: with numba's cache
+as installed (warm) and with an empty cache directory (cold: the compilation itself).
+
 Accuracy: the maximum error against the exact inverse on noise-free model samples, and the
 peak extra memory of each call beyond its output (tracemalloc).  The methods are timed in
 interleaved rounds (each once per round); times are medians over rounds and each ratio is the
@@ -26,6 +34,10 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
+import subprocess
+import sys
+import tempfile
 import time
 import tracemalloc
 from collections.abc import Callable
@@ -34,11 +46,62 @@ from typing import Any
 
 import numpy as np
 
+from quaderr.model._kernels import available, set_kernels
 from quaderr.sensor.calibration import Calibration
 from quaderr.sensor.recording import read_recording
 
 DATA = Path(__file__).resolve().parents[1] / "tests" / "data" / "rm44" / "xs_250u.csv"
 TARGETS = {"Calibration.correct (ellipse)": 0.9, "Calibration.correct (harmonic)": 0.8}
+FIRST_CALL = """
+import time, numpy as np
+start = time.perf_counter()
+from quaderr import Distortion
+from quaderr.model._kernels import set_kernels
+from quaderr.sensor.calibration import Calibration
+set_kernels("numpy")
+cal = Calibration.from_distortion(Distortion(cos_harmonics={2: (0.002, 0.3)}))
+s = np.random.default_rng(0).uniform(-1, 1, (2, 1 << 16))
+set_kernels("numba")
+ready = time.perf_counter()
+cal.correct(s[0], s[1])
+first = time.perf_counter()
+cal.correct(s[0], s[1])
+print(ready - start, first - ready, time.perf_counter() - first)
+"""
+
+
+def first_call_seconds(cold: bool) -> dict[str, float]:
+    """Seconds of import + set-up, first and second compiled call (harmonic), fresh process.
+
+    The first call imports numba and loads (warm) or compiles (cold) the kernel; the set-up
+    runs on numpy.
+    """
+    env = dict(os.environ, QUADERR_KERNELS="auto")
+    with tempfile.TemporaryDirectory() as cache:
+        if cold:
+            env["NUMBA_CACHE_DIR"] = cache
+        done = subprocess.run([sys.executable, "-c", FIRST_CALL], capture_output=True,
+                              text=True, check=True, env=env)
+    setup, first, second = (float(v) for v in done.stdout.split())
+    return {"setup_s": setup, "first_call_s": first, "second_call_s": second}
+
+
+def on_path(mode: str, fn: Callable[[], Any]) -> Callable[[], Any]:
+    """``fn`` run with the kernels of ``mode`` ("numpy" or "numba")."""
+
+    def run() -> Any:
+        previous = set_kernels(mode)  # type: ignore[arg-type]
+        try:
+            return fn()
+        finally:
+            set_kernels(previous)
+
+    return run
+
+
+def numpy_path(fn: Callable[[], Any]) -> Callable[[], Any]:
+    """``fn`` run with the numpy kernels (the fallback of the compiled ones)."""
+    return on_path("numpy", fn)
 
 
 def peak_extra_bytes(fn: Callable[[], np.ndarray]) -> int:
@@ -109,6 +172,8 @@ def main() -> None:
     )
     s_ell, c_ell = ellipse_exact.distortion.signals(theta_exact)
 
+    has_numba = available()
+    fast = "numba" if has_numba else "numpy"
     one_liner = one_liner_ellipse(ellipse)
     interp = interp_peer(harmonic)
     cases: dict[str, tuple[Callable[[], np.ndarray], Callable[[], float] | None]] = {
@@ -118,17 +183,32 @@ def main() -> None:
             lambda: _max_err(one_liner_ellipse(ellipse_exact)(s_ell, c_ell), psi_exact),
         ),
         "Calibration.correct (ellipse)": (
-            lambda: ellipse.correct(sin, cos),
-            lambda: _max_err(ellipse_exact.correct(s_ell, c_ell), psi_exact),
+            on_path(fast, lambda: ellipse.correct(sin, cos)),
+            on_path(fast, lambda: _max_err(ellipse_exact.correct(s_ell, c_ell), psi_exact)),
+        ),
+        "Calibration.correct (ellipse, numpy path)": (
+            numpy_path(lambda: ellipse.correct(sin, cos)),
+            numpy_path(lambda: _max_err(ellipse_exact.correct(s_ell, c_ell), psi_exact)),
         ),
         "one-liner ellipse + np.interp table": (
             lambda: interp(sin, cos),
             lambda: _max_err(interp(s_exact, c_exact), psi_exact),
         ),
         "Calibration.correct (harmonic)": (
-            lambda: harmonic.correct(sin, cos),
-            lambda: _max_err(harmonic.correct(s_exact, c_exact), psi_exact),
+            on_path(fast, lambda: harmonic.correct(sin, cos)),
+            on_path(fast, lambda: _max_err(harmonic.correct(s_exact, c_exact), psi_exact)),
         ),
+        "Calibration.correct (harmonic, numpy path)": (
+            numpy_path(lambda: harmonic.correct(sin, cos)),
+            numpy_path(lambda: _max_err(harmonic.correct(s_exact, c_exact), psi_exact)),
+        ),
+    }
+    # The two paths of each model agree (wrapped difference, radians, on the timed arrays).
+    agreement = {
+        model: float(np.max(np.abs(_wrapped(
+            on_path(fast, lambda c=cal: c.correct(sin, cos))()
+            - numpy_path(lambda c=cal: c.correct(sin, cos))()))))
+        for model, cal in (("ellipse", ellipse), ("harmonic", harmonic))
     }
     # What is timed is correct: the one-liner equals the chunked ellipse correction.
     check = np.abs(
@@ -166,6 +246,17 @@ def main() -> None:
             row["meets_target"] = bool(row["ratio_vs_arctan2"] >= TARGETS[name])
         rows[name] = row
     result = {
+        "benchmark": "bench_correct.py",
+        "date": time.strftime("%Y-%m-%d", time.gmtime()),
+        "machine": {"cpus": os.cpu_count(), "numpy": np.__version__,
+                    "blas_threads": os.environ.get("OPENBLAS_NUM_THREADS"),
+                    "load_average": list(os.getloadavg())},
+        "kernels": "compiled (numba)" if has_numba else "numpy (numba not installed)",
+        "paths_max_difference_rad": agreement,
+        "first_call": (
+            {"warm_cache": first_call_seconds(False), "cold_cache": first_call_seconds(True)}
+            if has_numba else None
+        ),
         "samples": n,
         "repeats": repeats,
         "harmonics": harmonic.harmonics,
@@ -179,10 +270,11 @@ def main() -> None:
     print(
         f"Calibration.correct on {n:.0e} samples (RM44 xs_250u fit: K = {harmonic.harmonics}, "
         f"table {harmonic.table_size} cells, stated table error {harmonic.table_error:.2g} rad); "
-        f"medians of {repeats} interleaved rounds"
+        f"medians of {repeats} interleaved rounds; kernels: {result['kernels']}; load "
+        f"{os.getloadavg()[0]:.1f}"
     )
     print(
-        f"{'method':38s} {'Msamples/s':>10s} {'x arctan2':>9s} {'target':>7s} "
+        f"{'method':44s} {'Msamples/s':>10s} {'x arctan2':>9s} {'target':>7s} "
         f"{'extra MB':>9s} {'max err [rad]':>14s}"
     )
     for name, row in rows.items():
@@ -193,15 +285,26 @@ def main() -> None:
         )
         err = "" if row["max_error_rad"] is None else f"{row['max_error_rad']:.2e}"
         print(
-            f"{name:38s} {row['msamples_per_s']:10.1f} {row['ratio_vs_arctan2']:9.2f} "
+            f"{name:44s} {row['msamples_per_s']:10.1f} {row['ratio_vs_arctan2']:9.2f} "
             f"{target:>7s} {row['extra_bytes'] / 1e6:9.2f} {err:>14s}"
         )
     print("max err: against the exact inverse on noise-free model samples (ellipse rows: on")
     print("the fundamental model, which is all they invert); extra MB: peak beyond the output.")
+    print("compiled vs numpy path, max |difference| on the timed arrays: "
+          + ", ".join(f"{k} {v:.1e} rad" for k, v in agreement.items()))
+    if result["first_call"] is not None:
+        for label, row in result["first_call"].items():
+            print(f"first compiled call in a fresh process ({label}): import + set-up "
+                  f"{row['setup_s']:.2f} s, first call {row['first_call_s']:.2f} s, second "
+                  f"{row['second_call_s'] * 1e3:.1f} ms (2^16 samples)")
+
+
+def _wrapped(d: np.ndarray) -> np.ndarray:
+    return d - 2 * math.pi * np.round(d / (2 * math.pi))
 
 
 def _max_err(psi: np.ndarray, truth: np.ndarray) -> float:
-    return float(np.max(np.abs((psi - truth + math.pi) % (2 * math.pi) - math.pi)))
+    return float(np.max(np.abs(_wrapped(psi - truth))))
 
 
 if __name__ == "__main__":

@@ -16,7 +16,13 @@ import pytest
 
 from quaderr import Distortion, InputError, angle_error, exact_error
 from quaderr.model import _kernels
-from quaderr.model._kernels import MIN_SAMPLES, compiled, kernels_mode, set_kernels
+from quaderr.model._kernels import (
+    LOAD_SAMPLES,
+    MIN_SAMPLES,
+    compiled,
+    kernels_mode,
+    set_kernels,
+)
 from quaderr.sensor.calibration import Calibration
 
 numba_kernels = pytest.importorskip("quaderr.model._numba_kernels")
@@ -208,16 +214,26 @@ def test_switch_modes_threshold_and_errors(monkeypatch: pytest.MonkeyPatch) -> N
     previous = kernels_mode()
     try:
         assert set_kernels("auto") == previous
-        assert compiled("quaderr.model._numba_kernels", MIN_SAMPLES - 1) is None
-        assert compiled("quaderr.model._numba_kernels", MIN_SAMPLES) is numba_kernels
+        name = "quaderr.model._numba_kernels"
+        # auto: numpy until large calls have brought LOAD_SAMPLES samples, then compiled
+        monkeypatch.delitem(_kernels._state, f"module:{name}", raising=False)
+        monkeypatch.setitem(_kernels._state, "seen", 0)
+        assert compiled(name, MIN_SAMPLES - 1) is None
+        assert compiled(name, LOAD_SAMPLES - MIN_SAMPLES) is None
+        assert compiled(name, MIN_SAMPLES - 1) is None  # small calls do not count
+        assert compiled(name, MIN_SAMPLES) is numba_kernels
+        assert compiled(name, MIN_SAMPLES) is numba_kernels
+        assert compiled(name, MIN_SAMPLES - 1) is None
         set_kernels("numpy")
         assert compiled("quaderr.model._numba_kernels", 10**9) is None
         set_kernels("numba")
         assert compiled("quaderr.model._numba_kernels", 1) is numba_kernels
         with pytest.raises(ImportError, match=r"QUADERR_KERNELS=numba.*quaderr\[fast\]"):
             compiled("quaderr.model._no_such_kernels", 1)
+        assert not _kernels.available("quaderr.model._no_such_kernels")
+        assert _kernels.available()
         set_kernels("auto")  # auto falls back to numpy where the kernels cannot load
-        assert compiled("quaderr.model._no_such_kernels", 10**9) is None
+        assert compiled("quaderr.model._no_such_kernels", LOAD_SAMPLES) is None
         with pytest.raises(InputError, match="kernels mode must be one of auto, numpy, numba"):
             set_kernels("fast")  # type: ignore[arg-type]
         monkeypatch.setenv("QUADERR_KERNELS", "numpy")

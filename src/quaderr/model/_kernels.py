@@ -9,8 +9,13 @@ values in one fused pass per sample block and are used when
   :func:`set_kernels` at run time, one of
 
   ``"auto"`` (default)
-      compiled kernels for calls of at least :data:`MIN_SAMPLES` samples, numpy below (a short
-      call never pays numba's import, ~0.3 s, or a first compilation);
+      compiled kernels for calls of at least :data:`MIN_SAMPLES` samples, numpy below; and
+      numba is imported only once such calls have brought :data:`LOAD_SAMPLES` samples in
+      this process (or one call that many).  Importing numba and loading the cached kernels
+      costs about 0.4-1 s once per process (a first compilation, without a cache, 2-4 s);
+      the numpy path takes about that long for 2^25 samples, so a process never spends more
+      than about twice the time of the better choice in hindsight, and short runs (the CLI on
+      a small file, a fleet of small units) never import numba;
   ``"numpy"``
       numpy only;
   ``"numba"``
@@ -31,13 +36,23 @@ from typing import Literal
 
 from quaderr._errors import InputError
 
-__all__ = ["MIN_SAMPLES", "Mode", "compiled", "kernels_mode", "set_kernels"]
+__all__ = [
+    "LOAD_SAMPLES",
+    "MIN_SAMPLES",
+    "Mode",
+    "available",
+    "compiled",
+    "kernels_mode",
+    "set_kernels",
+]
 
 Mode = Literal["auto", "numpy", "numba"]
 _MODES = ("auto", "numpy", "numba")
 
 #: ``"auto"`` uses the compiled kernels from this many samples per call on.
 MIN_SAMPLES = 1 << 15
+#: ``"auto"`` imports numba after this many samples in calls of at least MIN_SAMPLES.
+LOAD_SAMPLES = 1 << 25
 
 _state: dict[str, object] = {}
 
@@ -76,6 +91,11 @@ def compiled(module: str, n_samples: int) -> ModuleType | None:
         return None
     key = f"module:{module}"
     if key not in _state:
+        if mode == "auto":
+            seen = int(_state.get("seen", 0)) + n_samples  # type: ignore[call-overload]
+            _state["seen"] = seen
+            if seen < LOAD_SAMPLES:
+                return None
         try:
             _state[key] = importlib.import_module(module)
         except ImportError as exc:
@@ -90,3 +110,14 @@ def compiled(module: str, n_samples: int) -> ModuleType | None:
         return None
     assert isinstance(loaded, ModuleType)
     return loaded
+
+
+def available(module: str = "quaderr.model._numba_kernels") -> bool:
+    """Whether the compiled kernels can be loaded (imports numba; for benchmarks and reports)."""
+    previous = set_kernels("numba")
+    try:
+        return compiled(module, 1) is not None
+    except ImportError:
+        return False
+    finally:
+        set_kernels(previous)
