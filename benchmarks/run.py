@@ -14,7 +14,11 @@
    FFT reference (``tests/reference.py``) on the first 1000 distortions of the batch.
 
 Every contender is timed the same way: the call only (inputs prepared before), the same
-number of repeats, the median.  Ratios compare figures of this run only.
+number of repeats, the median; the pointwise cases in interleaved rounds, each ratio the median
+of the per-round ratios.  Ratios compare figures of this run only.  The pointwise benchmark
+runs twice: on a first-harmonic distortion and on one with input harmonics 2 and 3 in both
+channels; ``angle_error`` / ``exact_error`` run on the compiled kernels of the ``fast`` extra
+(numba, when installed; target >= 0.5x bare arctan2) and on the numpy path.
 Usage: python benchmarks/run.py [--json] [--quick] [--fft-memory-mib MIB]
 """
 
@@ -36,6 +40,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
 from quaderr import Distortion, __version__, angle_error, error_spectrum, exact_error
+from quaderr.model._kernels import available, set_kernels
 from quaderr.model.theory import winding_class
 from reference import converged_reference_spectrum
 
@@ -68,24 +73,57 @@ def peak_extra_bytes(fn: Callable[[], Any]) -> tuple[int, Any]:
 
 
 # ============================================================================ pointwise
-def bench_pointwise(n: int, repeats: int) -> dict[str, Any]:
+#: Input harmonics of the second pointwise case: order -> (amplitude, phase) in Sin and Cos.
+SIN_HARMONICS = {2: (0.01, 0.3), 3: (0.005, -0.2)}
+COS_HARMONICS = {2: (0.004, 1.1), 3: (0.006, 0.1)}
+
+
+def on_path(mode: str, fn: Callable[[], Any]) -> Callable[[], Any]:
+    """``fn`` run with the kernels of ``mode`` (``"numba"``: compiled, ``"numpy"``)."""
+
+    def run() -> Any:
+        previous = set_kernels(mode)  # type: ignore[arg-type]
+        try:
+            return fn()
+        finally:
+            set_kernels(previous)
+
+    return run
+
+
+def bench_pointwise(n: int, repeats: int, harmonics: bool = False) -> dict[str, Any]:
+    """angle_error / exact_error (compiled and numpy path) vs the one-liner and bare arctan2.
+
+    The cases are timed in interleaved rounds (each once per round, after one warm-up call);
+    times are medians over the rounds and each ratio is the median of its per-round ratios.
+    """
     rng = np.random.default_rng(1)
     theta = rng.uniform(-np.pi, np.pi, n)
     other = rng.uniform(-1, 1, n)
     a0, b0, b1, phi_s, dc = 0.01, -0.02, 1.02, 0.01, 0.01
-    d = Distortion(cos_offset=a0, sin_offset=b0, sin_amplitude=b1, sin_phase=phi_s, common_cos=dc)
+    sin_h = SIN_HARMONICS if harmonics else {}
+    cos_h = COS_HARMONICS if harmonics else {}
+    d = Distortion(cos_offset=a0, sin_offset=b0, sin_amplitude=b1, sin_phase=phi_s,
+                   common_cos=dc, sin_harmonics=sin_h, cos_harmonics=cos_h)
 
     def one_liner() -> np.ndarray:
         ct = np.cos(theta)
         s = b0 + b1 * np.sin(theta + phi_s) + dc * ct
         c = a0 + (1.0 + dc) * ct
+        for k, (amp, ph) in sin_h.items():
+            s += amp * np.sin(k * theta + ph)
+        for k, (amp, ph) in cos_h.items():
+            c += amp * np.cos(k * theta + ph)
         return (np.arctan2(s, c) - theta + np.pi) % (2 * np.pi) - np.pi
 
+    fast = "numba" if available() else "numpy"
     cases: dict[str, Callable[[], np.ndarray]] = {
         "numpy one-liner": one_liner,
         "bare np.arctan2": lambda: np.arctan2(theta, other),
-        "angle_error": lambda: angle_error(theta, d),
-        "exact_error": lambda: exact_error(theta, d),
+        "angle_error": on_path(fast, lambda: angle_error(theta, d)),
+        "exact_error": on_path(fast, lambda: exact_error(theta, d)),
+        "angle_error (numpy path)": on_path("numpy", lambda: angle_error(theta, d)),
+        "exact_error (numpy path)": on_path("numpy", lambda: exact_error(theta, d)),
     }
     # accuracy of what is timed: against the same error in long double on 10^5 samples
     m = min(n, 10**5)
@@ -93,28 +131,46 @@ def bench_pointwise(n: int, repeats: int) -> dict[str, Any]:
     pi = np.longdouble(np.pi)
     s_ld = np.longdouble(b0) + np.longdouble(b1) * np.sin(t + np.longdouble(phi_s)) + dc * np.cos(t)
     c_ld = np.longdouble(a0) + (1 + np.longdouble(dc)) * np.cos(t)
+    for k, (amp, ph) in sin_h.items():
+        s_ld += np.longdouble(amp) * np.sin(k * t + np.longdouble(ph))
+    for k, (amp, ph) in cos_h.items():
+        c_ld += np.longdouble(amp) * np.cos(k * t + np.longdouble(ph))
     reference = (np.arctan2(s_ld, c_ld) - t + pi) % (2 * pi) - pi
+    for fn in cases.values():
+        fn()  # warm up (and load the compiled kernels)
+    times: dict[str, list[float]] = {name: [] for name in cases}
+    for _ in range(repeats):
+        for name, fn in cases.items():
+            start = time.perf_counter()
+            fn()
+            times[name].append(time.perf_counter() - start)
+    base = np.array(times["numpy one-liner"])
+    limit = np.array(times["bare np.arctan2"])
     rows: dict[str, dict[str, Any]] = {}
     for name, fn in cases.items():
-        seconds = median_time(fn, repeats)
+        seconds = float(np.median(times[name]))
         extra, out = peak_extra_bytes(fn)
         if name == "bare np.arctan2":
             accuracy = None  # not the error: the throughput limit of atan2 itself
         else:
-            diff = (out[:m].astype(np.longdouble) - reference + pi) % (2 * pi) - pi
+            diff = out[:m].astype(np.longdouble) - reference
+            diff -= 2 * pi * np.round(diff / (2 * pi))
             accuracy = float(np.degrees(float(np.max(np.abs(diff)))))
         rows[name] = {
             "seconds": seconds,
             "msamples_per_s": n / seconds / 1e6,
             "extra_memory_mib": extra / 2**20,
             "max_error_deg": accuracy,
+            "speed_vs_one_liner": float(np.median(base / np.array(times[name]))),
+            "speed_vs_arctan2": float(np.median(limit / np.array(times[name]))),
         }
-    base = rows["numpy one-liner"]["seconds"]
-    limit = rows["bare np.arctan2"]["seconds"]
-    for row in rows.values():
-        row["speed_vs_one_liner"] = base / row["seconds"]
-        row["speed_vs_arctan2"] = limit / row["seconds"]
-    return {"samples": n, "repeats": repeats, "accuracy_samples": m, "rows": rows}
+    for name in ("angle_error", "exact_error"):
+        rows[name]["target_vs_arctan2"] = 0.5
+        rows[name]["meets_target"] = bool(rows[name]["speed_vs_arctan2"] >= 0.5)
+    return {"samples": n, "repeats": repeats, "accuracy_samples": m, "kernels": fast,
+            "harmonics": {"sin": {str(k): v for k, v in sin_h.items()},
+                          "cos": {str(k): v for k, v in cos_h.items()}},
+            "load_average": list(os.getloadavg()), "rows": rows}
 
 
 # ============================================================================ spectrum
@@ -240,23 +296,31 @@ def count_text(n: int) -> str:
 
 def readme_rows(results: dict[str, Any]) -> list[dict[str, str]]:
     """Rows of the README benchmark table (``benchmarks/readme_table.py``), from the figures."""
-    point = results["pointwise"]
-    rows = point["rows"]
-    n = point["samples"]
-    one = rows["numpy one-liner"]
-    bare = rows["bare np.arctan2"]
     out = []
-    for name in ("angle_error", "exact_error"):
-        r = rows[name]
-        out.append({
-            "what": f"`{name}`, {count_text(n)} samples",
-            "quaderr": f"{r['msamples_per_s']:.0f} M samples/s ({r['speed_vs_one_liner']:.2f}x "
-                       f"the one-liner), max error {r['max_error_deg']:.1e} deg, "
-                       f"extra memory {r['extra_memory_mib']:.1f} MiB",
-            "baseline": f"numpy one-liner (cos once): {one['msamples_per_s']:.0f} M/s, max error "
-                        f"{one['max_error_deg']:.1e} deg, {one['extra_memory_mib']:.0f} MiB; bare "
-                        f"`np.arctan2` {bare['msamples_per_s']:.0f} M/s",
-        })
+    for key, label in (("pointwise", ""), ("pointwise_harmonics", ", input harmonics 2, 3")):
+        point = results[key]
+        rows = point["rows"]
+        n = point["samples"]
+        one = rows["numpy one-liner"]
+        bare = rows["bare np.arctan2"]
+        kernel = "compiled" if point["kernels"] == "numba" else "numpy (numba missing)"
+        for name in ("angle_error", "exact_error"):
+            r = rows[name]
+            slow = rows[f"{name} (numpy path)"]
+            out.append({
+                "what": f"`{name}`, {count_text(n)} samples{label}",
+                "quaderr": f"{r['msamples_per_s']:.0f} M samples/s = "
+                           f"{r['speed_vs_arctan2']:.2f}x bare `np.arctan2` ({kernel}; numpy "
+                           f"path {slow['speed_vs_arctan2']:.2f}x), "
+                           f"{r['speed_vs_one_liner']:.1f}x the one-liner, max error "
+                           f"{r['max_error_deg']:.1e} deg (numpy path "
+                           f"{slow['max_error_deg']:.1e}), extra memory "
+                           f"{r['extra_memory_mib']:.1f} MiB",
+                "baseline": f"numpy one-liner (cos once): {one['msamples_per_s']:.0f} M/s, max "
+                            f"error {one['max_error_deg']:.1e} deg, "
+                            f"{one['extra_memory_mib']:.0f} MiB; bare `np.arctan2` "
+                            f"{bare['msamples_per_s']:.0f} M/s",
+            })
     for row in results["spectrum"]:
         fft = row["fft"]
         out.append({
@@ -292,6 +356,7 @@ def main() -> None:
                     "numpy": np.__version__,
                     "blas_threads": os.environ.get("OPENBLAS_NUM_THREADS")},
         "pointwise": bench_pointwise(n_points, repeats),
+        "pointwise_harmonics": bench_pointwise(n_points, repeats, harmonics=True),
         "spectrum": [
             bench_spectrum(first_harmonic_batch(n_batch, rng), "first-harmonic", repeats, budget),
             bench_spectrum(every_class_batch(n_batch, rng), "every-winding-class", repeats,
@@ -306,18 +371,25 @@ def main() -> None:
     from rich.table import Table
 
     console = Console(width=160)
-    table = Table(title=f"Pointwise error on {n_points:.0e} samples (median of {repeats})")
-    for col in ("method", "s", "Msamples/s", "vs one-liner", "vs np.arctan2",
-                "max error (deg)", "extra MiB"):
-        table.add_column(col, justify="right")
-    for name, row in results["pointwise"]["rows"].items():
-        err = row["max_error_deg"]
-        table.add_row(
-            name, f"{row['seconds']:.3f}", f"{row['msamples_per_s']:.1f}",
-            f"{row['speed_vs_one_liner']:.2f}x", f"{row['speed_vs_arctan2']:.2f}x",
-            "-" if err is None else f"{err:.1e}", f"{row['extra_memory_mib']:.1f}",
-        )
-    console.print(table)
+    for key, label in (("pointwise", "first-harmonic distortion"),
+                       ("pointwise_harmonics", "with input harmonics 2 and 3")):
+        point = results["pointwise"] if key == "pointwise" else results[key]
+        table = Table(title=f"Pointwise error on {n_points:.0e} samples, {label} (median of "
+                            f"{repeats} interleaved rounds; kernels: {point['kernels']}; load "
+                            f"{point['load_average'][0]:.1f})")
+        for col in ("method", "s", "Msamples/s", "vs one-liner", "vs np.arctan2", "target",
+                    "max error (deg)", "extra MiB"):
+            table.add_column(col, justify="right")
+        for name, row in point["rows"].items():
+            err = row["max_error_deg"]
+            target = ("" if "target_vs_arctan2" not in row else
+                      f">= {row['target_vs_arctan2']} {'ok' if row['meets_target'] else 'MISS'}")
+            table.add_row(
+                name, f"{row['seconds']:.3f}", f"{row['msamples_per_s']:.1f}",
+                f"{row['speed_vs_one_liner']:.2f}x", f"{row['speed_vs_arctan2']:.2f}x", target,
+                "-" if err is None else f"{err:.1e}", f"{row['extra_memory_mib']:.1f}",
+            )
+        console.print(table)
     table = Table(title=f"error_spectrum (16 harmonics) vs the batched FFT (median of {repeats})")
     for col in ("batch", "N", "classes m=0/1/2", "exact us/dist", "max err exact (deg)",
                 "FFT N", "FFT us/dist", "max err FFT (deg)", "exact vs FFT"):

@@ -251,64 +251,67 @@ def angle_error_rows(
     return bad
 
 
+#: Factor counts of the unrolled exact_error kernels (roots plus |winding|, identity-padded).
+FACTOR_COUNTS = (2, 4, 8)
+
+
+@_inline
+def _factor_product(c: float, s: float, factors: FloatArray, r: int, count: int) -> float:
+    """``arg`` of ``(p_re + i p_im) prod_j f_j`` with the factors of row ``r`` (see below).
+
+    ``factors[r, 0] = (cos K_c, sin K_c, ., .)``; ``factors[r, 1 + j] = (alpha, a, b, sigma)``
+    gives ``f_j = (alpha - a c - b s) + i sigma (a s - b c)``: a root factor
+    ``1 - rho e^{-i theta}`` (``alpha = 1``, ``rho = a + ib``, ``sigma = s_j``: conjugated for
+    roots outside), a winding factor ``e^{-+i theta}`` (``alpha = 0, a = -1, b = 0,
+    sigma = +-1``) or the identity (``alpha = 1, a = b = 0``).  ``count`` is a literal, so the
+    loop unrolls and the sample loop around it vectorises.
+    """
+    p_re = factors[r, 0, 0]
+    p_im = factors[r, 0, 1]
+    for j in range(1, count + 1):
+        alpha = factors[r, j, 0]
+        a = factors[r, j, 1]
+        b = factors[r, j, 2]
+        sigma = factors[r, j, 3]
+        f_re = alpha - (a * c + b * s)
+        f_im = sigma * (a * s - b * c)
+        v = p_re * f_re - p_im * f_im
+        p_im = p_re * f_im + p_im * f_re
+        p_re = v
+    return _wrap_pi(atan2_kernel(p_im, p_re))
+
+
 @_jit
-def exact_error_rows(
-    theta: FloatArray,
-    rho: FloatArray,
-    turn: FloatArray,
-    winding: NDArray[np.int64],
-    out: FloatArray,
-) -> int:
+def exact_error_rows(theta: FloatArray, factors: FloatArray, out: FloatArray) -> int:
     """``eps = arg(e^{i K_c} e^{-i m theta} prod_j f_j)`` per row; see ``exact_error``.
 
-    ``rho[r, j] = (Re rho_j, Im rho_j, s_j)`` with ``f_j = 1 - rho_j e^{-i theta}``, taken
-    conjugated for ``s_j = -1`` and skipped for ``s_j = 0``; ``turn[r] = (cos K_c, sin K_c)``;
-    ``winding[r] = m``.  The sum of the arguments of the closed form is the argument of the
-    product (mod 2 pi, which the wrap discards), so one atan2 per sample gives the wrapped error.
-    Returns the number of ``|theta|`` beyond :data:`SINCOS_LIMIT`.
+    ``factors`` has shape ``(rows, 1 + F, 4)`` with ``F`` in :data:`FACTOR_COUNTS` (see
+    :func:`_factor_product`).  The sum of the arguments of the closed form is the argument of
+    the product (mod 2 pi, which the wrap discards), so one atan2 per sample gives the wrapped
+    error.  Returns the number of ``|theta|`` beyond :data:`SINCOS_LIMIT`.
     """
     rows, n = theta.shape
-    slots = rho.shape[1]
+    count = factors.shape[1] - 1
     bad = 0
-    cb = np.empty(BLOCK)
-    sb = np.empty(BLOCK)
-    pr = np.empty(BLOCK)
-    pi_ = np.empty(BLOCK)
     for r in range(rows):
-        k_re, k_im = turn[r, 0], turn[r, 1]
-        m = winding[r]
-        back = 1.0 if m > 0 else -1.0  # e^{-i theta} or e^{+i theta}, |m| times
-        for start in range(0, n, BLOCK):
-            width = min(BLOCK, n - start)
-            for i in range(width):
-                t = theta[r, start + i]
+        if count <= 2:
+            for i in range(n):
+                t = theta[r, i]
                 bad += not abs(t) <= SINCOS_LIMIT
                 c, s = sincos_kernel(t)
-                cb[i] = c
-                sb[i] = s
-                pr[i] = k_re
-                pi_[i] = k_im
-            for j in range(slots):
-                a, b, sign = rho[r, j, 0], rho[r, j, 1], rho[r, j, 2]
-                if sign == 0.0:
-                    continue
-                for i in range(width):
-                    c = cb[i]
-                    s = sb[i]
-                    fr = 1.0 - (a * c + b * s)
-                    fi = (a * s - b * c) * sign
-                    v = pr[i] * fr - pi_[i] * fi
-                    pi_[i] = pr[i] * fi + pi_[i] * fr
-                    pr[i] = v
-            for _ in range(abs(m)):
-                for i in range(width):
-                    c = cb[i]
-                    s = sb[i] * back
-                    v = pr[i] * c + pi_[i] * s
-                    pi_[i] = pi_[i] * c - pr[i] * s
-                    pr[i] = v
-            for i in range(width):
-                out[r, start + i] = _wrap_pi(atan2_kernel(pi_[i], pr[i]))
+                out[r, i] = _factor_product(c, s, factors, r, 2)
+        elif count <= 4:
+            for i in range(n):
+                t = theta[r, i]
+                bad += not abs(t) <= SINCOS_LIMIT
+                c, s = sincos_kernel(t)
+                out[r, i] = _factor_product(c, s, factors, r, 4)
+        else:
+            for i in range(n):
+                t = theta[r, i]
+                bad += not abs(t) <= SINCOS_LIMIT
+                c, s = sincos_kernel(t)
+                out[r, i] = _factor_product(c, s, factors, r, 8)
     return bad
 
 

@@ -312,15 +312,9 @@ def exact_error(theta: ArrayLike, d: Distortion) -> FloatArray:
     wind = expand(fac.winding.astype(np.float64))
     out = np.empty((rows, n), dtype=np.float64)
     fast = compiled(_COMPILED, flat.size)
-    if fast is not None:
-        rho_coef = np.zeros((rows, max(len(used_slots), 1), 3))
-        for index, j in enumerate(used_slots):
-            rho_coef[:, index, 0] = rho_re[j][:, 0]
-            rho_coef[:, index, 1] = rho_im[j][:, 0]
-            rho_coef[:, index, 2] = sgn[j][:, 0]
-        turn = np.concatenate([np.cos(const), np.sin(const)], axis=1)
-        winding = np.ascontiguousarray(wind[:, 0].astype(np.int64))
-        if fast.exact_error_rows(flat, rho_coef, turn, winding, out) == 0:
+    factors = _factors(used_slots, rho_re, rho_im, sgn, const, wind) if fast else None
+    if fast is not None and factors is not None:
+        if fast.exact_error_rows(flat, factors, out) == 0:
             return out.reshape(shape)
     max_wind = int(np.max(np.abs(wind))) if wind.size else 0
     if 2 * len(used_slots) + 2 * max_wind <= _MAX_DEGREE:
@@ -349,6 +343,54 @@ def exact_error(theta: ArrayLike, d: Distortion) -> FloatArray:
         np.subtract(acc, TWO_PI * np.round(acc / TWO_PI), out=block)
         _finish_wrap(block)
     return out.reshape(shape)
+
+
+def _factors(
+    used_slots: list[int],
+    rho_re: dict[int, FloatArray],
+    rho_im: dict[int, FloatArray],
+    sgn: dict[int, FloatArray],
+    const: FloatArray,
+    wind: FloatArray,
+) -> NDArray[np.float64] | None:
+    """Factors of the compiled exact_error kernel (``_numba_kernels._factor_product``).
+
+    Row ``r``: ``[0] = (cos K_c, sin K_c, 0, 0)``, then one ``(1, Re rho, Im rho, s_j)`` per
+    root, ``|m|`` winding factors ``(0, -1, 0, sign m)`` and identities ``(1, 0, 0, 1)`` up to
+    the smallest of 2, 4, 8 factors that holds every row; None if a row needs more.
+    """
+    rows = const.shape[0]
+    winding = np.abs(wind[:, 0]).astype(np.int64)
+    roots = np.zeros(rows, dtype=np.int64)
+    for j in used_slots:
+        roots += sgn[j][:, 0] != 0
+    needed = int(np.max(roots + winding)) if rows else 0
+    count = next((c for c in (2, 4, 8) if needed <= c), None)
+    if count is None:
+        return None
+    factors = np.zeros((rows, count + 1, 4))
+    factors[:, 0, 0] = np.cos(const[:, 0])
+    factors[:, 0, 1] = np.sin(const[:, 0])
+    factors[:, 1:, 0] = 1.0
+    factors[:, 1:, 3] = 1.0
+    slot = np.ones(rows, dtype=np.int64)
+    index = np.arange(rows)
+    for j in used_slots:
+        use = sgn[j][:, 0] != 0
+        factors[index[use], slot[use]] = np.stack(
+            [np.ones(int(use.sum())), rho_re[j][use, 0], rho_im[j][use, 0], sgn[j][use, 0]],
+            axis=1,
+        )
+        slot += use
+    sign = np.sign(wind[:, 0])
+    for step in range(int(np.max(winding)) if rows else 0):
+        use = winding > step
+        factors[index[use], slot[use]] = np.stack(
+            [np.zeros(int(use.sum())), -np.ones(int(use.sum())), np.zeros(int(use.sum())),
+             sign[use]], axis=1,
+        )
+        slot += use
+    return factors
 
 
 def _exact_kernel(
