@@ -86,13 +86,18 @@ def _correct_rows(data: dict[str, Any]) -> list[dict[str, str]]:
                         ("harmonic", "one-liner ellipse + np.interp table")):
         mine = rows[f"Calibration.correct ({model})"]
         other = rows[peer]
+        slow = rows.get(f"Calibration.correct ({model}, numpy path)")
+        kernel = data.get("kernels", "numpy")
+        fallback = ("" if slow is None else
+                    f"; numpy path {slow['ratio_vs_arctan2']:.2f}x, max error "
+                    f"{slow['max_error_rad']:.1e} rad")
         out.append({
             "what": f"`Calibration.correct` ({model}), {data['samples']:.0e} samples".replace(
                 "1e+07", "10^7"),
             "quaderr": f"{mine['msamples_per_s']:.0f} M samples/s = "
                        f"{mine['ratio_vs_arctan2']:.2f}x bare `np.arctan2` "
-                       f"({bare['msamples_per_s']:.0f} M/s), max error "
-                       f"{mine['max_error_rad']:.1e} rad",
+                       f"({bare['msamples_per_s']:.0f} M/s; {kernel}), max error "
+                       f"{mine['max_error_rad']:.1e} rad{fallback}",
             "baseline": f"{peer}: {other['ratio_vs_arctan2']:.2f}x `np.arctan2`, max error "
                         f"{other['max_error_rad']:.1e} rad",
         })

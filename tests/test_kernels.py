@@ -122,6 +122,12 @@ DISTORTIONS = {
     "harmonics": Distortion(cos_offset=0.01, sin_amplitude=1.02, sin_phase=0.01,
                             sin_harmonics={2: (0.01, 0.3), 3: (0.005, -0.2)},
                             cos_harmonics={3: (0.004, 0.1), 5: (0.002, 1.0)}),
+    # angle_error: 2 harmonic slots above, 6 here and blocks for order 9; exact_error: 4 and 8
+    # factors, and more (numpy) for order 9
+    "order 3": Distortion(sin_amplitude=0.97, sin_harmonics={3: (0.02, 0.5)}, cos_offset=0.05),
+    "order 9": Distortion(sin_amplitude=1.01, cos_phase=0.02,
+                          sin_harmonics={2: (0.01, 0.3), 9: (0.001, 1.0)},
+                          cos_harmonics={4: (0.003, -0.4)}),
 }
 
 

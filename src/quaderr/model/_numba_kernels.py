@@ -17,9 +17,11 @@ one division, polynomials) that LLVM vectorises:
   Larger ``|theta|`` (and non-finite ones) are counted and the caller takes the numpy path.
 
 Every kernel is compiled with ``cache=True`` (the first call of a fresh install compiles it,
-later processes load it from ``__pycache__``), ``error_model="numpy"`` (no zero-division
-checks that would stop vectorisation) and ``fastmath={"contract"}`` (fused multiply-adds only:
-no reassociation, no finite-math assumptions).
+later processes load it from ``__pycache__``), ``nogil=True`` (threads calling it run in
+parallel, as with numpy's ufuncs), ``error_model="numpy"`` (no zero-division checks that would
+stop vectorisation) and ``fastmath={"contract"}`` (fused multiply-adds only: no reassociation,
+no finite-math assumptions).  numba's cache is keyed on this file alone, which is why every
+kernel that inlines ``atan2_kernel`` or ``sincos_kernel`` lives here too.
 """
 
 from __future__ import annotations
@@ -42,7 +44,9 @@ __all__ = [
 
 FloatArray = NDArray[np.float64]
 
-_jit = numba.njit(cache=True, error_model="numpy", boundscheck=False, fastmath={"contract"})
+_jit = numba.njit(
+    cache=True, nogil=True, error_model="numpy", boundscheck=False, fastmath={"contract"}
+)
 _inline = numba.njit(inline="always", error_model="numpy", fastmath={"contract"})
 
 #: Samples per block of the blocked kernels: 4 buffers of 512 float64 stay in L1.
@@ -187,6 +191,31 @@ def _wrap_pi(v: float) -> float:
     return _PI if v <= -_PI else v
 
 
+#: Harmonic counts (orders 2..K) of the unrolled angle_error kernels (zero-padded); more go
+#: through the blocked kernel.
+HARMONIC_COUNTS = (2, 6)
+
+
+@_inline
+def _with_harmonics(
+    c: float, s: float, vs: float, vc: float, harm: FloatArray, r: int, count: int
+) -> float:
+    """``arg(z e^{-i t})`` with ``count`` input harmonics of row ``r`` added to ``(vs, vc)``.
+
+    ``count`` is a literal, so the recurrence unrolls and the sample loop vectorises.
+    """
+    ck = c
+    sk = s
+    for k in range(count):
+        c1 = ck * c - sk * s
+        s1 = sk * c + ck * s
+        ck = c1
+        sk = s1
+        vs += harm[r, k, 0] * s1 + harm[r, k, 1] * c1
+        vc += harm[r, k, 2] * c1 + harm[r, k, 3] * s1
+    return _wrap_pi(atan2_kernel(vs * c - vc * s, vc * c + vs * s))
+
+
 @_jit
 def angle_error_rows(
     theta: FloatArray, fund: FloatArray, harm: FloatArray, out: FloatArray
@@ -196,12 +225,36 @@ def angle_error_rows(
     ``fund[r] = (p_ss, p_sc, p_cc, p_cs, B0, A0)``: ``Sin = B0 + p_ss s + p_sc c``,
     ``Cos = A0 + p_cc c + p_cs s``; ``harm[r, k - 2] = (h_ss, h_sc, h_cc, h_cs)`` adds
     ``h_ss sin kt + h_sc cos kt`` to Sin and ``h_cc cos kt + h_cs sin kt`` to Cos (the
-    angle-addition recurrence for ``cos kt``, ``sin kt``).  Returns the number of ``|theta|``
-    beyond :data:`SINCOS_LIMIT` (the caller then uses the numpy path).
+    angle-addition recurrence for ``cos kt``, ``sin kt``).  2 or 6 harmonic slots (orders
+    2-3 or 2-7, zero-padded by the caller) run in one unrolled pass per sample, more in blocks
+    of :data:`BLOCK` samples.  Returns the number of ``|theta|`` beyond :data:`SINCOS_LIMIT`
+    (the caller then uses the numpy path).
     """
     rows, n = theta.shape
     n_harm = harm.shape[1]
     bad = 0
+    if n_harm == 2 or n_harm == 6:
+        for r in range(rows):
+            p_ss, p_sc, p_cc, p_cs, b0, a0 = (
+                fund[r, 0], fund[r, 1], fund[r, 2], fund[r, 3], fund[r, 4], fund[r, 5]
+            )
+            if n_harm == 2:
+                for i in range(n):
+                    t = theta[r, i]
+                    bad += not abs(t) <= SINCOS_LIMIT
+                    c, s = sincos_kernel(t)
+                    vs = b0 + p_ss * s + p_sc * c
+                    vc = a0 + p_cc * c + p_cs * s
+                    out[r, i] = _with_harmonics(c, s, vs, vc, harm, r, 2)
+            else:
+                for i in range(n):
+                    t = theta[r, i]
+                    bad += not abs(t) <= SINCOS_LIMIT
+                    c, s = sincos_kernel(t)
+                    vs = b0 + p_ss * s + p_sc * c
+                    vc = a0 + p_cc * c + p_cs * s
+                    out[r, i] = _with_harmonics(c, s, vs, vc, harm, r, 6)
+        return bad
     cb = np.empty(BLOCK)
     sb = np.empty(BLOCK)
     ck = np.empty(BLOCK)

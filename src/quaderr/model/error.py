@@ -166,6 +166,11 @@ def _arg_of_polynomial(
 _COMPILED = "quaderr.model._numba_kernels"
 
 
+def _harmonic_slots(count: int) -> int:
+    """Harmonic slots of the compiled angle_error kernel: 0, 2, 6 (zero-padded) or ``count``."""
+    return next((slots for slots in (0, 2, 6) if count <= slots), count)
+
+
 def _harmonic_terms(
     d: Distortion, k: int, expand: Callable[[ArrayLike], FloatArray]
 ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
@@ -203,7 +208,10 @@ def angle_error(theta: ArrayLike, d: Distortion) -> FloatArray:
     (theory.md section 0), which equals the wrapped difference exactly and needs no wrap step.
     ``sin(t + phi)`` is expanded by the addition theorem and the input harmonics by the
     recurrence ``e^{ikt} = e^{i(k-1)t} e^{it}``, so each chunk needs one ``tan`` (see
-    :func:`sincos`) and one ``arctan2``.
+    :func:`sincos`) and one ``arctan2``.  With the optional compiled kernels
+    (:mod:`quaderr.model._kernels`) the same expression runs in one pass per sample, with
+    ``cos t``, ``sin t`` and ``atan2`` of :mod:`quaderr.model._numba_kernels`; the two paths
+    agree to a few ulps.
     """
     if not isinstance(d, Distortion):
         raise TypeError(f"d must be a Distortion, got {type(d).__name__}")
@@ -223,10 +231,9 @@ def angle_error(theta: ArrayLike, d: Distortion) -> FloatArray:
     fast = compiled(_COMPILED, flat.size)
     if fast is not None:
         fund = np.concatenate([p_ss, p_sc, p_cc, p_cs, b0, a0], axis=1)
-        harm_coef = np.stack(
-            [np.concatenate(_harmonic_terms(d, k, expand), axis=1) for k in range(2, order + 1)],
-            axis=1,
-        ) if order > 1 else np.zeros((rows, 0, 4))
+        harm_coef = np.zeros((rows, _harmonic_slots(order - 1), 4))
+        for k in range(2, order + 1):
+            harm_coef[:, k - 2] = np.concatenate(_harmonic_terms(d, k, expand), axis=1)
         out = np.empty((rows, n), dtype=np.float64)
         if fast.angle_error_rows(flat, fund, harm_coef, out) == 0:
             return out.reshape(shape)
@@ -292,7 +299,10 @@ def exact_error(theta: ArrayLike, d: Distortion) -> FloatArray:
     ``rho_j = conj(1/r_j), s_j = -1`` for roots outside (``arg(1 - e^{i theta}/r)`` is the
     conjugate).  Each term is ``atan2(rho_i c - rho_r s, 1 - rho_r c - rho_i s)`` with a minus sign
     on the imaginary part, ``c, s = cos theta, sin theta``.  It is the paper's series summed in
-    closed form: ``sum_n r^n sin(n x)/n = atan2(r sin x, 1 - r cos x)``.
+    closed form: ``sum_n r^n sin(n x)/n = atan2(r sin x, 1 - r cos x)``.  The compiled kernels
+    (optional, :mod:`quaderr.model._kernels`) multiply the factors ``1 - rho_j e^{-i theta}``
+    (conjugated for ``s_j = -1``), ``e^{-i m theta}`` and ``e^{i K_c}`` and take one ``atan2`` of
+    the product: the argument of a product is the sum of the arguments mod ``2 pi``.
     """
     if not isinstance(d, Distortion):
         raise TypeError(f"d must be a Distortion, got {type(d).__name__}")

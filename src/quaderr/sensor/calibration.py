@@ -446,7 +446,10 @@ class Calibration:
         buffers (:meth:`quaderr.sensor.inverse_table.Inverse.apply`); apart from the output,
         memory use is a few chunk-sized buffers whatever the input size.  The ellipse model
         costs two subtractions, one fused 2x2 map (BLAS ``drotm``) and one ``atan2`` per
-        sample; the harmonic model adds two table reads, a multiply and an add.
+        sample; the harmonic model adds two table reads, a multiply and an add.  With the
+        optional compiled kernels (``pip install "quaderr[fast]"``, see
+        :mod:`quaderr.model._kernels`) all of it runs in one pass per sample; the result
+        agrees with the numpy path to a few ulps.
         """
         return self._inverse.apply(sin, cos, out)
 

@@ -7,8 +7,10 @@ error, :func:`_invert`) as ``G_j phi + H_j`` per cell, with its seam kept inside
 ``(-pi, pi]`` (:func:`_nudge_seam`) and its own error measured; :func:`check_monotone`
 refuses a model whose corrected angle does not wind once.  :class:`Inverse` holds the frame
 and the table of a :class:`~quaderr.sensor.calibration.Calibration` and applies them to
-samples chunk by chunk (:meth:`Inverse.apply`).  Imports only numpy and scipy (and the
-package's own model).
+samples chunk by chunk (:meth:`Inverse.apply`), or in one compiled pass when the optional
+numba kernels are chosen (:func:`quaderr.model._kernels.compiled`; the kernels
+``correct_ellipse`` / ``correct_table`` live in :mod:`quaderr.model._numba_kernels`).  Imports
+only numpy and scipy (and the package's own model).
 """
 
 from __future__ import annotations
