@@ -89,7 +89,7 @@ def child(kind: str, folder: Path, repeats: int, workers: int) -> dict[str, obje
 
         start = time.perf_counter()
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               dashboard_address=None)
+                               dashboard_address=":0")
         client = Client(cluster)
         client.wait_for_workers(workers)
         # the workers import quaderr before the timing, as this process did above

@@ -32,7 +32,7 @@ VOLATILE = ["seconds"]
 def client():  # type: ignore[no-untyped-def]
     """One LocalCluster of 2 single-threaded worker processes for the whole module."""
     cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                       dashboard_address=None)
+                                       dashboard_address=":0")
     with distributed.Client(cluster) as dask_client:
         dask_client.wait_for_workers(2, timeout=60)
         yield dask_client

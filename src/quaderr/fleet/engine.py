@@ -308,7 +308,7 @@ def _run_dask(todo: Batch, options: UnitOptions, *, client: Any, scheduler: str 
             else:
                 count = workers or os.cpu_count() or 1
                 cluster = LocalCluster(n_workers=count, threads_per_worker=1, processes=True,
-                                       dashboard_address=None)
+                                       dashboard_address=":0")
                 owned.append(cluster)
                 client = Client(cluster)
             owned.insert(0, client)
