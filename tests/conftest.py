@@ -1,5 +1,8 @@
 """Shared fixtures (the seeded random population of the cross-checks) and Hypothesis profiles.
 
+Kernels: the suite runs on the numpy path unless ``QUADERR_KERNELS`` says otherwise (see
+below); the ``kernels`` fixture runs a test on both paths.
+
 Hypothesis profile: ``ci`` when the environment variable ``CI`` is set (as ``.ci/run`` and
 every CI service do): derandomized, so that a run is reproducible and a failure in CI is the
 same failure on a laptop, with a fixed number of examples and no example database.  Otherwise
@@ -16,6 +19,13 @@ import pytest
 from hypothesis import HealthCheck, settings
 
 sys.path.insert(0, str(Path(__file__).parent))
+
+# The suite runs on the numpy kernels unless told otherwise (QUADERR_KERNELS=numba pytest runs
+# it on the compiled ones): in "auto" mode a process switches to the compiled kernels after
+# 2^25 samples, so which path a test took would depend on the tests before it.  The compiled
+# kernels are checked against the numpy path in tests/test_kernels.py and through the
+# ``kernels`` fixture below.
+os.environ.setdefault("QUADERR_KERNELS", "numpy")
 
 from population import random_population
 from quaderr import Distortion
