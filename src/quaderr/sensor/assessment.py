@@ -143,11 +143,14 @@ def assess_chunks(
     make_chunks: ChunkSource,
     *,
     on_chunk: Callable[[Any, FloatArray], None] | None = None,
+    before: Callable[[ArrayLike, ArrayLike], FloatArray] | None = None,
 ) -> CorrectionAssessment:
     """The assessment of :meth:`Calibration.assess_chunks` for a correction ``correct``.
 
     ``before = wrap(direction (atan2(Sin, Cos) - reference_offset) - reference)``,
     ``after = wrap(correct(Sin, Cos) - reference)``; see :class:`CorrectionAssessment`.
+    A callable ``before(Sin, Cos)`` replaces the raw angle of "before" (used by the kinds
+    whose raw angle needs more than atan2, e.g. a period count).
     """
     check_source(make_chunks)
 
@@ -160,32 +163,38 @@ def assess_chunks(
             s, c, r = triple(item, index)
             ref = _checked_reference(s, r)
             corrected = correct(s, c)
+            raw = None if before is None else before(s, c)
             if first and on_chunk is not None:
                 on_chunk(item, corrected)
             s_arr, c_arr = np.asarray(s), np.asarray(c)
             for start in range(0, ref.size, _BLOCK):
                 stop = min(start + _BLOCK, ref.size)
-                before, after = before_buf[: stop - start], after_buf[: stop - start]
-                np.arctan2(s_arr[start:stop], c_arr[start:stop], out=before, dtype=np.float64)
-                before -= reference_offset
+                earlier, after = before_buf[: stop - start], after_buf[: stop - start]
+                if raw is not None:
+                    np.subtract(raw[start:stop], ref[start:stop], out=earlier)
+                    np.subtract(corrected[start:stop], ref[start:stop], out=after)
+                    yield earlier, after
+                    continue
+                np.arctan2(s_arr[start:stop], c_arr[start:stop], out=earlier, dtype=np.float64)
+                earlier -= reference_offset
                 if direction != 1:
-                    before *= direction
-                before -= ref[start:stop]
+                    earlier *= direction
+                earlier -= ref[start:stop]
                 np.subtract(corrected[start:stop], ref[start:stop], out=after)
-                yield before, after
+                yield earlier, after
 
     spreads = (_Spread(), _Spread())
-    for before, after in errors(make_chunks, True):
-        spreads[0].add(before)
-        spreads[1].add(after)
+    for old, new in errors(make_chunks, True):
+        spreads[0].add(old)
+        spreads[1].add(new)
     if spreads[0].n == 0:
         raise InputError("make_chunks returned no samples to assess")
     results = [spread.result() for spread in spreads]
     if results[0] is None or results[1] is None:
         spreads = (_Spread(spreads[0].mean()), _Spread(spreads[1].mean()))
-        for before, after in errors(make_chunks, False):
-            spreads[0].add(before)
-            spreads[1].add(after)
+        for old, new in errors(make_chunks, False):
+            spreads[0].add(old)
+            spreads[1].add(new)
         results = [spread.result() for spread in spreads]
     # on the second pass s = 0 exactly, so both results exist
     assert results[0] is not None

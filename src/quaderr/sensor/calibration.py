@@ -487,7 +487,7 @@ class Calibration:
 
     # ------------------------------------------------------------------ persistence
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready dictionary (format ``quaderr-calibration``, version 1)."""
+        """JSON-ready dictionary (format ``quaderr-calibration``, kind ``"static"``)."""
         return calibration_schema.to_record(self)
 
     def to_json(self) -> str:
@@ -503,7 +503,8 @@ class Calibration:
         The file is a JSON object with ``"format": "quaderr-calibration"`` and an integer
         ``"version"``; older versions are upgraded step by step through the migration table of
         :mod:`~quaderr.sensor.calibration_schema`, and a version newer than this quaderr knows
-        raises ``ValueError``.  Required fields: ``model``, ``distortion``.  Missing optional
+        raises ``ValueError``, as does a file of another kind (``"periodic"``, ``"windowed"``:
+        read those with :func:`quaderr.sensor.load_calibration`).  Required fields: ``model``, ``distortion``.  Missing optional
         fields take these defaults: ``direction = 1``, ``reference_offset = 0.0``,
         ``table_size = None`` (chosen again from the tolerance), ``table_tolerance = 1e-7``
         rad, ``info = {}``.  ``table_error``, ``harmonics`` and the other informational fields

@@ -5,8 +5,24 @@ A file is a JSON object with ``"format": "quaderr-calibration"`` and an integer 
 :class:`~quaderr.sensor.calibration.Calibration`;
 :func:`from_record` reads this or an older version, upgrading it step by step through
 :data:`_MIGRATIONS` (``version -> function`` giving the next version; version 1 is the first,
-so the table is still empty), and returns the constructor arguments.  A version newer than this
+1 -> 2 adds ``"kind"``), and returns the constructor arguments.  A version newer than this
 quaderr knows raises ValueError.
+
+Version 2 has three kinds (field ``"kind"``):
+
+``"static"``
+    One :class:`~quaderr.sensor.calibration.Calibration` (the version-1 fields plus ``kind``).
+``"periodic"``
+    Many signal periods per turn
+    (:class:`~quaderr.sensor.calibration_periodic.PeriodicCalibration`): a per-period
+    (electrical) calibration under ``"electrical"`` (the static fields) and a per-turn
+    mechanical correction under ``"mechanical"``.
+``"windowed"``
+    Drifting parameters (:class:`~quaderr.sensor.calibration_windowed.WindowedCalibration`):
+    window centres and one parameter set per window, interpolated linearly between centres.
+
+:func:`upgrade` checks and migrates any record; :func:`from_record` reads the static kind;
+:func:`quaderr.sensor.calibration_load.load_calibration` reads any kind.
 """
 
 from __future__ import annotations
@@ -28,26 +44,46 @@ if TYPE_CHECKING:  # pragma: no cover - typing only
 
 __all__ = [
     "CALIBRATION_FORMAT",
+    "CALIBRATION_KINDS",
     "CALIBRATION_VERSION",
     "decode_json",
+    "distortion_from_dict",
     "from_record",
+    "header",
     "json_safe",
     "named_values",
+    "static_arguments",
+    "static_body",
     "to_record",
+    "upgrade",
 ]
 
 #: ``"format"`` field of a calibration file.
 CALIBRATION_FORMAT = "quaderr-calibration"
 #: Version written by :meth:`Calibration.to_json`.
-CALIBRATION_VERSION = 1
+CALIBRATION_VERSION = 2
+#: The kinds of calibration a version-2 file holds (field ``"kind"``).
+CALIBRATION_KINDS = ("static", "periodic", "windowed")
+
+
+def header(kind: str) -> dict[str, Any]:
+    """The fields every file starts with: format, version, kind, quaderr version."""
+    return {
+        "format": CALIBRATION_FORMAT,
+        "version": CALIBRATION_VERSION,
+        "kind": kind,
+        "quaderr_version": __version__,
+    }
 
 
 def to_record(calibration: Calibration) -> dict[str, Any]:
     """JSON-ready dictionary of ``calibration`` (format ``quaderr-calibration``, this version)."""
+    return {**header("static"), **static_body(calibration)}
+
+
+def static_body(calibration: Calibration) -> dict[str, Any]:
+    """The fields of one static calibration (also nested in the periodic kind)."""
     return {
-        "format": CALIBRATION_FORMAT,
-        "version": CALIBRATION_VERSION,
-        "quaderr_version": __version__,
         "model": calibration.model,
         "harmonics": calibration.harmonics,
         "direction": calibration.direction,
@@ -86,8 +122,21 @@ def from_record(data: Mapping[str, Any]) -> dict[str, Any]:
     Required fields: ``model``, ``distortion``.  Missing optional fields take these defaults:
     ``direction = 1``, ``reference_offset = 0.0``, ``table_size = None`` (chosen again from the
     tolerance), ``table_tolerance = 1e-7`` rad, ``info = {}``.  ``table_error``, ``harmonics``
-    and the other informational fields are recomputed by the Calibration.
+    and the other informational fields are recomputed by the Calibration.  A record of another
+    kind raises InputError naming it.
     """
+    record = upgrade(data)
+    if record["kind"] != "static":
+        raise InputError(
+            f"calibration is of kind {record['kind']!r}, not a single static calibration; "
+            "load it with quaderr.sensor.load_calibration"
+        )
+    del record["kind"]
+    return static_arguments(record)
+
+
+def upgrade(data: Mapping[str, Any]) -> dict[str, Any]:
+    """``data`` checked (format, version) and migrated to this version, as a new dict."""
     if not isinstance(data, Mapping):
         raise InputError(f"calibration must be a JSON object, got {type(data).__name__}")
     if data.get("format") != CALIBRATION_FORMAT:
@@ -106,18 +155,30 @@ def from_record(data: Mapping[str, Any]) -> dict[str, Any]:
     record = dict(data)
     while record["version"] < CALIBRATION_VERSION:
         record = _MIGRATIONS[record["version"]](record)
+    if record.get("kind") not in CALIBRATION_KINDS:
+        raise InputError(
+            f"calibration kind must be one of {list(CALIBRATION_KINDS)}, got "
+            f"{record.get('kind')!r}"
+        )
+    return record
+
+
+def static_arguments(record: Mapping[str, Any], where: str = "calibration") -> dict[str, Any]:
+    """Constructor arguments of :class:`Calibration` from the static fields of ``record``."""
+    if not isinstance(record, Mapping):
+        raise InputError(f"{where} must be a JSON object, got {type(record).__name__}")
     unknown = sorted(set(record) - _KNOWN_FIELDS)
     if unknown:
         raise InputError(
-            f"calibration has unknown field(s) {unknown} for version {CALIBRATION_VERSION}"
+            f"{where} has unknown field(s) {unknown} for version {CALIBRATION_VERSION}"
         )
     for name in ("model", "distortion"):
         if name not in record:
-            raise InputError(f"calibration lacks the required field {name!r}")
+            raise InputError(f"{where} lacks the required field {name!r}")
     values = {**_DEFAULTS, **{k: record[k] for k in _DEFAULTS if k in record}}
     return {
         "model": record["model"],
-        "distortion": _distortion_from_dict(record["distortion"]),
+        "distortion": distortion_from_dict(record["distortion"]),
         **{name: values[name] for name in _DEFAULTS},
     }
 
@@ -142,12 +203,19 @@ _KNOWN_FIELDS = {
     "table_error",
     *_DEFAULTS,
 }
+
+
+def _v1_to_v2(record: dict[str, Any]) -> dict[str, Any]:
+    """Version 1 held one static calibration: version 2 names it ``"kind": "static"``."""
+    return {**record, "version": 2, "kind": "static"}
+
+
 #: Migration table: ``version -> function`` that upgrades a record to ``version + 1``.
-#: Version 1 is the first format, so there is nothing to migrate yet.
-_MIGRATIONS: dict[int, Callable[[dict[str, Any]], dict[str, Any]]] = {}
+_MIGRATIONS: dict[int, Callable[[dict[str, Any]], dict[str, Any]]] = {1: _v1_to_v2}
 
 
-def _distortion_from_dict(data: Any) -> Distortion:
+def distortion_from_dict(data: Any) -> Distortion:
+    """The :class:`~quaderr.Distortion` of a ``"distortion"`` object (``describe()``'s form)."""
     if not isinstance(data, Mapping):
         raise InputError(f"calibration 'distortion' must be an object, got {data!r}")
     unknown = sorted(set(data) - {*SCALAR_FIELDS, "cos_harmonics", "sin_harmonics"})
