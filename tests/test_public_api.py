@@ -58,6 +58,8 @@ WINGS = {
         "detect_bias", "detect_quantisation", "differential", "displacement",
         "fit_time_reference", "fit_windows", "read_differential", "remove_bias",
         "shift_calibration",
+        # calibration kinds of many periods per turn and of drifting parameters (issue 13)
+        "PeriodicCalibration", "WindowedCalibration", "load_calibration",
     },
 }
 

@@ -15,7 +15,10 @@ file format in :mod:`~quaderr.sensor.calibration_schema`, the C header in
 ``quaderr analyze``).  Real front ends: :mod:`~quaderr.sensor.frontend` (rail-referenced and
 differential signals, coarse ADCs), :mod:`~quaderr.sensor.resolver` (carrier demodulation),
 :mod:`~quaderr.sensor.time_reference` (time as the reference), :mod:`~quaderr.sensor.periods`
-(many periods per turn) and :mod:`~quaderr.sensor.drift` (parameters drifting over windows).
+(many periods per turn) and :mod:`~quaderr.sensor.drift` (parameters drifting over windows);
+their calibrations are :mod:`~quaderr.sensor.calibration_periodic` (per period or per turn) and
+:mod:`~quaderr.sensor.calibration_windowed` (interpolated between windows), and
+:mod:`~quaderr.sensor.calibration_load` reads a calibration file of any kind.
 :mod:`~quaderr.sensor.report` and :mod:`~quaderr.sensor.plots` present an
 analysis; no compute module imports them.  :mod:`~quaderr.sensor.crossval` assesses a
 calibration out of sample (interleaved K-fold).
@@ -26,6 +29,9 @@ This wing uses the exact model (:mod:`quaderr.model`) and nothing of the other w
 from quaderr.sensor.assessment import CorrectionAssessment
 from quaderr.sensor.attribution import Attribution, Contribution, attribute
 from quaderr.sensor.calibration import Calibration
+from quaderr.sensor.calibration_load import load_calibration
+from quaderr.sensor.calibration_periodic import PeriodicCalibration
+from quaderr.sensor.calibration_windowed import WindowedCalibration
 from quaderr.sensor.crossval import CrossValidation, cross_validate
 from quaderr.sensor.drift import WindowFits, displacement, fit_windows
 from quaderr.sensor.ellipse import EllipseFit, fit_ellipse, fit_ellipse_chunks
@@ -60,12 +66,14 @@ __all__ = [
     "EllipseFit",
     "ErrorFit",
     "HarmonicFit",
+    "PeriodicCalibration",
     "PeriodsAnalysis",
     "Quantisation",
     "Recording",
     "RecordingError",
     "TimeReferenceFit",
     "WindowFits",
+    "WindowedCalibration",
     "analyze_periods",
     "attribute",
     "cross_validate",
@@ -83,6 +91,7 @@ __all__ = [
     "fit_time_reference",
     "fit_windows",
     "iter_recording",
+    "load_calibration",
     "read_differential",
     "read_recording",
     "remove_bias",

@@ -1,10 +1,13 @@
 """Drifting parameters of long recordings (interferometers, temperature runs).
 
-:func:`fit_windows` fits the distortion in windows of ``W`` signal periods and returns each
-parameter against time with its standard error, and a chi-square test of whether it drifts
-more than its standard errors allow.  :class:`DriftCalibration` corrects with parameters
-interpolated between the windows.  :func:`displacement` turns the unwrapped phase into a
-displacement for an interferometer (single or double pass).  Pure computation.
+:func:`fit_windows` fits the distortion in windows of ``W`` signal periods (the ellipse model,
+or the harmonic model against a reference) and returns each parameter against time with its
+standard error, and a chi-square test of whether it drifts more than its standard errors
+allow.  Its :attr:`WindowFits.calibration` is the time-varying correction,
+:class:`~quaderr.sensor.calibration_windowed.WindowedCalibration` (the signal model
+interpolated linearly between window centres, storable in the calibration file).
+:func:`displacement` turns the unwrapped phase into a displacement for an interferometer
+(single or double pass).  Pure computation.
 """
 
 from __future__ import annotations
@@ -20,58 +23,20 @@ from scipy import stats
 
 from quaderr._errors import InputError
 from quaderr.sensor.calibration import Calibration
-from quaderr.sensor.ellipse import fit_ellipse
+from quaderr.sensor.calibration_windowed import WindowedCalibration
+from quaderr.sensor.ellipse import EllipseFit, fit_ellipse
+from quaderr.sensor.harmonic import HarmonicFit, fit_harmonic
 
-__all__ = ["DriftCalibration", "WindowFits", "displacement", "fit_windows"]
+__all__ = ["WindowFits", "displacement", "fit_windows"]
 
 FloatArray = NDArray[np.float64]
 
-#: Parameters followed over the windows (those of the ellipse model).
+#: Parameters followed over the windows and tested for drift (those of the fundamental).
 PARAMETERS: tuple[str, ...] = ("cos_offset", "sin_offset", "cos_amplitude", "sin_amplitude",
                                "amplitude_ratio", "phase_difference")
 
 #: A parameter drifts when its chi-square about the weighted mean has a p-value below this.
 DRIFT_P_VALUE = 1e-3
-
-
-def _ellipse_angle(sin: FloatArray, cos: FloatArray, a0: FloatArray, b0: FloatArray,
-                   a1: FloatArray, b1: FloatArray, pc: FloatArray, ps: FloatArray) -> FloatArray:
-    """Exact inverse of the fundamental ellipse, sample by sample (parameters per sample)."""
-    x = (cos - a0) / a1  # = cos t cos pc - sin t sin pc
-    y = (sin - b0) / b1  # = sin t cos ps + cos t sin ps
-    det = np.cos(pc) * np.cos(ps) + np.sin(pc) * np.sin(ps)  # cos(pc - ps)
-    cos_t = (np.cos(ps) * x + np.sin(pc) * y) / det
-    sin_t = (np.cos(pc) * y - np.sin(ps) * x) / det
-    return np.asarray(np.arctan2(sin_t, cos_t))
-
-
-@dataclass(frozen=True, eq=False)
-class DriftCalibration:
-    """An ellipse correction with parameters interpolated linearly between window centres.
-
-    Attributes
-    ----------
-    time : ndarray, shape ``(w,)``
-        Window centres (s, or sample index without a time column).
-    parameters : dict
-        ``{name: ndarray (w,)}`` for ``cos_offset, sin_offset, cos_amplitude, sin_amplitude,
-        cos_phase, sin_phase``; held constant beyond the first and last centre.
-    """
-
-    time: FloatArray
-    parameters: dict[str, FloatArray]
-
-    def correct(self, sin: ArrayLike, cos: ArrayLike, time: ArrayLike) -> FloatArray:
-        """Corrected angle (rad, wrapped) of samples taken at ``time``."""
-        s = np.asarray(sin, dtype=np.float64)
-        c = np.asarray(cos, dtype=np.float64)
-        t = np.asarray(time, dtype=np.float64)
-        if not (s.shape == c.shape == t.shape):
-            raise InputError(f"sin, cos and time must have equal shapes, got {s.shape}, "
-                             f"{c.shape}, {t.shape}")
-        p = {name: np.interp(t, self.time, v) for name, v in self.parameters.items()}
-        return _ellipse_angle(s, c, p["cos_offset"], p["sin_offset"], p["cos_amplitude"],
-                              p["sin_amplitude"], p["cos_phase"], p["sin_phase"])
 
 
 @dataclass(frozen=True, eq=False)
@@ -92,10 +57,13 @@ class WindowFits:
     drifting : tuple of str
         Parameters with ``p_value < 1e-3``: they drift more than their standard errors allow.
     periods_per_window : int
-    calibration : DriftCalibration
+    calibration : WindowedCalibration
         The time-varying correction (offered when ``drifting`` is not empty).
     static : Calibration
         The single calibration of the whole recording, for comparison.
+    model : {"ellipse", "harmonic"}
+    harmonics : int
+        ``K`` of every window (1 for the ellipse model).
     """
 
     time: FloatArray
@@ -106,8 +74,15 @@ class WindowFits:
     p_value: dict[str, float]
     drifting: tuple[str, ...]
     periods_per_window: int
-    calibration: DriftCalibration
+    calibration: WindowedCalibration
     static: Calibration
+    model: str = "ellipse"
+    harmonics: int = 1
+
+    @property
+    def offered(self) -> bool:
+        """Whether the time-varying calibration is offered: some parameter drifts."""
+        return bool(self.drifting)
 
     def sentence(self) -> str:
         """One line: which parameters drift beyond their standard errors."""
@@ -126,8 +101,11 @@ def fit_windows(
     *,
     periods_per_window: int,
     time: ArrayLike | None = None,
+    reference: ArrayLike | None = None,
+    model: Literal["auto", "ellipse", "harmonic"] = "ellipse",
+    harmonics: int | Literal["auto"] = "auto",
 ) -> WindowFits:
-    """Fit the ellipse model in windows of ``W`` signal periods.
+    """Fit the distortion in windows of ``W`` signal periods.
 
     Parameters
     ----------
@@ -135,21 +113,31 @@ def fit_windows(
     periods_per_window : int
         ``W``; a window holds ``W`` turns of the unwrapped signal angle.
     time : array_like, optional
-        Sample times (s); default the sample index.
+        Sample times (s); default the sample index.  The window centres are on this axis.
+    reference : array_like, optional
+        Reference angle (rad); needed by the harmonic model.
+    model : {"ellipse", "harmonic", "auto"}
+        The model of every window; ``"auto"`` is the harmonic model when there is a
+        reference, else the ellipse model.
+    harmonics : int or "auto"
+        ``K`` of the harmonic model: ``"auto"`` chooses it once, by
+        :func:`~quaderr.fit_harmonic` on the whole recording, and every window uses it.
 
     Notes
     -----
-    The windows are cut where the unwrapped angle of the whole recording's ellipse-corrected
-    signals crosses multiples of ``2 pi W``; a last partial window with fewer than ``W / 2``
-    periods joins the one before.  Each window is fitted by
-    :func:`quaderr.sensor.ellipse.fit_ellipse` (values and standard errors).  The drift test
-    per parameter is ``chi2 = sum_i ((v_i - v_bar) / se_i)^2`` with
+    The windows are cut where the unwrapped angle of the whole recording's corrected signals
+    crosses multiples of ``2 pi W``; a last partial window with fewer than ``W / 2`` periods
+    joins the one before.  Each window is fitted by :func:`quaderr.sensor.ellipse.fit_ellipse`
+    or :func:`quaderr.sensor.harmonic.fit_harmonic` (values and standard errors).  The drift
+    test per parameter is ``chi2 = sum_i ((v_i - v_bar) / se_i)^2`` with
     ``v_bar = sum(v_i / se_i^2) / sum(1 / se_i^2)``, compared with chi-square on ``w - 1``
     degrees of freedom.
     """
     w = periods_per_window
     if isinstance(w, bool) or not isinstance(w, int) or w < 1:
         raise InputError(f"periods_per_window must be an integer >= 1, got {w!r}")
+    if model not in ("auto", "ellipse", "harmonic"):
+        raise InputError(f"model must be 'auto', 'ellipse' or 'harmonic', got {model!r}")
     s = np.asarray(sin, dtype=np.float64)
     c = np.asarray(cos, dtype=np.float64)
     if s.ndim != 1 or s.shape != c.shape:
@@ -157,29 +145,50 @@ def fit_windows(
     t = np.arange(s.size, dtype=np.float64) if time is None else np.asarray(time, np.float64)
     if t.shape != s.shape:
         raise InputError(f"time must have the length of sin, got {t.shape}")
-    static = Calibration.from_fit(fit_ellipse(s, c), n_samples=s.size)
+    ref = None if reference is None else np.asarray(reference, dtype=np.float64)
+    if ref is not None and ref.shape != s.shape:
+        raise InputError(f"reference must have the length of sin, got {ref.shape}")
+    chosen = ("harmonic" if ref is not None else "ellipse") if model == "auto" else model
+    if chosen == "harmonic" and ref is None:
+        raise InputError("model 'harmonic' needs a reference angle (reference=...)")
+    whole: HarmonicFit | EllipseFit = (
+        fit_harmonic(s, c, ref, harmonics=harmonics) if chosen == "harmonic" and ref is not None
+        else fit_ellipse(s, c))
+    order = int(whole.harmonics) if isinstance(whole, HarmonicFit) else 1
+    static = Calibration.from_fit(whole, n_samples=s.size)
     phase = np.unwrap(static.correct(s, c))
     periods = np.abs(phase - phase[0]) / (2 * math.pi)
+    if w > periods[-1]:
+        raise InputError(f"a window of {w} periods is larger than the recording, which holds "
+                         f"{periods[-1]:.1f} periods")
     n_windows = int(periods[-1] // w)
     if periods[-1] - n_windows * w >= w / 2:
         n_windows += 1
     if n_windows < 2:
-        raise InputError(f"the recording holds {periods[-1]:.1f} periods: fewer than two "
-                         f"windows of {w} periods")
+        raise InputError(f"too few windows: the recording holds {periods[-1]:.1f} periods, "
+                         f"fewer than two windows of {w} periods")
     cuts = np.searchsorted(periods, w * np.arange(1, n_windows), side="left")
     edges = np.concatenate([[0], cuts, [s.size]]).astype(np.int64)
-    values: dict[str, list[float]] = {name: [] for name in (*PARAMETERS, "cos_phase",
-                                                             "sin_phase")}
+    values: dict[str, list[float]] = {name: [] for name in PARAMETERS}
     errors: dict[str, list[float]] = {name: [] for name in PARAMETERS}
-    centres = []
+    centres, distortions, offsets, directions = [], [], [], set()
     for lo, hi in itertools.pairwise(edges):
-        fit = fit_ellipse(s[lo:hi], c[lo:hi])
+        fit: HarmonicFit | EllipseFit
+        if ref is not None and chosen == "harmonic":
+            fit = fit_harmonic(s[lo:hi], c[lo:hi], ref[lo:hi], harmonics=order)
+            directions.add(int(fit.direction))
+            offsets.append(float(fit.reference_offset))
+        else:
+            fit = fit_ellipse(s[lo:hi], c[lo:hi])
+            offsets.append(0.0)
         got = fit.values()
-        for name in values:
-            values[name].append(got[name])
         for name in PARAMETERS:
+            values[name].append(got[name])
             errors[name].append(float(fit.stderr[name]))
+        distortions.append(fit.distortion)
         centres.append(0.5 * (t[lo] + t[hi - 1]))
+    if len(directions) > 1:
+        raise InputError("the windows disagree on the counting direction of the reference")
     v = {name: np.asarray(x) for name, x in values.items()}
     se = {name: np.asarray(x) for name, x in errors.items()}
     chi2: dict[str, float] = {}
@@ -191,14 +200,21 @@ def fit_windows(
         p_value[name] = float(stats.chi2.sf(chi2[name], v[name].size - 1))
     drifting = tuple(name for name in PARAMETERS if p_value[name] < DRIFT_P_VALUE)
     centre_time = np.asarray(centres)
-    kept = ("cos_offset", "sin_offset", "cos_amplitude", "sin_amplitude", "cos_phase",
-            "sin_phase")
+    # the zero of the output frame, unwrapped over the windows so that it interpolates
+    offset_array = np.unwrap(np.asarray(offsets))
+    calibration = WindowedCalibration(
+        model=chosen, axis="sample" if time is None else "time", centres=centre_time,  # type: ignore[arg-type]
+        distortions=tuple(distortions), direction=directions.pop() if directions else 1,
+        reference_offsets=offset_array, periods_per_window=w,
+        info={"model": chosen, "harmonics": order, "n_samples": int(s.size),
+              "drifting": list(drifting), "p_value": p_value, "chi2": chi2,
+              "window_bounds": [[int(a), int(b)] for a, b in itertools.pairwise(edges)]},
+    )
     return WindowFits(
         time=centre_time, bounds=np.stack([edges[:-1], edges[1:]], axis=1),
-        values={name: v[name] for name in PARAMETERS}, stderr=se, chi2=chi2, p_value=p_value,
-        drifting=drifting, periods_per_window=w,
-        calibration=DriftCalibration(time=centre_time, parameters={k: v[k] for k in kept}),
-        static=static,
+        values=v, stderr=se, chi2=chi2, p_value=p_value,
+        drifting=drifting, periods_per_window=w, calibration=calibration, static=static,
+        model=chosen, harmonics=order,
     )
 
 
