@@ -131,7 +131,8 @@ def test_periods_window_and_wavelength(tmp_path, capsys):
     assert "mechanical angle" in " ".join(capsys.readouterr().out.split())
     table = np.loadtxt(angle_csv, delimiter=",", skiprows=1)
     np.testing.assert_allclose(table[:, 1], m, atol=1e-12)
-    left = table[:, 0] - m  # the per-period model leaves the eccentricity, 1e-3 rad
+    left = np.angle(np.exp(1j * (table[:, 0] - m)))  # wrapped output; the per-period model
+    # leaves the eccentricity, 1e-3 rad
     assert np.std(left) == pytest.approx(1e-3 / np.sqrt(2), rel=0.05)
     # an interferometer: 60 periods, a drifting offset, no reference
     t = np.linspace(0, 6, 9000)

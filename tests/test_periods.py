@@ -65,7 +65,7 @@ def test_calibration_per_period_and_per_turn_give_the_mechanical_angle():
     out = analyze_periods(s, c, m, periods_per_turn=N)
     coarse = m + np.random.default_rng(4).uniform(-0.4, 0.4, m.size) * np.pi / N
     for mode, bound in (("period", 1.5 * ECC), ("turn", 2e-5)):
-        angle = out.calibration(mode).correct(s, c, coarse)  # type: ignore[arg-type]
+        angle = out.calibration(mode).correct_coarse(s, c, coarse)  # type: ignore[arg-type]
         error = angle - m
         assert np.sqrt(np.mean((error - error.mean()) ** 2)) < bound, mode
     with pytest.raises(InputError, match="mode"):

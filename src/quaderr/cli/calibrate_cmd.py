@@ -36,7 +36,7 @@ from quaderr.cli._recording_opts import (
     iter_recording_chunks,
     load_recording,
 )
-from quaderr.sensor import Calibration, CorrectionAssessment, export_c
+from quaderr.sensor import Calibration, CorrectionAssessment, export_c, load_calibration
 from quaderr.sensor.recording import Recording
 
 __all__ = ["calibrate", "correct"]
@@ -54,8 +54,21 @@ _CHUNK_SAMPLES = 1_000_000
 ForceOption = Annotated[bool, typer.Option("--force", help="Overwrite existing output files.")]
 PeriodsOption = Annotated[int, typer.Option(
     "--periods-per-turn", help="Signal periods per turn of the reference: the calibration is "
-    "per period (fitted against N times the reference); `correct` then counts the periods "
-    "with the reference and writes the mechanical angle.")]
+    "per period (fitted against N times the reference; with --per-turn also per turn) and "
+    "`correct` writes the mechanical angle, counting the periods from the first sample.")]
+PerTurnOption = Annotated[bool, typer.Option(
+    "--per-turn", help="With --periods-per-turn N: add the per-turn mechanical correction "
+    "(eccentricity and period-to-period spread, a Fourier series of the mechanical angle).")]
+WindowOption = Annotated[int | None, typer.Option(
+    "--window", help="Fit the model in windows of W signal periods; when the parameters drift "
+    "beyond their standard errors, write the time-varying (windowed) calibration, "
+    "interpolated linearly between the window centres (the recording is read into memory).")]
+KeepWindowsOption = Annotated[bool, typer.Option(
+    "--keep-windows", help="With --window: write the windowed calibration even when no "
+    "parameter drifts.")]
+StartPeriodOption = Annotated[int | None, typer.Option(
+    "--start-period", help="Periodic calibrations: the period of the turn (0..N-1) the first "
+    "sample lies in; default: read from the reference column.")]
 UnitOption = Annotated[
     str,
     typer.Option("--unit", help="Angle unit of the output: deg, arcmin, arcsec or rad."),
@@ -264,18 +277,39 @@ def calibrate(
     skip_invalid: SkipInvalidOption = False,
     force: ForceOption = False,
     periods_per_turn: PeriodsOption = 1,
+    per_turn: PerTurnOption = False,
+    window: WindowOption = None,
+    keep_windows: KeepWindowsOption = False,
 ) -> None:
     """Fit a correction to a recording and write it as a calibration file."""
+    from quaderr.cli import calibrate_kinds
+
     if model not in _MODELS:
         raise CliError(f"--model must be one of {', '.join(_MODELS)}, got {model!r}")
     order = _parse_harmonics(harmonics)
     unit_factor(unit)
+    _check_kind_options(periods_per_turn, per_turn, window, keep_windows, c_header)
     outputs = [output] if c_header is None else [output, c_header]
     if c_header is not None and output.resolve() == c_header.resolve():
         raise CliError("--output and --c-header must be different files")
     for target in outputs:
         check_output_path(target, inputs=(file,), force=force)
+    if periods_per_turn > 1:
+        calibrate_kinds.calibrate_periodic(
+            _Source(file, preset, columns, reference_unit, skip_invalid), file=file,
+            output=output, model=model, harmonics=order, periods_per_turn=periods_per_turn,
+            per_turn=per_turn, unit=unit)
+        return
     source = _Source(file, preset, columns, reference_unit, skip_invalid, periods_per_turn)
+    drift_line = ""
+    if window is not None:
+        fits = calibrate_kinds.calibrate_windowed(source, file=file, model=model,
+                                                  harmonics=order, window=window)
+        if fits.offered or keep_windows:
+            calibrate_kinds.write_windowed(fits, source, file=file, output=output, unit=unit)
+            return
+        drift_line = (f"drift: {fits.sentence()}; wrote the static calibration of the whole "
+                      "recording (--keep-windows writes the windowed one)")
     with (
         _progress("reading", disable=not source.stream) as progress,
         warnings.catch_warnings(record=True) as caught,
@@ -331,8 +365,29 @@ def calibrate(
     console.print(table)
     if bias_line:
         console.print(bias_line)
+    if drift_line:
+        console.print(drift_line)
     console.print("wrote " + ", ".join(str(p) for p in outputs))
     _report_warnings(console, caught)
+
+
+def _check_kind_options(periods_per_turn: int, per_turn: bool, window: int | None,
+                        keep_windows: bool, c_header: Path | None) -> None:
+    """Options of the periodic and windowed kinds: valid, and not combined."""
+    if periods_per_turn < 1:
+        raise CliError(f"--periods-per-turn must be an integer >= 1, got {periods_per_turn}")
+    if per_turn and periods_per_turn == 1:
+        raise CliError("--per-turn needs --periods-per-turn N with N > 1")
+    if window is not None and window < 1:
+        raise CliError(f"--window must be an integer >= 1 (periods), got {window}")
+    if keep_windows and window is None:
+        raise CliError("--keep-windows needs --window W")
+    if window is not None and periods_per_turn > 1:
+        raise CliError("--window and --periods-per-turn cannot be combined")
+    if c_header is not None and (window is not None or periods_per_turn > 1):
+        kind = "windowed" if window is not None else "periodic"
+        raise CliError(f"--c-header exports the static calibration only; the {kind} kind "
+                       "(state from sample to sample) has no C export")
 
 
 def _front_end_bias(source: _Source, calibration: Calibration, table: Table, unit: str) -> str:
@@ -379,15 +434,28 @@ def correct(
     skip_invalid: SkipInvalidOption = False,
     force: ForceOption = False,
     periods_per_turn: PeriodsOption = 1,
+    start_period: StartPeriodOption = None,
 ) -> None:
     """Apply a calibration: write the corrected angle of every sample as CSV."""
+    from quaderr.cli import calibrate_kinds
+
     factor = unit_factor(unit)
     _existing(calibration_file, "calibration")
     check_output_path(output, inputs=(file, calibration_file), force=force)
     try:
-        calibration = Calibration.from_json(calibration_file.read_bytes())
+        loaded = load_calibration(calibration_file.read_bytes())
     except InputError as exc:
         raise CliError(f"calibration {str(calibration_file)!r}: {exc}") from None
+    if not isinstance(loaded, Calibration):
+        calibrate_kinds.periods_check(loaded, periods_per_turn)
+        calibrate_kinds.correct_kind(
+            loaded, _Source(file, preset, columns, reference_unit, skip_invalid),
+            output=output, unit=unit, start_period=start_period)
+        return
+    if start_period is not None:
+        raise CliError("--start-period applies to a periodic calibration (calibrate "
+                       "--periods-per-turn N); this one is static")
+    calibration = loaded
     source = _Source(file, preset, columns, reference_unit, skip_invalid, periods_per_turn)
     if source.stream:  # look at the first chunk: is there a reference angle?
         for _ in source():

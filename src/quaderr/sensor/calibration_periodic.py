@@ -54,7 +54,7 @@ def _check_periods(n: Any) -> int:
 def _check_mode(mode: Any) -> PeriodMode:
     if mode not in ("period", "turn"):
         raise InputError(f"mode must be 'period' or 'turn', got {mode!r}")
-    return mode  # type: ignore[no-any-return]
+    return mode
 
 
 def _series(m: FloatArray, cos_coef: FloatArray, sin_coef: FloatArray) -> FloatArray:
@@ -148,6 +148,7 @@ class PeriodicCalibration:
         harmonics: int | Literal["auto"] = "auto",
         max_order: int | None = None,
         table_tolerance: float = DEFAULT_TABLE_TOLERANCE,
+        electrical: Calibration | None = None,
     ) -> PeriodicCalibration:
         """Fit to arrays; see :meth:`fit_chunks` (the data as a single chunk)."""
         return cls.fit_chunks(
@@ -158,6 +159,7 @@ class PeriodicCalibration:
             max_order=max_order,
             table_tolerance=table_tolerance,
             source="<arrays>",
+            electrical=electrical,
         )
 
     @classmethod
@@ -171,6 +173,7 @@ class PeriodicCalibration:
         max_order: int | None = None,
         table_tolerance: float = DEFAULT_TABLE_TOLERANCE,
         source: str = "<chunks>",
+        electrical: Calibration | None = None,
     ) -> PeriodicCalibration:
         """Fit the per-period calibration and (``"turn"`` mode) the mechanical correction.
 
@@ -192,6 +195,9 @@ class PeriodicCalibration:
             As for :class:`~quaderr.sensor.calibration.Calibration`.
         source : str
             Stored in ``info``.
+        electrical : Calibration, optional
+            A per-period calibration already fitted against ``N`` times the reference (then
+            only the mechanical pass runs).
 
         Notes
         -----
@@ -216,13 +222,16 @@ class PeriodicCalibration:
                     )
                 yield s, c, n_per * np.asarray(r, dtype=np.float64)
 
-        electrical = Calibration.fit_chunks(
-            electrical_chunks,
-            model="harmonic",
-            harmonics=harmonics,
-            table_tolerance=table_tolerance,
-            source=source,
-        )
+        if electrical is None:
+            electrical = Calibration.fit_chunks(
+                electrical_chunks,
+                model="harmonic",
+                harmonics=harmonics,
+                table_tolerance=table_tolerance,
+                source=source,
+            )
+        elif not isinstance(electrical, Calibration):
+            raise TypeError(f"electrical must be a Calibration, got {type(electrical).__name__}")
         n_samples = int(electrical.info.get("n_samples", 0))
         top = 4 * n_per + 2 if max_order is None else max_order
         if isinstance(top, bool) or not isinstance(top, int) or top < 1:
@@ -279,6 +288,28 @@ class PeriodicCalibration:
         """
         return self.stream(start_period=start_period)(sin, cos, reference)
 
+    def correct_coarse(self, sin: ArrayLike, cos: ArrayLike, coarse: ArrayLike) -> FloatArray:
+        """Mechanical angle (rad) of samples in any order, each with a coarse angle.
+
+        Parameters
+        ----------
+        sin, cos : array_like
+        coarse : array_like
+            A coarse mechanical angle per sample that tells its period (a counter, or the
+            reference); it must be right to within half a period, ``pi / N``.
+
+        Returns
+        -------
+        ndarray
+            Not wrapped: on the branch of ``coarse``.  With ``k = round((N coarse - psi_e) /
+            2 pi)`` per sample, ``m = (psi_e + 2 pi k) / N`` and the result ``m - e(m)``.
+        """
+        n = self.periods_per_turn
+        psi = self.electrical.correct(sin, cos)
+        k = np.round((n * np.asarray(coarse, dtype=np.float64) - psi) / TWO_PI)
+        m = (psi + TWO_PI * k) / n
+        return np.asarray(m - self.mechanical_error(m)) if self.mode == "turn" else m
+
     def correct_electrical(self, sin: ArrayLike, cos: ArrayLike) -> FloatArray:
         """The per-period (electrical) angle ``psi_e`` alone: no period index needed."""
         return self.electrical.correct(sin, cos)
@@ -289,17 +320,19 @@ class PeriodicCalibration:
         *,
         start_period: int | None = None,
         on_chunk: Callable[[Any, FloatArray], None] | None = None,
+        stream: PeriodStream | None = None,
     ) -> CorrectionAssessment:
         """Mechanical angle error against the reference before and after correction.
 
         "Before" is the raw ``atan2`` angle counted into the mechanical angle the same way
         (``m = (direction (atan2 - reference_offset) + 2 pi k) / N``, same period count);
         "after" is :meth:`correct`.  See
-        :class:`~quaderr.sensor.assessment.CorrectionAssessment`.
+        :class:`~quaderr.sensor.assessment.CorrectionAssessment`.  ``stream``, if given, is
+        the :class:`PeriodStream` of "after" (read its ``slips`` afterwards).
         """
         check_source(make_chunks)
         raw = _RawElectrical(self.electrical)
-        after = self.stream(start_period=start_period)
+        after = self.stream(start_period=start_period) if stream is None else stream
         before = PeriodStream(self, start_period=start_period, electrical=raw, per_turn=False)
         state: dict[str, Any] = {}
 

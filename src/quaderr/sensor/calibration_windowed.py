@@ -183,7 +183,7 @@ class WindowedCalibration:
         j = np.clip(np.searchsorted(c, t, side="right") - 1, 0, c.size - 2)
         w = np.clip((t - c[j]) / (c[j + 1] - c[j]), 0.0, 1.0)
         gamma: ComplexArray = self._gamma  # type: ignore[attr-defined]
-        return gamma[j] + w[:, None] * (gamma[j + 1] - gamma[j])  # type: ignore[no-any-return]
+        return gamma[j] + w[:, None] * (gamma[j + 1] - gamma[j])
 
     def correct(self, sin: ArrayLike, cos: ArrayLike, position: ArrayLike) -> FloatArray:
         """Corrected angle (rad, ``(-pi, pi]``) of samples taken at ``position``.
@@ -210,7 +210,7 @@ class WindowedCalibration:
             z = c[start:stop] + 1j * s[start:stop]
             if self.direction == -1:
                 z = np.conj(z)
-            out[start:stop], missed = _invert(self.laurent_at(t[start:stop]), z, self._order)  # type: ignore[attr-defined]
+            out[start:stop], missed = _invert(self.laurent_at(t[start:stop]), z, self.harmonics)
             unconverged += missed
         if unconverged:
             warnings.warn(
@@ -346,7 +346,7 @@ def _invert(gamma: ComplexArray, z: ComplexArray, order: int) -> tuple[FloatArra
     a_conj = np.conj(alpha)
 
     def mapped(v: ComplexArray) -> ComplexArray:
-        return (a_conj * v - beta * np.conj(v)) / det  # type: ignore[no-any-return]
+        return (a_conj * v - beta * np.conj(v)) / det
 
     phi = np.angle(mapped(z - g0))
     if order == 1:

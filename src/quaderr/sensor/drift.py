@@ -203,7 +203,7 @@ def fit_windows(
     # the zero of the output frame, unwrapped over the windows so that it interpolates
     offset_array = np.unwrap(np.asarray(offsets))
     calibration = WindowedCalibration(
-        model=chosen, axis="sample" if time is None else "time", centres=centre_time,  # type: ignore[arg-type]
+        model=chosen, axis="sample" if time is None else "time", centres=centre_time,
         distortions=tuple(distortions), direction=directions.pop() if directions else 1,
         reference_offsets=offset_array, periods_per_window=w,
         info={"model": chosen, "harmonics": order, "n_samples": int(s.size),

@@ -5,9 +5,10 @@ With ``N`` periods per turn the signals follow the *electrical* angle ``theta_e 
 ``N`` times the reference), then looks at the error against the *mechanical* angle: its
 spectrum with the harmonics at multiples of ``N`` (the electrical error: an offset shows at
 ``N``, a gain mismatch at ``2N``, a 3rd-harmonic signal distortion at ``4N``) and the rest,
-the eccentricity (order 1) and the period-to-period spread.  :class:`PeriodCalibration`
-corrects per period (the electrical model) or per turn (adding the mechanical error series,
-which needs a reference that resolves the turn).  Pure computation.
+the eccentricity (order 1) and the period-to-period spread.  Its calibrations are
+:class:`~quaderr.sensor.calibration_periodic.PeriodicCalibration`: per period (the electrical
+model) or per turn (adding the mechanical error series, which needs a reference that resolves
+the turn).  Pure computation.
 """
 
 from __future__ import annotations
@@ -22,24 +23,14 @@ from numpy.typing import ArrayLike, NDArray
 from quaderr._errors import InputError
 from quaderr.model.error import wrap
 from quaderr.sensor.calibration import Calibration
+from quaderr.sensor.calibration_periodic import PeriodicCalibration
 from quaderr.sensor.frontend import _harmonic_amplitudes
 from quaderr.sensor.harmonic import HarmonicFit, fit_harmonic
 
-__all__ = ["PeriodCalibration", "PeriodsAnalysis", "analyze_periods"]
+__all__ = ["PeriodsAnalysis", "analyze_periods"]
 
 FloatArray = NDArray[np.float64]
 Mode = Literal["period", "turn"]
-
-
-def _fourier(theta: FloatArray, values: FloatArray, orders: int) -> FloatArray:
-    """Least-squares coefficients ``[c0, a1, b1, ...]`` of ``values`` on harmonics of theta."""
-    columns = [np.ones_like(theta)]
-    for k in range(1, orders + 1):
-        columns += [np.cos(k * theta), np.sin(k * theta)]
-    design = np.stack(columns, axis=1)
-    # normal equations: Fourier columns of an angle covering the turn are well conditioned
-    coef = np.linalg.solve(design.T @ design, design.T @ values)
-    return np.asarray(coef, dtype=np.float64)
 
 
 def _series(theta: FloatArray, coef: FloatArray) -> FloatArray:
@@ -47,53 +38,6 @@ def _series(theta: FloatArray, coef: FloatArray) -> FloatArray:
     for k in range(1, (coef.size - 1) // 2 + 1):
         out += coef[2 * k - 1] * np.cos(k * theta) + coef[2 * k] * np.sin(k * theta)
     return out
-
-
-@dataclass(frozen=True, eq=False)
-class PeriodCalibration:
-    """Correction of a sensor with ``N`` periods per turn (radians, the reference's frame).
-
-    Attributes
-    ----------
-    electrical : Calibration
-        Inverts the per-period (electrical) distortion; its output is ``N`` times the
-        reference angle, wrapped.
-    periods_per_turn : int
-    mode : {"period", "turn"}
-        ``"turn"`` also subtracts ``mechanical_coef``, the Fourier series (orders ``1..M``
-        of the mechanical angle) of the error left per turn.
-    mechanical_coef : ndarray
-        ``[c0, a1, b1, ...]`` (mechanical rad); zeros in ``"period"`` mode.
-    """
-
-    electrical: Calibration
-    periods_per_turn: int
-    mode: str
-    mechanical_coef: FloatArray
-
-    def correct(self, sin: ArrayLike, cos: ArrayLike, coarse: ArrayLike) -> FloatArray:
-        """Mechanical angle (rad, the reference's frame, not wrapped) of the samples.
-
-        Parameters
-        ----------
-        sin, cos : array_like
-        coarse : array_like
-            A coarse mechanical angle that tells the period (a counter, or the reference);
-            it must be right to within half a period, ``pi / N``.
-
-        Notes
-        -----
-        With ``psi`` the electrical calibration's angle (``N r`` wrapped), the period index
-        is ``k = round((N coarse - psi) / 2 pi)`` and the angle ``m = (psi + 2 pi k) / N``;
-        in ``"turn"`` mode the per-turn error series is subtracted, ``m - e(m)``.
-        """
-        n = self.periods_per_turn
-        psi = self.electrical.correct(sin, cos)
-        k = np.round((n * np.asarray(coarse, dtype=np.float64) - psi) / (2 * math.pi))
-        angle = (psi + 2 * math.pi * k) / n
-        if self.mode == "turn":
-            angle = angle - _series(angle, self.mechanical_coef)
-        return np.asarray(angle)
 
 
 @dataclass(frozen=True, eq=False)
@@ -140,10 +84,10 @@ class PeriodsAnalysis:
     electrical_rms: float
     after_period: float
     after_turn: float
-    period_calibration: PeriodCalibration
-    turn_calibration: PeriodCalibration
+    period_calibration: PeriodicCalibration
+    turn_calibration: PeriodicCalibration
 
-    def calibration(self, mode: Mode = "period") -> PeriodCalibration:
+    def calibration(self, mode: Mode = "period") -> PeriodicCalibration:
         """The per-period or the per-turn calibration."""
         if mode not in ("period", "turn"):
             raise InputError(f"mode must be 'period' or 'turn', got {mode!r}")
@@ -225,14 +169,12 @@ def analyze_periods(
     spread = float(np.std(means))
     cal_e = Calibration.from_fit(fit, n_samples=s.size,
                                  reason=f"harmonic model per period ({n} periods per turn)")
-    per_period = PeriodCalibration(cal_e, n, "period", np.zeros(2 * top + 1))
-    left = per_period.correct(s, c, ref) - ref
-    turn_coef = _fourier(ref, left - np.mean(left), top)
-    turn_coef[0] = 0.0
-    per_turn = PeriodCalibration(cal_e, n, "turn", turn_coef)
+    per_turn = PeriodicCalibration.fit(s, c, ref, periods_per_turn=n, mode="turn",
+                                       max_order=top, electrical=cal_e)
+    per_period = PeriodicCalibration(cal_e, n, "period", info=per_turn.info)
 
-    def rms_after(cal: PeriodCalibration) -> float:
-        e = cal.correct(s, c, ref) - ref
+    def rms_after(cal: PeriodicCalibration) -> float:
+        e = cal.correct_coarse(s, c, ref) - ref
         e = e - np.mean(e)
         return float(math.sqrt(np.mean(e * e)))
 
