@@ -76,8 +76,12 @@ def test_bad_input_is_named():
     _time, _, s, c, _ = _interferometer(np.random.default_rng(0), n=2000)
     with pytest.raises(InputError, match="periods_per_window"):
         fit_windows(s, c, periods_per_window=0)
-    with pytest.raises(InputError, match="fewer than two windows"):
+    with pytest.raises(InputError, match="larger than the recording"):
         fit_windows(s, c, periods_per_window=500)
+    with pytest.raises(InputError, match="too few windows"):
+        fit_windows(s, c, periods_per_window=100)
+    with pytest.raises(InputError, match="needs a reference"):
+        fit_windows(s, c, periods_per_window=10, model="harmonic")
     with pytest.raises(InputError, match="wavelength"):
         displacement(s, wavelength=-1.0)
     with pytest.raises(InputError, match="passes"):

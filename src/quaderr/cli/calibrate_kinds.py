@@ -135,8 +135,8 @@ def write_windowed(
     console.print(f"kind: windowed, {calibration.n_windows} windows of "
                   f"{fits.periods_per_window} periods, model {calibration.model}"
                   + (f", K = {calibration.harmonics}" if calibration.model == "harmonic" else "")
-                  + f"; centres in {axis}, the model interpolated linearly between them, held "
-                  "constant beyond the first and last")
+                  + f"; centres in {axis}, the model interpolated linearly between them and "
+                  "continued to the recording's ends")
     console.print(f"drift: {fits.sentence()}")
     table = Table(title=f"Windows of {file.name}", show_header=False)
     table.add_column("parameter", style="bold")

@@ -507,8 +507,8 @@ class Calibration:
         read those with :func:`quaderr.sensor.load_calibration`).  Required fields: ``model``,
         ``distortion``.  Missing optional fields take these defaults: ``direction = 1``,
         ``reference_offset = 0.0``, ``table_size = None`` (chosen again from the tolerance),
-        ``table_tolerance = 1e-7`` rad, ``info = {}``.  ``table_error``, ``harmonics`` and the other informational fields
-        are recomputed.
+        ``table_tolerance = 1e-7`` rad, ``info = {}``.  ``table_error``, ``harmonics`` and the
+        other informational fields are recomputed.
         """
         return cls.from_dict(calibration_schema.decode_json(text))
 

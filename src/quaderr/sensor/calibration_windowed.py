@@ -9,8 +9,9 @@ angle ``psi``::
     z_t(psi) = Cos + i Sin = sum_k g_k(t) e^{i k psi},
     g_k(t) = (1 - w) g_k(t_j) + w g_k(t_{j+1}),   w = (t - t_j) / (t_{j+1} - t_j);
 
-before the first centre the first window's model holds, after the last the last window's
-(constant extrapolation).  The correction of a sample inverts ``z_t`` exactly: Heydemann's
+beyond the first and the last centre the end segment's line continues for half its spacing
+(``-1/2 <= w <= 3/2``, which reaches the recording's ends) and is held constant from there
+on.  The correction of a sample inverts ``z_t`` exactly: Heydemann's
 ellipse inversion with the interpolated fundamental, then (harmonic model) Newton's method on
 the remaining harmonics.  :class:`WindowStream` applies it chunk by chunk, carrying the sample
 count.  Pure computation.
@@ -32,6 +33,7 @@ from quaderr._errors import InputError
 from quaderr._warnings import QuaderrWarning
 from quaderr.model.distortion import Distortion
 from quaderr.sensor import calibration_schema as schema
+from quaderr.sensor.drift_fit import segments
 from quaderr.sensor.inverse_table import build_frame, check_monotone
 
 __all__ = ["WindowStream", "WindowedCalibration"]
@@ -52,9 +54,11 @@ INTERPOLATION = (
     "Cos + i Sin = sum_k g_k e^{i k psi} in the output frame (its Laurent coefficients g_k)"
 )
 EXTRAPOLATION = (
-    "constant: before the first centre the first window's model, after the last centre the "
-    "last window's"
+    "linear along the end segment for half its spacing beyond the first and the last centre "
+    "(-1/2 <= w <= 3/2: up to the recording's ends), constant beyond that"
 )
+#: Limits of the interpolation weight ``w`` on the end segments (see :data:`EXTRAPOLATION`).
+_REACH = 0.5
 
 
 def output_laurent(d: Distortion, direction: int, offset: float, order: int) -> ComplexArray:
@@ -178,10 +182,7 @@ class WindowedCalibration:
     # ------------------------------------------------------------------ correction
     def laurent_at(self, position: ArrayLike) -> ComplexArray:
         """The interpolated coefficients ``g_{-K..K}(t)``, shape ``(n, 2K + 1)``."""
-        t = np.asarray(position, dtype=np.float64).ravel()
-        c = self.centres
-        j = np.clip(np.searchsorted(c, t, side="right") - 1, 0, c.size - 2)
-        w = np.clip((t - c[j]) / (c[j + 1] - c[j]), 0.0, 1.0)
+        j, w = segments(position, self.centres, _REACH)
         gamma: ComplexArray = self._gamma  # type: ignore[attr-defined]
         return gamma[j] + w[:, None] * (gamma[j + 1] - gamma[j])
 

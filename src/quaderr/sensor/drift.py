@@ -23,7 +23,9 @@ from scipy import stats
 
 from quaderr._errors import InputError
 from quaderr.sensor.calibration import Calibration
+from quaderr.model.distortion import Distortion
 from quaderr.sensor.calibration_windowed import WindowedCalibration
+from quaderr.sensor.drift_fit import fit_piecewise_linear
 from quaderr.sensor.ellipse import EllipseFit, fit_ellipse
 from quaderr.sensor.harmonic import HarmonicFit, fit_harmonic
 
@@ -132,6 +134,13 @@ def fit_windows(
     test per parameter is ``chi2 = sum_i ((v_i - v_bar) / se_i)^2`` with
     ``v_bar = sum(v_i / se_i^2) / sum(1 / se_i^2)``, compared with chi-square on ``w - 1``
     degrees of freedom.
+
+    The time-varying calibration is not made of those window fits (a drift inside a window
+    biases them): :func:`quaderr.sensor.drift_fit.fit_piecewise_linear` fits the Fourier
+    coefficients at the window centres, interpolated linearly between them, to all samples at
+    once, against the reference times its direction (harmonic model, or ellipse model with a
+    reference), or without a reference against the angle of the window fits and then three
+    times against its own corrected angle.
     """
     w = periods_per_window
     if isinstance(w, bool) or not isinstance(w, int) or w < 1:
@@ -171,16 +180,14 @@ def fit_windows(
     edges = np.concatenate([[0], cuts, [s.size]]).astype(np.int64)
     values: dict[str, list[float]] = {name: [] for name in PARAMETERS}
     errors: dict[str, list[float]] = {name: [] for name in PARAMETERS}
-    centres, distortions, offsets, directions = [], [], [], set()
+    centres, distortions, directions = [], [], set()
     for lo, hi in itertools.pairwise(edges):
         fit: HarmonicFit | EllipseFit
         if ref is not None and chosen == "harmonic":
             fit = fit_harmonic(s[lo:hi], c[lo:hi], ref[lo:hi], harmonics=order)
             directions.add(int(fit.direction))
-            offsets.append(float(fit.reference_offset))
         else:
             fit = fit_ellipse(s[lo:hi], c[lo:hi])
-            offsets.append(0.0)
         got = fit.values()
         for name in PARAMETERS:
             values[name].append(got[name])
@@ -200,21 +207,50 @@ def fit_windows(
         p_value[name] = float(stats.chi2.sf(chi2[name], v[name].size - 1))
     drifting = tuple(name for name in PARAMETERS if p_value[name] < DRIFT_P_VALUE)
     centre_time = np.asarray(centres)
-    # the zero of the output frame, unwrapped over the windows so that it interpolates
-    offset_array = np.unwrap(np.asarray(offsets))
-    calibration = WindowedCalibration(
-        model=chosen, axis="sample" if time is None else "time", centres=centre_time,
-        distortions=tuple(distortions), direction=directions.pop() if directions else 1,
-        reference_offsets=offset_array, periods_per_window=w,
-        info={"model": chosen, "harmonics": order, "n_samples": int(s.size),
-              "drifting": list(drifting), "p_value": p_value, "chi2": chi2,
-              "window_bounds": [[int(a), int(b)] for a, b in itertools.pairwise(edges)]},
-    )
+    axis = "sample" if time is None else "time"
+    info = {"model": chosen, "harmonics": order, "n_samples": int(s.size),
+            "drifting": list(drifting), "p_value": p_value, "chi2": chi2,
+            "window_bounds": [[int(a), int(b)] for a, b in itertools.pairwise(edges)]}
+    if ref is not None:
+        direction = directions.pop() if directions else _direction(phase, ref)
+        calibration = _joint(s, c, direction * ref, t, centre_time, chosen, order, axis,
+                             direction, w, info)
+    else:
+        # no reference: start from the windows fitted one by one (each in its own frame),
+        # then refit jointly against the angle they give, three times
+        calibration = WindowedCalibration(
+            model=chosen, axis=axis, centres=centre_time,  # type: ignore[arg-type]
+            distortions=tuple(distortions), direction=1,
+            reference_offsets=np.zeros(centre_time.size), periods_per_window=w, info=info)
+        for _ in range(3):
+            angle = calibration.correct(s, c, t)
+            calibration = _joint(s, c, angle, t, centre_time, chosen, order, axis, 1, w, info)
     return WindowFits(
         time=centre_time, bounds=np.stack([edges[:-1], edges[1:]], axis=1),
         values=v, stderr=se, chi2=chi2, p_value=p_value,
         drifting=drifting, periods_per_window=w, calibration=calibration, static=static,
         model=chosen, harmonics=order,
+    )
+
+
+def _direction(phase: FloatArray, reference: FloatArray) -> int:
+    """Sign ``d`` that maximises ``|mean exp(i (phase - d reference))|``."""
+    same = abs(np.mean(np.exp(1j * (phase - reference))))
+    flipped = abs(np.mean(np.exp(1j * (phase + reference))))
+    return 1 if same >= flipped else -1
+
+
+def _joint(s: FloatArray, c: FloatArray, angle: FloatArray, t: FloatArray, centres: FloatArray,
+           model: str, order: int, axis: str, direction: int, w: int,
+           info: dict[str, object]) -> WindowedCalibration:
+    """The windowed calibration of the joint piecewise-linear fit against ``angle``."""
+    fit = fit_piecewise_linear(s, c, angle, t, centres, harmonics=order)
+    return WindowedCalibration(
+        model=model, axis=axis, centres=centres,  # type: ignore[arg-type]
+        distortions=tuple(Distortion.from_laurent(g) for g in fit.laurent),
+        direction=direction, reference_offsets=np.zeros(centres.size), periods_per_window=w,
+        info={**info, "fit": "joint least squares of the parameters, linear between the "
+              "centres (quaderr.sensor.drift_fit)", "noise_rms": list(fit.noise_rms)},
     )
 
 
