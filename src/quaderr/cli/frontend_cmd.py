@@ -179,7 +179,8 @@ def prepare(
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", QuaderrWarning)
             front.windows = fit_windows(rec.sin, rec.cos, periods_per_window=window,
-                                        time=rec.time)
+                                        time=rec.time, reference=rec.reference,
+                                        harmonics=harmonics)  # type: ignore[arg-type]
         front.lines.append(("drift", front.windows.sentence()))
         front.facts["windows"] = {"drifting": list(front.windows.drifting),
                                   "p_value": front.windows.p_value,

@@ -104,7 +104,7 @@ def fit_windows(
     periods_per_window: int,
     time: ArrayLike | None = None,
     reference: ArrayLike | None = None,
-    model: Literal["auto", "ellipse", "harmonic"] = "ellipse",
+    model: Literal["auto", "ellipse", "harmonic"] = "auto",
     harmonics: int | Literal["auto"] = "auto",
 ) -> WindowFits:
     """Fit the distortion in windows of ``W`` signal periods.
