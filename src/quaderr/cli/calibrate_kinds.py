@@ -195,8 +195,9 @@ def correct_kind(
     """`quaderr correct` with a periodic or windowed calibration."""
     h = _helpers()
     factor = unit_factor(unit)
+    first = source.recording
     if source.stream:
-        for _ in source():
+        for first in source():
             break
     has_reference = source.has_reference
     note = ""
@@ -215,8 +216,7 @@ def correct_kind(
                 "; mechanical angle, N = {0} periods counted from the first sample").format(n)
     else:
         electrical_only = False
-        if calibration.axis == "time" and source.recording is not None \
-                and source.recording.time is None:
+        if calibration.axis == "time" and first is not None and first.time is None:
             raise CliError("the calibration's window centres are times (s): the recording "
                            "needs a time column (--columns ...,time=NAME)")
     header = "corrected_angle,reference_angle" if has_reference else "corrected_angle"
