@@ -26,7 +26,8 @@ def _write(path: Path, header: str, columns: list[np.ndarray]) -> Path:
 def _one_line_error(capsys, code: int, *needles: str) -> None:
     err = capsys.readouterr().err
     assert code == 2
-    assert err.startswith("quaderr: error:") and err.count("\n") == 1, err
+    assert err.startswith("quaderr: error:"), err
+    assert err.count("\n") == 1, err
     for needle in needles:
         assert needle in err, err
 
@@ -59,7 +60,8 @@ def test_periodic_per_turn_calibrate_and_correct(tmp_path, capsys, ring, monkeyp
     assert "kind: periodic, 8 periods per turn, calibrated per turn" in printed
     assert "eccentricity (order 1)" in printed
     loaded = load_calibration(cal.read_text())
-    assert isinstance(loaded, PeriodicCalibration) and loaded.mode == "turn"
+    assert isinstance(loaded, PeriodicCalibration)
+    assert loaded.mode == "turn"
     recording = np.loadtxt(with_ref, delimiter=",", skiprows=1)
     s, c = recording[:, 0], recording[:, 1]
     expected = loaded.correct(s, c, reference=r)
@@ -70,7 +72,8 @@ def test_periodic_per_turn_calibrate_and_correct(tmp_path, capsys, ring, monkeyp
     assert main(["correct", str(with_ref), "--calibration", str(cal), "--reference-unit", "rad",
                  "--unit", "rad", "-o", str(out)]) == 0
     printed = " ".join(capsys.readouterr().out.split())
-    assert "periodic (turn) calibration" in printed and "Against the reference" in printed
+    assert "periodic (turn) calibration" in printed
+    assert "Against the reference" in printed
     table = _table(out)
     np.testing.assert_allclose(table[:, 0], expected, rtol=0, atol=CSV_DIGITS)
     assert np.std(np.angle(np.exp(1j * (table[:, 0] - r)))) < 1.1e-3 / N
@@ -132,9 +135,11 @@ def test_windowed_calibrate_and_correct_streamed(tmp_path, capsys, drifting, mon
     assert main(["calibrate", str(drifting), "--window", "3", *COLUMNS, "-o", str(cal)]) == 0
     printed = " ".join(capsys.readouterr().out.split())
     assert "kind: windowed, 10 windows of 3 periods, model harmonic" in printed
-    assert "cos_offset" in printed and "drift beyond their standard errors" in printed
+    assert "cos_offset" in printed
+    assert "drift beyond their standard errors" in printed
     loaded = load_calibration(cal.read_text())
-    assert isinstance(loaded, WindowedCalibration) and loaded.axis == "time"
+    assert isinstance(loaded, WindowedCalibration)
+    assert loaded.axis == "time"
     data = np.loadtxt(drifting, delimiter=",", skiprows=1)
     expected = loaded.correct(data[:, 0], data[:, 1], data[:, 3])
     monkeypatch.setattr(calibrate_cmd, "_STREAM_BYTES", 0)

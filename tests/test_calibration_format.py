@@ -18,17 +18,19 @@ V1 = Path(__file__).parent / "data" / "calibration"
 def test_a_version_1_file_still_loads_and_corrects_as_it_did():
     # written by the version-1 code (tests/data/calibration/make_v1.py), with its own output
     text = (V1 / "calibration_v1.json").read_text()
-    assert json.loads(text)["version"] == 1 and "kind" not in json.loads(text)
+    assert json.loads(text)["version"] == 1
+    assert "kind" not in json.loads(text)
     table = np.loadtxt(V1 / "calibration_v1_angles.csv", delimiter=",", skiprows=1)
     for loaded in (Calibration.from_json(text), load_calibration(text)):
         assert isinstance(loaded, Calibration)
-        assert loaded.model == "harmonic" and loaded.harmonics == 3
+        assert loaded.model == "harmonic"
+        assert loaded.harmonics == 3
         # the same table is rebuilt from the stored model: the same angles, to rounding
         np.testing.assert_allclose(loaded.correct(table[:, 0], table[:, 1]), table[:, 2],
                                    rtol=0, atol=1e-13)
         record = loaded.to_dict()
-        assert (record["version"], record["kind"]) == (CALIBRATION_VERSION, "static") == (2,
-                                                                                         "static")
+        assert (record["version"], record["kind"]) == (CALIBRATION_VERSION, "static")
+        assert CALIBRATION_VERSION == 2
 
 
 def test_migration_adds_the_kind_and_keeps_every_field():

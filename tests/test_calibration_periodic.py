@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 
 import numpy as np
@@ -9,7 +10,7 @@ import pytest
 
 from quaderr import Distortion
 from quaderr._errors import InputError
-from quaderr.sensor import PeriodicCalibration, load_calibration
+from quaderr.sensor import Calibration, PeriodicCalibration, load_calibration
 
 N = 8
 SIGMA = 1e-3
@@ -63,9 +64,10 @@ def test_streamed_correction_equals_one_call_and_the_saved_file(direction):
     assert isinstance(loaded, PeriodicCalibration)
     stream = loaded.stream()
     cuts = [0, 1, 7, 1000, 5003, 9999, r.size]
-    parts = [stream(s[a:b], c[a:b], r[a:b]) for a, b in zip(cuts, cuts[1:], strict=False)]
+    parts = [stream(s[a:b], c[a:b], r[a:b]) for a, b in itertools.pairwise(cuts)]
     assert np.max(np.abs(np.concatenate(parts) - whole)) <= 1e-12
-    assert stream.slips == 0 and stream.checked == r.size
+    assert stream.slips == 0
+    assert stream.checked == r.size
     # the start index given explicitly equals the one read from the reference
     k0 = int(np.round((N * r[0] - cal.correct_electrical(s[:1], c[:1])[0]) / (2 * np.pi))) % N
     assert np.max(np.abs(cal.correct(s, c, start_period=k0) - whole)) <= 1e-12
@@ -74,7 +76,8 @@ def test_streamed_correction_equals_one_call_and_the_saved_file(direction):
 def test_per_period_mode_leaves_the_mechanical_error():
     r, s, c = _ring(np.random.default_rng(5))
     cal = PeriodicCalibration.fit(s, c, r, periods_per_turn=N)
-    assert cal.mode == "period" and cal.mechanical_cos.size == 0
+    assert cal.mode == "period"
+    assert cal.mechanical_cos.size == 0
     left = _wrap(cal.correct(s, c, reference=r) - r)
     e = ECC_COS * np.cos(r) + ECC_SIN * np.sin(r) + LOBE_SIN * np.sin(3 * r)
     # what remains is the mechanical error itself, plus the angle noise
@@ -124,6 +127,4 @@ def test_bad_input_is_named():
     with pytest.raises(InputError, match="'mechanical'"):
         PeriodicCalibration.from_dict({**record, "mechanical": {"cos": [0.0]}})
     with pytest.raises(InputError, match="kind 'periodic'"):
-        from quaderr.sensor import Calibration
-
         Calibration.from_dict(record)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 
 import numpy as np
@@ -75,7 +76,8 @@ def test_linear_drift_is_recovered_at_the_centres_within_the_standard_errors():
 def test_time_varying_correction_reaches_the_noise_where_the_static_one_cannot(sinusoidal):
     t, ref, s, c, _ = _drifting(np.random.default_rng(1), sinusoidal=sinusoidal)
     fits = fit_windows(s, c, periods_per_window=4, time=t, reference=ref)
-    assert fits.model == "harmonic" and fits.offered
+    assert fits.model == "harmonic"
+    assert fits.offered
     cal = fits.calibration
     varying, static = _rms(cal.correct(s, c, t), ref), _rms(fits.static.correct(s, c), ref)
     # angle noise SIGMA / amplitude; the linear interpolation of the sine drift adds ~10 %
@@ -122,7 +124,7 @@ def test_saved_file_streamed_in_chunks_equals_the_in_memory_correction():
         stream = loaded.stream()
         cuts = [0, 3, 4096, 17_000, t.size]
         parts = [stream(s[a:b], c[a:b], None if time is None else t[a:b])
-                 for a, b in zip(cuts, cuts[1:], strict=False)]
+                 for a, b in itertools.pairwise(cuts)]
         assert np.max(np.abs(np.concatenate(parts) - whole)) <= 1e-12
 
 
@@ -130,7 +132,8 @@ def test_ellipse_windows_without_a_reference_follow_the_drift():
     rng = np.random.default_rng(5)
     t, ref, s, c, truth = _drifting(rng, third=0.0)
     fits = fit_windows(s, c, periods_per_window=4, time=t)
-    assert fits.model == "ellipse" and fits.calibration.harmonics == 1
+    assert fits.model == "ellipse"
+    assert fits.calibration.harmonics == 1
     angle = fits.calibration.correct(s, c, t)
     # no reference: the frame is the ellipse's own, cos_phase = -sin_phase, so it turns with
     # half the phase difference (unobservable without a reference); against that frame the
@@ -146,7 +149,8 @@ def test_round_trip_of_the_format():
     record = json.loads(cal.to_json())
     assert (record["version"], record["kind"], record["axis"]) == (2, "windowed", "time")
     assert len(record["windows"]) == len(record["centres"]) == cal.n_windows == 5
-    assert "linear" in record["interpolation"] and "constant" in record["extrapolation"]
+    assert "linear" in record["interpolation"]
+    assert "constant" in record["extrapolation"]
     back = WindowedCalibration.from_dict(record)
     assert back.to_dict() == cal.to_dict()
     assert all(a == b for a, b in zip(back.distortions, cal.distortions, strict=True))

@@ -196,9 +196,8 @@ def correct_kind(
     h = _helpers()
     factor = unit_factor(unit)
     first = source.recording
-    if source.stream:
-        for first in source():
-            break
+    if source.stream:  # look at the first chunk: reference? time column?
+        first = next(iter(source()), None)
     has_reference = source.has_reference
     note = ""
     if isinstance(calibration, PeriodicCalibration):

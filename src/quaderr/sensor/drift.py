@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import itertools
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Literal
 
@@ -22,8 +23,8 @@ from numpy.typing import ArrayLike, NDArray
 from scipy import stats
 
 from quaderr._errors import InputError
-from quaderr.sensor.calibration import Calibration
 from quaderr.model.distortion import Distortion
+from quaderr.sensor.calibration import Calibration
 from quaderr.sensor.calibration_windowed import WindowedCalibration
 from quaderr.sensor.drift_fit import fit_piecewise_linear
 from quaderr.sensor.ellipse import EllipseFit, fit_ellipse
@@ -242,7 +243,7 @@ def _direction(phase: FloatArray, reference: FloatArray) -> int:
 
 def _joint(s: FloatArray, c: FloatArray, angle: FloatArray, t: FloatArray, centres: FloatArray,
            model: str, order: int, axis: str, direction: int, w: int,
-           info: dict[str, object]) -> WindowedCalibration:
+           info: Mapping[str, object]) -> WindowedCalibration:
     """The windowed calibration of the joint piecewise-linear fit against ``angle``."""
     fit = fit_piecewise_linear(s, c, angle, t, centres, harmonics=order)
     return WindowedCalibration(
