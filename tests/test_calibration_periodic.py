@@ -10,7 +10,7 @@ import pytest
 
 from quaderr import Distortion
 from quaderr._errors import InputError
-from quaderr.sensor import Calibration, PeriodicCalibration, load_calibration
+from quaderr.sensor import Calibration, PeriodicCalibration, export_c, load_calibration
 
 N = 8
 SIGMA = 1e-3
@@ -121,6 +121,8 @@ def test_bad_input_is_named():
         PeriodicCalibration.fit(s, c, r, periods_per_turn=N, mode="mechanical")  # type: ignore[arg-type]
     with pytest.raises(InputError, match="no reference"):
         PeriodicCalibration.fit_chunks(lambda: [(s, c)], periods_per_turn=N)
+    with pytest.raises(InputError, match="kind 'periodic'"):
+        export_c(cal)  # type: ignore[arg-type]
     record = cal.to_dict()
     with pytest.raises(InputError, match="unknown field"):
         PeriodicCalibration.from_dict({**record, "extra": 1})

@@ -10,7 +10,13 @@ import pytest
 
 from quaderr import Distortion
 from quaderr._errors import InputError
-from quaderr.sensor import Calibration, WindowedCalibration, fit_windows, load_calibration
+from quaderr.sensor import (
+    Calibration,
+    WindowedCalibration,
+    export_c,
+    fit_windows,
+    load_calibration,
+)
 from quaderr.sensor.drift_fit import fit_piecewise_linear
 
 SIGMA = 1e-3
@@ -171,6 +177,8 @@ def test_bad_input_is_named():
         WindowedCalibration("ellipse", "sample", [1.0, 0.0], (Distortion(),) * 2, 1, [0.0] * 2)
     with pytest.raises(InputError, match="equal length"):
         cal.correct(s, c[:-1], t)
+    with pytest.raises(InputError, match="kind 'windowed'"):
+        export_c(cal)  # type: ignore[arg-type]
     record = cal.to_dict()
     with pytest.raises(InputError, match="unknown field"):
         WindowedCalibration.from_dict({**record, "speed": 1})

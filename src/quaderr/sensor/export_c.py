@@ -53,6 +53,13 @@ def export_c(calibration: Calibration, *, prefix: str = "quaderr") -> str:
     Compile with ``-ffp-contract=off`` (the default of ``-std=c99``) to keep the operation
     order; results then agree with Python to a few ulps of ``atan2``.
     """
+    kind = getattr(type(calibration), "kind", None)
+    if kind in ("periodic", "windowed"):
+        raise InputError(
+            f"export_c exports a static Calibration; a {type(calibration).__name__} (kind "
+            f"{kind!r}) carries state from sample to sample (the period count, the position "
+            "between windows) and has no C export"
+        )
     if not isinstance(calibration, Calibration):
         raise TypeError(f"calibration must be a Calibration, got {type(calibration).__name__}")
     p = _c_identifier(prefix)
