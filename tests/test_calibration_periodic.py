@@ -130,3 +130,17 @@ def test_bad_input_is_named():
         PeriodicCalibration.from_dict({**record, "mechanical": {"cos": [0.0]}})
     with pytest.raises(InputError, match="kind 'periodic'"):
         Calibration.from_dict(record)
+
+
+def test_fit_over_chunks_equals_the_fit_in_memory():
+    r, s, c = _ring(np.random.default_rng(9), n=9000)
+    whole = PeriodicCalibration.fit(s, c, r, periods_per_turn=N, mode="turn")
+    cuts = [0, 2000, 2001, 6500, r.size]
+    parts = PeriodicCalibration.fit_chunks(
+        lambda: [(s[a:b], c[a:b], r[a:b]) for a, b in itertools.pairwise(cuts)],
+        periods_per_turn=N, mode="turn")
+    # the same sufficient statistics summed in another order: equal to rounding
+    np.testing.assert_allclose(parts.mechanical_cos, whole.mechanical_cos, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(parts.mechanical_sin, whole.mechanical_sin, rtol=0, atol=1e-12)
+    gap = parts.correct(s, c, reference=r) - whole.correct(s, c, reference=r)
+    assert np.max(np.abs(gap)) < 1e-10
