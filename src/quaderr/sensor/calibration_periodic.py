@@ -37,6 +37,7 @@ from quaderr.sensor.assessment import CorrectionAssessment, assess_chunks
 from quaderr.sensor.calibration import Calibration
 from quaderr.sensor.chunks import ChunkSource, check_source, triple
 from quaderr.sensor.inverse_table import DEFAULT_TABLE_TOLERANCE
+from quaderr.sensor.period_count import PeriodStream, RawElectrical
 
 __all__ = ["PeriodStream", "PeriodicCalibration"]
 
@@ -102,6 +103,11 @@ class PeriodicCalibration:
     With ``k`` the period index, the mechanical angle is ``m = (psi_e + 2 pi k) / N`` and the
     output ``wrap(m - e(m))`` (``e = 0`` in ``"period"`` mode), radians in ``(-pi, pi]`` in the
     reference's frame.
+
+    The class is about 310 lines, above the house limit of ~250, for the reason
+    :class:`~quaderr.sensor.calibration.Calibration` gives: it is the public face of this kind,
+    more than half of it docstrings, and its methods delegate to :class:`PeriodStream`
+    (:mod:`~quaderr.sensor.period_count`), :func:`_mechanical_fit` and :func:`_from_record`.
     """
 
     kind: ClassVar[str] = "periodic"
@@ -331,7 +337,7 @@ class PeriodicCalibration:
         the :class:`PeriodStream` of "after" (read its ``slips`` afterwards).
         """
         check_source(make_chunks)
-        raw = _RawElectrical(self.electrical)
+        raw = RawElectrical(self.electrical)
         after = self.stream(start_period=start_period) if stream is None else stream
         before = PeriodStream(self, start_period=start_period, electrical=raw, per_turn=False)
         state: dict[str, Any] = {}
@@ -383,34 +389,7 @@ class PeriodicCalibration:
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> PeriodicCalibration:
         """Build from :meth:`to_dict`'s dictionary (InputError naming a bad field)."""
-        record = schema.upgrade(data)
-        if record["kind"] != cls.kind:
-            raise InputError(f"calibration is of kind {record['kind']!r}, not 'periodic'")
-        known = {"format", "version", "kind", "quaderr_version", "periods_per_turn", "mode",
-                 "angle_unit", "output", "electrical", "mechanical", "info"}
-        unknown = sorted(set(record) - known)
-        if unknown:
-            raise InputError(f"periodic calibration has unknown field(s) {unknown}")
-        for name in ("periods_per_turn", "mode", "electrical", "mechanical"):
-            if name not in record:
-                raise InputError(f"periodic calibration lacks the required field {name!r}")
-        mechanical = record["mechanical"]
-        if not isinstance(mechanical, Mapping) or not {"cos", "sin"} <= set(mechanical):
-            raise InputError(
-                "periodic calibration 'mechanical' must be an object with 'cos' and 'sin' lists"
-            )
-        try:
-            cos_coef = np.asarray(mechanical["cos"], dtype=np.float64)
-            sin_coef = np.asarray(mechanical["sin"], dtype=np.float64)
-        except (TypeError, ValueError):
-            raise InputError(
-                "periodic calibration 'mechanical.cos' and '.sin' must be lists of numbers"
-            ) from None
-        electrical = Calibration(
-            **schema.static_arguments(record["electrical"], "periodic calibration 'electrical'")
-        )
-        return cls(electrical, record["periods_per_turn"], record["mode"], cos_coef, sin_coef,
-                   record.get("info", {}) or {})
+        return _from_record(cls, data)
 
     def __repr__(self) -> str:
         return (f"PeriodicCalibration(periods_per_turn={self.periods_per_turn}, "
@@ -428,108 +407,36 @@ class _Item:
     reference: Any
 
 
-class _RawElectrical:
-    """The raw ``atan2`` angle in the electrical calibration's output frame."""
-
-    def __init__(self, electrical: Calibration) -> None:
-        self.direction = electrical.direction
-        self.offset = electrical.reference_offset
-
-    def correct(self, sin: ArrayLike, cos: ArrayLike) -> FloatArray:
-        s = np.asarray(sin, dtype=np.float64)
-        c = np.asarray(cos, dtype=np.float64)
-        angle = self.direction * (np.arctan2(s, c) - self.offset)
-        return np.asarray(np.mod(angle + math.pi, TWO_PI) - math.pi)
-
-
-class PeriodStream:
-    """Corrects consecutive chunks of one recording, counting the period index across them.
-
-    Call it as ``stream(sin, cos, reference=None)`` chunk after chunk; :meth:`reset` starts
-    again at the first sample.  Attributes after a call: ``slips``, the number of samples
-    whose counted mechanical angle is more than half a period (``pi / N``) from the reference
-    (0 when the count is right), and ``checked``, the number of samples compared.
-
-    Notes
-    -----
-    With ``psi_j`` the electrical angle, ``K_j = K_{j-1} - round((psi_j - psi_{j-1}) / 2 pi)``
-    (the unwrapping; it needs the electrical angle to move less than ``pi`` between samples),
-    ``K_0`` the start index, and ``m_j = (psi_j + 2 pi (K_j mod N)) / N``.  The start index is
-    ``start_period`` when given, else ``round((N r_0 - psi_0) / 2 pi) mod N`` from the first
-    reference sample ``r_0``.
-    """
-
-    def __init__(
-        self,
-        calibration: PeriodicCalibration,
-        *,
-        start_period: int | None = None,
-        electrical: Any = None,
-        per_turn: bool = True,
-    ) -> None:
-        n = calibration.periods_per_turn
-        if start_period is not None and (
-            isinstance(start_period, bool)
-            or not isinstance(start_period, int | np.integer)
-            or not 0 <= start_period < n
-        ):
-            raise InputError(
-                f"start_period must be an integer in 0..{n - 1} (the period of the turn the "
-                f"first sample lies in), got {start_period!r}"
-            )
-        self._calibration = calibration
-        self._electrical = calibration.electrical if electrical is None else electrical
-        self._per_turn = per_turn
-        self.start_period = None if start_period is None else int(start_period)
-        self.reset()
-
-    def reset(self) -> None:
-        """Start again at the first sample of the recording."""
-        self._last: float | None = None
-        self._count = 0
-        self.slips = 0
-        self.checked = 0
-
-    def __call__(
-        self, sin: ArrayLike, cos: ArrayLike, reference: ArrayLike | None = None
-    ) -> FloatArray:
-        """The mechanical angle of the next chunk (rad, ``(-pi, pi]``)."""
-        cal = self._calibration
-        n = cal.periods_per_turn
-        psi = np.asarray(self._electrical.correct(sin, cos), dtype=np.float64)
-        ref = None if reference is None else np.asarray(reference, dtype=np.float64)
-        if ref is not None and ref.shape != psi.shape:
-            raise InputError(f"reference must have the shape of sin, got {ref.shape} and "
-                             f"{psi.shape}")
-        if psi.size == 0:
-            return psi
-        if self._last is None:
-            if self.start_period is not None:
-                self._count = self.start_period
-            elif ref is not None:
-                self._count = int(np.round((n * ref[0] - psi[0]) / TWO_PI)) % n
-            else:
-                raise InputError(
-                    "the period index of the first sample is unknown: give start_period "
-                    f"(0..{n - 1}, the period of the turn the first sample lies in) or a "
-                    "reference angle to read it from"
-                )
-            previous = psi[0]
-        else:
-            previous = self._last
-        steps = np.diff(psi, prepend=previous)
-        counts = self._count - np.cumsum(np.round(steps / TWO_PI)).astype(np.int64)
-        counts %= n
-        self._count = int(counts[-1])
-        self._last = float(psi[-1])
-        m = (psi + TWO_PI * counts) / n
-        if ref is not None:
-            gap = np.mod(m - ref + math.pi, TWO_PI) - math.pi
-            self.slips += int(np.count_nonzero(np.abs(gap) > math.pi / n))
-            self.checked += m.size
-        if self._per_turn and cal.mode == "turn":
-            m = m - cal.mechanical_error(m)
-        return np.asarray(np.mod(m + math.pi, TWO_PI) - math.pi)
+def _from_record(cls: type[PeriodicCalibration], data: Mapping[str, Any]) -> PeriodicCalibration:
+    """:meth:`PeriodicCalibration.from_dict`: check the fields, build the parts."""
+    record = schema.upgrade(data)
+    if record["kind"] != cls.kind:
+        raise InputError(f"calibration is of kind {record['kind']!r}, not 'periodic'")
+    known = {"format", "version", "kind", "quaderr_version", "periods_per_turn", "mode",
+             "angle_unit", "output", "electrical", "mechanical", "info"}
+    unknown = sorted(set(record) - known)
+    if unknown:
+        raise InputError(f"periodic calibration has unknown field(s) {unknown}")
+    for name in ("periods_per_turn", "mode", "electrical", "mechanical"):
+        if name not in record:
+            raise InputError(f"periodic calibration lacks the required field {name!r}")
+    mechanical = record["mechanical"]
+    if not isinstance(mechanical, Mapping) or not {"cos", "sin"} <= set(mechanical):
+        raise InputError(
+            "periodic calibration 'mechanical' must be an object with 'cos' and 'sin' lists"
+        )
+    try:
+        cos_coef = np.asarray(mechanical["cos"], dtype=np.float64)
+        sin_coef = np.asarray(mechanical["sin"], dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InputError(
+            "periodic calibration 'mechanical.cos' and '.sin' must be lists of numbers"
+        ) from None
+    electrical = Calibration(
+        **schema.static_arguments(record["electrical"], "periodic calibration 'electrical'")
+    )
+    return cls(electrical, record["periods_per_turn"], record["mode"], cos_coef, sin_coef,
+               record.get("info", {}) or {})
 
 
 def _mechanical_fit(
