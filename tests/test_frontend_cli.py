@@ -145,6 +145,7 @@ def test_periods_window_and_wavelength(tmp_path, capsys):
                  "-o", str(out)]) == 0
     printed = " ".join(capsys.readouterr().out.split())
     assert "sin_offset drift" in printed
+    assert "`quaderr calibrate --window 10` writes it" in printed
     rows = (out / "displacement.csv").read_text().splitlines()
     assert rows[0] == "time,displacement"
     assert float(rows[-1].split(",")[1]) == pytest.approx(60 * 633 / 2, rel=1e-3)

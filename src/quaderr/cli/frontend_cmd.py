@@ -181,7 +181,9 @@ def prepare(
             front.windows = fit_windows(rec.sin, rec.cos, periods_per_window=window,
                                         time=rec.time, reference=rec.reference,
                                         harmonics=harmonics)  # type: ignore[arg-type]
-        front.lines.append(("drift", front.windows.sentence()))
+        front.lines.append(("drift", front.windows.sentence() + (
+            f" (`quaderr calibrate --window {window}` writes it)" if front.windows.offered
+            else "")))
         front.facts["windows"] = {"drifting": list(front.windows.drifting),
                                   "p_value": front.windows.p_value,
                                   "n_windows": int(front.windows.time.size)}
