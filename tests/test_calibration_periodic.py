@@ -144,3 +144,12 @@ def test_fit_over_chunks_equals_the_fit_in_memory():
     np.testing.assert_allclose(parts.mechanical_sin, whole.mechanical_sin, rtol=0, atol=1e-12)
     gap = parts.correct(s, c, reference=r) - whole.correct(s, c, reference=r)
     assert np.max(np.abs(gap)) < 1e-10
+
+
+def test_the_mechanical_table_is_within_its_bound_of_the_series():
+    r, s, c = _ring(np.random.default_rng(12), n=6000)
+    cal = PeriodicCalibration.fit(s, c, r, periods_per_turn=N, mode="turn")
+    m = np.random.default_rng(13).uniform(-20.0, 20.0, 50_000)  # any turn, either sign
+    gap = np.abs(cal.mechanical_lookup(m) - cal.mechanical_error(m))
+    assert 0 < cal.mechanical_table_error <= 1e-10
+    assert np.max(gap) <= cal.mechanical_table_error

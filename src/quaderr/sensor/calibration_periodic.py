@@ -71,6 +71,28 @@ def _series(m: FloatArray, cos_coef: FloatArray, sin_coef: FloatArray) -> FloatA
     return out
 
 
+#: Bound on the mechanical table's own interpolation error, radians.
+MECHANICAL_TABLE_TOLERANCE = 1e-10
+_MAX_MECHANICAL_TABLE = 1 << 20
+
+
+def _mechanical_table(cos_coef: FloatArray, sin_coef: FloatArray) -> tuple[FloatArray, float]:
+    """``e`` on a uniform grid of ``[0, 2 pi)`` and its interpolation bound.
+
+    Linear interpolation on cells of width ``h`` is off by at most ``h^2 / 8 max|e''|`` and
+    ``max|e''| <= sum_k k^2 (|a_k| + |b_k|)``; the grid is the smallest power of two (from
+    2^10) that keeps this below :data:`MECHANICAL_TABLE_TOLERANCE`.
+    """
+    k = np.arange(1, cos_coef.size + 1)
+    curvature = float(np.sum(k * k * (np.abs(cos_coef) + np.abs(sin_coef))))
+    size = 1 << 10
+    while size < _MAX_MECHANICAL_TABLE and (
+            (TWO_PI / size) ** 2 / 8 * curvature > MECHANICAL_TABLE_TOLERANCE):
+        size *= 2
+    grid = TWO_PI * np.arange(size) / size
+    return _series(grid, cos_coef, sin_coef), (TWO_PI / size) ** 2 / 8 * curvature
+
+
 def _design(r: FloatArray, orders: int) -> FloatArray:
     """Columns ``1, cos r, sin r, ..., cos M r, sin M r`` (shape ``(n, 2 M + 1)``)."""
     columns = [np.ones_like(r)]
@@ -97,6 +119,11 @@ class PeriodicCalibration:
         radians); empty in ``"period"`` mode.
     info : mapping
         Facts about the fit (JSON-safe); not used by the correction.
+
+    Attributes
+    ----------
+    mechanical_table_error : float
+        Bound on the error of the table of ``e`` that the correction reads (rad, <= 1e-10).
 
     Notes
     -----
@@ -140,6 +167,10 @@ class PeriodicCalibration:
         cos_coef.flags.writeable = sin_coef.flags.writeable = False
         object.__setattr__(self, "mechanical_cos", cos_coef)
         object.__setattr__(self, "mechanical_sin", sin_coef)
+        table, bound = _mechanical_table(cos_coef, sin_coef)
+        object.__setattr__(self, "_table", table)
+        object.__setattr__(self, "_table_grid", TWO_PI * np.arange(table.size) / table.size)
+        object.__setattr__(self, "mechanical_table_error", bound)
 
     # ------------------------------------------------------------------ fitting
     @classmethod
@@ -258,9 +289,18 @@ class PeriodicCalibration:
 
     # ------------------------------------------------------------------ correction
     def mechanical_error(self, angle: ArrayLike) -> FloatArray:
-        """``e(m)`` at mechanical angles ``m`` (rad); zeros in ``"period"`` mode."""
+        """``e(m)`` at mechanical angles ``m`` (rad), the series itself; zeros in "period" mode."""
         m = np.asarray(angle, dtype=np.float64)
         return _series(m, self.mechanical_cos, self.mechanical_sin)
+
+    def mechanical_lookup(self, angle: ArrayLike) -> FloatArray:
+        """``e(m)`` from its periodic table, what the correction subtracts.
+
+        Within :attr:`mechanical_table_error` (at most 1e-10 rad) of :meth:`mechanical_error`.
+        """
+        m = np.asarray(angle, dtype=np.float64)
+        grid, table = self._table_grid, self._table  # type: ignore[attr-defined]
+        return np.asarray(np.interp(m, grid, table, period=TWO_PI))
 
     def stream(self, *, start_period: int | None = None) -> PeriodStream:
         """A :class:`PeriodStream` that corrects consecutive chunks of one recording."""
@@ -314,7 +354,7 @@ class PeriodicCalibration:
         psi = self.electrical.correct(sin, cos)
         k = np.round((n * np.asarray(coarse, dtype=np.float64) - psi) / TWO_PI)
         m = (psi + TWO_PI * k) / n
-        return np.asarray(m - self.mechanical_error(m)) if self.mode == "turn" else m
+        return np.asarray(m - self.mechanical_lookup(m)) if self.mode == "turn" else m
 
     def correct_electrical(self, sin: ArrayLike, cos: ArrayLike) -> FloatArray:
         """The per-period (electrical) angle ``psi_e`` alone: no period index needed."""

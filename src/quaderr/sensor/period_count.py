@@ -128,5 +128,5 @@ class PeriodStream:
             self.slips += int(np.count_nonzero(np.abs(gap) > math.pi / n))
             self.checked += m.size
         if self._per_turn and cal.mode == "turn":
-            m = m - cal.mechanical_error(m)
+            m = m - cal.mechanical_lookup(m)
         return np.asarray(np.mod(m + math.pi, TWO_PI) - math.pi)
