@@ -130,8 +130,9 @@ def analyze(
     with console.status("estimating, attributing and calibrating ..."), \
             warnings.catch_warnings():
         warnings.simplefilter("ignore", QuaderrWarning)  # collected in analysis.warnings
+        # the ADC grid was found on the raw channels (a removed bias does not move the step)
         analysis = analyze_recording(front.recording, harmonics=k,  # type: ignore[arg-type]
-                                     folds=folds)
+                                     folds=folds, adc_steps=front.adc_steps)
 
     import matplotlib
 
@@ -157,13 +158,16 @@ def analyze(
     out.mkdir(parents=True, exist_ok=True)
     for key, data in images.items():
         atomic_write_bytes(names[f"{key}.png"], data)
+    frontend_cmd.record_noise(front, analysis.noise)
+    front_images = frontend_cmd.finish(front, names)
     atomic_write_text(names["results.json"], to_json(analysis))
+    figures = {key: f"{key}.png" for key in (*FIGURES, *front_images)}
     atomic_write_text(names["report.md"],
-                      to_markdown(analysis, {key: f"{key}.png" for key in FIGURES}))
-    atomic_write_text(names["report.html"], to_html(analysis, images))
-    frontend_cmd.finish(front, names)
+                      to_markdown(analysis, figures, front_end=front.facts))
+    atomic_write_text(names["report.html"],
+                      to_html(analysis, {**images, **front_images}, front_end=front.facts))
     _print_summary(console, analysis, out)
-    frontend_cmd.print_lines(console, front, analysis.noise_floor)
+    frontend_cmd.print_lines(console, front)
 
 
 def _print_summary(console: Console, analysis: object, out: Path) -> None:
@@ -185,10 +189,13 @@ def _print_summary(console: Console, analysis: object, out: Path) -> None:
         table.add_row("model", "ellipse (no reference angle)")
     noise = analysis.noise
     if noise.along_curve_rms is not None:
+        ratio = noise.angle_rms / noise.isotropic_angle_rms if noise.isotropic_angle_rms else 1.0
+        where = ("mostly across the curve" if ratio < 0.8 else
+                 "mostly along the curve" if ratio > 1.25 else "about equal along and across")
         floor = (f"{noise.angle_rms * _DEG:.4f} deg rms: fit residuals along the curve, "
                  f"projected onto the angle ({noise.degrees_of_freedom} dof); per channel / "
                  f"amplitude would be {noise.isotropic_angle_rms * _DEG:.4f} (the noise is "
-                 f"mostly across the curve, Sin-Cos correlation {noise.channel_correlation:.2f})")
+                 f"{where}, Sin-Cos correlation {noise.channel_correlation:.2f})")
     else:
         floor = (f"{noise.angle_rms * _DEG:.4f} deg rms: noise normal to the ellipse over the "
                  "amplitude (assumed the same along it; not observable without a reference)")
