@@ -81,16 +81,22 @@ def _mechanical_table(cos_coef: FloatArray, sin_coef: FloatArray) -> tuple[Float
 
     Linear interpolation on cells of width ``h`` is off by at most ``h^2 / 8 max|e''|`` and
     ``max|e''| <= sum_k k^2 (|a_k| + |b_k|)``; the grid is the smallest power of two (from
-    2^10) that keeps this below :data:`MECHANICAL_TABLE_TOLERANCE`.
+    2^10, and above twice the highest order) that keeps this below
+    :data:`MECHANICAL_TABLE_TOLERANCE`.
     """
     k = np.arange(1, cos_coef.size + 1)
     curvature = float(np.sum(k * k * (np.abs(cos_coef) + np.abs(sin_coef))))
     size = 1 << 10
+    while size < 2 * (cos_coef.size + 1):  # the grid resolves every order of the series
+        size *= 2
     while size < _MAX_MECHANICAL_TABLE and (
             (TWO_PI / size) ** 2 / 8 * curvature > MECHANICAL_TABLE_TOLERANCE):
         size *= 2
-    grid = TWO_PI * np.arange(size) / size
-    return _series(grid, cos_coef, sin_coef), (TWO_PI / size) ** 2 / 8 * curvature
+    # the series on the grid 2 pi j / size, exactly, by one inverse real FFT:
+    # irfft(X)[j] = (X_0 + 2 sum_k Re(X_k e^{2 pi i k j / size})) / size, X_k = (a_k - i b_k) size/2
+    spectrum = np.zeros(size // 2 + 1, dtype=np.complex128)
+    spectrum[1:cos_coef.size + 1] = (cos_coef - 1j * sin_coef) * (size / 2)
+    return np.fft.irfft(spectrum, n=size), (TWO_PI / size) ** 2 / 8 * curvature
 
 
 def _design(r: FloatArray, orders: int) -> FloatArray:
