@@ -167,6 +167,9 @@ class WindowedCalibration:
         object.__setattr__(self, "distortions", distortions)
         object.__setattr__(self, "direction", int(self.direction))
         object.__setattr__(self, "_gamma", gamma)
+        # per segment j: g(t) = start_j + w slope_j, stored as rows (orders) x segments
+        object.__setattr__(self, "_start", np.ascontiguousarray(gamma[:-1].T))
+        object.__setattr__(self, "_slope", np.ascontiguousarray((gamma[1:] - gamma[:-1]).T))
         object.__setattr__(self, "_order", order)
 
     @property
@@ -182,9 +185,14 @@ class WindowedCalibration:
     # ------------------------------------------------------------------ correction
     def laurent_at(self, position: ArrayLike) -> ComplexArray:
         """The interpolated coefficients ``g_{-K..K}(t)``, shape ``(n, 2K + 1)``."""
+        return self._rows(position).T
+
+    def _rows(self, position: ArrayLike) -> ComplexArray:
+        """:meth:`laurent_at` as contiguous rows, shape ``(2K + 1, n)`` (the kernel's layout)."""
         j, w = segments(position, self.centres, _REACH)
-        gamma: ComplexArray = self._gamma  # type: ignore[attr-defined]
-        return gamma[j] + w[:, None] * (gamma[j + 1] - gamma[j])
+        start: ComplexArray = self._start  # type: ignore[attr-defined]
+        slope: ComplexArray = self._slope  # type: ignore[attr-defined]
+        return start[:, j] + w * slope[:, j]
 
     def correct(self, sin: ArrayLike, cos: ArrayLike, position: ArrayLike) -> FloatArray:
         """Corrected angle (rad, ``(-pi, pi]``) of samples taken at ``position``.
@@ -211,7 +219,7 @@ class WindowedCalibration:
             z = c[start:stop] + 1j * s[start:stop]
             if self.direction == -1:
                 z = np.conj(z)
-            out[start:stop], missed = _invert(self.laurent_at(t[start:stop]), z, self.harmonics)
+            out[start:stop], missed = _invert(self._rows(t[start:stop]), z, self.harmonics)
             unconverged += missed
         if unconverged:
             warnings.warn(
@@ -334,10 +342,12 @@ class WindowStream:
 def _invert(gamma: ComplexArray, z: ComplexArray, order: int) -> tuple[FloatArray, int]:
     """Angle ``psi`` of samples ``z`` under per-sample models ``gamma`` (see the class Notes).
 
+    ``gamma`` has shape ``(2K + 1, n)``: row ``K + k`` holds ``g_k`` of every sample.
+
     Returns the angles (wrapped to ``(-pi, pi]``) and the number of samples whose last Newton
     step was above the tolerance.
     """
-    g0, alpha, beta = gamma[:, order], gamma[:, order + 1], gamma[:, order - 1]
+    g0, alpha, beta = gamma[order], gamma[order + 1], gamma[order - 1]
     det = alpha.real**2 + alpha.imag**2 - beta.real**2 - beta.imag**2
     if not np.all(det > 1e-12 * (np.abs(alpha) ** 2)):
         raise InputError(
@@ -362,8 +372,9 @@ def _invert(gamma: ComplexArray, z: ComplexArray, order: int) -> tuple[FloatArra
         for k in range(1, order + 1):
             power = power * u
             back = np.conj(power)  # e^{-i k psi} (|u| = 1)
-            h += gamma[:, order + k] * power + gamma[:, order - k] * back
-            dh += 1j * k * (gamma[:, order + k] * power - gamma[:, order - k] * back)
+            up, down = gamma[order + k] * power, gamma[order - k] * back
+            h += up + down
+            dh += 1j * k * (up - down)
         m, dm = mapped(h), mapped(dh)
         slope = (dm * np.conj(m)).imag / (m.real**2 + m.imag**2)
         miss = np.mod(np.angle(m) - phi + math.pi, TWO_PI) - math.pi
