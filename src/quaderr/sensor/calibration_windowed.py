@@ -10,7 +10,8 @@ angle ``psi``::
     g_k(t) = (1 - w) g_k(t_j) + w g_k(t_{j+1}),   w = (t - t_j) / (t_{j+1} - t_j);
 
 beyond the first and the last centre the end segment's line continues for half its spacing
-(``-1/2 <= w <= 3/2``, which reaches the recording's ends) and is held constant from there
+(``-1/2 <= w <= 3/2``: about the recording's ends, a last window may hold up to 1.5 W
+periods) and is held constant from there
 on.  The correction of a sample inverts ``z_t`` exactly: Heydemann's
 ellipse inversion with the interpolated fundamental, then (harmonic model) Newton's method on
 the remaining harmonics.  :class:`WindowStream` applies it chunk by chunk, carrying the sample
@@ -55,7 +56,7 @@ INTERPOLATION = (
 )
 EXTRAPOLATION = (
     "linear along the end segment for half its spacing beyond the first and the last centre "
-    "(-1/2 <= w <= 3/2: up to the recording's ends), constant beyond that"
+    "(-1/2 <= w <= 3/2: about the recording's ends), constant beyond that"
 )
 #: Limits of the interpolation weight ``w`` on the end segments (see :data:`EXTRAPOLATION`).
 _REACH = 0.5
