@@ -190,3 +190,25 @@ def test_no_drift_writes_the_static_calibration_unless_asked(tmp_path, capsys):
     assert main(["calibrate", str(path), "--window", "4", "--keep-windows", *COLUMNS, "-o",
                  str(cal), "--force"]) == 0
     assert json.loads(cal.read_text())["kind"] == "windowed"
+
+
+def test_periodic_calibrate_names_a_rail_bias(tmp_path, capsys, ring):
+    """Signals around 2.5 V: the periodic kind says so in one line, as the static kind does,
+    and reports the raw atan2 error of the centred signals against N times the reference."""
+    with_ref, _, _ = ring
+    data = np.loadtxt(with_ref, delimiter=",", skiprows=1)
+    rail = _write(tmp_path / "rail.csv", "sin,cos,reference",
+                  [data[:, 0] + 2.5, data[:, 1] + 2.5, data[:, 2]])
+    assert main(["calibrate", str(with_ref), "--periods-per-turn", str(N),
+                 "--reference-unit", "rad", "-o", str(tmp_path / "centred.json")]) == 0
+    assert "front end:" not in capsys.readouterr().out
+    assert main(["calibrate", str(rail), "--periods-per-turn", str(N), "--reference-unit",
+                 "rad", "--unit", "deg", "-o", str(tmp_path / "rail.json")]) == 0
+    printed = " ".join(capsys.readouterr().out.split())
+    assert "front end:" in printed
+    assert "the calibration includes it" in printed
+    # the centred raw atan2 error: that of the offset/amplitude distortion alone (~1.5 deg
+    # rms electrical), not the 360 deg jumps of the raw rail signals
+    row = printed.split("centred signals, raw atan2")[1].split("rms")[0]
+    rms_deg = float(row.replace("│", " ").split()[0])
+    assert 0.5 < rms_deg < 3.0, printed

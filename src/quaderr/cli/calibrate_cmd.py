@@ -390,11 +390,13 @@ def _check_kind_options(periods_per_turn: int, per_turn: bool, window: int | Non
                        "(state from sample to sample) has no C export")
 
 
-def _front_end_bias(source: _Source, calibration: Calibration, table: Table, unit: str) -> str:
+def _front_end_bias(source: _Source, calibration: Calibration, table: Table, unit: str,
+                    periods_per_turn: int = 1) -> str:
     """Say whether the centre is a front-end bias (in-memory recordings).
 
     If so, with a reference, add the raw-atan2 error of the centred signals to the table: the
-    figure the bias would otherwise hide.
+    figure the bias would otherwise hide. With N periods per turn the calibration's frame is
+    the electrical angle, N times the reference.
     """
     recording = source.recording
     if recording is None:
@@ -404,12 +406,15 @@ def _front_end_bias(source: _Source, calibration: Calibration, table: Table, uni
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        bias = detect_bias(recording.sin, recording.cos, reference=recording.reference)
+        reference = (None if recording.reference is None
+                     else periods_per_turn * recording.reference)
+        bias = detect_bias(recording.sin, recording.cos, reference=reference)
     if not bias.is_bias:
         return ""
     if recording.reference is not None:
         phi = np.arctan2(recording.sin - bias.sin_centre, recording.cos - bias.cos_centre)
-        theta = calibration.direction * recording.reference + calibration.reference_offset
+        theta = (calibration.direction * periods_per_turn * recording.reference
+                 + calibration.reference_offset)
         error = np.asarray(wrap(phi - theta))
         error = np.asarray(wrap(error - np.angle(np.mean(np.exp(1j * error)))))
         table.add_row("centred signals, raw atan2",

@@ -96,7 +96,11 @@ def calibrate_periodic(
                       f"{h._fmt(mech['rms_after_turn'], unit)} rms vs reference; mechanical "
                       f"series of orders 1..{mech['orders']}")
     h._assessment_rows(table, check, unit)
+    bias_line = h._front_end_bias(source, calibration.electrical, table, unit,
+                                  periods_per_turn=periods_per_turn)
     console.print(table)
+    if bias_line:
+        console.print(bias_line)
     console.print(f"wrote {output}; `quaderr correct` counts the periods from the first "
                   "sample on (its period from the reference column, or --start-period K)")
     h._report_warnings(console, caught)
