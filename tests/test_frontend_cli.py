@@ -131,7 +131,8 @@ def test_periods_window_and_wavelength(tmp_path, capsys):
     assert "mechanical angle" in " ".join(capsys.readouterr().out.split())
     table = np.loadtxt(angle_csv, delimiter=",", skiprows=1)
     np.testing.assert_allclose(table[:, 1], m, atol=1e-12)
-    left = table[:, 0] - m  # the per-period model leaves the eccentricity, 1e-3 rad
+    left = np.angle(np.exp(1j * (table[:, 0] - m)))  # wrapped output; the per-period model
+    # leaves the eccentricity, 1e-3 rad
     assert np.std(left) == pytest.approx(1e-3 / np.sqrt(2), rel=0.05)
     # an interferometer: 60 periods, a drifting offset, no reference
     t = np.linspace(0, 6, 9000)
@@ -144,6 +145,7 @@ def test_periods_window_and_wavelength(tmp_path, capsys):
                  "-o", str(out)]) == 0
     printed = " ".join(capsys.readouterr().out.split())
     assert "sin_offset drift" in printed
+    assert "`quaderr calibrate --window 10` writes it" in printed
     rows = (out / "displacement.csv").read_text().splitlines()
     assert rows[0] == "time,displacement"
     assert float(rows[-1].split(",")[1]) == pytest.approx(60 * 633 / 2, rel=1e-3)
