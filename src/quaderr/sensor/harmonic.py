@@ -150,16 +150,22 @@ class _HarmonicSums:
         self.histogram = np.zeros(ARC_BINS, dtype=np.int64)
         self.n = 0
         self.scale = 0.0  # max |Sin|, |Cos|: the size of the samples
+        self._cached: tuple[FloatArray, FloatArray] | None = None  # (G, b) until the next change
+
+    def _statistics(self) -> tuple[FloatArray, FloatArray]:
+        if self._cached is None:
+            self._cached = (self.moments.gram(), self.moments.rhs() + self._rhs_shift)
+        return self._cached
 
     @property
     def gram(self) -> FloatArray:
         """``G = X^T X`` from the moments ``sum cos(m r)``, ``sum sin(m r)`` (O(K) per sample)."""
-        return self.moments.gram()
+        return self._statistics()[0]
 
     @property
     def rhs(self) -> FloatArray:
         """``b = X^T Y'``."""
-        return self.moments.rhs() + self._rhs_shift
+        return self._statistics()[1]
 
     @property
     def yy(self) -> FloatArray:
@@ -168,6 +174,7 @@ class _HarmonicSums:
 
     def add(self, sin: FloatArray, cos: FloatArray, reference: FloatArray) -> None:
         """Add a chunk of checked float64 samples of equal length."""
+        self._cached = None
         for start in range(0, reference.size, CHUNK):
             t = reference[start:start + CHUNK]
             channels = (sin[start:start + CHUNK], cos[start:start + CHUNK])
@@ -195,6 +202,7 @@ class _HarmonicSums:
         self._rhs_shift -= gram[:, :3] @ pilot
         self.pilot = pilot
         self.has_pilot = True
+        self._cached = None
 
     def flip(self) -> None:
         """Turn the sums into those against ``t = -reference`` (in place).
@@ -205,6 +213,7 @@ class _HarmonicSums:
         """
         d = np.ones(2 * self.order + 1)
         d[2::2] = -1.0
+        self._cached = None
         self.moments.flip()
         self._rhs_shift *= d[:, None]
         self.pilot *= d[:3, None]
@@ -212,7 +221,7 @@ class _HarmonicSums:
     def solve(self, p: int) -> tuple[FloatArray, float]:
         """Coefficients ``(p, 2)`` of the model with the first ``p`` columns, and its RSS."""
         rhs = self.rhs[:p]
-        relative = solve_gram(self.moments.gram((p - 1) // 2), rhs)
+        relative = solve_gram(self.gram[:p, :p], rhs)
         rss = float(np.sum(self.yy - np.einsum("ij,ij->j", rhs, relative)))
         coef = relative.copy()
         coef[:3] += self.pilot
@@ -224,7 +233,7 @@ class _HarmonicSums:
         relative[:3] -= self.pilot
         return np.asarray(self.yy - np.einsum("ij,ij->j", self.rhs[:p], relative))
 
-    def rss_floor(self, p: int) -> FloatArray:
+    def rss_floor(self, p: int, cond: float | None = None) -> FloatArray:
         """Per channel, the RSS below which :meth:`channel_rss` is rounding, not noise.
 
         Notes
@@ -236,8 +245,51 @@ class _HarmonicSums:
         :data:`_RSS_ROUNDING` = 32 covers the block-wise summation; measured: ``22 eps
         Y'^T Y'`` at ``p = 7``, ``kappa = 2``, against a floor of ``450 eps Y'^T Y'``.
         """
-        cond = float(np.linalg.cond(self.gram[:p, :p]))
+        if cond is None:
+            cond = float(np.linalg.cond(self.gram[:p, :p]))
         return np.asarray(_RSS_ROUNDING * p * cond * EPS * np.maximum(self.yy, 0.0))
+
+    def nested(self, k_top: int) -> tuple[FloatArray, FloatArray | None]:
+        """Condition numbers of the designs of orders ``1..k_top`` and their one-pass RSS.
+
+        Returns ``cond`` (``k_top``,) and, per channel, ``RSS_k = Y'^T Y' - |L_k^{-1} b_k|^2``
+        (``k_top, 2``) for the orders below the first with ``cond > 1e10``, or None when the
+        Cholesky factorisation fails (then :meth:`solve` per order).
+
+        Notes
+        -----
+        The Cholesky factor of a leading block of ``G`` is the leading block of the factor
+        ``L`` of ``G``, and forward substitution is causal, so ``c = L^{-1} b`` holds every
+        order at once: ``b_k^T G_k^{-1} b_k = sum_{i < 2k+1} c_i^2``.  The condition numbers
+        (``lambda_max / lambda_min`` of each leading block, equal to the 2-norm condition
+        number of a positive definite matrix) come from one batched ``eigvalsh``: each block is
+        padded with its mean eigenvalue ``trace(G_k)/p_k`` times the identity, which lies
+        between its extreme eigenvalues and so leaves their ratio unchanged.
+        """
+        gram, rhs = self._statistics()
+        sizes = 2 * np.arange(1, k_top + 1) + 1
+        top = int(sizes[-1])
+        stack = np.zeros((k_top, top, top))
+        for i, p in enumerate(sizes):
+            stack[i, :p, :p] = gram[:p, :p]
+            diag = np.arange(p, top)
+            stack[i, diag, diag] = np.trace(gram[:p, :p]) / p
+        eig = np.linalg.eigvalsh(stack)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            cond = np.where(eig[:, 0] > 0, eig[:, -1] / eig[:, 0], np.inf)
+        good = int(np.argmax(~(cond <= 1e10))) if not np.all(cond <= 1e10) else k_top
+        if good == 0:
+            return cond, None
+        p_good = int(sizes[good - 1])
+        try:
+            factor = np.linalg.cholesky(gram[:p_good, :p_good])
+        except np.linalg.LinAlgError:
+            return cond, None
+        c = scipy.linalg.solve_triangular(factor, rhs[:p_good], lower=True)
+        explained = np.cumsum(c * c, axis=0)[sizes[:good] - 1]
+        rss = np.full((k_top, 2), np.nan)
+        rss[:good] = self.yy[None, :] - explained
+        return cond, rss
 
 
 def _laurent_from_coefs(coefs_sin: FloatArray, coefs_cos: FloatArray, order: int) -> dict[
@@ -331,7 +383,7 @@ def _fit_harmonic(
 
     # direction from a first-order fit against the reference as recorded
     try:
-        c1, _ = sums.solve(3)
+        c1, rss1 = sums.solve(3)
     except (np.linalg.LinAlgError, ValueError):
         raise InputError(
             "the reference angle does not vary enough to fit the signals against it"
@@ -342,7 +394,6 @@ def _fit_harmonic(
     # semi-axis below the per-channel noise of this first-order fit (angle noise > 1 rad) means
     # the signals do not trace an ellipse as the reference turns: a constant channel, equal
     # channels, or a reference that is not this sensor's angle (wrong column or unit).
-    _, rss1 = sums.solve(3)
     noise1 = math.sqrt(max(rss1, 0.0) / (2 * max(n - 3, 1)))
     major = abs(g1[1]) + abs(g1[-1])
     minor = abs(abs(g1[1]) - abs(g1[-1]))
@@ -363,28 +414,49 @@ def _fit_harmonic(
     gram = sums.gram
     unresolved: list[int] = []
 
-    def resolved_rss(k: int, coef_k: FloatArray) -> FloatArray:
-        """Per-channel RSS of order ``k``: one-pass if resolved, else direct or its bound."""
+    def resolved_rss(
+        k: int,
+        coef_k: FloatArray | None,
+        cond_k: float | None = None,
+        one_pass_k: FloatArray | None = None,
+    ) -> FloatArray:
+        """Per-channel RSS of order ``k``: one-pass if resolved, else direct or its bound.
+
+        ``coef_k`` (from :meth:`_HarmonicSums.solve`) is computed here when None and needed;
+        ``one_pass_k`` and ``cond_k`` may come from :meth:`_HarmonicSums.nested`.
+        """
         p_k = 2 * k + 1
-        one_pass = np.maximum(sums.channel_rss(p_k, coef_k), 0.0)
-        floor = sums.rss_floor(p_k)
+        if one_pass_k is None:
+            if coef_k is None:
+                coef_k, _ = sums.solve(p_k)
+            one_pass_k = sums.channel_rss(p_k, coef_k)
+        one_pass = np.maximum(one_pass_k, 0.0)
+        floor = sums.rss_floor(p_k, cond_k)
         if np.all(one_pass > _RESOLVED * floor):
             return one_pass
         if direct_rss is not None:
+            if coef_k is None:
+                coef_k, _ = sums.solve(p_k)
             return np.asarray(direct_rss(coef_k, k, direction))
         unresolved.append(k)
         return np.maximum(one_pass, floor)
 
     bic: dict[int, float] = {}
+    chosen_rss: dict[int, FloatArray] = {}
+    conds: FloatArray | None = None
     if harmonics == "auto":
+        conds, nested_rss = sums.nested(k_top)
         for k in range(1, k_top + 1):
             p = 2 * k + 1
-            if np.linalg.cond(gram[:p, :p]) > 1e10:
+            if conds[k - 1] > 1e10:
                 break
-            coef_k, _ = sums.solve(p)
+            per_channel = resolved_rss(
+                k, None, float(conds[k - 1]), None if nested_rss is None else nested_rss[k - 1]
+            )
+            chosen_rss[k] = per_channel
             # An RSS that enters the logarithm is never below what float64 residuals resolve
             # (an exact fit scores as rounding, not as log 0).
-            rss = max(float(np.sum(resolved_rss(k, coef_k))), rss_resolution(2 * n, sums.scale))
+            rss = max(float(np.sum(per_channel)), rss_resolution(2 * n, sums.scale))
             bic[k] = 2 * n * math.log(rss / (2 * n)) + 2 * p * math.log(2 * n)
         order = min(bic, key=lambda k: bic[k])
         criterion = (
@@ -396,7 +468,7 @@ def _fit_harmonic(
         criterion = f"fixed by the caller: K = {order}"
     p = 2 * order + 1
     gram_k = gram[:p, :p]
-    cond = float(np.linalg.cond(gram_k))
+    cond = float(conds[order - 1]) if conds is not None else float(np.linalg.cond(gram_k))
     if cond > 1e8:
         messages.append(
             f"the harmonic design is ill-conditioned (condition number {cond:.2g}); the "
@@ -410,11 +482,12 @@ def _fit_harmonic(
         ) from None
     design_inv = np.linalg.inv(gram_k)
     dof = max(n - p, 1)
-    rss_sin, rss_cos = (float(v) for v in resolved_rss(order, coef))
+    final_rss = chosen_rss[order] if order in chosen_rss else resolved_rss(order, coef, cond)
+    rss_sin, rss_cos = (float(v) for v in final_rss)
     if unresolved:
         messages.append(
             "the noise is close to or below what the one-pass sums resolve (residual sum of "
-            f"squares known only to +-{float(np.max(sums.rss_floor(p))):.2g} per channel, "
+            f"squares known only to +-{float(np.max(sums.rss_floor(p, cond))):.2g} per channel, "
             f"found {max(rss_sin, rss_cos):.2g}): noise_rms and the standard errors are "
             "uncertain, an upper bound where the noise is below that"
             + (", and K is chosen among orders the sums cannot tell apart"

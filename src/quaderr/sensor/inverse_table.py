@@ -32,6 +32,7 @@ __all__ = [
     "CHUNK",
     "DEFAULT_TABLE_TOLERANCE",
     "MAX_TABLE_TOLERANCE",
+    "Forward",
     "Frame",
     "Inverse",
     "Table",
@@ -41,6 +42,7 @@ __all__ = [
     "check_monotone",
     "check_table_size",
     "check_tolerance",
+    "forward_grid",
     "table_lookup",
 ]
 
@@ -177,6 +179,7 @@ def _invert(
     gamma: ComplexArray,
     max_iter: int = 40,
     start: FloatArray | None = None,
+    verify: bool = True,
 ) -> FloatArray:
     """Solve ``psi + eps(psi) = target (mod 2 pi)`` by Newton's method (all targets at once).
 
@@ -187,6 +190,8 @@ def _invert(
     checked against ``eps`` of the ellipse-corrected model from :func:`quaderr.angle_error`
     (the core definition).  The default start ``psi_0 = t - eps(t)`` (``eps`` by Horner too) is
     already first-order accurate; ``start`` may give a better one (e.g. a table's value).
+    ``verify=False`` checks the converged result against the Horner residual only (for points
+    whose neighbours were already checked against the core definition).
     """
     order = (gamma.size - 1) // 2
     if start is None:
@@ -209,7 +214,11 @@ def _invert(
         if largest < 1e-9 or (largest < 1e-12 and largest > 0.1 * previous):
             break
         previous = largest
-    residual = (psi + phase_error(psi, model) - targets + math.pi) % TWO_PI - math.pi
+    if verify:
+        residual = (psi + phase_error(psi, model) - targets + math.pi) % TWO_PI - math.pi
+    else:
+        arg, _ = _arg_and_slope(gamma, psi)
+        residual = (arg - order * psi - targets + math.pi) % TWO_PI - math.pi
     worst = float(np.max(np.abs(residual)))
     if worst > 1e-12:
         raise InputError(
@@ -241,7 +250,44 @@ def table_lookup(phi: FloatArray, table: Table) -> FloatArray:
     return out + table.intercept[index]
 
 
-def build_table(frame: Frame, size: int) -> Table:
+@dataclass(frozen=True)
+class Forward:
+    """The ellipse-corrected angle on a uniform grid of the output angle ``psi``.
+
+    ``psi_j = -pi + j 2 pi / M``; ``t`` holds ``psi_j - phi(psi_j)`` (wrapped), ``slope``
+    ``d phi / d psi`` at ``psi_j``.  One Horner pass gives the monotonicity check, the size
+    of the table (from the curvature) and the Newton start of its nodes (by interpolation).
+    """
+
+    psi: FloatArray
+    t: FloatArray
+    slope: FloatArray
+    through_origin: bool  # min |z| <= 1e-12 max |z|: the model's angle is undefined somewhere
+
+    def start(self, phi: FloatArray) -> FloatArray:
+        """``psi(phi)`` by linear interpolation of the grid (error ``~ (2 pi / M)^2 |T''| / 8``)."""
+        return phi + np.interp(phi, self.psi - self.t, self.t, period=TWO_PI)
+
+    def curvature(self) -> float:
+        """``max |d^2 psi / d phi^2|`` on the grid: ``|phi''| / phi'^3``, ``phi''`` by differences."""
+        step = TWO_PI / self.psi.size
+        second = (np.roll(self.slope, -1) - np.roll(self.slope, 1)) / (2.0 * step)
+        return float(np.max(np.abs(second) / self.slope**3))
+
+
+def forward_grid(frame: Frame, samples: int) -> Forward:
+    """The :class:`Forward` grid of ``samples`` points (one Horner pass)."""
+    psi = -math.pi + TWO_PI * np.arange(samples) / samples
+    order = (frame.laurent.size - 1) // 2
+    value, u_deriv, _ = _laurent_horner(frame.laurent, psi)
+    t = psi - (np.angle(value) - order * psi)
+    t -= TWO_PI * np.rint(t / TWO_PI)
+    size = np.abs(value)
+    return Forward(psi, t, (u_deriv / value).real - order,
+                   bool(float(np.min(size)) <= 1e-12 * float(np.max(size))))
+
+
+def build_table(frame: Frame, size: int, forward: Forward | None = None) -> Table:
     """Tabulate ``psi(phi)`` on ``phi_j = -pi + j h``, ``h = 2 pi / size``, as ``G_j, H_j``.
 
     Notes
@@ -251,12 +297,17 @@ def build_table(frame: Frame, size: int) -> Table:
     ``G_j = 1 + D_j / h`` and ``H_j = T_j + D_j (size/2 - j)``; the runtime cost is two table
     reads, one multiply and one add.  The seam ``phi = +-pi`` maps onto ``psi = +-pi``
     (``T_0 = T_size = 0``), so the output needs no wrap; the end cells are nudged by a few ulps
-    so that the output stays in ``(-pi, pi]``.
+    so that the output stays in ``(-pi, pi]``.  The nodes are found by Newton's method from
+    the interpolated ``forward`` grid when given (two steps instead of four or five).  The
+    table's own error is measured at the middle of every cell, where the error
+    ``T'' (phi - phi_j) (phi_{j+1} - phi) / 2`` of linear interpolation is largest, and bounded
+    by the second differences, whichever is larger.
     """
     model = Distortion.from_laurent(frame.laurent)
     h = TWO_PI / size
     nodes: FloatArray = -math.pi + h * np.arange(size + 1, dtype=np.float64)
-    psi = _invert(nodes, model, frame.laurent)
+    psi = _invert(nodes, model, frame.laurent,
+                  start=None if forward is None else forward.start(nodes))
     t = (psi - nodes + math.pi) % TWO_PI - math.pi
     if abs(t[0]) > 1e-12 or abs(t[-1]) > 1e-12:  # pragma: no cover - guaranteed by the rotation
         raise RuntimeError(f"table seam misaligned: T_0 = {t[0]!r}, T_N = {t[-1]!r}")
@@ -271,10 +322,10 @@ def build_table(frame: Frame, size: int) -> Table:
     max_gain = float(np.max(slope[:size]))
     table = Table(size, slope, intercept, 0.0, max_gain)
     _nudge_seam(table)
-    # The table's own error: compared with the exact inverse at 3 points inside every cell,
-    # and bounded by h^2/8 max|T''| (second differences), whichever is larger.
-    inner = (-math.pi + h * (np.arange(size)[:, None] + np.array([0.25, 0.5, 0.75]))).ravel()
-    exact = _invert(inner, model, frame.laurent, start=table_lookup(inner, table))
+    # The table's own error: compared with the exact inverse at the middle of every cell, and
+    # bounded by h^2/8 max|T''| (second differences), whichever is larger.
+    inner = -math.pi + h * (np.arange(size) + 0.5)
+    exact = _invert(inner, model, frame.laurent, start=table_lookup(inner, table), verify=False)
     sampled = float(
         np.max(np.abs((table_lookup(inner, table) - exact + math.pi) % TWO_PI - math.pi))
     )
@@ -309,15 +360,22 @@ def _nudge_seam(table: Table) -> None:
         raise RuntimeError("could not keep the table output inside (-pi, pi]")
 
 
-def check_monotone(frame: Frame, samples: int) -> float:
-    """Slope ``d phi / d psi`` of the ellipse-corrected angle: must stay positive, wind once."""
-    psi = -math.pi + TWO_PI * np.arange(samples) / samples
-    z, dz = _laurent_eval(frame.laurent, psi)
-    if float(np.min(np.abs(z))) <= 1e-12 * float(np.max(np.abs(z))):
-        raise InputError(
-            "the fitted signal model passes through the origin; its angle cannot be inverted"
-        )
-    slope = (dz / z).imag
+def check_monotone(frame: Frame, samples: int, forward: Forward | None = None) -> float:
+    """Slope ``d phi / d psi`` of the ellipse-corrected angle: must stay positive, wind once.
+
+    ``forward`` (a :func:`forward_grid` of the frame) supplies the slope when given.
+    """
+    if forward is None:
+        psi = -math.pi + TWO_PI * np.arange(samples) / samples
+        z, dz = _laurent_eval(frame.laurent, psi)
+        if float(np.min(np.abs(z))) <= 1e-12 * float(np.max(np.abs(z))):
+            raise InputError(
+                "the fitted signal model passes through the origin; its angle cannot be "
+                "inverted"
+            )
+        slope = (dz / z).imag
+    else:
+        psi, slope = forward.psi, forward.slope
     winding = float(np.mean(slope))
     worst = float(np.min(slope))
     if worst <= 0.0 or abs(winding - 1.0) > 1e-3:
@@ -365,28 +423,40 @@ def check_table_size(size: Any) -> int | None:
     return size
 
 
-def make_table(frame: Frame, size: int | None, tolerance: float) -> Table:
-    """The table of ``size`` cells, or of the smallest power of two that meets ``tolerance``."""
+def make_table(
+    frame: Frame, size: int | None, tolerance: float, forward: Forward | None = None
+) -> Table:
+    """The table of ``size`` cells, or of the smallest power of two that meets ``tolerance``.
+
+    Without ``size`` the size follows from the curvature ``max |T''|`` of the ``forward`` grid
+    (the interpolation error of a table of ``N`` cells is ``(2 pi / N)^2 max |T''| / 8``) or,
+    without one, of a first table of 1024 cells; the table built is then verified and grown
+    until its measured error meets ``tolerance``.
+    """
     if size is not None:
-        table = build_table(frame, size)
+        table = build_table(frame, size, forward)
         if table.error > tolerance:
             raise InputError(
                 f"table_size={size} gives a table error of {table.error:.3g} rad, above "
                 f"table_tolerance={tolerance:.3g} rad; use a larger table_size or None"
             )
         return table
-    # Estimate the size from the curvature of a first table, then verify (and grow).
-    probe = build_table(frame, 1 << 10)
-    curvature = (probe.error - 1e-15) / (TWO_PI / (1 << 10)) ** 2 * 8.0  # max |T''|
-    # a probe error at its 1e-15 floor means no measurable curvature: the smallest table
+    # Estimate the size from the curvature, then verify (and grow).
+    probe: Table | None = None
+    if forward is None:
+        probe = build_table(frame, 1 << 10)
+        curvature = (probe.error - 1e-15) / (TWO_PI / (1 << 10)) ** 2 * 8.0  # max |T''|
+    else:
+        curvature = forward.curvature()
+    # a curvature at the rounding floor means none measurable: the smallest table
     needed = TWO_PI * math.sqrt(max(curvature, 0.0) / (8.0 * tolerance))
     size = _MIN_TABLE_SIZE
     while size < needed * 1.1 and size < _MAX_TABLE_SIZE:
         size *= 2
-    table = probe if size == 1 << 10 else build_table(frame, size)
+    table = probe if probe is not None and size == 1 << 10 else build_table(frame, size, forward)
     while table.error > tolerance and size < _MAX_TABLE_SIZE:
         size *= 2
-        table = build_table(frame, size)
+        table = build_table(frame, size, forward)
     if table.error > tolerance:
         raise InputError(
             f"no table of up to {_MAX_TABLE_SIZE} cells reaches table_tolerance="
@@ -429,8 +499,14 @@ class Inverse:
         frame0 = build_frame(d, direction, reference_offset, 0.0)
         seam = float(phase_error(np.array([math.pi]), Distortion.from_laurent(frame0.laurent))[0])
         frame = build_frame(d, direction, reference_offset, seam)
-        min_slope = check_monotone(frame, 1 << 14)  # d phi / d psi
-        table = make_table(frame, size, tolerance)
+        # d phi / d psi on a grid of at least 2^12 points, 512 per harmonic (up to 2^14)
+        order = (frame.laurent.size - 1) // 2
+        samples = min(1 << 14, max(1 << 12, 512 * order))
+        forward = forward_grid(frame, samples)
+        if forward.through_origin:
+            check_monotone(frame, samples)  # raises: the model passes through the origin
+        min_slope = check_monotone(frame, samples, forward)
+        table = make_table(frame, size, tolerance, forward)
         gain = max(table.max_gain, 1.0 / min_slope)
         if gain > _HIGH_GAIN:
             warnings.warn(
