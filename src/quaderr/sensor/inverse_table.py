@@ -43,6 +43,8 @@ __all__ = [
     "check_table_size",
     "check_tolerance",
     "forward_grid",
+    "rotated_frame",
+    "seam_error",
     "table_lookup",
 ]
 
@@ -168,6 +170,32 @@ def build_frame(d: Distortion, direction: int, reference_offset: float, rotation
     return Frame(float(z0.real), float(z0.imag), matrix, laurent)
 
 
+def rotated_frame(frame: Frame, rotation: float) -> Frame:
+    """``frame`` with the output angle turned by ``-rotation``: ``build_frame(..., rotation)``.
+
+    Notes
+    -----
+    The rotation enters :func:`build_frame` only as the factor ``e^{-i direction rotation}``
+    of the map, which (for either direction, the conjugate included) multiplies the mapped
+    signal, the images of ``1`` and ``i`` and so every Laurent coefficient by
+    ``e^{-i rotation}``.
+    """
+    turn = complex(math.cos(rotation), -math.sin(rotation))
+    h11, h21, h12, h22 = frame.matrix
+    one = complex(h11, h21) * turn
+    unit_i = complex(h12, h22) * turn
+    matrix = (one.real, one.imag, unit_i.real, unit_i.imag)
+    return Frame(frame.cos_offset, frame.sin_offset, matrix, frame.laurent * turn)
+
+
+def seam_error(frame: Frame) -> float:
+    """``phi(pi) - pi`` of the ellipse-corrected model of ``frame`` (Horner), wrapped."""
+    order = (frame.laurent.size - 1) // 2
+    arg, _ = _arg_and_slope(frame.laurent, np.array([math.pi]))
+    error = float(arg[0]) - (order + 1) * math.pi
+    return (error + math.pi) % TWO_PI - math.pi
+
+
 def phase_error(psi: FloatArray, model: Distortion) -> FloatArray:
     """``phi(psi) - psi``: the angle error of the ellipse-corrected model (core definition)."""
     return angle_error(psi, model)
@@ -181,6 +209,18 @@ def _invert(
     start: FloatArray | None = None,
     verify: bool = True,
 ) -> FloatArray:
+    """:func:`_invert_with_slope` without the slope."""
+    return _invert_with_slope(targets, model, gamma, max_iter, start, verify)[0]
+
+
+def _invert_with_slope(
+    targets: FloatArray,
+    model: Distortion,
+    gamma: ComplexArray,
+    max_iter: int = 40,
+    start: FloatArray | None = None,
+    verify: bool = True,
+) -> tuple[FloatArray, FloatArray]:
     """Solve ``psi + eps(psi) = target (mod 2 pi)`` by Newton's method (all targets at once).
 
     Notes
@@ -190,8 +230,12 @@ def _invert(
     checked against ``eps`` of the ellipse-corrected model from :func:`quaderr.angle_error`
     (the core definition).  The default start ``psi_0 = t - eps(t)`` (``eps`` by Horner too) is
     already first-order accurate; ``start`` may give a better one (e.g. a table's value).
-    ``verify=False`` checks the converged result against the Horner residual only (for points
-    whose neighbours were already checked against the core definition).
+    Also returns ``d phi / d psi`` at the last iterate but one (within 1e-9 of the result).
+    Convergence is the stopping rule itself (a step below 1e-9, or one at the rounding floor);
+    after it ``verify`` checks every ``ceil(n / 256)``-th result against the core definition (the
+    Horner evaluation is one formula for all points: a fault in it shows at any of them), and
+    ``verify=False`` skips that (for points whose neighbours were checked already).  Without
+    convergence every residual is checked, by the core definition.
     """
     order = (gamma.size - 1) // 2
     if start is None:
@@ -201,6 +245,7 @@ def _invert(
     else:
         psi = np.array(start)
     previous = math.inf
+    converged = False
     for _ in range(max_iter):
         arg, slope = _arg_and_slope(gamma, psi)
         residual = arg - order * psi - targets
@@ -212,20 +257,22 @@ def _invert(
         # 1e-18 (times |phi''/phi'|), below the rounding of psi itself; and a step that no
         # longer shrinks is the rounding floor (K psi costs ~K ulps).
         if largest < 1e-9 or (largest < 1e-12 and largest > 0.1 * previous):
+            converged = True
             break
         previous = largest
-    if verify:
-        residual = (psi + phase_error(psi, model) - targets + math.pi) % TWO_PI - math.pi
-    else:
-        arg, _ = _arg_and_slope(gamma, psi)
-        residual = (arg - order * psi - targets + math.pi) % TWO_PI - math.pi
+    if converged and not verify:
+        return psi, slope
+    stride = max(1, -(-psi.size // 256)) if converged else 1
+    checked = psi[::stride]
+    residual = (checked + phase_error(checked, model) - targets[::stride] + math.pi) % TWO_PI
+    residual -= math.pi
     worst = float(np.max(np.abs(residual)))
     if worst > 1e-12:
         raise InputError(
             f"the inversion of the fitted signal model did not converge (residual {worst:.3g} "
             "rad); the model is too strongly distorted to correct"
         )
-    return psi
+    return psi, slope
 
 
 @dataclass(frozen=True)
@@ -266,7 +313,10 @@ class Forward:
 
     def start(self, phi: FloatArray) -> FloatArray:
         """``psi(phi)`` by linear interpolation of the grid (error ``~ (2 pi / M)^2 |T''| / 8``)."""
-        return phi + np.interp(phi, self.psi - self.t, self.t, period=TWO_PI)
+        grid = self.psi - self.t  # phi on the grid, increasing (the model is monotone)
+        xp = np.concatenate([grid[-1:] - TWO_PI, grid, grid[:1] + TWO_PI])
+        fp = np.concatenate([self.t[-1:], self.t, self.t[:1]])
+        return phi + np.interp(phi, xp, fp)
 
     def curvature(self) -> float:
         """``max |d^2 psi / d phi^2|`` on the grid: ``|phi''| / phi'^3``, ``phi''`` by differences."""
@@ -306,8 +356,8 @@ def build_table(frame: Frame, size: int, forward: Forward | None = None) -> Tabl
     model = Distortion.from_laurent(frame.laurent)
     h = TWO_PI / size
     nodes: FloatArray = -math.pi + h * np.arange(size + 1, dtype=np.float64)
-    psi = _invert(nodes, model, frame.laurent,
-                  start=None if forward is None else forward.start(nodes))
+    psi, dphi = _invert_with_slope(nodes, model, frame.laurent,
+                                   start=None if forward is None else forward.start(nodes))
     t = (psi - nodes + math.pi) % TWO_PI - math.pi
     if abs(t[0]) > 1e-12 or abs(t[-1]) > 1e-12:  # pragma: no cover - guaranteed by the rotation
         raise RuntimeError(f"table seam misaligned: T_0 = {t[0]!r}, T_N = {t[-1]!r}")
@@ -324,8 +374,13 @@ def build_table(frame: Frame, size: int, forward: Forward | None = None) -> Tabl
     _nudge_seam(table)
     # The table's own error: compared with the exact inverse at the middle of every cell, and
     # bounded by h^2/8 max|T''| (second differences), whichever is larger.
+    # Newton from the cubic Hermite midpoint of the nodes (values psi_j, slopes 1 / phi'):
+    # its error is of order h^4 times the fourth derivative, so one step or two.
     inner = -math.pi + h * (np.arange(size) + 0.5)
-    exact = _invert(inner, model, frame.laurent, start=table_lookup(inner, table), verify=False)
+    gain = 1.0 / dphi
+    hermite = 0.5 * (psi[:-1] + psi[1:]) + (h / 8.0) * (gain[:-1] - gain[1:])
+    hermite = inner + ((hermite - inner + math.pi) % TWO_PI - math.pi)
+    exact = _invert(inner, model, frame.laurent, start=hermite, verify=False)
     sampled = float(
         np.max(np.abs((table_lookup(inner, table) - exact + math.pi) % TWO_PI - math.pi))
     )
@@ -497,8 +552,7 @@ class Inverse:
         if not harmonic:
             return cls(build_frame(d, direction, reference_offset, 0.0), None)
         frame0 = build_frame(d, direction, reference_offset, 0.0)
-        seam = float(phase_error(np.array([math.pi]), Distortion.from_laurent(frame0.laurent))[0])
-        frame = build_frame(d, direction, reference_offset, seam)
+        frame = rotated_frame(frame0, seam_error(frame0))
         # d phi / d psi on a grid of at least 2^12 points, 512 per harmonic (up to 2^14)
         order = (frame.laurent.size - 1) // 2
         samples = min(1 << 14, max(1 << 12, 512 * order))
