@@ -11,7 +11,8 @@ whole per-unit path on one core (BLAS limited to one thread before numpy loads):
 * assessment: ``Calibration.assess`` against the reference.
 
 The total is read + automatic fit + calibration + assessment; target <= 5 ms median.
-Every step is timed in interleaved rounds over all 24 recordings; figures are medians.
+Every step is timed in interleaved rounds over all 24 recordings, by the wall clock and by the
+process's CPU time (which preemption on a shared machine does not inflate); figures are medians.
 Usage: python benchmarks/bench_unit.py [--json] [--rounds N]
 """
 
@@ -26,6 +27,7 @@ os.environ.setdefault("MKL_NUM_THREADS", "1")
 import argparse
 import json
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -37,25 +39,25 @@ DATA = Path(__file__).resolve().parents[1] / "tests" / "data" / "rm44"
 TARGET_MS = 5.0
 
 
-def one_unit(path: Path) -> dict[str, float]:
-    """Seconds of each step for one recording."""
+def one_unit(path: Path, clock: Callable[[], float] = time.perf_counter) -> dict[str, float]:
+    """Seconds of each step for one recording, by ``clock`` (wall or this process's CPU)."""
     times: dict[str, float] = {}
-    start = time.perf_counter()
+    start = clock()
     rec = read_recording(path, preset="rm44")
-    times["read"] = time.perf_counter() - start
+    times["read"] = clock() - start
     assert rec.reference is not None
-    start = time.perf_counter()
+    start = clock()
     auto = fit_harmonic(rec.sin, rec.cos, rec.reference, harmonics="auto")
-    times["fit (auto K)"] = time.perf_counter() - start
-    start = time.perf_counter()
+    times["fit (auto K)"] = clock() - start
+    start = clock()
     fit_harmonic(rec.sin, rec.cos, rec.reference, harmonics=auto.harmonics)
-    times["fit (fixed K)"] = time.perf_counter() - start
-    start = time.perf_counter()
+    times["fit (fixed K)"] = clock() - start
+    start = clock()
     calibration = Calibration.from_fit(auto, n_samples=rec.n_samples)
-    times["calibration"] = time.perf_counter() - start
-    start = time.perf_counter()
+    times["calibration"] = clock() - start
+    start = clock()
     calibration.assess(rec.sin, rec.cos, rec.reference)
-    times["assessment"] = time.perf_counter() - start
+    times["assessment"] = clock() - start
     times["K selection"] = times["fit (auto K)"] - times["fit (fixed K)"]
     times["total"] = times["read"] + times["fit (auto K)"] + times["calibration"] + times[
         "assessment"]
@@ -71,29 +73,50 @@ def main() -> None:
     for path in files:
         one_unit(path)  # warm up
     samples: dict[str, list[float]] = {}
-    for _ in range(args.rounds):
+    cpu: dict[str, list[float]] = {}
+    for _ in range(args.rounds):  # wall and CPU rounds interleaved
         for path in files:
             for name, seconds in one_unit(path).items():
                 samples.setdefault(name, []).append(seconds)
+            for name, seconds in one_unit(path, time.process_time).items():
+                cpu.setdefault(name, []).append(seconds)
     result: dict[str, Any] = {
+        "benchmark": "bench_unit.py",
+        "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
+        "machine": f"{os.cpu_count()} cores, load {os.getloadavg()[0]:.1f}",
         "recordings": len(files),
         "rounds": args.rounds,
         "median_ms": {name: 1e3 * float(np.median(v)) for name, v in samples.items()},
         "p90_ms": {name: 1e3 * float(np.percentile(v, 90)) for name, v in samples.items()},
+        "cpu_median_ms": {name: 1e3 * float(np.median(v)) for name, v in cpu.items()},
         "target_ms": TARGET_MS,
     }
     result["meets_target"] = bool(result["median_ms"]["total"] <= TARGET_MS)
+    result["meets_target_cpu"] = bool(result["cpu_median_ms"]["total"] <= TARGET_MS)
+    wall, cpu_ms = result["median_ms"], result["cpu_median_ms"]
+    result["readme_rows"] = [{
+        "what": "per unit for fleets: read + fit (auto K) + calibration + assessment of one "
+                "1000-sample RM44 recording, one core (bench_unit.py)",
+        "quaderr": f"{wall['total']:.2f} ms median wall, {cpu_ms['total']:.2f} ms CPU (read "
+                   f"{cpu_ms['read']:.2f}, fit {cpu_ms['fit (fixed K)']:.2f}, K selection "
+                   f"{cpu_ms['K selection']:.2f}, calibration {cpu_ms['calibration']:.2f}, "
+                   f"assessment {cpu_ms['assessment']:.2f} ms CPU)",
+        "baseline": f"target <= {TARGET_MS:.0f} ms",
+    }]
     if args.json:
         print(json.dumps(result, indent=2))
         return
     print(f"per unit (one 1000-sample RM44 recording, one core), {len(files)} files x "
-          f"{args.rounds} rounds")
-    print(f"{'step':16s} {'median ms':>10s} {'p90 ms':>8s}")
+          f"{args.rounds} rounds; {result['machine']}")
+    print(f"{'step':16s} {'median ms':>10s} {'p90 ms':>8s} {'CPU ms':>8s}")
     for name in ("read", "fit (fixed K)", "K selection", "fit (auto K)", "calibration",
                  "assessment", "total"):
-        print(f"{name:16s} {result['median_ms'][name]:10.3f} {result['p90_ms'][name]:8.3f}")
-    print(f"target: total <= {TARGET_MS} ms median: "
-          f"{'ok' if result['meets_target'] else 'MISS'}")
+        print(f"{name:16s} {wall[name]:10.3f} {result['p90_ms'][name]:8.3f} "
+              f"{cpu_ms[name]:8.3f}")
+    print(f"target: total <= {TARGET_MS} ms median: wall "
+          f"{'ok' if result['meets_target'] else 'MISS'}, CPU (this process's own time, "
+          f"what a shared machine does not inflate) "
+          f"{'ok' if result['meets_target_cpu'] else 'MISS'}")
 
 
 if __name__ == "__main__":

@@ -105,22 +105,49 @@ def gram_from_moments(cos_sums: FloatArray, sin_sums: FloatArray, order: int) ->
     ``cos jt sin kt = (sin (j+k)t - sin (j-k)t) / 2``, with ``C_{-m} = C_m`` and
     ``S_{-m} = -S_m``.
     """
+    diff, total, sign, weights = _gram_indices(order)
+    # gram = sum of the four terms: w0 C_{|j-k|} + w1 C_{j+k} + w2 sign S_{|j-k|} + w3 S_{j+k}
+    gram = weights[0] * cos_sums[diff]
+    gram += weights[1] * cos_sums[total]
+    gram += weights[2] * (sin_sums[diff] * sign)
+    gram += weights[3] * sin_sums[total]
+    return gram
+
+
+_GRAM_INDICES: dict[int, tuple[NDArray[np.intp], NDArray[np.intp], FloatArray, FloatArray]] = {}
+
+
+def _gram_indices(
+    order: int,
+) -> tuple[NDArray[np.intp], NDArray[np.intp], FloatArray, FloatArray]:
+    """Index and weight arrays of :func:`gram_from_moments` for ``order`` (computed once).
+
+    Entry ``(a, b)`` with frequencies ``j, k`` is ``cc = (C_d + C_t) / 2``,
+    ``ss = (C_d - C_t) / 2``, ``cs = (S_t - sign S_d) / 2`` or ``sc = (S_t + sign S_d) / 2``
+    (``d = |j - k|``, ``t = j + k``, ``sign = sign(j - k)``) as the columns ``a, b`` are cosines
+    or sines; the weights select the combination.
+    """
+    cached = _GRAM_INDICES.get(order)
+    if cached is not None:
+        return cached
     p = 2 * order + 1
     index = np.arange(p)
     freq = (index + 1) // 2  # 0, 1, 1, 2, 2, ...
     is_sin = (index % 2 == 0) & (index > 0)
     j, k = freq[:, None], freq[None, :]
     diff, total = np.abs(j - k), j + k
-    sign_diff = np.sign(j - k)
-    c_diff, c_total = cos_sums[diff], cos_sums[total]
-    s_diff, s_total = sin_sums[diff] * sign_diff, sin_sums[total]
-    cc = 0.5 * (c_diff + c_total)
-    ss = 0.5 * (c_diff - c_total)
-    cs = 0.5 * (s_total - s_diff)  # cos(j t) sin(k t)
-    sc = 0.5 * (s_total + s_diff)  # sin(j t) cos(k t)
+    sign = np.sign(j - k).astype(np.float64)
     a_sin, b_sin = is_sin[:, None], is_sin[None, :]
-    gram = np.where(a_sin, np.where(b_sin, ss, sc), np.where(b_sin, cs, cc))
-    return np.asarray(gram, dtype=np.float64)
+    weights = np.zeros((4, p, p))
+    cc, ss = ~a_sin & ~b_sin, a_sin & b_sin
+    cs, sc = ~a_sin & b_sin, a_sin & ~b_sin
+    weights[0] = 0.5 * (cc | ss)
+    weights[1] = 0.5 * cc - 0.5 * ss
+    weights[2] = -0.5 * cs + 0.5 * sc
+    weights[3] = 0.5 * (cs | sc)
+    cached = (diff, total, sign, weights)
+    _GRAM_INDICES[order] = cached
+    return cached
 
 
 class FourierMoments:

@@ -22,7 +22,7 @@ import scipy.optimize
 from numpy.typing import ArrayLike, NDArray
 
 from quaderr._errors import InputError
-from quaderr.sensor.fourier import FourierMoments
+from quaderr.sensor.fourier import FourierMoments, fourier_rows
 from quaderr.sensor.lstsq import (
     ARC_BINS,
     CHUNK,
@@ -194,12 +194,12 @@ class _HarmonicSums:
         if not np.linalg.cond(g3) < 1e4:
             return
         pilot = np.asarray(np.linalg.solve(g3, design1.T @ ys), dtype=np.float64)
-        # shift the sums already accumulated about 0 onto Y - X_1 P
-        gram, rhs = self.gram, self.rhs
-        self._yy_shift += -2.0 * np.einsum("ij,ij->j", pilot, rhs[:3]) + np.einsum(
-            "ij,ik,kj->j", pilot, gram[:3, :3], pilot
-        )
-        self._rhs_shift -= gram[:, :3] @ pilot
+        if self.moments.cos_sums[0] > 0:  # shift the sums already accumulated onto Y - X_1 P
+            gram, rhs = self.gram, self.rhs
+            self._yy_shift += -2.0 * np.einsum("ij,ij->j", pilot, rhs[:3]) + np.einsum(
+                "ij,ik,kj->j", pilot, gram[:3, :3], pilot
+            )
+            self._rhs_shift -= gram[:, :3] @ pilot
         self.pilot = pilot
         self.has_pilot = True
         self._cached = None
@@ -213,7 +213,9 @@ class _HarmonicSums:
         """
         d = np.ones(2 * self.order + 1)
         d[2::2] = -1.0
-        self._cached = None
+        if self._cached is not None:  # the same change, on the cached G and b
+            gram, rhs = self._cached
+            self._cached = (gram * d[:, None] * d[None, :], rhs * d[:, None])
         self.moments.flip()
         self._rhs_shift *= d[:, None]
         self.pilot *= d[:3, None]
@@ -496,7 +498,9 @@ def _fit_harmonic(
         )
     s2_sin = rss_sin / dof
     s2_cos = rss_cos / dof
-    cov_coef = scipy.linalg.block_diag(design_inv * s2_sin, design_inv * s2_cos)
+    cov_coef = np.zeros((2 * p, 2 * p))
+    cov_coef[:p, :p] = design_inv * s2_sin
+    cov_coef[p:, p:] = design_inv * s2_cos
     orders = list(range(2, order + 1))
     names_list, phase_list = parameter_names_for(orders)
     names = (*names_list, "reference_offset")
@@ -593,9 +597,14 @@ def fit_harmonic(
 
     fit, coef = _fit_harmonic(sums, harmonics, max_harmonics, direct)
     residuals = np.empty((2, n))
+    k = fit.harmonics
+    weights = np.zeros((2, 2 * k + 2))  # coefficients on the rows cos 0..K, sin 0..K
+    weights[:, 0] = coef[0]
+    weights[:, 1 : k + 1] = coef[1::2].T
+    weights[:, k + 2 :] = coef[2::2].T
     for start in range(0, n, CHUNK):
-        design = fourier_design(fit.direction * ref[start:start + CHUNK], fit.harmonics)
-        model = np.einsum("ij,jk->ki", design, coef)
+        rows = fourier_rows(fit.direction * ref[start:start + CHUNK], k)
+        model = weights @ rows
         residuals[0, start:start + CHUNK] = y_sin[start:start + CHUNK] - model[0]
         residuals[1, start:start + CHUNK] = y_cos[start:start + CHUNK] - model[1]
     emit_warnings(list(fit.warnings))

@@ -388,7 +388,8 @@ def fourier_design(t: FloatArray, order: int) -> FloatArray:
 
 def solve_gram(gram: FloatArray, rhs: FloatArray) -> FloatArray:
     """Solve the normal equations ``G c = b`` (``G`` symmetric positive definite)."""
-    return np.asarray(scipy.linalg.solve(gram, rhs, assume_a="pos"), dtype=np.float64)
+    return np.asarray(scipy.linalg.solve(gram, rhs, assume_a="pos", check_finite=False),
+                      dtype=np.float64)
 
 
 def fourier_fit(t: FloatArray, y: FloatArray, order: int) -> tuple[FloatArray, float]:
