@@ -321,19 +321,34 @@ class Forward:
     def curvature(self) -> float:
         """``max |d^2 psi / d phi^2|`` on the grid: ``|phi''| / phi'^3``, ``phi''`` by differences."""
         step = TWO_PI / self.psi.size
-        second = (np.roll(self.slope, -1) - np.roll(self.slope, 1)) / (2.0 * step)
+        padded = np.concatenate([self.slope[-1:], self.slope, self.slope[:1]])
+        second = (padded[2:] - padded[:-2]) / (2.0 * step)
         return float(np.max(np.abs(second) / self.slope**3))
 
 
 def forward_grid(frame: Frame, samples: int) -> Forward:
-    """The :class:`Forward` grid of ``samples`` points (one Horner pass)."""
+    """The :class:`Forward` grid of ``samples`` points (``samples > 2 K``), by two FFTs.
+
+    Notes
+    -----
+    On ``psi_j = -pi + 2 pi j / M``, ``e^{i k psi_j} = (-1)^k e^{2 pi i k j / M}``, so
+    ``z(psi_j) = sum_k gamma_k (-1)^k e^{2 pi i k j / M}`` and ``z'`` (with ``i k gamma_k``) are
+    inverse DFTs of the coefficients placed at ``k mod M``; ``d phi / d psi = Im(z' / z)``.
+    """
     psi = -math.pi + TWO_PI * np.arange(samples) / samples
-    order = (frame.laurent.size - 1) // 2
-    value, u_deriv, _ = _laurent_horner(frame.laurent, psi)
-    t = psi - (np.angle(value) - order * psi)
+    gamma = frame.laurent
+    order = (gamma.size - 1) // 2
+    k = np.arange(-order, order + 1)
+    spectrum = np.zeros((2, samples), dtype=np.complex128)
+    signed = gamma * np.where(k % 2 == 0, 1.0, -1.0)
+    spectrum[0, k % samples] = signed
+    spectrum[1, k % samples] = 1j * k * signed
+    values = np.fft.ifft(spectrum, axis=1) * samples
+    z, dz = values[0], values[1]
+    t = psi - np.angle(z)
     t -= TWO_PI * np.rint(t / TWO_PI)
-    size = np.abs(value)
-    return Forward(psi, t, (u_deriv / value).real - order,
+    size = np.abs(z)
+    return Forward(psi, t, (dz / z).imag,
                    bool(float(np.min(size)) <= 1e-12 * float(np.max(size))))
 
 
