@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from quaderr.sensor import _fourier_kernel as _kernel
+from quaderr.sensor import fourier
 from quaderr.sensor.fourier import FourierMoments, fourier_rows, gram_from_moments
 
 
@@ -24,14 +26,19 @@ def _scaled_error(fast: np.ndarray, direct: np.ndarray) -> float:
     return float(np.max(np.abs(fast - direct) / np.outer(diag, diag)))
 
 
+needs_numba = pytest.mark.skipif(not _kernel.AVAILABLE, reason="numba (extra 'fast') absent")
+BACKENDS = [False, pytest.param(True, marks=needs_numba)]
+
+
+@pytest.mark.parametrize("compiled", BACKENDS)
 @pytest.mark.parametrize("order", [1, 15, 40])
 @pytest.mark.parametrize("arc", [2 * np.pi * 0.3, 2 * np.pi * 0.97, 2 * np.pi * 5])
-def test_gram_and_rhs_equal_the_direct_products(order: int, arc: float) -> None:
+def test_gram_and_rhs_equal_the_direct_products(order: int, arc: float, compiled: bool) -> None:
     rng = np.random.default_rng(order)
     n = 5003  # not a multiple of the block
     t = np.sort(rng.uniform(-1.0, -1.0 + arc, n))
     ys = rng.standard_normal((n, 2)) + np.column_stack([np.sin(3 * t), np.cos(t)])
-    moments = FourierMoments(order, 2)
+    moments = FourierMoments(order, 2, compiled=compiled)
     moments.add(t[:1234], ys[:1234])
     moments.add(t[1234:], ys[1234:])
     design = _direct(t, order)
@@ -45,6 +52,39 @@ def test_gram_and_rhs_equal_the_direct_products(order: int, arc: float) -> None:
     for lower in (1, order // 2 or 1):
         p = 2 * lower + 1
         assert _scaled_error(moments.gram(lower), gram[:p, :p]) < 1e-12
+
+
+@needs_numba
+def test_compiled_kernel_equals_the_numpy_path_with_a_pilot() -> None:
+    # the harmonic fit's use: channels about a pilot, Y'^T Y' too; and the default choice
+    rng = np.random.default_rng(5)
+    n = fourier.COMPILED_MIN + 777
+    t = rng.uniform(-30.0, 30.0, n)
+    ys = (rng.standard_normal(n), rng.standard_normal(n) + 2.0)
+    pilot = rng.standard_normal((3, 2))
+    numpy_path = FourierMoments(15, 2, compiled=False)
+    numpy_path.add(t, ys, pilot)
+    default = FourierMoments(15, 2)
+    default.add(t, ys, pilot)
+    for other in (default,):
+        assert _scaled_error(other.gram(), numpy_path.gram()) < 1e-13
+        scale = np.sqrt(n * numpy_path.yy)
+        assert float(np.max(np.abs(other.rhs() - numpy_path.rhs()) / scale)) < 1e-13
+        np.testing.assert_allclose(other.yy, numpy_path.yy, rtol=1e-13)
+    # a different result (a sign flipped in the kernel) would not pass; nor would a copy of
+    # the numpy path pass for the kernel: the default took the kernel for this many samples
+    assert not np.array_equal(default.cross, numpy_path.cross)
+
+
+def test_compiled_needs_numba(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(_kernel, "AVAILABLE", False)
+    with pytest.raises(ValueError, match="needs numba"):
+        FourierMoments(3, 2, compiled=True)
+    # the default falls back to numpy
+    moments = FourierMoments(3, 2)
+    t = np.linspace(0.0, 7.0, fourier.COMPILED_MIN)
+    moments.add(t, (np.sin(t), np.cos(t)))
+    assert moments.cos_sums[0] == t.size
 
 
 def test_partial_arc_gram_is_ill_conditioned_yet_matches() -> None:

@@ -17,7 +17,6 @@ from numpy.typing import ArrayLike, NDArray
 
 from quaderr._errors import InputError
 from quaderr.sensor.chunks import ChunkSource, check_source, triple
-from quaderr.sensor.fourier import half_angle as _half_angle
 
 __all__ = ["CorrectionAssessment", "assess_chunks"]
 
@@ -100,8 +99,8 @@ class _Spread:
             return
         centred, work, other = self._buffers(m)
         if self.centre is None:
-            _half_angle(error, work, other)
-            self.centre = math.atan2(float(np.sum(other)), float(np.sum(work)))
+            sin_sum, cos_sum = _exp_sums(error, work, other)
+            self.centre = math.atan2(sin_sum, cos_sum)
         # wrap(e - m0) in [-pi, pi): subtract the nearest multiple of 2 pi, then +pi -> -pi
         np.subtract(error, self.centre, out=centred)
         np.multiply(centred, 1.0 / TWO_PI, out=work)
@@ -113,10 +112,10 @@ class _Spread:
             centred[centred >= math.pi] -= TWO_PI
             centred[centred < -math.pi] += TWO_PI
             high, low = float(np.max(centred)), float(np.min(centred))
-        # sum exp(i e) = exp(i m0) sum exp(i c), with cos and sin from one half-angle tangent
-        _half_angle(centred, work, other)
+        # sum exp(i e) = exp(i m0) sum exp(i c)
+        sin_sum, cos_sum = _exp_sums(centred, work, other)
         self.total += complex(math.cos(self.centre), math.sin(self.centre)) * complex(
-            float(np.sum(work)), float(np.sum(other)))
+            cos_sum, sin_sum)
         self.s1 += float(np.sum(centred))
         self.s2 += float(np.dot(centred, centred))
         self.low = min(self.low, low)
@@ -134,6 +133,22 @@ class _Spread:
             return None
         square = self.s2 / self.n - 2.0 * shift * self.s1 / self.n + shift * shift
         return mean, math.sqrt(max(square, 0.0)), self.high - self.low
+
+
+def _exp_sums(angle: FloatArray, work: FloatArray, other: FloatArray) -> tuple[float, float]:
+    """``(sum sin a, sum cos a)`` from one half-angle tangent, in the buffers given.
+
+    Notes
+    -----
+    With ``u = tan(a/2)`` and ``r = 1 / (1 + u^2)``: ``sin a = 2 u r`` and
+    ``cos a = 2 r - 1``, so ``sum sin a = 2 u . r`` and ``sum cos a = 2 sum r - n``.
+    """
+    np.multiply(angle, 0.5, out=work)
+    np.tan(work, out=work)
+    np.multiply(work, work, out=other)
+    other += 1.0
+    np.divide(1.0, other, out=other)
+    return 2.0 * float(np.dot(work, other)), 2.0 * float(np.sum(other)) - angle.size
 
 
 def assess_chunks(

@@ -21,12 +21,17 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import NDArray
 
+from quaderr.sensor import _fourier_kernel as _kernel
+
 __all__ = ["FourierMoments", "fourier_rows", "gram_from_moments", "half_angle"]
 
 FloatArray = NDArray[np.float64]
 
 #: Samples per block: ``2K + 2`` rows of 4096 float64 stay in the L2 cache for K <= 30.
 BLOCK = 1 << 12
+#: Calls of :meth:`FourierMoments.add` with at least this many samples use the compiled
+#: kernel when numba is installed (below it, numba's import would cost more than it saves).
+COMPILED_MIN = 1 << 16
 
 
 def half_angle(t: FloatArray, cos: FloatArray, sin: FloatArray) -> None:
@@ -159,6 +164,10 @@ class FourierMoments:
         ``K``, at least 1.
     channels : int
         Columns of ``Y``.
+    compiled : bool or None
+        Accumulate with the numba kernel of :mod:`quaderr.sensor._fourier_kernel` (two
+        channels): True, False (numpy), or None to use it when numba is installed and a call
+        adds at least :data:`COMPILED_MIN` samples.  Both give the same sums to rounding.
 
     Notes
     -----
@@ -167,21 +176,29 @@ class FourierMoments:
     ``1, cos Kt, sin Kt`` and the channels.  ``R 1`` are the moments up to ``K``;
     ``C_{K+j} = sum (cos Kt cos jt - sin Kt sin jt)`` and
     ``S_{K+j} = sum (sin Kt cos jt + cos Kt sin jt)`` the moments above; ``R Y`` is ``X^T Y``.
-    About ``4K + 5 (2K + 2)`` operations per sample instead of ``(2K + 1)^2``.
+    About ``4K + 5 (2K + 2)`` operations per sample instead of ``(2K + 1)^2``.  The compiled
+    kernel instead rotates ``e^{ikt} = e^{i(k-1)t} e^{it}`` in an L1-resident block and sums
+    as it goes, one fused pass per order.
     """
 
-    def __init__(self, order: int, channels: int) -> None:
+    def __init__(self, order: int, channels: int, *, compiled: bool | None = None) -> None:
         if order < 1:
             raise ValueError(f"order must be >= 1, got {order}")
+        if compiled and not _kernel.AVAILABLE:
+            raise ValueError("compiled=True needs numba (pip install 'quaderr[fast]')")
         self.order = order
         self.channels = channels
+        #: True: the numba kernel accumulates two channels; False: numpy; None (default):
+        #: the kernel when numba is installed, for calls of at least COMPILED_MIN samples.
+        self.compiled = compiled
         self.cos_sums = np.zeros(2 * order + 1)
         self.sin_sums = np.zeros(2 * order + 1)
         self.cross = np.zeros((2 * order + 2, channels))  # rows cos 0..K, sin 0..K
         self.yy = np.zeros(channels)
         self._rows = np.empty((order + 1, 2, BLOCK))
-        self._weights = np.empty((BLOCK, 3 + channels))
-        self._work = np.empty((2, BLOCK))
+        # W^T, rows contiguous: the channels are computed straight into it (no strided copy)
+        self._weights = np.empty((3 + channels, BLOCK))
+        self._work = np.empty(BLOCK)
 
     def add(
         self,
@@ -196,28 +213,34 @@ class FourierMoments:
         """
         k_top = self.order
         columns = [ys[:, j] for j in range(ys.shape[1])] if isinstance(ys, np.ndarray) else ys
+        compiled = self.compiled
+        if compiled is None:
+            compiled = _kernel.AVAILABLE and t.size >= COMPILED_MIN
+        if compiled and self.channels == 2:
+            self._add_compiled(t, columns, pilot)
+            return
         for start in range(0, t.size, BLOCK):
             tt = t[start : start + BLOCK]
             m = tt.size
             pairs = _pair_rows(tt, k_top, self._rows)
             rows = pairs.reshape(2 * k_top + 2, m)  # cos 0, sin 0, cos 1, sin 1, ...
-            weights = self._weights[:m]
-            weights[:, 0] = 1.0
-            weights[:, 1] = pairs[k_top, 0]
-            weights[:, 2] = pairs[k_top, 1]
-            work, term = self._work[0, :m], self._work[1, :m]
+            weights = self._weights[:, :m]
+            weights[0] = 1.0
+            weights[1] = pairs[k_top, 0]
+            weights[2] = pairs[k_top, 1]
+            term = self._work[:m]
             for j, channel in enumerate(columns):
-                # Y - X_1 pilot on contiguous rows, then one strided copy into the weights
-                np.copyto(work, channel[start : start + m])
+                work = weights[3 + j]  # Y - X_1 pilot, in place
                 if pilot is not None:
-                    work -= pilot[0, j]
+                    np.subtract(channel[start : start + m], pilot[0, j], out=work)
                     np.multiply(pairs[1, 0], pilot[1, j], out=term)
                     work -= term
                     np.multiply(pairs[1, 1], pilot[2, j], out=term)
                     work -= term
-                weights[:, 3 + j] = work
+                else:
+                    np.copyto(work, channel[start : start + m])
                 self.yy[j] += float(np.dot(work, work))
-            prod = rows @ weights
+            prod = rows @ weights.T
             c_rows, s_rows = prod[0::2], prod[1::2]
             self.cos_sums[: k_top + 1] += c_rows[:, 0]
             self.sin_sums[: k_top + 1] += s_rows[:, 0]
@@ -226,6 +249,25 @@ class FourierMoments:
             self.sin_sums[k_top + 1 :] += s_rows[1:, 1] + c_rows[1:, 2]
             self.cross[: k_top + 1] += c_rows[:, 3:]
             self.cross[k_top + 1 :] += s_rows[:, 3:]
+
+    def _add_compiled(
+        self, t: FloatArray, columns: Sequence[FloatArray], pilot: FloatArray | None
+    ) -> None:
+        """:meth:`add` by the compiled kernel: ``cos t, sin t`` by numpy, the rest fused."""
+        if not hasattr(self, "_trig"):
+            self._trig = np.empty((2, BLOCK))
+            self._values = np.empty((self.channels, BLOCK))
+        shift = np.zeros((3, self.channels)) if pilot is None else np.ascontiguousarray(pilot)
+        for start in range(0, t.size, BLOCK):
+            tt = t[start : start + BLOCK]
+            m = tt.size
+            c1, s1 = self._trig[0, :m], self._trig[1, :m]
+            half_angle(tt, c1, s1)
+            values = self._values[:, :m]
+            for j, channel in enumerate(columns):
+                np.copyto(values[j], channel[start : start + m])
+            _kernel.accumulate(c1, s1, values, shift, self.order, self.cos_sums,
+                               self.sin_sums, self.cross, self.yy)
 
     def flip(self) -> None:
         """Turn the moments into those of ``-t``: ``S_m -> -S_m``, the sine rows of ``X^T Y``."""

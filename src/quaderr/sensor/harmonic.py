@@ -130,7 +130,7 @@ class _HarmonicSums:
 
     ``G = X^T X``, ``b = X^T Y'`` and ``Y'^T Y'`` for the Fourier design of ``order``
     (columns ``1, cos r, sin r, ..., cos Kr, sin Kr`` of the recorded reference ``r``), both
-    channels ``Y = (Sin, Cos)``, and the histogram of ``r`` for the partial-arc check; every
+    channels ``Y = (Sin, Cos)``, and the occupancy of ``r`` for the partial-arc check; every
     lower order's sums are the leading blocks.  ``Y' = Y - X_1 P`` is taken about a *pilot*
     first-order fit ``P`` (offset and fundamental, from the first block whose own first-order
     design is well conditioned), which every candidate model contains: the coefficients are
@@ -147,7 +147,10 @@ class _HarmonicSums:
         self._yy_shift = np.zeros(2)
         self.pilot = np.zeros((3, 2))
         self.has_pilot = False
+        # Occupancy of the 0.1 deg bins of a turn; the counts stop once every bin is filled
+        # (all the partial-arc check needs).
         self.histogram = np.zeros(ARC_BINS, dtype=np.int64)
+        self._arc_full = False
         self.n = 0
         self.scale = 0.0  # max |Sin|, |Cos|: the size of the samples
         self._cached: tuple[FloatArray, FloatArray] | None = None  # (G, b) until the next change
@@ -179,12 +182,15 @@ class _HarmonicSums:
             t = reference[start:start + CHUNK]
             channels = (sin[start:start + CHUNK], cos[start:start + CHUNK])
             for channel in channels:
-                if channel.size:
-                    self.scale = max(self.scale, float(np.max(np.abs(channel))))
+                if channel.size:  # max |y| without a temporary
+                    self.scale = max(self.scale, float(np.max(channel)),
+                                     -float(np.min(channel)))
             if not self.has_pilot:
                 self._try_pilot(fourier_design(t, 1), np.stack(channels, axis=1))
             self.moments.add(t, channels, self.pilot if self.has_pilot else None)
-            self.histogram += angle_histogram(t)
+            if not self._arc_full:  # once every bin is filled, the coverage is complete
+                self.histogram += angle_histogram(t)
+                self._arc_full = bool(np.all(self.histogram > 0))
         self.n += reference.size
 
     def _try_pilot(self, design1: FloatArray, ys: FloatArray) -> None:

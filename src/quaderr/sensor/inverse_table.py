@@ -319,7 +319,7 @@ class Forward:
         return phi + np.interp(phi, xp, fp)
 
     def curvature(self) -> float:
-        """``max |d^2 psi / d phi^2|`` on the grid: ``|phi''| / phi'^3``, ``phi''`` by differences."""
+        """Largest ``|d^2 psi / d phi^2| = |phi''| / phi'^3`` on the grid (differences)."""
         step = TWO_PI / self.psi.size
         padded = np.concatenate([self.slope[-1:], self.slope, self.slope[:1]])
         second = (padded[2:] - padded[:-2]) / (2.0 * step)
