@@ -12,7 +12,8 @@ an uncompressed NPZ (2.4 GB for 10^8 samples) or a Parquet file, and a small one
   what a competent numpy user writes, doing less than calibrate (no choice of K, no
   assessment);
 * ``quaderr calibrate FILE -o cal.json`` (harmonic model, K chosen automatically up to 15,
-  plus the assessment against the reference: two passes over the file).
+  plus the assessment against the reference: two passes over the file; the fit's Fourier
+  moments by the numba kernel when the ``fast`` extra is installed).
 
 Per-sample costs are ``(time on the large file - time on the small one) / (difference of
 samples)``, so the process start and imports do not count.  Targets: calibrate faster than the
@@ -29,6 +30,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import platform
 import subprocess
 import sys
 import tempfile
@@ -71,9 +73,10 @@ def write(path: Path, n: int, kind: str) -> None:
 
         schema = pa.schema([("sin", pa.float64()), ("cos", pa.float64()),
                             ("reference", pa.float64())])
-        with pq.ParquetWriter(path, schema) as writer:
+        with pq.ParquetWriter(path, schema) as writer:  # row groups of CHUNK rows (24 MB)
             for s, c, r in _chunks(n):
-                writer.write_table(pa.table({"sin": s, "cos": c, "reference": r}))
+                writer.write_table(pa.table({"sin": s, "cos": c, "reference": r}),
+                                   row_group_size=CHUNK)
 
 
 # A plain chunked reader, shared by the floor and the baseline (no quaderr code).
@@ -105,9 +108,13 @@ def npz_chunks(path):
 
 def parquet_chunks(path):
     import pyarrow.parquet as pq
-    for batch in pq.ParquetFile(path).iter_batches(batch_size=CHUNK,
-                                                  columns=["sin", "cos", "reference"]):
-        yield tuple(batch.column(i).to_numpy() for i in range(3))
+    # row group by row group without pre-buffering: bounded memory (pre-buffered
+    # iter_batches over the whole file grows to GiBs)
+    parquet = pq.ParquetFile(path, pre_buffer=False)
+    for group in range(parquet.num_row_groups):
+        for batch in parquet.iter_batches(batch_size=CHUNK, row_groups=[group],
+                                          columns=["sin", "cos", "reference"]):
+            yield tuple(batch.column(i).to_numpy() for i in range(3))
 
 chunks = npz_chunks(path) if path.endswith(".npz") else parquet_chunks(path)
 start = time.perf_counter()
@@ -228,6 +235,35 @@ def main() -> None:
     result["calibrate_over_floor"] = per_sample["calibrate"] / per_sample["floor"]
     result["meets_targets"] = bool(result["calibrate_vs_baseline"] > 1.0
                                    and result["calibrate_over_floor"] <= TARGET_FLOOR_FACTOR)
+    cpu_ns = result["cpu_ns_per_sample"]
+    result["cpu_calibrate_vs_baseline"] = cpu_ns["baseline"] / cpu_ns["calibrate"]
+    result["cpu_calibrate_over_floor"] = cpu_ns["calibrate"] / cpu_ns["floor"]
+    result["meets_targets_cpu"] = bool(result["cpu_calibrate_vs_baseline"] > 1.0
+                                       and result["cpu_calibrate_over_floor"]
+                                       <= TARGET_FLOOR_FACTOR)
+    large = runs["large"]
+    result["benchmark"] = "bench_large_recording.py"
+    result["date"] = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
+    result["machine"] = {"platform": platform.platform(), "cpus": os.cpu_count(),
+                         "numpy": np.__version__,
+                         "blas_threads": os.environ.get("OPENBLAS_NUM_THREADS"),
+                         "load_1min": os.getloadavg()[0]}
+    result["readme_rows"] = [{
+        "what": f"`quaderr calibrate` (harmonic, auto K <= 15), {args.samples:.0e} samples, "
+                f"{args.format.upper()} ({large['file_gib']:.1f} GiB); per sample = (large - "
+                "small file) / samples".replace("1e+08", "10^8"),
+        "quaderr": f"{per_sample['calibrate']:.0f} ns/sample wall, {cpu_ns['calibrate']:.0f} "
+                   f"CPU (K = {result['harmonics_chosen']}), peak RSS "
+                   f"{large['calibrate']['peak_rss_mib']:.0f} MiB; "
+                   f"{result['calibrate_vs_baseline']:.2f}x the baseline's speed "
+                   f"({result['cpu_calibrate_vs_baseline']:.2f}x in CPU), "
+                   f"{result['calibrate_over_floor']:.1f}x the floor's time "
+                   f"({result['cpu_calibrate_over_floor']:.1f}x in CPU)",
+        "baseline": f"chunked read + fixed-K=3 normal equations: {per_sample['baseline']:.0f} "
+                    f"ns/sample wall, {cpu_ns['baseline']:.0f} CPU, "
+                    f"{large['baseline']['peak_rss_mib']:.0f} MiB; floor (read + arctan2): "
+                    f"{per_sample['floor']:.1f} wall, {cpu_ns['floor']:.1f} CPU",
+    }]
     if args.json:
         print(json.dumps(result, indent=2))
         return

@@ -26,6 +26,7 @@ os.environ.setdefault("MKL_NUM_THREADS", "1")
 
 import argparse
 import json
+import platform
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -83,7 +84,10 @@ def main() -> None:
     result: dict[str, Any] = {
         "benchmark": "bench_unit.py",
         "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
-        "machine": f"{os.cpu_count()} cores, load {os.getloadavg()[0]:.1f}",
+        "machine": {"platform": platform.platform(), "cpus": os.cpu_count(),
+                    "numpy": np.__version__,
+                    "blas_threads": os.environ.get("OPENBLAS_NUM_THREADS"),
+                    "load_1min": os.getloadavg()[0]},
         "recordings": len(files),
         "rounds": args.rounds,
         "median_ms": {name: 1e3 * float(np.median(v)) for name, v in samples.items()},
@@ -107,7 +111,8 @@ def main() -> None:
         print(json.dumps(result, indent=2))
         return
     print(f"per unit (one 1000-sample RM44 recording, one core), {len(files)} files x "
-          f"{args.rounds} rounds; {result['machine']}")
+          f"{args.rounds} rounds; load {result['machine']['load_1min']:.1f} on "
+          f"{result['machine']['cpus']} CPUs")
     print(f"{'step':16s} {'median ms':>10s} {'p90 ms':>8s} {'CPU ms':>8s}")
     for name in ("read", "fit (fixed K)", "K selection", "fit (auto K)", "calibration",
                  "assessment", "total"):

@@ -43,7 +43,8 @@ END = "<!-- benchmark-table:end -->"
 #: oversubscribed threaded BLAS spins and makes BLAS-heavy calls 10-20x slower at random.
 THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
 #: Table order; other benchmarks with a JSON file follow in name order.
-ORDER = ("run.py", "bench_ellipse.py", "bench_correct.py", "bench_large_recording.py")
+ORDER = ("run.py", "bench_ellipse.py", "bench_correct.py", "bench_large_recording.py",
+         "bench_unit.py")
 
 
 def supports_json(script: Path) -> bool:

@@ -30,7 +30,7 @@ _INNER = 512
 
 
 def _wanted() -> bool:
-    """numba installed and not switched off by ``QUADERR_NO_NUMBA``."""
+    """Numba installed and not switched off by ``QUADERR_NO_NUMBA``."""
     if os.environ.get("QUADERR_NO_NUMBA", "") not in ("", "0"):
         return False
     return importlib.util.find_spec("numba") is not None

@@ -4,8 +4,8 @@ A linear least-squares Fourier model per channel (offset plus harmonics 1..K, K 
 the counting direction and the zero offset of the reference; it gives the input harmonics too.
 :func:`fit_harmonic` (arrays in memory) and :func:`fit_harmonic_chunks` (one pass over a
 recording held in chunks, bounded memory) accumulate the same sufficient statistics
-(:class:`_HarmonicSums`) and finish with the same code.  Imports only numpy and scipy (and the
-package's own model).
+(:class:`~quaderr.sensor.harmonic_sums.HarmonicSums`) and finish with the same code.  Imports
+only numpy and scipy (and the package's own model).
 """
 
 from __future__ import annotations
@@ -17,30 +17,24 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
-import scipy.linalg
-import scipy.optimize
 from numpy.typing import ArrayLike, NDArray
 
 from quaderr._errors import InputError
-from quaderr.sensor.fourier import FourierMoments, fourier_rows
+from quaderr.sensor.fourier import fourier_rows
+from quaderr.sensor.harmonic_sums import RESOLVED, DirectRSS, HarmonicSums
 from quaderr.sensor.lstsq import (
-    ARC_BINS,
     CHUNK,
-    EPS,
     FitResult,
-    angle_histogram,
     as_signal,
     check_lengths,
     distortion_from_laurent,
     emit_warnings,
-    fourier_design,
     parameter_names_for,
     partial_arc_warning,
     propagate_batch,
     ratio_and_difference_from,
     residual_sums,
     rss_resolution,
-    solve_gram,
     stderr_of,
 )
 
@@ -115,191 +109,6 @@ class HarmonicFit(FitResult):
 
 
 # =========================================================================== harmonic fit
-#: Safety factor of the rounding bound of the one-pass RSS (see :meth:`_HarmonicSums.rss_floor`).
-_RSS_ROUNDING = 32.0
-#: A one-pass RSS counts as resolved when it is this many times its rounding bound (the
-#: bound is itself ~20x the measured rounding, so a resolved RSS is good to about 0.5 %).
-_RESOLVED = 10.0
-
-#: ``direct_rss(coef, order, direction)``: per-channel RSS from the samples themselves.
-DirectRSS = Callable[[FloatArray, int, int], FloatArray]
-
-
-class _HarmonicSums:
-    """Sufficient statistics of the harmonic fit against the reference *as recorded*.
-
-    ``G = X^T X``, ``b = X^T Y'`` and ``Y'^T Y'`` for the Fourier design of ``order``
-    (columns ``1, cos r, sin r, ..., cos Kr, sin Kr`` of the recorded reference ``r``), both
-    channels ``Y = (Sin, Cos)``, and the occupancy of ``r`` for the partial-arc check; every
-    lower order's sums are the leading blocks.  ``Y' = Y - X_1 P`` is taken about a *pilot*
-    first-order fit ``P`` (offset and fundamental, from the first block whose own first-order
-    design is well conditioned), which every candidate model contains: the coefficients are
-    ``P + G^{-1} b`` and ``RSS = Y'^T Y' - b^T G^{-1} b`` loses digits only in proportion to
-    ``|Y'|^2 / RSS`` (harmonics plus noise over noise) rather than ``|Y|^2 / RSS``.  Blocks
-    before the pilot is set are shifted onto it when it is.
-    """
-
-    def __init__(self, order: int) -> None:
-        p = 2 * order + 1
-        self.order = order
-        self.moments = FourierMoments(order, 2)
-        self._rhs_shift = np.zeros((p, 2))  # moves blocks added before the pilot onto it
-        self._yy_shift = np.zeros(2)
-        self.pilot = np.zeros((3, 2))
-        self.has_pilot = False
-        # Occupancy of the 0.1 deg bins of a turn; the counts stop once every bin is filled
-        # (all the partial-arc check needs).
-        self.histogram = np.zeros(ARC_BINS, dtype=np.int64)
-        self._arc_full = False
-        self.n = 0
-        self.scale = 0.0  # max |Sin|, |Cos|: the size of the samples
-        self._cached: tuple[FloatArray, FloatArray] | None = None  # (G, b) until the next change
-
-    def _statistics(self) -> tuple[FloatArray, FloatArray]:
-        if self._cached is None:
-            self._cached = (self.moments.gram(), self.moments.rhs() + self._rhs_shift)
-        return self._cached
-
-    @property
-    def gram(self) -> FloatArray:
-        """``G = X^T X`` from the moments ``sum cos(m r)``, ``sum sin(m r)`` (O(K) per sample)."""
-        return self._statistics()[0]
-
-    @property
-    def rhs(self) -> FloatArray:
-        """``b = X^T Y'``."""
-        return self._statistics()[1]
-
-    @property
-    def yy(self) -> FloatArray:
-        """``Y'^T Y'`` per channel."""
-        return self.moments.yy + self._yy_shift
-
-    def add(self, sin: FloatArray, cos: FloatArray, reference: FloatArray) -> None:
-        """Add a chunk of checked float64 samples of equal length."""
-        self._cached = None
-        for start in range(0, reference.size, CHUNK):
-            t = reference[start:start + CHUNK]
-            channels = (sin[start:start + CHUNK], cos[start:start + CHUNK])
-            for channel in channels:
-                if channel.size:  # max |y| without a temporary
-                    self.scale = max(self.scale, float(np.max(channel)),
-                                     -float(np.min(channel)))
-            if not self.has_pilot:
-                self._try_pilot(fourier_design(t, 1), np.stack(channels, axis=1))
-            self.moments.add(t, channels, self.pilot if self.has_pilot else None)
-            if not self._arc_full:  # once every bin is filled, the coverage is complete
-                self.histogram += angle_histogram(t)
-                self._arc_full = bool(np.all(self.histogram > 0))
-        self.n += reference.size
-
-    def _try_pilot(self, design1: FloatArray, ys: FloatArray) -> None:
-        if design1.shape[0] < 8:
-            return
-        g3 = design1.T @ design1
-        if not np.linalg.cond(g3) < 1e4:
-            return
-        pilot = np.asarray(np.linalg.solve(g3, design1.T @ ys), dtype=np.float64)
-        if self.moments.cos_sums[0] > 0:  # shift the sums already accumulated onto Y - X_1 P
-            gram, rhs = self.gram, self.rhs
-            self._yy_shift += -2.0 * np.einsum("ij,ij->j", pilot, rhs[:3]) + np.einsum(
-                "ij,ik,kj->j", pilot, gram[:3, :3], pilot
-            )
-            self._rhs_shift -= gram[:, :3] @ pilot
-        self.pilot = pilot
-        self.has_pilot = True
-        self._cached = None
-
-    def flip(self) -> None:
-        """Turn the sums into those against ``t = -reference`` (in place).
-
-        ``cos kt = cos kr``, ``sin kt = -sin kr``: ``X_t = X D`` with
-        ``D = diag(1, 1, -1, 1, -1, ...)``, so ``G -> D G D`` (the moments ``S_m`` change
-        sign), ``b -> D b``, ``P -> D P``; ``Y'^T Y'`` and the covered arc do not change.
-        """
-        d = np.ones(2 * self.order + 1)
-        d[2::2] = -1.0
-        if self._cached is not None:  # the same change, on the cached G and b
-            gram, rhs = self._cached
-            self._cached = (gram * d[:, None] * d[None, :], rhs * d[:, None])
-        self.moments.flip()
-        self._rhs_shift *= d[:, None]
-        self.pilot *= d[:3, None]
-
-    def solve(self, p: int) -> tuple[FloatArray, float]:
-        """Coefficients ``(p, 2)`` of the model with the first ``p`` columns, and its RSS."""
-        rhs = self.rhs[:p]
-        relative = solve_gram(self.gram[:p, :p], rhs)
-        rss = float(np.sum(self.yy - np.einsum("ij,ij->j", rhs, relative)))
-        coef = relative.copy()
-        coef[:3] += self.pilot
-        return coef, rss
-
-    def channel_rss(self, p: int, coef: FloatArray) -> FloatArray:
-        """RSS per channel (Sin, Cos) of the model ``coef`` (from :meth:`solve`)."""
-        relative = coef.copy()
-        relative[:3] -= self.pilot
-        return np.asarray(self.yy - np.einsum("ij,ij->j", self.rhs[:p], relative))
-
-    def rss_floor(self, p: int, cond: float | None = None) -> FloatArray:
-        """Per channel, the RSS below which :meth:`channel_rss` is rounding, not noise.
-
-        Notes
-        -----
-        ``RSS = Y'^T Y' - b^T G^{-1} b`` subtracts two numbers of size ``Y'^T Y'``.  With the
-        condition number ``kappa`` of ``G`` the solve and the products carry a relative error
-        of about ``p kappa eps`` (normal equations; Higham, *Accuracy and Stability*, 20.4),
-        so the difference is uncertain by about ``p kappa eps Y'^T Y'``.  The factor
-        :data:`_RSS_ROUNDING` = 32 covers the block-wise summation; measured: ``22 eps
-        Y'^T Y'`` at ``p = 7``, ``kappa = 2``, against a floor of ``450 eps Y'^T Y'``.
-        """
-        if cond is None:
-            cond = float(np.linalg.cond(self.gram[:p, :p]))
-        return np.asarray(_RSS_ROUNDING * p * cond * EPS * np.maximum(self.yy, 0.0))
-
-    def nested(self, k_top: int) -> tuple[FloatArray, FloatArray | None]:
-        """Condition numbers of the designs of orders ``1..k_top`` and their one-pass RSS.
-
-        Returns ``cond`` (``k_top``,) and, per channel, ``RSS_k = Y'^T Y' - |L_k^{-1} b_k|^2``
-        (``k_top, 2``) for the orders below the first with ``cond > 1e10``, or None when the
-        Cholesky factorisation fails (then :meth:`solve` per order).
-
-        Notes
-        -----
-        The Cholesky factor of a leading block of ``G`` is the leading block of the factor
-        ``L`` of ``G``, and forward substitution is causal, so ``c = L^{-1} b`` holds every
-        order at once: ``b_k^T G_k^{-1} b_k = sum_{i < 2k+1} c_i^2``.  The condition numbers
-        (``lambda_max / lambda_min`` of each leading block, equal to the 2-norm condition
-        number of a positive definite matrix) come from one batched ``eigvalsh``: each block is
-        padded with its mean eigenvalue ``trace(G_k)/p_k`` times the identity, which lies
-        between its extreme eigenvalues and so leaves their ratio unchanged.
-        """
-        gram, rhs = self._statistics()
-        sizes = 2 * np.arange(1, k_top + 1) + 1
-        top = int(sizes[-1])
-        stack = np.zeros((k_top, top, top))
-        for i, p in enumerate(sizes):
-            stack[i, :p, :p] = gram[:p, :p]
-            diag = np.arange(p, top)
-            stack[i, diag, diag] = np.trace(gram[:p, :p]) / p
-        eig = np.linalg.eigvalsh(stack)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            cond = np.where(eig[:, 0] > 0, eig[:, -1] / eig[:, 0], np.inf)
-        good = int(np.argmax(~(cond <= 1e10))) if not np.all(cond <= 1e10) else k_top
-        if good == 0:
-            return cond, None
-        p_good = int(sizes[good - 1])
-        try:
-            factor = np.linalg.cholesky(gram[:p_good, :p_good])
-        except np.linalg.LinAlgError:
-            return cond, None
-        c = scipy.linalg.solve_triangular(factor, rhs[:p_good], lower=True)
-        explained = np.cumsum(c * c, axis=0)[sizes[:good] - 1]
-        rss = np.full((k_top, 2), np.nan)
-        rss[:good] = self.yy[None, :] - explained
-        return cond, rss
-
-
 def _laurent_from_coefs(coefs_sin: FloatArray, coefs_cos: FloatArray, order: int) -> dict[
     int, complex
 ]:
@@ -367,7 +176,7 @@ def _check_harmonic_options(harmonics: Literal["auto"] | int, max_harmonics: int
 
 
 def _fit_harmonic(
-    sums: _HarmonicSums,
+    sums: HarmonicSums,
     harmonics: Literal["auto"] | int,
     max_harmonics: int,
     direct_rss: DirectRSS | None = None,
@@ -376,7 +185,7 @@ def _fit_harmonic(
 
     Also returns the coefficients ``(2K + 1, 2)`` against ``t = direction * reference``
     (columns Sin, Cos).  ``direct_rss`` (the samples are in memory) replaces a one-pass RSS
-    that the sums do not resolve (:meth:`_HarmonicSums.rss_floor`); without it such an RSS is
+    that the sums do not resolve (:meth:`HarmonicSums.rss_floor`); without it such an RSS is
     replaced by its rounding bound, an upper bound, and a warning says so.
     """
     n = sums.n
@@ -430,8 +239,8 @@ def _fit_harmonic(
     ) -> FloatArray:
         """Per-channel RSS of order ``k``: one-pass if resolved, else direct or its bound.
 
-        ``coef_k`` (from :meth:`_HarmonicSums.solve`) is computed here when None and needed;
-        ``one_pass_k`` and ``cond_k`` may come from :meth:`_HarmonicSums.nested`.
+        ``coef_k`` (from :meth:`HarmonicSums.solve`) is computed here when None and needed;
+        ``one_pass_k`` and ``cond_k`` may come from :meth:`HarmonicSums.nested`.
         """
         p_k = 2 * k + 1
         if one_pass_k is None:
@@ -440,7 +249,7 @@ def _fit_harmonic(
             one_pass_k = sums.channel_rss(p_k, coef_k)
         one_pass = np.maximum(one_pass_k, 0.0)
         floor = sums.rss_floor(p_k, cond_k)
-        if np.all(one_pass > _RESOLVED * floor):
+        if np.all(one_pass > RESOLVED * floor):
             return one_pass
         if direct_rss is not None:
             if coef_k is None:
@@ -595,7 +404,7 @@ def fit_harmonic(
     top = _check_harmonic_options(harmonics, max_harmonics)
     if harmonics == "auto":
         top = max(1, min(top, n // 20))
-    sums = _HarmonicSums(top)
+    sums = HarmonicSums(top)
     sums.add(y_sin, y_cos, ref)
 
     def direct(coef_k: FloatArray, order: int, direction: int) -> FloatArray:
@@ -647,11 +456,11 @@ def fit_harmonic_chunks(
 
     Notes
     -----
-    Both functions accumulate the same sufficient statistics (:class:`_HarmonicSums`) and
+    Both functions accumulate the same sufficient statistics (:class:`HarmonicSums`) and
     finish with the same code; memory is one block of the design matrix, ``65536 x (2K + 1)``.
     """
     top = _check_harmonic_options(harmonics, max_harmonics)
-    sums = _HarmonicSums(top)
+    sums = HarmonicSums(top)
     for index, item in enumerate(chunks):
         try:
             s, c, r = item

@@ -1,4 +1,8 @@
-"""The Parquet reader of :func:`~quaderr.sensor.recording.iter_recording`, by record batch."""
+"""The Parquet reader of :func:`~quaderr.sensor.recording.iter_recording`, by record batch.
+
+Row group by row group, without pre-buffering, so the resident memory stays at about one row
+group (plus one batch) whatever the file's length.
+"""
 
 from __future__ import annotations
 
@@ -24,7 +28,9 @@ def iter_parquet(
     except ImportError as exc:  # pragma: no cover - pyarrow is a dependency
         raise RecordingError(f"{path}: reading Parquet needs pyarrow ({exc})") from exc
     try:
-        parquet = pq.ParquetFile(path)
+        # pre_buffer=False: read column chunks as needed; with pre-buffering, iter_batches
+        # buffers ahead and the resident memory grows with the file (2.6 GiB at 10^8 rows)
+        parquet = pq.ParquetFile(path, pre_buffer=False)
     except pa.ArrowException as exc:
         # Arrow's own errors (ArrowInvalid: no Parquet footer, a corrupt page ...) mean the
         # content is not Parquet.  OSError (missing file, a directory, no permission) passes
@@ -42,7 +48,13 @@ def iter_parquet(
             )
     row = 1
     wanted = sorted({names[i] for i in used.values()})
-    for batch in parquet.iter_batches(batch_size=chunk_size, columns=wanted):
+    batches = (
+        batch
+        for group in range(parquet.num_row_groups)  # one row group at a time: bounded memory
+        for batch in parquet.iter_batches(batch_size=chunk_size, row_groups=[group],
+                                          columns=wanted)
+    )
+    for batch in batches:
         values: dict[str, FloatArray] = {}
         bad = np.zeros(batch.num_rows, dtype=bool)
         for role, index in used.items():
