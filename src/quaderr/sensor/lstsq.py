@@ -109,11 +109,18 @@ ARC_BINS = 3600  # 0.1 deg bins for the coverage of a turn
 def angle_histogram(angles: FloatArray) -> NDArray[np.int64]:
     """Counts of ``angles`` (radians, any range) in the 3600 bins of 0.1 deg of a turn."""
     counts = np.zeros(ARC_BINS, dtype=np.int64)
-    for start in range(0, angles.size, 8192):  # small temporaries, reused from the heap
+    block = min(angles.size, 8192)
+    scaled = np.empty(block)
+    index = np.empty(block, dtype=np.intp)
+    for start in range(0, angles.size, 8192):  # buffers reused block by block
         part = angles[start:start + 8192]
-        index = np.floor(np.mod(part, 2 * np.pi) * (ARC_BINS / (2 * np.pi))).astype(np.int64)
-        np.clip(index, 0, ARC_BINS - 1, out=index)
-        counts += np.bincount(index, minlength=ARC_BINS)
+        u, i = scaled[: part.size], index[: part.size]
+        # bin floor(a / (0.1 deg)) mod 3600: one float product, then integers
+        np.multiply(part, ARC_BINS / (2 * np.pi), out=u)
+        np.floor(u, out=u)
+        np.copyto(i, u, casting="unsafe")
+        np.remainder(i, ARC_BINS, out=i)
+        counts += np.bincount(i, minlength=ARC_BINS)
     return counts
 
 
