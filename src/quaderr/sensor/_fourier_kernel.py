@@ -49,7 +49,8 @@ def _compile() -> Any:
     def kernel(  # pragma: no cover - compiled; covered through accumulate()
         cos1: FloatArray,
         sin1: FloatArray,
-        y: FloatArray,
+        y0: FloatArray,
+        y1: FloatArray,
         pilot: FloatArray,
         order: int,
         cos_sums: FloatArray,
@@ -57,7 +58,7 @@ def _compile() -> Any:
         cross: FloatArray,
         yy: FloatArray,
     ) -> None:
-        # two channels (rows of y); one pass per order over an L1-resident inner block
+        # two channels y0, y1; one pass per order over an L1-resident inner block
         n = cos1.size
         top = 2 * order + 1
         re = np.empty(_INNER)
@@ -73,8 +74,8 @@ def _compile() -> Any:
             for i in range(m):
                 c = cos1[start + i]
                 s = sin1[start + i]
-                v0 = y[0, start + i] - a0 - b0 * c - c0 * s
-                v1 = y[1, start + i] - a1 - b1 * c - c1 * s
+                v0 = y0[start + i] - a0 - b0 * c - c0 * s
+                v1 = y1[start + i] - a1 - b1 * c - c1 * s
                 w0[i] = v0
                 w1[i] = v1
                 q0 += v0 * v0
@@ -130,7 +131,8 @@ def _compile() -> Any:
 def accumulate(
     cos1: FloatArray,
     sin1: FloatArray,
-    y: FloatArray,
+    y0: FloatArray,
+    y1: FloatArray,
     pilot: FloatArray,
     order: int,
     cos_sums: FloatArray,
@@ -140,7 +142,7 @@ def accumulate(
 ) -> None:
     """Add a block to the sums in place (see :class:`~quaderr.sensor.fourier.FourierMoments`).
 
-    ``cos1, sin1``: ``cos t, sin t`` (n,); ``y``: the two channels (2, n), C-contiguous;
+    ``cos1, sin1``: ``cos t, sin t`` (n,); ``y0, y1``: the two channels (n,), contiguous;
     ``pilot`` (3, 2), zeros for none; ``cross`` (2K + 2, 2), rows ``cos 0..K`` then
     ``sin 0..K``; ``yy`` (2,).
     """
@@ -148,4 +150,4 @@ def accumulate(
         raise RuntimeError("the compiled Fourier kernel needs numba")
     if not _COMPILED:
         _COMPILED.append(_compile())
-    _COMPILED[0](cos1, sin1, y, pilot, order, cos_sums, sin_sums, cross, yy)
+    _COMPILED[0](cos1, sin1, y0, y1, pilot, order, cos_sums, sin_sums, cross, yy)

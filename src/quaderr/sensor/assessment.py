@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import NDArray
 
 from quaderr._errors import InputError
 from quaderr.sensor.chunks import ChunkSource, check_source, triple
@@ -152,7 +152,7 @@ def _exp_sums(angle: FloatArray, work: FloatArray, other: FloatArray) -> tuple[f
 
 
 def assess_chunks(
-    correct: Callable[[ArrayLike, ArrayLike], FloatArray],
+    correct: Callable[..., FloatArray],
     direction: int,
     reference_offset: float,
     make_chunks: ChunkSource,
@@ -163,10 +163,14 @@ def assess_chunks(
 
     ``before = wrap(direction (atan2(Sin, Cos) - reference_offset) - reference)``,
     ``after = wrap(correct(Sin, Cos) - reference)``; see :class:`CorrectionAssessment`.
+    ``correct(sin, cos, out=...)`` writes into one chunk-sized buffer reused for every chunk
+    (fresh chunk-sized arrays cost page faults), so ``on_chunk`` must use the corrected
+    angles before it returns.
     """
     check_source(make_chunks)
 
     before_buf, after_buf = np.empty(_BLOCK), np.empty(_BLOCK)
+    corrected_buf: list[FloatArray] = []  # one chunk-sized output, reused chunk after chunk
 
     def errors(make: ChunkSource, first: bool) -> Iterator[tuple[FloatArray, FloatArray]]:
         # Blocks of preallocated buffers: no chunk-sized temporaries (their page faults cost
@@ -174,7 +178,9 @@ def assess_chunks(
         for index, item in enumerate(make()):
             s, c, r = triple(item, index)
             ref = _checked_reference(s, r)
-            corrected = correct(s, c)
+            if not corrected_buf or corrected_buf[0].size < ref.size:
+                corrected_buf[:] = [np.empty(ref.size)]
+            corrected = correct(s, c, out=corrected_buf[0][: ref.size])
             if first and on_chunk is not None:
                 on_chunk(item, corrected)
             s_arr, c_arr = np.asarray(s), np.asarray(c)

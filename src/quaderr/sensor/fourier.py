@@ -255,19 +255,16 @@ class FourierMoments:
     ) -> None:
         """:meth:`add` by the compiled kernel: ``cos t, sin t`` by numpy, the rest fused."""
         if not hasattr(self, "_trig"):
-            self._trig = np.empty((2, BLOCK))
-            self._values = np.empty((self.channels, BLOCK))
+            self._trig = np.empty((2, COMPILED_MIN))
         shift = np.zeros((3, self.channels)) if pilot is None else np.ascontiguousarray(pilot)
-        for start in range(0, t.size, BLOCK):
-            tt = t[start : start + BLOCK]
+        y0, y1 = (np.ascontiguousarray(channel, dtype=np.float64) for channel in columns)
+        for start in range(0, t.size, COMPILED_MIN):  # 2 x 512 KiB of cos t, sin t in L2
+            tt = t[start : start + COMPILED_MIN]
             m = tt.size
             c1, s1 = self._trig[0, :m], self._trig[1, :m]
             half_angle(tt, c1, s1)
-            values = self._values[:, :m]
-            for j, channel in enumerate(columns):
-                np.copyto(values[j], channel[start : start + m])
-            _kernel.accumulate(c1, s1, values, shift, self.order, self.cos_sums,
-                               self.sin_sums, self.cross, self.yy)
+            _kernel.accumulate(c1, s1, y0[start : start + m], y1[start : start + m], shift,
+                               self.order, self.cos_sums, self.sin_sums, self.cross, self.yy)
 
     def flip(self) -> None:
         """Turn the moments into those of ``-t``: ``S_m -> -S_m``, the sine rows of ``X^T Y``."""

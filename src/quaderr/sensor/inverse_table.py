@@ -391,7 +391,7 @@ def build_table(frame: Frame, size: int, forward: Forward | None = None) -> Tabl
     # bounded by h^2/8 max|T''| (second differences), whichever is larger.
     # Newton from the cubic Hermite midpoint of the nodes (values psi_j, slopes 1 / phi'):
     # its error is of order h^4 times the fourth derivative, so one step or two.
-    inner = -math.pi + h * (np.arange(size) + 0.5)
+    inner: FloatArray = -math.pi + h * (np.arange(size, dtype=np.float64) + 0.5)
     gain = 1.0 / dphi
     hermite = 0.5 * (psi[:-1] + psi[1:]) + (h / 8.0) * (gain[:-1] - gain[1:])
     hermite = inner + ((hermite - inner + math.pi) % TWO_PI - math.pi)

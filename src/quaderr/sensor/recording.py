@@ -135,6 +135,42 @@ class Recording:
             raise InputError(f"Recording.skipped must be a count >= 0, got {self.skipped!r}")
         object.__setattr__(self, "metadata", dict(self.metadata))
 
+    @classmethod
+    def _from_reader(
+        cls,
+        values: Mapping[str, FloatArray],
+        *,
+        metadata: Mapping[str, Any],
+        source: str,
+        skipped: int,
+    ) -> Recording:
+        """A Recording of float64 columns that a reader has checked value by value.
+
+        The values are finite (or masked with ``skip_invalid``); the lengths are checked here,
+        the samples are not read again (each check is a pass over every array of a chunk).
+        """
+        obj = object.__new__(cls)
+        length = None
+        for role in ROLES:
+            value = values.get(role)
+            if value is not None:
+                value = np.asarray(value, dtype=np.float64)
+                if length is None:
+                    length = value.size
+                elif value.ndim != 1 or value.size != length:
+                    raise InputError(
+                        f"Recording.{role} has {value.size} samples but sin has {length}"
+                    )
+                if value.flags.writeable:
+                    value.setflags(write=False)
+            elif role in ("sin", "cos"):
+                raise TypeError(f"Recording.{role} is required, got None")
+            object.__setattr__(obj, role, value)
+        object.__setattr__(obj, "metadata", dict(metadata))
+        object.__setattr__(obj, "source", source)
+        object.__setattr__(obj, "skipped", int(skipped))
+        return obj
+
     @property
     def n_samples(self) -> int:
         """Number of samples."""
@@ -273,8 +309,8 @@ def _chunk_recording(
     meta: dict[str, Any],
     source: Path,
 ) -> Recording:
-    return Recording(
-        **values,
+    return Recording._from_reader(
+        values,
         metadata={**info, **meta, "first_sample": first},
         source=str(source),
         skipped=skipped,
