@@ -1,0 +1,60 @@
+"""The nested solves of the harmonic fit's sums and the inverse table's forward grid."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from quaderr import Distortion
+from quaderr.sensor import inverse_table as it
+from quaderr.sensor.harmonic_sums import HarmonicSums
+
+
+def _sums(arc: float, order: int = 8, n: int = 3000) -> HarmonicSums:
+    rng = np.random.default_rng(3)
+    t = np.linspace(0.3, 0.3 + arc, n)
+    s = np.sin(t) + 0.01 * np.sin(3 * t) + 1e-3 * rng.standard_normal(n)
+    c = 1.02 * np.cos(t) + 0.02 + 1e-3 * rng.standard_normal(n)
+    sums = HarmonicSums(order)
+    sums.add(s, c, t)
+    return sums
+
+
+@pytest.mark.parametrize("arc", [2 * np.pi * 3, 2 * np.pi * 0.6])
+def test_nested_rss_and_conditions_equal_the_per_order_solves(arc: float) -> None:
+    sums = _sums(arc)
+    cond, rss = sums.nested(8)
+    for k in range(1, 9):
+        p = 2 * k + 1
+        assert cond[k - 1] == pytest.approx(np.linalg.cond(sums.gram[:p, :p]), rel=1e-6)
+        if cond[k - 1] > 1e10:
+            assert rss is None or np.all(np.isnan(rss[k - 1]))
+            continue
+        assert rss is not None
+        coef, _ = sums.solve(p)
+        direct = sums.channel_rss(p, coef)
+        # both are Y'^T Y' minus a quadratic form; they agree to the rounding of Y'^T Y'
+        np.testing.assert_allclose(rss[k - 1], direct, rtol=0, atol=1e-9 * float(sums.yy.max()))
+
+
+def test_forward_grid_equals_horner_and_the_start_is_close() -> None:
+    d = Distortion(cos_offset=0.02, sin_amplitude=1.05, cos_harmonics={3: (0.01, 0.4)},
+                   sin_harmonics={2: (0.02, -1.0)})
+    frame = it.build_frame(d, 1, 0.3, 0.0)
+    frame = it.rotated_frame(frame, it.seam_error(frame))
+    grid = it.forward_grid(frame, 4096)
+    order = (frame.laurent.size - 1) // 2
+    value, u_deriv, _ = it._laurent_horner(frame.laurent, grid.psi)
+    t = grid.psi - (np.angle(value) - order * grid.psi)
+    t -= 2 * np.pi * np.rint(t / (2 * np.pi))
+    np.testing.assert_allclose(grid.t, t, atol=1e-13)
+    np.testing.assert_allclose(grid.slope, (u_deriv / value).real - order, atol=1e-12)
+    # the interpolated start is within the interpolation error of the exact inverse
+    nodes = -math.pi + 2 * math.pi * np.arange(257) / 256
+    exact = it._invert(nodes, Distortion.from_laurent(frame.laurent), frame.laurent)
+    step = 2 * math.pi / 4096
+    assert float(np.max(np.abs(grid.start(nodes) - exact))) < step**2 * grid.curvature()
+    # the seam: the rotated frame maps phi = pi onto psi = pi
+    assert abs(it.seam_error(frame)) < 1e-12
