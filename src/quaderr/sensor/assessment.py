@@ -17,7 +17,6 @@ from numpy.typing import ArrayLike, NDArray
 
 from quaderr._errors import InputError
 from quaderr.sensor.chunks import ChunkSource, check_source, triple
-from quaderr.sensor.fourier import half_angle as _half_angle
 
 __all__ = ["CorrectionAssessment", "assess_chunks"]
 
@@ -100,8 +99,8 @@ class _Spread:
             return
         centred, work, other = self._buffers(m)
         if self.centre is None:
-            _half_angle(error, work, other)
-            self.centre = math.atan2(float(np.sum(other)), float(np.sum(work)))
+            sin_sum, cos_sum = _exp_sums(error, work, other)
+            self.centre = math.atan2(sin_sum, cos_sum)
         # wrap(e - m0) in [-pi, pi): subtract the nearest multiple of 2 pi, then +pi -> -pi
         np.subtract(error, self.centre, out=centred)
         np.multiply(centred, 1.0 / TWO_PI, out=work)
@@ -113,10 +112,10 @@ class _Spread:
             centred[centred >= math.pi] -= TWO_PI
             centred[centred < -math.pi] += TWO_PI
             high, low = float(np.max(centred)), float(np.min(centred))
-        # sum exp(i e) = exp(i m0) sum exp(i c), with cos and sin from one half-angle tangent
-        _half_angle(centred, work, other)
+        # sum exp(i e) = exp(i m0) sum exp(i c)
+        sin_sum, cos_sum = _exp_sums(centred, work, other)
         self.total += complex(math.cos(self.centre), math.sin(self.centre)) * complex(
-            float(np.sum(work)), float(np.sum(other)))
+            cos_sum, sin_sum)
         self.s1 += float(np.sum(centred))
         self.s2 += float(np.dot(centred, centred))
         self.low = min(self.low, low)
@@ -136,14 +135,31 @@ class _Spread:
         return mean, math.sqrt(max(square, 0.0)), self.high - self.low
 
 
+def _exp_sums(angle: FloatArray, work: FloatArray, other: FloatArray) -> tuple[float, float]:
+    """``(sum sin a, sum cos a)`` from one half-angle tangent, in the buffers given.
+
+    Notes
+    -----
+    With ``u = tan(a/2)`` and ``r = 1 / (1 + u^2)``: ``sin a = 2 u r`` and
+    ``cos a = 2 r - 1``, so ``sum sin a = 2 u . r`` and ``sum cos a = 2 sum r - n``.
+    """
+    np.multiply(angle, 0.5, out=work)
+    np.tan(work, out=work)
+    np.multiply(work, work, out=other)
+    other += 1.0
+    np.divide(1.0, other, out=other)
+    return 2.0 * float(np.dot(work, other)), 2.0 * float(np.sum(other)) - angle.size
+
+
 def assess_chunks(
-    correct: Callable[[ArrayLike, ArrayLike], FloatArray],
+    correct: Callable[..., FloatArray],
     direction: int,
     reference_offset: float,
     make_chunks: ChunkSource,
     *,
     on_chunk: Callable[[Any, FloatArray], None] | None = None,
     before: Callable[[ArrayLike, ArrayLike], FloatArray] | None = None,
+    reuse_output: bool = False,
 ) -> CorrectionAssessment:
     """The assessment of :meth:`Calibration.assess_chunks` for a correction ``correct``.
 
@@ -151,10 +167,14 @@ def assess_chunks(
     ``after = wrap(correct(Sin, Cos) - reference)``; see :class:`CorrectionAssessment`.
     A callable ``before(Sin, Cos)`` replaces the raw angle of "before" (used by the kinds
     whose raw angle needs more than atan2, e.g. a period count).
+    With ``reuse_output=True``, ``correct(sin, cos, out=...)`` writes into one chunk-sized
+    buffer reused for every chunk (fresh chunk-sized arrays cost page faults), so
+    ``on_chunk`` must use the corrected angles before it returns.
     """
     check_source(make_chunks)
 
     before_buf, after_buf = np.empty(_BLOCK), np.empty(_BLOCK)
+    corrected_buf: list[FloatArray] = []  # one chunk-sized output, reused chunk after chunk
 
     def errors(make: ChunkSource, first: bool) -> Iterator[tuple[FloatArray, FloatArray]]:
         # Blocks of preallocated buffers: no chunk-sized temporaries (their page faults cost
@@ -162,7 +182,12 @@ def assess_chunks(
         for index, item in enumerate(make()):
             s, c, r = triple(item, index)
             ref = _checked_reference(s, r)
-            corrected = correct(s, c)
+            if reuse_output:
+                if not corrected_buf or corrected_buf[0].size < ref.size:
+                    corrected_buf[:] = [np.empty(ref.size)]
+                corrected = correct(s, c, out=corrected_buf[0][: ref.size])
+            else:
+                corrected = correct(s, c)
             raw = None if before is None else before(s, c)
             if first and on_chunk is not None:
                 on_chunk(item, corrected)

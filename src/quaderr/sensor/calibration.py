@@ -485,7 +485,8 @@ class Calibration:
             The same figures as :meth:`assess` on the concatenated chunks, to rounding.
         """
         return assess_chunks(
-            self.correct, self.direction, self.reference_offset, make_chunks, on_chunk=on_chunk
+            self.correct, self.direction, self.reference_offset, make_chunks, on_chunk=on_chunk,
+            reuse_output=True,
         )
 
     # ------------------------------------------------------------------ persistence

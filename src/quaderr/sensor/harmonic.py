@@ -4,8 +4,8 @@ A linear least-squares Fourier model per channel (offset plus harmonics 1..K, K 
 the counting direction and the zero offset of the reference; it gives the input harmonics too.
 :func:`fit_harmonic` (arrays in memory) and :func:`fit_harmonic_chunks` (one pass over a
 recording held in chunks, bounded memory) accumulate the same sufficient statistics
-(:class:`_HarmonicSums`) and finish with the same code.  Imports only numpy and scipy (and the
-package's own model).
+(:class:`~quaderr.sensor.harmonic_sums.HarmonicSums`) and finish with the same code.  Imports
+only numpy and scipy (and the package's own model).
 """
 
 from __future__ import annotations
@@ -17,30 +17,24 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
-import scipy.linalg
-import scipy.optimize
 from numpy.typing import ArrayLike, NDArray
 
 from quaderr._errors import InputError
-from quaderr.sensor.fourier import FourierMoments
+from quaderr.sensor.fourier import fourier_rows
+from quaderr.sensor.harmonic_sums import RESOLVED, DirectRSS, HarmonicSums
 from quaderr.sensor.lstsq import (
-    ARC_BINS,
     CHUNK,
-    EPS,
     FitResult,
-    angle_histogram,
     as_signal,
     check_lengths,
     distortion_from_laurent,
     emit_warnings,
-    fourier_design,
     parameter_names_for,
     partial_arc_warning,
     propagate_batch,
     ratio_and_difference_from,
     residual_sums,
     rss_resolution,
-    solve_gram,
     stderr_of,
 )
 
@@ -115,131 +109,6 @@ class HarmonicFit(FitResult):
 
 
 # =========================================================================== harmonic fit
-#: Safety factor of the rounding bound of the one-pass RSS (see :meth:`_HarmonicSums.rss_floor`).
-_RSS_ROUNDING = 32.0
-#: A one-pass RSS counts as resolved when it is this many times its rounding bound (the
-#: bound is itself ~20x the measured rounding, so a resolved RSS is good to about 0.5 %).
-_RESOLVED = 10.0
-
-#: ``direct_rss(coef, order, direction)``: per-channel RSS from the samples themselves.
-DirectRSS = Callable[[FloatArray, int, int], FloatArray]
-
-
-class _HarmonicSums:
-    """Sufficient statistics of the harmonic fit against the reference *as recorded*.
-
-    ``G = X^T X``, ``b = X^T Y'`` and ``Y'^T Y'`` for the Fourier design of ``order``
-    (columns ``1, cos r, sin r, ..., cos Kr, sin Kr`` of the recorded reference ``r``), both
-    channels ``Y = (Sin, Cos)``, and the histogram of ``r`` for the partial-arc check; every
-    lower order's sums are the leading blocks.  ``Y' = Y - X_1 P`` is taken about a *pilot*
-    first-order fit ``P`` (offset and fundamental, from the first block whose own first-order
-    design is well conditioned), which every candidate model contains: the coefficients are
-    ``P + G^{-1} b`` and ``RSS = Y'^T Y' - b^T G^{-1} b`` loses digits only in proportion to
-    ``|Y'|^2 / RSS`` (harmonics plus noise over noise) rather than ``|Y|^2 / RSS``.  Blocks
-    before the pilot is set are shifted onto it when it is.
-    """
-
-    def __init__(self, order: int) -> None:
-        p = 2 * order + 1
-        self.order = order
-        self.moments = FourierMoments(order, 2)
-        self._rhs_shift = np.zeros((p, 2))  # moves blocks added before the pilot onto it
-        self._yy_shift = np.zeros(2)
-        self.pilot = np.zeros((3, 2))
-        self.has_pilot = False
-        self.histogram = np.zeros(ARC_BINS, dtype=np.int64)
-        self.n = 0
-        self.scale = 0.0  # max |Sin|, |Cos|: the size of the samples
-
-    @property
-    def gram(self) -> FloatArray:
-        """``G = X^T X`` from the moments ``sum cos(m r)``, ``sum sin(m r)`` (O(K) per sample)."""
-        return self.moments.gram()
-
-    @property
-    def rhs(self) -> FloatArray:
-        """``b = X^T Y'``."""
-        return self.moments.rhs() + self._rhs_shift
-
-    @property
-    def yy(self) -> FloatArray:
-        """``Y'^T Y'`` per channel."""
-        return self.moments.yy + self._yy_shift
-
-    def add(self, sin: FloatArray, cos: FloatArray, reference: FloatArray) -> None:
-        """Add a chunk of checked float64 samples of equal length."""
-        for start in range(0, reference.size, CHUNK):
-            t = reference[start:start + CHUNK]
-            channels = (sin[start:start + CHUNK], cos[start:start + CHUNK])
-            for channel in channels:
-                if channel.size:
-                    self.scale = max(self.scale, float(np.max(np.abs(channel))))
-            if not self.has_pilot:
-                self._try_pilot(fourier_design(t, 1), np.stack(channels, axis=1))
-            self.moments.add(t, channels, self.pilot if self.has_pilot else None)
-            self.histogram += angle_histogram(t)
-        self.n += reference.size
-
-    def _try_pilot(self, design1: FloatArray, ys: FloatArray) -> None:
-        if design1.shape[0] < 8:
-            return
-        g3 = design1.T @ design1
-        if not np.linalg.cond(g3) < 1e4:
-            return
-        pilot = np.asarray(np.linalg.solve(g3, design1.T @ ys), dtype=np.float64)
-        # shift the sums already accumulated about 0 onto Y - X_1 P
-        gram, rhs = self.gram, self.rhs
-        self._yy_shift += -2.0 * np.einsum("ij,ij->j", pilot, rhs[:3]) + np.einsum(
-            "ij,ik,kj->j", pilot, gram[:3, :3], pilot
-        )
-        self._rhs_shift -= gram[:, :3] @ pilot
-        self.pilot = pilot
-        self.has_pilot = True
-
-    def flip(self) -> None:
-        """Turn the sums into those against ``t = -reference`` (in place).
-
-        ``cos kt = cos kr``, ``sin kt = -sin kr``: ``X_t = X D`` with
-        ``D = diag(1, 1, -1, 1, -1, ...)``, so ``G -> D G D`` (the moments ``S_m`` change
-        sign), ``b -> D b``, ``P -> D P``; ``Y'^T Y'`` and the covered arc do not change.
-        """
-        d = np.ones(2 * self.order + 1)
-        d[2::2] = -1.0
-        self.moments.flip()
-        self._rhs_shift *= d[:, None]
-        self.pilot *= d[:3, None]
-
-    def solve(self, p: int) -> tuple[FloatArray, float]:
-        """Coefficients ``(p, 2)`` of the model with the first ``p`` columns, and its RSS."""
-        rhs = self.rhs[:p]
-        relative = solve_gram(self.moments.gram((p - 1) // 2), rhs)
-        rss = float(np.sum(self.yy - np.einsum("ij,ij->j", rhs, relative)))
-        coef = relative.copy()
-        coef[:3] += self.pilot
-        return coef, rss
-
-    def channel_rss(self, p: int, coef: FloatArray) -> FloatArray:
-        """RSS per channel (Sin, Cos) of the model ``coef`` (from :meth:`solve`)."""
-        relative = coef.copy()
-        relative[:3] -= self.pilot
-        return np.asarray(self.yy - np.einsum("ij,ij->j", self.rhs[:p], relative))
-
-    def rss_floor(self, p: int) -> FloatArray:
-        """Per channel, the RSS below which :meth:`channel_rss` is rounding, not noise.
-
-        Notes
-        -----
-        ``RSS = Y'^T Y' - b^T G^{-1} b`` subtracts two numbers of size ``Y'^T Y'``.  With the
-        condition number ``kappa`` of ``G`` the solve and the products carry a relative error
-        of about ``p kappa eps`` (normal equations; Higham, *Accuracy and Stability*, 20.4),
-        so the difference is uncertain by about ``p kappa eps Y'^T Y'``.  The factor
-        :data:`_RSS_ROUNDING` = 32 covers the block-wise summation; measured: ``22 eps
-        Y'^T Y'`` at ``p = 7``, ``kappa = 2``, against a floor of ``450 eps Y'^T Y'``.
-        """
-        cond = float(np.linalg.cond(self.gram[:p, :p]))
-        return np.asarray(_RSS_ROUNDING * p * cond * EPS * np.maximum(self.yy, 0.0))
-
-
 def _laurent_from_coefs(coefs_sin: FloatArray, coefs_cos: FloatArray, order: int) -> dict[
     int, complex
 ]:
@@ -307,7 +176,7 @@ def _check_harmonic_options(harmonics: Literal["auto"] | int, max_harmonics: int
 
 
 def _fit_harmonic(
-    sums: _HarmonicSums,
+    sums: HarmonicSums,
     harmonics: Literal["auto"] | int,
     max_harmonics: int,
     direct_rss: DirectRSS | None = None,
@@ -316,7 +185,7 @@ def _fit_harmonic(
 
     Also returns the coefficients ``(2K + 1, 2)`` against ``t = direction * reference``
     (columns Sin, Cos).  ``direct_rss`` (the samples are in memory) replaces a one-pass RSS
-    that the sums do not resolve (:meth:`_HarmonicSums.rss_floor`); without it such an RSS is
+    that the sums do not resolve (:meth:`HarmonicSums.rss_floor`); without it such an RSS is
     replaced by its rounding bound, an upper bound, and a warning says so.
     """
     n = sums.n
@@ -331,7 +200,7 @@ def _fit_harmonic(
 
     # direction from a first-order fit against the reference as recorded
     try:
-        c1, _ = sums.solve(3)
+        c1, rss1 = sums.solve(3)
     except (np.linalg.LinAlgError, ValueError):
         raise InputError(
             "the reference angle does not vary enough to fit the signals against it"
@@ -342,7 +211,6 @@ def _fit_harmonic(
     # semi-axis below the per-channel noise of this first-order fit (angle noise > 1 rad) means
     # the signals do not trace an ellipse as the reference turns: a constant channel, equal
     # channels, or a reference that is not this sensor's angle (wrong column or unit).
-    _, rss1 = sums.solve(3)
     noise1 = math.sqrt(max(rss1, 0.0) / (2 * max(n - 3, 1)))
     major = abs(g1[1]) + abs(g1[-1])
     minor = abs(abs(g1[1]) - abs(g1[-1]))
@@ -363,28 +231,49 @@ def _fit_harmonic(
     gram = sums.gram
     unresolved: list[int] = []
 
-    def resolved_rss(k: int, coef_k: FloatArray) -> FloatArray:
-        """Per-channel RSS of order ``k``: one-pass if resolved, else direct or its bound."""
+    def resolved_rss(
+        k: int,
+        coef_k: FloatArray | None,
+        cond_k: float | None = None,
+        one_pass_k: FloatArray | None = None,
+    ) -> FloatArray:
+        """Per-channel RSS of order ``k``: one-pass if resolved, else direct or its bound.
+
+        ``coef_k`` (from :meth:`HarmonicSums.solve`) is computed here when None and needed;
+        ``one_pass_k`` and ``cond_k`` may come from :meth:`HarmonicSums.nested`.
+        """
         p_k = 2 * k + 1
-        one_pass = np.maximum(sums.channel_rss(p_k, coef_k), 0.0)
-        floor = sums.rss_floor(p_k)
-        if np.all(one_pass > _RESOLVED * floor):
+        if one_pass_k is None:
+            if coef_k is None:
+                coef_k, _ = sums.solve(p_k)
+            one_pass_k = sums.channel_rss(p_k, coef_k)
+        one_pass = np.maximum(one_pass_k, 0.0)
+        floor = sums.rss_floor(p_k, cond_k)
+        if np.all(one_pass > RESOLVED * floor):
             return one_pass
         if direct_rss is not None:
+            if coef_k is None:
+                coef_k, _ = sums.solve(p_k)
             return np.asarray(direct_rss(coef_k, k, direction))
         unresolved.append(k)
         return np.maximum(one_pass, floor)
 
     bic: dict[int, float] = {}
+    chosen_rss: dict[int, FloatArray] = {}
+    conds: FloatArray | None = None
     if harmonics == "auto":
+        conds, nested_rss = sums.nested(k_top)
         for k in range(1, k_top + 1):
             p = 2 * k + 1
-            if np.linalg.cond(gram[:p, :p]) > 1e10:
+            if conds[k - 1] > 1e10:
                 break
-            coef_k, _ = sums.solve(p)
+            per_channel = resolved_rss(
+                k, None, float(conds[k - 1]), None if nested_rss is None else nested_rss[k - 1]
+            )
+            chosen_rss[k] = per_channel
             # An RSS that enters the logarithm is never below what float64 residuals resolve
             # (an exact fit scores as rounding, not as log 0).
-            rss = max(float(np.sum(resolved_rss(k, coef_k))), rss_resolution(2 * n, sums.scale))
+            rss = max(float(np.sum(per_channel)), rss_resolution(2 * n, sums.scale))
             bic[k] = 2 * n * math.log(rss / (2 * n)) + 2 * p * math.log(2 * n)
         order = min(bic, key=lambda k: bic[k])
         criterion = (
@@ -396,7 +285,7 @@ def _fit_harmonic(
         criterion = f"fixed by the caller: K = {order}"
     p = 2 * order + 1
     gram_k = gram[:p, :p]
-    cond = float(np.linalg.cond(gram_k))
+    cond = float(conds[order - 1]) if conds is not None else float(np.linalg.cond(gram_k))
     if cond > 1e8:
         messages.append(
             f"the harmonic design is ill-conditioned (condition number {cond:.2g}); the "
@@ -410,11 +299,12 @@ def _fit_harmonic(
         ) from None
     design_inv = np.linalg.inv(gram_k)
     dof = max(n - p, 1)
-    rss_sin, rss_cos = (float(v) for v in resolved_rss(order, coef))
+    final_rss = chosen_rss[order] if order in chosen_rss else resolved_rss(order, coef, cond)
+    rss_sin, rss_cos = (float(v) for v in final_rss)
     if unresolved:
         messages.append(
             "the noise is close to or below what the one-pass sums resolve (residual sum of "
-            f"squares known only to +-{float(np.max(sums.rss_floor(p))):.2g} per channel, "
+            f"squares known only to +-{float(np.max(sums.rss_floor(p, cond))):.2g} per channel, "
             f"found {max(rss_sin, rss_cos):.2g}): noise_rms and the standard errors are "
             "uncertain, an upper bound where the noise is below that"
             + (", and K is chosen among orders the sums cannot tell apart"
@@ -423,7 +313,9 @@ def _fit_harmonic(
         )
     s2_sin = rss_sin / dof
     s2_cos = rss_cos / dof
-    cov_coef = scipy.linalg.block_diag(design_inv * s2_sin, design_inv * s2_cos)
+    cov_coef = np.zeros((2 * p, 2 * p))
+    cov_coef[:p, :p] = design_inv * s2_sin
+    cov_coef[p:, p:] = design_inv * s2_cos
     orders = list(range(2, order + 1))
     names_list, phase_list = parameter_names_for(orders)
     names = (*names_list, "reference_offset")
@@ -512,7 +404,7 @@ def fit_harmonic(
     top = _check_harmonic_options(harmonics, max_harmonics)
     if harmonics == "auto":
         top = max(1, min(top, n // 20))
-    sums = _HarmonicSums(top)
+    sums = HarmonicSums(top)
     sums.add(y_sin, y_cos, ref)
 
     def direct(coef_k: FloatArray, order: int, direction: int) -> FloatArray:
@@ -520,9 +412,14 @@ def fit_harmonic(
 
     fit, coef = _fit_harmonic(sums, harmonics, max_harmonics, direct)
     residuals = np.empty((2, n))
+    k = fit.harmonics
+    weights = np.zeros((2, 2 * k + 2))  # coefficients on the rows cos 0..K, sin 0..K
+    weights[:, 0] = coef[0]
+    weights[:, 1 : k + 1] = coef[1::2].T
+    weights[:, k + 2 :] = coef[2::2].T
     for start in range(0, n, CHUNK):
-        design = fourier_design(fit.direction * ref[start:start + CHUNK], fit.harmonics)
-        model = np.einsum("ij,jk->ki", design, coef)
+        rows = fourier_rows(fit.direction * ref[start:start + CHUNK], k)
+        model = weights @ rows
         residuals[0, start:start + CHUNK] = y_sin[start:start + CHUNK] - model[0]
         residuals[1, start:start + CHUNK] = y_cos[start:start + CHUNK] - model[1]
     emit_warnings(list(fit.warnings))
@@ -559,11 +456,11 @@ def fit_harmonic_chunks(
 
     Notes
     -----
-    Both functions accumulate the same sufficient statistics (:class:`_HarmonicSums`) and
+    Both functions accumulate the same sufficient statistics (:class:`HarmonicSums`) and
     finish with the same code; memory is one block of the design matrix, ``65536 x (2K + 1)``.
     """
     top = _check_harmonic_options(harmonics, max_harmonics)
-    sums = _HarmonicSums(top)
+    sums = HarmonicSums(top)
     for index, item in enumerate(chunks):
         try:
             s, c, r = item

@@ -35,6 +35,7 @@ __all__ = [
     "CHUNK",
     "DEFAULT_TABLE_TOLERANCE",
     "MAX_TABLE_TOLERANCE",
+    "Forward",
     "Frame",
     "Inverse",
     "Table",
@@ -44,6 +45,9 @@ __all__ = [
     "check_monotone",
     "check_table_size",
     "check_tolerance",
+    "forward_grid",
+    "rotated_frame",
+    "seam_error",
     "table_lookup",
 ]
 
@@ -171,6 +175,32 @@ def build_frame(d: Distortion, direction: int, reference_offset: float, rotation
     return Frame(float(z0.real), float(z0.imag), matrix, laurent)
 
 
+def rotated_frame(frame: Frame, rotation: float) -> Frame:
+    """``frame`` with the output angle turned by ``-rotation``: ``build_frame(..., rotation)``.
+
+    Notes
+    -----
+    The rotation enters :func:`build_frame` only as the factor ``e^{-i direction rotation}``
+    of the map, which (for either direction, the conjugate included) multiplies the mapped
+    signal, the images of ``1`` and ``i`` and so every Laurent coefficient by
+    ``e^{-i rotation}``.
+    """
+    turn = complex(math.cos(rotation), -math.sin(rotation))
+    h11, h21, h12, h22 = frame.matrix
+    one = complex(h11, h21) * turn
+    unit_i = complex(h12, h22) * turn
+    matrix = (one.real, one.imag, unit_i.real, unit_i.imag)
+    return Frame(frame.cos_offset, frame.sin_offset, matrix, frame.laurent * turn)
+
+
+def seam_error(frame: Frame) -> float:
+    """``phi(pi) - pi`` of the ellipse-corrected model of ``frame`` (Horner), wrapped."""
+    order = (frame.laurent.size - 1) // 2
+    arg, _ = _arg_and_slope(frame.laurent, np.array([math.pi]))
+    error = float(arg[0]) - (order + 1) * math.pi
+    return (error + math.pi) % TWO_PI - math.pi
+
+
 def phase_error(psi: FloatArray, model: Distortion) -> FloatArray:
     """``phi(psi) - psi``: the angle error of the ellipse-corrected model (core definition)."""
     return angle_error(psi, model)
@@ -182,7 +212,20 @@ def _invert(
     gamma: ComplexArray,
     max_iter: int = 40,
     start: FloatArray | None = None,
+    verify: bool = True,
 ) -> FloatArray:
+    """:func:`_invert_with_slope` without the slope."""
+    return _invert_with_slope(targets, model, gamma, max_iter, start, verify)[0]
+
+
+def _invert_with_slope(
+    targets: FloatArray,
+    model: Distortion,
+    gamma: ComplexArray,
+    max_iter: int = 40,
+    start: FloatArray | None = None,
+    verify: bool = True,
+) -> tuple[FloatArray, FloatArray]:
     """Solve ``psi + eps(psi) = target (mod 2 pi)`` by Newton's method (all targets at once).
 
     Notes
@@ -192,6 +235,12 @@ def _invert(
     checked against ``eps`` of the ellipse-corrected model from :func:`quaderr.angle_error`
     (the core definition).  The default start ``psi_0 = t - eps(t)`` (``eps`` by Horner too) is
     already first-order accurate; ``start`` may give a better one (e.g. a table's value).
+    Also returns ``d phi / d psi`` at the last iterate but one (within 1e-9 of the result).
+    Convergence is the stopping rule itself (a step below 1e-9, or one at the rounding floor);
+    after it ``verify`` checks every ``ceil(n / 256)``-th result against the core definition (the
+    Horner evaluation is one formula for all points: a fault in it shows at any of them), and
+    ``verify=False`` skips that (for points whose neighbours were checked already).  Without
+    convergence every residual is checked, by the core definition.
     """
     order = (gamma.size - 1) // 2
     if start is None:
@@ -201,6 +250,7 @@ def _invert(
     else:
         psi = np.array(start)
     previous = math.inf
+    converged = False
     for _ in range(max_iter):
         arg, slope = _arg_and_slope(gamma, psi)
         residual = arg - order * psi - targets
@@ -212,16 +262,22 @@ def _invert(
         # 1e-18 (times |phi''/phi'|), below the rounding of psi itself; and a step that no
         # longer shrinks is the rounding floor (K psi costs ~K ulps).
         if largest < 1e-9 or (largest < 1e-12 and largest > 0.1 * previous):
+            converged = True
             break
         previous = largest
-    residual = (psi + phase_error(psi, model) - targets + math.pi) % TWO_PI - math.pi
+    if converged and not verify:
+        return psi, slope
+    stride = max(1, -(-psi.size // 256)) if converged else 1
+    checked = psi[::stride]
+    residual = (checked + phase_error(checked, model) - targets[::stride] + math.pi) % TWO_PI
+    residual -= math.pi
     worst = float(np.max(np.abs(residual)))
     if worst > 1e-12:
         raise InputError(
             f"the inversion of the fitted signal model did not converge (residual {worst:.3g} "
             "rad); the model is too strongly distorted to correct"
         )
-    return psi
+    return psi, slope
 
 
 @dataclass(frozen=True)
@@ -246,7 +302,62 @@ def table_lookup(phi: FloatArray, table: Table) -> FloatArray:
     return out + table.intercept[index]
 
 
-def build_table(frame: Frame, size: int) -> Table:
+@dataclass(frozen=True)
+class Forward:
+    """The ellipse-corrected angle on a uniform grid of the output angle ``psi``.
+
+    ``psi_j = -pi + j 2 pi / M``; ``t`` holds ``psi_j - phi(psi_j)`` (wrapped), ``slope``
+    ``d phi / d psi`` at ``psi_j``.  One Horner pass gives the monotonicity check, the size
+    of the table (from the curvature) and the Newton start of its nodes (by interpolation).
+    """
+
+    psi: FloatArray
+    t: FloatArray
+    slope: FloatArray
+    through_origin: bool  # min |z| <= 1e-12 max |z|: the model's angle is undefined somewhere
+
+    def start(self, phi: FloatArray) -> FloatArray:
+        """``psi(phi)`` by linear interpolation of the grid (error ``~ (2 pi / M)^2 |T''| / 8``)."""
+        grid = self.psi - self.t  # phi on the grid, increasing (the model is monotone)
+        xp = np.concatenate([grid[-1:] - TWO_PI, grid, grid[:1] + TWO_PI])
+        fp = np.concatenate([self.t[-1:], self.t, self.t[:1]])
+        return phi + np.interp(phi, xp, fp)
+
+    def curvature(self) -> float:
+        """Largest ``|d^2 psi / d phi^2| = |phi''| / phi'^3`` on the grid (differences)."""
+        step = TWO_PI / self.psi.size
+        padded = np.concatenate([self.slope[-1:], self.slope, self.slope[:1]])
+        second = (padded[2:] - padded[:-2]) / (2.0 * step)
+        return float(np.max(np.abs(second) / self.slope**3))
+
+
+def forward_grid(frame: Frame, samples: int) -> Forward:
+    """The :class:`Forward` grid of ``samples`` points (``samples > 2 K``), by two FFTs.
+
+    Notes
+    -----
+    On ``psi_j = -pi + 2 pi j / M``, ``e^{i k psi_j} = (-1)^k e^{2 pi i k j / M}``, so
+    ``z(psi_j) = sum_k gamma_k (-1)^k e^{2 pi i k j / M}`` and ``z'`` (with ``i k gamma_k``) are
+    inverse DFTs of the coefficients placed at ``k mod M``; ``d phi / d psi = Im(z' / z)``.
+    """
+    psi = -math.pi + TWO_PI * np.arange(samples) / samples
+    gamma = frame.laurent
+    order = (gamma.size - 1) // 2
+    k = np.arange(-order, order + 1)
+    spectrum = np.zeros((2, samples), dtype=np.complex128)
+    signed = gamma * np.where(k % 2 == 0, 1.0, -1.0)
+    spectrum[0, k % samples] = signed
+    spectrum[1, k % samples] = 1j * k * signed
+    values = np.fft.ifft(spectrum, axis=1) * samples
+    z, dz = values[0], values[1]
+    t = psi - np.angle(z)
+    t -= TWO_PI * np.rint(t / TWO_PI)
+    size = np.abs(z)
+    return Forward(psi, t, (dz / z).imag,
+                   bool(float(np.min(size)) <= 1e-12 * float(np.max(size))))
+
+
+def build_table(frame: Frame, size: int, forward: Forward | None = None) -> Table:
     """Tabulate ``psi(phi)`` on ``phi_j = -pi + j h``, ``h = 2 pi / size``, as ``G_j, H_j``.
 
     Notes
@@ -256,12 +367,17 @@ def build_table(frame: Frame, size: int) -> Table:
     ``G_j = 1 + D_j / h`` and ``H_j = T_j + D_j (size/2 - j)``; the runtime cost is two table
     reads, one multiply and one add.  The seam ``phi = +-pi`` maps onto ``psi = +-pi``
     (``T_0 = T_size = 0``), so the output needs no wrap; the end cells are nudged by a few ulps
-    so that the output stays in ``(-pi, pi]``.
+    so that the output stays in ``(-pi, pi]``.  The nodes are found by Newton's method from
+    the interpolated ``forward`` grid when given (two steps instead of four or five).  The
+    table's own error is measured at the middle of every cell, where the error
+    ``T'' (phi - phi_j) (phi_{j+1} - phi) / 2`` of linear interpolation is largest, and bounded
+    by the second differences, whichever is larger.
     """
     model = Distortion.from_laurent(frame.laurent)
     h = TWO_PI / size
     nodes: FloatArray = -math.pi + h * np.arange(size + 1, dtype=np.float64)
-    psi = _invert(nodes, model, frame.laurent)
+    psi, dphi = _invert_with_slope(nodes, model, frame.laurent,
+                                   start=None if forward is None else forward.start(nodes))
     t = (psi - nodes + math.pi) % TWO_PI - math.pi
     if abs(t[0]) > 1e-12 or abs(t[-1]) > 1e-12:  # pragma: no cover - guaranteed by the rotation
         raise RuntimeError(f"table seam misaligned: T_0 = {t[0]!r}, T_N = {t[-1]!r}")
@@ -276,10 +392,15 @@ def build_table(frame: Frame, size: int) -> Table:
     max_gain = float(np.max(slope[:size]))
     table = Table(size, slope, intercept, 0.0, max_gain)
     _nudge_seam(table)
-    # The table's own error: compared with the exact inverse at 3 points inside every cell,
-    # and bounded by h^2/8 max|T''| (second differences), whichever is larger.
-    inner = (-math.pi + h * (np.arange(size)[:, None] + np.array([0.25, 0.5, 0.75]))).ravel()
-    exact = _invert(inner, model, frame.laurent, start=table_lookup(inner, table))
+    # The table's own error: compared with the exact inverse at the middle of every cell, and
+    # bounded by h^2/8 max|T''| (second differences), whichever is larger.
+    # Newton from the cubic Hermite midpoint of the nodes (values psi_j, slopes 1 / phi'):
+    # its error is of order h^4 times the fourth derivative, so one step or two.
+    inner: FloatArray = -math.pi + h * (np.arange(size, dtype=np.float64) + 0.5)
+    gain = 1.0 / dphi
+    hermite = 0.5 * (psi[:-1] + psi[1:]) + (h / 8.0) * (gain[:-1] - gain[1:])
+    hermite = inner + ((hermite - inner + math.pi) % TWO_PI - math.pi)
+    exact = _invert(inner, model, frame.laurent, start=hermite, verify=False)
     sampled = float(
         np.max(np.abs((table_lookup(inner, table) - exact + math.pi) % TWO_PI - math.pi))
     )
@@ -314,15 +435,22 @@ def _nudge_seam(table: Table) -> None:
         raise RuntimeError("could not keep the table output inside (-pi, pi]")
 
 
-def check_monotone(frame: Frame, samples: int) -> float:
-    """Slope ``d phi / d psi`` of the ellipse-corrected angle: must stay positive, wind once."""
-    psi = -math.pi + TWO_PI * np.arange(samples) / samples
-    z, dz = _laurent_eval(frame.laurent, psi)
-    if float(np.min(np.abs(z))) <= 1e-12 * float(np.max(np.abs(z))):
-        raise InputError(
-            "the fitted signal model passes through the origin; its angle cannot be inverted"
-        )
-    slope = (dz / z).imag
+def check_monotone(frame: Frame, samples: int, forward: Forward | None = None) -> float:
+    """Slope ``d phi / d psi`` of the ellipse-corrected angle: must stay positive, wind once.
+
+    ``forward`` (a :func:`forward_grid` of the frame) supplies the slope when given.
+    """
+    if forward is None:
+        psi = -math.pi + TWO_PI * np.arange(samples) / samples
+        z, dz = _laurent_eval(frame.laurent, psi)
+        if float(np.min(np.abs(z))) <= 1e-12 * float(np.max(np.abs(z))):
+            raise InputError(
+                "the fitted signal model passes through the origin; its angle cannot be "
+                "inverted"
+            )
+        slope = (dz / z).imag
+    else:
+        psi, slope = forward.psi, forward.slope
     winding = float(np.mean(slope))
     worst = float(np.min(slope))
     if worst <= 0.0 or abs(winding - 1.0) > 1e-3:
@@ -370,28 +498,40 @@ def check_table_size(size: Any) -> int | None:
     return size
 
 
-def make_table(frame: Frame, size: int | None, tolerance: float) -> Table:
-    """The table of ``size`` cells, or of the smallest power of two that meets ``tolerance``."""
+def make_table(
+    frame: Frame, size: int | None, tolerance: float, forward: Forward | None = None
+) -> Table:
+    """The table of ``size`` cells, or of the smallest power of two that meets ``tolerance``.
+
+    Without ``size`` the size follows from the curvature ``max |T''|`` of the ``forward`` grid
+    (the interpolation error of a table of ``N`` cells is ``(2 pi / N)^2 max |T''| / 8``) or,
+    without one, of a first table of 1024 cells; the table built is then verified and grown
+    until its measured error meets ``tolerance``.
+    """
     if size is not None:
-        table = build_table(frame, size)
+        table = build_table(frame, size, forward)
         if table.error > tolerance:
             raise InputError(
                 f"table_size={size} gives a table error of {table.error:.3g} rad, above "
                 f"table_tolerance={tolerance:.3g} rad; use a larger table_size or None"
             )
         return table
-    # Estimate the size from the curvature of a first table, then verify (and grow).
-    probe = build_table(frame, 1 << 10)
-    curvature = (probe.error - 1e-15) / (TWO_PI / (1 << 10)) ** 2 * 8.0  # max |T''|
-    # a probe error at its 1e-15 floor means no measurable curvature: the smallest table
+    # Estimate the size from the curvature, then verify (and grow).
+    probe: Table | None = None
+    if forward is None:
+        probe = build_table(frame, 1 << 10)
+        curvature = (probe.error - 1e-15) / (TWO_PI / (1 << 10)) ** 2 * 8.0  # max |T''|
+    else:
+        curvature = forward.curvature()
+    # a curvature at the rounding floor means none measurable: the smallest table
     needed = TWO_PI * math.sqrt(max(curvature, 0.0) / (8.0 * tolerance))
     size = _MIN_TABLE_SIZE
     while size < needed * 1.1 and size < _MAX_TABLE_SIZE:
         size *= 2
-    table = probe if size == 1 << 10 else build_table(frame, size)
+    table = probe if probe is not None and size == 1 << 10 else build_table(frame, size, forward)
     while table.error > tolerance and size < _MAX_TABLE_SIZE:
         size *= 2
-        table = build_table(frame, size)
+        table = build_table(frame, size, forward)
     if table.error > tolerance:
         raise InputError(
             f"no table of up to {_MAX_TABLE_SIZE} cells reaches table_tolerance="
@@ -438,10 +578,15 @@ class Inverse:
         if not harmonic:
             return cls(build_frame(d, direction, reference_offset, 0.0), None)
         frame0 = build_frame(d, direction, reference_offset, 0.0)
-        seam = float(phase_error(np.array([math.pi]), Distortion.from_laurent(frame0.laurent))[0])
-        frame = build_frame(d, direction, reference_offset, seam)
-        min_slope = check_monotone(frame, 1 << 14)  # d phi / d psi
-        table = make_table(frame, size, tolerance)
+        frame = rotated_frame(frame0, seam_error(frame0))
+        # d phi / d psi on a grid of at least 2^12 points, 512 per harmonic (up to 2^14)
+        order = (frame.laurent.size - 1) // 2
+        samples = min(1 << 14, max(1 << 12, 512 * order))
+        forward = forward_grid(frame, samples)
+        if forward.through_origin:
+            check_monotone(frame, samples)  # raises: the model passes through the origin
+        min_slope = check_monotone(frame, samples, forward)
+        table = make_table(frame, size, tolerance, forward)
         gain = max(table.max_gain, 1.0 / min_slope)
         if gain > _HIGH_GAIN:
             warnings.warn(
