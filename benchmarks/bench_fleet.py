@@ -31,6 +31,7 @@ import argparse
 import json
 import math
 import os
+import platform
 import resource
 import shutil
 import subprocess
@@ -38,6 +39,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -74,30 +76,67 @@ def plain_loop(paths: list[Path], out: Path) -> dict[str, float]:
     return figures
 
 
-def child(kind: str, folder: Path, repeats: int, workers: int) -> dict[str, object]:
+def cpu_seconds() -> float:
+    """CPU time (user + system) of this process and all its descendants (Dask's workers)."""
+    import psutil
+
+    total = 0.0
+    me = psutil.Process()
+    for item in [me, *me.children(recursive=True)]:
+        try:
+            times = item.cpu_times()
+        except psutil.Error:
+            continue
+        total += times.user + times.system
+    return total
+
+
+def warm_up(kind: str, folder: Path, client: object) -> None:
+    """The same first unit, once, in every contender (imports, caches) before the timing."""
+    from quaderr.fleet import run
+    from quaderr.fleet.engine import process_batch
+    from quaderr.fleet.unit import UnitOptions, sha256_of
+
+    paths = sorted(folder.glob("unit-*.csv"))
+    out = Path(tempfile.mkdtemp(prefix=f"warm-{kind}-", dir=folder.parent.parent))
+    if kind == "plain":
+        plain_loop(paths, out)
+    elif kind == "serial":
+        run([folder], out=out, workers=1)
+    else:  # the task itself on every worker, the client's side through run()
+        batch = [(0, str(paths[0]), sha256_of(paths[0]))]
+        workers = list(client.scheduler_info()["workers"])  # type: ignore[attr-defined]
+        for address in workers:
+            client.submit(process_batch, batch, UnitOptions(), pure=False,  # type: ignore[attr-defined]
+                          workers=[address]).result()
+        run([folder], out=out, client=client)
+    shutil.rmtree(out)
+
+
+def child(kind: str, folder: Path, repeats: int, workers: int) -> dict[str, Any]:
     """One configuration, in this (fresh) process."""
     paths = sorted(folder.glob("unit-*.csv"))
     times = []
-    result: dict[str, object] = {"kind": kind}
+    result: dict[str, Any] = {"kind": kind, "loadavg_before": os.getloadavg()[0]}
     client = cluster = None
     from quaderr.fleet import run  # imports outside the timed region
-    from quaderr.sensor import Calibration, cross_validate, read_recording
 
-    del Calibration, cross_validate, read_recording
     if kind == "cluster":
-        from distributed import Client, LocalCluster
+        from distributed import Client
+
+        from quaderr.fleet.engine import local_cluster
 
         start = time.perf_counter()
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               dashboard_address=None)
+        cluster = local_cluster(workers)  # the cluster `quaderr fleet` starts
         client = Client(cluster)
         client.wait_for_workers(workers)
-        # the workers import quaderr before the timing, as this process did above
-        client.run(lambda: __import__("quaderr.fleet.unit"))
         result["startup_s"] = time.perf_counter() - start
+    warm_up(kind, folder.parent / "warm-up", client)
     figures: dict[str, float] = {}
+    cpu = []
     for repeat in range(repeats):
         out = Path(tempfile.mkdtemp(prefix=f"bench-{kind}-", dir=folder.parent))
+        cpu_start = cpu_seconds()
         start = time.perf_counter()
         if kind == "plain":
             figures = plain_loop(paths, out)
@@ -106,13 +145,16 @@ def child(kind: str, folder: Path, repeats: int, workers: int) -> dict[str, obje
                         client=client)
             figures = {r["name"]: r["error_after_rms_deg"] for r in table.to_pylist()}
         times.append(time.perf_counter() - start)
+        cpu.append(cpu_seconds() - cpu_start)
         shutil.rmtree(out)
         del repeat
     result["seconds"] = float(np.median(times))
     result["units"] = len(paths)
     result["units_per_s"] = len(paths) / result["seconds"]
+    result["cpu_ms_per_unit"] = 1e3 * float(np.median(cpu)) / len(paths)
     result["peak_rss_mib"] = _maxrss_mib()
     result["figures"] = figures
+    result["loadavg_after"] = os.getloadavg()[0]
     if client is not None:
         peaks = client.run(lambda: resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0)
         result["worker_peak_rss_mib"] = sorted(peaks.values())
@@ -122,9 +164,18 @@ def child(kind: str, folder: Path, repeats: int, workers: int) -> dict[str, obje
     return result
 
 
-def run_child(kind: str, folder: Path, repeats: int, workers: int = 1) -> dict[str, object]:
-    env = {**os.environ, "PYTHONPATH": str(ROOT / "src") + os.pathsep
-           + os.environ.get("PYTHONPATH", "")}
+#: BLAS/OpenMP on one thread in every contender: Dask gives its workers one thread, and the
+#: loop gets the same (a threaded BLAS on a shared 2-core machine also spins at random).
+THREADS = {name: "1" for name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")}
+
+
+def child_env() -> dict[str, str]:
+    return {**os.environ, **THREADS,
+            "PYTHONPATH": str(ROOT / "src") + os.pathsep + os.environ.get("PYTHONPATH", "")}
+
+
+def run_child(kind: str, folder: Path, repeats: int, workers: int = 1) -> dict[str, Any]:
+    env = child_env()
     text = subprocess.run(
         [sys.executable, __file__, "--child", kind, "--dir", str(folder), "--repeats",
          str(repeats), "--workers", str(workers)],
@@ -135,8 +186,7 @@ def run_child(kind: str, folder: Path, repeats: int, workers: int = 1) -> dict[s
 def end_to_end(folder: Path, out: Path) -> dict[str, float]:
     import psutil
 
-    env = {**os.environ, "PYTHONPATH": str(ROOT / "src") + os.pathsep
-           + os.environ.get("PYTHONPATH", "")}
+    env = child_env()
     start = time.perf_counter()
     command = "import sys; from quaderr.cli import main; sys.exit(main())"
     process = subprocess.Popen([sys.executable, "-c", command, "fleet", str(folder),
@@ -165,6 +215,48 @@ def end_to_end(folder: Path, out: Path) -> dict[str, float]:
             "peak_rss_largest_process_mib": peak_single}
 
 
+def readme_rows(data: dict[str, Any]) -> list[dict[str, str]]:
+    """The README table's rows, formatted from the figures just measured."""
+    rows = []
+    results, ratios = data["results"], data["ratios"]
+    if results:
+        plain, serial = results["plain loop"], results["fleet --workers 1"]
+        one, two = results["LocalCluster 1 worker"], results["LocalCluster 2 workers"]
+        memory = [*one["worker_peak_rss_mib"], *two["worker_peak_rss_mib"]]
+        loads = [x for r in data["rounds"] for x in (r["loadavg_before"], r["loadavg_after"])]
+        rows.append({
+            "what": f"`quaderr.fleet`, {data['units']} units x {data['samples']} samples, "
+                    "LocalCluster of 1 / 2 workers",
+            "quaderr": f"1 worker {one['units_per_s']:.1f} units/s = "
+                       f"{ratios['LocalCluster 1 / plain']:.2f}x the loop (target >= 0.8x); "
+                       f"2 workers {two['units_per_s']:.1f} units/s = "
+                       f"{ratios['LocalCluster 2 / LocalCluster 1']:.2f}x 1 worker (target "
+                       f">= 1.6x); peak memory {min(memory):.0f}-{max(memory):.0f} MiB per "
+                       "worker",
+            "baseline": f"plain loop (`read_recording`, `Calibration.fit`, `cross_validate`, "
+                        f"`to_json`) {plain['units_per_s']:.1f} units/s; `--workers 1` "
+                        f"{serial['units_per_s']:.1f} ({ratios['fleet --workers 1 / plain']:.2f}x);"
+                        f" same per-unit figures (max diff "
+                        f"{max(r['max_abs_diff_vs_plain_deg'] for r in results.values()):.1g} "
+                        f"deg); load average {min(loads):.1f}-{max(loads):.1f}",
+        })
+    big = data["big"]
+    if big is not None:
+        row = {"what": f"`quaderr fleet DIR --out OUT`, {big['units']} units end to end "
+                       "(default cluster, report included)",
+               "quaderr": f"{big['seconds']:.0f} s ({big['units_per_s']:.1f} units/s), peak "
+                          f"memory of the process tree {big['peak_rss_total_mib']:.0f} MiB "
+                          f"(largest process {big['peak_rss_largest_process_mib']:.0f} MiB)",
+               "baseline": f"load average {big['loadavg_before']:.1f} before, "
+                           f"{big['loadavg_after']:.1f} after"}
+        if results:
+            rate = results["plain loop"]["units_per_s"]
+            row["baseline"] = (f"the plain loop at its rate above: {big['units'] / rate:.0f} s "
+                               f"(projected); {row['baseline']}")
+        rows.append(row)
+    return rows
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--units", type=int, default=1000)
@@ -188,10 +280,13 @@ def main() -> None:
     base = args.dir or Path(tempfile.mkdtemp(prefix="bench-fleet-"))
     configs = [("plain loop", "plain", 1), ("fleet --workers 1", "serial", 1),
                ("LocalCluster 1 worker", "cluster", 1), ("LocalCluster 2 workers", "cluster", 2)]
-    results: dict[str, dict[str, object]] = {}
+    results: dict[str, dict[str, Any]] = {}
     ratios: dict[str, float] = {}
+    rounds: list[dict[str, Any]] = []
     if not args.skip_small:
         per_round = math.ceil(args.units / args.rounds)
+        if not (base / "units" / "warm-up").is_dir():
+            make_units(base / "units" / "warm-up", 1, args.samples, seed=99)
         folders = []
         for k in range(args.rounds):
             folder = base / "units" / f"round-{k}"
@@ -201,25 +296,36 @@ def main() -> None:
         rates: dict[str, list[float]] = {name: [] for name, _, _ in configs}
         figures: dict[str, dict[str, float]] = {name: {} for name, _, _ in configs}
         for k, folder in enumerate(folders):  # every round runs every configuration, the
-            for name, kind, workers in configs[k % 4:] + configs[:k % 4]:  # order rotated
+            order = configs[k % 4:] + configs[:k % 4]  # order rotated
+            record: dict[str, Any] = {"round": k, "loadavg_before": os.getloadavg()[0],
+                                      "units_per_s": {}}
+            for name, kind, workers in order:
                 item = run_child(kind, folder, args.repeats, workers)
                 total = results.setdefault(name, {"seconds": 0.0, "units": 0,
                                                   "peak_rss_mib": 0.0})
-                total["seconds"] = float(total["seconds"]) + float(item["seconds"])  # type: ignore[arg-type]
-                total["units"] = int(total["units"]) + int(item["units"])  # type: ignore[call-overload]
-                total["peak_rss_mib"] = max(float(total["peak_rss_mib"]),  # type: ignore[arg-type]
-                                            float(item["peak_rss_mib"]))  # type: ignore[arg-type]
+                total["seconds"] += item["seconds"]
+                total["units"] += item["units"]
+                total["peak_rss_mib"] = max(total["peak_rss_mib"], item["peak_rss_mib"])
                 if "worker_peak_rss_mib" in item:
                     total["worker_peak_rss_mib"] = [round(max(a, b), 1) for a, b in zip(
-                        item["worker_peak_rss_mib"],  # type: ignore[call-overload]
+                        item["worker_peak_rss_mib"],
                         total.get("worker_peak_rss_mib", [0.0] * workers), strict=True)]
-                    total.setdefault("startup_s", []).append(item["startup_s"])  # type: ignore[union-attr]
-                rates[name].append(float(item["units_per_s"]))  # type: ignore[arg-type]
-                figures[name].update(item["figures"])  # type: ignore[arg-type]
+                    total.setdefault("startup_s", []).append(item["startup_s"])
+                total.setdefault("round_cpu_ms_per_unit", []).append(
+                    round(item["cpu_ms_per_unit"], 2))
+                rates[name].append(item["units_per_s"])
+                figures[name].update(item["figures"])
+                record["units_per_s"][name] = round(item["units_per_s"], 3)
+            record["loadavg_after"] = os.getloadavg()[0]
+            rounds.append(record)
+            print(f"(round {k}: load {record['loadavg_before']:.1f} -> "
+                  f"{record['loadavg_after']:.1f}; units/s {record['units_per_s']})",
+                  file=sys.stderr)
         reference = figures["plain loop"]
         for name, total in results.items():
-            total["units_per_s"] = int(total["units"]) / float(total["seconds"])  # type: ignore[call-overload, arg-type]
+            total["units_per_s"] = total["units"] / total["seconds"]
             total["round_units_per_s"] = [round(r, 3) for r in rates[name]]
+            total["cpu_ms_per_unit"] = float(np.median(total["round_cpu_ms_per_unit"]))
             total["max_abs_diff_vs_plain_deg"] = max(abs(figures[name][key] - reference[key])
                                                      for key in reference)
 
@@ -241,32 +347,48 @@ def main() -> None:
             make_units(folder, args.big, args.samples, seed=2)
             print(f"(wrote {args.big} units in {time.perf_counter() - start:.0f} s)",
                   file=sys.stderr)
-        big = end_to_end(folder, base / f"out-{args.big}")
-        big["units"] = args.big
-        big["units_per_s"] = args.big / big["seconds"]
+        before = os.getloadavg()[0]
+        out = base / f"out-{args.big}"
+        shutil.rmtree(out, ignore_errors=True)
+        big = end_to_end(folder, out)
+        big.update(units=args.big, units_per_s=args.big / big["seconds"],
+                   loadavg_before=before, loadavg_after=os.getloadavg()[0])
     load = os.getloadavg()
+    data: dict[str, Any] = {
+        "benchmark": "bench_fleet.py", "date": time.strftime("%Y-%m-%d"),
+        "machine": {"platform": platform.platform(), "cpus": os.cpu_count(),
+                    "blas_threads": THREADS["OPENBLAS_NUM_THREADS"]},
+        "units": args.units if results else 0, "samples": args.samples,
+        "results": results, "ratios": ratios, "rounds": rounds, "big": big,
+        "targets": {"LocalCluster 1 / plain": 0.8, "LocalCluster 2 / LocalCluster 1": 1.6},
+        "loadavg": load,
+    }
+    data["readme_rows"] = readme_rows(data)
     if args.json:
-        print(json.dumps({"results": results, "ratios": ratios, "big": big,
-                          "loadavg": load, "cpus": os.cpu_count()}, indent=2))
+        print(json.dumps(data, indent=2))
         return
-    print(f"{args.units if results else 0} units x {args.samples} samples; "
-          f"{os.cpu_count()} cores; "
+    print(f"{data['units']} units x {args.samples} samples; {os.cpu_count()} cores; "
           f"load average {load[0]:.1f} (other processes share the machine)")
-    print(f"{'configuration':<26}{'units/s':>9}{'peak RSS MiB':>14}  workers' peak RSS MiB"
-          "   max |diff| vs plain (deg)")
+    print(f"{'configuration':<26}{'units/s':>9}{'CPU ms/unit':>13}{'peak RSS MiB':>14}  "
+          "workers' peak RSS MiB   max |diff| vs plain (deg)")
     for name, item in results.items():
         workers = item.get("worker_peak_rss_mib", "")
-        startup = (f" (start-up {max(item['startup_s']):.1f} s)"  # type: ignore[call-overload]
+        startup = (f" (start-up {max(item['startup_s']):.1f} s)"
                    if "startup_s" in item else "")
-        print(f"{name:<26}{item['units_per_s']:>9.2f}{item['peak_rss_mib']:>14.0f}  "
+        print(f"{name:<26}{item['units_per_s']:>9.2f}{item['cpu_ms_per_unit']:>13.1f}"
+              f"{item['peak_rss_mib']:>14.0f}  "
               f"{workers!s:<24}{item['max_abs_diff_vs_plain_deg']:.2g}{startup}")
     for name, value in ratios.items():
-        print(f"{name:<34}{value:.3f} (median over the rounds)")
+        target = data["targets"].get(name)
+        verdict = "" if target is None else (
+            f"  target >= {target}: {'met' if value >= target else 'missed'}")
+        print(f"{name:<34}{value:.3f} (median over the rounds){verdict}")
     if big is not None:
         print(f"quaderr fleet end to end, {args.big} units: {big['seconds']:.0f} s "
               f"({big['units_per_s']:.1f} units/s), peak RSS of the process tree "
               f"{big['peak_rss_total_mib']:.0f} MiB (largest process "
-              f"{big['peak_rss_largest_process_mib']:.0f} MiB)")
+              f"{big['peak_rss_largest_process_mib']:.0f} MiB); load "
+              f"{big['loadavg_before']:.1f} -> {big['loadavg_after']:.1f}")
 
 
 if __name__ == "__main__":

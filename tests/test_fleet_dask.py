@@ -21,6 +21,7 @@ from fleet_data import FAULTS, make_fleet
 from quaderr import error_metrics
 from quaderr.cli import main
 from quaderr.fleet import parse_limits, run, simulate_spec, summarize
+from quaderr.fleet.engine import local_cluster
 
 distributed = pytest.importorskip("distributed")
 
@@ -31,8 +32,7 @@ VOLATILE = ["seconds"]
 @pytest.fixture(scope="module")
 def client():  # type: ignore[no-untyped-def]
     """One LocalCluster of 2 single-threaded worker processes for the whole module."""
-    cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                       dashboard_address=None)
+    cluster = local_cluster(2)  # the cluster `quaderr fleet` starts
     with distributed.Client(cluster) as dask_client:
         dask_client.wait_for_workers(2, timeout=60)
         yield dask_client
@@ -56,6 +56,22 @@ def test_local_cluster_equals_serial_loop(client, fleet, tmp_path) -> None:  # t
     statuses = {r["name"]: r["status"] for r in table.to_pylist()}
     assert all(statuses[name] == "failed" for name in FAULTS)
     assert all(statuses[p.name] == "ok" for p in good)
+
+
+def test_local_cluster_workers_keep_glibc_malloc_and_no_profiler(monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    """Dask's own MALLOC_TRIM_THRESHOLD_=65536 made each unit page-fault its arrays afresh
+    (+20-25 % CPU per unit); the profiler feeds a dashboard the fleet does not start."""
+    monkeypatch.delenv("MALLOC_TRIM_THRESHOLD_", raising=False)
+    cluster = local_cluster(1)
+    with distributed.Client(cluster) as dask_client:
+        dask_client.wait_for_workers(1, timeout=60)
+        seen = dask_client.run(lambda: (os.environ.get("MALLOC_TRIM_THRESHOLD_"),
+                                        __import__("dask").config.get(
+                                            "distributed.worker.profile.enabled")))
+    cluster.close()
+    assert list(seen.values()) == [(None, False)]
+    with pytest.raises(ValueError, match="workers must be an integer >= 1, got 0"):
+        local_cluster(0)
 
 
 def test_dask_scheduler_and_workers_as_processes(fleet, tmp_path) -> None:  # type: ignore[no-untyped-def]

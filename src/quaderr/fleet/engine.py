@@ -20,6 +20,7 @@ import math
 import os
 import secrets
 from collections.abc import Callable, Iterable, Mapping, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -27,17 +28,61 @@ from typing import Any
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from quaderr._atomic import atomic_open
+from quaderr._atomic import atomic_open, atomic_write_text
 from quaderr._errors import InputError
 from quaderr.fleet.inputs import expand_inputs
 from quaderr.fleet.limits import Limits, apply_limits
 from quaderr.fleet.table import to_table
-from quaderr.fleet.unit import UnitOptions, process_unit, sha256_of
+from quaderr.fleet.unit import UnitOptions, calibration_name, process_unit, sha256_of
 
-__all__ = ["FleetError", "FleetProgress", "process_batch", "read_table", "run"]
+__all__ = ["WORKER_CONFIG", "FleetError", "FleetProgress", "local_cluster", "process_batch",
+           "read_table", "run"]
 
 Row = dict[str, Any]
 Batch = list[tuple[int, str, str]]  # (order, path, sha256)
+
+
+#: Dask settings of the LocalCluster that :func:`run` starts (:func:`local_cluster`), each
+#: measured on this project's 2-core machine (``benchmarks/bench_fleet.py``):
+#:
+#: - ``MALLOC_TRIM_THRESHOLD_`` not set: Dask puts ``MALLOC_TRIM_THRESHOLD_=65536`` into its
+#:   workers' environment, which also freezes glibc's mmap threshold at 128 KiB, so every
+#:   array above that is mapped afresh and page-faulted in.  On 1000-sample units that is
+#:   about 7000 minor page faults and 11-13 ms of system time per unit (20-25 % on top of the
+#:   50-60 ms the unit's fits take), which the same code does not pay in a plain Python
+#:   process.  The workers keep glibc's default (a dynamic threshold).
+#: - the statistical profiler off (it feeds the dashboard, which the fleet does not start),
+#:   the event-loop tick and the system and memory monitors slower: an idle cluster of 2
+#:   workers then takes 17 ms of CPU per second instead of 90 (client process 38 -> 11,
+#:   each worker 25 -> 4), CPU that the units' fits get back.
+WORKER_CONFIG: dict[str, Any] = {
+    "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "500ms",
+    "distributed.admin.system-monitor.interval": "2s",
+    "distributed.worker.memory.monitor-interval": "500ms",
+}
+
+
+def local_cluster(workers: int) -> Any:
+    """The ``distributed.LocalCluster`` that :func:`run` starts: single-threaded processes.
+
+    No dashboard, and :data:`WORKER_CONFIG`.  Each worker runs one task at a time in its own
+    process (the work holds the GIL), with BLAS/OpenMP on one thread (Dask's default for
+    workers).  A ``MALLOC_TRIM_THRESHOLD_``
+    already in this process's environment is inherited by the workers all the same.
+    """
+    import dask
+    from distributed import LocalCluster
+
+    if not isinstance(workers, int) or isinstance(workers, bool) or workers < 1:
+        raise InputError(f"workers must be an integer >= 1, got {workers!r}")
+    with dask.config.set(WORKER_CONFIG):
+        # the scheduler's HTTP server (health, metrics) starts even without a dashboard, on
+        # port 8787 by default, with a warning when another cluster holds that port
+        return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                            dashboard_address=None,
+                            scheduler_kwargs={"dashboard": False, "dashboard_address": ":0"})
 
 
 class FleetError(RuntimeError):
@@ -57,10 +102,29 @@ class FleetProgress:
 def process_batch(batch: Sequence[tuple[int, str, str]], options: UnitOptions) -> list[Row]:
     """Run :func:`~quaderr.fleet.unit.process_unit` on each ``(order, path, sha256)``.
 
-    This is the Dask task: it receives paths and loads the data itself.
+    This is the Dask task: it receives paths and loads the data itself.  The units'
+    calibration files are written (atomically, each synced to disk) by a thread of their own
+    while the next unit is fitted; the batch returns once all of them are on disk.  A sync
+    costs about 4-7 ms on this machine's disk, against 50-60 ms for a unit's fits.
     """
-    return [process_unit(path, options, order=order, sha256=sha)[0]
-            for order, path, sha in batch]
+    if options.calibrations is None:
+        return [process_unit(path, options, order=order, sha256=sha)[0]
+                for order, path, sha in batch]
+    folder = Path(options.calibrations)
+    fit_only = replace(options, calibrations=None)
+    rows: list[Row] = []
+    with ThreadPoolExecutor(max_workers=1, thread_name_prefix="quaderr-write") as writer:
+        written = []
+        for order, path, sha in batch:
+            row, text = process_unit(path, fit_only, order=order, sha256=sha)
+            if text is not None:
+                row["calibration"] = calibration_name(path, row["sha256"])
+                written.append(writer.submit(atomic_write_text, folder / row["calibration"],
+                                             text))
+            rows.append(row)
+        for future in written:
+            future.result()  # a failed write fails the batch, as it would unthreaded
+    return rows
 
 
 def _write_part(folder: Path, name: str, rows: list[Row], limit_names: Sequence[str]) -> None:
@@ -290,7 +354,7 @@ def run(
 def _run_dask(todo: Batch, options: UnitOptions, *, client: Any, scheduler: str | None,
               workers: int | None, batch_size: int | None,
               store: Callable[[list[Row]], None]) -> None:
-    from distributed import Client, LocalCluster, as_completed
+    from distributed import Client, as_completed
 
     owned: list[Any] = []
     try:
@@ -303,8 +367,7 @@ def _run_dask(todo: Batch, options: UnitOptions, *, client: Any, scheduler: str 
                                      f"{' '.join(str(exc).split())}") from None
             else:
                 count = workers or os.cpu_count() or 1
-                cluster = LocalCluster(n_workers=count, threads_per_worker=1, processes=True,
-                                       dashboard_address=None)
+                cluster = local_cluster(count)
                 owned.append(cluster)
                 client = Client(cluster)
             owned.insert(0, client)
