@@ -211,3 +211,48 @@ def test_worker_killed_mid_run_is_retried_and_counted_once(client, fleet, tmp_pa
     client.wait_for_workers(2, timeout=60)
     after = client.run(os.getpid)
     assert killed[0] not in after.values()  # the process really died and was replaced
+
+
+@pytest.mark.parametrize("workers", ["2", "1"])
+def test_one_ctrl_c_stops_the_run_at_once_with_the_batches_saved(tmp_path, workers) -> None:  # type: ignore[no-untyped-def]
+    """SIGINT to the whole process group, as a terminal's Ctrl-C: the run stops within
+    seconds (it once took > 90 s), exit 1, one line on stderr besides the progress bar, no
+    traceback (Dask's workers used to print theirs), and --resume completes the table."""
+    folder = tmp_path / "in"
+    good, _ = make_fleet(folder, 40, seed=5, samples=1000, faults=False)
+    out = tmp_path / "out"
+    env = {**os.environ, "PYTHONPATH": SRC + os.pathsep + os.environ.get("PYTHONPATH", "")}
+    command = [sys.executable, "-c", "import sys; from quaderr.cli import main; sys.exit(main())",
+               "fleet", str(folder), "--out", str(out), "--batch-size", "2",
+               "--workers", workers]
+    process = subprocess.Popen(command, env=env, stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 120
+        while not list((out / "parts").glob("part-*.parquet")):
+            assert process.poll() is None, process.communicate()
+            assert time.monotonic() < deadline, "no batch finished in 120 s"
+            time.sleep(0.05)
+        os.killpg(process.pid, signal.SIGINT)
+        pressed = time.monotonic()
+        _, stderr = process.communicate(timeout=60)
+        took = time.monotonic() - pressed
+    finally:
+        if process.poll() is None:
+            os.killpg(process.pid, signal.SIGKILL)
+            process.communicate()
+    assert process.returncode == 1, stderr
+    assert took < 20, f"the interrupt took {took:.1f} s"
+    assert "Traceback" not in stderr
+    lines = [line for line in stderr.splitlines()
+             if line.strip() and not line.startswith("units ")]  # the progress bar
+    assert len(lines) == 1, stderr
+    assert lines[0].startswith("quaderr: interrupted: ")
+    assert "rerun with --resume" in lines[0]
+    saved = int(lines[0].split(": ")[2].split()[0])
+    assert 0 < saved < len(good)
+    assert not (out / "units.parquet").exists()
+    assert main(["fleet", str(folder), "--out", str(out), "--workers", "1", "--resume"]) == 0
+    rows = pq.read_table(out / "units.parquet").to_pylist()
+    assert sorted(r["name"] for r in rows) == sorted(p.name for p in good)
+    assert all(r["status"] == "ok" for r in rows)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import logging
+import multiprocessing
 import os
 import signal
 import threading
@@ -54,8 +56,9 @@ def _progress_bar(console: Console) -> Progress:
 def _second_interrupt_exits() -> Iterator[None]:
     """Ctrl-C stops the run (KeyboardInterrupt); a second Ctrl-C exits at once (exit 1).
 
-    The finished batches are on disk (written atomically) either way; the second press is
-    for a cluster that is slow to shut down.
+    The finished batches are on disk (written atomically) either way.  The engine stops its
+    own cluster at once on the first press; the second one is for anything slower than
+    that: it kills this process's worker processes (which ignore SIGINT) and exits.
     """
     if threading.current_thread() is not threading.main_thread():
         yield
@@ -64,6 +67,8 @@ def _second_interrupt_exits() -> Iterator[None]:
 
     def handler(signum: int, frame: object) -> None:
         if pressed:
+            for child in multiprocessing.active_children():  # Dask's workers
+                child.kill()
             os._exit(1)
         pressed.append(signum)
         raise KeyboardInterrupt
@@ -73,6 +78,27 @@ def _second_interrupt_exits() -> Iterator[None]:
         yield
     finally:
         signal.signal(signal.SIGINT, previous)
+
+
+@contextmanager
+def _quiet_dask() -> Iterator[None]:
+    """Keep Dask's log lines (workers leaving, shutdown notes) off the progress bar.
+
+    The command reports what matters itself (FleetError, an interrupt).
+    """
+    try:  # distributed configures its loggers when imported: import it first
+        import distributed  # noqa: F401
+    except ImportError:  # pragma: no cover - the fleet extra is not installed
+        pass
+    loggers = [logging.getLogger(name) for name in ("distributed", "tornado", "asyncio")]
+    levels = [item.level for item in loggers]
+    for item in loggers:
+        item.setLevel(logging.CRITICAL)
+    try:
+        yield
+    finally:
+        for item, level in zip(loggers, levels, strict=True):
+            item.setLevel(level)
 
 
 @app.command("fleet")
@@ -131,30 +157,39 @@ def fleet(
                                    model=model, harmonics=k)
     UnitOptions(**options)  # validate before any cluster starts
     console = Console(stderr=True, highlight=False)
-    with _second_interrupt_exits(), _progress_bar(console) as bar:
-        task = bar.add_task("units", total=None, ok=0, failed=0, remaining="?")
-
-        def show(state: FleetProgress) -> None:
-            bar.update(task, total=state.total, completed=state.ok + state.failed,
-                       ok=state.ok, failed=state.failed, remaining=state.remaining)
-
+    seen: list[FleetProgress] = []
+    with _second_interrupt_exits(), _quiet_dask():
         try:
-            table = run(inputs, out=out, scheduler=scheduler, workers=workers,
-                        limits=parsed_limits, resume=resume, batch_size=batch_size,
-                        progress=show, **options)
+            with _progress_bar(console) as bar:
+                task = bar.add_task("units", total=None, ok=0, failed=0, remaining="?")
+
+                def show(state: FleetProgress) -> None:
+                    seen[:] = [state]
+                    bar.update(task, total=state.total, completed=state.ok + state.failed,
+                               ok=state.ok, failed=state.failed, remaining=state.remaining)
+
+                table = run(inputs, out=out, scheduler=scheduler, workers=workers,
+                            limits=parsed_limits, resume=resume, batch_size=batch_size,
+                            progress=show, **options)
         except FleetError as exc:
-            console.print(f"quaderr: error: {exc}", markup=False)
+            console.print(f"quaderr: error: {exc}", markup=False, soft_wrap=True)
             raise typer.Exit(1) from None
         except KeyboardInterrupt:
-            console.print("quaderr: interrupted; the finished batches are saved in "
-                          f"{out}/parts: rerun with --resume", markup=False)
+            done = seen[0].ok + seen[0].failed if seen else 0
+            console.print(f"quaderr: interrupted: {done} units are saved in {out}; rerun "
+                          "with --resume to continue", markup=False, soft_wrap=True)
             raise typer.Exit(1) from None
-    summary = summarize(table, parsed_limits)
-    atomic_write_text(out / "summary.json", summary_json(summary))
-    with console.status("drawing the report ..."), warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        write_report(out, table, summary, limits=parsed_limits, options=UnitOptions(**options),
-                     worst=worst)
+        summary = summarize(table, parsed_limits)
+        atomic_write_text(out / "summary.json", summary_json(summary))
+        try:
+            with console.status("drawing the report ..."), warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                write_report(out, table, summary, limits=parsed_limits,
+                             options=UnitOptions(**options), worst=worst)
+        except KeyboardInterrupt:
+            console.print(f"quaderr: interrupted while drawing the report; {out}/units.parquet "
+                          "and summary.json are complete", markup=False, soft_wrap=True)
+            raise typer.Exit(1) from None
     _print_summary(Console(highlight=False), summary, out)
 
 

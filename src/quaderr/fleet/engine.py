@@ -19,8 +19,11 @@ from __future__ import annotations
 import math
 import os
 import secrets
-from collections.abc import Callable, Iterable, Mapping, Sequence
+import signal
+import threading
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
+from contextlib import contextmanager
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -61,6 +64,8 @@ WORKER_CONFIG: dict[str, Any] = {
     "distributed.admin.tick.interval": "500ms",
     "distributed.admin.system-monitor.interval": "2s",
     "distributed.worker.memory.monitor-interval": "500ms",
+    # each worker ignores SIGINT (the client stops it) and imports the unit code at start
+    "distributed.worker.preload": ["quaderr.fleet.worker"],
 }
 
 
@@ -351,12 +356,63 @@ def run(
     return table
 
 
+@contextmanager
+def _sigint_held() -> Iterator[None]:
+    """Hold a Ctrl-C back while a cluster starts, then deliver it.
+
+    A ``KeyboardInterrupt`` raised inside ``LocalCluster(...)`` would leave a half-started
+    cluster that nothing stops but the interpreter's exit handlers (10 s and more).  Held back,
+    the interrupt arrives a moment later, when the cluster is known and is stopped at once.
+    Only in the main thread, and only when the handler in place is a Python one.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    pressed: list[int] = []
+    previous = signal.getsignal(signal.SIGINT)
+    if not callable(previous):
+        yield
+        return
+    signal.signal(signal.SIGINT, lambda signum, frame: pressed.append(signum))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        if pressed:
+            signal.raise_signal(signal.SIGINT)
+
+
+def _stop_now(client: Any, cluster: Any) -> None:
+    """Stop an interrupted run at once: kill our own workers, close without waiting.
+
+    A graceful close waits for the batches that are running (up to a minute and more on a
+    loaded machine); their results are not wanted any more.  The nannies are told first that
+    the end is intended, so that they do not start the killed workers again.
+    """
+    for nanny in list(getattr(cluster, "workers", {}).values()):
+        try:
+            nanny.close_gracefully(reason="quaderr-fleet-interrupted")
+            pid = nanny.pid
+            if pid:
+                os.kill(pid, signal.SIGKILL)
+        except (AttributeError, OSError):  # an older distributed, or already gone
+            pass
+    for item in (client, cluster):
+        if item is not None:
+            try:
+                item.close(timeout=2)
+            except Exception:  # closing what is being torn down anyway
+                pass
+
+
 def _run_dask(todo: Batch, options: UnitOptions, *, client: Any, scheduler: str | None,
               workers: int | None, batch_size: int | None,
               store: Callable[[list[Row]], None]) -> None:
     from distributed import Client, as_completed
 
-    owned: list[Any] = []
+    own_client = client is None
+    cluster = None
+    futures: list[Any] = []
     try:
         if client is None:
             if scheduler is not None:
@@ -366,11 +422,9 @@ def _run_dask(todo: Batch, options: UnitOptions, *, client: Any, scheduler: str 
                     raise FleetError(f"cannot connect to the Dask scheduler {scheduler!r}: "
                                      f"{' '.join(str(exc).split())}") from None
             else:
-                count = workers or os.cpu_count() or 1
-                cluster = local_cluster(count)
-                owned.append(cluster)
-                client = Client(cluster)
-            owned.insert(0, client)
+                with _sigint_held():
+                    cluster = local_cluster(workers or os.cpu_count() or 1)
+                    client = Client(cluster)
         count = max(1, len(client.scheduler_info().get("workers", {})))
         size = batch_size or _default_batch(len(todo), count)
         batches = _batches(todo, size)
@@ -378,17 +432,31 @@ def _run_dask(todo: Batch, options: UnitOptions, *, client: Any, scheduler: str 
         futures = [client.submit(process_batch, batch, options, pure=False,
                                  key=f"quaderr-fleet-{token}-{i}")
                    for i, batch in enumerate(batches)]
-        try:
-            for future in as_completed(futures):
-                try:
-                    result = future.result()
-                except Exception as exc:  # a worker died too often, or the cluster went away
-                    raise FleetError(f"the Dask run failed ({type(exc).__name__}: {exc}); "
-                                     "completed batches are saved: rerun with --resume") from exc
-                store(result)
-                future.release()
-        finally:
-            client.cancel([f for f in futures if not f.done()])  # one call, not one per future
-    finally:
-        for item in owned:
+        for future in as_completed(futures):
+            try:
+                result = future.result()
+            except Exception as exc:  # a worker died too often, or the cluster went away
+                raise FleetError(f"the Dask run failed ({type(exc).__name__}: {exc}); "
+                                 "completed batches are saved: rerun with --resume") from exc
+            store(result)
+            future.release()
+    except KeyboardInterrupt:
+        if own_client:
+            _stop_now(client, cluster)
+        elif futures:  # someone else's cluster: only our tasks go
+            client.cancel([f for f in futures if not f.done()])
+        raise
+    except BaseException:
+        if futures:  # one call, not one per future
+            client.cancel([f for f in futures if not f.done()])
+        if own_client:
+            _close(client, cluster)
+        raise
+    if own_client:
+        _close(client, cluster)
+
+
+def _close(client: Any, cluster: Any) -> None:
+    for item in (client, cluster):
+        if item is not None:
             item.close()
