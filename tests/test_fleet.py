@@ -196,10 +196,16 @@ def test_interrupted_run_resumed_equals_uninterrupted(fleet, serial, tmp_path) -
     assert not list((out / "parts").glob(".*"))
     with pytest.raises(ValueError, match="resume"):
         run([folder], out=out, workers=1)
+    saved = [row for part in parts for row in pq.read_table(part).to_pylist()]
+    assert len(saved) == 9  # 8 units and the duplicate
+    kept = sum(row["status"] == "ok" for row in saved)
+    assert 0 < kept < len(saved)
     seen = []
     resumed = run([folder], out=out, workers=1, limits=parse_limits(LIMITS), batch_size=4,
                   resume=True, progress=seen.append)
-    assert seen[0].remaining == table.num_rows - 9  # 8 units and the duplicate were saved
+    # the ok units are kept; the failed ones run again (duplicates are decided at once)
+    duplicates = sum(str(r["error"]).startswith("duplicate") for r in table.to_pylist())
+    assert seen[0].remaining == table.num_rows - kept - duplicates
     assert resumed.drop_columns(["seconds"]).equals(table.drop_columns(["seconds"]))
     # resuming a complete run does nothing and changes nothing
     again = run([folder], out=out, workers=1, limits=parse_limits(LIMITS), resume=True)
@@ -399,3 +405,73 @@ def test_a_bug_is_not_a_failed_unit(monkeypatch) -> None:  # type: ignore[no-unt
     monkeypatch.setattr(unit, "_calibrate", broken)
     with pytest.raises(TypeError, match="a bug"):
         process_unit(str(RM44 / "xs_000u.csv"), UnitOptions(preset="rm44"))
+
+
+def test_paths_are_stored_absolute_and_as_given(fleet, tmp_path, monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    folder, good, _ = fleet
+    monkeypatch.chdir(folder.parent)
+    given = f"{folder.name}/{good[0].name}"
+    row = run([given], workers=1).to_pylist()[0]
+    assert row["status"] == "ok"
+    assert row["path"] == str(good[0].resolve())
+    assert Path(row["path"]).is_absolute()
+    assert row["given_path"] == given
+    # resuming from another working directory still knows the unit
+    out = tmp_path / "o"
+    run([given], workers=1, out=out)
+    monkeypatch.chdir(tmp_path)
+    again = run([good[0]], workers=1, out=out, resume=True)
+    assert again.num_rows == 1
+
+
+def test_resume_tries_failed_units_again(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """A file still being written when the run read it (cut mid-line) fails; completed, it
+    is fitted on --resume, and the table holds one row for it, not two."""
+    folder = tmp_path / "in"
+    good, _ = make_fleet(folder, 3, seed=9, faults=False)
+    text = good[-1].read_text()
+    late = folder / "unit-late.csv"
+    late.write_text(text[: len(text) // 2 - 3])
+    partial = folder / "unit-partial.csv"  # fails again: the same row comes back
+    lines = good[0].read_text().splitlines()
+    partial.write_text("\n".join(lines[: len(lines) // 5]) + "\n")
+    out = tmp_path / "out"
+    first = {r["name"]: r for r in run([folder], out=out, workers=1).to_pylist()}
+    assert first["unit-late.csv"]["status"] == "failed"
+    assert first["unit-partial.csv"]["status"] == "failed"
+    late.write_text(text.replace("\n", "\r\n"))  # finished (CRLF: not a copy of its source)
+    table = run([folder], out=out, workers=1, resume=True)
+    rows = table.to_pylist()
+    assert sorted(r["name"] for r in rows) == sorted(first)  # one row per file
+    by_name = {r["name"]: r for r in rows}
+    assert by_name["unit-late.csv"]["status"] == "ok"
+    assert by_name["unit-partial.csv"]["status"] == "failed"
+    assert by_name["unit-partial.csv"]["error"] == first["unit-partial.csv"]["error"]
+    for name in ("unit-00001.csv", "unit-00002.csv"):  # ok units are kept as they were
+        assert by_name[name] == first[name] | {"given_path": by_name[name]["given_path"]}
+
+
+def test_a_unit_fails_on_the_warning_class_not_its_wording(monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    import warnings
+
+    import quaderr.fleet.unit as unit
+    from quaderr._warnings import IllConditionedWarning, PartialArcWarning, QuaderrWarning
+
+    calibrate = unit._calibrate
+
+    def warns(category: type[Warning]):  # type: ignore[no-untyped-def]
+        def fit(*args, **kwargs):  # type: ignore[no-untyped-def]
+            warnings.warn("worded some other way", category, stacklevel=2)
+            return calibrate(*args, **kwargs)
+        return fit
+
+    file = str(RM44 / "xs_000u.csv")
+    for category, status in ((PartialArcWarning, "failed"), (IllConditionedWarning, "failed"),
+                             (QuaderrWarning, "ok")):
+        monkeypatch.setattr(unit, "_calibrate", warns(category))
+        row, _ = process_unit(file, UnitOptions(preset="rm44"))
+        assert row["status"] == status, category
+        if status == "failed":
+            assert row["error"] == "worded some other way"
+        else:
+            assert row["warnings"] == "worded some other way"

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-__all__ = ["JumpUncertaintyWarning", "QuaderrWarning"]
+__all__ = ["IllConditionedWarning", "JumpUncertaintyWarning", "PartialArcWarning", "QuaderrWarning"]
 
 
 class QuaderrWarning(UserWarning):
@@ -15,4 +15,19 @@ class JumpUncertaintyWarning(QuaderrWarning):
     The DC, the harmonics and the rms carry the uncertainty the message states; the pointwise
     error and the peaks do not depend on where exactly a jump lies, so a caller that uses only
     peaks may filter this class.
+    """
+
+
+class IllConditionedWarning(QuaderrWarning):
+    """The samples do not determine the fit's parameters: an ill-conditioned design.
+
+    The fit is returned, but some of its parameters (and their standard errors) are not
+    trustworthy.  :class:`PartialArcWarning` is the most common cause.
+    """
+
+
+class PartialArcWarning(IllConditionedWarning):
+    """The samples (or the reference angle) cover only part of a turn.
+
+    Parameters that need the missing arc are poorly determined.
     """

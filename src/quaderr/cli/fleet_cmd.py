@@ -125,7 +125,8 @@ def fleet(
         "--workers", help="Worker processes of a local Dask cluster (default: one per core); "
                           "1 runs a plain serial loop without Dask.")] = None,
     resume: Annotated[bool, typer.Option(
-        "--resume", help="Continue the table in --out: skip units whose sha256 it holds.")]
+        "--resume", help="Continue the table in --out: skip units whose sha256 it holds; "
+                         "its failed units are tried again.")]
     = False,
     batch_size: Annotated[int | None, typer.Option(
         "--batch-size", help="Units per Dask task (default: about 8 tasks per worker).")]

@@ -159,6 +159,10 @@ def read_table(out: str | os.PathLike[str]) -> list[Row]:
     return list(unique.values())
 
 
+def _resolved(path: str | os.PathLike[str]) -> str:
+    return str(Path(path).resolve())
+
+
 def _hash(order: int, path: Path) -> tuple[Row | None, str | None]:
     try:
         return None, sha256_of(path)
@@ -170,10 +174,11 @@ def _hash(order: int, path: Path) -> tuple[Row | None, str | None]:
 def _plan(paths: Sequence[Path], previous: Sequence[Row]) -> tuple[list[Row], Batch]:
     """Rows decided without fitting (unreadable, duplicates) and the units still to run.
 
-    An input whose (sha256, path) is in ``previous`` is skipped; one whose contents equal
-    those of an earlier unit (here or in ``previous``) is a failed "duplicate" row.
+    ``paths`` are absolute.  An input whose (sha256, path) is in ``previous`` is skipped; one
+    whose contents equal those of an earlier unit (here or in ``previous``) is a failed
+    "duplicate" row.
     """
-    known = {(r.get("sha256"), str(r["path"])) for r in previous}
+    known = {(r.get("sha256"), _resolved(r["path"])) for r in previous}
     first_of: dict[str, str] = {}
     for r in sorted(previous, key=lambda r: int(r["order"])):
         sha = r.get("sha256")
@@ -252,7 +257,10 @@ def run(
         Calibration model, signal harmonics, and folds of the out-of-sample assessment
         (:class:`~quaderr.fleet.unit.UnitOptions`).
     resume : bool
-        Keep the rows already in ``out`` and skip inputs whose sha256 is among them.
+        Keep the rows already in ``out`` and skip inputs whose sha256 is among them.  Failed
+        units among the inputs are tried again (a file that was still being written, or was
+        unreadable for a moment, may be fine now; one that fails again gets its new row in
+        place of the old one).
     batch_size : int, optional
         Units per task (default: about 8 tasks per worker, at most 32 units each).
     progress : callable, optional
@@ -299,6 +307,12 @@ def run(
         folder.mkdir(parents=True, exist_ok=True)
     elif resume:
         raise InputError("resume needs an output folder (out)")
+    given = {order: str(path) for order, path in enumerate(paths)}
+    paths = [path.resolve() for path in paths]  # workers may run elsewhere (--scheduler)
+    if previous:  # failed units of the inputs are tried again; their old rows go
+        again = {str(path) for path in paths}
+        previous = [r for r in previous
+                    if r.get("status") != "failed" or _resolved(r["path"]) not in again]
     previous = [apply_limits(dict(r), limits) for r in previous]
     decided, todo = _plan(paths, previous)
     rows: dict[int, Row] = {}
@@ -313,6 +327,7 @@ def run(
             if int(row["order"]) in rows:  # a batch run twice: count it once
                 continue
             apply_limits(row, limits)
+            row["given_path"] = given[int(row["order"])]
             rows[int(row["order"])] = row
             fresh.append(row)
         if folder is not None and fresh:
@@ -327,7 +342,7 @@ def run(
     def report() -> None:
         if progress is None:
             return
-        done = [*previous, *decided, *rows.values()]
+        done = [*previous, *rows.values()]  # rows holds the decided ones too
         ok = sum(1 for r in done if r.get("status") == "ok")
         progress(FleetProgress(ok=ok, failed=len(done) - ok, remaining=total - len(done),
                                total=total))

@@ -6,7 +6,8 @@ in the recording's signal unit, and ``noise_rms`` is the rms of the fit's signal
 Columns
 -------
 identity
-    ``order`` (position in the production order: the order of the inputs), ``path``, ``name``,
+    ``order`` (position in the production order: the order of the inputs), ``path`` (the
+    file's absolute path), ``given_path`` (the path as the inputs named it), ``name``,
     ``sha256``, ``status`` (``"ok"`` or ``"failed"``), ``error`` (why it failed),
     ``warnings`` (fit warnings of an ok unit), ``calibration`` (file name in
     ``calibrations/``), ``seconds`` (time spent on the unit).
@@ -54,6 +55,7 @@ _DEG = 180.0 / math.pi
 IDENTITY_COLUMNS: tuple[tuple[str, pa.DataType], ...] = (
     ("order", pa.int64()),
     ("path", pa.string()),
+    ("given_path", pa.string()),
     ("name", pa.string()),
     ("sha256", pa.string()),
     ("status", pa.string()),

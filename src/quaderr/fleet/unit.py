@@ -27,7 +27,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from quaderr._atomic import atomic_write_text
-from quaderr._warnings import QuaderrWarning
+from quaderr._warnings import IllConditionedWarning, QuaderrWarning
 from quaderr.fleet.table import table_row
 from quaderr.model import wrap
 from quaderr.sensor import (
@@ -57,8 +57,9 @@ _DEG = 180.0 / math.pi
 _TWO_PI = 2.0 * math.pi
 
 #: Fit warnings that make a unit fail (their parameters are not determined by the samples):
-#: a partial arc and an ill-conditioned fit.  Other warnings are kept in the ``warnings`` column.
-FAILING_WARNINGS: tuple[str, ...] = ("covers only", "ill-conditioned")
+#: a partial arc and an ill-conditioned fit, by class.  Other warnings are kept in the
+#: ``warnings`` column.
+FAILING_WARNINGS: tuple[type[Warning], ...] = (IllConditionedWarning,)
 
 #: Longest error message kept in the table (a binary file's "column names" can be long).
 _MAX_MESSAGE = 300
@@ -231,9 +232,9 @@ def process_unit(
             calibration, fit = _calibrate(recording, options.model, options.harmonics)
         messages = list(dict.fromkeys(str(w.message) for w in seen
                                       if issubclass(w.category, QuaderrWarning)))
-        for message in messages:
-            if any(key in message for key in FAILING_WARNINGS):
-                raise ValueError(message)
+        for item in seen:
+            if issubclass(item.category, FAILING_WARNINGS):
+                raise ValueError(str(item.message))
         row.update(_figures(recording, calibration, fit, options))
         row["warnings"] = "; ".join(messages) or None
     except (ValueError, OSError, ArithmeticError, np.linalg.LinAlgError) as exc:

@@ -28,6 +28,7 @@ from quaderr.sensor.lstsq import (
     as_signal,
     check_lengths,
     emit_warnings,
+    ill_conditioned,
     partial_arc_warning,
     propagate,
     ratio_and_difference_stderr,
@@ -356,7 +357,8 @@ def _fit_ellipse(
         messages.append(message)
     cond = np.linalg.cond(jtj)
     if cond > 1e12:
-        messages.append(f"the ellipse fit is ill-conditioned (condition number {cond:.2g})")
+        messages.append(ill_conditioned(
+            f"the ellipse fit is ill-conditioned (condition number {cond:.2g})"))
     names = ("cos_offset", "sin_offset", "cos_amplitude", "sin_amplitude", "cos_phase",
              "sin_phase")
     is_phase = np.array([False, False, False, False, True, True])

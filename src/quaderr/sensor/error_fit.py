@@ -29,6 +29,7 @@ from quaderr.sensor.lstsq import (
     distortion_vector,
     emit_warnings,
     fourier_fit,
+    ill_conditioned,
     parameter_names_for,
     partial_arc_warning,
     propagate,
@@ -243,7 +244,8 @@ def fit_error(
     jtj = jac.T @ jac
     cond = float(np.linalg.cond(jtj))
     if cond > 1e12:
-        messages.append(f"the error fit is ill-conditioned (condition number {cond:.2g})")
+        messages.append(ill_conditioned(
+            f"the error fit is ill-conditioned (condition number {cond:.2g})"))
     cov_q = np.linalg.pinv(jtj) * s2
     orders = list(range(2, n_harm))
     names_list, phase_list = parameter_names_for(orders)

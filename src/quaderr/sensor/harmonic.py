@@ -34,6 +34,7 @@ from quaderr.sensor.lstsq import (
     distortion_from_laurent,
     emit_warnings,
     fourier_design,
+    ill_conditioned,
     parameter_names_for,
     partial_arc_warning,
     propagate_batch,
@@ -398,10 +399,10 @@ def _fit_harmonic(
     gram_k = gram[:p, :p]
     cond = float(np.linalg.cond(gram_k))
     if cond > 1e8:
-        messages.append(
+        messages.append(ill_conditioned(
             f"the harmonic design is ill-conditioned (condition number {cond:.2g}); the "
             f"reference covers too little of a turn for K = {order}"
-        )
+        ))
     try:
         coef, _ = sums.solve(p)
     except (np.linalg.LinAlgError, ValueError):

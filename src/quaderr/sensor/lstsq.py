@@ -33,7 +33,7 @@ import scipy.optimize
 from numpy.typing import ArrayLike, NDArray
 
 from quaderr._errors import InputError
-from quaderr._warnings import QuaderrWarning
+from quaderr._warnings import IllConditionedWarning, PartialArcWarning, QuaderrWarning
 from quaderr.model.distortion import Distortion
 from quaderr.model.error import wrap
 
@@ -52,6 +52,7 @@ __all__ = [
     "emit_warnings",
     "fourier_design",
     "fourier_fit",
+    "ill_conditioned",
     "normal_equations",
     "parameter_names_for",
     "parameter_vector",
@@ -64,6 +65,7 @@ __all__ = [
     "rss_resolution",
     "solve_gram",
     "stderr_of",
+    "warning_text",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -150,18 +152,43 @@ def partial_arc_warning(
     covered, gap = _coverage(histogram)
     threshold = max(_PARTIAL_GAP, 3 * 2 * np.pi / n)
     if gap > threshold:
-        return covered, (
+        return covered, warning_text(
             f"{what} covers only {math.degrees(covered):.1f} deg of a turn (largest gap "
             f"{math.degrees(gap):.1f} deg); parameters that need the missing arc are poorly "
-            "determined"
-        )
+            "determined", PartialArcWarning)
     return covered, None
 
 
+class _WarningText(str):
+    """A warning's text that remembers its class; a plain ``str`` everywhere else."""
+
+    category: type[QuaderrWarning] = QuaderrWarning
+
+
+def warning_text(text: str, category: type[QuaderrWarning]) -> str:
+    """``text`` to be emitted by :func:`emit_warnings` as a ``category`` warning.
+
+    Fits keep their warnings as text (``FitResult.warnings``) and emit them later, at the
+    public entry point; the class travels with the text, so that callers can filter by class
+    (e.g. :class:`~quaderr._warnings.IllConditionedWarning`) rather than by wording.
+    """
+    item = _WarningText(text)
+    item.category = category
+    return item
+
+
+def ill_conditioned(text: str) -> str:
+    """``text`` as an :class:`~quaderr._warnings.IllConditionedWarning` (:func:`warning_text`)."""
+    return warning_text(text, IllConditionedWarning)
+
+
 def emit_warnings(messages: list[str]) -> tuple[str, ...]:
-    """Emit each message as a QuaderrWarning (at the estimator's caller); return them."""
+    """Emit each message at the estimator's caller, as its class; return them.
+
+    The class is the one :func:`warning_text` gave the text; QuaderrWarning for plain text.
+    """
     for message in messages:
-        warnings.warn(message, QuaderrWarning, stacklevel=3)
+        warnings.warn(message, getattr(message, "category", QuaderrWarning), stacklevel=3)
     return tuple(messages)
 
 
