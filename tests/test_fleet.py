@@ -475,3 +475,35 @@ def test_a_unit_fails_on_the_warning_class_not_its_wording(monkeypatch) -> None:
             assert row["error"] == "worded some other way"
         else:
             assert row["warnings"] == "worded some other way"
+
+
+def test_a_csv_cut_at_a_line_boundary_is_caught_only_by_an_n_samples_limit(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """A CSV recording does not declare its length, so a file cut exactly after a line break
+    reads as a shorter, valid recording (a cut large enough to leave a gap in the turn fails
+    as a partial arc).  Where the tester's recording length is known, an ``n_samples`` limit
+    fails such units."""
+    folder = tmp_path / "in"
+    good, _ = make_fleet(folder, 2, seed=4, samples=400, faults=False)
+    lines = good[1].read_text().splitlines(keepends=True)
+    good[1].write_text("".join(lines[:396]))  # the header and 395 of 400 samples
+    limits = parse_limits("[limits]\nn_samples = { min = 400 }\n")
+    rows = {r["name"]: r for r in run([folder], workers=1, limits=limits).to_pylist()}
+    cut = rows[good[1].name]
+    assert cut["status"] == "ok"
+    assert cut["n_samples"] == 395
+    assert cut["verdict"] == "fail"
+    assert cut["failed_limits"] == "n_samples"
+    assert rows[good[0].name]["verdict"] == "pass"
+
+
+def test_a_warning_of_a_cross_validation_fold_is_kept_not_raised(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """390 of 400 samples of a turn: the unit's fit covers enough of it, one fold's fit (a
+    fifth fewer samples) does not; its warning goes to the warnings column (it used to
+    escape the unit, an error under -W error)."""
+    folder = tmp_path / "in"
+    good, _ = make_fleet(folder, 1, seed=4, samples=400, faults=False)
+    lines = good[0].read_text().splitlines(keepends=True)
+    good[0].write_text("".join(lines[:391]))
+    row = run([good[0]], workers=1).to_pylist()[0]
+    assert row["status"] == "ok"
+    assert "cross-validation: the reference angle covers only" in row["warnings"]

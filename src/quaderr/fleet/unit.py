@@ -235,7 +235,11 @@ def process_unit(
         for item in seen:
             if issubclass(item.category, FAILING_WARNINGS):
                 raise ValueError(str(item.message))
-        row.update(_figures(recording, calibration, fit, options))
+        with warnings.catch_warnings(record=True) as folds:  # the cross-validation's fits
+            warnings.simplefilter("always", QuaderrWarning)
+            row.update(_figures(recording, calibration, fit, options))
+        messages += [f"cross-validation: {m}" for m in dict.fromkeys(
+            str(w.message) for w in folds if issubclass(w.category, QuaderrWarning))]
         row["warnings"] = "; ".join(messages) or None
     except (ValueError, OSError, ArithmeticError, np.linalg.LinAlgError) as exc:
         # bad data: an unreadable or damaged file, a degenerate fit (InputError and
