@@ -29,6 +29,7 @@ from quaderr.sensor.lstsq import (
     check_lengths,
     distortion_from_laurent,
     emit_warnings,
+    ill_conditioned,
     parameter_names_for,
     partial_arc_warning,
     propagate_batch,
@@ -287,10 +288,10 @@ def _fit_harmonic(
     gram_k = gram[:p, :p]
     cond = float(conds[order - 1]) if conds is not None else float(np.linalg.cond(gram_k))
     if cond > 1e8:
-        messages.append(
+        messages.append(ill_conditioned(
             f"the harmonic design is ill-conditioned (condition number {cond:.2g}); the "
             f"reference covers too little of a turn for K = {order}"
-        )
+        ))
     try:
         coef, _ = sums.solve(p)
     except (np.linalg.LinAlgError, ValueError):
