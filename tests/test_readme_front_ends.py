@@ -96,9 +96,25 @@ def _homodyne(path: Path) -> None:
                                np.cos(phase + 0.05), t])
 
 
+def _ring_signals(path: Path) -> None:  # the same ring without its reference column
+    _ring(path)
+    table = np.loadtxt(path, delimiter=",", skiprows=1)
+    _write(path, "sin,cos", [table[:, 0], table[:, 1]])
+
+
+def _run(path: Path) -> None:  # a long run against an encoder: offset and gain drift
+    rng = np.random.default_rng(6)
+    t = np.linspace(0.0, 100.0, 20_000)
+    theta = 2 * math.pi * t
+    cos = 0.01 + 0.02 * t / 100 + (1 + 0.03 * t / 100) * np.cos(theta)
+    _write(path, "a,b,enc,t", [np.sin(theta + 0.01) + 1e-3 * rng.standard_normal(t.size),
+                               cos + 1e-3 * rng.standard_normal(t.size), t, t])
+
+
 MAKERS: dict[str, Callable[[Path], None]] = {
     "scope.csv": _scope, "pairs.csv": _pairs, "ring.csv": _ring, "resolver.csv": _resolver,
-    "spin.csv": _spin, "homodyne.csv": _homodyne,
+    "spin.csv": _spin, "homodyne.csv": _homodyne, "ring-signals.csv": _ring_signals,
+    "run.csv": _run,
 }
 
 

@@ -185,12 +185,15 @@ def prepare(
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", QuaderrWarning)
             front.windows = fit_windows(rec.sin, rec.cos, periods_per_window=window,
-                                        time=rec.time)
-        front.lines.append(("drift", front.windows.sentence()))
+                                        time=rec.time, reference=rec.reference,
+                                        harmonics=harmonics)  # type: ignore[arg-type]
         w = front.windows
+        front.lines.append(("drift", w.sentence() + (
+            f" (`quaderr calibrate --window {window}` writes it)" if w.offered else "")))
         front.facts["windows"] = {
             "drifting": list(w.drifting), "p_value": w.p_value, "n_windows": int(w.time.size),
             "periods_per_window": w.periods_per_window, "sentence": w.sentence(),
+            "model": w.model, "harmonics": w.harmonics,
             "parameters": {name: {"min": float(np.min(v)), "max": float(np.max(v)),
                                   "stderr_median": float(np.median(w.stderr[name])),
                                   "chi2": float(w.chi2[name]),

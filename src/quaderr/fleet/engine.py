@@ -19,7 +19,11 @@ from __future__ import annotations
 import math
 import os
 import secrets
-from collections.abc import Callable, Iterable, Mapping, Sequence
+import signal
+import threading
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+from concurrent.futures import ThreadPoolExecutor
+from contextlib import contextmanager
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -27,17 +31,63 @@ from typing import Any
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from quaderr._atomic import atomic_open
+from quaderr._atomic import atomic_open, atomic_write_text
 from quaderr._errors import InputError
 from quaderr.fleet.inputs import expand_inputs
 from quaderr.fleet.limits import Limits, apply_limits
 from quaderr.fleet.table import to_table
-from quaderr.fleet.unit import UnitOptions, process_unit, sha256_of
+from quaderr.fleet.unit import UnitOptions, calibration_name, process_unit, sha256_of
 
-__all__ = ["FleetError", "FleetProgress", "process_batch", "read_table", "run"]
+__all__ = ["WORKER_CONFIG", "FleetError", "FleetProgress", "local_cluster", "process_batch",
+           "read_table", "run"]
 
 Row = dict[str, Any]
 Batch = list[tuple[int, str, str]]  # (order, path, sha256)
+
+
+#: Dask settings of the LocalCluster that :func:`run` starts (:func:`local_cluster`), each
+#: measured on this project's 2-core machine (``benchmarks/bench_fleet.py``):
+#:
+#: - ``MALLOC_TRIM_THRESHOLD_`` not set: Dask puts ``MALLOC_TRIM_THRESHOLD_=65536`` into its
+#:   workers' environment, which also freezes glibc's mmap threshold at 128 KiB, so every
+#:   array above that is mapped afresh and page-faulted in.  On 1000-sample units that is
+#:   about 7000 minor page faults and 11-13 ms of system time per unit (20-25 % on top of the
+#:   50-60 ms the unit's fits take), which the same code does not pay in a plain Python
+#:   process.  The workers keep glibc's default (a dynamic threshold).
+#: - the statistical profiler off (it feeds the dashboard, which the fleet does not start),
+#:   the event-loop tick and the system and memory monitors slower: an idle cluster of 2
+#:   workers then takes 17 ms of CPU per second instead of 90 (client process 38 -> 11,
+#:   each worker 25 -> 4), CPU that the units' fits get back.
+WORKER_CONFIG: dict[str, Any] = {
+    "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "500ms",
+    "distributed.admin.system-monitor.interval": "2s",
+    "distributed.worker.memory.monitor-interval": "500ms",
+    # each worker ignores SIGINT (the client stops it) and imports the unit code at start
+    "distributed.worker.preload": ["quaderr.fleet.worker"],
+}
+
+
+def local_cluster(workers: int) -> Any:
+    """The ``distributed.LocalCluster`` that :func:`run` starts: single-threaded processes.
+
+    No dashboard, and :data:`WORKER_CONFIG`.  Each worker runs one task at a time in its own
+    process (the work holds the GIL), with BLAS/OpenMP on one thread (Dask's default for
+    workers).  A ``MALLOC_TRIM_THRESHOLD_``
+    already in this process's environment is inherited by the workers all the same.
+    """
+    import dask
+    from distributed import LocalCluster
+
+    if not isinstance(workers, int) or isinstance(workers, bool) or workers < 1:
+        raise InputError(f"workers must be an integer >= 1, got {workers!r}")
+    with dask.config.set(WORKER_CONFIG):
+        # the scheduler's HTTP server (health, metrics) starts even without a dashboard, on
+        # port 8787 by default, with a warning when another cluster holds that port
+        return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                            dashboard_address=None,
+                            scheduler_kwargs={"dashboard": False, "dashboard_address": ":0"})
 
 
 class FleetError(RuntimeError):
@@ -57,10 +107,29 @@ class FleetProgress:
 def process_batch(batch: Sequence[tuple[int, str, str]], options: UnitOptions) -> list[Row]:
     """Run :func:`~quaderr.fleet.unit.process_unit` on each ``(order, path, sha256)``.
 
-    This is the Dask task: it receives paths and loads the data itself.
+    This is the Dask task: it receives paths and loads the data itself.  The units'
+    calibration files are written (atomically, each synced to disk) by a thread of their own
+    while the next unit is fitted; the batch returns once all of them are on disk.  A sync
+    costs about 4-7 ms on this machine's disk, against 50-60 ms for a unit's fits.
     """
-    return [process_unit(path, options, order=order, sha256=sha)[0]
-            for order, path, sha in batch]
+    if options.calibrations is None:
+        return [process_unit(path, options, order=order, sha256=sha)[0]
+                for order, path, sha in batch]
+    folder = Path(options.calibrations)
+    fit_only = replace(options, calibrations=None)
+    rows: list[Row] = []
+    with ThreadPoolExecutor(max_workers=1, thread_name_prefix="quaderr-write") as writer:
+        written = []
+        for order, path, sha in batch:
+            row, text = process_unit(path, fit_only, order=order, sha256=sha)
+            if text is not None:
+                row["calibration"] = calibration_name(path, row["sha256"])
+                written.append(writer.submit(atomic_write_text, folder / row["calibration"],
+                                             text))
+            rows.append(row)
+        for future in written:
+            future.result()  # a failed write fails the batch, as it would unthreaded
+    return rows
 
 
 def _write_part(folder: Path, name: str, rows: list[Row], limit_names: Sequence[str]) -> None:
@@ -90,6 +159,10 @@ def read_table(out: str | os.PathLike[str]) -> list[Row]:
     return list(unique.values())
 
 
+def _resolved(path: str | os.PathLike[str]) -> str:
+    return str(Path(path).resolve())
+
+
 def _hash(order: int, path: Path) -> tuple[Row | None, str | None]:
     try:
         return None, sha256_of(path)
@@ -101,10 +174,11 @@ def _hash(order: int, path: Path) -> tuple[Row | None, str | None]:
 def _plan(paths: Sequence[Path], previous: Sequence[Row]) -> tuple[list[Row], Batch]:
     """Rows decided without fitting (unreadable, duplicates) and the units still to run.
 
-    An input whose (sha256, path) is in ``previous`` is skipped; one whose contents equal
-    those of an earlier unit (here or in ``previous``) is a failed "duplicate" row.
+    ``paths`` are absolute.  An input whose (sha256, path) is in ``previous`` is skipped; one
+    whose contents equal those of an earlier unit (here or in ``previous``) is a failed
+    "duplicate" row.
     """
-    known = {(r.get("sha256"), str(r["path"])) for r in previous}
+    known = {(r.get("sha256"), _resolved(r["path"])) for r in previous}
     first_of: dict[str, str] = {}
     for r in sorted(previous, key=lambda r: int(r["order"])):
         sha = r.get("sha256")
@@ -187,7 +261,10 @@ def run(
         Treat a centre outside the Lissajous curve (or offsets above half the amplitude) as
         a front-end bias and judge each unit on its centred signals (False: as recorded).
     resume : bool
-        Keep the rows already in ``out`` and skip inputs whose sha256 is among them.
+        Keep the rows already in ``out`` and skip inputs whose sha256 is among them.  Failed
+        units among the inputs are tried again (a file that was still being written, or was
+        unreadable for a moment, may be fine now; one that fails again gets its new row in
+        place of the old one).
     batch_size : int, optional
         Units per task (default: about 8 tasks per worker, at most 32 units each).
     progress : callable, optional
@@ -234,6 +311,12 @@ def run(
         folder.mkdir(parents=True, exist_ok=True)
     elif resume:
         raise InputError("resume needs an output folder (out)")
+    given = {order: str(path) for order, path in enumerate(paths)}
+    paths = [path.resolve() for path in paths]  # workers may run elsewhere (--scheduler)
+    if previous:  # failed units of the inputs are tried again; their old rows go
+        again = {str(path) for path in paths}
+        previous = [r for r in previous
+                    if r.get("status") != "failed" or _resolved(r["path"]) not in again]
     previous = [apply_limits(dict(r), limits) for r in previous]
     decided, todo = _plan(paths, previous)
     rows: dict[int, Row] = {}
@@ -248,6 +331,7 @@ def run(
             if int(row["order"]) in rows:  # a batch run twice: count it once
                 continue
             apply_limits(row, limits)
+            row["given_path"] = given[int(row["order"])]
             rows[int(row["order"])] = row
             fresh.append(row)
         if folder is not None and fresh:
@@ -262,7 +346,7 @@ def run(
     def report() -> None:
         if progress is None:
             return
-        done = [*previous, *decided, *rows.values()]
+        done = [*previous, *rows.values()]  # rows holds the decided ones too
         ok = sum(1 for r in done if r.get("status") == "ok")
         progress(FleetProgress(ok=ok, failed=len(done) - ok, remaining=total - len(done),
                                total=total))
@@ -291,12 +375,63 @@ def run(
     return table
 
 
+@contextmanager
+def _sigint_held() -> Iterator[None]:
+    """Hold a Ctrl-C back while a cluster starts, then deliver it.
+
+    A ``KeyboardInterrupt`` raised inside ``LocalCluster(...)`` would leave a half-started
+    cluster that nothing stops but the interpreter's exit handlers (10 s and more).  Held back,
+    the interrupt arrives a moment later, when the cluster is known and is stopped at once.
+    Only in the main thread, and only when the handler in place is a Python one.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    pressed: list[int] = []
+    previous = signal.getsignal(signal.SIGINT)
+    if not callable(previous):
+        yield
+        return
+    signal.signal(signal.SIGINT, lambda signum, frame: pressed.append(signum))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        if pressed:
+            signal.raise_signal(signal.SIGINT)
+
+
+def _stop_now(client: Any, cluster: Any) -> None:
+    """Stop an interrupted run at once: kill our own workers, close without waiting.
+
+    A graceful close waits for the batches that are running (up to a minute and more on a
+    loaded machine); their results are not wanted any more.  The nannies are told first that
+    the end is intended, so that they do not start the killed workers again.
+    """
+    for nanny in list(getattr(cluster, "workers", {}).values()):
+        try:
+            nanny.close_gracefully(reason="quaderr-fleet-interrupted")
+            pid = nanny.pid
+            if pid:
+                os.kill(pid, signal.SIGKILL)
+        except (AttributeError, OSError):  # an older distributed, or already gone
+            pass
+    for item in (client, cluster):
+        if item is not None:
+            try:
+                item.close(timeout=2)
+            except Exception:  # closing what is being torn down anyway
+                pass
+
+
 def _run_dask(todo: Batch, options: UnitOptions, *, client: Any, scheduler: str | None,
               workers: int | None, batch_size: int | None,
               store: Callable[[list[Row]], None]) -> None:
-    from distributed import Client, LocalCluster, as_completed
+    from distributed import Client, as_completed
 
-    owned: list[Any] = []
+    own_client = client is None
+    cluster = None
+    futures: list[Any] = []
     try:
         if client is None:
             if scheduler is not None:
@@ -306,12 +441,9 @@ def _run_dask(todo: Batch, options: UnitOptions, *, client: Any, scheduler: str 
                     raise FleetError(f"cannot connect to the Dask scheduler {scheduler!r}: "
                                      f"{' '.join(str(exc).split())}") from None
             else:
-                count = workers or os.cpu_count() or 1
-                cluster = LocalCluster(n_workers=count, threads_per_worker=1, processes=True,
-                                       dashboard_address=None)
-                owned.append(cluster)
-                client = Client(cluster)
-            owned.insert(0, client)
+                with _sigint_held():
+                    cluster = local_cluster(workers or os.cpu_count() or 1)
+                    client = Client(cluster)
         count = max(1, len(client.scheduler_info().get("workers", {})))
         size = batch_size or _default_batch(len(todo), count)
         batches = _batches(todo, size)
@@ -319,17 +451,31 @@ def _run_dask(todo: Batch, options: UnitOptions, *, client: Any, scheduler: str 
         futures = [client.submit(process_batch, batch, options, pure=False,
                                  key=f"quaderr-fleet-{token}-{i}")
                    for i, batch in enumerate(batches)]
-        try:
-            for future in as_completed(futures):
-                try:
-                    result = future.result()
-                except Exception as exc:  # a worker died too often, or the cluster went away
-                    raise FleetError(f"the Dask run failed ({type(exc).__name__}: {exc}); "
-                                     "completed batches are saved: rerun with --resume") from exc
-                store(result)
-                future.release()
-        finally:
-            client.cancel([f for f in futures if not f.done()])  # one call, not one per future
-    finally:
-        for item in owned:
+        for future in as_completed(futures):
+            try:
+                result = future.result()
+            except Exception as exc:  # a worker died too often, or the cluster went away
+                raise FleetError(f"the Dask run failed ({type(exc).__name__}: {exc}); "
+                                 "completed batches are saved: rerun with --resume") from exc
+            store(result)
+            future.release()
+    except KeyboardInterrupt:
+        if own_client:
+            _stop_now(client, cluster)
+        elif futures:  # someone else's cluster: only our tasks go
+            client.cancel([f for f in futures if not f.done()])
+        raise
+    except BaseException:
+        if futures:  # one call, not one per future
+            client.cancel([f for f in futures if not f.done()])
+        if own_client:
+            _close(client, cluster)
+        raise
+    if own_client:
+        _close(client, cluster)
+
+
+def _close(client: Any, cluster: Any) -> None:
+    for item in (client, cluster):
+        if item is not None:
             item.close()

@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from quaderr.model._kernels import compiled
 from quaderr.model.distortion import Distortion, _check_theta
 from quaderr.model.theory import factorize
 
@@ -161,6 +162,31 @@ def _arg_of_polynomial(
         np.arctan2(p, q, out=out[r0:r1, c0:c1])
 
 
+#: The compiled kernels of this module (numba, optional; see :mod:`quaderr.model._kernels`).
+_COMPILED = "quaderr.model._numba_kernels"
+
+
+def _harmonic_slots(count: int) -> int:
+    """Harmonic slots of the compiled angle_error kernel: 0, 2, 6 (zero-padded) or ``count``."""
+    return next((slots for slots in (0, 2, 6) if count <= slots), count)
+
+
+def _harmonic_terms(
+    d: Distortion, k: int, expand: Callable[[ArrayLike], FloatArray]
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """Per-row ``(h_ss, h_sc, h_cc, h_cs)`` of input harmonic ``k`` (see :func:`angle_error`)."""
+    zero = np.zeros(d.batch_shape)
+    bk, betak = d.sin_harmonics.get(k, (zero, zero))
+    ak, alphak = d.cos_harmonics.get(k, (zero, zero))
+    bk, betak, ak, alphak = map(np.asarray, (bk, betak, ak, alphak))
+    return (
+        expand(bk * np.cos(betak)),  # times sin kt, into Sin
+        expand(bk * np.sin(betak)),  # times cos kt, into Sin
+        expand(ak * np.cos(alphak)),  # times cos kt, into Cos
+        expand(-ak * np.sin(alphak)),  # times sin kt, into Cos
+    )
+
+
 def angle_error(theta: ArrayLike, d: Distortion) -> FloatArray:
     """The angle error by definition: ``wrap(atan2(Sin, Cos) - theta)`` in ``(-pi, pi]``.
 
@@ -182,7 +208,10 @@ def angle_error(theta: ArrayLike, d: Distortion) -> FloatArray:
     (theory.md section 0), which equals the wrapped difference exactly and needs no wrap step.
     ``sin(t + phi)`` is expanded by the addition theorem and the input harmonics by the
     recurrence ``e^{ikt} = e^{i(k-1)t} e^{it}``, so each chunk needs one ``tan`` (see
-    :func:`sincos`) and one ``arctan2``.
+    :func:`sincos`) and one ``arctan2``.  With the optional compiled kernels
+    (:mod:`quaderr.model._kernels`) the same expression runs in one pass per sample, with
+    ``cos t``, ``sin t`` and ``atan2`` of :mod:`quaderr.model._numba_kernels`; the two paths
+    agree to a few ulps.
     """
     if not isinstance(d, Distortion):
         raise TypeError(f"d must be a Distortion, got {type(d).__name__}")
@@ -199,6 +228,15 @@ def angle_error(theta: ArrayLike, d: Distortion) -> FloatArray:
     b0 = expand(np.asarray(d.sin_offset))
     a0 = expand(np.asarray(d.cos_offset))
     order = d.max_order
+    fast = compiled(_COMPILED, flat.size)
+    if fast is not None:
+        fund = np.concatenate([p_ss, p_sc, p_cc, p_cs, b0, a0], axis=1)
+        harm_coef = np.zeros((rows, _harmonic_slots(order - 1), 4))
+        for k in range(2, order + 1):
+            harm_coef[:, k - 2] = np.concatenate(_harmonic_terms(d, k, expand), axis=1)
+        out = np.empty((rows, n), dtype=np.float64)
+        if fast.angle_error_rows(flat, fund, harm_coef, out) == 0:
+            return out.reshape(shape)
     if order <= 1:
         # W = 1 + u^2, u = tan(t/2): W (Cos + i Sin) = g0 + g1 u + g2 u^2 and
         # W e^{-it} = (1 - iu)^2, so W^2 (re + i im) = W (Cos + i Sin) (1 - iu)^2.
@@ -212,18 +250,7 @@ def angle_error(theta: ArrayLike, d: Distortion) -> FloatArray:
         return out.reshape(shape)
     # Harmonic k contributes to Sin: b_k (sin kt cos beta + cos kt sin beta), to Cos:
     # a_k (cos kt cos alpha - sin kt sin alpha).
-    harm: dict[int, tuple[FloatArray, FloatArray, FloatArray, FloatArray]] = {}
-    for k in range(2, order + 1):
-        zero = np.zeros(d.batch_shape)
-        bk, betak = d.sin_harmonics.get(k, (zero, zero))
-        ak, alphak = d.cos_harmonics.get(k, (zero, zero))
-        bk, betak, ak, alphak = map(np.asarray, (bk, betak, ak, alphak))
-        harm[k] = (
-            expand(bk * np.cos(betak)),  # times sin kt, into Sin
-            expand(bk * np.sin(betak)),  # times cos kt, into Sin
-            expand(ak * np.cos(alphak)),  # times cos kt, into Cos
-            expand(-ak * np.sin(alphak)),  # times sin kt, into Cos
-        )
+    harm = {k: _harmonic_terms(d, k, expand) for k in range(2, order + 1)}
     out = np.empty((rows, n), dtype=np.float64)
     for r0, r1, c0, c1 in _blocks(rows, n):
         t = flat[r0:r1, c0:c1]
@@ -272,7 +299,10 @@ def exact_error(theta: ArrayLike, d: Distortion) -> FloatArray:
     ``rho_j = conj(1/r_j), s_j = -1`` for roots outside (``arg(1 - e^{i theta}/r)`` is the
     conjugate).  Each term is ``atan2(rho_i c - rho_r s, 1 - rho_r c - rho_i s)`` with a minus sign
     on the imaginary part, ``c, s = cos theta, sin theta``.  It is the paper's series summed in
-    closed form: ``sum_n r^n sin(n x)/n = atan2(r sin x, 1 - r cos x)``.
+    closed form: ``sum_n r^n sin(n x)/n = atan2(r sin x, 1 - r cos x)``.  The compiled kernels
+    (optional, :mod:`quaderr.model._kernels`) multiply the factors ``1 - rho_j e^{-i theta}``
+    (conjugated for ``s_j = -1``), ``e^{-i m theta}`` and ``e^{i K_c}`` and take one ``atan2`` of
+    the product: the argument of a product is the sum of the arguments mod ``2 pi``.
     """
     if not isinstance(d, Distortion):
         raise TypeError(f"d must be a Distortion, got {type(d).__name__}")
@@ -291,6 +321,11 @@ def exact_error(theta: ArrayLike, d: Distortion) -> FloatArray:
     const = expand(fac.constant)
     wind = expand(fac.winding.astype(np.float64))
     out = np.empty((rows, n), dtype=np.float64)
+    fast = compiled(_COMPILED, flat.size)
+    factors = _factors(used_slots, rho_re, rho_im, sgn, const, wind) if fast else None
+    if fast is not None and factors is not None:
+        if fast.exact_error_rows(flat, factors, out) == 0:
+            return out.reshape(shape)
     max_wind = int(np.max(np.abs(wind))) if wind.size else 0
     if 2 * len(used_slots) + 2 * max_wind <= _MAX_DEGREE:
         _exact_kernel(flat, used_slots, rho_re, rho_im, sgn, const, wind, max_wind, out)
@@ -318,6 +353,54 @@ def exact_error(theta: ArrayLike, d: Distortion) -> FloatArray:
         np.subtract(acc, TWO_PI * np.round(acc / TWO_PI), out=block)
         _finish_wrap(block)
     return out.reshape(shape)
+
+
+def _factors(
+    used_slots: list[int],
+    rho_re: dict[int, FloatArray],
+    rho_im: dict[int, FloatArray],
+    sgn: dict[int, FloatArray],
+    const: FloatArray,
+    wind: FloatArray,
+) -> NDArray[np.float64] | None:
+    """Factors of the compiled exact_error kernel (``_numba_kernels._factor_product``).
+
+    Row ``r``: ``[0] = (cos K_c, sin K_c, 0, 0)``, then one ``(1, Re rho, Im rho, s_j)`` per
+    root, ``|m|`` winding factors ``(0, -1, 0, sign m)`` and identities ``(1, 0, 0, 1)`` up to
+    the smallest of 2, 4, 8 factors that holds every row; None if a row needs more.
+    """
+    rows = const.shape[0]
+    winding = np.abs(wind[:, 0]).astype(np.int64)
+    roots = np.zeros(rows, dtype=np.int64)
+    for j in used_slots:
+        roots += sgn[j][:, 0] != 0
+    needed = int(np.max(roots + winding)) if rows else 0
+    count = next((c for c in (2, 4, 8) if needed <= c), None)
+    if count is None:
+        return None
+    factors = np.zeros((rows, count + 1, 4))
+    factors[:, 0, 0] = np.cos(const[:, 0])
+    factors[:, 0, 1] = np.sin(const[:, 0])
+    factors[:, 1:, 0] = 1.0
+    factors[:, 1:, 3] = 1.0
+    slot = np.ones(rows, dtype=np.int64)
+    index = np.arange(rows)
+    for j in used_slots:
+        use = sgn[j][:, 0] != 0
+        factors[index[use], slot[use]] = np.stack(
+            [np.ones(int(use.sum())), rho_re[j][use, 0], rho_im[j][use, 0], sgn[j][use, 0]],
+            axis=1,
+        )
+        slot += use
+    sign = np.sign(wind[:, 0])
+    for step in range(int(np.max(winding)) if rows else 0):
+        use = winding > step
+        factors[index[use], slot[use]] = np.stack(
+            [np.zeros(int(use.sum())), -np.ones(int(use.sum())), np.zeros(int(use.sum())),
+             sign[use]], axis=1,
+        )
+        slot += use
+    return factors
 
 
 def _exact_kernel(

@@ -446,7 +446,10 @@ class Calibration:
         buffers (:meth:`quaderr.sensor.inverse_table.Inverse.apply`); apart from the output,
         memory use is a few chunk-sized buffers whatever the input size.  The ellipse model
         costs two subtractions, one fused 2x2 map (BLAS ``drotm``) and one ``atan2`` per
-        sample; the harmonic model adds two table reads, a multiply and an add.
+        sample; the harmonic model adds two table reads, a multiply and an add.  With the
+        optional compiled kernels (``pip install "quaderr[fast]"``, see
+        :mod:`quaderr.model._kernels`) all of it runs in one pass per sample; the result
+        agrees with the numpy path to a few ulps.
         """
         return self._inverse.apply(sin, cos, out)
 
@@ -482,12 +485,13 @@ class Calibration:
             The same figures as :meth:`assess` on the concatenated chunks, to rounding.
         """
         return assess_chunks(
-            self.correct, self.direction, self.reference_offset, make_chunks, on_chunk=on_chunk
+            self.correct, self.direction, self.reference_offset, make_chunks, on_chunk=on_chunk,
+            reuse_output=True,
         )
 
     # ------------------------------------------------------------------ persistence
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready dictionary (format ``quaderr-calibration``, version 1)."""
+        """JSON-ready dictionary (format ``quaderr-calibration``, kind ``"static"``)."""
         return calibration_schema.to_record(self)
 
     def to_json(self) -> str:
@@ -503,11 +507,12 @@ class Calibration:
         The file is a JSON object with ``"format": "quaderr-calibration"`` and an integer
         ``"version"``; older versions are upgraded step by step through the migration table of
         :mod:`~quaderr.sensor.calibration_schema`, and a version newer than this quaderr knows
-        raises ``ValueError``.  Required fields: ``model``, ``distortion``.  Missing optional
-        fields take these defaults: ``direction = 1``, ``reference_offset = 0.0``,
-        ``table_size = None`` (chosen again from the tolerance), ``table_tolerance = 1e-7``
-        rad, ``info = {}``.  ``table_error``, ``harmonics`` and the other informational fields
-        are recomputed.
+        raises ``ValueError``, as does a file of another kind (``"periodic"``, ``"windowed"``:
+        read those with :func:`quaderr.sensor.load_calibration`).  Required fields: ``model``,
+        ``distortion``.  Missing optional fields take these defaults: ``direction = 1``,
+        ``reference_offset = 0.0``, ``table_size = None`` (chosen again from the tolerance),
+        ``table_tolerance = 1e-7`` rad, ``info = {}``.  ``table_error``, ``harmonics`` and the
+        other informational fields are recomputed.
         """
         return cls.from_dict(calibration_schema.decode_json(text))
 

@@ -21,12 +21,18 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import NDArray
 
+from quaderr.model._kernels import kernels_mode
+from quaderr.sensor import _fourier_kernel as _kernel
+
 __all__ = ["FourierMoments", "fourier_rows", "gram_from_moments", "half_angle"]
 
 FloatArray = NDArray[np.float64]
 
 #: Samples per block: ``2K + 2`` rows of 4096 float64 stay in the L2 cache for K <= 30.
 BLOCK = 1 << 12
+#: Calls of :meth:`FourierMoments.add` with at least this many samples use the compiled
+#: kernel when numba is installed (below it, numba's import would cost more than it saves).
+COMPILED_MIN = 1 << 16
 
 
 def half_angle(t: FloatArray, cos: FloatArray, sin: FloatArray) -> None:
@@ -105,22 +111,49 @@ def gram_from_moments(cos_sums: FloatArray, sin_sums: FloatArray, order: int) ->
     ``cos jt sin kt = (sin (j+k)t - sin (j-k)t) / 2``, with ``C_{-m} = C_m`` and
     ``S_{-m} = -S_m``.
     """
+    diff, total, sign, weights = _gram_indices(order)
+    # gram = sum of the four terms: w0 C_{|j-k|} + w1 C_{j+k} + w2 sign S_{|j-k|} + w3 S_{j+k}
+    gram = weights[0] * cos_sums[diff]
+    gram += weights[1] * cos_sums[total]
+    gram += weights[2] * (sin_sums[diff] * sign)
+    gram += weights[3] * sin_sums[total]
+    return gram
+
+
+_GRAM_INDICES: dict[int, tuple[NDArray[np.intp], NDArray[np.intp], FloatArray, FloatArray]] = {}
+
+
+def _gram_indices(
+    order: int,
+) -> tuple[NDArray[np.intp], NDArray[np.intp], FloatArray, FloatArray]:
+    """Index and weight arrays of :func:`gram_from_moments` for ``order`` (computed once).
+
+    Entry ``(a, b)`` with frequencies ``j, k`` is ``cc = (C_d + C_t) / 2``,
+    ``ss = (C_d - C_t) / 2``, ``cs = (S_t - sign S_d) / 2`` or ``sc = (S_t + sign S_d) / 2``
+    (``d = |j - k|``, ``t = j + k``, ``sign = sign(j - k)``) as the columns ``a, b`` are cosines
+    or sines; the weights select the combination.
+    """
+    cached = _GRAM_INDICES.get(order)
+    if cached is not None:
+        return cached
     p = 2 * order + 1
     index = np.arange(p)
     freq = (index + 1) // 2  # 0, 1, 1, 2, 2, ...
     is_sin = (index % 2 == 0) & (index > 0)
     j, k = freq[:, None], freq[None, :]
     diff, total = np.abs(j - k), j + k
-    sign_diff = np.sign(j - k)
-    c_diff, c_total = cos_sums[diff], cos_sums[total]
-    s_diff, s_total = sin_sums[diff] * sign_diff, sin_sums[total]
-    cc = 0.5 * (c_diff + c_total)
-    ss = 0.5 * (c_diff - c_total)
-    cs = 0.5 * (s_total - s_diff)  # cos(j t) sin(k t)
-    sc = 0.5 * (s_total + s_diff)  # sin(j t) cos(k t)
+    sign = np.sign(j - k).astype(np.float64)
     a_sin, b_sin = is_sin[:, None], is_sin[None, :]
-    gram = np.where(a_sin, np.where(b_sin, ss, sc), np.where(b_sin, cs, cc))
-    return np.asarray(gram, dtype=np.float64)
+    weights = np.zeros((4, p, p))
+    cc, ss = ~a_sin & ~b_sin, a_sin & b_sin
+    cs, sc = ~a_sin & b_sin, a_sin & ~b_sin
+    weights[0] = 0.5 * (cc | ss)
+    weights[1] = 0.5 * cc - 0.5 * ss
+    weights[2] = -0.5 * cs + 0.5 * sc
+    weights[3] = 0.5 * (cs | sc)
+    cached = (diff, total, sign, weights)
+    _GRAM_INDICES[order] = cached
+    return cached
 
 
 class FourierMoments:
@@ -132,6 +165,12 @@ class FourierMoments:
         ``K``, at least 1.
     channels : int
         Columns of ``Y``.
+    compiled : bool or None
+        Accumulate with the numba kernel of :mod:`quaderr.sensor._fourier_kernel` (two
+        channels): True, False (numpy), or None to follow the package's kernel switch
+        (``QUADERR_KERNELS``: ``"auto"`` uses it when numba is installed and a call adds at
+        least :data:`COMPILED_MIN` samples, ``"numpy"`` never, ``"numba"`` always).  Both
+        give the same sums to rounding.
 
     Notes
     -----
@@ -140,21 +179,29 @@ class FourierMoments:
     ``1, cos Kt, sin Kt`` and the channels.  ``R 1`` are the moments up to ``K``;
     ``C_{K+j} = sum (cos Kt cos jt - sin Kt sin jt)`` and
     ``S_{K+j} = sum (sin Kt cos jt + cos Kt sin jt)`` the moments above; ``R Y`` is ``X^T Y``.
-    About ``4K + 5 (2K + 2)`` operations per sample instead of ``(2K + 1)^2``.
+    About ``4K + 5 (2K + 2)`` operations per sample instead of ``(2K + 1)^2``.  The compiled
+    kernel instead rotates ``e^{ikt} = e^{i(k-1)t} e^{it}`` in an L1-resident block and sums
+    as it goes, one fused pass per order.
     """
 
-    def __init__(self, order: int, channels: int) -> None:
+    def __init__(self, order: int, channels: int, *, compiled: bool | None = None) -> None:
         if order < 1:
             raise ValueError(f"order must be >= 1, got {order}")
+        if compiled and not _kernel.AVAILABLE:
+            raise ValueError("compiled=True needs numba (pip install 'quaderr[fast]')")
         self.order = order
         self.channels = channels
+        #: True: the numba kernel accumulates two channels; False: numpy; None (default):
+        #: the kernel when numba is installed, for calls of at least COMPILED_MIN samples.
+        self.compiled = compiled
         self.cos_sums = np.zeros(2 * order + 1)
         self.sin_sums = np.zeros(2 * order + 1)
         self.cross = np.zeros((2 * order + 2, channels))  # rows cos 0..K, sin 0..K
         self.yy = np.zeros(channels)
         self._rows = np.empty((order + 1, 2, BLOCK))
-        self._weights = np.empty((BLOCK, 3 + channels))
-        self._work = np.empty((2, BLOCK))
+        # W^T, rows contiguous: the channels are computed straight into it (no strided copy)
+        self._weights = np.empty((3 + channels, BLOCK))
+        self._work = np.empty(BLOCK)
 
     def add(
         self,
@@ -169,28 +216,38 @@ class FourierMoments:
         """
         k_top = self.order
         columns = [ys[:, j] for j in range(ys.shape[1])] if isinstance(ys, np.ndarray) else ys
+        compiled = self.compiled
+        if compiled is None:
+            # the package-wide switch (QUADERR_KERNELS / set_kernels): "numpy" never,
+            # "numba" always, "auto" for large calls
+            mode = kernels_mode()
+            compiled = _kernel.AVAILABLE and (
+                mode == "numba" or (mode == "auto" and t.size >= COMPILED_MIN))
+        if compiled and self.channels == 2:
+            self._add_compiled(t, columns, pilot)
+            return
         for start in range(0, t.size, BLOCK):
             tt = t[start : start + BLOCK]
             m = tt.size
             pairs = _pair_rows(tt, k_top, self._rows)
             rows = pairs.reshape(2 * k_top + 2, m)  # cos 0, sin 0, cos 1, sin 1, ...
-            weights = self._weights[:m]
-            weights[:, 0] = 1.0
-            weights[:, 1] = pairs[k_top, 0]
-            weights[:, 2] = pairs[k_top, 1]
-            work, term = self._work[0, :m], self._work[1, :m]
+            weights = self._weights[:, :m]
+            weights[0] = 1.0
+            weights[1] = pairs[k_top, 0]
+            weights[2] = pairs[k_top, 1]
+            term = self._work[:m]
             for j, channel in enumerate(columns):
-                # Y - X_1 pilot on contiguous rows, then one strided copy into the weights
-                np.copyto(work, channel[start : start + m])
+                work = weights[3 + j]  # Y - X_1 pilot, in place
                 if pilot is not None:
-                    work -= pilot[0, j]
+                    np.subtract(channel[start : start + m], pilot[0, j], out=work)
                     np.multiply(pairs[1, 0], pilot[1, j], out=term)
                     work -= term
                     np.multiply(pairs[1, 1], pilot[2, j], out=term)
                     work -= term
-                weights[:, 3 + j] = work
+                else:
+                    np.copyto(work, channel[start : start + m])
                 self.yy[j] += float(np.dot(work, work))
-            prod = rows @ weights
+            prod = rows @ weights.T
             c_rows, s_rows = prod[0::2], prod[1::2]
             self.cos_sums[: k_top + 1] += c_rows[:, 0]
             self.sin_sums[: k_top + 1] += s_rows[:, 0]
@@ -199,6 +256,22 @@ class FourierMoments:
             self.sin_sums[k_top + 1 :] += s_rows[1:, 1] + c_rows[1:, 2]
             self.cross[: k_top + 1] += c_rows[:, 3:]
             self.cross[k_top + 1 :] += s_rows[:, 3:]
+
+    def _add_compiled(
+        self, t: FloatArray, columns: Sequence[FloatArray], pilot: FloatArray | None
+    ) -> None:
+        """:meth:`add` by the compiled kernel: ``cos t, sin t`` by numpy, the rest fused."""
+        if not hasattr(self, "_trig"):
+            self._trig = np.empty((2, COMPILED_MIN))
+        shift = np.zeros((3, self.channels)) if pilot is None else np.ascontiguousarray(pilot)
+        y0, y1 = (np.ascontiguousarray(channel, dtype=np.float64) for channel in columns)
+        for start in range(0, t.size, COMPILED_MIN):  # 2 x 512 KiB of cos t, sin t in L2
+            tt = t[start : start + COMPILED_MIN]
+            m = tt.size
+            c1, s1 = self._trig[0, :m], self._trig[1, :m]
+            half_angle(tt, c1, s1)
+            _kernel.accumulate(c1, s1, y0[start : start + m], y1[start : start + m], shift,
+                               self.order, self.cos_sums, self.sin_sums, self.cross, self.yy)
 
     def flip(self) -> None:
         """Turn the moments into those of ``-t``: ``S_m -> -S_m``, the sine rows of ``X^T Y``."""
