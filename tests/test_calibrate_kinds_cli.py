@@ -212,3 +212,19 @@ def test_periodic_calibrate_names_a_rail_bias(tmp_path, capsys, ring):
     row = printed.split("centred signals, raw atan2")[1].split("rms")[0]
     rms_deg = float(row.replace("│", " ").split()[0])
     assert 0.5 < rms_deg < 3.0, printed
+
+
+def test_windowed_table_shows_phases_in_the_unit(tmp_path, capsys, drifting):
+    # the fixture's Sin phase drifts 0 -> 3 deg: the last window's phase difference is ~2.85
+    # deg, which the table must print in degrees (it printed 0.0497, the radians, unlabelled)
+    import re
+
+    cal = tmp_path / "drift.json"
+    assert main(["calibrate", str(drifting), "--window", "3", *COLUMNS, "-o", str(cal)]) == 0
+    printed = " ".join(capsys.readouterr().out.split())
+    found = re.search(r"phase_difference\s*│?\s*(\S+) deg -> (\S+) deg \(\+- (\S+) deg;", printed)
+    assert found, printed
+    first, last, stderr = (float(x) for x in found.groups())
+    assert abs(abs(first) - 0.15) < 0.1
+    assert abs(abs(last) - 2.85) < 0.1
+    assert 0 < stderr < 0.05

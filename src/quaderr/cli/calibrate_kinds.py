@@ -146,8 +146,12 @@ def write_windowed(
     table.add_column("parameter", style="bold")
     table.add_column("first -> last window (p-value of no drift)")
     for name, values in fits.values.items():
-        table.add_row(name, f"{values[0]:.6g} -> {values[-1]:.6g} "
-                      f"(+- {fits.stderr[name][-1]:.2g}; p = {fits.p_value[name]:.2g})")
+        # phases are radians in the API: shown in --unit like every other angle
+        scale, symbol = ((unit_factor(unit), f" {UNIT_SYMBOLS[unit]}") if "phase" in name
+                         else (1.0, ""))
+        table.add_row(name, f"{values[0] * scale:.6g}{symbol} -> {values[-1] * scale:.6g}"
+                      f"{symbol} (+- {fits.stderr[name][-1] * scale:.2g}{symbol}; "
+                      f"p = {fits.p_value[name]:.2g})")
     recording = source.recording
     if recording is not None and recording.reference is not None:
         check = assess_windowed(calibration, lambda: [recording])
