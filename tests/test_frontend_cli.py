@@ -206,3 +206,10 @@ def test_demodulate_command(tmp_path, capsys):
     assert main(["demodulate", str(path), "--sin", "s", "--cos", "c", "--excitation", "e",
                  "-o", str(tmp_path / "x.csv")]) == 2
     assert "--sample-rate" in capsys.readouterr().err
+    # a missing excitation column names --excitation, not the sin role it is read in
+    assert main(["demodulate", str(path), "--sin", "s", "--cos", "c", "--excitation", "zz",
+                 "--sample-rate", "150000", "-o", str(tmp_path / "y.csv")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1, err
+    assert "--excitation" in err, err
+    assert "'zz' for the excitation" in err, err

@@ -32,6 +32,7 @@ from quaderr.sensor import (
     BiasDetection,
     PeriodsAnalysis,
     Recording,
+    RecordingError,
     WindowFits,
     analyze_periods,
     demodulate,
@@ -397,7 +398,11 @@ def demodulate_command(
         return int(text) if text.isdigit() else text
 
     windings = read_recording(file, columns={"sin": key(sin), "cos": key(cos)})
-    carrier = read_recording(file, columns={"sin": key(excitation), "cos": key(excitation)})
+    try:  # the excitation is read in the sin role: name its own option in an error
+        carrier = read_recording(file, columns={"sin": key(excitation), "cos": key(excitation)})
+    except RecordingError as exc:
+        raise CliError("--excitation: " + str(exc).replace(" for sin ", " for the excitation ")
+                       .replace(" for sin,", " for the excitation,")) from None
     console = Console()
     with console.status("demodulating ..."):
         result = demodulate(windings.sin, windings.cos, carrier.sin, sample_rate=sample_rate,
