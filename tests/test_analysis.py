@@ -138,3 +138,20 @@ def test_without_a_reference_the_predicted_error_is_stated():
     assert "not observable" in a.noise.method or "cannot be seen" in a.noise.method
     markdown = to_markdown(a)
     assert f"{math.degrees(truth.peak):.4f} deg peak" in markdown
+
+
+def test_error_figure_legend_has_a_fixed_place():
+    # loc="best" scans every sample: 8-15 s and a UserWarning on a 3.2 M-sample capture
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from quaderr.sensor.plots import plot_error
+
+    s, c = DISTORTION.signals(_theta())
+    ax = plot_error(analyze_recording(Recording(sin=s, cos=c, reference=_theta())))
+    legend = ax.get_legend()
+    assert legend is not None
+    assert legend._loc != 0  # 0 is matplotlib's code for "best"
+    plt.close(ax.get_figure(root=True))

@@ -111,7 +111,9 @@ def plot_error(analysis: SensorAnalysis, *, ax: Axes | None = None) -> Axes:
     ax.set_ylabel("angle error (deg)")
     ax.set_title("Angle error")
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+    # a fixed place: loc="best" scans every plotted sample (seconds, and a matplotlib warning,
+    # for a recording of millions)
+    ax.legend(fontsize=8, loc="upper right")
     return ax
 
 
