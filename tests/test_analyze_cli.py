@@ -112,3 +112,27 @@ def test_summary_says_how_k_was_chosen(tmp_path, capsys):
     printed = capsys.readouterr().out
     assert "K = 3 (given)" in printed
     assert "BIC" not in printed
+
+
+def test_summary_states_the_quadrature_error_of_a_rail_capture(tmp_path, capsys):
+    # the interferometer: both channels around 2.4 V, 1.1 V amplitude, 9 deg quadrature
+    # error, no reference: the console states the 9 deg with its standard error
+    import re
+
+    rng = np.random.default_rng(3)
+    theta = np.linspace(0, 40 * 2 * np.pi, 20_000, endpoint=False)
+    s = 2.4 + 1.1 * np.sin(theta + np.radians(9)) + 0.002 * rng.standard_normal(theta.size)
+    c = 2.45 + 1.07 * np.cos(theta) + 0.002 * rng.standard_normal(theta.size)
+    path = tmp_path / "scope.csv"
+    np.savetxt(path, np.column_stack([s, c]), delimiter=",", header="ch1,ch2", comments="",
+               fmt="%.17g")
+    assert main(["analyze", str(path), "--columns", "sin=ch1,cos=ch2",
+                 "--out", str(tmp_path / "o")]) == 0
+    printed = " ".join(capsys.readouterr().out.replace("│", " ").split())
+    found = re.search(r"quadrature error \(phase difference\) (\S+) \+- (\S+) deg, amplitude "
+                      r"ratio Sin/Cos (\S+) \+- (\S+)", printed)
+    assert found, printed
+    phase, phase_se, ratio, ratio_se = (float(x) for x in found.groups())
+    assert 0 < phase_se < 0.05
+    assert abs(phase - 9.0) < 4 * phase_se
+    assert abs(ratio - 1.1 / 1.07) < 4 * ratio_se

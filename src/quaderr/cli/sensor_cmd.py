@@ -187,6 +187,12 @@ def _print_summary(console: Console, analysis: object, out: Path) -> None:
         table.add_row("model", f"harmonic, K = {h.harmonics} ({how}); direction {h.direction:+d}")
     else:
         table.add_row("model", "ellipse (no reference angle)")
+    fit = analysis.harmonic if analysis.harmonic is not None else analysis.ellipse
+    values, stderr = fit.values(), fit.stderr
+    table.add_row("signals", (
+        f"quadrature error (phase difference) {values['phase_difference'] * _DEG:.4f} +- "
+        f"{stderr['phase_difference'] * _DEG:.2g} deg, amplitude ratio Sin/Cos "
+        f"{values['amplitude_ratio']:.6f} +- {stderr['amplitude_ratio']:.2g}"))
     noise = analysis.noise
     if noise.along_curve_rms is not None:
         ratio = noise.angle_rms / noise.isotropic_angle_rms if noise.isotropic_angle_rms else 1.0
