@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import csv
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -121,6 +122,10 @@ def test_periods_window_and_wavelength(tmp_path, capsys):
     printed = " ".join(capsys.readouterr().out.split())
     assert "N = 8" in printed
     assert "eccentricity 0.057" in printed  # 1e-3 rad
+    # its standard error in significant digits (it printed "+- 0.0000")
+    found = re.search(r"eccentricity 0\.057\d +- (\S+),", printed)
+    assert found, printed
+    assert 0 < float(found.group(1)) < 0.01
     assert (tmp_path / "p" / "periods.png").read_bytes()[:4] == b"\x89PNG"
     # per-period calibration: correct counts the periods with the reference
     cal = tmp_path / "ring.json"

@@ -166,7 +166,7 @@ def prepare(
         p = front.periods
         front.lines.append(("periods per turn", (
             f"N = {p.periods_per_turn}: electrical error {p.electrical_rms * _DEG:.4f}, "
-            f"eccentricity {p.eccentricity * _DEG:.4f} +- {p.eccentricity_stderr * _DEG:.4f}, "
+            f"eccentricity {p.eccentricity * _DEG:.4f} +- {p.eccentricity_stderr * _DEG:.2g}, "
             f"period spread {p.spread_rms * _DEG:.4f} (mechanical deg); after calibration "
             f"per period {p.after_period * _DEG:.4f}, per turn {p.after_turn * _DEG:.4f} "
             "deg rms")))
