@@ -123,7 +123,7 @@ def test_periods_window_and_wavelength(tmp_path, capsys):
     assert "N = 8" in printed
     assert "eccentricity 0.057" in printed  # 1e-3 rad
     # its standard error in significant digits (it printed "+- 0.0000")
-    found = re.search(r"eccentricity 0\.057\d +- (\S+),", printed)
+    found = re.search(r"eccentricity 0\.057\d \+- (\S+),", printed)
     assert found, printed
     assert 0 < float(found.group(1)) < 0.01
     assert (tmp_path / "p" / "periods.png").read_bytes()[:4] == b"\x89PNG"
