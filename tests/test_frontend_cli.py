@@ -125,7 +125,9 @@ def test_periods_window_and_wavelength(tmp_path, capsys):
     # its standard error in significant digits (it printed "+- 0.0000")
     found = re.search(r"eccentricity 0\.057\d \+- (\S+),", printed)
     assert found, printed
-    assert 0 < float(found.group(1)) < 0.01
+    facts = json.loads((tmp_path / "p" / "frontend.json").read_text())["periods"]
+    assert float(found.group(1)) == pytest.approx(np.degrees(facts["eccentricity_stderr"]),
+                                                  rel=0.05)
     assert (tmp_path / "p" / "periods.png").read_bytes()[:4] == b"\x89PNG"
     # per-period calibration: correct counts the periods with the reference
     cal = tmp_path / "ring.json"
