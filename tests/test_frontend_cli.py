@@ -167,6 +167,11 @@ def test_periods_window_and_wavelength(tmp_path, capsys):
     assert float(rows[-1].split(",")[1]) == pytest.approx(60 * 633, rel=1e-3)
     assert main(["analyze", str(path), "--periods-per-turn", "4", "-o", str(tmp_path / "z")]) == 2
     assert "needs a reference" in capsys.readouterr().err
+    # --single-pass alone did nothing, silently (exit 0)
+    assert main(["analyze", str(path), "--single-pass", "-o", str(tmp_path / "sp")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1, err
+    assert "--single-pass needs --wavelength" in err, err
 
 
 def test_time_as_the_reference(tmp_path, capsys):

@@ -104,6 +104,8 @@ def prepare(
         raise CliError(f"--window must be an integer >= 1 (periods), got {window}")
     if wavelength is not None and not (math.isfinite(wavelength) and wavelength > 0):
         raise CliError(f"--wavelength must be a positive number, got {wavelength}")
+    if single_pass and wavelength is None:
+        raise CliError("--single-pass needs --wavelength L (it sets the displacement per radian)")
     time_model = None if time_reference is None else _time_model(time_reference)
     if time_reference is not None:
         if recording.time is None:
