@@ -225,3 +225,20 @@ def test_demodulate_command(tmp_path, capsys):
     assert err.count("\n") == 1, err
     assert "--excitation" in err, err
     assert "'zz' for the excitation" in err, err
+
+
+def test_streamed_calibrate_names_the_rail_bias(tmp_path, capsys, monkeypatch):
+    # a file above 64 MiB is streamed (no recording in memory): the bias line was dropped
+    from quaderr.cli import calibrate_cmd
+
+    rng = np.random.default_rng(4)
+    theta = np.linspace(0, 20 * 2 * np.pi, 8000, endpoint=False)
+    s = 2.4 + 1.1 * np.sin(theta + 0.1) + 1e-3 * rng.standard_normal(theta.size)
+    c = 2.45 + 1.07 * np.cos(theta) + 1e-3 * rng.standard_normal(theta.size)
+    path = _write(tmp_path / "scope.csv", "ch1,ch2", [s, c])
+    monkeypatch.setattr(calibrate_cmd, "_STREAM_BYTES", 0)
+    cal = tmp_path / "scope.json"
+    assert main(["calibrate", str(path), "--columns", "sin=ch1,cos=ch2", "-o", str(cal)]) == 0
+    printed = " ".join(capsys.readouterr().out.split())
+    assert "front end: centre (cos 2.45, sin 2.4) treated as a front-end bias" in printed
+    assert "the calibration includes it" in printed

@@ -392,17 +392,23 @@ def _check_kind_options(periods_per_turn: int, per_turn: bool, window: int | Non
 
 def _front_end_bias(source: _Source, calibration: Calibration, table: Table, unit: str,
                     periods_per_turn: int = 1) -> str:
-    """Say whether the centre is a front-end bias (in-memory recordings).
+    """Say whether the centre is a front-end bias.
 
     If so, with a reference, add the raw-atan2 error of the centred signals to the table: the
     figure the bias would otherwise hide. With N periods per turn the calibration's frame is
-    the electrical angle, N times the reference.
+    the electrical angle, N times the reference. A streamed recording is not held in memory:
+    the decision is then that of the calibration's own fit to the raw signals.
     """
+    from quaderr.model import wrap
+    from quaderr.sensor import bias_of_fit, detect_bias
+
     recording = source.recording
     if recording is None:
-        return ""
-    from quaderr.model import wrap
-    from quaderr.sensor import detect_bias
+        streamed = bias_of_fit(calibration.distortion)
+        if not streamed.is_bias:
+            return ""
+        return (f"front end: {streamed.reason}; the calibration includes it, so "
+                "`quaderr correct` works on the raw signals")
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
