@@ -27,7 +27,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from quaderr._atomic import atomic_write_text
-from quaderr._warnings import QuaderrWarning
+from quaderr._warnings import IllConditionedWarning, QuaderrWarning
 from quaderr.fleet.table import table_row
 from quaderr.model import wrap
 from quaderr.sensor import (
@@ -61,8 +61,9 @@ _DEG = 180.0 / math.pi
 _TWO_PI = 2.0 * math.pi
 
 #: Fit warnings that make a unit fail (their parameters are not determined by the samples):
-#: a partial arc and an ill-conditioned fit.  Other warnings are kept in the ``warnings`` column.
-FAILING_WARNINGS: tuple[str, ...] = ("covers only", "ill-conditioned")
+#: a partial arc and an ill-conditioned fit, by class.  Other warnings are kept in the
+#: ``warnings`` column.
+FAILING_WARNINGS: tuple[type[Warning], ...] = (IllConditionedWarning,)
 
 #: Longest error message kept in the table (a binary file's "column names" can be long).
 _MAX_MESSAGE = 300
@@ -270,11 +271,15 @@ def process_unit(
         kept = seen[:n_read] + (seen[n_raw:] if removed else seen[n_read:])  # the judged fit's
         messages = list(dict.fromkeys(str(w.message) for w in kept
                                       if issubclass(w.category, QuaderrWarning)))
-        for message in messages:
-            if any(key in message for key in FAILING_WARNINGS):
-                raise ValueError(message)
-        row.update(_figures(recording, calibration, fit, options))
+        for item in kept:
+            if issubclass(item.category, FAILING_WARNINGS):
+                raise ValueError(str(item.message))
+        with warnings.catch_warnings(record=True) as folds:  # the cross-validation's fits
+            warnings.simplefilter("always", QuaderrWarning)
+            row.update(_figures(recording, calibration, fit, options))
         row.update(_bias_columns(bias, removed))
+        messages += [f"cross-validation: {m}" for m in dict.fromkeys(
+            str(w.message) for w in folds if issubclass(w.category, QuaderrWarning))]
         row["warnings"] = "; ".join(messages) or None
     except (ValueError, OSError, ArithmeticError, np.linalg.LinAlgError) as exc:
         # bad data: an unreadable or damaged file, a degenerate fit (InputError and
