@@ -14,7 +14,7 @@ from quaderr.sensor import PeriodicCalibration, WindowedCalibration, load_calibr
 
 N = 8
 #: The CSV holds 12 significant digits: |angle| < pi is written to within 5e-12 rad.
-CSV_DIGITS = 5e-12
+CSV_DIGITS = 5e-12 + 1e-15  # (+ the float64 differences of two evaluations)
 
 
 def _write(path: Path, header: str, columns: list[np.ndarray]) -> Path:
