@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import csv
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -121,6 +122,12 @@ def test_periods_window_and_wavelength(tmp_path, capsys):
     printed = " ".join(capsys.readouterr().out.split())
     assert "N = 8" in printed
     assert "eccentricity 0.057" in printed  # 1e-3 rad
+    # its standard error in significant digits (it printed "+- 0.0000")
+    found = re.search(r"eccentricity 0\.057\d \+- (\S+),", printed)
+    assert found, printed
+    facts = json.loads((tmp_path / "p" / "frontend.json").read_text())["periods"]
+    assert float(found.group(1)) == pytest.approx(np.degrees(facts["eccentricity_stderr"]),
+                                                  rel=0.05)
     assert (tmp_path / "p" / "periods.png").read_bytes()[:4] == b"\x89PNG"
     # per-period calibration: correct counts the periods with the reference
     cal = tmp_path / "ring.json"
@@ -160,6 +167,11 @@ def test_periods_window_and_wavelength(tmp_path, capsys):
     assert float(rows[-1].split(",")[1]) == pytest.approx(60 * 633, rel=1e-3)
     assert main(["analyze", str(path), "--periods-per-turn", "4", "-o", str(tmp_path / "z")]) == 2
     assert "needs a reference" in capsys.readouterr().err
+    # --single-pass alone did nothing, silently (exit 0)
+    assert main(["analyze", str(path), "--single-pass", "-o", str(tmp_path / "sp")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1, err
+    assert "--single-pass needs --wavelength" in err, err
 
 
 def test_time_as_the_reference(tmp_path, capsys):
@@ -206,3 +218,27 @@ def test_demodulate_command(tmp_path, capsys):
     assert main(["demodulate", str(path), "--sin", "s", "--cos", "c", "--excitation", "e",
                  "-o", str(tmp_path / "x.csv")]) == 2
     assert "--sample-rate" in capsys.readouterr().err
+    # a missing excitation column names --excitation, not the sin role it is read in
+    assert main(["demodulate", str(path), "--sin", "s", "--cos", "c", "--excitation", "zz",
+                 "--sample-rate", "150000", "-o", str(tmp_path / "y.csv")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1, err
+    assert "--excitation" in err, err
+    assert "'zz' for the excitation" in err, err
+
+
+def test_streamed_calibrate_names_the_rail_bias(tmp_path, capsys, monkeypatch):
+    # a file above 64 MiB is streamed (no recording in memory): the bias line was dropped
+    from quaderr.cli import calibrate_cmd
+
+    rng = np.random.default_rng(4)
+    theta = np.linspace(0, 20 * 2 * np.pi, 8000, endpoint=False)
+    s = 2.4 + 1.1 * np.sin(theta + 0.1) + 1e-3 * rng.standard_normal(theta.size)
+    c = 2.45 + 1.07 * np.cos(theta) + 1e-3 * rng.standard_normal(theta.size)
+    path = _write(tmp_path / "scope.csv", "ch1,ch2", [s, c])
+    monkeypatch.setattr(calibrate_cmd, "_STREAM_BYTES", 0)
+    cal = tmp_path / "scope.json"
+    assert main(["calibrate", str(path), "--columns", "sin=ch1,cos=ch2", "-o", str(cal)]) == 0
+    printed = " ".join(capsys.readouterr().out.split())
+    assert "front end: centre (cos 2.45, sin 2.4) treated as a front-end bias" in printed
+    assert "the calibration includes it" in printed

@@ -32,6 +32,7 @@ from quaderr.sensor import (
     BiasDetection,
     PeriodsAnalysis,
     Recording,
+    RecordingError,
     WindowFits,
     analyze_periods,
     demodulate,
@@ -103,6 +104,8 @@ def prepare(
         raise CliError(f"--window must be an integer >= 1 (periods), got {window}")
     if wavelength is not None and not (math.isfinite(wavelength) and wavelength > 0):
         raise CliError(f"--wavelength must be a positive number, got {wavelength}")
+    if single_pass and wavelength is None:
+        raise CliError("--single-pass needs --wavelength L (it sets the displacement per radian)")
     time_model = None if time_reference is None else _time_model(time_reference)
     if time_reference is not None:
         if recording.time is None:
@@ -165,7 +168,7 @@ def prepare(
         p = front.periods
         front.lines.append(("periods per turn", (
             f"N = {p.periods_per_turn}: electrical error {p.electrical_rms * _DEG:.4f}, "
-            f"eccentricity {p.eccentricity * _DEG:.4f} +- {p.eccentricity_stderr * _DEG:.4f}, "
+            f"eccentricity {p.eccentricity * _DEG:.4f} +- {p.eccentricity_stderr * _DEG:.2g}, "
             f"period spread {p.spread_rms * _DEG:.4f} (mechanical deg); after calibration "
             f"per period {p.after_period * _DEG:.4f}, per turn {p.after_turn * _DEG:.4f} "
             "deg rms")))
@@ -397,7 +400,11 @@ def demodulate_command(
         return int(text) if text.isdigit() else text
 
     windings = read_recording(file, columns={"sin": key(sin), "cos": key(cos)})
-    carrier = read_recording(file, columns={"sin": key(excitation), "cos": key(excitation)})
+    try:  # the excitation is read in the sin role: name its own option in an error
+        carrier = read_recording(file, columns={"sin": key(excitation), "cos": key(excitation)})
+    except RecordingError as exc:
+        raise CliError("--excitation: " + str(exc).replace(" for sin ", " for the excitation ")
+                       .replace(" for sin,", " for the excitation,")) from None
     console = Console()
     with console.status("demodulating ..."):
         result = demodulate(windings.sin, windings.cos, carrier.sin, sample_rate=sample_rate,
