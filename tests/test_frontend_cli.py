@@ -242,3 +242,34 @@ def test_streamed_calibrate_names_the_rail_bias(tmp_path, capsys, monkeypatch):
     printed = " ".join(capsys.readouterr().out.split())
     assert "front end: centre (cos 2.45, sin 2.4) treated as a front-end bias" in printed
     assert "the calibration includes it" in printed
+
+
+def test_periods_main_analysis_is_electrical_not_eccentricity(tmp_path, capsys):
+    """With N periods per turn the main analysis is that of one period: the eccentricity and
+    the period spread (mechanical, fitted by the periods analysis) are moved into the
+    reference, not counted as noise.  Against N times the bare reference the floor here would
+    be the eccentricity's 8 x 2e-3 rad, not the 1e-3 rad of the noise."""
+    rng = np.random.default_rng(3)
+    n, periods = 24_000, 8
+    r = np.linspace(0, 6 * np.pi, n, endpoint=False)
+    mechanical = 2e-3 * np.cos(r + 0.3) + 5e-4 * np.sin(3 * r)
+    s, c = Distortion(cos_offset=0.02, sin_amplitude=1.03).signals(periods * (r + mechanical))
+    noise = 1e-3
+    path = _write(tmp_path / "ring.csv", "sin,cos,reference",
+                  [s + noise * rng.standard_normal(n), c + noise * rng.standard_normal(n), r])
+    for reversed_ in (False, True):
+        data = path if not reversed_ else _write(
+            tmp_path / "reversed.csv", "sin,cos,reference",
+            [s + noise * rng.standard_normal(n), c + noise * rng.standard_normal(n), -r])
+        out = tmp_path / ("rev" if reversed_ else "fwd")
+        assert main(["analyze", str(data), "--periods-per-turn", str(periods),
+                     "--reference-unit", "rad", "-o", str(out)]) == 0
+        capsys.readouterr()
+        results = json.loads((out / "results.json").read_text())
+        # floor: the noise projected onto the angle (amplitude ~1), within 5 %
+        assert results["noise_floor_rad"] == pytest.approx(noise, rel=0.05), reversed_
+        fit = results["harmonic_fit"]
+        z = (fit["values"]["amplitude_ratio"] - 1.03) / fit["stderr"]["amplitude_ratio"]
+        assert abs(z) < 4, (reversed_, z)
+        after = results["error_after_out_of_sample_rad"]["rms"]
+        assert after == pytest.approx(noise, rel=0.05), reversed_

@@ -180,9 +180,13 @@ def prepare(
             "amplitude": p.amplitude.tolist(), "amplitude_stderr": p.amplitude_stderr.tolist(),
             "marked": [list(item) for item in p.marked()],
         }
-        # the analysis that follows is the per-period (electrical) one
-        front.recording = dataclasses.replace(rec, reference=periods_per_turn * rec.reference)
-        front.lines.append(("analysis frame", "electrical: the reference times N"))
+        # the analysis that follows is the per-period (electrical) one, against the reference
+        # with the fitted mechanical error (eccentricity, spread) moved into it: otherwise
+        # that error would count as noise of the electrical fit
+        front.recording = dataclasses.replace(rec, reference=p.electrical_reference(rec.reference))
+        front.lines.append(("analysis frame", "electrical: N times the reference corrected by "
+                            "the fitted mechanical error (eccentricity and period spread, "
+                            "above), so the figures below are those of one signal period"))
     if window is not None:
         rec = front.recording
         with warnings.catch_warnings():

@@ -68,6 +68,11 @@ class PeriodsAnalysis:
         rms of the error at the multiples of ``N``.
     after_period, after_turn : float
         rms mechanical error after the per-period and the per-turn calibration.
+    mechanical_part : ndarray
+        The fitted series of ``mechanical_error`` at each sample over the orders that are not
+        multiples of ``N``, constant removed: the eccentricity and period spread alone.  The
+        sensor reads ``theta_e + N mechanical_part``, so the per-period analysis takes the
+        reference ``r + direction * mechanical_part`` (see :meth:`electrical_reference`).
     """
 
     periods_per_turn: int
@@ -84,6 +89,7 @@ class PeriodsAnalysis:
     electrical_rms: float
     after_period: float
     after_turn: float
+    mechanical_part: FloatArray
     period_calibration: PeriodicCalibration
     turn_calibration: PeriodicCalibration
 
@@ -92,6 +98,19 @@ class PeriodsAnalysis:
         if mode not in ("period", "turn"):
             raise InputError(f"mode must be 'period' or 'turn', got {mode!r}")
         return self.period_calibration if mode == "period" else self.turn_calibration
+
+    def electrical_reference(self, reference: ArrayLike) -> FloatArray:
+        """``N (r + d m)``: the electrical reference with the mechanical error moved into it.
+
+        ``d`` is the fit's counting direction and ``m`` :attr:`mechanical_part`.  Against it the
+        per-period (electrical) analysis sees only the electrical error and the noise: the
+        eccentricity and the period spread are the reference's, not noise.
+        """
+        r = np.asarray(reference, dtype=np.float64)
+        if r.shape != self.mechanical_part.shape:
+            raise InputError(f"reference has shape {r.shape}; the analysis has "
+                             f"{self.mechanical_part.shape}")
+        return self.periods_per_turn * (r + self.electrical.direction * self.mechanical_part)
 
     def marked(self) -> tuple[tuple[int, str], ...]:
         """Vendor-table labels of the multiples of ``N``: ``(order, cause)``."""
@@ -164,6 +183,14 @@ def analyze_periods(
     order1 = coef[1] * np.cos(theta) + coef[2] * np.sin(theta)
     period = np.floor(np.mod(theta_e, 2 * math.pi * n) / (2 * math.pi)).astype(np.int64)
     rest = error - order1 - electrical_part
+    # the mechanical error alone at each sample (orders not multiples of N, no constant): what
+    # the per-turn calibration removes, and what a per-period (electrical) analysis must not
+    # count as noise
+    turn_coef = coef.copy()
+    turn_coef[0] = 0.0
+    for k in orders[multiple]:
+        turn_coef[2 * k - 1:2 * k + 1] = 0.0
+    mechanical_part = _series(theta, turn_coef)
     counts = np.bincount(period, minlength=n)
     means = np.bincount(period, weights=rest, minlength=n)[counts > 0] / counts[counts > 0]
     spread = float(np.std(means))
@@ -184,5 +211,5 @@ def analyze_periods(
         eccentricity=float(amp[0]), eccentricity_stderr=float(amp_se[0]),
         spread_rms=spread, electrical_rms=electrical_rms,
         after_period=rms_after(per_period), after_turn=rms_after(per_turn),
-        period_calibration=per_period, turn_calibration=per_turn,
+        mechanical_part=mechanical_part, period_calibration=per_period, turn_calibration=per_turn,
     )
