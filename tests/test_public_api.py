@@ -115,7 +115,7 @@ def test_public_functions_take_options_by_keyword():
                                          "source"},
         quaderr.fit_harmonic: {"harmonics", "max_harmonics"},
         quaderr.fit_error: {"harmonics", "max_harmonics"},
-        quaderr.fit_ellipse: {"max_iterations", "foot_steps"},
+        quaderr.fit_ellipse: {"max_iterations", "foot_steps", "bias_correction"},
         quaderr.sweep: {"n_harmonics", "method", "n_samples"},
         quaderr.fit_course: {"families", "exact_tolerance"},
         quaderr.attribute: {"n_samples", "n_harmonics", "remove_mean"},

@@ -75,10 +75,13 @@ class EllipseFit(FitResult):
         What signals alone cannot determine.
     iterations : int
         Gauss-Newton iterations used.
+    bias_corrected : bool
+        Whether the estimated ``O(sigma^2)`` bias was subtracted (see :func:`fit_ellipse`).
     """
 
     arc_coverage: float = 2 * math.pi
     iterations: int = 0
+    bias_corrected: bool = False
 
     @property
     def angle_noise_rms(self) -> float:
@@ -255,7 +258,62 @@ def _ellipse_distortion(p: FloatArray) -> FloatArray:
     return np.array([a0, b0, a1, b1, wrap(sigma - 0.5 * delta), wrap(sigma + 0.5 * delta)])
 
 
-def _check_ellipse_options(max_iterations: int, foot_steps: int) -> None:
+def _bias_step(
+    p: FloatArray,
+    jtj: FloatArray,
+    histogram: NDArray[np.int64],
+    n: int,
+    n_feet: int,
+    sigma2: float,
+    exact_foot: bool,
+) -> FloatArray:
+    """The estimated ``O(sigma^2)`` bias of the geometric fit at ``p`` (see :func:`fit_ellipse`).
+
+    Returns ``b = -(J^T J)^{-1} sum_i E[r_i J_i]``; the sum over samples is taken over the
+    histogram of the feet (0.1 deg bins, the coefficients are smooth in the foot angle).
+    """
+    a0, b0, a1, b1, delta = (float(v) for v in p)
+    sd, cd = math.sin(delta), math.cos(delta)
+    t = (np.arange(ARC_BINS) + 0.5) * (2 * math.pi / ARC_BINS)
+    a = t - 0.5 * delta
+    ca, sa = np.cos(a), np.sin(a)
+    cp, sp = np.cos(a + delta), np.sin(a + delta)
+    xp, yp = -a1 * sa, b1 * cp  # x'(a)
+    xpp, ypp = -a1 * ca, -b1 * sp  # x''(a)
+    speed2 = xp * xp + yp * yp
+    speed = np.sqrt(speed2)
+    nx, ny = yp / speed, -xp / speed  # outward unit normal
+    kappa = (xp * ypp - yp * xpp) / (speed2 * speed)
+
+    def jacobian(ca: FloatArray, sa: FloatArray, cp: FloatArray) -> FloatArray:
+        sp_ = sa * cd + ca * sd
+        xp_, yp_ = -a1 * sa, b1 * cp
+        s_ = np.sqrt(xp_ * xp_ + yp_ * yp_)
+        mx, my = yp_ / s_, -xp_ / s_
+        return -np.array([mx, my, mx * ca, my * sp_, 0.5 * (mx * a1 * sa + my * b1 * cp)])
+
+    jac = jacobian(ca, sa, cp)
+    mean_r = 0.5 * kappa * sigma2  # E[r] at the exact foot: e_n + kappa e_t^2 / 2
+    h = jac * mean_r
+    if not exact_foot:
+        # algebraic foot a = arg M^{-1}(X - centre), M = [[A1, 0], [B1 sin d, B1 cos d]]:
+        # a - a0 = w . e with w = M^{-T} u_perp, the exact foot moves by x' . e / s^2.
+        ux, uy = -sa, ca
+        wx = ux / a1 - uy * sd / (a1 * cd)
+        wy = uy / (b1 * cd)
+        dx, dy = wx - xp / speed2, wy - yp / speed2
+        mean_r = mean_r - 0.5 * kappa * speed2 * sigma2 * (dx * dx + dy * dy)
+        step = 1e-5
+        jp = jacobian(np.cos(a + step), np.sin(a + step), np.cos(a + delta + step))
+        jm = jacobian(np.cos(a - step), np.sin(a - step), np.cos(a + delta - step))
+        h = jac * mean_r + (jp - jm) / (2 * step) * (sigma2 * (wx * nx + wy * ny))
+    total = h @ histogram.astype(np.float64) * (n / max(n_feet, 1))
+    return -np.asarray(scipy.linalg.solve(jtj, total, assume_a="pos"), dtype=np.float64)
+
+
+def _check_ellipse_options(max_iterations: int, foot_steps: int, bias_correction: bool) -> None:
+    if not isinstance(bias_correction, (bool, np.bool_)):
+        raise TypeError(f"bias_correction must be a bool, got {bias_correction!r}")
     if isinstance(max_iterations, bool) or not isinstance(max_iterations, int) or (
         max_iterations < 1
     ):
@@ -308,6 +366,7 @@ def _fit_ellipse(
     max_iterations: int,
     foot_steps: int,
     residuals: FloatArray | None,
+    bias_correction: bool = True,
 ) -> EllipseFit:
     """The ellipse fit over passes of ``pairs()``; warnings are listed, not yet emitted.
 
@@ -352,6 +411,8 @@ def _fit_ellipse(
     # residuals and J^T J are those of the last pass, within 1e-3 standard errors of p.
     sigma2 = rss / max(n - 5, 1)
     cov5 = np.asarray(np.linalg.pinv(jtj) * sigma2, dtype=np.float64)
+    if bias_correction:
+        p = p - _bias_step(p, jtj, histogram, n, n_feet, sigma2, foot_steps > 0)
     covered, message = partial_arc_warning(histogram, n_feet, "the recording")
     if message:
         messages.append(message)
@@ -383,6 +444,7 @@ def _fit_ellipse(
                       "input_harmonics"),
         arc_coverage=float(covered),
         iterations=iterations,
+        bias_corrected=bool(bias_correction),
     )
 
 
@@ -392,6 +454,7 @@ def fit_ellipse(
     *,
     max_iterations: int = 20,
     foot_steps: int = 0,
+    bias_correction: bool = True,
 ) -> EllipseFit:
     """Fit the Lissajous ellipse of a sin/cos recording (signals only, no reference).
 
@@ -405,6 +468,9 @@ def fit_ellipse(
         Newton steps that move each sample's foot from the algebraic inverse onto the exact
         orthogonal foot.  0 (the default) changes the residuals only by ``O(kappa sigma^2)``;
         see :func:`_ellipse_pass`.
+    bias_correction : bool
+        Subtract the estimated ``O(sigma^2)`` bias of the geometric fit (default; see Notes).
+        ``EllipseFit.bias_corrected`` states whether it was applied.
 
     Returns
     -------
@@ -436,6 +502,27 @@ def fit_ellipse(
     (variable projection; ``dr/dt = 0`` at the foot).  The covariance is
     ``s^2 (J^T J)^{-1}`` with ``s^2 = sum r^2 / (N - 5)``, propagated to the Distortion fields.
 
+    The geometric fit is biased by ``O(sigma^2)`` (per-sample angles are nuisance parameters,
+    so the bias does not shrink with ``N``; its size over the standard error grows like
+    ``sigma sqrt(N)``).  With ``bias_correction`` the estimated first-order bias is subtracted
+    (the idea of Kanatani's hyper-accurate correction, derived for this parametrisation).  The
+    fit solves ``sum_i r_i J_i = 0``; to second order in the noise ``e = e_n n + e_t T``
+    (isotropic, variance ``sigma^2`` per channel) at the true parameters::
+
+        b = -(J^T J)^{-1} sum_i E[r_i J_i],      p_corrected = p - b
+        exact foot:      r = e_n + kappa e_t^2 / 2,   E[r J] = J kappa sigma^2 / 2
+        algebraic foot:  a - a_0 = w . e,  w = M^{-T} u_perp,  M = [[A1, 0], [B1 sin d, B1 cos d]]
+                         r = e_n + kappa (e_t^2 - s^2 ((w - x'/s^2) . e)^2) / 2
+                         E[r J] = J kappa sigma^2 (1 - s^2 |w - x'/s^2|^2) / 2
+                                  + (dJ/da) sigma^2 (w . n)
+
+    with the curvature ``kappa = (x' y'' - y' x'') / s^3``, the speed ``s = |x'(a)|``, the
+    outward normal ``n``, ``u_perp = (-sin a, cos a)`` and ``sigma^2 = s^2`` (the noise
+    estimate above).  For a circle this is the known ``b_R = sigma^2 / (2 R)``.  The sum over
+    samples is taken over the histogram of the feet (0.1 deg bins); the terms neglected are
+    ``O(sigma^4)`` and ``O(sigma^2 / N)``.  The covariance is unchanged (the correction moves
+    ``p`` by a deterministic ``O(sigma^2)``).
+
     Signals alone cannot determine: the common phase (the zero of the angle; fixed here by
     ``arg gamma_1 = 0``), the absolute scale (the amplitudes are in recording units and the
     angle error depends only on ratios), the common signals ``Delta_c, Delta_s`` (they look
@@ -444,9 +531,9 @@ def fit_ellipse(
     y = as_signal("sin", sin)
     x = as_signal("cos", cos)
     n = check_lengths(sin=y, cos=x)
-    _check_ellipse_options(max_iterations, foot_steps)
+    _check_ellipse_options(max_iterations, foot_steps, bias_correction)
     fit = _fit_ellipse(_PairSource(lambda: [(y, x)], checked=True), max_iterations, foot_steps,
-                       np.empty(n))
+                       np.empty(n), bias_correction)
     emit_warnings(list(fit.warnings))
     return fit
 
@@ -456,6 +543,7 @@ def fit_ellipse_chunks(
     *,
     max_iterations: int = 20,
     foot_steps: int = 0,
+    bias_correction: bool = True,
 ) -> EllipseFit:
     """:func:`fit_ellipse` over a recording held in chunks, in bounded memory.
 
@@ -466,6 +554,8 @@ def fit_ellipse_chunks(
         Gauss-Newton iteration); each call must return a fresh iterable of the same
         ``(sin, cos)`` chunks (1-D arrays of equal length per chunk, any chunk sizes).
     max_iterations, foot_steps : int
+        As for :func:`fit_ellipse`.
+    bias_correction : bool
         As for :func:`fit_ellipse`.
 
     Returns
@@ -481,8 +571,8 @@ def fit_ellipse_chunks(
     partial-arc check), so the two functions share one implementation that adds the sums up
     chunk by chunk.  Memory is a few chunk-sized buffers.
     """
-    _check_ellipse_options(max_iterations, foot_steps)
+    _check_ellipse_options(max_iterations, foot_steps, bias_correction)
     fit = _fit_ellipse(_PairSource(make_chunks, checked=False), max_iterations, foot_steps,
-                       None)
+                       None, bias_correction)
     emit_warnings(list(fit.warnings))
     return fit
