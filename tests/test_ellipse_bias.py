@@ -66,8 +66,8 @@ def test_correction_is_the_circle_radius_bias() -> None:
     assert shift == pytest.approx(expected, rel=0.02)
     assert raw.distortion.sin_amplitude - corrected.distortion.sin_amplitude == pytest.approx(
         expected, rel=0.02)
-    for name, value in raw.stderr.items():  # evaluated at the moved p, otherwise unchanged
-        assert corrected.stderr[name] == pytest.approx(value, rel=1e-6)
+    for name, value in raw.stderr.items():  # evaluated at the moved p: O(sigma^2) relative
+        assert corrected.stderr[name] == pytest.approx(value, rel=1e-3)
 
 
 def test_chunks_apply_the_same_correction() -> None:
