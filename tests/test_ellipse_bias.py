@@ -46,7 +46,8 @@ def test_correction_removes_the_bias_at_large_sigma_sqrt_n(foot_steps: int) -> N
     seeds, n, sigma = 30, 50_000, 0.05
     before = _z_scores(seeds, n, sigma, False, foot_steps)
     after = _z_scores(seeds, n, sigma, True, foot_steps)
-    assert before[0] > 2.0 and before[1] > 2.0
+    assert before[0] > 2.0
+    assert before[1] > 2.0
     if foot_steps == 0:
         assert before[3] < -1.0
     assert np.all(np.abs(after) < 0.6), after

@@ -272,7 +272,7 @@ def _bias_step(
     Returns ``b = -(J^T J)^{-1} sum_i E[r_i J_i]``; the sum over samples is taken over the
     histogram of the feet (0.1 deg bins, the coefficients are smooth in the foot angle).
     """
-    a0, b0, a1, b1, delta = (float(v) for v in p)
+    a1, b1, delta = (float(v) for v in p[2:])
     sd, cd = math.sin(delta), math.cos(delta)
     t = (np.arange(ARC_BINS) + 0.5) * (2 * math.pi / ARC_BINS)
     a = t - 0.5 * delta
