@@ -521,7 +521,10 @@ def fit_ellipse(
     estimate above).  For a circle this is the known ``b_R = sigma^2 / (2 R)``.  The sum over
     samples is taken over the histogram of the feet (0.1 deg bins); the terms neglected are
     ``O(sigma^4)`` and ``O(sigma^2 / N)``.  The covariance is unchanged (the correction moves
-    ``p`` by a deterministic ``O(sigma^2)``).
+    ``p`` by a deterministic ``O(sigma^2)``).  It assumes noise independent of the signal with
+    equal variance in both channels (any distribution: only second moments enter); unequal
+    channel noise, or an undithered coarse ADC whose error is a deterministic function of the
+    signal, leave errors it does not remove.
 
     Signals alone cannot determine: the common phase (the zero of the angle; fixed here by
     ``arg gamma_1 = 0``), the absolute scale (the amplitudes are in recording units and the
