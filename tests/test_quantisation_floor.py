@@ -119,3 +119,15 @@ def test_the_floor_covers_analogue_plus_rounding_over_seeds(bits, noise_lsb):
     assert np.mean(np.abs(z) <= 3.0) >= 0.95
     if noise_lsb < 1:  # the rounding added twice would be tens of standard errors off
         assert np.all(np.abs(doubled) > 10)
+
+
+@pytest.mark.parametrize(("noise_lsb", "undithered"), [(0.05, True), (0.3, True), (1.0, False),
+                                                        (2.0, False)])
+def test_undithered_rounding_is_flagged(noise_lsb, undithered):
+    """Analogue noise below half a step leaves the rounding deterministic: flagged, since the
+    standard errors assume random noise (half a step = sqrt(12)/2 rounding rms)."""
+    rec, _, _, _ = _adc(8, noise_lsb, seed=7, n=20_000)
+    a = _analyze(rec)
+    assert a.noise.rounding_undithered is undithered
+    from quaderr.sensor.report import _rounding_text
+    assert ("too little to dither" in _rounding_text(a)) is undithered

@@ -282,6 +282,12 @@ def record_noise(front: FrontEnd, noise: Any) -> None:
     front.lines.append(("noise floor with ADC", (
         f"{noise.angle_rms * _DEG:.4f} deg rms ({how}); rounding alone "
         f"{noise.quantisation_rms * _DEG:.4f}, analogue rest {noise.analog_rms * _DEG:.4f}")))
+    quantisation["rounding_undithered"] = noise.rounding_undithered
+    if noise.rounding_undithered:
+        front.lines.append(("ADC rounding", (
+            "the analogue noise is below half an ADC step, too little to dither the rounding: "
+            "the rounding is then a fixed function of the signal, and the fitted parameters "
+            "can be off by more than their standard errors (which assume random noise)")))
 
 
 def finish(front: FrontEnd, names: dict[str, Path]) -> dict[str, bytes]:

@@ -161,6 +161,19 @@ class NoiseFloor:
         return math.sqrt(max(residual * residual - self.quantisation_rms ** 2, 0.0))
 
     @property
+    def rounding_undithered(self) -> bool:
+        """Whether the analogue noise is below half an ADC step (not enough to dither it).
+
+        In angle terms ``analog_rms < (sqrt(12) / 2) quantisation_rms``: ``Delta^2 / 12`` is the
+        rounding's variance, so half a step is ``sqrt(12) / 2`` rounding rms.  Below it the
+        rounding is a fixed function of the signal rather than random noise, and it can bias
+        the fitted parameters beyond their standard errors (which assume random noise).
+        """
+        analog = self.analog_rms
+        return (analog is not None and self.quantisation_rms is not None
+                and analog < 0.5 * math.sqrt(12.0) * self.quantisation_rms)
+
+    @property
     def raised_to_quantisation(self) -> bool:
         """Whether the floor is the rounding floor, the residuals being below it."""
         return (self.quantisation_rms is not None and self.residual_rms is not None

@@ -337,6 +337,10 @@ def _rounding_text(analysis: SensorAnalysis) -> str:
         f"is {residual * _DEG:.4f} deg and the analogue rest {analogue * _DEG:.4f} deg"
         + (", so the floor is the rounding noise." if noise.raised_to_quantisation
            else " (the rounding is in the residuals and is not added again).")
+        + (" The analogue noise is below half an ADC step, too little to dither the rounding:"
+           " the rounding is then a fixed function of the signal, and the fitted parameters"
+           " can be off by more than their standard errors." if noise.rounding_undithered
+           else "")
     )
 
 
