@@ -317,11 +317,32 @@ class Forward:
     through_origin: bool  # min |z| <= 1e-12 max |z|: the model's angle is undefined somewhere
 
     def start(self, phi: FloatArray) -> FloatArray:
-        """``psi(phi)`` by linear interpolation of the grid (error ``~ (2 pi / M)^2 |T''| / 8``)."""
+        """``psi(phi)`` by cubic Hermite interpolation of the grid (error ``~ (2 pi / M)^4``).
+
+        Notes
+        -----
+        ``T = psi - phi`` has the values ``t_j`` and the slopes ``dT / dphi = 1 / phi' - 1`` at
+        the grid's ``phi_j = psi_j - t_j``; in the cell ``[phi_j, phi_{j+1}]`` of width ``w``,
+        with ``s = (phi - phi_j) / w``, ``T = (1 + 2 s)(1 - s)^2 t_j + s (1 - s)^2 w m_j +
+        s^2 (3 - 2 s) t_{j+1} + s^2 (s - 1) w m_{j+1}``.  The error, of order ``w^4`` times
+        the fourth derivative, is far below Newton's stopping step: one step converges.
+        """
         grid = self.psi - self.t  # phi on the grid, increasing (the model is monotone)
         xp = np.concatenate([grid[-1:] - TWO_PI, grid, grid[:1] + TWO_PI])
         fp = np.concatenate([self.t[-1:], self.t, self.t[:1]])
-        return phi + np.interp(phi, xp, fp)
+        gain = 1.0 / self.slope - 1.0
+        mp = np.concatenate([gain[-1:], gain, gain[:1]])
+        # j + s (cell j, s in [0, 1]) by one linear interpolation of the cell numbers
+        where = np.interp(phi, xp, np.arange(xp.size, dtype=np.float64))
+        cell = np.minimum(where.astype(np.intp), xp.size - 2)
+        s = where - cell
+        after = cell + 1
+        width = np.take(xp, after) - np.take(xp, cell)
+        left, right = np.take(fp, cell), np.take(fp, after)
+        rest = 1.0 - s
+        value = (rest * rest) * ((1.0 + 2.0 * s) * left + (s * width) * np.take(mp, cell))
+        value += (s * s) * ((3.0 - 2.0 * s) * right - (rest * width) * np.take(mp, after))
+        return phi + value
 
     def curvature(self) -> float:
         """Largest ``|d^2 psi / d phi^2| = |phi''| / phi'^3`` on the grid (differences)."""
@@ -368,7 +389,8 @@ def build_table(frame: Frame, size: int, forward: Forward | None = None) -> Tabl
     reads, one multiply and one add.  The seam ``phi = +-pi`` maps onto ``psi = +-pi``
     (``T_0 = T_size = 0``), so the output needs no wrap; the end cells are nudged by a few ulps
     so that the output stays in ``(-pi, pi]``.  The nodes are found by Newton's method from
-    the interpolated ``forward`` grid when given (two steps instead of four or five).  The
+    the cubic Hermite interpolation of the ``forward`` grid when given (one step instead of four or
+    five).  The
     table's own error is measured at the middle of every cell, where the error
     ``T'' (phi - phi_j) (phi_{j+1} - phi) / 2`` of linear interpolation is largest, and bounded
     by the second differences, whichever is larger.
