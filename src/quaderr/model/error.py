@@ -59,7 +59,10 @@ def _rows(
     flat = full.reshape(-1, full.shape[-1])
 
     def expand(value: ArrayLike) -> FloatArray:
-        aligned = np.broadcast_to(np.asarray(value, dtype=np.float64), lead)
+        array = np.asarray(value, dtype=np.float64)
+        if not lead and array.ndim == 0:  # one distortion: skip the broadcast (per-call cost)
+            return array.reshape(1, 1)
+        aligned = np.broadcast_to(array, lead)
         return np.ascontiguousarray(aligned).reshape(-1, 1)
 
     return flat, shape, expand
