@@ -297,9 +297,9 @@ def table_lookup(phi: FloatArray, table: Table) -> FloatArray:
     shift = table.size / 2.0
     f = phi * scale
     f = f + shift
-    index = np.clip(f.astype(np.intp), 0, table.size)
-    out = phi * table.slope[index]
-    return out + table.intercept[index]
+    index = np.minimum(np.maximum(f.astype(np.intp), 0), table.size)  # np.clip, less overhead
+    out = phi * np.take(table.slope, index)
+    return out + np.take(table.intercept, index)
 
 
 @dataclass(frozen=True)
