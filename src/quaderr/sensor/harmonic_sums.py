@@ -182,19 +182,16 @@ class HarmonicSums:
         ``L`` of ``G``, and forward substitution is causal, so ``c = L^{-1} b`` holds every
         order at once: ``b_k^T G_k^{-1} b_k = sum_{i < 2k+1} c_i^2``.  The condition numbers
         (``lambda_max / lambda_min`` of each leading block, equal to the 2-norm condition
-        number of a positive definite matrix) come from one batched ``eigvalsh``: each block is
-        padded with its mean eigenvalue ``trace(G_k)/p_k`` times the identity, which lies
-        between its extreme eigenvalues and so leaves their ratio unchanged.
+        number of a positive definite matrix) come from ``eigvalsh`` of each block at its own size
+        (``sum p_k^3`` work, about a quarter of one batched call on blocks padded to the top
+        size).
         """
         gram, rhs = self._statistics()
         sizes = 2 * np.arange(1, k_top + 1) + 1
-        top = int(sizes[-1])
-        stack = np.zeros((k_top, top, top))
+        eig = np.empty((k_top, 2))  # (lambda_min, lambda_max) of each leading block
         for i, p in enumerate(sizes):
-            stack[i, :p, :p] = gram[:p, :p]
-            diag = np.arange(p, top)
-            stack[i, diag, diag] = np.trace(gram[:p, :p]) / p
-        eig = np.linalg.eigvalsh(stack)
+            values = np.linalg.eigvalsh(gram[:p, :p])
+            eig[i] = values[0], values[-1]
         with np.errstate(divide="ignore", invalid="ignore"):
             cond = np.where(eig[:, 0] > 0, eig[:, -1] / eig[:, 0], np.inf)
         good = int(np.argmax(~(cond <= 1e10))) if not np.all(cond <= 1e10) else k_top
