@@ -33,16 +33,56 @@ import numpy as np
 from numpy.typing import NDArray
 
 __all__ = [
+    "EXACT_DEGREES",
     "SINCOS_LIMIT",
+    "WIDE_VECTORS",
     "angle_error_rows",
     "atan2_array",
     "correct_ellipse",
     "correct_table",
+    "exact_degrees",
     "exact_error_rows",
     "sincos_array",
 ]
 
 FloatArray = NDArray[np.float64]
+
+
+def _prefer_512_bit_vectors() -> bool:
+    """Let LLVM vectorise with 512-bit registers on AVX-512 CPUs; whether it was done.
+
+    LLVM's tuning for the AVX-512 Intel cores (``prefer-256-bit``) keeps loops at 256 bits,
+    which halves the throughput of these compute-bound kernels (measured on this machine:
+    ``exact_error`` with input harmonics 0.50x -> 0.68x bare arctan2, plain 0.59x -> 0.83x).
+    numba has one code generator per process, configured from ``numba.config.CPU_FEATURES``
+    when it is created (on the first ``@njit``), so this has to run before then.  It leaves
+    everything alone if the user chose the features (``NUMBA_CPU_FEATURES`` or
+    ``NUMBA_CPU_NAME``), if the CPU has no AVX-512, or if numba's code generator exists
+    already (numba code compiled earlier in the process: the kernels then run at 256 bits,
+    same results).  Otherwise the host features are used, less ``prefer-256-bit``; the
+    features are part of numba's cache key, so the cached kernels match.  The results do not
+    depend on the vector width: no reassociation is allowed (``fastmath={"contract"}``).
+    """
+    from numba.core.registry import cpu_target
+
+    if numba.config.CPU_FEATURES is not None or numba.config.CPU_NAME is not None:
+        return False
+    if "_toplevel_target_context" in vars(cpu_target):
+        return False
+    try:
+        from llvmlite import binding
+
+        features = binding.get_host_cpu_features()
+    except (ImportError, RuntimeError):  # pragma: no cover - not on this CPU
+        return False
+    if not features.get("avx512f"):
+        return False  # pragma: no cover - a CPU without AVX-512
+    numba.config.CPU_FEATURES = features.flatten() + ",-prefer-256-bit"
+    return True
+
+
+#: Whether :func:`_prefer_512_bit_vectors` switched numba to 512-bit vectors in this process.
+WIDE_VECTORS = _prefer_512_bit_vectors()
 
 _jit = numba.njit(
     cache=True, nogil=True, error_model="numpy", boundscheck=False, fastmath={"contract"}
@@ -304,68 +344,157 @@ def angle_error_rows(
     return bad
 
 
-#: Factor counts of the unrolled exact_error kernels (roots plus |winding|, identity-padded).
-FACTOR_COUNTS = (2, 4, 8)
+@_inline
+def _two_sided(c: float, s: float, a: FloatArray, b: FloatArray, r: int, deg_a: int,
+               deg_b: int) -> float:
+    """``arg(A(w) B(v))`` with ``w = c - i s``, ``v = c + i s``, by two Horner sums.
+
+    ``a[r, k] = (Re, Im)`` of the coefficients of ``A``, highest degree first (``deg_a + 1``
+    of them), ``b[r, k]`` those of ``B``.  Zero leading coefficients (padding) are exact.
+    ``deg_a``, ``deg_b`` are literals, so both loops unroll and the sample loop vectorises.
+    """
+    pr = a[r, 0, 0]
+    pi = a[r, 0, 1]
+    for k in range(1, deg_a + 1):  # p <- p w + a_k
+        v = pr * c + pi * s + a[r, k, 0]
+        pi = pi * c - pr * s + a[r, k, 1]
+        pr = v
+    qr = b[r, 0, 0]
+    qi = b[r, 0, 1]
+    for k in range(1, deg_b + 1):  # q <- q v + b_k
+        v = qr * c - qi * s + b[r, k, 0]
+        qi = qi * c + qr * s + b[r, k, 1]
+        qr = v
+    return _wrap_pi(atan2_kernel(pr * qi + pi * qr, pr * qr - pi * qi))
 
 
 @_inline
-def _factor_product(c: float, s: float, factors: FloatArray, r: int, count: int) -> float:
-    """``arg`` of ``(p_re + i p_im) prod_j f_j`` with the factors of row ``r`` (see below).
+def _exact_rows(theta: FloatArray, a: FloatArray, b: FloatArray, out: FloatArray,
+                deg_a: int, deg_b: int) -> int:
+    """The sample loops of :func:`exact_error_rows` for literal degrees."""
+    rows, n = theta.shape
+    bad = 0
+    for r in range(rows):
+        for i in range(n):
+            t = theta[r, i]
+            bad += not abs(t) <= SINCOS_LIMIT
+            c, s = sincos_kernel(t)
+            out[r, i] = _two_sided(c, s, a, b, r, deg_a, deg_b)
+    return bad
 
-    ``factors[r, 0] = (cos K_c, sin K_c, ., .)``; ``factors[r, 1 + j] = (alpha, a, b, sigma)``
-    gives ``f_j = (alpha - a c - b s) + i sigma (a s - b c)``: a root factor
-    ``1 - rho e^{-i theta}`` (``alpha = 1``, ``rho = a + ib``, ``sigma = s_j``: conjugated for
-    roots outside), a winding factor ``e^{-+i theta}`` (``alpha = 0, a = -1, b = 0,
-    sigma = +-1``) or the identity (``alpha = 1, a = b = 0``).  ``count`` is a literal, so the
-    loop unrolls and the sample loop around it vectorises.
-    """
-    p_re = factors[r, 0, 0]
-    p_im = factors[r, 0, 1]
-    for j in range(1, count + 1):
-        alpha = factors[r, j, 0]
-        a = factors[r, j, 1]
-        b = factors[r, j, 2]
-        sigma = factors[r, j, 3]
-        f_re = alpha - (a * c + b * s)
-        f_im = sigma * (a * s - b * c)
-        v = p_re * f_re - p_im * f_im
-        p_im = p_re * f_im + p_im * f_re
-        p_re = v
-    return _wrap_pi(atan2_kernel(p_im, p_re))
+
+# One compiled function per degree pair (numba compiles, and caches, only the ones called).
+@_jit
+def _exact_2_0(theta: FloatArray, a: FloatArray, b: FloatArray, out: FloatArray) -> int:
+    return _exact_rows(theta, a, b, out, 2, 0)
 
 
 @_jit
-def exact_error_rows(theta: FloatArray, factors: FloatArray, out: FloatArray) -> int:
-    """``eps = arg(e^{i K_c} e^{-i m theta} prod_j f_j)`` per row; see ``exact_error``.
+def _exact_2_2(theta: FloatArray, a: FloatArray, b: FloatArray, out: FloatArray) -> int:
+    return _exact_rows(theta, a, b, out, 2, 2)
 
-    ``factors`` has shape ``(rows, 1 + F, 4)`` with ``F`` in :data:`FACTOR_COUNTS` (see
-    :func:`_factor_product`).  The sum of the arguments of the closed form is the argument of
-    the product (mod 2 pi, which the wrap discards), so one atan2 per sample gives the wrapped
-    error.  Returns the number of ``|theta|`` beyond :data:`SINCOS_LIMIT`.
-    """
+
+@_jit
+def _exact_3_1(theta: FloatArray, a: FloatArray, b: FloatArray, out: FloatArray) -> int:
+    return _exact_rows(theta, a, b, out, 3, 1)
+
+
+@_jit
+def _exact_4_2(theta: FloatArray, a: FloatArray, b: FloatArray, out: FloatArray) -> int:
+    return _exact_rows(theta, a, b, out, 4, 2)
+
+
+@_jit
+def _exact_4_4(theta: FloatArray, a: FloatArray, b: FloatArray, out: FloatArray) -> int:
+    return _exact_rows(theta, a, b, out, 4, 4)
+
+
+@_jit
+def _exact_6_4(theta: FloatArray, a: FloatArray, b: FloatArray, out: FloatArray) -> int:
+    return _exact_rows(theta, a, b, out, 6, 4)
+
+
+@_jit
+def _exact_8_8(theta: FloatArray, a: FloatArray, b: FloatArray, out: FloatArray) -> int:
+    return _exact_rows(theta, a, b, out, 8, 8)
+
+
+_EXACT = {
+    (2, 0): _exact_2_0, (2, 2): _exact_2_2, (3, 1): _exact_3_1, (4, 2): _exact_4_2,
+    (4, 4): _exact_4_4, (6, 4): _exact_6_4, (8, 8): _exact_8_8,
+}
+#: Degree pairs ``(deg A, deg B)`` of the unrolled exact_error kernels, cheapest first; the
+#: typical harmonic distortion of order K has ``(K + 1, K - 1)``.  Larger degrees run blocked.
+EXACT_DEGREES = tuple(sorted(_EXACT, key=lambda pair: (pair[0] + pair[1], pair)))
+
+
+def exact_degrees(deg_a: int, deg_b: int) -> tuple[int, int]:
+    """The degrees to pad ``(deg_a, deg_b)`` to: the cheapest unrolled pair, else themselves."""
+    return next(((pa, pb) for pa, pb in EXACT_DEGREES if deg_a <= pa and deg_b <= pb),
+                (deg_a, deg_b))
+
+
+@_jit
+def _exact_blocked(theta: FloatArray, a: FloatArray, b: FloatArray, out: FloatArray) -> int:
+    """:func:`exact_error_rows` for any degrees: each Horner step over a block of samples."""
     rows, n = theta.shape
-    count = factors.shape[1] - 1
+    deg_a = a.shape[1] - 1
+    deg_b = b.shape[1] - 1
     bad = 0
+    cb = np.empty(BLOCK)
+    sb = np.empty(BLOCK)
+    pr = np.empty(BLOCK)
+    pi = np.empty(BLOCK)
+    qr = np.empty(BLOCK)
+    qi = np.empty(BLOCK)
     for r in range(rows):
-        if count <= 2:
-            for i in range(n):
-                t = theta[r, i]
+        a_re, a_im, b_re, b_im = a[r, 0, 0], a[r, 0, 1], b[r, 0, 0], b[r, 0, 1]
+        for start in range(0, n, BLOCK):
+            m = min(BLOCK, n - start)
+            for i in range(m):
+                t = theta[r, start + i]
                 bad += not abs(t) <= SINCOS_LIMIT
                 c, s = sincos_kernel(t)
-                out[r, i] = _factor_product(c, s, factors, r, 2)
-        elif count <= 4:
-            for i in range(n):
-                t = theta[r, i]
-                bad += not abs(t) <= SINCOS_LIMIT
-                c, s = sincos_kernel(t)
-                out[r, i] = _factor_product(c, s, factors, r, 4)
-        else:
-            for i in range(n):
-                t = theta[r, i]
-                bad += not abs(t) <= SINCOS_LIMIT
-                c, s = sincos_kernel(t)
-                out[r, i] = _factor_product(c, s, factors, r, 8)
+                cb[i] = c
+                sb[i] = s
+                pr[i] = a_re
+                pi[i] = a_im
+                qr[i] = b_re
+                qi[i] = b_im
+            for k in range(1, deg_a + 1):
+                k_re, k_im = a[r, k, 0], a[r, k, 1]
+                for i in range(m):
+                    x = pr[i]
+                    y = pi[i]
+                    pr[i] = x * cb[i] + y * sb[i] + k_re
+                    pi[i] = y * cb[i] - x * sb[i] + k_im
+            for k in range(1, deg_b + 1):
+                k_re, k_im = b[r, k, 0], b[r, k, 1]
+                for i in range(m):
+                    x = qr[i]
+                    y = qi[i]
+                    qr[i] = x * cb[i] - y * sb[i] + k_re
+                    qi[i] = y * cb[i] + x * sb[i] + k_im
+            for i in range(m):
+                x = pr[i]
+                y = pi[i]
+                u = qr[i]
+                v = qi[i]
+                out[r, start + i] = _wrap_pi(atan2_kernel(x * v + y * u, x * u - y * v))
     return bad
+
+
+def exact_error_rows(theta: FloatArray, a: FloatArray, b: FloatArray, out: FloatArray) -> int:
+    """``eps = arg(A(e^{-i theta}) B(e^{i theta}))`` per row of ``theta`` (rows, n).
+
+    ``a`` (rows, deg A + 1, 2) and ``b`` (rows, deg B + 1, 2) hold the real and imaginary
+    parts of the coefficients, highest degree first (see ``exact_error``: ``A`` carries the
+    roots inside the unit circle, ``B`` the conjugated ones outside).  Degree pairs in
+    :data:`EXACT_DEGREES` run unrolled, one pass per sample; others in blocks of
+    :data:`BLOCK` samples.  Returns the number of ``|theta|`` beyond :data:`SINCOS_LIMIT`.
+    """
+    kernel = _EXACT.get((a.shape[1] - 1, b.shape[1] - 1), _exact_blocked)
+    return int(kernel(theta, a, b, out))
 
 
 # ---------------------------------------------------------------- Calibration.correct

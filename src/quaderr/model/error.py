@@ -325,9 +325,9 @@ def exact_error(theta: ArrayLike, d: Distortion) -> FloatArray:
     wind = expand(fac.winding.astype(np.float64))
     out = np.empty((rows, n), dtype=np.float64)
     fast = compiled(_COMPILED, flat.size)
-    factors = _factors(used_slots, rho_re, rho_im, sgn, const, wind) if fast else None
-    if fast is not None and factors is not None:
-        if fast.exact_error_rows(flat, factors, out) == 0:
+    if fast is not None:
+        a, b = _two_sided(used_slots, rho_re, rho_im, sgn, const, wind, fast.exact_degrees)
+        if fast.exact_error_rows(flat, a, b, out) == 0:
             return out.reshape(shape)
     max_wind = int(np.max(np.abs(wind))) if wind.size else 0
     if 2 * len(used_slots) + 2 * max_wind <= _MAX_DEGREE:
@@ -358,52 +358,58 @@ def exact_error(theta: ArrayLike, d: Distortion) -> FloatArray:
     return out.reshape(shape)
 
 
-def _factors(
+def _two_sided(
     used_slots: list[int],
     rho_re: dict[int, FloatArray],
     rho_im: dict[int, FloatArray],
     sgn: dict[int, FloatArray],
     const: FloatArray,
     wind: FloatArray,
-) -> NDArray[np.float64] | None:
-    """Factors of the compiled exact_error kernel (``_numba_kernels._factor_product``).
+    degrees: Callable[[int, int], tuple[int, int]],
+) -> tuple[FloatArray, FloatArray]:
+    """Coefficients of the compiled exact_error kernel (``_numba_kernels.exact_error_rows``).
 
-    Row ``r``: ``[0] = (cos K_c, sin K_c, 0, 0)``, then one ``(1, Re rho, Im rho, s_j)`` per
-    root, ``|m|`` winding factors ``(0, -1, 0, sign m)`` and identities ``(1, 0, 0, 1)`` up to
-    the smallest of 2, 4, 8 factors that holds every row; None if a row needs more.
+    Notes
+    -----
+    With ``w = e^{-i theta}`` and ``v = e^{i theta} = conj(w)``, the product of the closed
+    form is ``A(w) B(v)``:
+    ``A(w) = e^{i K_c} w^{max(m, 0)} prod_{s_j = +1} (1 - rho_j w)`` (the roots inside) and
+    ``B(v) = v^{max(-m, 0)} prod_{s_j = -1} (1 - conj(rho_j) v)`` (the conjugated factors of
+    the roots outside; ``e^{-i m theta}`` goes to ``A`` for ``m > 0``, to ``B`` for ``m < 0``).
+    Both are expanded here, once per distortion, and returned as ``(rows, degree + 1, 2)``
+    arrays of real and imaginary parts, highest degree first, zero-padded at the top to the
+    degrees that ``degrees(deg A, deg B)`` chooses (the compiled kernels' pairs); the kernel
+    evaluates them by Horner's rule and takes one ``atan2`` of the product.
     """
     rows = const.shape[0]
-    winding = np.abs(wind[:, 0]).astype(np.int64)
-    roots = np.zeros(rows, dtype=np.int64)
-    for j in used_slots:
-        roots += sgn[j][:, 0] != 0
-    needed = int(np.max(roots + winding)) if rows else 0
-    count = next((c for c in (2, 4, 8) if needed <= c), None)
-    if count is None:
-        return None
-    factors = np.zeros((rows, count + 1, 4))
-    factors[:, 0, 0] = np.cos(const[:, 0])
-    factors[:, 0, 1] = np.sin(const[:, 0])
-    factors[:, 1:, 0] = 1.0
-    factors[:, 1:, 3] = 1.0
-    slot = np.ones(rows, dtype=np.int64)
-    index = np.arange(rows)
-    for j in used_slots:
-        use = sgn[j][:, 0] != 0
-        factors[index[use], slot[use]] = np.stack(
-            [np.ones(int(use.sum())), rho_re[j][use, 0], rho_im[j][use, 0], sgn[j][use, 0]],
-            axis=1,
-        )
-        slot += use
-    sign = np.sign(wind[:, 0])
-    for step in range(int(np.max(winding)) if rows else 0):
-        use = winding > step
-        factors[index[use], slot[use]] = np.stack(
-            [np.zeros(int(use.sum())), -np.ones(int(use.sum())), np.zeros(int(use.sum())),
-             sign[use]], axis=1,
-        )
-        slot += use
-    return factors
+    inside = [sgn[j][:, 0] > 0 for j in used_slots]
+    outside = [sgn[j][:, 0] < 0 for j in used_slots]
+    m = wind[:, 0].astype(np.int64)
+    deg_a_rows = sum((use.astype(np.int64) for use in inside), np.zeros(rows, np.int64))
+    deg_b_rows = sum((use.astype(np.int64) for use in outside), np.zeros(rows, np.int64))
+    deg_a_rows += np.maximum(m, 0)
+    deg_b_rows += np.maximum(-m, 0)
+    deg_a, deg_b = degrees(int(np.max(deg_a_rows, initial=0)), int(np.max(deg_b_rows, initial=0)))
+
+    def expand(first: NDArray[np.complex128], degree: int, roots: list[NDArray[np.complex128]],
+               shift: NDArray[np.int64]) -> FloatArray:
+        # lowest degree first: multiply by (1 - x_j w) per root (x_j = 0: the identity)
+        low = np.zeros((rows, degree + 1), dtype=np.complex128)
+        low[:, 0] = first
+        for x in roots:
+            low[:, 1:] -= x[:, None] * low[:, :-1].copy()
+        for k in np.unique(shift[shift > 0]):  # times w^shift
+            sel = shift == k
+            low[sel] = np.concatenate([np.zeros((int(sel.sum()), int(k))), low[sel, :-k]], 1)
+        high = low[:, ::-1]
+        return np.ascontiguousarray(np.stack([high.real, high.imag], axis=-1))
+
+    rho = [rho_re[j][:, 0] + 1j * rho_im[j][:, 0] for j in used_slots]
+    a = expand(np.exp(1j * const[:, 0]), deg_a, [np.where(u, x, 0) for u, x in zip(inside, rho)],
+               np.maximum(m, 0))
+    b = expand(np.ones(rows, dtype=np.complex128), deg_b,
+               [np.where(u, np.conj(x), 0) for u, x in zip(outside, rho)], np.maximum(-m, 0))
+    return a, b
 
 
 def _exact_kernel(

@@ -43,6 +43,11 @@ _COMPILED: list[Any] = []
 def _compile() -> Any:
     import numba
 
+    # numba's vector width is set for the process by the model kernels' module when it is the
+    # first to use numba (quaderr.model._numba_kernels._prefer_512_bit_vectors): import it
+    # first, so that this kernel is compiled the same way whichever of the two runs first.
+    import quaderr.model._numba_kernels  # noqa: F401
+
     @numba.njit(cache=True, nogil=True, fastmath={"reassoc", "contract"})
     def kernel(  # pragma: no cover - compiled; covered through accumulate()
         cos1: FloatArray,
