@@ -122,9 +122,12 @@ DISTORTIONS = {
     "harmonics": Distortion(cos_offset=0.01, sin_amplitude=1.02, sin_phase=0.01,
                             sin_harmonics={2: (0.01, 0.3), 3: (0.005, -0.2)},
                             cos_harmonics={3: (0.004, 0.1), 5: (0.002, 1.0)}),
-    # angle_error: 2 harmonic slots above, 6 here and blocks for order 9; exact_error: 4 and 8
-    # factors, and more (numpy) for order 9
+    # angle_error: 2 harmonic slots above, 6 here and blocks for order 9; exact_error: degree
+    # pairs (2, 0), (2, 2) above, (6, 4) for "harmonics" and order 5, (4, 2) here and the
+    # blocked kernel for order 9 (10, 8)
     "order 3": Distortion(sin_amplitude=0.97, sin_harmonics={3: (0.02, 0.5)}, cos_offset=0.05),
+    "order 5": Distortion(sin_amplitude=0.99, cos_offset=0.02, sin_harmonics={5: (0.01, 0.2)},
+                          cos_harmonics={2: (0.003, 1.0), 4: (0.004, -0.3)}),
     "order 9": Distortion(sin_amplitude=1.01, cos_phase=0.02,
                           sin_harmonics={2: (0.01, 0.3), 9: (0.001, 1.0)},
                           cos_harmonics={4: (0.003, -0.4)}),
@@ -142,6 +145,77 @@ def test_model_kernels_agree_with_numpy(name: str, fn) -> None:  # type: ignore[
     assert float(np.max(np.abs(wrapped_diff(fast, reference)))) <= PATHS_AGREE
     assert np.all(fast > -math.pi)
     assert np.all(fast <= math.pi)
+
+
+@pytest.mark.parametrize("pair", [*numba_kernels.EXACT_DEGREES, (3, 0), (0, 5), (10, 8)])
+def test_exact_kernels_evaluate_the_two_sided_product(pair: tuple[int, int]) -> None:
+    """Each unrolled degree pair (and the blocked kernel for the others) against numpy complex
+    arithmetic: ``arg(A(e^{-it}) B(e^{it}))``, with zero-padded leading coefficients."""
+    rng = np.random.default_rng(16)
+    deg_a, deg_b = pair
+    rows, n = 3, 1500
+    theta = rng.uniform(-30, 30, (rows, n))
+    # roots well inside the unit circle: A and B stay away from 0 on it
+    def poly(degree: int, first: np.ndarray) -> np.ndarray:
+        coef = np.zeros((rows, degree + 1), dtype=complex)  # lowest degree first
+        coef[:, 0] = first
+        for _ in range(degree - 1):  # one degree less: the top coefficient stays zero (padding)
+            root = 0.6 * rng.uniform(0, 1, rows) * np.exp(2j * np.pi * rng.uniform(0, 1, rows))
+            coef[:, 1:] -= root[:, None] * coef[:, :-1].copy()
+        return coef
+
+    a_low = poly(deg_a, np.exp(1j * rng.uniform(-3, 3, rows)))
+    b_low = poly(deg_b, np.ones(rows))
+    w = np.exp(-1j * theta)
+    polyval = np.polynomial.polynomial.polyval
+    expected = np.angle([polyval(w[r], a_low[r]) * polyval(np.conj(w[r]), b_low[r])
+                         for r in range(rows)])
+
+    def parts(low: np.ndarray) -> np.ndarray:
+        high = low[:, ::-1]
+        return np.ascontiguousarray(np.stack([high.real, high.imag], axis=-1))
+
+    out = np.empty((rows, n))
+    assert numba_kernels.exact_error_rows(theta, parts(a_low), parts(b_low), out) == 0
+    assert float(np.max(np.abs(wrapped_diff(out, expected)))) <= 1e-14
+    assert np.all(out > -math.pi)
+    blocked = np.empty((rows, n))
+    numba_kernels._exact_blocked(theta, parts(a_low), parts(b_low), blocked)
+    assert float(np.max(np.abs(wrapped_diff(out, blocked)))) <= 4e-15  # FMA contractions differ
+    # padding: the cheapest unrolled pair that holds the degrees, else the degrees themselves
+    padded = numba_kernels.exact_degrees(deg_a, deg_b)
+    assert padded[0] >= deg_a and padded[1] >= deg_b
+    if pair in numba_kernels.EXACT_DEGREES:
+        assert padded == pair
+
+
+def test_exact_error_runs_compiled_beyond_eight_factors(
+    forced: None, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Orders 5 and 9 (10 and 18 roots) take the compiled kernels, not the numpy fallback."""
+    seen: list[tuple[int, int]] = []
+    kernel = numba_kernels.exact_error_rows
+
+    def spy(theta, a, b, out):  # type: ignore[no-untyped-def]
+        seen.append((a.shape[1] - 1, b.shape[1] - 1))
+        return kernel(theta, a, b, out)
+
+    monkeypatch.setattr(numba_kernels, "exact_error_rows", spy)
+    theta = np.linspace(-4, 4, 101)
+    for name in ("order 5", "order 9"):
+        exact_error(theta, DISTORTIONS[name])
+    assert seen == [(6, 4), (10, 8)]
+
+
+def test_wide_vectors_only_change_the_features_numba_was_given() -> None:
+    import numba
+
+    features = numba.config.CPU_FEATURES
+    if numba_kernels.WIDE_VECTORS:
+        assert features.endswith(",-prefer-256-bit")
+    # numba's code generator exists now: a second call changes nothing
+    assert numba_kernels._prefer_512_bit_vectors() is False
+    assert numba.config.CPU_FEATURES == features
 
 
 def test_model_kernels_agree_on_a_batch_of_every_class(population: Distortion) -> None:

@@ -27,6 +27,7 @@ kernel that inlines ``atan2_kernel`` or ``sincos_kernel`` lives here too.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numba
 import numpy as np
@@ -65,7 +66,8 @@ def _prefer_512_bit_vectors() -> bool:
     """
     from numba.core.registry import cpu_target
 
-    if numba.config.CPU_FEATURES is not None or numba.config.CPU_NAME is not None:
+    config: Any = numba.config  # its attributes are set at run time (mypy cannot see them)
+    if config.CPU_FEATURES is not None or config.CPU_NAME is not None:
         return False
     if "_toplevel_target_context" in vars(cpu_target):
         return False
@@ -77,7 +79,7 @@ def _prefer_512_bit_vectors() -> bool:
         return False
     if not features.get("avx512f"):
         return False  # pragma: no cover - a CPU without AVX-512
-    numba.config.CPU_FEATURES = features.flatten() + ",-prefer-256-bit"
+    config.CPU_FEATURES = features.flatten() + ",-prefer-256-bit"
     return True
 
 

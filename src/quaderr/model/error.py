@@ -303,9 +303,12 @@ def exact_error(theta: ArrayLike, d: Distortion) -> FloatArray:
     conjugate).  Each term is ``atan2(rho_i c - rho_r s, 1 - rho_r c - rho_i s)`` with a minus sign
     on the imaginary part, ``c, s = cos theta, sin theta``.  It is the paper's series summed in
     closed form: ``sum_n r^n sin(n x)/n = atan2(r sin x, 1 - r cos x)``.  The compiled kernels
-    (optional, :mod:`quaderr.model._kernels`) multiply the factors ``1 - rho_j e^{-i theta}``
-    (conjugated for ``s_j = -1``), ``e^{-i m theta}`` and ``e^{i K_c}`` and take one ``atan2`` of
-    the product: the argument of a product is the sum of the arguments mod ``2 pi``.
+    (optional, :mod:`quaderr.model._kernels`) take one ``atan2`` of the product of the factors
+    ``1 - rho_j e^{-i theta}`` (conjugated for ``s_j = -1``), ``e^{-i m theta}`` and
+    ``e^{i K_c}``: the argument of a product is the sum of the arguments mod ``2 pi``.  The
+    factors are multiplied out once per distortion into a polynomial in ``e^{-i theta}`` (the
+    roots inside) and one in ``e^{i theta}`` (those outside), evaluated by Horner's rule
+    (:func:`_two_sided`).
     """
     if not isinstance(d, Distortion):
         raise TypeError(f"d must be a Distortion, got {type(d).__name__}")
@@ -405,10 +408,10 @@ def _two_sided(
         return np.ascontiguousarray(np.stack([high.real, high.imag], axis=-1))
 
     rho = [rho_re[j][:, 0] + 1j * rho_im[j][:, 0] for j in used_slots]
-    a = expand(np.exp(1j * const[:, 0]), deg_a, [np.where(u, x, 0) for u, x in zip(inside, rho)],
-               np.maximum(m, 0))
-    b = expand(np.ones(rows, dtype=np.complex128), deg_b,
-               [np.where(u, np.conj(x), 0) for u, x in zip(outside, rho)], np.maximum(-m, 0))
+    roots_a = [np.where(use, x, 0) for use, x in zip(inside, rho, strict=True)]
+    roots_b = [np.where(use, np.conj(x), 0) for use, x in zip(outside, rho, strict=True)]
+    a = expand(np.exp(1j * const[:, 0]), deg_a, roots_a, np.maximum(m, 0))
+    b = expand(np.ones(rows, dtype=np.complex128), deg_b, roots_b, np.maximum(-m, 0))
     return a, b
 
 
