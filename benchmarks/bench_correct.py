@@ -46,7 +46,7 @@ from typing import Any
 
 import numpy as np
 
-from quaderr.model._kernels import available, set_kernels
+from quaderr.model._kernels import available, use_kernels
 from quaderr.sensor.calibration import Calibration
 from quaderr.sensor.recording import read_recording
 
@@ -86,22 +86,9 @@ def first_call_seconds(cold: bool) -> dict[str, float]:
     return {"setup_s": setup, "first_call_s": first, "second_call_s": second}
 
 
-def on_path(mode: str, fn: Callable[[], Any]) -> Callable[[], Any]:
-    """``fn`` run with the kernels of ``mode`` ("numpy" or "numba")."""
-
-    def run() -> Any:
-        previous = set_kernels(mode)  # type: ignore[arg-type]
-        try:
-            return fn()
-        finally:
-            set_kernels(previous)
-
-    return run
-
-
 def numpy_path(fn: Callable[[], Any]) -> Callable[[], Any]:
     """``fn`` run with the numpy kernels (the fallback of the compiled ones)."""
-    return on_path("numpy", fn)
+    return use_kernels("numpy")(fn)
 
 
 def peak_extra_bytes(fn: Callable[[], np.ndarray]) -> int:
@@ -183,8 +170,8 @@ def main() -> None:
             lambda: _max_err(one_liner_ellipse(ellipse_exact)(s_ell, c_ell), psi_exact),
         ),
         "Calibration.correct (ellipse)": (
-            on_path(fast, lambda: ellipse.correct(sin, cos)),
-            on_path(fast, lambda: _max_err(ellipse_exact.correct(s_ell, c_ell), psi_exact)),
+            use_kernels(fast)(lambda: ellipse.correct(sin, cos)),
+            use_kernels(fast)(lambda: _max_err(ellipse_exact.correct(s_ell, c_ell), psi_exact)),
         ),
         "Calibration.correct (ellipse, numpy path)": (
             numpy_path(lambda: ellipse.correct(sin, cos)),
@@ -195,8 +182,8 @@ def main() -> None:
             lambda: _max_err(interp(s_exact, c_exact), psi_exact),
         ),
         "Calibration.correct (harmonic)": (
-            on_path(fast, lambda: harmonic.correct(sin, cos)),
-            on_path(fast, lambda: _max_err(harmonic.correct(s_exact, c_exact), psi_exact)),
+            use_kernels(fast)(lambda: harmonic.correct(sin, cos)),
+            use_kernels(fast)(lambda: _max_err(harmonic.correct(s_exact, c_exact), psi_exact)),
         ),
         "Calibration.correct (harmonic, numpy path)": (
             numpy_path(lambda: harmonic.correct(sin, cos)),
@@ -206,7 +193,7 @@ def main() -> None:
     # The two paths of each model agree (wrapped difference, radians, on the timed arrays).
     agreement = {
         model: float(np.max(np.abs(_wrapped(
-            on_path(fast, lambda c=cal: c.correct(sin, cos))()
+            use_kernels(fast)(lambda c=cal: c.correct(sin, cos))()
             - numpy_path(lambda c=cal: c.correct(sin, cos))()))))
         for model, cal in (("ellipse", ellipse), ("harmonic", harmonic))
     }

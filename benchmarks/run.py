@@ -33,14 +33,14 @@ import time
 import tracemalloc
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
 from quaderr import Distortion, __version__, angle_error, error_spectrum, exact_error
-from quaderr.model._kernels import available, set_kernels
+from quaderr.model._kernels import available, use_kernels
 from quaderr.model.theory import winding_class
 from reference import converged_reference_spectrum
 
@@ -78,19 +78,6 @@ SIN_HARMONICS = {2: (0.01, 0.3), 3: (0.005, -0.2)}
 COS_HARMONICS = {2: (0.004, 1.1), 3: (0.006, 0.1)}
 
 
-def on_path(mode: str, fn: Callable[[], Any]) -> Callable[[], Any]:
-    """``fn`` run with the kernels of ``mode`` (``"numba"``: compiled, ``"numpy"``)."""
-
-    def run() -> Any:
-        previous = set_kernels(mode)  # type: ignore[arg-type]
-        try:
-            return fn()
-        finally:
-            set_kernels(previous)
-
-    return run
-
-
 def bench_pointwise(n: int, repeats: int, harmonics: bool = False) -> dict[str, Any]:
     """angle_error / exact_error (compiled and numpy path) vs the one-liner and bare arctan2.
 
@@ -116,14 +103,14 @@ def bench_pointwise(n: int, repeats: int, harmonics: bool = False) -> dict[str, 
             c += amp * np.cos(k * theta + ph)
         return (np.arctan2(s, c) - theta + np.pi) % (2 * np.pi) - np.pi
 
-    fast = "numba" if available() else "numpy"
+    fast: Literal["numba", "numpy"] = "numba" if available() else "numpy"
     cases: dict[str, Callable[[], np.ndarray]] = {
         "numpy one-liner": one_liner,
         "bare np.arctan2": lambda: np.arctan2(theta, other),
-        "angle_error": on_path(fast, lambda: angle_error(theta, d)),
-        "exact_error": on_path(fast, lambda: exact_error(theta, d)),
-        "angle_error (numpy path)": on_path("numpy", lambda: angle_error(theta, d)),
-        "exact_error (numpy path)": on_path("numpy", lambda: exact_error(theta, d)),
+        "angle_error": use_kernels(fast)(lambda: angle_error(theta, d)),
+        "exact_error": use_kernels(fast)(lambda: exact_error(theta, d)),
+        "angle_error (numpy path)": use_kernels("numpy")(lambda: angle_error(theta, d)),
+        "exact_error (numpy path)": use_kernels("numpy")(lambda: exact_error(theta, d)),
     }
     # accuracy of what is timed: against the same error in long double on 10^5 samples
     m = min(n, 10**5)

@@ -63,10 +63,9 @@ def kernels(request: pytest.FixtureRequest) -> object:
     A test that compares calls of different sizes needs one path for all of them: in the
     default ``"auto"`` mode large calls take the compiled kernels and small ones numpy.
     """
-    from quaderr.model._kernels import set_kernels
+    from quaderr.model._kernels import use_kernels
 
     if request.param == "numba":
         pytest.importorskip("numba")
-    previous = set_kernels(request.param)
-    yield request.param
-    set_kernels(previous)
+    with use_kernels(request.param) as mode:
+        yield mode

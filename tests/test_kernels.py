@@ -22,6 +22,7 @@ from quaderr.model._kernels import (
     compiled,
     kernels_mode,
     set_kernels,
+    use_kernels,
 )
 from quaderr.sensor.calibration import Calibration
 
@@ -183,10 +184,8 @@ def test_exact_kernels_evaluate_the_two_sided_product(pair: tuple[int, int]) -> 
     numba_kernels._exact_blocked(theta, parts(a_low), parts(b_low), blocked)
     assert float(np.max(np.abs(wrapped_diff(out, blocked)))) <= 4e-15  # FMA contractions differ
     # padding: the cheapest unrolled pair that holds the degrees, else the degrees themselves
-    padded = numba_kernels.exact_degrees(deg_a, deg_b)
-    assert padded[0] >= deg_a and padded[1] >= deg_b
-    if pair in numba_kernels.EXACT_DEGREES:
-        assert padded == pair
+    expected_pad = {(3, 0): (3, 1), (0, 5): (8, 8), (10, 8): (10, 8)}.get(pair, pair)
+    assert numba_kernels.exact_degrees(deg_a, deg_b) == expected_pad
 
 
 def test_exact_error_runs_compiled_beyond_eight_factors(
@@ -290,6 +289,28 @@ def test_correct_kernel_stays_within_the_stated_table_error(model: str, forced: 
 
 
 # ---------------------------------------------------------------------------- the switch
+def test_use_kernels_restores_the_mode_after_a_block_an_error_and_each_decorated_call() -> None:
+    previous = kernels_mode()
+    try:
+        set_kernels("auto")
+        with use_kernels("numpy") as mode:
+            assert mode == "numpy"
+            assert kernels_mode() == "numpy"
+        assert kernels_mode() == "auto"
+        with pytest.raises(RuntimeError), use_kernels("numba"):
+            raise RuntimeError
+        assert kernels_mode() == "auto"
+        on_numpy = use_kernels("numpy")(kernels_mode)
+        assert on_numpy() == "numpy"
+        assert on_numpy() == "numpy"  # entered anew at each call
+        assert kernels_mode() == "auto"
+        with pytest.raises(InputError), use_kernels("gpu"):  # type: ignore[arg-type]
+            pass
+        assert kernels_mode() == "auto"
+    finally:
+        set_kernels(previous)
+
+
 def test_switch_modes_threshold_and_errors(monkeypatch: pytest.MonkeyPatch) -> None:
     previous = kernels_mode()
     try:

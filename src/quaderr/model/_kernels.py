@@ -29,8 +29,10 @@ numbers (they agree to a few ulps; tests/test_kernels.py checks both).
 
 from __future__ import annotations
 
+import contextlib
 import importlib
 import os
+from collections.abc import Iterator
 from types import ModuleType
 from typing import Literal
 
@@ -44,6 +46,7 @@ __all__ = [
     "compiled",
     "kernels_mode",
     "set_kernels",
+    "use_kernels",
 ]
 
 Mode = Literal["auto", "numpy", "numba"]
@@ -68,6 +71,20 @@ def set_kernels(mode: Mode) -> Mode:
     previous = kernels_mode()
     _state["mode"] = _check(mode, "kernels mode")
     return previous
+
+
+@contextlib.contextmanager
+def use_kernels(mode: Mode) -> Iterator[Mode]:
+    """The kernels of ``mode`` inside a ``with`` block, the previous mode restored after it.
+
+    Also a decorator (it is a :class:`contextlib.ContextDecorator`): ``use_kernels("numpy")(fn)``
+    is ``fn`` run on the numpy path at each call, as the benchmarks time it.
+    """
+    previous = set_kernels(mode)
+    try:
+        yield mode
+    finally:
+        set_kernels(previous)
 
 
 def kernels_mode() -> Mode:
