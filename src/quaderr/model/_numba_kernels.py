@@ -16,6 +16,9 @@ one division, polynomials) that LLVM vectorises:
   ``[-pi/4, pi/4]`` and the quadrant by selects.  Absolute error within 2.3e-16 (tested).
   Larger ``|theta|`` (and non-finite ones) are counted and the caller takes the numpy path.
 
+The vector width: on AVX-512 CPUs numba is asked for 512-bit vectors before its first
+compilation (:func:`_prefer_512_bit_vectors`, :data:`WIDE_VECTORS`).
+
 Every kernel is compiled with ``cache=True`` (the first call of a fresh install compiles it,
 later processes load it from ``__pycache__``), ``nogil=True`` (threads calling it run in
 parallel, as with numpy's ufuncs), ``error_model="numpy"`` (no zero-division checks that would
