@@ -155,3 +155,35 @@ def test_undecidable_tangency_warns_on_both_sides(delta: float) -> None:
     dc, harm, _ = Oracle(d).spectrum(8)
     assert abs(float(spec.dc) - dc) <= max(stated)
     assert np.max(np.abs(spec.harmonics - harm)) <= max(stated)
+
+
+@pytest.mark.parametrize("rounding_bounds", [0.5, 1.5])
+def test_cusp_within_rounding_of_the_origin_is_searched(rounding_bounds: float) -> None:
+    """_trig.may_reach_left_half_plane, margin ``4 sigma``: a row is skipped only if ``Re w`` is
+    certified beyond ``ORIGIN_FACTOR sigma`` (where crossing_points counts a tangency) on the
+    whole circle.
+
+    ``w = a + (1 + i)(1 - cos theta)``: a cusp (``w' = 0``) at ``theta = 0``, ``a`` = 0.5 or 1.5
+    rounding bounds ``sigma_w`` from the origin, with ``Re w >= a`` (the lower bound is sharp)
+    and a double zero of ``Im w`` there.  The near-double root of ``z`` is put on the circle
+    (docs/theory.md 6.4), so float64 cannot tell a passage through the origin from a miss, and
+    the spectrum is off by about 1e-9 rad: the undecidable tangency must be counted and the
+    warning must cover the oracle's answer.  With the margin cut to ``0.04 sigma`` the row is
+    skipped, and the spectrum is silently 6e-10 .. 1.1e-9 rad off.
+    """
+    side = -(1 + 1j) / 2
+    gamma = np.array([0, 0, side, 1 + 1j, side])
+    sigma = float(_trig.error_bound(Distortion.from_laurent(gamma).laurent_coefficients()[None])[0])
+    gamma[3] += rounding_bounds * sigma
+    d = Distortion.from_laurent(gamma)
+    d_w = np.zeros((1, 7), complex)
+    d_w[:, :5] = d.laurent_coefficients()
+    assert _trig.may_reach_left_half_plane(d_w, _trig.error_bound(d_w[:, :5])).size == 1
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        spec = error_spectrum(d, 8)
+    stated = [float(m.group(1)) for w in caught
+              if (m := re.search(r"uncertain by up to ([0-9.e+-]+) rad", str(w.message)))]
+    dc, harm, _ = Oracle(d).spectrum(8)
+    off = max(abs(float(spec.dc) - dc), float(np.max(np.abs(spec.harmonics - harm))))
+    assert off <= max([SPEC_TOL, *stated]), f"off by {off:.3g} rad, stated {stated}"
