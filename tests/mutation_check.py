@@ -97,8 +97,6 @@ MUTATIONS: list[tuple[str, str, str, str, str]] = [
     # ------------------------------------------------------------------ metrics.py
     ("metrics.py", r"^PEAK_TOL = np.radians\(1e-6\)$", "PEAK_TOL = np.radians(1e-4)",
      "metrics.PEAK_TOL (sub-ulp window warning)", "1e-6 deg -> 1e-4 deg (x100)"),
-    ("metrics.py", r"^PARSEVAL_FACTOR = 64.0$", "PARSEVAL_FACTOR = 6400.0",
-     "metrics.PARSEVAL_FACTOR (negative-Parseval check)", "x100"),
     ("metrics.py", r"^DILOG_TERMS = 60$", "DILOG_TERMS = 1",
      "metrics.DILOG_TERMS", "60 -> 1"),
     ("metrics.py", r"^DILOG_PAIR = 0.5$", "DILOG_PAIR = 0.5 * 100 ** (1 / 61)",
@@ -133,16 +131,6 @@ NOTES: dict[str, str] = {
         "As QUARTIC_TIGHT: the polish only makes the closed-form roots tight enough to be "
         "kept; the certified bracketing finds the same zeros either way (measured: unpolished "
         "Ferrari roots still pass on 2000 first-order rows)."),
-    "_trig.may_reach_left_half_plane margin 4 sigma": (
-        "Cannot change a result: a crossing needs Re w = -|w| < -ORIGIN_FACTOR sigma_w, so "
-        "every row with a crossing has a lower bound below -2 sigma, far under any margin >= 0 "
-        "(the bound's own rounding is below sigma/2). The margin also keeps undecidable "
-        "tangencies within 2 sigma of the origin searched."),
-    "metrics.PARSEVAL_FACTOR (negative-Parseval check)": (
-        "Cannot change a result: the head is a float sum of squares (never negative), so the "
-        "check fires only for a tail below -bound, i.e. inconsistent roots or jumps (a bug); "
-        "no consistent input comes near it, looser or not. Tightened to 0 it would raise on "
-        "rounding (tests/test_edges.py::test_parseval_clamp_only_within_rounding)."),
     "_trig coefficient rounding of p (inclusion disks)": (
         "A rigour margin (the disks must hold the roots of the exact p, not only of the "
         "rounded one). 100x either way moved no result beyond what the code states: on the "
@@ -164,10 +152,6 @@ NOTES: dict[str, str] = {
         "tiny roots (a + u^3 + b u^4) that converge in a few iterations."),
     "_trig.aberth stop (step and residual 4 EPS)": (
         "As the iterations: the rows Aberth gets converge quadratically past the looser stop."),
-    "metrics.DILOG_PAIR (pairs given a closed-form tail)": (
-        "A skipped pair at |x| = 0.539 leaves a remainder below 1.1e-20 |c_a c_b| (below "
-        "EPS^2 at 0.5); the rms moves by its square root only where the rms itself is below "
-        "about 1e-10 rad, and no test distortion combines so small an rms with such pairs."),
 }
 
 

@@ -21,7 +21,8 @@ from oracle import Oracle
 from quaderr import Distortion, angle_error, error_spectrum, exact_error, wrap
 from quaderr._warnings import QuaderrWarning
 from quaderr.model import error_metrics
-from quaderr.model.metrics import _nonnegative_power
+from quaderr.model.metrics import _parseval_power
+from quaderr.model.theory import factorize, harmonic_components, jump_points
 
 DEG = 180 / np.pi
 SPEC_TOL = np.radians(1e-9)
@@ -167,11 +168,18 @@ def test_crowded_stationary_points_of_high_orders() -> None:
         assert abs(float(m.minimum) - inf) < 1e-12
 
 
-def test_parseval_clamp_only_within_rounding() -> None:
-    bound = np.array([1e-15])
-    assert _nonnegative_power(np.array([-0.5e-15]), bound)[0] == 0.0
-    with pytest.raises(ArithmeticError, match="Parseval"):
-        _nonnegative_power(np.array([-3e-15]), bound)
+def test_parseval_clamp_on_an_error_free_curve() -> None:
+    # w = |u - r|^2 > 0: amplitude modulation only, the error is 0 everywhere.  The root pair
+    # r, 1/conj r cancels in every H_n, and the computed Parseval sum comes out -1.2e-29: the
+    # clamp at 0 (docs/theory.md 6.7) gives rms 0, not nan.
+    r = 0.8
+    d = Distortion.from_laurent(np.array([0, 0, -r, 1 + r * r, -r]))
+    fac = factorize(d)
+    comps = harmonic_components(fac, jump_points(fac))
+    assert _parseval_power(comps.weight, comps.base)[0] < 0
+    _, _, rms = Oracle(d).spectrum(1)
+    assert rms < 1e-15
+    assert abs(float(error_metrics(d).rms) - rms) <= SPEC_TOL
 
 
 def test_tiny_harmonic_keeps_its_phase() -> None:

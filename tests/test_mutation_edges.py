@@ -187,3 +187,32 @@ def test_cusp_within_rounding_of_the_origin_is_searched(rounding_bounds: float) 
     dc, harm, _ = Oracle(d).spectrum(8)
     off = max(abs(float(spec.dc) - dc), float(np.max(np.abs(spec.harmonics - harm))))
     assert off <= max([SPEC_TOL, *stated]), f"off by {off:.3g} rad, stated {stated}"
+
+
+def test_cancelling_root_pair_at_the_pair_threshold() -> None:
+    """metrics.DILOG_PAIR: the Parseval pairs left without a remainder (``|x_ab| <=`` it) cost
+    at most ``sqrt(R(DILOG_PAIR) / 2)`` in the rms, which must stay inside 1e-9 deg.
+
+    The worst case: a root pair ``r_1``, ``r_2 ~ 1/conj r_1`` whose two components nearly cancel
+    (the error is ~1e-12 rad, its power ~1e-24), with bases of modulus ``sqrt(tau)(1 - 3 delta)``
+    and ``sqrt(tau)(1 + delta)`` around the threshold ``tau`` (read from the code), so that the
+    pairs (1, 1) and (1, 2) are left out and (2, 2) is not: the power is then off by ``R(tau)``.
+    At ``tau = 0.5`` that moves the rms by 8.2e-12 rad (inside 1.7e-11); at 0.539 by 1.1e-10.
+    """
+    from quaderr.model import metrics
+    from quaderr.model.theory import factorize, harmonic_components
+
+    tau, delta, phase = metrics.DILOG_PAIR, 1e-12, np.exp(0.4j)
+    r1 = np.sqrt(tau) * (1 - 3 * delta) * phase
+    r2 = phase / (np.sqrt(tau) * (1 + delta))
+    lead = -np.conj(r1)  # w = lead (u - r1)(u - r2) / u ~ |u - r1|^2 > 0
+    d = Distortion.from_laurent(np.array([0, 0, lead * r1 * r2, -lead * (r1 + r2), lead]))
+    fac = factorize(d)
+    comps = harmonic_components(fac, jump_points(fac))
+    base = comps.base[0][comps.weight[0] != 0]
+    x = np.abs(base[:, None] * np.conj(base[None, :]))
+    assert np.sort(x.ravel()).tolist() == pytest.approx([tau] * 4, rel=1e-10)
+    assert np.sum(x <= tau) == 3  # (1, 1), (1, 2), (2, 1) left out
+    _, _, rms = Oracle(d).spectrum(1)
+    assert rms < 1e-11
+    assert abs(float(error_metrics(d).rms) - rms) <= SPEC_TOL

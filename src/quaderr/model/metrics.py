@@ -32,30 +32,37 @@ TWO_PI_F = 2.0 * np.pi
 #: +-pi at a crossing is approached within this only in a window narrower than the float64 spacing
 #: of theta there, ``error_metrics`` warns with that window's width (docs/theory.md 6.6).
 PEAK_TOL = np.radians(1e-6)
-#: Rounding bound of the Parseval double sum, in units of ``EPS * sum |c_a c_b Li2|`` (one
-#: rounding per product and per addition of ``N^2`` terms, pairwise summation: ``4 log2(N^2) + 8``
-#: is below 64 for N < 2^7 components).  A computed power below ``-bound`` cannot be rounding: it
-#: raises instead of being clamped to zero (docs/theory.md 6.7).
-PARSEVAL_FACTOR = 64.0
 
 
-#: Harmonics summed directly before the closed-form remainder; for ``|x| <= DILOG_PAIR`` the
-#: remainder ``sum_{n>60} x^n / n^2 < 2^-60 / 3600`` is below ``EPS^2``.
+#: Harmonics summed directly (squares after the cancellation inside each ``H_n``) before the
+#: remainder ``R(x) = sum_{n>60} x^n / n^2`` of each pair.
 DILOG_TERMS = 60
-#: Pairs ``x_ab = base_a conj(base_b)`` with ``|x_ab|`` above this get the closed-form tail
-#: ``Li2(x) - sum_{n<=60} x^n / n^2``; for the others the tail is below ``EPS^2`` (above).
+#: Pairs ``x_ab = base_a conj(base_b)`` with ``|x_ab|`` at most this get no remainder.  Bound: it
+#: is below ``2^-61 / (61^2 (1 - 1/2)) = 2.3e-22 |c_a c_b|``.  The worst case for the rms is a
+#: cluster of nearly cancelling components (a root pair ``r``, ``1/conj r``, whose errors cancel)
+#: straddling this threshold with a power far below that: the rms is then off by up to
+#: ``sqrt(2.3e-22 / 2) = 1.1e-11 rad``, inside the 1e-9 deg (1.7e-11 rad) promised.  A threshold
+#: of 0.539 leaves ``2.5e-20 |c_a c_b|`` and 1.1e-10 rad (tests/test_mutation_edges.py::
+#: test_cancelling_root_pair_at_the_pair_threshold).
 DILOG_PAIR = 0.5
+#: Pairs with ``DILOG_PAIR < |x_ab| <= DILOG_SERIES`` get ``R(x)`` summed as its series, to
+#: relative rounding (about 12 EPS of ``sum |x^n| / n^2`` for ``|x| <= 0.9``).  Above it ``R`` is
+#: ``Li2(x) - sum_{n<=60} x^n / n^2``, whose rounding ``EPS |Li2(x)|`` is absolute: in a cluster
+#: of cancelling components it does not cancel, so it is kept to ``|x|`` near 1 (roots near the
+#: circle), where the series would need thousands of terms.
+DILOG_SERIES = 0.9
 
 
 def _parseval_power(
     weight: NDArray[np.complex128], base: NDArray[np.complex128]
-) -> tuple[FloatArray, FloatArray]:
-    """``sum_n |H_n|^2`` with ``n H_n = sum_a weight_a base_a^n``, and its rounding bound.
+) -> FloatArray:
+    """``sum_n |H_n|^2`` with ``n H_n = sum_a weight_a base_a^n`` (``|base_a| <= 1``).
 
     The first ``DILOG_TERMS`` harmonics are summed directly (squares after the cancellation
     inside each ``H_n``, so clustered roots cost nothing); the rest in closed form,
-    ``sum_{a,b} c_a conj(c_b) [Li2(x_ab) - sum_{n<=N} x_ab^n / n^2]``, which only pairs with
-    ``|x_ab| > 1/2`` feed (for the others the remainder is below ``EPS^2``).
+    ``sum_{a,b} c_a conj(c_b) R(x_ab)``, ``R(x) = sum_{n>N} x^n / n^2`` (:func:`_dilog_remainder`),
+    which only pairs with ``|x_ab| > DILOG_PAIR`` feed (the others are below
+    ``2.3e-22 |c_a c_b|``, see ``DILOG_PAIR``).
     """
     # Components of zero weight add exact zeros: move the used ones of each row to the front
     # (stable) and drop the columns no row uses.  The sum over components runs column by column
@@ -83,38 +90,46 @@ def _parseval_power(
     upper = np.triu(np.ones((width, width), dtype=bool))
     big = (np.abs(pair) > DILOG_PAIR) & (coupling != 0) & upper
     tail = np.zeros(weight.shape[0])
-    bound = PARSEVAL_FACTOR * EPS * head
     if np.any(big):
         x = pair[big]
         rows, first, second = np.nonzero(big)
         twice = np.where(first < second, 2.0, 1.0)
-        partial = np.zeros_like(x)
-        size = np.zeros(x.shape)
-        px = np.ones_like(x)
-        abs_x = np.abs(x)
-        pa = np.ones(x.shape)
+        rest = _dilog_remainder(x)
+        np.add.at(tail, rows, twice * (coupling[big] * rest).real)
+    return head + tail
+
+
+def _dilog_remainder(x: NDArray[np.complex128]) -> NDArray[np.complex128]:
+    """``R(x) = sum_{n > DILOG_TERMS} x^n / n^2`` for ``|x| <= 1``.
+
+    For ``|x| <= DILOG_SERIES`` the series itself, summed until ``|x|^n < EPS / 16`` (the rest is
+    below ``EPS |R| / 16 / (1 - |x|)``); above it the closed form
+    ``Li2(x) - sum_{n<=N} x^n / n^2`` (``Li2(x) = spence(1 - x)``).
+    """
+    abs_x = np.abs(x)
+    rest = np.zeros_like(x)
+    series = abs_x <= DILOG_SERIES
+    if np.any(series):
+        xs, top = x[series], float(np.max(abs_x[series]))
+        count = int(np.ceil(np.log(EPS / 16) / np.log(top))) if top > 0 else 0
+        px = np.ones_like(xs)
+        for _ in range(DILOG_TERMS):
+            px = px * xs
+        acc = np.zeros_like(xs)
+        for n in range(DILOG_TERMS + 1, DILOG_TERMS + 1 + count):
+            px = px * xs
+            acc += px * (1.0 / (n * n))
+        rest[series] = acc
+    closed = ~series
+    if np.any(closed):
+        xc = x[closed]
+        partial = np.zeros_like(xc)
+        px = np.ones_like(xc)
         for n in range(1, DILOG_TERMS + 1):
-            px = px * x
+            px = px * xc
             partial += px * (1.0 / (n * n))
-            pa = pa * abs_x
-            size += pa * (1.0 / (n * n))
-        li2 = spence(1.0 - x)
-        rest = coupling[big] * (li2 - partial)
-        np.add.at(tail, rows, twice * rest.real)
-        scale = np.abs(coupling[big]) * (np.abs(li2) + size)
-        np.add.at(bound, rows, PARSEVAL_FACTOR * EPS * twice * scale)
-    return head + tail, bound
-
-
-def _nonnegative_power(power: FloatArray, bound: FloatArray) -> FloatArray:
-    """``sum_n |n H_n|^2 / n^2`` is a sum of squares: clamp rounding noise within ``bound``."""
-    if np.any(power < -bound):
-        worst = float(np.min(power + bound))
-        raise ArithmeticError(
-            f"Parseval sum is negative beyond its rounding bound (by {-worst:.3g}): the jump "
-            "points or roots are inconsistent; please report this distortion"
-        )
-    return np.maximum(power, 0.0)
+        rest[closed] = spence(1.0 - xc) - partial
+    return rest
 
 
 @dataclass(frozen=True)
@@ -205,7 +220,9 @@ def error_metrics(d: Distortion) -> ErrorMetrics:
       the curve passes through the origin.
     * rms: Parseval with the exact harmonics ``H_n = (1/n) sum_a c_a z_a^n``:
       ``mean eps^2 = C0^2 + (1/2) sum_n |H_n|^2``, the first 60 terms summed directly and the
-      rest in closed form with the dilogarithm ``Li2(x) = spence(1 - x)`` -- no truncation.
+      rest pair by pair, ``sum_{n>60} x^n / n^2`` as a series or with the dilogarithm
+      ``Li2(x) = spence(1 - x)`` near ``|x| = 1``; pairs with ``|x| <= 1/2`` are left out (below
+      ``2.3e-22 |c_a c_b|``).
     """
     if not isinstance(d, Distortion):
         raise TypeError(f"d must be a Distortion, got {type(d).__name__}")
@@ -217,8 +234,15 @@ def error_metrics(d: Distortion) -> ErrorMetrics:
 
     # rms via Parseval + dilogarithm
     weight, base = comps.weight, comps.base
-    power, bound = _parseval_power(weight, base)
-    mean_square = comps.dc**2 + 0.5 * _nonnegative_power(power, bound)
+    # The clamp needs no tolerance and hides nothing: every base has |base| <= 1 (conj r for
+    # |r| < 1 or on the circle, 1/r for |r| >= 1, e^{-i theta_j} for jumps; each to an ulp), so
+    # the exact sum is sum_n |sum_a weight_a base_a^n|^2 / n^2 >= 0 for ANY weights, and
+    # max(power, 0) is never farther from it than the computed power.  Nor would a check of the
+    # sign catch inconsistent roots or jumps: wrong weights keep the sum of squares, and a root
+    # on the wrong side (|base| > 1) gave positive sums in every case tried (roots 1e-1 .. 1e-12
+    # inside the circle, one flipped), so a negative power is rounding (docs/theory.md 6.7).
+    power = _parseval_power(weight, base)
+    mean_square = comps.dc**2 + 0.5 * np.maximum(power, 0.0)
     rms = np.sqrt(mean_square)
 
     extrema = _extrema(d, fac, jumps, "error_metrics")
