@@ -451,7 +451,11 @@ def may_reach_left_half_plane(d: ComplexArray, sigma: FloatArray) -> IntArray:
 
     Every row except those with ``Re d_0 - sum_{p>0} |d_p + conj d_{-p}| > 4 sigma``, a lower
     bound of ``Re w`` on the whole circle; ``sigma`` is the rounding bound of the evaluation of
-    ``w`` (the bound's own rounding, a few ``EPS sum |d_p|``, is far inside the margin).
+    ``w``.  The margin: the caller counts a zero of ``Im w`` where the evaluated ``Re w <= 2
+    sigma`` (``theory.ORIGIN_FACTOR``), which is possible only where the exact ``Re w <= 3
+    sigma``; the bound's own rounding (a few ``EPS sum |d_p|``, below ``sigma``) takes the rest.
+    A cusp of the curve within rounding of the origin needs it (tests/test_mutation_edges.py::
+    test_cusp_within_rounding_of_the_origin_is_searched).
     """
     centre = (d.shape[-1] - 1) // 2
     pairs = d[:, centre + 1 :] + np.conj(d[:, centre - 1 :: -1])
