@@ -5,7 +5,16 @@ spectrum.py, _trig.py, error.py), loosening it by 100x must make at least one te
 
 Run from the repository root::
 
-    python tests/mutation_check.py [--markdown docs/mutation_table.md] [LABEL_FILTER]
+    python tests/mutation_check.py [--markdown docs/mutation_table.md] [FILTER ...]
+
+The committed table is kept as rows in ``docs/mutation_rows.json`` (the results of the last run
+of each row) so that it can be regenerated in parts: ::
+
+    python tests/mutation_check.py "PARSEVAL" --update docs/mutation_rows.json
+
+reruns only the rows whose text contains "PARSEVAL", replaces them in the JSON, records which
+rows were rerun when (and on which commit) and rewrites docs/mutation_table.md from the JSON.
+``--update JSON --combine part*.json`` takes the rows of ``--rows`` files instead of running.
 
 Each mutation rewrites one expression in the source, runs the model tests (``-x``: the first
 failure stops), and restores the file byte for byte.  The default suite runs first; only if it
@@ -24,6 +33,7 @@ import re
 import subprocess
 import sys
 import time
+from datetime import UTC, datetime
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -169,9 +179,97 @@ def _run(env: dict[str, str]) -> str | None:
     return None
 
 
+Row = tuple[str, str, str, str]
+DEFAULT_TABLE = ROOT / "docs" / "mutation_table.md"
+
+
+def _commit() -> str:
+    """Short hash of HEAD, with ``+changes`` if src/ or tests/ differ from it."""
+    try:
+        head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT,
+                              capture_output=True, text=True, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--", "src", "tests"], cwd=ROOT,
+                               capture_output=True, text=True, check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+    return head + ("+changes" if dirty else "")
+
+
+def _now() -> str:
+    return datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC")
+
+
+def _mode(args: argparse.Namespace) -> str:
+    if args.ci_only:
+        return "CI=true only"
+    return "default only" if args.default_only else "default, then CI=true"
+
+
+def _load_parts(files: list[Path]) -> tuple[dict[tuple[str, str], Row], list[dict[str, object]]]:
+    """Rows of ``--rows`` files (a later file's row replaces an earlier one) and their runs."""
+    merged: dict[tuple[str, str], Row] = {}
+    runs: list[dict[str, object]] = []
+    for f in files:
+        data = json.loads(f.read_text())
+        rows = [(str(r[0]), str(r[1]), str(r[2]), str(r[3])) for r in data["rows"]]
+        merged |= {(r[0], r[1]): r for r in rows}
+        runs.append({"when": data.get("when", "unknown"), "commit": data.get("commit", "unknown"),
+                     "mode": data.get("mode", "unknown"), "minutes": float(data["minutes"]),
+                     "rows": [r[0] + " | " + r[1] for r in rows], "source": str(f)})
+    return merged, runs
+
+
+def _update(path: Path, new: dict[tuple[str, str], Row], run: dict[str, object],
+            markdown: Path) -> int:
+    """Replace rows of the table JSON ``path``, record ``run``, rewrite ``markdown`` from it."""
+    data = json.loads(path.read_text()) if path.exists() else {"rows": [], "runs": []}
+    runs: list[dict[str, object]] = list(data["runs"])
+    runs.append(run)
+    index = len(runs) - 1
+    table = {(r["constant"], r["tried"]): r for r in data["rows"]}
+    for key, row in new.items():
+        table[key] = {"constant": row[0], "tried": row[1], "failed": row[2], "suite": row[3],
+                      "run": index}
+    order = {(m[3], m[4]): i for i, m in enumerate(MUTATIONS)}
+    dropped = [f"{k[0]} | {k[1]}" for k in table if k not in order]
+    if dropped:
+        run["dropped (no longer in MUTATIONS)"] = dropped
+    rows = [table[k] for k in sorted((k for k in table if k in order), key=order.__getitem__)]
+    missing = [k for k in order if k not in table]
+    path.write_text(json.dumps({"rows": rows, "runs": runs}, indent=1) + "\n")
+    by_key = {(r["constant"], r["tried"]): r for r in rows}
+    lines: list[tuple[str, str, str, str, str]] = []
+    for key in order:
+        if key in by_key:
+            r = by_key[key]
+            lines.append((r["constant"], r["tried"], r["failed"], r["suite"], str(r["run"] + 1)))
+        else:
+            lines.append((*key, "NOT RUN", "-", "-"))
+    history = ["## Runs", "",
+               "The `run` column of the table refers to these runs (oldest first).", ""]
+    for i, r in enumerate(runs):
+        names = r.get("rows", [])
+        if isinstance(names, list) and len(names) <= 6:
+            what = "rows " + "; ".join(f"`{_cell(n)}`" for n in names)
+        else:
+            what = f"{len(names)} rows" if isinstance(names, list) else str(names)
+        note = f" ({r['note']})" if "note" in r else ""
+        minutes = r["minutes"]
+        took = "time not recorded" if minutes is None else f"{float(str(minutes)):.1f} min"
+        gone = r.get("dropped (no longer in MUTATIONS)")
+        if isinstance(gone, list) and gone:
+            note += "; dropped, no longer mutations: " + "; ".join(f"`{_cell(g)}`" for g in gone)
+        history.append(f"{i + 1}. {r['when']}, commit `{r['commit']}`, {r['mode']}: {what}, "
+                       f"{took}{note}")
+    if missing:
+        history += ["", f"{len(missing)} mutation(s) never run: see `NOT RUN` rows."]
+    return _report(lines, None, markdown, history=history, source=path)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("only", nargs="?", default="", help="run mutations whose text has this")
+    parser.add_argument("only", nargs="*", default=[],
+                        help="run the mutations whose text contains any of these")
     parser.add_argument("--markdown", type=Path, help="write the table to this file")
     parser.add_argument("--default-only", action="store_true", help="skip the CI=true stage")
     parser.add_argument("--ci-only", action="store_true",
@@ -180,12 +278,25 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--shard", default="1/1", help="K/N: run every N-th mutation from K")
     parser.add_argument("--rows", type=Path, help="write the rows as JSON (for --combine)")
     parser.add_argument("--combine", type=Path, nargs="*", help="table from --rows files only")
+    parser.add_argument(
+        "--update", type=Path, metavar="JSON",
+        help="replace the rows run (or those of --combine files) in this table JSON "
+             "(docs/mutation_rows.json) and rewrite --markdown (default docs/mutation_table.md) "
+             "from it")
     args = parser.parse_args(argv)
+    if args.combine and args.update:
+        parts, runs = _load_parts(args.combine)
+        run = {"when": ", ".join(sorted({str(r["when"]) for r in runs})),
+               "commit": ", ".join(sorted({str(r["commit"]) for r in runs})),
+               "mode": ", ".join(sorted({str(r["mode"]) for r in runs})),
+               "minutes": sum(float(str(r["minutes"])) for r in runs),
+               "rows": sorted(f"{k[0]} | {k[1]}" for k in parts),
+               "note": "from " + ", ".join(str(f) for f in args.combine)}
+        return _update(args.update, parts, run, args.markdown or DEFAULT_TABLE)
     if args.combine:
         # a later file's row replaces an earlier one of the same mutation (a rerun)
-        merged = {(r[0], r[1]): tuple(r) for f in args.combine
-                  for r in json.loads(f.read_text())["rows"]}
-        minutes = sum(json.loads(f.read_text())["minutes"] for f in args.combine)
+        merged, runs = _load_parts(args.combine)
+        minutes = sum(float(str(r["minutes"])) for r in runs)
         order = {(m[3], m[4]): i for i, m in enumerate(MUTATIONS)}
         for key in order:
             merged.setdefault(key, (*key, "NOT RUN in these parts", "-"))
@@ -194,12 +305,13 @@ def main(argv: list[str] | None = None) -> int:
     shard, shards = (int(v) for v in args.shard.split("/"))
     base = {k: v for k, v in os.environ.items() if k not in ("CI", "QUADERR_FULL_EDGES")}
     base |= {"PYTHONPATH": str(ROOT / "src"), "PYTHONDONTWRITEBYTECODE": "1"}
-    rows: list[tuple[str, str, str, str]] = []
+    rows: list[Row] = []
+    when, commit = _now(), _commit()
     start = time.monotonic()
     for index, (name, pattern, replacement, constant, tried) in enumerate(MUTATIONS):
         if index < args.start or index % shards != shard - 1:
             continue
-        if args.only not in f"{name} {constant} {tried}":
+        if args.only and not any(f in f"{name} {constant} {tried}" for f in args.only):
             continue
         path = MODEL / name
         original = path.read_bytes()
@@ -221,12 +333,24 @@ def main(argv: list[str] | None = None) -> int:
             path.write_bytes(original)
         if path.read_bytes() != original:
             raise SystemExit(f"{path} was not restored")
-        green = "CI=true" if args.ci_only else "both"
+        green = "CI=true" if args.ci_only else ("default (CI not run)" if args.default_only
+                                                else "both")
         rows.append((constant, tried, failed or "NOTHING FAILED", suite if failed else green))
         print(" | ".join(rows[-1]), flush=True)
     minutes = (time.monotonic() - start) / 60
     if args.rows:
-        args.rows.write_text(json.dumps({"rows": rows, "minutes": minutes}))
+        args.rows.write_text(json.dumps({"rows": rows, "minutes": minutes, "when": when,
+                                         "commit": commit, "mode": _mode(args)}, indent=1))
+    if args.update:
+        if not rows:
+            raise SystemExit(f"no mutation matches {args.only}: nothing to update")
+        run = {"when": when, "commit": commit, "mode": _mode(args), "minutes": minutes,
+               "rows": [f"{r[0]} | {r[1]}" for r in rows]}
+        if args.only:
+            run["note"] = "filter " + " ".join(repr(f) for f in args.only)
+        status = _update(args.update, {(r[0], r[1]): r for r in rows}, run,
+                         args.markdown or DEFAULT_TABLE)
+        return status if all(r[2] != "NOTHING FAILED" for r in rows) else 1
     return _report(rows, minutes, args.markdown)
 
 
@@ -234,17 +358,36 @@ def _cell(text: str) -> str:
     return text.replace("|", "\\|")
 
 
-def _report(rows: list[tuple[str, ...]], minutes: float, markdown: Path | None) -> int:
+def _report(rows: list[tuple[str, ...]], minutes: float | None, markdown: Path | None, *,
+            history: list[str] | None = None, source: Path | None = None) -> int:
     ok = all(r[2] not in ("NOTHING FAILED",) and not r[2].startswith(("PATTERN", "NOT RUN"))
              for r in rows)
     if markdown:
+        if source is not None:
+            resolved = source.resolve()
+            name = resolved.relative_to(ROOT) if resolved.is_relative_to(ROOT) else source
+            how = [
+                f"Generated from `{name}` (the last result of each row) by",
+                f"`python tests/mutation_check.py FILTER --update {name}`, which reruns the rows",
+                "whose text contains FILTER (one or more) and replaces them there",
+                "(`--update ... --combine part*.json` takes the rows of `--rows` files instead).",
+                "The `run` column says which run of the list under the table produced each",
+                "row.  Do not edit by hand.  Each row loosens one tolerance",
+            ]
+        else:
+            how = [
+                "Generated by `python tests/mutation_check.py --markdown docs/mutation_table.md`",
+                "(or in parts: `--shard K/N`, `--start I`, `--ci-only`, each with `--rows part."
+                "json`,",
+                "then `--combine part*.json --markdown docs/mutation_table.md`; a later part's "
+                "row",
+                "replaces an earlier one).  Do not edit by hand.  Each row loosens one tolerance",
+            ]
+        extra = " run |" if source is not None else ""
         lines = [
             "# Mutation table of the exact model (issue 7)",
             "",
-            "Generated by `python tests/mutation_check.py --markdown docs/mutation_table.md`",
-            "(or in parts: `--shard K/N`, `--start I`, `--ci-only`, each with `--rows part.json`,",
-            "then `--combine part*.json --markdown docs/mutation_table.md`; a later part's row",
-            "replaces an earlier one).  Do not edit by hand.  Each row loosens one tolerance",
+            *how,
             "constant or threshold of `src/quaderr/model` (or tightens it, where so marked),",
             "runs the model tests with `-x` and restores the source: first the default suite",
             "and, only if that stays green, again with `CI=true` (the whole near-degenerate",
@@ -252,19 +395,22 @@ def _report(rows: list[tuple[str, ...]], minutes: float, markdown: Path | None) 
             "default test too.  The suite column says which run failed (`both`: neither).",
             "\"Loosened\" is the direction in which the code checks less or accepts more.",
             "",
-            "| constant | mutation tried | first failing test | suite |",
-            "|---|---|---|---|",
-            *(f"| {_cell(c)} | {_cell(t)} | `{f}` | {s} |" for c, t, f, s in rows),
+            f"| constant | mutation tried | first failing test | suite |{extra}",
+            "|---|---|---|---|" + ("---|" if extra else ""),
+            *(f"| {_cell(r[0])} | {_cell(r[1])} | `{r[2]}` | {r[3]} |"
+              + (f" {r[4]} |" if extra else "") for r in rows),
             "",
-            f"{len(rows)} mutations, {'all red' if ok else 'NOT all red'}; "
-            f"{minutes:.0f} min of runs on this machine.",
+            f"{len(rows)} mutations, {'all red' if ok else 'NOT all red'}"
+            + (f"; {minutes:.0f} min of runs on this machine." if minutes is not None else "."),
             "",
         ]
+        if history:
+            lines += [*history, ""]
         green = [r for r in rows if r[2] == "NOTHING FAILED"]
         if green:
             lines += ["## Rows that stay green, and why", ""]
-            for c, t, _f, _s in green:
-                lines += [f"* **{c}** ({t}): {NOTES.get(c, 'not analysed yet.')}", ""]
+            for r in green:
+                lines += [f"* **{r[0]}** ({r[1]}): {NOTES.get(r[0], 'not analysed yet.')}", ""]
         markdown.write_text("\n".join(lines))
     return 0 if ok else 1
 
