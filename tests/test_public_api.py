@@ -10,11 +10,12 @@ import pytest
 import quaderr
 
 #: Exactly the names quaderr exported before the wings (commit b77947a), plus InputError (the
-#: validation error, issue 7); no more, no fewer.
+#: validation error, issue 7) and the warning classes a caller filters on; no more, no fewer.
 QUADERR = {
     "Attribution", "Calibration", "Contribution", "CorrectionAssessment", "CourseFit",
     "Distortion", "EllipseFit", "ErrorFit", "ErrorMetrics", "FamilyFit", "HarmonicFit",
-    "InputError", "QuaderrWarning", "Recording", "Spectrum", "SweepResult", "__version__",
+    "IllConditionedWarning", "InputError", "JumpUncertaintyWarning", "PartialArcWarning",
+    "QuaderrWarning", "Recording", "Spectrum", "SweepResult", "__version__",
     "angle_error", "attribute", "error_metrics", "error_spectrum", "exact_error", "export_c",
     "fit_course", "fit_ellipse", "fit_ellipse_chunks", "fit_error", "fit_harmonic",
     "fit_harmonic_chunks", "paper", "read_recording", "spectrum_of", "sweep", "theory", "wrap",

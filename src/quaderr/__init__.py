@@ -10,7 +10,12 @@ re-exported here.  Everything works in radians.
 from quaderr import paper
 from quaderr._errors import InputError
 from quaderr._version import __version__
-from quaderr._warnings import QuaderrWarning
+from quaderr._warnings import (
+    IllConditionedWarning,
+    JumpUncertaintyWarning,
+    PartialArcWarning,
+    QuaderrWarning,
+)
 from quaderr.model import (
     Distortion,
     ErrorMetrics,
@@ -55,7 +60,10 @@ __all__ = [
     "ErrorMetrics",
     "FamilyFit",
     "HarmonicFit",
+    "IllConditionedWarning",
     "InputError",
+    "JumpUncertaintyWarning",
+    "PartialArcWarning",
     "QuaderrWarning",
     "Recording",
     "Spectrum",
