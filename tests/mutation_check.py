@@ -10,10 +10,11 @@ Run from the repository root::
 The committed table is kept as rows in ``docs/mutation_rows.json`` (the results of the last run
 of each row) so that it can be regenerated in parts: ::
 
-    python tests/mutation_check.py "PARSEVAL" --update docs/mutation_rows.json
+    python tests/mutation_check.py "PEAK_TOL" "DILOG" --update docs/mutation_rows.json
 
-reruns only the rows whose text contains "PARSEVAL", replaces them in the JSON, records which
-rows were rerun when (and on which commit) and rewrites docs/mutation_table.md from the JSON.
+reruns only the rows whose text contains "PEAK_TOL" or "DILOG", replaces them in the JSON,
+records which rows were rerun when (and on which commit) and rewrites docs/mutation_table.md
+from the JSON.
 ``--update JSON --combine part*.json`` takes the rows of ``--rows`` files instead of running.
 
 Each mutation rewrites one expression in the source, runs the model tests (``-x``: the first
