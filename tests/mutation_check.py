@@ -30,6 +30,7 @@ ROOT = Path(__file__).resolve().parents[1]
 MODEL = ROOT / "src" / "quaderr" / "model"
 # Targeted, fast tests first; the slow population cross-check last.
 TESTS = [
+    "tests/test_trig_isolation.py",
     "tests/test_mutation_edges.py", "tests/test_edges.py", "tests/test_fast_paths.py",
     "tests/test_theory.py", "tests/test_metrics.py", "tests/test_spectrum.py",
     "tests/test_error.py", "tests/test_accuracy.py",
@@ -143,22 +144,12 @@ NOTES: dict[str, str] = {
         "check fires only for a tail below -bound, i.e. inconsistent roots or jumps (a bug); "
         "no consistent input comes near it, looser or not. Tightened to 0 it would raise on "
         "rounding (tests/test_edges.py::test_parseval_clamp_only_within_rounding)."),
-    "_trig coefficient rounding of p (inclusion disks)": (
-        "A rigour margin (the disks must hold the roots of the exact p, not only of the "
-        "rounded one). 100x either way moved no result beyond what the code states: on the "
-        "split-tangency family (1e-9 .. 3e-16 past a tangency) DC and harmonics moved by at "
-        "most 2e-9 rad, inside the uncertainty the warning states there (>= 6e-7 rad), and "
-        "not at all where no warning is due. A failure needs a zero within rounding of a "
-        "disk's edge; not constructed."),
     "_trig interval widening 8 EPS (lower end)": (
         "A rigour margin for the rounding of theta = s + 2 atan(t); measured as the "
         "coefficient-rounding margin (results move only inside the stated uncertainty). A "
         "failure needs a sign change within a few ulp of an interval's end; not constructed."),
     "_trig interval widening 8 EPS (upper end)": (
         "As the lower end."),
-    "_trig dense sampling 16 m + 1 (3+ merged disks)": (
-        "Reached only by three or more overlapping disks (a near-triple zero) or a disk "
-        "reaching t = infinity; no test builds one."),
     "_trig.aberth iterations": (
         "Aberth runs only on the rows the triggers send; with NEGLIGIBLE = EPS/8 those are "
         "tiny roots (a + u^3 + b u^4) that converge in a few iterations."),

@@ -1,0 +1,133 @@
+"""Certified zero isolation of ``quaderr.model._trig.trig_zeros`` at its own edges (issue 7).
+
+``trig_zeros`` promises *every* real zero of a real trigonometric polynomial ``g`` (module
+docstring of ``_trig``): the Weierstrass disks of ``p(t) = (1 + t^2)^P g(s + 2 atan t)`` hold
+the roots of the exact ``p``, one disk with a sign change is one zero, two merged disks are
+decided at their extremum, three or more are sampled densely.  The cases here sit where those
+steps are needed, and each is checked against the zeros of the same ``g`` (its float
+coefficients taken exactly) from mpmath at 50 digits:
+
+* a near-triple zero, whose three disks merge (the dense sampling ``16 m + 1``, and the
+  coefficient-rounding term of the disks, which sets how wide the merged interval is);
+* the half-angle shift ``s`` forced into a near-tangency, where the constant coefficient
+  ``p(0) = g(s)`` is all cancellation (the coefficient-rounding term ``poly_err``).
+"""
+
+from __future__ import annotations
+
+import inspect
+
+import mpmath as mp
+import numpy as np
+import pytest
+
+from quaderr.model import _trig
+
+DPS = 50
+_POLYROOTS_ASC = "asc" in inspect.signature(mp.polyroots).parameters
+
+
+def _true_zeros(c: np.ndarray) -> np.ndarray:
+    """Real zeros in ``[0, 2 pi)`` of ``g = sum_p c[p + P] e^{i p theta}`` (mpmath, 50 digits).
+
+    They are the roots of ``u^P g`` on the unit circle; a real trigonometric polynomial's
+    simple real zeros are exactly on it, the other roots come in pairs ``r, 1/conj(r)`` off it.
+    """
+    with mp.workdps(DPS):
+        coeffs = [mp.mpc(complex(x)) for x in c]
+        if _POLYROOTS_ASC:  # mpmath >= 1.4 deprecates the descending order
+            roots = mp.polyroots(coeffs, maxsteps=400, extraprec=4 * DPS, asc=True)
+        else:
+            roots = mp.polyroots(coeffs[::-1], maxsteps=400, extraprec=4 * DPS)
+        on = [r for r in roots if abs(abs(r) - 1) < mp.mpf(10) ** (-DPS // 2)]
+        return np.sort([float(mp.arg(r) % (2 * mp.pi)) for r in on])
+
+
+def _slope(c: np.ndarray, theta: np.ndarray) -> np.ndarray:
+    """``|g'(theta)|`` in mpmath."""
+    half = (c.size - 1) // 2
+    with mp.workdps(DPS):
+        out = []
+        for th in theta:
+            u = mp.expj(mp.mpf(float(th)))
+            out.append(abs(float(mp.re(sum(
+                mp.mpc(complex(cp)) * 1j * p * u**p
+                for p, cp in zip(range(-half, half + 1), c, strict=True))))))
+    return np.array(out)
+
+
+def _found(c: np.ndarray) -> tuple[np.ndarray, float]:
+    zeros = _trig.trig_zeros(c[None])
+    angle = zeros.angle[0]
+    return np.sort(angle[np.isfinite(angle)]), float(zeros.unresolved[0])
+
+
+def _hermitian(c: np.ndarray) -> np.ndarray:
+    return (c + np.conj(c[::-1])) / 2
+
+
+def _near_triple(eps: float) -> np.ndarray:
+    """``g = sin x (sin^2 x - eps) (1 + 0.7436 cos(theta + 0.3886))``, ``x = theta - 0.5843``.
+
+    Two near-triple zeros (at ``x = 0`` and ``x = pi``), each three simple zeros ``sqrt(eps)``
+    apart; the last factor (positive) breaks the symmetry between them.
+    """
+    theta0 = 0.5843
+    sin_x = np.array([-np.exp(1j * theta0) / 2j, 0.0, np.exp(-1j * theta0) / 2j])
+    sin2_x = np.array([-np.exp(2j * theta0) / 4, 0, 0.5 - eps, 0, -np.exp(-2j * theta0) / 4])
+    tilt = np.array([0.7436 / 2 * np.exp(-0.3886j), 1.0, 0.7436 / 2 * np.exp(0.3886j)])
+    return _hermitian(np.convolve(np.convolve(sin_x, sin2_x), tilt))
+
+
+def _check_all_zeros(c: np.ndarray, got: np.ndarray) -> None:
+    truth = _true_zeros(c)
+    assert got.size == truth.size, (got, truth)
+    # Each zero to within twice the rounding bound of g over its slope (the float64 limit).
+    sigma = float(_trig.error_bound(c[None])[0])
+    assert np.all(np.abs(got - truth) <= 2 * sigma / _slope(c, truth)), (got - truth)
+
+
+@pytest.mark.parametrize("eps", [3.7e-9, 1.8e-9])
+def test_near_triple_zero_keeps_all_three(eps: float) -> None:
+    """_trig dense sampling (``16 m + 1`` points) and the coefficient-rounding term of the disks.
+
+    The three zeros of each cluster are ``sqrt(eps)`` = 6e-5 and 4e-5 apart, and the extrema of
+    ``g`` between them are at least 3.8 and 1.3 times the rounding bound ``sigma`` away from 0
+    (so float64 decides all six zeros); yet their disks merge into one interval of three disks,
+    which is sampled densely.  With ``16 m + 1 -> m + 1`` samples (at 1.8e-9) the three zeros
+    of a cluster fall between two samples and only one is found; with the coefficient-rounding
+    term 100x larger (at 3.7e-9) the merged interval is so wide that even ``16 m + 1`` samples
+    skip two of them.
+    """
+    c = _near_triple(eps)
+    got, unresolved = _found(c)
+    _check_all_zeros(c, got)
+    assert got.size == 6
+    assert unresolved == 0.0
+
+
+@pytest.mark.parametrize("offset", [-1e-3, -1e-9, 1e-12, 1e-6])
+@pytest.mark.parametrize("which", [0, 1])
+def test_isolation_holds_for_any_shift(
+    monkeypatch: pytest.MonkeyPatch, which: int, offset: float
+) -> None:
+    """_trig coefficient rounding of ``p`` (``poly_err``): the disks hold the roots of the exact
+    ``p``, whatever the half-angle shift ``s``.
+
+    ``_choose_shift`` keeps ``g(s)`` and ``g(s + pi)`` far from zero for conditioning only;
+    the inclusion must hold for any ``s`` with ``g(s) g(s + pi) != 0``.  Here ``s`` is forced
+    next to one zero of a near-tangency (``g = 1 - 1e-6 + cos(theta + 0.7)``, zeros 2.8e-3
+    apart): ``p(0) = g(s)`` is then 1e-6 of the terms it is summed from, and its rounding moves
+    the close pair of roots of ``p`` by more than the disks would allow without the
+    ``(degree + 2) EPS sum |c| |M|`` term.  With that term 100x smaller the pair's disks miss
+    the real axis and both zeros are lost.
+    """
+    c = np.array([0.5 * np.exp(-0.7j), 1.0 - 1e-6, 0.5 * np.exp(0.7j)])
+    truth = _true_zeros(c)
+    assert truth.size == 2
+    shift = truth[which] + offset
+    monkeypatch.setattr(_trig, "_choose_shift", lambda sub: np.full(sub.shape[0], shift))
+    got, unresolved = _found(c)
+    _check_all_zeros(c, got)
+    # The extremum between them is -1e-6, far beyond rounding: both zeros are certain.
+    assert unresolved == 0.0
