@@ -148,7 +148,7 @@ NOTES: dict[str, str] = {
         "A margin for the rounding of theta = s + 2 atan(t) at an interval's end (at most "
         "about (|a|/2 + 2.5) EPS), dominated by the disks' own coefficient-rounding term: on "
         "the real axis size_c(|t|) >= sum|c| (1 + t^2)^P, so with Bernstein's |g'| <= P sum|c| "
-        "every disk is at least D (D + 2) EPS sum|c| / |g'| >= 8 EPS wide in theta, and its "
+        "every disk has a theta-radius of at least D (D + 2) EPS sum|c| / |g'| >= 8 EPS, and its "
         "zero sits near the centre. Measured: the exact (mpmath) zero is at least 6.0 "
         "EPS (1 + |end|) inside the unwidened interval on 1865 rows (P = 1..8, random, "
         "clustered, near-tangent), and neither end's mutation loses a zero on 1500 rows with "
