@@ -144,19 +144,6 @@ NOTES: dict[str, str] = {
         "check fires only for a tail below -bound, i.e. inconsistent roots or jumps (a bug); "
         "no consistent input comes near it, looser or not. Tightened to 0 it would raise on "
         "rounding (tests/test_edges.py::test_parseval_clamp_only_within_rounding)."),
-    "_trig interval widening 8 EPS (lower end)": (
-        "A margin for the rounding of theta = s + 2 atan(t) at an interval's end (at most "
-        "about (|a|/2 + 2.5) EPS), dominated by the disks' own coefficient-rounding term: on "
-        "the real axis size_c(|t|) >= sum|c| (1 + t^2)^P, so with Bernstein's |g'| <= P sum|c| "
-        "every disk has a theta-radius of at least D (D + 2) EPS sum|c| / |g'| >= 8 EPS, and its "
-        "zero sits near the centre. Measured: the exact (mpmath) zero is at least 6.0 "
-        "EPS (1 + |end|) inside the unwidened interval on 1865 rows (P = 1..8, random, "
-        "clustered, near-tangent), and neither end's mutation loses a zero on 1500 rows with "
-        "the shift forced next to a zero, next to s + pi, or up to 4 pi "
-        "(tests/test_trig_isolation.py's forced-shift route). Not proven redundant (the "
-        "estimated bound margin is 4 EPS against about 6 EPS of rounding at |a| = 7), so kept."),
-    "_trig interval widening 8 EPS (upper end)": (
-        "As the lower end."),
     "_trig.aberth iterations": (
         "Aberth runs only on the rows the triggers send; with NEGLIGIBLE = EPS/8 those are "
         "tiny roots (a + u^3 + b u^4) that converge in a few iterations."),

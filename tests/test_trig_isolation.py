@@ -24,6 +24,7 @@ import pytest
 from quaderr.model import _trig
 
 DPS = 50
+EPS = float(np.finfo(np.float64).eps)
 _POLYROOTS_ASC = "asc" in inspect.signature(mp.polyroots).parameters
 
 
@@ -79,11 +80,13 @@ def _near_triple(eps: float) -> np.ndarray:
     return _hermitian(np.convolve(np.convolve(sin_x, sin2_x), tilt))
 
 
-def _check_all_zeros(c: np.ndarray, got: np.ndarray) -> None:
+def _check_all_zeros(c: np.ndarray, got: np.ndarray, shift: float = 0.0) -> None:
     truth = _true_zeros(c)
     assert got.size == truth.size, (got, truth)
-    # Each zero to within twice the rounding bound of g over its slope (the float64 limit).
-    sigma = float(_trig.error_bound(c[None])[0])
+    # Each zero to within twice the rounding bound of g over its slope (the float64 limit),
+    # plus, for a shift s, the rounding of the phases s p of the shifted coefficients.
+    half = (c.size - 1) // 2
+    sigma = float(_trig.error_bound(c[None])[0]) + EPS * abs(shift) * half * np.sum(np.abs(c))
     assert np.all(np.abs(got - truth) <= 2 * sigma / _slope(c, truth)), (got - truth)
 
 
@@ -130,4 +133,31 @@ def test_isolation_holds_for_any_shift(
     got, unresolved = _found(c)
     _check_all_zeros(c, got)
     # The extremum between them is -1e-6, far beyond rounding: both zeros are certain.
+    assert unresolved == 0.0
+
+
+@pytest.mark.parametrize(("phase", "turns"), [(0.3, 3), (1.1, 8), (0.3, 8), (2.0, 8)])
+def test_isolation_holds_for_far_shifts(
+    monkeypatch: pytest.MonkeyPatch, phase: float, turns: int
+) -> None:
+    """_trig interval widening ``8 EPS (1 + |end|)`` at both ends of each interval.
+
+    ``theta = s + 2 atan(t)`` holds for every real ``s``; its rounding grows with ``|s|``,
+    which is why each end is widened relative to its size.  The shift that ``_choose_shift``
+    picks lies in ``[0.73, 3.88]``, where that rounding (at most about 6 EPS) stays below the
+    disks' own theta-radius (at least 8 EPS, from their coefficient-rounding term), so the
+    widening is not what keeps a zero there.  Here the shift is moved by ``turns`` whole turns
+    (``|s|`` = 20 and 50: half an ulp of the end is 8 and 16 EPS) next to a zero of
+    ``g = cos(theta + phase)``: with either end widened 100x less the zero falls outside its
+    interval and is lost (the first two cases lose it at the lower end, the others at the
+    upper end).  The zeros themselves are then only as accurate as the shifted phases
+    ``s p`` (about ``|s| EPS``), which the check allows for.
+    """
+    c = np.array([0.5 * np.exp(-1j * phase), 0.0, 0.5 * np.exp(1j * phase)])
+    truth = _true_zeros(c)
+    assert truth.size == 2
+    shift = truth[0] + 2 * np.pi * turns + 1e-10
+    monkeypatch.setattr(_trig, "_choose_shift", lambda sub: np.full(sub.shape[0], shift))
+    got, unresolved = _found(c)
+    _check_all_zeros(c, got, shift)
     assert unresolved == 0.0
