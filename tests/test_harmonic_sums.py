@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from quaderr import Distortion
-from quaderr.sensor import inverse_table as it
+from quaderr.sensor import inverse_build as it
 from quaderr.sensor.harmonic_sums import HarmonicSums
 
 
