@@ -53,7 +53,7 @@ def test_forward_grid_equals_horner_and_the_start_is_close() -> None:
     np.testing.assert_allclose(grid.slope, (u_deriv / value).real - order, atol=1e-12)
     # the interpolated start is within the interpolation error of the exact inverse
     nodes = -math.pi + 2 * math.pi * np.arange(257) / 256
-    exact = it._invert(nodes, Distortion.from_laurent(frame.laurent), frame.laurent)
+    exact = it._invert(nodes, frame.laurent)
     step = 2 * math.pi / 4096
     assert float(np.max(np.abs(grid.start(nodes) - exact))) < step**2 * grid.curvature()
     # the seam: the rotated frame maps phi = pi onto psi = pi

@@ -14,6 +14,7 @@ returns arrays with that leading batch shape.
 
 from __future__ import annotations
 
+import cmath
 import math
 import numbers
 from collections.abc import Mapping
@@ -250,6 +251,8 @@ class Distortion:
         """
         order = self.max_order
         shape = self.batch_shape
+        if shape == ():
+            return self._laurent_single(order)
         gamma = np.zeros((*shape, 2 * order + 1), dtype=np.complex128)
         a1 = np.asarray(self.cos_amplitude)
         b1 = np.asarray(self.sin_amplitude)
@@ -273,6 +276,56 @@ class Distortion:
             gamma[..., order + k] += 0.5 * term
             gamma[..., order - k] -= 0.5 * np.conj(term)
         return gamma
+
+    def _laurent_single(self, order: int) -> ComplexArray:
+        """:meth:`laurent_coefficients` of a single distortion, in Python complex arithmetic.
+
+        The same formulas term by term (every field is a Python float here), without the
+        per-term cost of numpy on 0-d arrays.
+        """
+        gamma = [0j] * (2 * order + 1)
+        a1, b1 = float(self.cos_amplitude), float(self.sin_amplitude)
+        e_c = cmath.exp(1j * float(self.cos_phase))
+        e_s = cmath.exp(1j * float(self.sin_phase))
+        dc, ds = float(self.common_cos), float(self.common_sin)
+        gamma[order] = complex(float(self.cos_offset), float(self.sin_offset))
+        gamma[order + 1] = 0.5 * (a1 * e_c + b1 * e_s) + (0.5 + 0.5j) * dc + (0.5 - 0.5j) * ds
+        gamma[order - 1] = (
+            0.5 * (a1 * e_c.conjugate() - b1 * e_s.conjugate())
+            + (0.5 + 0.5j) * dc - (0.5 - 0.5j) * ds
+        )
+        for k, (amplitude, phase) in self.cos_harmonics.items():
+            term = float(amplitude) * cmath.exp(1j * float(phase))
+            gamma[order + k] += 0.5 * term
+            gamma[order - k] += 0.5 * term.conjugate()
+        for k, (amplitude, phase) in self.sin_harmonics.items():
+            term = float(amplitude) * cmath.exp(1j * float(phase))
+            gamma[order + k] += 0.5 * term
+            gamma[order - k] -= 0.5 * term.conjugate()
+        return np.array(gamma, dtype=np.complex128)
+
+    @classmethod
+    def _trusted(
+        cls,
+        scalars: tuple[float, ...],
+        cos_harmonics: dict[int, tuple[float, float]],
+        sin_harmonics: dict[int, tuple[float, float]],
+    ) -> Distortion:
+        """A single Distortion from fields that already pass ``__post_init__`` unchanged.
+
+        For internal constructors only.  The caller guarantees what the validation would
+        establish: ``scalars`` are the :data:`SCALAR_FIELDS` in order, each a finite Python
+        float; both mappings are dicts ``{int k >= 2: (finite float, finite float)}`` in
+        increasing order of ``k``.  ``__post_init__`` would return every field as given and the
+        batch shape ``()``, so it is skipped.
+        """
+        self = object.__new__(cls)
+        for name, value in zip(SCALAR_FIELDS, scalars, strict=True):
+            object.__setattr__(self, name, value)
+        object.__setattr__(self, "cos_harmonics", cos_harmonics)
+        object.__setattr__(self, "sin_harmonics", sin_harmonics)
+        object.__setattr__(self, "_batch_shape", ())
+        return self
 
     @classmethod
     def from_laurent(cls, gamma: Mapping[int, complex] | ArrayLike) -> Distortion:
@@ -309,24 +362,33 @@ class Distortion:
             g = {j - half: complex(array[j]) for j in range(array.size)}
         order = max([abs(k) for k in g] + [1])
         z0 = g.get(0, 0j)
-        cos_f = g.get(1, 0j) + np.conj(g.get(-1, 0j))
-        sin_f = g.get(1, 0j) - np.conj(g.get(-1, 0j))
+        cos_f = g.get(1, 0j) + g.get(-1, 0j).conjugate()
+        sin_f = g.get(1, 0j) - g.get(-1, 0j).conjugate()
         cos_h: dict[int, tuple[float, float]] = {}
         sin_h: dict[int, tuple[float, float]] = {}
         for k in range(2, order + 1):
             if k not in g and -k not in g:
                 continue
-            a = g.get(k, 0j) + np.conj(g.get(-k, 0j))
-            b = g.get(k, 0j) - np.conj(g.get(-k, 0j))
-            cos_h[k] = (abs(a), float(np.angle(a)))
-            sin_h[k] = (abs(b), float(np.angle(b)))
-        return cls(
-            cos_offset=z0.real,
-            sin_offset=z0.imag,
-            cos_amplitude=abs(cos_f),
-            sin_amplitude=abs(sin_f),
-            cos_phase=float(np.angle(cos_f)),
-            sin_phase=float(np.angle(sin_f)),
+            a = g.get(k, 0j) + g.get(-k, 0j).conjugate()
+            b = g.get(k, 0j) - g.get(-k, 0j).conjugate()
+            cos_h[k] = (abs(a), math.atan2(a.imag, a.real))
+            sin_h[k] = (abs(b), math.atan2(b.imag, b.real))
+        scalars = (
+            z0.real, z0.imag, abs(cos_f), abs(sin_f), math.atan2(cos_f.imag, cos_f.real),
+            math.atan2(sin_f.imag, sin_f.real), 0.0, 0.0,
+        )
+        values = [*scalars, *(v for pair in (*cos_h.values(), *sin_h.values()) for v in pair)]
+        if all(math.isfinite(v) for v in values):
+            # Python floats, all finite; int orders >= 2 in increasing order: exactly what the
+            # validation of __post_init__ returns unchanged, so it is skipped.
+            return cls._trusted(scalars, cos_h, sin_h)
+        return cls(  # not finite: the validation raises the usual error naming the field
+            cos_offset=scalars[0],
+            sin_offset=scalars[1],
+            cos_amplitude=scalars[2],
+            sin_amplitude=scalars[3],
+            cos_phase=scalars[4],
+            sin_phase=scalars[5],
             cos_harmonics=cos_h,
             sin_harmonics=sin_h,
         )

@@ -22,7 +22,7 @@ from numpy.typing import NDArray
 
 from quaderr._errors import InputError
 from quaderr.model.distortion import Distortion
-from quaderr.model.error import angle_error, sincos
+from quaderr.model.error import sincos
 
 __all__ = [
     "DEFAULT_TABLE_TOLERANCE",
@@ -129,7 +129,13 @@ def build_frame(d: Distortion, direction: int, reference_offset: float, rotation
     ``direction = -1``; a further rotation ``e^{-i rotation}`` aligns the table's seam.  The
     map is real-linear in ``w``; its matrix is read off from the images of ``1`` and ``i``.
     The Laurent coefficients of the mapped model signal (all harmonics included) as a function
-    of ``psi`` are computed exactly by a DFT of ``4K + 8`` samples of the trig polynomial.
+    of ``psi`` follow in closed form: ``w(psi) = sum_{k != 0} gamma_k e^{i k offset}
+    e^{i k d psi}`` (``d = direction``), so with ``tau = e^{-i (offset + d rotation)}``,
+    ``A = tau conj(alpha) / det`` and ``B = -tau beta / det`` the coefficient of
+    ``e^{i m psi}`` in ``A w + B conj(w)`` is ``A gamma_{dm} e^{i d m offset} +
+    B conj(gamma_{-dm} e^{-i d m offset})``; for ``d = -1`` the map then conjugates, which
+    moves the conjugate of the coefficient of ``e^{-i m psi}`` to ``e^{i m psi}``.
+    (A DFT of ``4K + 8`` samples of the mapped signal gives the same to rounding.)
     """
     gamma = d.laurent_coefficients()
     order = (gamma.size - 1) // 2
@@ -151,13 +157,14 @@ def build_frame(d: Distortion, direction: int, reference_offset: float, rotation
     one, unit_i = linear(np.array([1.0 + 0j, 1j]))
     matrix = (float(one.real), float(one.imag), float(unit_i.real), float(unit_i.imag))
     # Exact Laurent coefficients of L(z(theta(psi)) - z0), theta = offset + direction * psi.
-    m = 4 * order + 8
-    psi = TWO_PI * np.arange(m) / m
-    theta = reference_offset + direction * psi
-    sin_s, cos_s = d.signals(theta)
-    mapped = linear((cos_s - z0.real) + 1j * (sin_s - z0.imag))
-    spectrum = np.fft.fft(mapped) / m
-    laurent = np.concatenate([spectrum[m - order :], spectrum[: order + 1]])
+    k = np.arange(-order, order + 1)
+    w = gamma * np.exp(1j * reference_offset * k)  # coefficients of w in e^{i k theta'}
+    w[order] = 0.0  # z - z0 has no constant term
+    if direction == 1:  # coefficient of e^{i m psi}: k = m in w, k = -m in conj(w)
+        laurent = (np.conj(alpha) * turn / det) * w - (beta * turn / det) * np.conj(w[::-1])
+    else:  # k = -m in w, k = m in conj(w); then the whole map is conjugated
+        mapped = (np.conj(alpha) * turn / det) * w[::-1] - (beta * turn / det) * np.conj(w)
+        laurent = np.conj(mapped[::-1])
     return Frame(float(z0.real), float(z0.imag), matrix, laurent)
 
 
@@ -180,33 +187,51 @@ def rotated_frame(frame: Frame, rotation: float) -> Frame:
 
 
 def seam_error(frame: Frame) -> float:
-    """``phi(pi) - pi`` of the ellipse-corrected model of ``frame`` (Horner), wrapped."""
+    """``phi(pi) - pi`` of the ellipse-corrected model of ``frame``, wrapped.
+
+    Notes
+    -----
+    ``e^{i k pi} = (-1)^k``, so ``z(pi) = sum_k (-1)^k gamma_k``: one dot product.
+    """
     order = (frame.laurent.size - 1) // 2
-    arg, _ = _arg_and_slope(frame.laurent, np.array([math.pi]))
-    error = float(arg[0]) - (order + 1) * math.pi
+    signs = np.where(np.arange(-order, order + 1) % 2 == 0, 1.0, -1.0)
+    z_pi = complex(np.dot(frame.laurent, signs))
+    error = math.atan2(z_pi.imag, z_pi.real) - math.pi
     return (error + math.pi) % TWO_PI - math.pi
 
 
-def phase_error(psi: FloatArray, model: Distortion) -> FloatArray:
-    """``phi(psi) - psi``: the angle error of the ellipse-corrected model (core definition)."""
-    return angle_error(psi, model)
+def phase_error(psi: FloatArray, gamma: ComplexArray) -> FloatArray:
+    """``phi(psi) - psi`` of the model ``z(psi) = sum_k gamma_k e^{i k psi}``, by definition.
+
+    Notes
+    -----
+    ``phi(psi) - psi = arg(z(psi) e^{-i psi}) = arg sum_k gamma_k e^{i (k - 1) psi}``, summed
+    term by term with one complex exponential per term and point: an evaluation independent of
+    the Horner recurrence and its half-angle tangent (:func:`_laurent_horner`), for the check
+    of the inversion.  ``O(n K)`` exponentials, in blocks of 4096 points.
+    """
+    order = (gamma.size - 1) // 2
+    shifts = np.arange(-order - 1, order, dtype=np.float64)
+    out = np.empty(psi.shape)
+    for start in range(0, psi.size, 4096):
+        powers = np.exp(1j * np.multiply.outer(psi[start:start + 4096], shifts))
+        out[start:start + 4096] = np.angle(powers @ gamma)
+    return out
 
 
 def _invert(
     targets: FloatArray,
-    model: Distortion,
     gamma: ComplexArray,
     max_iter: int = 40,
     start: FloatArray | None = None,
     verify: bool = True,
 ) -> FloatArray:
     """:func:`_invert_with_slope` without the slope."""
-    return _invert_with_slope(targets, model, gamma, max_iter, start, verify)[0]
+    return _invert_with_slope(targets, gamma, max_iter, start, verify)[0]
 
 
 def _invert_with_slope(
     targets: FloatArray,
-    model: Distortion,
     gamma: ComplexArray,
     max_iter: int = 40,
     start: FloatArray | None = None,
@@ -218,15 +243,16 @@ def _invert_with_slope(
     -----
     ``phi(psi) = arg z(psi)`` with ``d phi / d psi = Im(z' / z)``.  The iteration evaluates
     ``z = u^{-K} P(u)`` by Horner's rule (:func:`_arg_and_slope`); the converged result is
-    checked against ``eps`` of the ellipse-corrected model from :func:`quaderr.angle_error`
-    (the core definition).  The default start ``psi_0 = t - eps(t)`` (``eps`` by Horner too) is
-    already first-order accurate; ``start`` may give a better one (e.g. a table's value).
+    checked against ``eps`` of the ellipse-corrected model summed by its definition, term by
+    term (:func:`phase_error`, independent of the recurrence).  The default start
+    ``psi_0 = t - eps(t)`` (``eps`` by Horner too) is already first-order accurate; ``start``
+    may give a better one (e.g. a table's value).
     Also returns ``d phi / d psi`` at the last iterate but one (within 1e-9 of the result).
     Convergence is the stopping rule itself (a step below 1e-9, or one at the rounding floor);
-    after it ``verify`` checks every ``ceil(n / 256)``-th result against the core definition (the
+    after it ``verify`` checks every ``ceil(n / 256)``-th result against the definition (the
     Horner evaluation is one formula for all points: a fault in it shows at any of them), and
     ``verify=False`` skips that (for points whose neighbours were checked already).  Without
-    convergence every residual is checked, by the core definition.
+    convergence every residual is checked, by the definition.
     """
     order = (gamma.size - 1) // 2
     if start is None:
@@ -255,7 +281,7 @@ def _invert_with_slope(
         return psi, slope
     stride = max(1, -(-psi.size // 256)) if converged else 1
     checked = psi[::stride]
-    residual = (checked + phase_error(checked, model) - targets[::stride] + math.pi) % TWO_PI
+    residual = (checked + phase_error(checked, gamma) - targets[::stride] + math.pi) % TWO_PI
     residual -= math.pi
     worst = float(np.max(np.abs(residual)))
     if worst > 1e-12:
@@ -381,10 +407,9 @@ def build_table(frame: Frame, size: int, forward: Forward | None = None) -> Tabl
     ``T'' (phi - phi_j) (phi_{j+1} - phi) / 2`` of linear interpolation is largest, and bounded
     by the second differences, whichever is larger.
     """
-    model = Distortion.from_laurent(frame.laurent)
     h = TWO_PI / size
     nodes: FloatArray = -math.pi + h * np.arange(size + 1, dtype=np.float64)
-    psi, dphi = _invert_with_slope(nodes, model, frame.laurent,
+    psi, dphi = _invert_with_slope(nodes, frame.laurent,
                                    start=None if forward is None else forward.start(nodes))
     t = (psi - nodes + math.pi) % TWO_PI - math.pi
     if abs(t[0]) > 1e-12 or abs(t[-1]) > 1e-12:  # pragma: no cover - guaranteed by the rotation
@@ -408,7 +433,7 @@ def build_table(frame: Frame, size: int, forward: Forward | None = None) -> Tabl
     gain = 1.0 / dphi
     hermite = 0.5 * (psi[:-1] + psi[1:]) + (h / 8.0) * (gain[:-1] - gain[1:])
     hermite = inner + ((hermite - inner + math.pi) % TWO_PI - math.pi)
-    exact = _invert(inner, model, frame.laurent, start=hermite, verify=False)
+    exact = _invert(inner, frame.laurent, start=hermite, verify=False)
     sampled = float(
         np.max(np.abs((table_lookup(inner, table) - exact + math.pi) % TWO_PI - math.pi))
     )
@@ -417,29 +442,43 @@ def build_table(frame: Frame, size: int, forward: Forward | None = None) -> Tabl
     return Table(size, slope, intercept, max(sampled, bound) + 1e-15, max_gain)
 
 
+def _lookup_scalar(phi: float, table: Table) -> float:
+    """:func:`table_lookup` of one angle in Python floats (the same IEEE operations)."""
+    f = phi * (table.size / TWO_PI)
+    f = f + table.size / 2.0
+    index = min(max(int(f), 0), table.size)  # int() truncates like astype(np.intp)
+    return phi * float(table.slope[index]) + float(table.intercept[index])
+
+
 def _nudge_seam(table: Table) -> None:
     """Move the end cells by a few ulps of pi so that the output stays inside ``(-pi, pi]``.
 
     ``phi = -pi`` (from ``atan2(-0.0, x < 0)``) must give ``> -pi`` and ``phi = pi`` at most
-    ``pi``; the shift is a few 1e-16 rad and is included in the stated table error.
+    ``pi``; the shift is a few 1e-16 rad and is included in the stated table error.  The four
+    end points are looked up one by one in Python floats (:func:`_lookup_scalar`, the same
+    operations as the correction; a 2-point numpy lookup costs more in call overhead).
     """
-    low = np.array([-math.pi, np.nextafter(-math.pi, 0.0)])
-    high = np.array([math.pi, np.nextafter(math.pi, 0.0)])
+    low = (-math.pi, float(np.nextafter(-math.pi, 0.0)))
+    high = (math.pi, float(np.nextafter(math.pi, 0.0)))
     step = float(np.spacing(math.pi)) / 2.0
     start_low = float(table.intercept[0])
     start_high = float(table.intercept[table.size])
+
+    def low_ok() -> bool:
+        return all(_lookup_scalar(phi, table) > -math.pi for phi in low)
+
+    def high_ok() -> bool:
+        return all(_lookup_scalar(phi, table) <= math.pi for phi in high)
+
     for k in range(64):
-        if np.all(table_lookup(low, table) > -math.pi):
+        if low_ok():
             break
         table.intercept[0] = start_low + (k + 1) * step
     for k in range(64):
-        if np.all(table_lookup(high, table) <= math.pi):
+        if high_ok():
             break
         table.intercept[table.size - 1] = table.intercept[table.size] = start_high - (k + 1) * step
-    if not (
-        np.all(table_lookup(low, table) > -math.pi)
-        and np.all(table_lookup(high, table) <= math.pi)
-    ):  # pragma: no cover - a few ulps always suffice
+    if not (low_ok() and high_ok()):  # pragma: no cover - a few ulps always suffice
         raise RuntimeError("could not keep the table output inside (-pi, pi]")
 
 
