@@ -455,7 +455,11 @@ def read_recording(
             if value is not None:
                 parts.setdefault(role, []).append(value)
     meta.pop("first_sample", None)
-    arrays = {role: np.concatenate(chunks) for role, chunks in parts.items()}
+    # One chunk (a small file) is used as it is; more are joined.
+    arrays = {role: chunks[0] if len(chunks) == 1 else np.concatenate(chunks)
+              for role, chunks in parts.items()}
     meta["n_samples"] = int(arrays["sin"].size)
     meta["skipped"] = skipped
-    return Recording(**arrays, metadata=meta, source=source, skipped=skipped)
+    # Every chunk is a Recording whose values its reader checked (finite float64, equal
+    # lengths per chunk, so the joined columns have equal lengths too): not read again.
+    return Recording._from_reader(arrays, metadata=meta, source=source, skipped=skipped)

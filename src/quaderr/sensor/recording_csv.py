@@ -174,12 +174,17 @@ def _fast_blocks(
     names = [f"c{i}" for i in range(width)]
     wanted = {role: f"c{i}" for role, i in used.items()}
     include = sorted(set(wanted.values()), key=names.index)
+    # A file shorter than a block is read as one block of about its own size: pyarrow
+    # allocates the block buffer, and 4 MiB for a recording of 100 kB costs more than parsing
+    # it (about 0.2 ms of the 0.6 ms a 1000-row file takes).
+    remaining = max(path.stat().st_size - offset, 0)
+    block = min(_FAST_BLOCK, max(1 << 16, 1 << remaining.bit_length()))
     with path.open("rb") as handle:
         handle.seek(offset)
         try:
             reader = pacsv.open_csv(
                 handle,
-                read_options=pacsv.ReadOptions(column_names=names, block_size=_FAST_BLOCK),
+                read_options=pacsv.ReadOptions(column_names=names, block_size=block),
                 parse_options=pacsv.ParseOptions(
                     delimiter=delimiter, quote_char=False, double_quote=False,
                     escape_char=False, newlines_in_values=False, ignore_empty_lines=False,
