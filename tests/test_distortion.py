@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 import math
+from dataclasses import fields
 
 import numpy as np
 import pytest
 
 from quaderr import Distortion
+from quaderr._errors import InputError
+from quaderr.model.distortion import SCALAR_FIELDS
 
 
 def test_defaults_are_the_ideal_sensor() -> None:
@@ -135,3 +138,34 @@ def test_from_laurent_inverts_laurent_coefficients() -> None:
         np.testing.assert_allclose(back.laurent_coefficients(), gamma, atol=1e-15)
     with pytest.raises(ValueError, match="odd length"):
         Distortion.from_laurent(np.zeros(4))
+
+
+def test_from_laurent_fields_equal_the_validated_constructor_and_refuse_non_finite() -> None:
+    gamma = np.array([0.01 + 0.02j, 0.0, 0.1 - 0.05j, 0.02 + 0.01j, 1.0 + 0.1j, 0.0, 0.03j])
+    back = Distortion.from_laurent(gamma)
+    again = Distortion(**{f.name: getattr(back, f.name) for f in fields(back)})
+    assert back == again
+    assert back.batch_shape == again.batch_shape == ()
+    assert list(back.cos_harmonics) == [2, 3]
+    assert back.max_order == 3
+    for name in ("cos_offset", "cos_amplitude", "sin_phase"):
+        assert type(getattr(back, name)) is float
+    for bad in (np.nan, np.inf):
+        broken = gamma.copy()
+        broken[5] = bad
+        with pytest.raises(InputError, match="finite"):
+            Distortion.from_laurent(broken)
+
+
+def test_single_laurent_coefficients_equal_the_batch_formula() -> None:
+    d = Distortion(
+        cos_offset=0.1, sin_offset=-0.2, cos_amplitude=1.1, sin_amplitude=0.7, cos_phase=0.3,
+        sin_phase=-0.5, common_cos=0.01, common_sin=-0.02, cos_harmonics={3: (0.05, 1.0)},
+        sin_harmonics={2: (0.02, -2.0), 3: (0.01, 0.5)},
+    )
+    batch = Distortion(**{f.name: (np.array([getattr(d, f.name)]) if f.name in SCALAR_FIELDS
+                                   else {k: (np.array([a]), np.array([p]))
+                                         for k, (a, p) in getattr(d, f.name).items()})
+                          for f in fields(d)})
+    np.testing.assert_allclose(d.laurent_coefficients(), batch.laurent_coefficients()[0],
+                               rtol=0, atol=1e-16)

@@ -7,7 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from quaderr import Distortion
+from quaderr import Distortion, angle_error, fit_harmonic
+from quaderr._errors import InputError
 from quaderr.sensor import inverse_build as it
 from quaderr.sensor.harmonic_sums import HarmonicSums
 
@@ -58,3 +59,55 @@ def test_forward_grid_equals_horner_and_the_start_is_close() -> None:
     assert float(np.max(np.abs(grid.start(nodes) - exact))) < step**2 * grid.curvature()
     # the seam: the rotated frame maps phi = pi onto psi = pi
     assert abs(it.seam_error(frame)) < 1e-12
+
+
+@pytest.mark.parametrize("arc", [2 * np.pi * 3, 2 * np.pi * 0.6, 2 * np.pi * 0.2])
+def test_cond_bound_covers_every_order_or_is_none(arc: float) -> None:
+    sums = _sums(arc)
+    bound = sums.cond_bound(8)
+    exact = [sums.block_cond(2 * k + 1) for k in range(1, 9)]
+    np.testing.assert_allclose(exact, sums.nested(8)[0], rtol=0, atol=0)
+    if max(exact) > 1e10:
+        assert bound is None
+    else:
+        assert bound is not None
+        assert max(exact) <= bound <= max(exact) * 1.01
+
+
+def test_auto_fit_with_the_bound_equals_the_fit_with_exact_conditions(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    rng = np.random.default_rng(5)
+    t = rng.uniform(0, 4 * np.pi, 2000)
+    s = np.sin(t) + 0.01 * np.sin(3 * t + 1) + 1e-4 * rng.standard_normal(t.size)
+    c = np.cos(t) + 0.004 * np.cos(2 * t) + 1e-4 * rng.standard_normal(t.size)
+    bounded = fit_harmonic(s, c, t)
+    monkeypatch.setattr(HarmonicSums, "cond_bound", lambda self, k_top: None)
+    exact = fit_harmonic(s, c, t)
+    assert bounded.harmonics == exact.harmonics >= 3
+    assert bounded.bic == exact.bic
+    assert bounded.stderr == exact.stderr
+    # a floor above the one-pass RSS against the bound: the exact value decides
+    monkeypatch.setattr(HarmonicSums, "cond_bound", lambda self, k_top: 1e10)
+    assert fit_harmonic(s, c, t).bic == exact.bic
+
+
+def test_inversion_check_is_the_definition_and_catches_a_faulty_evaluation(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    d = Distortion(cos_offset=0.02, sin_amplitude=1.05, cos_harmonics={3: (0.01, 0.4)},
+                   sin_harmonics={2: (0.02, -1.0)})
+    frame = it.build_frame(d, 1, 0.3, 0.0)
+    psi = np.linspace(-3.0, 3.0, 31)
+    np.testing.assert_allclose(it.phase_error(psi, frame.laurent),
+                               angle_error(psi, Distortion.from_laurent(frame.laurent)),
+                               rtol=0, atol=1e-14)
+    original = it._arg_and_slope
+
+    def faulty(gamma: np.ndarray, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        arg, slope = original(gamma, points)
+        return arg + 1e-9, slope
+
+    monkeypatch.setattr(it, "_arg_and_slope", faulty)
+    with pytest.raises(InputError, match="did not converge"):
+        it.build_table(frame, 256)

@@ -239,11 +239,15 @@ def _fit_harmonic(
         coef_k: FloatArray | None,
         cond_k: float | None = None,
         one_pass_k: FloatArray | None = None,
+        bounded: bool = False,
     ) -> FloatArray:
         """Per-channel RSS of order ``k``: one-pass if resolved, else direct or its bound.
 
         ``coef_k`` (from :meth:`HarmonicSums.solve`) is computed here when None and needed;
-        ``one_pass_k`` and ``cond_k`` may come from :meth:`HarmonicSums.nested`.
+        ``one_pass_k`` and ``cond_k`` may come from :meth:`HarmonicSums.nested`.  With
+        ``bounded``, ``cond_k`` is an upper bound (:meth:`HarmonicSums.cond_bound`): the floor
+        grows with the condition number, so an RSS resolved against the bound is resolved
+        against the exact value too; otherwise the exact value decides.
         """
         p_k = 2 * k + 1
         if one_pass_k is None:
@@ -254,6 +258,10 @@ def _fit_harmonic(
         floor = sums.rss_floor(p_k, cond_k)
         if np.all(one_pass > RESOLVED * floor):
             return one_pass
+        if bounded:
+            floor = sums.rss_floor(p_k, sums.block_cond(p_k))
+            if np.all(one_pass > RESOLVED * floor):
+                return one_pass
         if direct_rss is not None:
             if coef_k is None:
                 coef_k, _ = sums.solve(p_k)
@@ -264,14 +272,22 @@ def _fit_harmonic(
     bic: dict[int, float] = {}
     chosen_rss: dict[int, FloatArray] = {}
     conds: FloatArray | None = None
+    bounded = False
     if harmonics == "auto":
-        conds, nested_rss = sums.nested(k_top)
+        # One eigendecomposition bounds every order's condition number (interlacing); the
+        # exact values only where a decision needs them (see resolved_rss), else per order.
+        bound = sums.cond_bound(k_top)
+        bounded = bound is not None
+        conds, nested_rss = sums.nested(
+            k_top, None if bound is None else np.full(k_top, bound)
+        )
         for k in range(1, k_top + 1):
             p = 2 * k + 1
             if conds[k - 1] > 1e10:
                 break
             per_channel = resolved_rss(
-                k, None, float(conds[k - 1]), None if nested_rss is None else nested_rss[k - 1]
+                k, None, float(conds[k - 1]), None if nested_rss is None else nested_rss[k - 1],
+                bounded,
             )
             chosen_rss[k] = per_channel
             # An RSS that enters the logarithm is never below what float64 residuals resolve
@@ -288,7 +304,10 @@ def _fit_harmonic(
         criterion = f"fixed by the caller: K = {order}"
     p = 2 * order + 1
     gram_k = gram[:p, :p]
-    cond = float(conds[order - 1]) if conds is not None else float(np.linalg.cond(gram_k))
+    if bounded:
+        cond = sums.block_cond(p)
+    else:
+        cond = float(conds[order - 1]) if conds is not None else float(np.linalg.cond(gram_k))
     arc = f"{math.degrees(covered):.1f} deg"
     if cond > 1e8:
         messages.append(ill_conditioned(

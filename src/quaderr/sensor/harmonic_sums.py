@@ -169,7 +169,38 @@ class HarmonicSums:
             cond = float(np.linalg.cond(self.gram[:p, :p]))
         return np.asarray(_RSS_ROUNDING * p * cond * EPS * np.maximum(self.yy, 0.0))
 
-    def nested(self, k_top: int) -> tuple[FloatArray, FloatArray | None]:
+    def block_cond(self, p: int) -> float:
+        """Condition number of the leading ``p x p`` block of ``G`` (as :meth:`nested` has it)."""
+        values = np.linalg.eigvalsh(self.gram[:p, :p])
+        return float(values[-1] / values[0]) if values[0] > 0 else float("inf")
+
+    def cond_bound(self, k_top: int) -> float | None:
+        """An upper bound of the condition numbers of the designs of orders ``1..k_top``.
+
+        None unless it is at most 1e10 (then every order is below the cut of the automatic
+        choice); the bound holds for the values :meth:`nested` and :meth:`block_cond` compute.
+
+        Notes
+        -----
+        By Cauchy's interlacing theorem a leading block ``G_p`` of ``G_P`` has
+        ``lambda_min(G_P) <= lambda_min(G_p)`` and ``lambda_max(G_p) <= lambda_max(G_P)``, so
+        ``cond(G_p) <= cond(G_P)``: one eigendecomposition instead of one per order.  The
+        computed eigenvalues carry an error of at most about ``p eps lambda_max`` (a backward
+        stable solver); the bound widens both ends by ``delta = 64 p eps lambda_max``, which
+        covers the rounding of every block's own computed values.
+        """
+        p = 2 * k_top + 1
+        values = np.linalg.eigvalsh(self.gram[:p, :p])
+        low, high = float(values[0]), float(values[-1])
+        delta = 64.0 * p * EPS * high
+        if not low - delta > 0.0:
+            return None
+        bound = (high + delta) / (low - delta)
+        return bound if bound <= 1e10 else None
+
+    def nested(
+        self, k_top: int, cond: FloatArray | None = None
+    ) -> tuple[FloatArray, FloatArray | None]:
         """Condition numbers of the designs of orders ``1..k_top`` and their one-pass RSS.
 
         Returns ``cond`` (``k_top``,) and, per channel, ``RSS_k = Y'^T Y' - |L_k^{-1} b_k|^2``
@@ -184,16 +215,17 @@ class HarmonicSums:
         (``lambda_max / lambda_min`` of each leading block, equal to the 2-norm condition
         number of a positive definite matrix) come from ``eigvalsh`` of each block at its own size
         (``sum p_k^3`` work, about a quarter of one batched call on blocks padded to the top
-        size).
+        size).  ``cond`` given (e.g. bounds from :meth:`cond_bound`) replaces them.
         """
         gram, rhs = self._statistics()
         sizes = 2 * np.arange(1, k_top + 1) + 1
-        eig = np.empty((k_top, 2))  # (lambda_min, lambda_max) of each leading block
-        for i, p in enumerate(sizes):
-            values = np.linalg.eigvalsh(gram[:p, :p])
-            eig[i] = values[0], values[-1]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            cond = np.where(eig[:, 0] > 0, eig[:, -1] / eig[:, 0], np.inf)
+        if cond is None:
+            eig = np.empty((k_top, 2))  # (lambda_min, lambda_max) of each leading block
+            for i, p in enumerate(sizes):
+                values = np.linalg.eigvalsh(gram[:p, :p])
+                eig[i] = values[0], values[-1]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                cond = np.where(eig[:, 0] > 0, eig[:, -1] / eig[:, 0], np.inf)
         good = int(np.argmax(~(cond <= 1e10))) if not np.all(cond <= 1e10) else k_top
         if good == 0:
             return cond, None
