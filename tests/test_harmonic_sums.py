@@ -111,3 +111,24 @@ def test_inversion_check_is_the_definition_and_catches_a_faulty_evaluation(
     monkeypatch.setattr(it, "_arg_and_slope", faulty)
     with pytest.raises(InputError, match="did not converge"):
         it.build_table(frame, 256)
+
+
+@pytest.mark.parametrize("direction", [1, -1])
+def test_frame_laurent_closed_form_equals_the_dft_of_the_mapped_signals(direction: int) -> None:
+    d = Distortion(cos_offset=0.02, sin_offset=-0.01, cos_amplitude=0.97, sin_phase=0.03,
+                   cos_harmonics={3: (0.01, 0.4), 5: (0.002, 1.0)},
+                   sin_harmonics={2: (0.02, -1.0)})
+    offset, rotation = 0.7, -0.2
+    frame = it.build_frame(d, direction, offset, rotation)
+    order = (frame.laurent.size - 1) // 2
+    m = 4 * order + 8
+    psi = 2 * np.pi * np.arange(m) / m
+    sin_s, cos_s = d.signals(offset + direction * psi)
+    h11, h21, h12, h22 = frame.matrix
+    x, y = cos_s - frame.cos_offset, sin_s - frame.sin_offset
+    mapped = (h11 * x + h12 * y) + 1j * (h21 * x + h22 * y)
+    spectrum = np.fft.fft(mapped) / m
+    dft = np.concatenate([spectrum[m - order:], spectrum[:order + 1]])
+    np.testing.assert_allclose(frame.laurent, dft, rtol=0, atol=1e-15)
+    # on the fundamental model the map gives the output angle itself: gamma_1 = 1
+    assert abs(frame.laurent[order + 1] - np.exp(-1j * rotation)) < 0.05
