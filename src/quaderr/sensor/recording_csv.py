@@ -215,6 +215,10 @@ def _fast_blocks(
             }
             bad_row = -1
             for array in values.values():
+                # a finite sum proves every value finite (nan and inf propagate); only an
+                # infinite or nan sum (or one that overflows) needs the elementwise look
+                if math.isfinite(float(np.add.reduce(array))):
+                    continue
                 finite = np.isfinite(array)
                 if not finite.all():
                     first = int(np.argmin(finite))
