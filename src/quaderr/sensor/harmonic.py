@@ -281,18 +281,31 @@ def _fit_harmonic(
         conds, nested_rss = sums.nested(
             k_top, None if bound is None else np.full(k_top, bound)
         )
+        # The test of resolved_rss for every order at once (the same operations per element):
+        # an order resolved here returns its one-pass RSS there too; the others go through it.
+        resolved: NDArray[np.bool_] | None = None
+        if nested_rss is not None:
+            one_pass_all = np.maximum(nested_rss, 0.0)
+            p_all = np.arange(3, 2 * k_top + 2, 2, dtype=np.float64)
+            floor_all = sums.rss_floor(p_all[:, None], conds[:, None])
+            with np.errstate(invalid="ignore"):  # NaN rows (orders past the cut) are False
+                resolved = np.all(one_pass_all > RESOLVED * floor_all, axis=1)
+        # An RSS that enters the logarithm is never below what float64 residuals resolve
+        # (an exact fit scores as rounding, not as log 0).
+        resolution = rss_resolution(2 * n, sums.scale)
         for k in range(1, k_top + 1):
             p = 2 * k + 1
             if conds[k - 1] > 1e10:
                 break
-            per_channel = resolved_rss(
-                k, None, float(conds[k - 1]), None if nested_rss is None else nested_rss[k - 1],
-                bounded,
-            )
+            if resolved is not None and resolved[k - 1]:
+                per_channel = one_pass_all[k - 1]
+            else:
+                per_channel = resolved_rss(
+                    k, None, float(conds[k - 1]),
+                    None if nested_rss is None else nested_rss[k - 1], bounded,
+                )
             chosen_rss[k] = per_channel
-            # An RSS that enters the logarithm is never below what float64 residuals resolve
-            # (an exact fit scores as rounding, not as log 0).
-            rss = max(float(np.sum(per_channel)), rss_resolution(2 * n, sums.scale))
+            rss = max(float(np.sum(per_channel)), resolution)
             bic[k] = 2 * n * math.log(rss / (2 * n)) + 2 * p * math.log(2 * n)
         order = min(bic, key=lambda k: bic[k])
         criterion = (

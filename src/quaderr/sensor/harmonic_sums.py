@@ -153,8 +153,12 @@ class HarmonicSums:
         relative[:3] -= self.pilot
         return np.asarray(self.yy - np.einsum("ij,ij->j", self.rhs[:p], relative))
 
-    def rss_floor(self, p: int, cond: float | None = None) -> FloatArray:
+    def rss_floor(
+        self, p: int | FloatArray, cond: float | FloatArray | None = None
+    ) -> FloatArray:
         """Per channel, the RSS below which :meth:`channel_rss` is rounding, not noise.
+
+        ``p`` and ``cond`` may be columns ``(m, 1)`` of several orders: rows ``(m, 2)``.
 
         Notes
         -----
@@ -166,7 +170,7 @@ class HarmonicSums:
         Y'^T Y'`` at ``p = 7``, ``kappa = 2``, against a floor of ``450 eps Y'^T Y'``.
         """
         if cond is None:
-            cond = float(np.linalg.cond(self.gram[:p, :p]))
+            cond = float(np.linalg.cond(self.gram[: int(p), : int(p)]))
         return np.asarray(_RSS_ROUNDING * p * cond * EPS * np.maximum(self.yy, 0.0))
 
     def block_cond(self, p: int) -> float:
