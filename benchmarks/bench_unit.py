@@ -126,6 +126,15 @@ def against(src: Path, rounds: int) -> dict[str, Any]:
     return out
 
 
+def _against_note(other: dict[str, Any] | None) -> str:
+    """The README note on the code compared with (``--against``), if any."""
+    if other is None:
+        return ""
+    return (f"; the code compared with (--against) "
+            f"{other['against_cpu_median_ms']['total']:.2f} ms CPU in the same rounds, this "
+            f"{other['this_cpu_median_ms']['total']:.2f} ms ({other['ratio_cpu']['total']:.2f}x)")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--json", action="store_true")
@@ -175,8 +184,9 @@ def main() -> None:
         "quaderr": f"{wall['total']:.2f} ms median wall, {cpu_ms['total']:.2f} ms CPU (read "
                    f"{cpu_ms['read']:.2f}, fit {cpu_ms['fit (fixed K)']:.2f}, K selection "
                    f"{cpu_ms['K selection']:.2f}, calibration {cpu_ms['calibration']:.2f}, "
-                   f"assessment {cpu_ms['assessment']:.2f} ms CPU)",
-        "baseline": f"target <= {TARGET_MS:.0f} ms",
+                   f"assessment {cpu_ms['assessment']:.2f} ms CPU; 1-min load "
+                   f"{result['machine']['load_1min']:.1f})",
+        "baseline": f"target <= {TARGET_MS:.0f} ms" + _against_note(result.get("against")),
     }]
     if args.json:
         print(json.dumps(result, indent=2))
