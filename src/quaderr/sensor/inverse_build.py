@@ -206,15 +206,20 @@ def phase_error(psi: FloatArray, gamma: ComplexArray) -> FloatArray:
     Notes
     -----
     ``phi(psi) - psi = arg(z(psi) e^{-i psi}) = arg sum_k gamma_k e^{i (k - 1) psi}``, summed
-    term by term with one complex exponential per term and point: an evaluation independent of
-    the Horner recurrence and its half-angle tangent (:func:`_laurent_horner`), for the check
-    of the inversion.  ``O(n K)`` exponentials, in blocks of 4096 points.
+    term by term: the powers ``e^{i (k - 1) psi}``, ``k = -K..K``, are ``e^{-i (K + 1) psi}``
+    times the running products of ``e^{i psi}`` (both from ``exp``; a relative error of about
+    ``2K`` ulps), then one matrix-vector product.  An evaluation independent of the Horner
+    recurrence and its half-angle tangent (:func:`_laurent_horner`), for the check of the
+    inversion; ``O(n K)`` work and memory, in blocks of 4096 points.
     """
     order = (gamma.size - 1) // 2
-    shifts = np.arange(-order - 1, order, dtype=np.float64)
     out = np.empty(psi.shape)
     for start in range(0, psi.size, 4096):
-        powers = np.exp(1j * np.multiply.outer(psi[start:start + 4096], shifts))
+        part = psi[start:start + 4096]
+        powers = np.empty((part.size, gamma.size), dtype=np.complex128)
+        powers[:, 0] = np.exp(-1j * (order + 1) * part)
+        powers[:, 1:] = np.exp(1j * part)[:, None]
+        np.cumprod(powers, axis=1, out=powers)
         out[start:start + 4096] = np.angle(powers @ gamma)
     return out
 
