@@ -239,11 +239,15 @@ def _fit_harmonic(
         coef_k: FloatArray | None,
         cond_k: float | None = None,
         one_pass_k: FloatArray | None = None,
+        bounded: bool = False,
     ) -> FloatArray:
         """Per-channel RSS of order ``k``: one-pass if resolved, else direct or its bound.
 
         ``coef_k`` (from :meth:`HarmonicSums.solve`) is computed here when None and needed;
-        ``one_pass_k`` and ``cond_k`` may come from :meth:`HarmonicSums.nested`.
+        ``one_pass_k`` and ``cond_k`` may come from :meth:`HarmonicSums.nested`.  With
+        ``bounded``, ``cond_k`` is an upper bound (:meth:`HarmonicSums.cond_bound`): the floor
+        grows with the condition number, so an RSS resolved against the bound is resolved
+        against the exact value too; otherwise the exact value decides.
         """
         p_k = 2 * k + 1
         if one_pass_k is None:
@@ -254,6 +258,10 @@ def _fit_harmonic(
         floor = sums.rss_floor(p_k, cond_k)
         if np.all(one_pass > RESOLVED * floor):
             return one_pass
+        if bounded:
+            floor = sums.rss_floor(p_k, sums.block_cond(p_k))
+            if np.all(one_pass > RESOLVED * floor):
+                return one_pass
         if direct_rss is not None:
             if coef_k is None:
                 coef_k, _ = sums.solve(p_k)
@@ -264,19 +272,40 @@ def _fit_harmonic(
     bic: dict[int, float] = {}
     chosen_rss: dict[int, FloatArray] = {}
     conds: FloatArray | None = None
+    bounded = False
     if harmonics == "auto":
-        conds, nested_rss = sums.nested(k_top)
+        # One eigendecomposition bounds every order's condition number (interlacing); the
+        # exact values only where a decision needs them (see resolved_rss), else per order.
+        bound = sums.cond_bound(k_top)
+        bounded = bound is not None
+        conds, nested_rss = sums.nested(
+            k_top, None if bound is None else np.full(k_top, bound)
+        )
+        # The test of resolved_rss for every order at once (the same operations per element):
+        # an order resolved here returns its one-pass RSS there too; the others go through it.
+        resolved: NDArray[np.bool_] | None = None
+        if nested_rss is not None:
+            one_pass_all = np.maximum(nested_rss, 0.0)
+            p_all = np.arange(3, 2 * k_top + 2, 2, dtype=np.float64)
+            floor_all = sums.rss_floor(p_all[:, None], conds[:, None])
+            with np.errstate(invalid="ignore"):  # NaN rows (orders past the cut) are False
+                resolved = np.all(one_pass_all > RESOLVED * floor_all, axis=1)
+        # An RSS that enters the logarithm is never below what float64 residuals resolve
+        # (an exact fit scores as rounding, not as log 0).
+        resolution = rss_resolution(2 * n, sums.scale)
         for k in range(1, k_top + 1):
             p = 2 * k + 1
             if conds[k - 1] > 1e10:
                 break
-            per_channel = resolved_rss(
-                k, None, float(conds[k - 1]), None if nested_rss is None else nested_rss[k - 1]
-            )
+            if resolved is not None and resolved[k - 1]:
+                per_channel = one_pass_all[k - 1]
+            else:
+                per_channel = resolved_rss(
+                    k, None, float(conds[k - 1]),
+                    None if nested_rss is None else nested_rss[k - 1], bounded,
+                )
             chosen_rss[k] = per_channel
-            # An RSS that enters the logarithm is never below what float64 residuals resolve
-            # (an exact fit scores as rounding, not as log 0).
-            rss = max(float(np.sum(per_channel)), rss_resolution(2 * n, sums.scale))
+            rss = max(float(np.sum(per_channel)), resolution)
             bic[k] = 2 * n * math.log(rss / (2 * n)) + 2 * p * math.log(2 * n)
         order = min(bic, key=lambda k: bic[k])
         criterion = (
@@ -288,7 +317,10 @@ def _fit_harmonic(
         criterion = f"fixed by the caller: K = {order}"
     p = 2 * order + 1
     gram_k = gram[:p, :p]
-    cond = float(conds[order - 1]) if conds is not None else float(np.linalg.cond(gram_k))
+    if bounded:
+        cond = sums.block_cond(p)
+    else:
+        cond = float(conds[order - 1]) if conds is not None else float(np.linalg.cond(gram_k))
     arc = f"{math.degrees(covered):.1f} deg"
     if cond > 1e8:
         messages.append(ill_conditioned(
