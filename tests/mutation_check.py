@@ -52,8 +52,11 @@ MUTATIONS: list[tuple[str, str, str, str, str]] = [
     ("theory.py", r"bad = np.any\(residual > 4 \* \(n_roots",
      "bad = np.any(residual > 400 * (n_roots",
      "theory.polynomial_roots Aberth trigger: residual", "4 (n+1) EPS -> x100"),
-    ("theory.py", r"gap <= np.sqrt\(EPS\)", "gap <= 0.01 * np.sqrt(EPS)",
-     "theory.polynomial_roots Aberth trigger: duplicate roots", "gap sqrt(EPS) -> /100"),
+    ("theory.py", r"^CLUSTER_FACTOR = 100.0$", "CLUSTER_FACTOR = 1.0",
+     "theory.CLUSTER_FACTOR (double roots kept as eigenvalues)", "100 -> 1 (/100)"),
+    ("theory.py", r"unsure = \(backward_error\(coeffs, found\) > 4 \*",
+     "unsure = (backward_error(coeffs, found) > 400 *",
+     "theory._polish_eigenvalues polish threshold 4 (n+1) EPS", "x100 (fewer polished)"),
     ("theory.py", r"uncertainty = 2.0 \* \(np.sum", "uncertainty = 0.02 * (np.sum",
      "theory.crossing_points uncertainty factor 2", "2 -> 0.02 (/100)"),
     # ------------------------------------------------------------------ _trig.py
@@ -118,12 +121,6 @@ MUTATIONS: list[tuple[str, str, str, str, str]] = [
 #: Why a row can stay green: the analysis behind each mutation that no test can catch, printed
 #: under the table for the rows that stayed green (keyed by the constant's label).
 NOTES: dict[str, str] = {
-    "theory.polynomial_roots Aberth trigger: duplicate roots": (
-        "With end coefficients of at least EPS/8 (NEGLIGIBLE) no input was found whose "
-        "polished eigenvalues hold two roots closer than sqrt(EPS)|r| (about 12 000 "
-        "constructed sparse and wide-range polynomials of degree 3-30, the edge population, "
-        "the tiny-harmonic tests): the rows that need Aberth (tiny roots of a + u^3 + b u^4) "
-        "fail the residual trigger first. Kept as a guard; no test reaches it."),
     "_trig.QUARTIC_TIGHT (closed-form quartic accepted)": (
         "Cannot change a result: the Weierstrass disks certify any approximations, a closed-"
         "form row is kept only with disjoint finite disks (one root each), and the zeros are "

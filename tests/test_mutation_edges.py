@@ -155,3 +155,53 @@ def test_undecidable_tangency_warns_on_both_sides(delta: float) -> None:
     dc, harm, _ = Oracle(d).spectrum(8)
     assert abs(float(spec.dc) - dc) <= max(stated)
     assert np.max(np.abs(spec.harmonics - harm)) <= max(stated)
+
+
+# z with a double root r0 inside the circle (|r0| = 0.079, 0.071, 0.19): from_laurent of
+# c (u - r0)^2 prod (u - r_k), so the float64 parameters hold a near-double root split by the
+# rounding of the coefficients (companion eigenvalues 3.0e-7 .. 3.6e-7 |r0| apart).
+_DOUBLE_ROOT = [
+    Distortion(cos_offset=-2.4069861900780958, sin_offset=-3.3771751385232487,
+               cos_amplitude=0.9771481107424406, sin_amplitude=1.3628297854049292,
+               cos_phase=-0.6559182977068726, sin_phase=0.4525817076093131,
+               cos_harmonics={2: (0.3331935234237078, 1.6752613130671212)},
+               sin_harmonics={2: (0.33082311133021136, 1.8254683288567468)}),
+    Distortion(cos_offset=-0.4713838936181883, sin_offset=-0.8312428841734051,
+               cos_amplitude=1.2673013516093727, sin_amplitude=1.037864798147667,
+               cos_phase=-0.46591232576819314, sin_phase=0.5806282138359827,
+               cos_harmonics={2: (0.34393730996739513, 1.8740302624907441),
+                              3: (0.15873705113647688, -2.866987708613129)},
+               sin_harmonics={2: (0.4387570772368099, 1.4440358793801273),
+                              3: (0.15383955838086844, -2.833748750469518)}),
+    Distortion(cos_offset=-0.28295837062045254, sin_offset=-1.4322171275204658,
+               cos_amplitude=0.25501672927712143, sin_amplitude=1.7451654954314786,
+               cos_phase=-0.03531415633044085, sin_phase=0.005159320941496916,
+               cos_harmonics={2: (0.32554041492761127, 2.5496629369839816),
+                              3: (0.10605316946160118, -2.3819334005973074),
+                              4: (0.013101967934716227, -1.813659764289157)},
+               sin_harmonics={2: (0.4120193850440662, 1.158494297890327),
+                              3: (0.0632002713946919, 2.024599440697755),
+                              4: (0.007899939568124287, 0.2670801121063633)}),
+]
+
+
+@pytest.mark.parametrize("d", _DOUBLE_ROOT, ids=["K2", "K3", "K4"])
+def test_double_root_of_z_keeps_the_error_exact(d: Distortion) -> None:
+    """theory.CLUSTER_FACTOR: the eigenvalues of a double root are kept, not polished.
+
+    Each of the pair is off by about 3e-7 |r0| (a double root is that ill-conditioned), but the
+    pair's sum and product, which are all that enter the error, are right to a few ulps.  Two
+    Newton steps (or Aberth's method) move each root by its own rounding noise instead and turn
+    the error by 1.5 .. 6 times the pointwise bound (the code did this before the clusters were
+    detected: their residuals are 1.2 .. 2 times the polish threshold, their neighbours 4.7 ..
+    7.9 Newton-noise units away, so a cluster factor 100x smaller polishes them).
+    """
+    theta = np.linspace(0.0, 2 * np.pi, 48, endpoint=False)
+    oracle = Oracle(d)
+    tol = _pointwise_tolerance(d, theta)
+    assert np.all(np.abs(wrap(exact_error(theta, d) - oracle.error(theta))) <= tol)
+    dc, harm, rms = oracle.spectrum(8)
+    spec = error_spectrum(d, 8)
+    assert abs(float(spec.dc) - dc) <= SPEC_TOL
+    assert np.max(np.abs(spec.harmonics - harm)) <= SPEC_TOL
+    assert abs(float(error_metrics(d).rms) - rms) <= SPEC_TOL

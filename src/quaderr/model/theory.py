@@ -33,6 +33,7 @@ from quaderr._errors import InputError
 from quaderr._warnings import JumpUncertaintyWarning
 from quaderr.model._trig import (
     EPS,
+    _ratio_terms,
     aberth,
     backward_error,
     error_bound,
@@ -82,6 +83,11 @@ ORIGIN_FACTOR = 2.0
 #: Accuracy promised for the DC and the harmonics (1e-9 deg, in radians); where the rounding of
 #: ``Im w`` moves the jump points by more (a crossing next to a tangency), a warning says so.
 SPECTRUM_TOL = np.radians(1e-9)
+#: A root is in a cluster (kept as an eigenvalue, see ``_polish_eigenvalues``) when another
+#: root lies within this many rounding bounds of its Newton step.  Measured: polishing clusters
+#: up to 16 such units apart moved the error beyond its bound; 100 leaves a margin of 6.
+CLUSTER_FACTOR = 100.0
+
 
 
 # ----------------------------------------------------------------------------- polynomials
@@ -117,6 +123,48 @@ def _polish_inner(coeffs: ComplexArray, r: ComplexArray, steps: int) -> ComplexA
     return r
 
 
+def _clustered(coeffs: ComplexArray, r: ComplexArray) -> BoolArray:
+    """Roots with another within ``CLUSTER_FACTOR`` rounding bounds of their Newton step.
+
+    The bound of the step is ``4 (n + 1) EPS sum |c_k| |r|^k / |p'(r)|``.
+    """
+    n_roots = r.shape[-1]
+    ratio, rel, _ = _ratio_terms(coeffs, r)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        noise = 4 * (n_roots + 1) * EPS * np.abs(ratio) / rel
+    noise = np.where(np.isnan(noise), 0.0, noise)  # p(r) = 0 exactly (0/0): a step of 0
+    gap = np.abs(r[..., :, None] - r[..., None, :])
+    gap[..., np.arange(n_roots), np.arange(n_roots)] = np.inf
+    return np.asarray(np.any(gap <= CLUSTER_FACTOR * noise[..., :, None], axis=-1))
+
+
+def _polish_eigenvalues(coeffs: ComplexArray, found: ComplexArray) -> ComplexArray:
+    """Companion eigenvalues ``found``, polished where they need it, re-solved where lost.
+
+    Eigenvalues are accurate only relative to the largest coefficient: with a wide dynamic range
+    (a tiny harmonic next to order-1 terms) the small roots can be lost.  A root whose residual
+    exceeds the rounding bound of its evaluation, ``4 (n + 1) EPS sum |c_k| |r|^k``, gets two
+    Newton steps; rows in which a root still exceeds it are solved again by Aberth's method
+    (docs/theory.md 6.3).  Within the bound a Newton step would only add rounding noise.
+    A cluster (double or near-double root) is neither polished nor re-solved: its eigenvalues,
+    each off by up to ``sqrt(EPS)``, are the roots of a polynomial within a few ulps of ``p``
+    (backward stability), so the cluster's sum and product -- all that enters the error,
+    through ``prod (1 - r_j / u)`` -- are right to a few ulps.  Newton or Aberth move each root
+    by its own rounding noise and break that: on distortions whose ``z`` has a double root the
+    error moved by up to 6x its pointwise bound (tests/test_mutation_edges.py), neighbours 1.7
+    .. 16 noise units apart; ``CLUSTER_FACTOR = 100`` covers them with a margin of 6.
+    """
+    n_roots = found.shape[-1]
+    cluster = _clustered(coeffs, found)
+    unsure = (backward_error(coeffs, found) > 4 * (n_roots + 1) * EPS) & ~cluster
+    found = np.where(unsure, _polish(coeffs, found), found)
+    residual = np.where(cluster, 0.0, backward_error(coeffs, found))
+    bad = np.any(residual > 4 * (n_roots + 1) * EPS, axis=-1)
+    if np.any(bad):
+        found[bad] = aberth(coeffs[bad])
+    return found
+
+
 def polynomial_roots(
     coeffs: ComplexArray, *, polish: bool = True
 ) -> tuple[ComplexArray, BoolArray, IntArray]:
@@ -136,15 +184,15 @@ def polynomial_roots(
     zero_roots : int ndarray, shape ``(B,)``
         Multiplicity of the root ``u = 0`` (trailing zero coefficients).
     polish : bool
-        Polish companion-matrix eigenvalues by two Newton steps.
+        Polish companion-matrix eigenvalues (see ``_polish_eigenvalues``).
 
     Notes
     -----
     Only coefficients below ``NEGLIGIBLE`` (``EPS/8``) times the largest give roots at 0 or at
     infinity: a tiny but larger coefficient gives a tiny or a huge root, which enters every
     formula through ``r`` or ``1/r`` and so costs no accuracy (docs/theory.md 6.3).  Degree 1
-    and 2 use closed forms;
-    higher degrees use companion-matrix eigenvalues (balanced by LAPACK) polished by Newton.
+    and 2 use closed forms; higher degrees companion-matrix eigenvalues (balanced by LAPACK),
+    polished by Newton where their residual needs it, except in clusters (double roots).
     Rows are grouped by their pattern of zero coefficients so that each group is solved in one
     vectorised call.
     """
@@ -178,22 +226,7 @@ def polynomial_roots(
             companion[:, :, -1] = -monic
             found = np.linalg.eigvals(companion).astype(np.complex128)
             if polish:
-                found = _polish(trimmed, found)
-                # Eigenvalues are accurate only relative to the largest coefficient: with a
-                # wide dynamic range (a tiny harmonic next to order-1 terms) the small roots
-                # can be lost.  Rows whose roots do not satisfy p(r) = 0 to a few ulps of
-                # sum |c_k| |r|^k are solved again by Aberth's method from Newton-polygon
-                # starting points (docs/theory.md 6.3).
-                residual = backward_error(trimmed, found)
-                bad = np.any(residual > 4 * (n_roots + 1) * EPS, axis=-1)
-                # Lost roots also show up as duplicates (several eigenvalues polished onto
-                # one root): a relative gap below sqrt(EPS) triggers the same re-solve, which
-                # is never worse (Aberth separates the roots by construction).
-                gap = np.abs(found[:, :, None] - found[:, None, :])
-                gap[:, np.arange(n_roots), np.arange(n_roots)] = np.inf
-                bad |= np.any(gap <= np.sqrt(EPS) * np.abs(found)[:, :, None], axis=(-1, -2))
-                if np.any(bad):
-                    found[bad] = aberth(trimmed[bad])
+                found = _polish_eigenvalues(trimmed, found)
         roots[rows, :n_roots] = found
         valid[rows, :n_roots] = True
     return roots, valid, lowest.astype(np.int64)
