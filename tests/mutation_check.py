@@ -66,11 +66,6 @@ MUTATIONS: list[tuple[str, str, str, str, str]] = [
      "_trig.HORNER_FACTOR (rounding bound sigma)", "4 -> 0.04 (/100)"),
     ("_trig.py", r"^BRACKET_ITERATIONS = 80$", "BRACKET_ITERATIONS = 1",
      "_trig.BRACKET_ITERATIONS", "80 -> 1"),
-    ("_trig.py", r"^QUARTIC_TIGHT = 1e-8$", "QUARTIC_TIGHT = 1e-6",
-     "_trig.QUARTIC_TIGHT (closed-form quartic accepted)", "1e-8 -> 1e-6 (x100)"),
-    ("_trig.py", r"for _ in range\(2\):\n        value = np.zeros_like\(x\)",
-     "for _ in range(0):\n        value = np.zeros_like(x)",
-     "_trig._ferrari Newton steps", "2 -> 0"),
     ("_trig.py", r"poly_err = \(degree \+ 2\) \* EPS", "poly_err = 0.01 * (degree + 2) * EPS",
      "_trig coefficient rounding of p (inclusion disks)", "/100"),
     ("_trig.py", r"poly_err = \(degree \+ 2\) \* EPS", "poly_err = 100 * (degree + 2) * EPS",
@@ -121,15 +116,6 @@ MUTATIONS: list[tuple[str, str, str, str, str]] = [
 #: Why a row can stay green: the analysis behind each mutation that no test can catch, printed
 #: under the table for the rows that stayed green (keyed by the constant's label).
 NOTES: dict[str, str] = {
-    "_trig.QUARTIC_TIGHT (closed-form quartic accepted)": (
-        "Cannot change a result: the Weierstrass disks certify any approximations, a closed-"
-        "form row is kept only with disjoint finite disks (one root each), and the zeros are "
-        "then bracketed inside those intervals to 2 ulp, the same zeros as from the companion "
-        "matrix. A speed setting, not a tolerance."),
-    "_trig._ferrari Newton steps": (
-        "As QUARTIC_TIGHT: the polish only makes the closed-form roots tight enough to be "
-        "kept; the certified bracketing finds the same zeros either way (measured: unpolished "
-        "Ferrari roots still pass on 2000 first-order rows)."),
     "_trig.may_reach_left_half_plane margin 4 sigma": (
         "Cannot change a result: a crossing needs Re w = -|w| < -ORIGIN_FACTOR sigma_w, so "
         "every row with a crossing has a lower bound below -2 sigma, far under any margin >= 0 "

@@ -46,7 +46,8 @@ def test_quartic_roots_find_what_the_companion_matrix_finds(
     coeffs: np.ndarray, tol: float, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     fast = _trig.trig_zeros(coeffs)
-    monkeypatch.setattr(_trig, "QUARTIC_TIGHT", -1.0)  # every row to the companion matrix
+    # every row to the companion matrix: closed-form roots of nan have no finite disks
+    monkeypatch.setattr(_trig, "_quartic_roots", lambda m: np.full((m.shape[0], 4), np.nan + 0j))
     slow = _trig.trig_zeros(coeffs)
     assert np.array_equal(np.isfinite(fast.angle), np.isfinite(slow.angle))
     assert np.array_equal(fast.direction, slow.direction)
@@ -59,7 +60,7 @@ def test_quartic_roots_are_roots() -> None:
     roots = rng.normal(size=(500, 4)) + 1j * rng.normal(size=(500, 4))
     roots[:, 2:] = np.conj(roots[:, :2])  # real coefficients
     poly = np.array([np.polynomial.polynomial.polyfromroots(r).real for r in roots])
-    found = _trig._quartic_roots(poly[:, :-1], poly)
+    found = _trig._quartic_roots(poly[:, :-1])
     for f, r in zip(found, roots, strict=True):
         assert np.max(np.min(np.abs(f[:, None] - r[None, :]), axis=0)) < 1e-9 * np.max(abs(r))
 

@@ -205,3 +205,23 @@ def test_double_root_of_z_keeps_the_error_exact(d: Distortion) -> None:
     assert abs(float(spec.dc) - dc) <= SPEC_TOL
     assert np.max(np.abs(spec.harmonics - harm)) <= SPEC_TOL
     assert abs(float(error_metrics(d).rms) - rms) <= SPEC_TOL
+
+
+@pytest.mark.parametrize("others", [(-1.0, 2.0), (1.5, -2.0, 0.75j)])
+def test_aberth_meets_its_stop_at_a_double_root(others: tuple[complex, ...]) -> None:
+    """_trig.aberth stop: every root has a backward error within ``4 (n + 1) EPS``.
+
+    At a double root ``r0`` (exact here: (u - r0)^2 prod (u - r_k) in float64) the iteration
+    converges only linearly, halving the error per sweep, so where it stops is where the roots
+    end: within the stop they are ``sqrt(4 (n + 1) EPS) |r0|`` from ``r0`` at most (measured
+    0.46x and 0.73x that).  A stop 100x looser ends two sweeps earlier, the double root 4x
+    farther and the backward error 5x and 9x over the bound.
+    """
+    r0 = 0.5 if len(others) == 2 else 0.25
+    coeffs = np.polynomial.polynomial.polyfromroots([r0, r0, *others])[None].astype(complex)
+    coeffs /= np.max(np.abs(coeffs))
+    n = coeffs.shape[-1] - 1
+    r = _trig.aberth(coeffs)
+    assert np.max(backward_error(coeffs, r)) <= 4 * (n + 1) * EPS
+    nearest = np.sort(np.abs(r[0] - r0))[:2]
+    assert np.max(nearest) <= np.sqrt(4 * (n + 1) * EPS) * r0

@@ -41,9 +41,6 @@ HORNER_FACTOR = 4.0
 #: Bracketed Newton iterations; each one at least halves the bracket, so 80 reach one ulp from a
 #: bracket of width 2 pi (2 pi 2^-80 < 1e-23).
 BRACKET_ITERATIONS = 80
-#: A closed-form quartic root is kept where its inclusion radius is below this fraction of
-#: ``1 + |t|`` (and the disks are disjoint); looser rows go to the companion matrix.
-QUARTIC_TIGHT = 1e-8
 
 
 def horner(coeffs: ComplexArray, lowest: int, theta: FloatArray, derivative: int = 0) -> FloatArray:
@@ -114,17 +111,18 @@ def _inclusion_radii(poly: FloatArray, poly_err: FloatArray, t: ComplexArray) ->
         return np.asarray(np.where(denom > 0, degree * value / denom, np.inf), dtype=np.float64)
 
 
-def _quartic_roots(monic: FloatArray, poly: FloatArray) -> ComplexArray:
-    """Roots of ``x^4 + sum_k monic[:, k] x^k`` (Ferrari), polished by two Newton steps on ``poly``.
+def _quartic_roots(monic: FloatArray) -> ComplexArray:
+    """Roots of ``x^4 + sum_k monic[:, k] x^k`` (Ferrari).
 
     Only approximations: :func:`_inclusion_radii` certifies them, and rows it rejects are solved
-    again from the companion matrix.
+    again from the companion matrix.  They are not polished (nor required to be tight), since
+    their accuracy cannot change a zero beyond its own rounding: see :func:`trig_zeros`.
     """
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        return _ferrari(monic, poly)
+        return _ferrari(monic)
 
 
-def _ferrari(monic: FloatArray, poly: FloatArray) -> ComplexArray:
+def _ferrari(monic: FloatArray) -> ComplexArray:
     c0, c1, c2, c3 = (monic[:, k].astype(np.complex128) for k in range(4))
     shift = c3 / 4.0
     p = c2 - 6.0 * shift**2
@@ -154,17 +152,7 @@ def _ferrari(monic: FloatArray, poly: FloatArray) -> ComplexArray:
     y = np.concatenate(
         [quadratic_roots(best + half, -s, one), quadratic_roots(best - half, s, one)], axis=-1
     )
-    x = y - shift[:, None]
-    coeffs = poly.astype(np.complex128)
-    for _ in range(2):
-        value = np.zeros_like(x)
-        deriv = np.zeros_like(x)
-        for j in range(coeffs.shape[-1] - 1, -1, -1):
-            deriv = deriv * x + value
-            value = value * x + coeffs[:, j, None]
-        step = value / deriv
-        x = np.where(np.isfinite(step), x - step, x)
-    return np.asarray(x, dtype=np.complex128)
+    return np.asarray(y - shift[:, None], dtype=np.complex128)
 
 
 @dataclass(frozen=True)
@@ -306,19 +294,28 @@ def trig_zeros(coeffs: ComplexArray) -> TrigZeros:
     lead = poly[:, -1]
     monic = poly[:, :-1] / lead[:, None]
     # The inclusion below holds for any distinct approximations t_j.  Quartics (first-order
-    # signals) take closed-form roots; a row whose disks are not all tight and disjoint is solved
-    # again from the companion matrix, as every row of a higher degree is.
+    # signals) take closed-form roots; a row whose disks are not all finite and disjoint is
+    # solved again from the companion matrix, as every row of a higher degree is.  How tight the
+    # disks are cannot change a zero beyond its rounding: disjoint disks hold one root each, and
+    # a real one is bracketed to 2 ulp inside its interval, so only the bracket's start differs,
+    # and only a zero within sigma / |g'| of another sign change (a near-tangency) can land
+    # elsewhere -- inside that rounding, which the jump uncertainty states.  Measured against the
+    # former rule (disks below 1e-8 (1 + |t|), Ferrari roots polished by two Newton steps) on the
+    # 266 first-order rows of tests/edge_population.py (4 per point): 16 rows fewer go to the
+    # companion matrix and zeros move by at most 0.24 sigma / |g'| (2.3e-10 rad next to
+    # tangencies; mpmath finds neither closer); on 8116 random first-order rows by at most
+    # 0.37 sigma / |g'| (3.6e-15 rad); nothing else changes, and trig_zeros takes 7-9 % less CPU.
     again = np.arange(rows.size)
     t = np.empty((rows.size, degree), dtype=np.complex128)
     radius = np.empty((rows.size, degree))
     if degree == 4:
-        t = _quartic_roots(monic, poly)
+        t = _quartic_roots(monic)
         radius = _inclusion_radii(poly, poly_err, t)
         gap = np.abs(t[:, :, None] - t[:, None, :])
         apart = gap > radius[:, :, None] + radius[:, None, :]
         apart[:, np.arange(degree), np.arange(degree)] = True
-        tight = np.isfinite(radius) & (radius <= QUARTIC_TIGHT * (1.0 + np.abs(t)))
-        again = np.flatnonzero(~(np.all(apart, axis=(-1, -2)) & np.all(tight, axis=-1)))
+        finite = np.isfinite(radius)
+        again = np.flatnonzero(~(np.all(apart, axis=(-1, -2)) & np.all(finite, axis=-1)))
     if again.size:
         companion = np.zeros((again.size, degree, degree))
         companion[:, 1:, :-1] = np.eye(degree - 1)
@@ -544,7 +541,14 @@ def _newton_polygon_guess(coeffs: ComplexArray) -> ComplexArray:
 
 
 def aberth(coeffs: ComplexArray, iterations: int = 200) -> ComplexArray:
-    """All roots by Aberth-Ehrlich iteration from Newton-polygon starting points."""
+    """All roots by Aberth-Ehrlich iteration from Newton-polygon starting points.
+
+    Stops when every root has a step below ``4 EPS |r|`` or a backward error
+    (:func:`backward_error`) within ``4 (n + 1) EPS``, the rounding bound of its evaluation, and
+    is then one sweep past it.  A simple root converges quadratically and ends at a few ulps; a
+    double root only linearly, and ends within about ``sqrt(4 (n + 1) EPS) |r|`` of the truth
+    (tests/test_mutation_edges.py::test_aberth_meets_its_stop_at_a_double_root).
+    """
     r = _newton_polygon_guess(coeffs)
     degree = r.shape[-1]
     eye = np.eye(degree, dtype=bool)
