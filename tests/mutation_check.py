@@ -145,8 +145,6 @@ NOTES: dict[str, str] = {
     "_trig.aberth iterations": (
         "Aberth runs only on the rows the triggers send; with NEGLIGIBLE = EPS/8 those are "
         "tiny roots (a + u^3 + b u^4) that converge in a few iterations."),
-    "_trig.aberth stop (step and residual 4 EPS)": (
-        "As the iterations: the rows Aberth gets converge quadratically past the looser stop."),
     "metrics.DILOG_PAIR (pairs given a closed-form tail)": (
         "A skipped pair at |x| = 0.539 leaves a remainder below 1.1e-20 |c_a c_b| (below "
         "EPS^2 at 0.5); the rms moves by its square root only where the rms itself is below "

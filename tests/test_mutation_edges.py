@@ -192,9 +192,9 @@ def test_double_root_of_z_keeps_the_error_exact(d: Distortion) -> None:
     Each of the pair is off by about 3e-7 |r0| (a double root is that ill-conditioned), but the
     pair's sum and product, which are all that enter the error, are right to a few ulps.  Two
     Newton steps (or Aberth's method) move each root by its own rounding noise instead and turn
-    the error by 1.5 .. 6 times the pointwise bound (the code did this before the clusters were
-    detected: their residuals are 1.2 .. 2 times the polish threshold, their neighbours 4.7 ..
-    7.9 Newton-noise units away, so a cluster factor 100x smaller polishes them).
+    the error by 3 .. 6 times the pointwise bound (the code did this before the clusters were
+    detected: their residuals are 1.2 .. 1.8 times the polish threshold, their neighbours 4.7 ..
+    7.2 rounding bounds of the Newton step away, so a cluster factor 100x smaller polishes them).
     """
     theta = np.linspace(0.0, 2 * np.pi, 48, endpoint=False)
     oracle = Oracle(d)

@@ -85,7 +85,7 @@ ORIGIN_FACTOR = 2.0
 SPECTRUM_TOL = np.radians(1e-9)
 #: A root is in a cluster (kept as an eigenvalue, see ``_polish_eigenvalues``) when another
 #: root lies within this many rounding bounds of its Newton step.  Measured: polishing clusters
-#: up to 16 such units apart moved the error beyond its bound; 100 leaves a margin of 6.
+#: up to 16 such units apart moved the error by over 0.3x its bound (10: beyond it); 100 is 6x that.
 CLUSTER_FACTOR = 100.0
 
 
@@ -151,8 +151,8 @@ def _polish_eigenvalues(coeffs: ComplexArray, found: ComplexArray) -> ComplexArr
     (backward stability), so the cluster's sum and product -- all that enters the error,
     through ``prod (1 - r_j / u)`` -- are right to a few ulps.  Newton or Aberth move each root
     by its own rounding noise and break that: on distortions whose ``z`` has a double root the
-    error moved by up to 6x its pointwise bound (tests/test_mutation_edges.py), neighbours 1.7
-    .. 16 noise units apart; ``CLUSTER_FACTOR = 100`` covers them with a margin of 6.
+    error moved by up to 6x its pointwise bound (tests/test_mutation_edges.py); beyond 0.3x it,
+    the neighbour was 1.7 .. 16 noise units away: ``CLUSTER_FACTOR = 100`` leaves a margin of 6.
     """
     n_roots = found.shape[-1]
     cluster = _clustered(coeffs, found)
