@@ -123,13 +123,13 @@ def _polish_inner(coeffs: ComplexArray, r: ComplexArray, steps: int) -> ComplexA
     return r
 
 
-def _clustered(coeffs: ComplexArray, r: ComplexArray) -> BoolArray:
+def _clustered(r: ComplexArray, ratio: ComplexArray, rel: FloatArray) -> BoolArray:
     """Roots with another within ``CLUSTER_FACTOR`` rounding bounds of their Newton step.
 
-    The bound of the step is ``4 (n + 1) EPS sum |c_k| |r|^k / |p'(r)|``.
+    The bound of the step is ``4 (n + 1) EPS sum |c_k| |r|^k / |p'(r)|``; ``ratio = p / p'`` and
+    ``rel = |p| / sum |c_k| |r|^k`` come from :func:`quaderr.model._trig._ratio_terms`.
     """
     n_roots = r.shape[-1]
-    ratio, rel, _ = _ratio_terms(coeffs, r)
     with np.errstate(divide="ignore", invalid="ignore"):
         noise = 4 * (n_roots + 1) * EPS * np.abs(ratio) / rel
     noise = np.where(np.isnan(noise), 0.0, noise)  # p(r) = 0 exactly (0/0): a step of 0
@@ -155,10 +155,15 @@ def _polish_eigenvalues(coeffs: ComplexArray, found: ComplexArray) -> ComplexArr
     the neighbour was 1.7 .. 16 noise units away: ``CLUSTER_FACTOR = 100`` leaves a margin of 6.
     """
     n_roots = found.shape[-1]
-    cluster = _clustered(coeffs, found)
-    unsure = (backward_error(coeffs, found) > 4 * (n_roots + 1) * EPS) & ~cluster
-    found = np.where(unsure, _polish(coeffs, found), found)
-    residual = np.where(cluster, 0.0, backward_error(coeffs, found))
+    ratio, residual, _ = _ratio_terms(coeffs, found)
+    cluster = _clustered(found, ratio, residual)
+    unsure = (residual > 4 * (n_roots + 1) * EPS) & ~cluster
+    rows = np.flatnonzero(np.any(unsure, axis=-1))
+    if rows.size:  # most rows need no step: one evaluation per root is all they cost
+        sub = coeffs[rows]
+        found[rows] = np.where(unsure[rows], _polish(sub, found[rows]), found[rows])
+        residual[rows] = backward_error(sub, found[rows])
+    residual = np.where(cluster, 0.0, residual)
     bad = np.any(residual > 4 * (n_roots + 1) * EPS, axis=-1)
     if np.any(bad):
         found[bad] = aberth(coeffs[bad])
