@@ -186,7 +186,9 @@ def main(argv: list[str] | None = None) -> int:
         order = {(m[3], m[4]): i for i, m in enumerate(MUTATIONS)}
         for key in order:
             merged.setdefault(key, (*key, "NOT RUN in these parts", "-"))
-        rows = sorted(merged.values(), key=lambda r: order.get((r[0], r[1]), len(order)))
+        # rows of mutations no longer listed (their constant was removed from the code) are dropped
+        rows = sorted((r for r in merged.values() if (r[0], r[1]) in order),
+                      key=lambda r: order[(r[0], r[1])])
         return _report(rows, minutes, args.markdown)
     shard, shards = (int(v) for v in args.shard.split("/"))
     base = {k: v for k, v in os.environ.items() if k not in ("CI", "QUADERR_FULL_EDGES")}
