@@ -52,11 +52,8 @@ MUTATIONS: list[tuple[str, str, str, str, str]] = [
     ("theory.py", r"bad = np.any\(residual > 4 \* \(n_roots",
      "bad = np.any(residual > 400 * (n_roots",
      "theory.polynomial_roots Aberth trigger: residual", "4 (n+1) EPS -> x100"),
-    ("theory.py", r"^CLUSTER_FACTOR = 100.0$", "CLUSTER_FACTOR = 1.0",
-     "theory.CLUSTER_FACTOR (double roots kept as eigenvalues)", "100 -> 1 (/100)"),
-    ("theory.py", r"unsure = \(residual > 4 \*",
-     "unsure = (residual > 400 *",
-     "theory._polish_eigenvalues polish threshold 4 (n+1) EPS", "x100 (fewer polished)"),
+    ("theory.py", r"^CLUSTER_FACTOR = 1e6$", "CLUSTER_FACTOR = 1e4",
+     "theory.CLUSTER_FACTOR (close roots kept as eigenvalues)", "1e6 -> 1e4 (/100)"),
     ("theory.py", r"uncertainty = 2.0 \* \(np.sum", "uncertainty = 0.02 * (np.sum",
      "theory.crossing_points uncertainty factor 2", "2 -> 0.02 (/100)"),
     # ------------------------------------------------------------------ _trig.py

@@ -159,8 +159,10 @@ def test_undecidable_tangency_warns_on_both_sides(delta: float) -> None:
 
 # z with a double root r0 inside the circle (|r0| = 0.079, 0.071, 0.19): from_laurent of
 # c (u - r0)^2 prod (u - r_k), so the float64 parameters hold a near-double root split by the
-# rounding of the coefficients (companion eigenvalues 3.0e-7 .. 3.6e-7 |r0| apart).
-_DOUBLE_ROOT = [
+# rounding of the coefficients (companion eigenvalues 3.0e-7 .. 3.6e-7 |r0| apart, 4.7 .. 7.2
+# rounding bounds of their Newton steps); then z with two roots 1.8e-5 .. 5.5e-5 |r0| apart
+# (|r0| = 0.66 .. 0.78), 1.4e4 such bounds apart.
+_CLUSTERS = [
     Distortion(cos_offset=-2.4069861900780958, sin_offset=-3.3771751385232487,
                cos_amplitude=0.9771481107424406, sin_amplitude=1.3628297854049292,
                cos_phase=-0.6559182977068726, sin_phase=0.4525817076093131,
@@ -182,19 +184,39 @@ _DOUBLE_ROOT = [
                sin_harmonics={2: (0.4120193850440662, 1.158494297890327),
                               3: (0.0632002713946919, 2.024599440697755),
                               4: (0.007899939568124287, 0.2670801121063633)}),
+    Distortion(cos_offset=0.6455536186248736, sin_offset=-2.2664448682864067,
+               cos_amplitude=2.750399541790937, sin_amplitude=3.373647324557711,
+               cos_phase=1.5541433065572914, sin_phase=-0.9529827606621392,
+               cos_harmonics={2: (1.7972205612608503, 2.1219451038646526),
+                              3: (0.36183738174363483, 2.7708044478612783)},
+               sin_harmonics={2: (1.3023454391004567, -0.4921571074263299),
+                              3: (0.1990894471250166, -0.45429953349421626)}),
+    Distortion(cos_offset=1.2516731013030742, sin_offset=-1.2985917210210425,
+               cos_amplitude=1.9028119288401817, sin_amplitude=1.723213353478186,
+               cos_phase=0.9133475551607867, sin_phase=-1.0634811464449268,
+               cos_harmonics={2: (0.7831151195284077, 1.710358600620556),
+                              3: (0.13198232415049443, 2.273240062049581)},
+               sin_harmonics={2: (0.4765717842623638, -0.6810171642330535),
+                              3: (0.05551974636145755, -0.6339427388589891)}),
+    Distortion(cos_offset=2.6392145867429497, sin_offset=2.1097424247781453,
+               cos_amplitude=3.860598857643462, sin_amplitude=4.942800091148904,
+               cos_phase=-1.93682924731823, sin_phase=0.8173183068287041,
+               cos_harmonics={2: (1.361655216294493, 2.3441837145729947)},
+               sin_harmonics={2: (1.8198800212209758, -0.6244632991769984)}),
 ]
 
 
-@pytest.mark.parametrize("d", _DOUBLE_ROOT, ids=["K2", "K3", "K4"])
-def test_double_root_of_z_keeps_the_error_exact(d: Distortion) -> None:
-    """theory.CLUSTER_FACTOR: the eigenvalues of a double root are kept, not polished.
+@pytest.mark.parametrize("d", _CLUSTERS, ids=["double-K2", "double-K3", "double-K4",
+                                              "pair-K3a", "pair-K3b", "pair-K2"])
+def test_close_roots_of_z_keep_the_error_exact(d: Distortion) -> None:
+    """theory.CLUSTER_FACTOR: close roots are kept as companion eigenvalues, not polished.
 
-    Each of the pair is off by about 3e-7 |r0| (a double root is that ill-conditioned), but the
-    pair's sum and product, which are all that enter the error, are right to a few ulps.  Two
-    Newton steps (or Aberth's method) move each root by its own rounding noise instead and turn
-    the error by 3 .. 6 times the pointwise bound (the code did this before the clusters were
-    detected: their residuals are 1.2 .. 1.8 times the polish threshold, their neighbours 4.7 ..
-    7.2 rounding bounds of the Newton step away, so a cluster factor 100x smaller polishes them).
+    Each root of a double root is off by about 3e-7 |r0| (that ill-conditioned), and each of a
+    pair 5e-5 apart by about 1e-10, but the pair's sum and product, all that enters the error,
+    are right to a few ulps.  A Newton step (or Aberth's method) moves each root by its own
+    rounding noise instead, which turned the error by 3 .. 6 times the pointwise bound on the
+    double roots (as the code did before clusters were detected) and by 1.6 .. 2.6 times on the
+    pairs (a cluster factor 100x smaller: they are 1.4e4 rounding bounds apart).
     """
     theta = np.linspace(0.0, 2 * np.pi, 48, endpoint=False)
     oracle = Oracle(d)

@@ -84,9 +84,12 @@ ORIGIN_FACTOR = 2.0
 #: ``Im w`` moves the jump points by more (a crossing next to a tangency), a warning says so.
 SPECTRUM_TOL = np.radians(1e-9)
 #: A root is in a cluster (kept as an eigenvalue, see ``_polish_eigenvalues``) when another
-#: root lies within this many rounding bounds of its Newton step.  Measured: polishing clusters
-#: up to 16 such units apart moved the error by over 0.3x its bound (10: beyond it); 100 is 6x that.
-CLUSTER_FACTOR = 100.0
+#: root lies within this many rounding bounds of its Newton step, i.e. closer than about
+#: ``sqrt(CLUSTER_FACTOR * 4 (n + 1) EPS sum |c_k| |r|^k / |p''/2|)``.  Measured on near-double
+#: roots of ``z`` (splits 0 .. 1e-3 |r|): polished, pairs up to 1.4e4 bounds apart turned the
+#: error by up to 6.6x its pointwise bound; kept below 1e6, no case exceeded 0.03x, and beyond
+#: 1e6 bounds (splits over 1e-4) polishing moved it by at most 0.16x.
+CLUSTER_FACTOR = 1e6
 
 
 
@@ -139,29 +142,27 @@ def _clustered(r: ComplexArray, ratio: ComplexArray, rel: FloatArray) -> BoolArr
 
 
 def _polish_eigenvalues(coeffs: ComplexArray, found: ComplexArray) -> ComplexArray:
-    """Companion eigenvalues ``found``, polished where they need it, re-solved where lost.
+    """Companion eigenvalues ``found``, polished (clusters excepted), re-solved where lost.
 
     Eigenvalues are accurate only relative to the largest coefficient: with a wide dynamic range
-    (a tiny harmonic next to order-1 terms) the small roots can be lost.  A root whose residual
-    exceeds the rounding bound of its evaluation, ``4 (n + 1) EPS sum |c_k| |r|^k``, gets two
-    Newton steps; rows in which a root still exceeds it are solved again by Aberth's method
-    (docs/theory.md 6.3).  Within the bound a Newton step would only add rounding noise.
+    (a tiny harmonic next to order-1 terms) the small roots can be lost.  Every root gets two
+    Newton steps; rows in which a root still misses ``p(r) = 0`` by more than the rounding
+    bound of its evaluation, ``4 (n + 1) EPS sum |c_k| |r|^k``, are solved again by Aberth's
+    method (docs/theory.md 6.3).
     A cluster (double or near-double root) is neither polished nor re-solved: its eigenvalues,
-    each off by up to ``sqrt(EPS)``, are the roots of a polynomial within a few ulps of ``p``
-    (backward stability), so the cluster's sum and product -- all that enters the error,
-    through ``prod (1 - r_j / u)`` -- are right to a few ulps.  Newton or Aberth move each root
-    by its own rounding noise and break that: on distortions whose ``z`` has a double root the
-    error moved by up to 6x its pointwise bound (tests/test_mutation_edges.py); beyond 0.3x it,
-    the neighbour was 1.7 .. 16 noise units away: ``CLUSTER_FACTOR = 100`` leaves a margin of 6.
+    each off by up to ``sqrt(EPS)`` (a double root) or ``EPS / gap`` (a close pair), are the
+    roots of a polynomial within a few ulps of ``p`` (backward stability), so the cluster's sum
+    and product -- all that enters the error, through ``prod (1 - r_j / u)`` -- are right to a
+    few ulps.  Newton or Aberth move each root by its own rounding noise and break that
+    (tests/test_mutation_edges.py::test_close_roots_of_z_keep_the_error_exact).
     """
     n_roots = found.shape[-1]
     ratio, residual, _ = _ratio_terms(coeffs, found)
     cluster = _clustered(found, ratio, residual)
-    unsure = (residual > 4 * (n_roots + 1) * EPS) & ~cluster
-    rows = np.flatnonzero(np.any(unsure, axis=-1))
-    if rows.size:  # most rows need no step: one evaluation per root is all they cost
+    rows = np.flatnonzero(np.any(~cluster, axis=-1))
+    if rows.size:
         sub = coeffs[rows]
-        found[rows] = np.where(unsure[rows], _polish(sub, found[rows]), found[rows])
+        found[rows] = np.where(cluster[rows], found[rows], _polish(sub, found[rows]))
         residual[rows] = backward_error(sub, found[rows])
     residual = np.where(cluster, 0.0, residual)
     bad = np.any(residual > 4 * (n_roots + 1) * EPS, axis=-1)
@@ -197,7 +198,7 @@ def polynomial_roots(
     infinity: a tiny but larger coefficient gives a tiny or a huge root, which enters every
     formula through ``r`` or ``1/r`` and so costs no accuracy (docs/theory.md 6.3).  Degree 1
     and 2 use closed forms; higher degrees companion-matrix eigenvalues (balanced by LAPACK),
-    polished by Newton where their residual needs it, except in clusters (double roots).
+    polished by Newton except in clusters (double or close roots).
     Rows are grouped by their pattern of zero coefficients so that each group is solved in one
     vectorised call.
     """
