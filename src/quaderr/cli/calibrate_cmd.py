@@ -3,9 +3,10 @@
 Both commands see the recording as a chunk source (:class:`_Source`): a file up to
 ``_STREAM_BYTES`` is read into memory once and is its own single chunk; a larger file is read
 again in chunks of ``_CHUNK_SAMPLES`` samples on every pass, so that memory stays bounded
-whatever its length.  The fits and checks are the same functions either way
-(:meth:`Calibration.fit_chunks`, :meth:`Calibration.assess_chunks`) and give the same results
-to rounding; the corrected CSV is written incrementally either way.
+whatever its length (a reader thread decodes the next chunk while the current one is used).
+The fits and checks are the same functions either way (:meth:`Calibration.fit_chunks`,
+:meth:`Calibration.assess_chunks`) and give the same results to rounding; the corrected CSV is
+written incrementally either way.
 """
 
 from __future__ import annotations
@@ -37,6 +38,7 @@ from quaderr.cli._recording_opts import (
     load_recording,
 )
 from quaderr.sensor import Calibration, CorrectionAssessment, export_c, load_calibration
+from quaderr.sensor.chunks import prefetched
 from quaderr.sensor.recording import Recording
 
 __all__ = ["calibrate", "correct"]
@@ -167,9 +169,10 @@ class _Source:
             )
         n = skipped = 0
         try:
-            for chunk in iter_recording_chunks(
+            # the next chunk is read in a thread while this one is fitted or checked
+            for chunk in prefetched(iter_recording_chunks(
                 self._file, chunk_size=_CHUNK_SAMPLES, **self._options  # type: ignore[arg-type]
-            ):
+            )):
                 if n == 0:
                     self.has_reference = chunk.has_reference
                 n += chunk.n_samples

@@ -16,6 +16,9 @@ one division, polynomials) that LLVM vectorises:
   ``[-pi/4, pi/4]`` and the quadrant by selects.  Absolute error within 2.3e-16 (tested).
   Larger ``|theta|`` (and non-finite ones) are counted and the caller takes the numpy path.
 
+:func:`wrapped_spread` (the one-pass statistics of :mod:`quaderr.sensor.assessment`) inlines
+both.
+
 Every kernel is compiled with ``cache=True`` (the first call of a fresh install compiles it,
 later processes load it from ``__pycache__``), ``nogil=True`` (threads calling it run in
 parallel, as with numpy's ufuncs), ``error_model="numpy"`` (no zero-division checks that would
@@ -40,6 +43,7 @@ __all__ = [
     "correct_table",
     "exact_error_rows",
     "sincos_array",
+    "wrapped_spread",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -74,6 +78,8 @@ _QUARTER_PI = math.pi / 4.0
 _QUARTER_PI_LO = 3.061616997868383e-17
 _THREE_QUARTER_PI = 3.0 * math.pi / 4.0
 _THREE_QUARTER_PI_LO = 9.184850993605148e-17
+_TWO_PI = 2.0 * math.pi
+_INV_TWO_PI = 1.0 / (2.0 * math.pi)
 # Cody-Waite: pi/2 = _P1 + _P1T to ~2^-86, _P1 with 33 significant bits (fdlibm's pio2_1).
 _TWO_OVER_PI = 6.36619772367581382433e-01
 _P1 = 1.57079632673412561417e00
@@ -439,4 +445,85 @@ def correct_table(
         for k in range(m):
             j = cell[k]
             o_part[k] = phi_buf[k] * table[j] + table[j + 1]
+    return bad
+
+
+# ---------------------------------------------------------------- assessment statistics
+# The kernel of quaderr.sensor.assessment._Spread (its numpy code is the reference): per sample
+# the error e, c = wrap(e - centre) and the sums of cos c, sin c, c, c^2 with min and max c,
+# where the numpy path spends some fifteen passes over its blocks.
+
+
+@_inline
+def _wrapped(d: float) -> float:
+    """``d`` minus the nearest multiple of ``2 pi``, in ``[-pi, pi)``."""
+    c = d - _TWO_PI * math.floor(d * _INV_TWO_PI + 0.5)
+    c = c - _TWO_PI if c >= _PI else c
+    return c + _TWO_PI if c < -_PI else c
+
+
+@_jit
+def wrapped_spread(
+    first: FloatArray,
+    second: FloatArray,
+    ref: FloatArray,
+    offset: float,
+    scale: float,
+    centre: float,
+    sums: FloatArray,
+) -> int:
+    """Add the sums of ``c = wrap(e - centre)`` into ``sums``; ``e = scale (a - offset) - ref``.
+
+    ``a = atan2(first, second)`` (the raw angle of ``(sin, cos)``) when ``second`` has the
+    length of ``first``, else ``a = first``.  ``sums = (sum cos c, sum sin c, sum c, sum c^2,
+    min c, max c)``, with ``c`` in ``[-pi, pi)``; ``cos c`` and ``sin c`` by
+    :func:`sincos_kernel` (``|c| <= pi``).  Returns the number of non-finite ``c`` (the caller
+    then takes the numpy path).  Blocks of :data:`BLOCK` samples: the first loop (error, wrap,
+    atan2, sincos) is vectorised, the others (the finiteness count and the reductions, in
+    block-local sums added to ``sums``) are scalar.
+    """
+    n = first.shape[0]
+    with_atan2 = second.shape[0] == n
+    c_buf = np.empty(BLOCK)
+    cos_buf = np.empty(BLOCK)
+    sin_buf = np.empty(BLOCK)
+    bad = 0
+    for start in range(0, n, BLOCK):
+        m = min(BLOCK, n - start)
+        a_part = first[start : start + m]
+        r_part = ref[start : start + m]
+        if with_atan2:
+            b_part = second[start : start + m]
+            for k in range(m):
+                a = atan2_kernel(a_part[k], b_part[k])
+                c = _wrapped(scale * (a - offset) - r_part[k] - centre)
+                c_buf[k] = c
+                cos_buf[k], sin_buf[k] = sincos_kernel(c)
+        else:
+            for k in range(m):
+                c = _wrapped(scale * (a_part[k] - offset) - r_part[k] - centre)
+                c_buf[k] = c
+                cos_buf[k], sin_buf[k] = sincos_kernel(c)
+        for k in range(m):
+            bad += not c_buf[k] * 0.0 == 0.0
+        cos_sum = 0.0
+        sin_sum = 0.0
+        s1 = 0.0
+        s2 = 0.0
+        low = sums[4]
+        high = sums[5]
+        for k in range(m):
+            c = c_buf[k]
+            cos_sum += cos_buf[k]
+            sin_sum += sin_buf[k]
+            s1 += c
+            s2 += c * c
+            low = c if c < low else low
+            high = c if c > high else high
+        sums[0] += cos_sum
+        sums[1] += sin_sum
+        sums[2] += s1
+        sums[3] += s2
+        sums[4] = low
+        sums[5] = high
     return bad

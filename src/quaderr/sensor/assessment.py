@@ -8,7 +8,7 @@ second pass only when the errors spread too widely for them to be exact).
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -16,6 +16,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from quaderr._errors import InputError
+from quaderr.model import _kernels
 from quaderr.sensor.chunks import ChunkSource, check_source, triple
 
 __all__ = ["CorrectionAssessment", "assess_chunks"]
@@ -24,6 +25,7 @@ FloatArray = NDArray[np.float64]
 TWO_PI = 2.0 * math.pi
 #: Samples per block of the one-pass statistics (64 KiB buffers, reused).
 _BLOCK = 1 << 13
+_NO_SAMPLES = np.empty(0)
 
 
 @dataclass(frozen=True)
@@ -88,6 +90,37 @@ class _Spread:
         for start in range(0, error.size, _BLOCK):
             self._add_block(error[start:start + _BLOCK])
 
+    def compiled_sums(
+        self, kernels: Any, first: FloatArray, second: FloatArray, ref: FloatArray,
+        offset: float, scale: float,
+    ) -> tuple[float, FloatArray] | None:
+        """``(centre, sums)`` of the errors ``scale (a - offset) - ref`` of a chunk, compiled.
+
+        ``a = atan2(first, second)`` when ``second`` has the length of ``first``, else
+        ``first``; ``sums`` as in :func:`quaderr.model._numba_kernels.wrapped_spread`, about
+        this spread's centre (or, for the first chunk, the first block's circular mean, as on
+        the numpy path).  Adds nothing (:meth:`add_sums` does); None when an error is not
+        finite (the numpy path then takes the chunk).
+        """
+        centre = self.centre
+        if centre is None:
+            head = min(first.size, _BLOCK)
+            probe = _empty_sums()
+            if kernels.wrapped_spread(first[:head], second[:head] if second.size else second,
+                                      ref[:head], offset, scale, 0.0, probe):
+                return None
+            centre = math.atan2(probe[1], probe[0])
+        sums = _empty_sums()
+        if kernels.wrapped_spread(first, second, ref, offset, scale, centre, sums):
+            return None
+        return centre, sums
+
+    def add_sums(self, centre: float, sums: FloatArray, m: int) -> None:
+        """Add the :meth:`compiled_sums` of ``m`` errors."""
+        self.centre = centre
+        self._accumulate(float(sums[0]), float(sums[1]), float(sums[2]), float(sums[3]),
+                         float(sums[4]), float(sums[5]), m)
+
     def _buffers(self, m: int) -> tuple[FloatArray, FloatArray, FloatArray]:
         if not hasattr(self, "_buf"):
             self._buf = np.empty((3, _BLOCK))
@@ -112,12 +145,19 @@ class _Spread:
             centred[centred >= math.pi] -= TWO_PI
             centred[centred < -math.pi] += TWO_PI
             high, low = float(np.max(centred)), float(np.min(centred))
-        # sum exp(i e) = exp(i m0) sum exp(i c)
         sin_sum, cos_sum = _exp_sums(centred, work, other)
+        self._accumulate(cos_sum, sin_sum, float(np.sum(centred)),
+                         float(np.dot(centred, centred)), low, high, m)
+
+    def _accumulate(self, cos_sum: float, sin_sum: float, s1: float, s2: float, low: float,
+                    high: float, m: int) -> None:
+        """Add the sums of ``m`` centred errors ``c`` (``cos_sum = sum cos c`` ...)."""
+        assert self.centre is not None
+        # sum exp(i e) = exp(i m0) sum exp(i c)
         self.total += complex(math.cos(self.centre), math.sin(self.centre)) * complex(
             cos_sum, sin_sum)
-        self.s1 += float(np.sum(centred))
-        self.s2 += float(np.dot(centred, centred))
+        self.s1 += s1
+        self.s2 += s2
         self.low = min(self.low, low)
         self.high = max(self.high, high)
         self.n += m
@@ -133,6 +173,11 @@ class _Spread:
             return None
         square = self.s2 / self.n - 2.0 * shift * self.s1 / self.n + shift * shift
         return mean, math.sqrt(max(square, 0.0)), self.high - self.low
+
+
+def _empty_sums() -> FloatArray:
+    """``(sum cos c, sum sin c, sum c, sum c^2, min c, max c)`` of no samples."""
+    return np.array([0.0, 0.0, 0.0, 0.0, math.inf, -math.inf])
 
 
 def _exp_sums(angle: FloatArray, work: FloatArray, other: FloatArray) -> tuple[float, float]:
@@ -176,10 +221,45 @@ def assess_chunks(
     before_buf, after_buf = np.empty(_BLOCK), np.empty(_BLOCK)
     corrected_buf: list[FloatArray] = []  # one chunk-sized output, reused chunk after chunk
 
-    def errors(make: ChunkSource, first: bool) -> Iterator[tuple[FloatArray, FloatArray]]:
-        # Blocks of preallocated buffers: no chunk-sized temporaries (their page faults cost
-        # as much as the arithmetic).
-        for index, item in enumerate(make()):
+    def add_blocks(spreads: tuple[_Spread, _Spread], s: Any, c: Any, ref: FloatArray,
+                   corrected: FloatArray, raw: FloatArray | None) -> None:
+        # numpy: blocks of preallocated buffers, no chunk-sized temporaries (their page
+        # faults cost as much as the arithmetic)
+        s_arr, c_arr = np.asarray(s), np.asarray(c)
+        for start in range(0, ref.size, _BLOCK):
+            stop = min(start + _BLOCK, ref.size)
+            earlier, after = before_buf[: stop - start], after_buf[: stop - start]
+            if raw is not None:
+                np.subtract(raw[start:stop], ref[start:stop], out=earlier)
+            else:
+                np.arctan2(s_arr[start:stop], c_arr[start:stop], out=earlier, dtype=np.float64)
+                earlier -= reference_offset
+                if direction != 1:
+                    earlier *= direction
+                earlier -= ref[start:stop]
+            np.subtract(corrected[start:stop], ref[start:stop], out=after)
+            spreads[0].add(earlier)
+            spreads[1].add(after)
+
+    def add_compiled(kernels: Any, spreads: tuple[_Spread, _Spread], s: Any, c: Any,
+                     ref: FloatArray, corrected: FloatArray, raw: FloatArray | None) -> bool:
+        # one compiled pass per spread over the whole chunk (the same sums, to rounding)
+        if raw is not None:
+            first, second, offset, scale = _float64(raw), _NO_SAMPLES, 0.0, 1.0
+        else:
+            first, second = _float64(s), _float64(c)
+            offset, scale = float(reference_offset), float(direction)
+        before_sums = spreads[0].compiled_sums(kernels, first, second, ref, offset, scale)
+        after_sums = spreads[1].compiled_sums(kernels, _float64(corrected), _NO_SAMPLES, ref,
+                                              0.0, 1.0)
+        if before_sums is None or after_sums is None:
+            return False
+        spreads[0].add_sums(*before_sums, ref.size)
+        spreads[1].add_sums(*after_sums, ref.size)
+        return True
+
+    def one_pass(spreads: tuple[_Spread, _Spread], first: bool) -> None:
+        for index, item in enumerate(make_chunks()):
             s, c, r = triple(item, index)
             ref = _checked_reference(s, r)
             if reuse_output:
@@ -191,35 +271,18 @@ def assess_chunks(
             raw = None if before is None else before(s, c)
             if first and on_chunk is not None:
                 on_chunk(item, corrected)
-            s_arr, c_arr = np.asarray(s), np.asarray(c)
-            for start in range(0, ref.size, _BLOCK):
-                stop = min(start + _BLOCK, ref.size)
-                earlier, after = before_buf[: stop - start], after_buf[: stop - start]
-                if raw is not None:
-                    np.subtract(raw[start:stop], ref[start:stop], out=earlier)
-                    np.subtract(corrected[start:stop], ref[start:stop], out=after)
-                    yield earlier, after
-                    continue
-                np.arctan2(s_arr[start:stop], c_arr[start:stop], out=earlier, dtype=np.float64)
-                earlier -= reference_offset
-                if direction != 1:
-                    earlier *= direction
-                earlier -= ref[start:stop]
-                np.subtract(corrected[start:stop], ref[start:stop], out=after)
-                yield earlier, after
+            kernels = _kernels.compiled("quaderr.model._numba_kernels", ref.size)
+            if kernels is None or not add_compiled(kernels, spreads, s, c, ref, corrected, raw):
+                add_blocks(spreads, s, c, ref, corrected, raw)
 
     spreads = (_Spread(), _Spread())
-    for old, new in errors(make_chunks, True):
-        spreads[0].add(old)
-        spreads[1].add(new)
+    one_pass(spreads, True)
     if spreads[0].n == 0:
         raise InputError("make_chunks returned no samples to assess")
     results = [spread.result() for spread in spreads]
     if results[0] is None or results[1] is None:
         spreads = (_Spread(spreads[0].mean()), _Spread(spreads[1].mean()))
-        for old, new in errors(make_chunks, False):
-            spreads[0].add(old)
-            spreads[1].add(new)
+        one_pass(spreads, False)
         results = [spread.result() for spread in spreads]
     # on the second pass s = 0 exactly, so both results exist
     assert results[0] is not None
@@ -235,6 +298,11 @@ def assess_chunks(
         peak_to_peak_after=pa,
         improvement=rb / ra if ra > 0 else math.inf,
     )
+
+
+def _float64(values: Any) -> FloatArray:
+    """``values`` as a contiguous float64 array (no copy when it is one already)."""
+    return np.ascontiguousarray(values, dtype=np.float64)
 
 
 def _checked_reference(sin: Any, reference: Any) -> FloatArray:

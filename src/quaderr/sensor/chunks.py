@@ -3,22 +3,29 @@
 A *chunk source* is a callable returning a fresh iterable of chunks on every call (one call per
 pass); a chunk is a :class:`~quaderr.sensor.recording.Recording` or a tuple ``(sin, cos)`` /
 ``(sin, cos, reference)``.  :func:`frame_alignment` is the one pass that aligns a
-calibration's output frame to a reference angle.
+calibration's output frame to a reference angle; :func:`prefetched` reads the next chunk in a
+background thread while the caller works on the current one.
 """
 
 from __future__ import annotations
 
+import queue
+import threading
 from collections.abc import Callable, Iterable, Iterator
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from quaderr._errors import InputError
 
-__all__ = ["ChunkSource", "Counted", "check_source", "frame_alignment", "triple"]
+__all__ = ["ChunkSource", "Counted", "check_source", "frame_alignment", "prefetched", "triple"]
 
 ChunkSource = Callable[[], Iterable[Any]]
+T = TypeVar("T")
+#: Seconds between the reader thread's checks of the stop flag while its queue is full.
+_POLL = 0.05
+_END = object()
 
 
 def triple(item: Any, index: int) -> tuple[Any, Any, Any]:
@@ -88,3 +95,74 @@ def frame_alignment(
     same, flipped = same_sum / count, flipped_sum / count
     direction = 1 if abs(same) >= abs(flipped) else -1
     return direction, same if direction == 1 else flipped, max(abs(same), abs(flipped))
+
+
+class _Failed:
+    """The exception the reader thread met, to raise again in the consuming thread."""
+
+    def __init__(self, error: BaseException) -> None:
+        self.error = error
+
+
+def prefetched(items: Iterable[T], *, depth: int = 1) -> Iterator[T]:
+    """The items of ``items`` in order, read by a background thread up to ``depth`` ahead.
+
+    Parameters
+    ----------
+    items : iterable
+        E.g. :func:`~quaderr.sensor.recording.iter_recording`; it is iterated (and, when it is
+        a generator, closed) in the reader thread only.
+    depth : int
+        Items held ready beyond the one being read and the one the caller works on, so memory
+        is ``depth + 2`` items at most.
+
+    Notes
+    -----
+    Decoding a chunk (pyarrow's Parquet reader, file reads, numpy conversions) releases the
+    GIL, so on two cores reading chunk ``i + 1`` overlaps the caller's work on chunk ``i``:
+    the wall time of a pass is about ``max(read, compute)`` instead of their sum.  The CPU time
+    is the same.  An exception of the reader is raised in the caller at the item where it
+    happened; when the caller stops early (``break``, ``close()``, an exception of its own)
+    the reader stops at its next item and is joined before this generator returns.
+    """
+    if isinstance(depth, bool) or not isinstance(depth, int) or depth < 1:
+        raise InputError(f"depth must be an integer >= 1, got {depth!r}")
+    ready: queue.Queue[Any] = queue.Queue(maxsize=depth)
+    stop = threading.Event()
+
+    def offer(item: Any) -> bool:
+        while not stop.is_set():
+            try:
+                ready.put(item, timeout=_POLL)
+                return True
+            except queue.Full:
+                continue
+        return False
+
+    def read() -> None:
+        iterator = iter(items)
+        try:
+            for item in iterator:
+                if not offer(item):
+                    return
+            offer(_END)
+        except BaseException as exc:  # handed to the consumer, raised there
+            offer(_Failed(exc))
+        finally:
+            close = getattr(iterator, "close", None)
+            if close is not None:
+                close()
+
+    reader = threading.Thread(target=read, name="quaderr-prefetch", daemon=True)
+    reader.start()
+    try:
+        while True:
+            item = ready.get()
+            if item is _END:
+                return
+            if isinstance(item, _Failed):
+                raise item.error
+            yield item
+    finally:
+        stop.set()
+        reader.join()
