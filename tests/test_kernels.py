@@ -251,3 +251,19 @@ def test_switch_modes_threshold_and_errors(monkeypatch: pytest.MonkeyPatch) -> N
             kernels_mode()
     finally:
         _kernels._state["mode"] = previous
+
+
+def test_compiled_histogram_equals_the_numpy_bins() -> None:
+    from quaderr.sensor import _fourier_kernel
+    from quaderr.sensor.lstsq import ARC_BINS, angle_histogram
+
+    rng = np.random.default_rng(11)
+    # first turn, negative angles, many turns, bin edges and the ends of the turn
+    edges = np.arange(-3 * ARC_BINS, 3 * ARC_BINS, 997) * (2 * np.pi / ARC_BINS)
+    angles = np.concatenate([rng.uniform(0, 2 * np.pi, 5000), rng.uniform(-40.0, 40.0, 5000),
+                             edges, [0.0, -0.0, 2 * np.pi, -2 * np.pi, np.nextafter(0, -1)]])
+    counts = np.zeros(ARC_BINS, dtype=np.int64)
+    _fourier_kernel.add_histogram(angles, counts)
+    np.testing.assert_array_equal(counts, angle_histogram(angles))
+    _fourier_kernel.add_histogram(angles[:10], counts)  # adds in place
+    assert counts.sum() == angles.size + 10

@@ -15,12 +15,13 @@ variable ``QUADERR_NO_NUMBA=1`` selects the numpy path even with numba installed
 from __future__ import annotations
 
 import importlib.util
+import math
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["AVAILABLE", "accumulate"]
+__all__ = ["AVAILABLE", "accumulate", "add_histogram"]
 
 FloatArray = NDArray[np.float64]
 
@@ -123,7 +124,32 @@ def _compile() -> Any:
                 cos_sums[k] += sc
                 sin_sums[k] += ss
 
-    return kernel
+    @numba.njit(cache=True, nogil=True, error_model="numpy")
+    def histogram(  # pragma: no cover - compiled; covered through add_histogram()
+        angles: FloatArray, scale: float, bins: int, counts: NDArray[np.int64]
+    ) -> None:
+        # the numpy path of angle_histogram: floor(a * scale) mod bins, counted
+        for i in range(angles.size):
+            j = np.int64(math.floor(angles[i] * scale))
+            if j < 0 or j >= bins:  # the integer modulo only off the first turn: it is slow
+                j = j % bins
+            counts[j] += 1
+
+    return kernel, histogram
+
+
+def add_histogram(angles: FloatArray, counts: NDArray[np.int64]) -> None:
+    """Add the :func:`~quaderr.sensor.lstsq.angle_histogram` of ``angles`` to ``counts``.
+
+    ``angles``: 1-D float64, finite; ``counts``: int64 (ARC_BINS,), in place.  One compiled
+    loop, the same bins as the numpy path (the same product, floor and modulo).
+    """
+    if not AVAILABLE:  # pragma: no cover - callers check AVAILABLE
+        raise RuntimeError("the compiled histogram needs numba")
+    if not _COMPILED:
+        _COMPILED.append(_compile())
+    bins = counts.size
+    _COMPILED[0][1](angles, bins / (2 * math.pi), bins, counts)
 
 
 def accumulate(
@@ -148,4 +174,4 @@ def accumulate(
         raise RuntimeError("the compiled Fourier kernel needs numba")
     if not _COMPILED:
         _COMPILED.append(_compile())
-    _COMPILED[0](cos1, sin1, y0, y1, pilot, order, cos_sums, sin_sums, cross, yy)
+    _COMPILED[0][0](cos1, sin1, y0, y1, pilot, order, cos_sums, sin_sums, cross, yy)

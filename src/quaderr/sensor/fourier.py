@@ -203,6 +203,17 @@ class FourierMoments:
         self._weights = np.empty((3 + channels, BLOCK))
         self._work = np.empty(BLOCK)
 
+    def uses_compiled(self, n_samples: int) -> bool:
+        """Whether :meth:`add` of ``n_samples`` samples runs the compiled kernel."""
+        compiled = self.compiled
+        if compiled is None:
+            # the package-wide switch (QUADERR_KERNELS / set_kernels): "numpy" never,
+            # "numba" always, "auto" for large calls
+            mode = kernels_mode()
+            compiled = _kernel.AVAILABLE and (
+                mode == "numba" or (mode == "auto" and n_samples >= COMPILED_MIN))
+        return bool(compiled) and self.channels == 2
+
     def add(
         self,
         t: FloatArray,
@@ -216,14 +227,7 @@ class FourierMoments:
         """
         k_top = self.order
         columns = [ys[:, j] for j in range(ys.shape[1])] if isinstance(ys, np.ndarray) else ys
-        compiled = self.compiled
-        if compiled is None:
-            # the package-wide switch (QUADERR_KERNELS / set_kernels): "numpy" never,
-            # "numba" always, "auto" for large calls
-            mode = kernels_mode()
-            compiled = _kernel.AVAILABLE and (
-                mode == "numba" or (mode == "auto" and t.size >= COMPILED_MIN))
-        if compiled and self.channels == 2:
+        if self.uses_compiled(t.size):
             self._add_compiled(t, columns, pilot)
             return
         for start in range(0, t.size, BLOCK):

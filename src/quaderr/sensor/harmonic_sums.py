@@ -13,6 +13,7 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import NDArray
 
+from quaderr.sensor import _fourier_kernel as _kernel
 from quaderr.sensor.fourier import FourierMoments
 from quaderr.sensor.lstsq import (
     ARC_BINS,
@@ -101,7 +102,10 @@ class HarmonicSums:
                 self._try_pilot(fourier_design(t, 1), np.stack(channels, axis=1))
             self.moments.add(t, channels, self.pilot if self.has_pilot else None)
             if not self._arc_full:  # once every bin is filled, the coverage is complete
-                self.histogram += angle_histogram(t)
+                if self.moments.uses_compiled(t.size):  # the same bins, compiled
+                    _kernel.add_histogram(np.ascontiguousarray(t), self.histogram)
+                else:
+                    self.histogram += angle_histogram(t)
                 self._arc_full = bool(np.all(self.histogram > 0))
         self.n += reference.size
 
