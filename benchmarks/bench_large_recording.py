@@ -12,8 +12,15 @@ an uncompressed NPZ (2.4 GB for 10^8 samples) or a Parquet file, and a small one
   what a competent numpy user writes, doing less than calibrate (no choice of K, no
   assessment);
 * ``quaderr calibrate FILE -o cal.json`` (harmonic model, K chosen automatically up to 15,
-  plus the assessment against the reference: two passes over the file; the fit's Fourier
-  moments by the numba kernel when the ``fast`` extra is installed).
+  plus the assessment against the reference: two passes over the file, the second needing the
+  fitted calibration; a reader thread decodes the next chunk while the current one is fitted
+  or checked; the Fourier moments, the arc histogram and the assessment's statistics by the
+  numba kernels when the ``fast`` extra is installed).
+
+``--before-src DIR`` also runs ``quaderr calibrate`` from another source tree (e.g. the main
+branch's ``src``, as ``PYTHONPATH``) on the same files, interleaved with this tree's run, so
+that a change is measured before and after under the same load.  ``--repeat N`` runs every
+measurement N times, interleaved, and keeps the median wall and CPU time of each.
 
 Per-sample costs are ``(time on the large file - time on the small one) / (difference of
 samples)``, so the process start and imports do not count.  Targets: calibrate faster than the
@@ -22,7 +29,7 @@ baseline and within 10x of the floor.  Peak RSS (``ru_maxrss`` of each child, fr
 on the large file (it writes one CSV row per sample: minutes at 10^8).
 
 Usage: python benchmarks/bench_large_recording.py [--samples N] [--small N]
-       [--format npz|parquet] [--dir DIR] [--json] [--correct]
+       [--format npz|parquet] [--dir DIR] [--json] [--correct] [--before-src DIR] [--repeat N]
 """
 
 from __future__ import annotations
@@ -145,13 +152,16 @@ print(json.dumps({"samples": total, "seconds": time.perf_counter() - start}))
 """
 
 
-def run_child(args: list[str], folder: Path) -> tuple[float, float, str]:
+def run_child(args: list[str], folder: Path, src: str | None = None) -> tuple[float, float, str]:
     """Run ``python ARGS`` in a fresh process: wall seconds, peak RSS (MiB), stdout.
 
-    The child's CPU seconds (user + system, from the same rusage) are kept in ``LAST_CPU``.
+    ``src``: a source tree put first on the child's ``PYTHONPATH``.  The child's CPU seconds
+    (user + system, from the same rusage) are kept in ``LAST_CPU``.
     """
     out_path, err_path = folder / "child.out", folder / "child.err"
     env = {**os.environ, "CI": "true"}
+    if src is not None:
+        env["PYTHONPATH"] = os.pathsep.join([src, *filter(None, [env.get("PYTHONPATH")])])
     with out_path.open("w") as out, err_path.open("w") as err:
         start = time.perf_counter()
         process = subprocess.Popen([sys.executable, *args], stdout=out, stderr=err, env=env)
@@ -170,19 +180,55 @@ def cli(args: list[str]) -> list[str]:
     return ["-c", "import sys; from quaderr.cli import main; sys.exit(main())", *args]
 
 
-def measure(path: Path, folder: Path) -> dict[str, Any]:
-    row: dict[str, Any] = {}
-    for what in ("floor", "baseline"):
-        seconds, rss, text = run_child(["-c", PLAIN_READER, str(path), what], folder)
-        row[what] = {"wall_s": seconds, "cpu_s": LAST_CPU[0],
-                     "inner_s": json.loads(text)["seconds"], "peak_rss_mib": rss}
-    cal = folder / f"{path.stem}.json"
-    seconds, rss, text = run_child(
-        cli(["calibrate", str(path), "-o", str(cal), "--reference-unit", "rad",
-             "--model", "harmonic", "--force"]), folder)
-    row["calibrate"] = {"wall_s": seconds, "cpu_s": LAST_CPU[0], "peak_rss_mib": rss,
-                        "summary": text.splitlines()[0] if text else ""}
-    row["calibration"] = json.loads(cal.read_text())
+def _numbers(value: Any) -> list[float]:
+    """The numbers of a JSON value, depth first (the parameters of a distortion)."""
+    if isinstance(value, dict):
+        return [x for key in sorted(value) for x in _numbers(value[key])]
+    if isinstance(value, list):
+        return [x for item in value for x in _numbers(item)]
+    return [float(value)] if isinstance(value, int | float) else []
+
+
+def _median_run(runs: list[dict[str, Any]]) -> dict[str, Any]:
+    """The median wall and CPU of repeated runs (the largest peak RSS), with every time kept."""
+    row = dict(runs[0])
+    for key in ("wall_s", "cpu_s", "inner_s"):
+        if key in row:
+            row[key] = float(np.median([r[key] for r in runs]))
+    row["peak_rss_mib"] = max(r["peak_rss_mib"] for r in runs)
+    row["repeats"] = {key: [r[key] for r in runs] for key in ("wall_s", "cpu_s")}
+    return row
+
+
+def measure(path: Path, folder: Path, before_src: str | None = None,
+            repeat: int = 1) -> dict[str, Any]:
+    whats = ["floor", "baseline", "calibrate"] + (["calibrate_before"] if before_src else [])
+    runs: dict[str, list[dict[str, Any]]] = {what: [] for what in whats}
+    calibrations: dict[str, Any] = {}
+    for _ in range(repeat):  # interleaved: each repeat runs every measurement once
+        for what in whats:
+            if what in ("floor", "baseline"):
+                seconds, rss, text = run_child(["-c", PLAIN_READER, str(path), what], folder)
+                runs[what].append({"wall_s": seconds, "cpu_s": LAST_CPU[0],
+                                   "inner_s": json.loads(text)["seconds"],
+                                   "peak_rss_mib": rss})
+                continue
+            cal = folder / f"{path.stem}.{what}.json"
+            seconds, rss, text = run_child(
+                cli(["calibrate", str(path), "-o", str(cal), "--reference-unit", "rad",
+                     "--model", "harmonic", "--force"]), folder,
+                before_src if what == "calibrate_before" else None)
+            runs[what].append({"wall_s": seconds, "cpu_s": LAST_CPU[0], "peak_rss_mib": rss,
+                               "summary": text.splitlines()[0] if text else ""})
+            calibrations[what] = json.loads(cal.read_text())
+            if what == "calibrate":
+                cal.replace(folder / f"{path.stem}.json")  # for --correct
+            else:
+                cal.unlink()
+    row: dict[str, Any] = {what: _median_run(runs[what]) for what in whats}
+    row["calibration"] = calibrations["calibrate"]
+    if before_src:
+        row["calibration_before"] = calibrations["calibrate_before"]
     return row
 
 
@@ -194,6 +240,9 @@ def main() -> None:
     parser.add_argument("--dir", type=Path, default=None)
     parser.add_argument("--json", action="store_true")
     parser.add_argument("--correct", action="store_true")
+    parser.add_argument("--before-src", default=None,
+                        help="also run quaderr calibrate from this source tree (PYTHONPATH)")
+    parser.add_argument("--repeat", type=int, default=1)
     args = parser.parse_args()
     result: dict[str, Any] = {"format": args.format, "samples": args.samples,
                               "small": args.small}
@@ -205,7 +254,8 @@ def main() -> None:
             start = time.perf_counter()
             write(path, n, args.format)
             runs[label] = {"samples": n, "file_gib": path.stat().st_size / 2**30,
-                           "write_s": time.perf_counter() - start, **measure(path, folder)}
+                           "write_s": time.perf_counter() - start,
+                           **measure(path, folder, args.before_src, args.repeat)}
             if label == "large" and args.correct:
                 out = folder / "out.csv"
                 seconds, rss, _ = run_child(
@@ -216,11 +266,26 @@ def main() -> None:
                 out.unlink()
             path.unlink()
     dn = args.samples - args.small
+    whats = ("floor", "baseline", "calibrate") + (
+        ("calibrate_before",) if args.before_src else ())
     per_sample = {
         what: (runs["large"][what]["wall_s"] - runs["small"][what]["wall_s"]) / dn * 1e9
-        for what in ("floor", "baseline", "calibrate")
+        for what in whats
     }
-    result["runs"] = {k: {kk: vv for kk, vv in v.items() if kk != "calibration"}
+    result["repeat"] = args.repeat
+    if args.before_src:
+        result["before_src"] = args.before_src
+        before, after = (runs["large"][key] for key in ("calibration_before", "calibration"))
+        # the same file, fitted by both trees: the calibrations must agree (to rounding)
+        result["before_after_same_model"] = bool(
+            before["model"] == after["model"]
+            and before["distortion"].keys() == after["distortion"].keys())
+        result["before_after_max_parameter_difference"] = max(
+            (abs(a - b) for a, b in zip(_numbers(before["distortion"]),
+                                        _numbers(after["distortion"]), strict=False)),
+            default=0.0)
+    result["runs"] = {k: {kk: vv for kk, vv in v.items()
+                          if kk not in ("calibration", "calibration_before")}
                       for k, v in runs.items()}
     result["harmonics_chosen"] = runs["large"]["calibration"]["distortion"].get(
         "cos_harmonics", {}) and max(
@@ -229,7 +294,7 @@ def main() -> None:
     result["ns_per_sample"] = per_sample
     result["cpu_ns_per_sample"] = {
         what: (runs["large"][what]["cpu_s"] - runs["small"][what]["cpu_s"]) / dn * 1e9
-        for what in ("floor", "baseline", "calibrate")
+        for what in whats
     }
     result["calibrate_vs_baseline"] = per_sample["baseline"] / per_sample["calibrate"]
     result["calibrate_over_floor"] = per_sample["calibrate"] / per_sample["floor"]
@@ -284,6 +349,13 @@ def main() -> None:
           f"{cpu['floor']:.1f} ns, baseline {cpu['baseline']:.1f} ns, calibrate "
           f"{cpu['calibrate']:.1f} ns: calibrate {cpu['baseline'] / cpu['calibrate']:.2f}x the "
           f"baseline's speed, {cpu['calibrate'] / cpu['floor']:.1f}x the floor's")
+    if args.before_src:
+        print(f"quaderr calibrate from {args.before_src} (same files, interleaved): "
+              f"{per_sample['calibrate_before']:.1f} ns/sample wall, "
+              f"{cpu['calibrate_before']:.1f} CPU, peak RSS "
+              f"{large['calibrate_before']['peak_rss_mib']:.0f} MiB; this tree is "
+              f"{per_sample['calibrate_before'] / per_sample['calibrate']:.2f}x its speed "
+              f"({cpu['calibrate_before'] / cpu['calibrate']:.2f}x in CPU)")
     print(f"calibrate said: {large['calibrate']['summary']}")
     if "correct" in large:
         c = large["correct"]

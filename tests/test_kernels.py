@@ -224,12 +224,19 @@ def test_switch_modes_threshold_and_errors(monkeypatch: pytest.MonkeyPatch) -> N
         # auto: numpy until large calls have brought LOAD_SAMPLES samples, then compiled
         monkeypatch.delitem(_kernels._state, f"module:{name}", raising=False)
         monkeypatch.setitem(_kernels._state, "seen", 0)
+        monkeypatch.setattr(_kernels, "_numba_imported", lambda: False)
         assert compiled(name, MIN_SAMPLES - 1) is None
         assert compiled(name, LOAD_SAMPLES - MIN_SAMPLES) is None
         assert compiled(name, MIN_SAMPLES - 1) is None  # small calls do not count
         assert compiled(name, MIN_SAMPLES) is numba_kernels
         assert compiled(name, MIN_SAMPLES) is numba_kernels
         assert compiled(name, MIN_SAMPLES - 1) is None
+        # numba imported already (its cost paid): the first large call loads the kernels
+        monkeypatch.delitem(_kernels._state, f"module:{name}")
+        monkeypatch.setitem(_kernels._state, "seen", 0)
+        monkeypatch.setattr(_kernels, "_numba_imported", lambda: True)
+        assert compiled(name, MIN_SAMPLES - 1) is None
+        assert compiled(name, MIN_SAMPLES) is numba_kernels
         set_kernels("numpy")
         assert compiled("quaderr.model._numba_kernels", 10**9) is None
         set_kernels("numba")

@@ -11,7 +11,8 @@ values in one fused pass per sample block and are used when
   ``"auto"`` (default)
       compiled kernels for calls of at least :data:`MIN_SAMPLES` samples, numpy below; and
       numba is imported only once such calls have brought :data:`LOAD_SAMPLES` samples in
-      this process (or one call that many).  Importing numba and loading the cached kernels
+      this process (or one call that many), or at once when numba is imported already
+      (e.g. by the fit's Fourier kernel).  Importing numba and loading the cached kernels
       costs about 0.4-1 s once per process (a first compilation, without a cache, 2-4 s);
       the numpy path takes about that long for 2^25 samples, so a process never spends more
       than about twice the time of the better choice in hindsight, and short runs (the CLI on
@@ -31,6 +32,7 @@ from __future__ import annotations
 
 import importlib
 import os
+import sys
 from types import ModuleType
 from typing import Literal
 
@@ -94,7 +96,7 @@ def compiled(module: str, n_samples: int) -> ModuleType | None:
         if mode == "auto":
             seen = int(_state.get("seen", 0)) + n_samples  # type: ignore[call-overload]
             _state["seen"] = seen
-            if seen < LOAD_SAMPLES:
+            if seen < LOAD_SAMPLES and not _numba_imported():
                 return None
         try:
             _state[key] = importlib.import_module(module)
@@ -110,6 +112,11 @@ def compiled(module: str, n_samples: int) -> ModuleType | None:
         return None
     assert isinstance(loaded, ModuleType)
     return loaded
+
+
+def _numba_imported() -> bool:
+    """Whether numba is imported already (its import, the cost LOAD_SAMPLES defers, is paid)."""
+    return "numba" in sys.modules
 
 
 def available(module: str = "quaderr.model._numba_kernels") -> bool:
