@@ -17,10 +17,12 @@ an uncompressed NPZ (2.4 GB for 10^8 samples) or a Parquet file, and a small one
   or checked; the Fourier moments, the arc histogram and the assessment's statistics by the
   numba kernels when the ``fast`` extra is installed).
 
-``--before-src DIR`` also runs ``quaderr calibrate`` from another source tree (e.g. the main
-branch's ``src``, as ``PYTHONPATH``) on the same files, interleaved with this tree's run, so
-that a change is measured before and after under the same load.  ``--repeat N`` runs every
-measurement N times, interleaved, and keeps the median wall and CPU time of each.
+``--prefetch-ab`` also runs this tree's calibrate with ``QUADERR_PREFETCH=0`` (no reader
+thread), to show what the thread gives on the machine at hand.  ``--before-src DIR`` also
+runs ``quaderr calibrate`` from another source tree (e.g. the main branch's ``src``, as
+``PYTHONPATH``) on the same files, interleaved with this tree's run, so that a change is
+measured before and after under the same load.  ``--repeat N`` runs every measurement N
+times, interleaved, and keeps the median wall and CPU time of each.
 
 Per-sample costs are ``(time on the large file - time on the small one) / (difference of
 samples)``, so the process start and imports do not count.  Targets: calibrate faster than the
@@ -30,6 +32,7 @@ on the large file (it writes one CSV row per sample: minutes at 10^8).
 
 Usage: python benchmarks/bench_large_recording.py [--samples N] [--small N]
        [--format npz|parquet] [--dir DIR] [--json] [--correct] [--before-src DIR] [--repeat N]
+       [--prefetch-ab]
 """
 
 from __future__ import annotations
@@ -152,14 +155,16 @@ print(json.dumps({"samples": total, "seconds": time.perf_counter() - start}))
 """
 
 
-def run_child(args: list[str], folder: Path, src: str | None = None) -> tuple[float, float, str]:
+def run_child(args: list[str], folder: Path, src: str | None = None,
+              extra_env: dict[str, str] | None = None) -> tuple[float, float, str]:
     """Run ``python ARGS`` in a fresh process: wall seconds, peak RSS (MiB), stdout.
 
-    ``src``: a source tree put first on the child's ``PYTHONPATH``.  The child's CPU seconds
-    (user + system, from the same rusage) are kept in ``LAST_CPU``.
+    ``src``: a source tree put first on the child's ``PYTHONPATH``; ``extra_env``: more
+    environment variables.  The child's CPU seconds (user + system, from the same rusage) are
+    kept in ``LAST_CPU``.
     """
     out_path, err_path = folder / "child.out", folder / "child.err"
-    env = {**os.environ, "CI": "true"}
+    env = {**os.environ, "CI": "true", **(extra_env or {})}
     if src is not None:
         env["PYTHONPATH"] = os.pathsep.join([src, *filter(None, [env.get("PYTHONPATH")])])
     with out_path.open("w") as out, err_path.open("w") as err:
@@ -201,8 +206,9 @@ def _median_run(runs: list[dict[str, Any]]) -> dict[str, Any]:
 
 
 def measure(path: Path, folder: Path, before_src: str | None = None,
-            repeat: int = 1) -> dict[str, Any]:
-    whats = ["floor", "baseline", "calibrate"] + (["calibrate_before"] if before_src else [])
+            repeat: int = 1, prefetch_ab: bool = False) -> dict[str, Any]:
+    whats = (["floor", "baseline", "calibrate"] + (["calibrate_before"] if before_src else [])
+             + (["calibrate_no_prefetch"] if prefetch_ab else []))
     runs: dict[str, list[dict[str, Any]]] = {what: [] for what in whats}
     calibrations: dict[str, Any] = {}
     for _ in range(repeat):  # interleaved: each repeat runs every measurement once
@@ -217,7 +223,8 @@ def measure(path: Path, folder: Path, before_src: str | None = None,
             seconds, rss, text = run_child(
                 cli(["calibrate", str(path), "-o", str(cal), "--reference-unit", "rad",
                      "--model", "harmonic", "--force"]), folder,
-                before_src if what == "calibrate_before" else None)
+                before_src if what == "calibrate_before" else None,
+                {"QUADERR_PREFETCH": "0"} if what == "calibrate_no_prefetch" else None)
             runs[what].append({"wall_s": seconds, "cpu_s": LAST_CPU[0], "peak_rss_mib": rss,
                                "summary": text.splitlines()[0] if text else ""})
             calibrations[what] = json.loads(cal.read_text())
@@ -243,6 +250,8 @@ def main() -> None:
     parser.add_argument("--before-src", default=None,
                         help="also run quaderr calibrate from this source tree (PYTHONPATH)")
     parser.add_argument("--repeat", type=int, default=1)
+    parser.add_argument("--prefetch-ab", action="store_true",
+                        help="also run calibrate with QUADERR_PREFETCH=0 (no reader thread)")
     args = parser.parse_args()
     result: dict[str, Any] = {"format": args.format, "samples": args.samples,
                               "small": args.small}
@@ -255,7 +264,8 @@ def main() -> None:
             write(path, n, args.format)
             runs[label] = {"samples": n, "file_gib": path.stat().st_size / 2**30,
                            "write_s": time.perf_counter() - start,
-                           **measure(path, folder, args.before_src, args.repeat)}
+                           **measure(path, folder, args.before_src, args.repeat,
+                                     args.prefetch_ab)}
             if label == "large" and args.correct:
                 out = folder / "out.csv"
                 seconds, rss, _ = run_child(
@@ -267,7 +277,8 @@ def main() -> None:
             path.unlink()
     dn = args.samples - args.small
     whats = ("floor", "baseline", "calibrate") + (
-        ("calibrate_before",) if args.before_src else ())
+        ("calibrate_before",) if args.before_src else ()) + (
+        ("calibrate_no_prefetch",) if args.prefetch_ab else ())
     per_sample = {
         what: (runs["large"][what]["wall_s"] - runs["small"][what]["wall_s"]) / dn * 1e9
         for what in whats
@@ -356,6 +367,12 @@ def main() -> None:
               f"{large['calibrate_before']['peak_rss_mib']:.0f} MiB; this tree is "
               f"{per_sample['calibrate_before'] / per_sample['calibrate']:.2f}x its speed "
               f"({cpu['calibrate_before'] / cpu['calibrate']:.2f}x in CPU)")
+    if args.prefetch_ab:
+        print(f"quaderr calibrate without the reader thread (QUADERR_PREFETCH=0): "
+              f"{per_sample['calibrate_no_prefetch']:.1f} ns/sample wall, "
+              f"{cpu['calibrate_no_prefetch']:.1f} CPU; the reader thread gives "
+              f"{per_sample['calibrate_no_prefetch'] / per_sample['calibrate']:.2f}x in wall, "
+              f"{cpu['calibrate_no_prefetch'] / cpu['calibrate']:.2f}x in CPU")
     print(f"calibrate said: {large['calibrate']['summary']}")
     if "correct" in large:
         c = large["correct"]

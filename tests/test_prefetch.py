@@ -104,3 +104,17 @@ def test_cli_streaming_reports_a_bad_row_of_a_later_chunk(
     assert not (tmp_path / "c.json").exists()
     assert _readers() == 0
 
+
+
+def test_cli_gives_the_same_files_with_and_without_the_reader_thread(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setattr(calibrate_cmd, "_STREAM_BYTES", 0)
+    monkeypatch.setattr(calibrate_cmd, "_CHUNK_SAMPLES", 97)
+    outputs = []
+    for flag in ("1", "0"):
+        monkeypatch.setenv("QUADERR_PREFETCH", flag)
+        cal = tmp_path / f"c{flag}.json"
+        assert main(["calibrate", str(FIT), "--preset", "rm44", "-o", str(cal)]) == 0
+        outputs.append((cal.read_text(), capsys.readouterr().out.replace(cal.name, "c.json")))
+    assert outputs[0] == outputs[1]

@@ -3,7 +3,8 @@
 Both commands see the recording as a chunk source (:class:`_Source`): a file up to
 ``_STREAM_BYTES`` is read into memory once and is its own single chunk; a larger file is read
 again in chunks of ``_CHUNK_SAMPLES`` samples on every pass, so that memory stays bounded
-whatever its length (a reader thread decodes the next chunk while the current one is used).
+whatever its length (a reader thread decodes the next chunk while the current one is used;
+the environment variable ``QUADERR_PREFETCH=0`` reads in the main thread instead).
 The fits and checks are the same functions either way (:meth:`Calibration.fit_chunks`,
 :meth:`Calibration.assess_chunks`) and give the same results to rounding; the corrected CSV is
 written incrementally either way.
@@ -13,6 +14,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 import warnings
 from collections.abc import Iterator
 from contextlib import ExitStack
@@ -169,10 +171,14 @@ class _Source:
             )
         n = skipped = 0
         try:
-            # the next chunk is read in a thread while this one is fitted or checked
-            for chunk in prefetched(iter_recording_chunks(
+            chunks = iter_recording_chunks(
                 self._file, chunk_size=_CHUNK_SAMPLES, **self._options  # type: ignore[arg-type]
-            )):
+            )
+            # the next chunk is read in a thread while this one is fitted or checked
+            # (QUADERR_PREFETCH=0: in this thread, for comparisons)
+            if os.environ.get("QUADERR_PREFETCH", "1") != "0":
+                chunks = prefetched(chunks)
+            for chunk in chunks:
                 if n == 0:
                     self.has_reference = chunk.has_reference
                 n += chunk.n_samples
