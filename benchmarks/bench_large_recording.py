@@ -13,12 +13,12 @@ an uncompressed NPZ (2.4 GB for 10^8 samples) or a Parquet file, and a small one
   assessment);
 * ``quaderr calibrate FILE -o cal.json`` (harmonic model, K chosen automatically up to 15,
   plus the assessment against the reference: two passes over the file, the second needing the
-  fitted calibration; a reader thread decodes the next chunk while the current one is fitted
-  or checked; the Fourier moments, the arc histogram and the assessment's statistics by the
-  numba kernels when the ``fast`` extra is installed).
+  fitted calibration; the Fourier moments, the arc histogram and the assessment's statistics
+  by the numba kernels when the ``fast`` extra is installed).
 
-``--prefetch-ab`` also runs this tree's calibrate with ``QUADERR_PREFETCH=0`` (no reader
-thread), to show what the thread gives on the machine at hand.  ``--before-src DIR`` also
+``--prefetch-ab`` also runs this tree's calibrate with ``QUADERR_PREFETCH=1`` (a reader
+thread decodes the next chunk while the current one is fitted or checked; off by default), to
+show what the thread gives on the machine at hand.  ``--before-src DIR`` also
 runs ``quaderr calibrate`` from another source tree (e.g. the main branch's ``src``, as
 ``PYTHONPATH``) on the same files, interleaved with this tree's run, so that a change is
 measured before and after under the same load.  ``--repeat N`` runs every measurement N
@@ -208,7 +208,7 @@ def _median_run(runs: list[dict[str, Any]]) -> dict[str, Any]:
 def measure(path: Path, folder: Path, before_src: str | None = None,
             repeat: int = 1, prefetch_ab: bool = False) -> dict[str, Any]:
     whats = (["floor", "baseline", "calibrate"] + (["calibrate_before"] if before_src else [])
-             + (["calibrate_no_prefetch"] if prefetch_ab else []))
+             + (["calibrate_prefetch"] if prefetch_ab else []))
     runs: dict[str, list[dict[str, Any]]] = {what: [] for what in whats}
     calibrations: dict[str, Any] = {}
     for _ in range(repeat):  # interleaved: each repeat runs every measurement once
@@ -224,7 +224,7 @@ def measure(path: Path, folder: Path, before_src: str | None = None,
                 cli(["calibrate", str(path), "-o", str(cal), "--reference-unit", "rad",
                      "--model", "harmonic", "--force"]), folder,
                 before_src if what == "calibrate_before" else None,
-                {"QUADERR_PREFETCH": "0"} if what == "calibrate_no_prefetch" else None)
+                {"QUADERR_PREFETCH": "1"} if what == "calibrate_prefetch" else None)
             runs[what].append({"wall_s": seconds, "cpu_s": LAST_CPU[0], "peak_rss_mib": rss,
                                "summary": text.splitlines()[0] if text else ""})
             calibrations[what] = json.loads(cal.read_text())
@@ -251,7 +251,7 @@ def main() -> None:
                         help="also run quaderr calibrate from this source tree (PYTHONPATH)")
     parser.add_argument("--repeat", type=int, default=1)
     parser.add_argument("--prefetch-ab", action="store_true",
-                        help="also run calibrate with QUADERR_PREFETCH=0 (no reader thread)")
+                        help="also run calibrate with QUADERR_PREFETCH=1 (a reader thread)")
     args = parser.parse_args()
     result: dict[str, Any] = {"format": args.format, "samples": args.samples,
                               "small": args.small}
@@ -278,7 +278,7 @@ def main() -> None:
     dn = args.samples - args.small
     whats = ("floor", "baseline", "calibrate") + (
         ("calibrate_before",) if args.before_src else ()) + (
-        ("calibrate_no_prefetch",) if args.prefetch_ab else ())
+        ("calibrate_prefetch",) if args.prefetch_ab else ())
     per_sample = {
         what: (runs["large"][what]["wall_s"] - runs["small"][what]["wall_s"]) / dn * 1e9
         for what in whats
@@ -368,11 +368,11 @@ def main() -> None:
               f"{per_sample['calibrate_before'] / per_sample['calibrate']:.2f}x its speed "
               f"({cpu['calibrate_before'] / cpu['calibrate']:.2f}x in CPU)")
     if args.prefetch_ab:
-        print(f"quaderr calibrate without the reader thread (QUADERR_PREFETCH=0): "
-              f"{per_sample['calibrate_no_prefetch']:.1f} ns/sample wall, "
-              f"{cpu['calibrate_no_prefetch']:.1f} CPU; the reader thread gives "
-              f"{per_sample['calibrate_no_prefetch'] / per_sample['calibrate']:.2f}x in wall, "
-              f"{cpu['calibrate_no_prefetch'] / cpu['calibrate']:.2f}x in CPU")
+        print(f"quaderr calibrate with the reader thread (QUADERR_PREFETCH=1): "
+              f"{per_sample['calibrate_prefetch']:.1f} ns/sample wall, "
+              f"{cpu['calibrate_prefetch']:.1f} CPU; the reader thread gives "
+              f"{per_sample['calibrate'] / per_sample['calibrate_prefetch']:.2f}x the speed in "
+              f"wall, {cpu['calibrate'] / cpu['calibrate_prefetch']:.2f}x in CPU")
     print(f"calibrate said: {large['calibrate']['summary']}")
     if "correct" in large:
         c = large["correct"]

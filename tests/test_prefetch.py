@@ -1,4 +1,4 @@
-"""The reader thread of the streaming CLI: order, errors, early stops, memory, the CLI's errors."""
+"""The reader thread of the streaming CLI (QUADERR_PREFETCH=1): order, errors, early stops."""
 
 from __future__ import annotations
 
@@ -95,6 +95,7 @@ def test_cli_streaming_reports_a_bad_row_of_a_later_chunk(
     bad.write_text("\n".join(lines) + "\n")
     monkeypatch.setattr(calibrate_cmd, "_STREAM_BYTES", 0)
     monkeypatch.setattr(calibrate_cmd, "_CHUNK_SAMPLES", 50)
+    monkeypatch.setenv("QUADERR_PREFETCH", "1")
     assert main(["calibrate", str(bad), "--preset", "rm44", "-o", str(tmp_path / "c.json")]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1
@@ -112,9 +113,19 @@ def test_cli_gives_the_same_files_with_and_without_the_reader_thread(
     monkeypatch.setattr(calibrate_cmd, "_STREAM_BYTES", 0)
     monkeypatch.setattr(calibrate_cmd, "_CHUNK_SAMPLES", 97)
     outputs = []
+    started = []
+    monkeypatch.setattr(calibrate_cmd, "prefetched",
+                        lambda items: started.append(1) or prefetched(items))
     for flag in ("1", "0"):
         monkeypatch.setenv("QUADERR_PREFETCH", flag)
         cal = tmp_path / f"c{flag}.json"
         assert main(["calibrate", str(FIT), "--preset", "rm44", "-o", str(cal)]) == 0
         outputs.append((cal.read_text(), capsys.readouterr().out.replace(cal.name, "c.json")))
+        if flag == "1":
+            count = len(started)
+            assert count >= 2  # the fit pass and the assessment pass
     assert outputs[0] == outputs[1]
+    assert len(started) == count  # QUADERR_PREFETCH=0: no reader thread
+    monkeypatch.delenv("QUADERR_PREFETCH")
+    assert main(["calibrate", str(FIT), "--preset", "rm44", "-o", str(tmp_path / "d.json")]) == 0
+    assert len(started) == count  # off by default

@@ -3,8 +3,8 @@
 Both commands see the recording as a chunk source (:class:`_Source`): a file up to
 ``_STREAM_BYTES`` is read into memory once and is its own single chunk; a larger file is read
 again in chunks of ``_CHUNK_SAMPLES`` samples on every pass, so that memory stays bounded
-whatever its length (a reader thread decodes the next chunk while the current one is used;
-the environment variable ``QUADERR_PREFETCH=0`` reads in the main thread instead).
+whatever its length (with the environment variable ``QUADERR_PREFETCH=1`` a reader thread
+decodes the next chunk while the current one is used).
 The fits and checks are the same functions either way (:meth:`Calibration.fit_chunks`,
 :meth:`Calibration.assess_chunks`) and give the same results to rounding; the corrected CSV is
 written incrementally either way.
@@ -174,9 +174,10 @@ class _Source:
             chunks = iter_recording_chunks(
                 self._file, chunk_size=_CHUNK_SAMPLES, **self._options  # type: ignore[arg-type]
             )
-            # the next chunk is read in a thread while this one is fitted or checked
-            # (QUADERR_PREFETCH=0: in this thread, for comparisons)
-            if os.environ.get("QUADERR_PREFETCH", "1") != "0":
+            # QUADERR_PREFETCH=1: the next chunk is read in a thread while this one is fitted
+            # or checked; off by default until a benchmark on two idle cores shows its gain
+            # (on the shared machine it measured none in wall and up to +60 ns/sample in CPU)
+            if os.environ.get("QUADERR_PREFETCH", "0") == "1":
                 chunks = prefetched(chunks)
             for chunk in chunks:
                 if n == 0:

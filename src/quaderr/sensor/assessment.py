@@ -2,7 +2,10 @@
 
 :func:`assess_chunks` runs the correction over a chunk source and returns a
 :class:`CorrectionAssessment`; the one-pass circular statistics are in :class:`_Spread` (a
-second pass only when the errors spread too widely for them to be exact).
+second pass only when the errors spread too widely for them to be exact).  With the compiled
+kernels (the ``fast`` extra, :mod:`quaderr.model._kernels`) each chunk's sums come from one
+fused pass per statistic (:func:`quaderr.model._numba_kernels.wrapped_spread`: the error, its
+wrap, ``atan2`` and ``sincos``); the numpy blocks are the reference and agree to 1e-12.
 """
 
 from __future__ import annotations
@@ -249,6 +252,7 @@ def assess_chunks(
         else:
             first, second = _float64(s), _float64(c)
             offset, scale = float(reference_offset), float(direction)
+        ref = _float64(ref)
         before_sums = spreads[0].compiled_sums(kernels, first, second, ref, offset, scale)
         after_sums = spreads[1].compiled_sums(kernels, _float64(corrected), _NO_SAMPLES, ref,
                                               0.0, 1.0)
