@@ -155,3 +155,64 @@ def test_undecidable_tangency_warns_on_both_sides(delta: float) -> None:
     dc, harm, _ = Oracle(d).spectrum(8)
     assert abs(float(spec.dc) - dc) <= max(stated)
     assert np.max(np.abs(spec.harmonics - harm)) <= max(stated)
+
+
+@pytest.mark.parametrize("rounding_bounds", [0.5, 1.5])
+def test_cusp_within_rounding_of_the_origin_is_searched(rounding_bounds: float) -> None:
+    """_trig.may_reach_left_half_plane, margin ``4 sigma``: a row is skipped only if ``Re w`` is
+    certified beyond ``ORIGIN_FACTOR sigma`` (where crossing_points counts a tangency) on the
+    whole circle.
+
+    ``w = a + (1 + i)(1 - cos theta)``: a cusp (``w' = 0``) at ``theta = 0``, ``a`` = 0.5 or 1.5
+    rounding bounds ``sigma_w`` from the origin, with ``Re w >= a`` (the lower bound is sharp)
+    and a double zero of ``Im w`` there.  The near-double root of ``z`` is put on the circle
+    (docs/theory.md 6.4), so float64 cannot tell a passage through the origin from a miss, and
+    the spectrum is off by about 1e-9 rad: the undecidable tangency must be counted and the
+    warning must cover the oracle's answer.  With the margin cut to ``0.04 sigma`` the row is
+    skipped, and the spectrum is silently 6e-10 .. 1.1e-9 rad off.
+    """
+    side = -(1 + 1j) / 2
+    gamma = np.array([0, 0, side, 1 + 1j, side])
+    sigma = float(_trig.error_bound(Distortion.from_laurent(gamma).laurent_coefficients()[None])[0])
+    gamma[3] += rounding_bounds * sigma
+    d = Distortion.from_laurent(gamma)
+    d_w = np.zeros((1, 7), complex)
+    d_w[:, :5] = d.laurent_coefficients()
+    assert _trig.may_reach_left_half_plane(d_w, _trig.error_bound(d_w[:, :5])).size == 1
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        spec = error_spectrum(d, 8)
+    stated = [float(m.group(1)) for w in caught
+              if (m := re.search(r"uncertain by up to ([0-9.e+-]+) rad", str(w.message)))]
+    dc, harm, _ = Oracle(d).spectrum(8)
+    off = max(abs(float(spec.dc) - dc), float(np.max(np.abs(spec.harmonics - harm))))
+    assert off <= max([SPEC_TOL, *stated]), f"off by {off:.3g} rad, stated {stated}"
+
+
+def test_cancelling_root_pair_at_the_pair_threshold() -> None:
+    """metrics.DILOG_PAIR: the Parseval pairs left without a remainder (``|x_ab| <=`` it) cost
+    at most ``sqrt(R(DILOG_PAIR) / 2)`` in the rms, which must stay inside 1e-9 deg.
+
+    The worst case: a root pair ``r_1``, ``r_2 ~ 1/conj r_1`` whose two components nearly cancel
+    (the error is ~1e-12 rad, its power ~1e-24), with bases of modulus ``sqrt(tau)(1 - 3 delta)``
+    and ``sqrt(tau)(1 + delta)`` around the threshold ``tau`` (read from the code), so that the
+    pairs (1, 1) and (1, 2) are left out and (2, 2) is not: the power is then off by ``R(tau)``.
+    At ``tau = 0.5`` that moves the rms by 8.2e-12 rad (inside 1.7e-11); at 0.539 by 1.1e-10.
+    """
+    from quaderr.model import metrics
+    from quaderr.model.theory import factorize, harmonic_components
+
+    tau, delta, phase = metrics.DILOG_PAIR, 1e-12, np.exp(0.4j)
+    r1 = np.sqrt(tau) * (1 - 3 * delta) * phase
+    r2 = phase / (np.sqrt(tau) * (1 + delta))
+    lead = -np.conj(r1)  # w = lead (u - r1)(u - r2) / u ~ |u - r1|^2 > 0
+    d = Distortion.from_laurent(np.array([0, 0, lead * r1 * r2, -lead * (r1 + r2), lead]))
+    fac = factorize(d)
+    comps = harmonic_components(fac, jump_points(fac))
+    base = comps.base[0][comps.weight[0] != 0]
+    x = np.abs(base[:, None] * np.conj(base[None, :]))
+    assert np.sort(x.ravel()).tolist() == pytest.approx([tau] * 4, rel=1e-10)
+    assert np.sum(x <= tau) == 3  # (1, 1), (1, 2), (2, 1) left out
+    _, _, rms = Oracle(d).spectrum(1)
+    assert rms < 1e-11
+    assert abs(float(error_metrics(d).rms) - rms) <= SPEC_TOL
