@@ -224,12 +224,19 @@ def test_switch_modes_threshold_and_errors(monkeypatch: pytest.MonkeyPatch) -> N
         # auto: numpy until large calls have brought LOAD_SAMPLES samples, then compiled
         monkeypatch.delitem(_kernels._state, f"module:{name}", raising=False)
         monkeypatch.setitem(_kernels._state, "seen", 0)
+        monkeypatch.setattr(_kernels, "_numba_imported", lambda: False)
         assert compiled(name, MIN_SAMPLES - 1) is None
         assert compiled(name, LOAD_SAMPLES - MIN_SAMPLES) is None
         assert compiled(name, MIN_SAMPLES - 1) is None  # small calls do not count
         assert compiled(name, MIN_SAMPLES) is numba_kernels
         assert compiled(name, MIN_SAMPLES) is numba_kernels
         assert compiled(name, MIN_SAMPLES - 1) is None
+        # numba imported already (its cost paid): the first large call loads the kernels
+        monkeypatch.delitem(_kernels._state, f"module:{name}")
+        monkeypatch.setitem(_kernels._state, "seen", 0)
+        monkeypatch.setattr(_kernels, "_numba_imported", lambda: True)
+        assert compiled(name, MIN_SAMPLES - 1) is None
+        assert compiled(name, MIN_SAMPLES) is numba_kernels
         set_kernels("numpy")
         assert compiled("quaderr.model._numba_kernels", 10**9) is None
         set_kernels("numba")
@@ -251,3 +258,19 @@ def test_switch_modes_threshold_and_errors(monkeypatch: pytest.MonkeyPatch) -> N
             kernels_mode()
     finally:
         _kernels._state["mode"] = previous
+
+
+def test_compiled_histogram_equals_the_numpy_bins() -> None:
+    from quaderr.sensor import _fourier_kernel
+    from quaderr.sensor.lstsq import ARC_BINS, angle_histogram
+
+    rng = np.random.default_rng(11)
+    # first turn, negative angles, many turns, bin edges and the ends of the turn
+    edges = np.arange(-3 * ARC_BINS, 3 * ARC_BINS, 997) * (2 * np.pi / ARC_BINS)
+    angles = np.concatenate([rng.uniform(0, 2 * np.pi, 5000), rng.uniform(-40.0, 40.0, 5000),
+                             edges, [0.0, -0.0, 2 * np.pi, -2 * np.pi, np.nextafter(0, -1)]])
+    counts = np.zeros(ARC_BINS, dtype=np.int64)
+    _fourier_kernel.add_histogram(angles, counts)
+    np.testing.assert_array_equal(counts, angle_histogram(angles))
+    _fourier_kernel.add_histogram(angles[:10], counts)  # adds in place
+    assert counts.sum() == angles.size + 10
