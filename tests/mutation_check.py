@@ -41,6 +41,7 @@ ROOT = Path(__file__).resolve().parents[1]
 MODEL = ROOT / "src" / "quaderr" / "model"
 # Targeted, fast tests first; the slow population cross-check last.
 TESTS = [
+    "tests/test_trig_isolation.py",
     "tests/test_mutation_edges.py", "tests/test_edges.py", "tests/test_fast_paths.py",
     "tests/test_theory.py", "tests/test_metrics.py", "tests/test_spectrum.py",
     "tests/test_error.py", "tests/test_accuracy.py",
@@ -63,8 +64,8 @@ MUTATIONS: list[tuple[str, str, str, str, str]] = [
     ("theory.py", r"bad = np.any\(residual > 4 \* \(n_roots",
      "bad = np.any(residual > 400 * (n_roots",
      "theory.polynomial_roots Aberth trigger: residual", "4 (n+1) EPS -> x100"),
-    ("theory.py", r"gap <= np.sqrt\(EPS\)", "gap <= 0.01 * np.sqrt(EPS)",
-     "theory.polynomial_roots Aberth trigger: duplicate roots", "gap sqrt(EPS) -> /100"),
+    ("theory.py", r"^CLUSTER_FACTOR = 1e6$", "CLUSTER_FACTOR = 1e4",
+     "theory.CLUSTER_FACTOR (close roots kept as eigenvalues)", "1e6 -> 1e4 (/100)"),
     ("theory.py", r"uncertainty = 2.0 \* \(np.sum", "uncertainty = 0.02 * (np.sum",
      "theory.crossing_points uncertainty factor 2", "2 -> 0.02 (/100)"),
     # ------------------------------------------------------------------ _trig.py
@@ -74,11 +75,6 @@ MUTATIONS: list[tuple[str, str, str, str, str]] = [
      "_trig.HORNER_FACTOR (rounding bound sigma)", "4 -> 0.04 (/100)"),
     ("_trig.py", r"^BRACKET_ITERATIONS = 80$", "BRACKET_ITERATIONS = 1",
      "_trig.BRACKET_ITERATIONS", "80 -> 1"),
-    ("_trig.py", r"^QUARTIC_TIGHT = 1e-8$", "QUARTIC_TIGHT = 1e-6",
-     "_trig.QUARTIC_TIGHT (closed-form quartic accepted)", "1e-8 -> 1e-6 (x100)"),
-    ("_trig.py", r"for _ in range\(2\):\n        value = np.zeros_like\(x\)",
-     "for _ in range(0):\n        value = np.zeros_like(x)",
-     "_trig._ferrari Newton steps", "2 -> 0"),
     ("_trig.py", r"poly_err = \(degree \+ 2\) \* EPS", "poly_err = 0.01 * (degree + 2) * EPS",
      "_trig coefficient rounding of p (inclusion disks)", "/100"),
     ("_trig.py", r"poly_err = \(degree \+ 2\) \* EPS", "poly_err = 100 * (degree + 2) * EPS",
@@ -126,44 +122,7 @@ MUTATIONS: list[tuple[str, str, str, str, str]] = [
 
 #: Why a row can stay green: the analysis behind each mutation that no test can catch, printed
 #: under the table for the rows that stayed green (keyed by the constant's label).
-NOTES: dict[str, str] = {
-    "theory.polynomial_roots Aberth trigger: duplicate roots": (
-        "With end coefficients of at least EPS/8 (NEGLIGIBLE) no input was found whose "
-        "polished eigenvalues hold two roots closer than sqrt(EPS)|r| (about 12 000 "
-        "constructed sparse and wide-range polynomials of degree 3-30, the edge population, "
-        "the tiny-harmonic tests): the rows that need Aberth (tiny roots of a + u^3 + b u^4) "
-        "fail the residual trigger first. Kept as a guard; no test reaches it."),
-    "_trig.QUARTIC_TIGHT (closed-form quartic accepted)": (
-        "Cannot change a result: the Weierstrass disks certify any approximations, a closed-"
-        "form row is kept only with disjoint finite disks (one root each), and the zeros are "
-        "then bracketed inside those intervals to 2 ulp, the same zeros as from the companion "
-        "matrix. A speed setting, not a tolerance."),
-    "_trig._ferrari Newton steps": (
-        "As QUARTIC_TIGHT: the polish only makes the closed-form roots tight enough to be "
-        "kept; the certified bracketing finds the same zeros either way (measured: unpolished "
-        "Ferrari roots still pass on 2000 first-order rows)."),
-    "_trig coefficient rounding of p (inclusion disks)": (
-        "A rigour margin (the disks must hold the roots of the exact p, not only of the "
-        "rounded one). 100x either way moved no result beyond what the code states: on the "
-        "split-tangency family (1e-9 .. 3e-16 past a tangency) DC and harmonics moved by at "
-        "most 2e-9 rad, inside the uncertainty the warning states there (>= 6e-7 rad), and "
-        "not at all where no warning is due. A failure needs a zero within rounding of a "
-        "disk's edge; not constructed."),
-    "_trig interval widening 8 EPS (lower end)": (
-        "A rigour margin for the rounding of theta = s + 2 atan(t); measured as the "
-        "coefficient-rounding margin (results move only inside the stated uncertainty). A "
-        "failure needs a sign change within a few ulp of an interval's end; not constructed."),
-    "_trig interval widening 8 EPS (upper end)": (
-        "As the lower end."),
-    "_trig dense sampling 16 m + 1 (3+ merged disks)": (
-        "Reached only by three or more overlapping disks (a near-triple zero) or a disk "
-        "reaching t = infinity; no test builds one."),
-    "_trig.aberth iterations": (
-        "Aberth runs only on the rows the triggers send; with NEGLIGIBLE = EPS/8 those are "
-        "tiny roots (a + u^3 + b u^4) that converge in a few iterations."),
-    "_trig.aberth stop (step and residual 4 EPS)": (
-        "As the iterations: the rows Aberth gets converge quadratically past the looser stop."),
-}
+NOTES: dict[str, str] = {}
 
 
 def _run(env: dict[str, str]) -> str | None:
@@ -301,7 +260,9 @@ def main(argv: list[str] | None = None) -> int:
         order = {(m[3], m[4]): i for i, m in enumerate(MUTATIONS)}
         for key in order:
             merged.setdefault(key, (*key, "NOT RUN in these parts", "-"))
-        rows = sorted(merged.values(), key=lambda r: order.get((r[0], r[1]), len(order)))
+        # rows of mutations no longer listed (their constant was removed from the code) are dropped
+        rows = sorted((r for r in merged.values() if (r[0], r[1]) in order),
+                      key=lambda r: order[(r[0], r[1])])
         return _report(rows, minutes, args.markdown)
     shard, shards = (int(v) for v in args.shard.split("/"))
     base = {k: v for k, v in os.environ.items() if k not in ("CI", "QUADERR_FULL_EDGES")}

@@ -157,6 +157,98 @@ def test_undecidable_tangency_warns_on_both_sides(delta: float) -> None:
     assert np.max(np.abs(spec.harmonics - harm)) <= max(stated)
 
 
+# z with a double root r0 inside the circle (|r0| = 0.079, 0.071, 0.19): from_laurent of
+# c (u - r0)^2 prod (u - r_k), so the float64 parameters hold a near-double root split by the
+# rounding of the coefficients (companion eigenvalues 3.0e-7 .. 3.6e-7 |r0| apart, 4.7 .. 7.2
+# rounding bounds of their Newton steps); then z with two roots 1.8e-5 .. 5.5e-5 |r0| apart
+# (|r0| = 0.66 .. 0.78), 1.4e4 such bounds apart.
+_CLUSTERS = [
+    Distortion(cos_offset=-2.4069861900780958, sin_offset=-3.3771751385232487,
+               cos_amplitude=0.9771481107424406, sin_amplitude=1.3628297854049292,
+               cos_phase=-0.6559182977068726, sin_phase=0.4525817076093131,
+               cos_harmonics={2: (0.3331935234237078, 1.6752613130671212)},
+               sin_harmonics={2: (0.33082311133021136, 1.8254683288567468)}),
+    Distortion(cos_offset=-0.4713838936181883, sin_offset=-0.8312428841734051,
+               cos_amplitude=1.2673013516093727, sin_amplitude=1.037864798147667,
+               cos_phase=-0.46591232576819314, sin_phase=0.5806282138359827,
+               cos_harmonics={2: (0.34393730996739513, 1.8740302624907441),
+                              3: (0.15873705113647688, -2.866987708613129)},
+               sin_harmonics={2: (0.4387570772368099, 1.4440358793801273),
+                              3: (0.15383955838086844, -2.833748750469518)}),
+    Distortion(cos_offset=-0.28295837062045254, sin_offset=-1.4322171275204658,
+               cos_amplitude=0.25501672927712143, sin_amplitude=1.7451654954314786,
+               cos_phase=-0.03531415633044085, sin_phase=0.005159320941496916,
+               cos_harmonics={2: (0.32554041492761127, 2.5496629369839816),
+                              3: (0.10605316946160118, -2.3819334005973074),
+                              4: (0.013101967934716227, -1.813659764289157)},
+               sin_harmonics={2: (0.4120193850440662, 1.158494297890327),
+                              3: (0.0632002713946919, 2.024599440697755),
+                              4: (0.007899939568124287, 0.2670801121063633)}),
+    Distortion(cos_offset=0.6455536186248736, sin_offset=-2.2664448682864067,
+               cos_amplitude=2.750399541790937, sin_amplitude=3.373647324557711,
+               cos_phase=1.5541433065572914, sin_phase=-0.9529827606621392,
+               cos_harmonics={2: (1.7972205612608503, 2.1219451038646526),
+                              3: (0.36183738174363483, 2.7708044478612783)},
+               sin_harmonics={2: (1.3023454391004567, -0.4921571074263299),
+                              3: (0.1990894471250166, -0.45429953349421626)}),
+    Distortion(cos_offset=1.2516731013030742, sin_offset=-1.2985917210210425,
+               cos_amplitude=1.9028119288401817, sin_amplitude=1.723213353478186,
+               cos_phase=0.9133475551607867, sin_phase=-1.0634811464449268,
+               cos_harmonics={2: (0.7831151195284077, 1.710358600620556),
+                              3: (0.13198232415049443, 2.273240062049581)},
+               sin_harmonics={2: (0.4765717842623638, -0.6810171642330535),
+                              3: (0.05551974636145755, -0.6339427388589891)}),
+    Distortion(cos_offset=2.6392145867429497, sin_offset=2.1097424247781453,
+               cos_amplitude=3.860598857643462, sin_amplitude=4.942800091148904,
+               cos_phase=-1.93682924731823, sin_phase=0.8173183068287041,
+               cos_harmonics={2: (1.361655216294493, 2.3441837145729947)},
+               sin_harmonics={2: (1.8198800212209758, -0.6244632991769984)}),
+]
+
+
+@pytest.mark.parametrize("d", _CLUSTERS, ids=["double-K2", "double-K3", "double-K4",
+                                              "pair-K3a", "pair-K3b", "pair-K2"])
+def test_close_roots_of_z_keep_the_error_exact(d: Distortion) -> None:
+    """theory.CLUSTER_FACTOR: close roots are kept as companion eigenvalues, not polished.
+
+    Each root of a double root is off by about 3e-7 |r0| (that ill-conditioned), and each of a
+    pair 5e-5 apart by about 1e-10, but the pair's sum and product, all that enters the error,
+    are right to a few ulps.  A Newton step (or Aberth's method) moves each root by its own
+    rounding noise instead, which turned the error by 3 .. 6 times the pointwise bound on the
+    double roots (as the code did before clusters were detected) and by 1.6 .. 2.6 times on the
+    pairs (a cluster factor 100x smaller: they are 1.4e4 rounding bounds apart).
+    """
+    theta = np.linspace(0.0, 2 * np.pi, 48, endpoint=False)
+    oracle = Oracle(d)
+    tol = _pointwise_tolerance(d, theta)
+    assert np.all(np.abs(wrap(exact_error(theta, d) - oracle.error(theta))) <= tol)
+    dc, harm, rms = oracle.spectrum(8)
+    spec = error_spectrum(d, 8)
+    assert abs(float(spec.dc) - dc) <= SPEC_TOL
+    assert np.max(np.abs(spec.harmonics - harm)) <= SPEC_TOL
+    assert abs(float(error_metrics(d).rms) - rms) <= SPEC_TOL
+
+
+@pytest.mark.parametrize("others", [(-1.0, 2.0), (1.5, -2.0, 0.75j)])
+def test_aberth_meets_its_stop_at_a_double_root(others: tuple[complex, ...]) -> None:
+    """_trig.aberth stop: every root has a backward error within ``4 (n + 1) EPS``.
+
+    At a double root ``r0`` (exact here: (u - r0)^2 prod (u - r_k) in float64) the iteration
+    converges only linearly, halving the error per sweep, so where it stops is where the roots
+    end: within the stop they are ``sqrt(4 (n + 1) EPS) |r0|`` from ``r0`` at most (measured
+    0.46x and 0.73x that).  A stop 100x looser ends two sweeps earlier, the double root 4x
+    farther and the backward error 5x and 9x over the bound.
+    """
+    r0 = 0.5 if len(others) == 2 else 0.25
+    coeffs = np.polynomial.polynomial.polyfromroots([r0, r0, *others])[None].astype(complex)
+    coeffs /= np.max(np.abs(coeffs))
+    n = coeffs.shape[-1] - 1
+    r = _trig.aberth(coeffs)
+    assert np.max(backward_error(coeffs, r)) <= 4 * (n + 1) * EPS
+    nearest = np.sort(np.abs(r[0] - r0))[:2]
+    assert np.max(nearest) <= np.sqrt(4 * (n + 1) * EPS) * r0
+
+
 @pytest.mark.parametrize("rounding_bounds", [0.5, 1.5])
 def test_cusp_within_rounding_of_the_origin_is_searched(rounding_bounds: float) -> None:
     """_trig.may_reach_left_half_plane, margin ``4 sigma``: a row is skipped only if ``Re w`` is
