@@ -563,3 +563,82 @@ def aberth(coeffs: ComplexArray, iterations: int = 200) -> ComplexArray:
         if np.all((np.abs(step) <= 4 * EPS * np.abs(r)) | (rel <= 4 * (degree + 1) * EPS)):
             break
     return r
+
+
+# ----------------------------------------------------------------------------- root clusters
+def straddle_uncertainty(
+    coeffs: ComplexArray,
+    roots: ComplexArray,
+    inside: NDArray[np.bool_],
+    outside: NDArray[np.bool_],
+    on_circle: NDArray[np.bool_],
+    lead: ComplexArray,
+    zero_roots: NDArray[np.int64],
+) -> FloatArray:
+    """Bound on what the rounding of ``Q`` moves the spectrum through its roots, shape ``(B,)``.
+
+    ``Q(u) = sum_j coeffs[:, j] u^j = lead u^{zero_roots} prod (u - r_j)`` (``roots`` ``(B, D)``,
+    ``nan``-padded, with the masks of ``theory.Factorization``; ``lead`` its top coefficient).
+    ``Q(u)`` is known to ``sigma(|u|) = HORNER_FACTOR n EPS sum_j |c_j| |u|^j`` (the bound of
+    :func:`error_bound` on the circle, which covers the rounding of the coefficients from the
+    parameters, a few ulps each, and the backward error of the root solver, ``4 (n + 1) EPS``
+    of the same sum).  Only roots whose side of the circle is undecidable (on the circle, or
+    within their own radius of it) or whose nearest neighbour lies on the other side count:
+    every other group of roots enters the harmonics through power sums, which the coefficients
+    fix (docs/theory.md 6.8).  Per root ``r``, with ``s`` its nearest neighbour,
+    ``h = (r - s)/2`` and ``eta = sigma(|r|) / |Q(u) / ((u - r)(u - s))|`` at ``u = r`` (the
+    rest of ``Q`` held fixed), the roots of ``(u - r)(u - s) + e``, ``|e| <= eta``, lie within
+    ``eta / |h|`` of ``r, s`` if ``eta <= |h|^2 / 2`` and within ``2 |h| + sqrt(eta)`` otherwise.
+    A root inside moves ``conj(r)^n / n`` by at most its own move, one outside ``r^-n / n`` by
+    at most its move over ``|r|^2``; the sum bounds the move of every ``H_n`` and of the DC (to
+    first order in the rest of ``Q``).  A cusp of the curve next to the origin is such a pair: a
+    near-double root ``e^{i theta_0} (1 -+ delta)`` (``delta = 2.1e-7``, radius ``7.7e-8``, for
+    ``w = a + (1 + i)(1 - cos theta)`` with ``a`` three rounding bounds from the origin; its
+    spectrum is then 6.5e-10 rad off, tests/test_mutation_edges.py::test_cusp_near_the_origin).
+    """
+    n = roots.shape[-1]
+    if n < 2:
+        return np.zeros(roots.shape[0])
+    radius, partner = pair_radius(coeffs, roots, lead, zero_roots)
+    valid = np.isfinite(roots)
+    modulus = np.abs(np.where(valid, roots, 0.0))
+    side = np.where(on_circle, 0, np.where(inside, 1, np.where(outside, 2, -1)))
+    other = np.take_along_axis(side, partner, -1)
+    counted = valid & (on_circle | (np.abs(modulus - 1.0) <= radius) | (other != side))
+    # A root outside moves its terms r^-n / n by |r|^-(n+1) per unit of its own move.
+    moved = radius / np.maximum(1.0, modulus) ** 2
+    return np.sum(np.where(counted & np.isfinite(moved), moved, 0.0), axis=-1)
+
+
+def pair_radius(
+    coeffs: ComplexArray, roots: ComplexArray, lead: ComplexArray, zero_roots: NDArray[np.int64]
+) -> tuple[FloatArray, NDArray[np.int64]]:
+    """Per root: the radius of :func:`straddle_uncertainty` and the index of its nearest root.
+
+    A root without a neighbour gets radius 0 (``eta / inf``); padding gets ``nan`` or 0.
+    """
+    valid = np.isfinite(roots)
+    n = roots.shape[-1]
+    r = np.where(valid, roots, 0.0)
+    diff = r[:, :, None] - r[:, None, :]
+    dist = np.where(valid[:, :, None] & valid[:, None, :], np.abs(diff), np.inf)
+    dist[:, np.arange(n), np.arange(n)] = np.inf
+    partner = np.argmin(dist, axis=-1)
+    half = np.take_along_axis(dist, partner[:, :, None], -1)[:, :, 0] / 2
+    modulus = np.abs(r)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        log_r = np.log(np.where(valid, modulus, 1.0))
+        # log |Q(u) / ((u - r)(u - s))| at u = r: lead r^zero times the other root factors.
+        skip = (np.arange(n)[None, None, :] == partner[:, :, None]) | ~np.isfinite(dist)
+        log_rest = (
+            np.log(np.abs(lead))[:, None]
+            + zero_roots[:, None] * log_r
+            + np.sum(np.where(skip, 0.0, np.log(np.where(skip, 1.0, dist))), axis=-1)
+        )
+        # log sigma(|r|), summed in logs: |r|^j overflows for a huge root.
+        terms = np.log(np.abs(coeffs))[:, None, :] + np.arange(coeffs.shape[-1]) * log_r[..., None]
+        top = np.max(terms, axis=-1)
+        log_sigma = top + np.log(np.sum(np.exp(terms - top[..., None]), axis=-1))
+        eta = HORNER_FACTOR * coeffs.shape[-1] * EPS * np.exp(log_sigma - log_rest)
+        radius = np.where(eta <= half**2 / 2, eta / half, 2 * half + np.sqrt(eta))
+    return np.where(valid, radius, 0.0), partner

@@ -38,7 +38,9 @@ from quaderr.model._trig import (
     error_bound,
     horner,
     may_reach_left_half_plane,
+    pair_radius,
     quadratic_roots,
+    straddle_uncertainty,
     trig_zeros,
 )
 from quaderr.model.distortion import Distortion
@@ -377,6 +379,10 @@ class JumpPoints:
         every harmonic through the jump positions, docs/theory.md 6.5:
         ``2 (sum_j sigma_f / |f'(theta_j)| + sum of the widths of the undecidable
         tangencies of Im w that are not on the positive real axis)``.
+    root_uncertainty : ndarray, shape ``(*batch,)``
+        Bound (radians) on the error that the rounding of ``z`` causes in the DC and in every
+        harmonic through roots whose side of the unit circle matters one by one (a cusp of
+        the curve next to the origin, docs/theory.md 6.8; ``_trig.straddle_uncertainty``).
     """
 
     angle: FloatArray
@@ -384,6 +390,7 @@ class JumpPoints:
     through_origin: BoolArray
     slope: FloatArray
     uncertainty: FloatArray
+    root_uncertainty: FloatArray
 
 
 def crossing_points(fac: Factorization) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
@@ -447,6 +454,90 @@ def crossing_points(fac: Factorization) -> tuple[FloatArray, FloatArray, FloatAr
     return angles, sizes, slopes, uncertainty
 
 
+def _leading(fac: Factorization) -> tuple[ComplexArray, IntArray]:
+    """``lead`` and ``zero`` of ``Q = u^K z = lead u^zero prod (u - r_j)`` (scaled to max 1)."""
+    gamma = fac.gamma.reshape(-1, fac.gamma.shape[-1])
+    normalized = gamma / np.max(np.abs(gamma), axis=-1, keepdims=True)
+    nonzero = np.abs(normalized) > NEGLIGIBLE
+    top = normalized.shape[-1] - 1 - np.argmax(nonzero[:, ::-1], axis=-1)
+    return normalized[np.arange(gamma.shape[0]), top], fac.zero_roots.reshape(-1)
+
+
+def _root_uncertainty(fac: Factorization) -> FloatArray:
+    """Bound on the move of the DC and of every harmonic through the roots (flat batch).
+
+    The rounding of ``z`` moves them through roots whose side of the unit circle matters one by
+    one (a cusp next to the origin).  See :func:`quaderr.model._trig.straddle_uncertainty` and
+    docs/theory.md 6.8; roots in a group on one side enter through power sums and are not
+    counted.
+    """
+    gamma = fac.gamma.reshape(-1, fac.gamma.shape[-1])
+    batch = gamma.shape[0]
+    lead, zero = _leading(fac)
+    return straddle_uncertainty(
+        gamma / np.max(np.abs(gamma), axis=-1, keepdims=True),
+        fac.roots.reshape(batch, -1),
+        fac.inside.reshape(batch, -1),
+        fac.outside.reshape(batch, -1),
+        fac.on_circle.reshape(batch, -1),
+        lead,
+        zero,
+    )
+
+
+def _cusp_corrections(
+    fac: Factorization,
+    on_circle: BoolArray,
+    theta0: FloatArray,
+    cross_angle: FloatArray,
+    cross_size: FloatArray,
+    origin_size: FloatArray,
+) -> None:
+    """Jump corrections of a cusp within rounding of the origin, in place (flat batch).
+
+    Two roots put on the circle within each other's radius (``_trig.pair_radius``) are a cusp
+    of the curve at the origin: ``w'`` is rounding noise there, so the direction rule of
+    :func:`jump_points` can give both the same correction, a +-2 pi error on the whole circle.
+    Instead the pair's total is fixed by the error itself at the ends of a window of four radii
+    on either side, where ``|w|`` is some 16 rounding bounds: the jumps inside the window (the
+    lift's ``+pi`` per root, the pair's correction, the crossings kept in it) add up to the
+    change of ``eps`` across it, to a multiple of ``2 pi`` (the lift's own change over the
+    window is ``O(window)``).  The correction goes to the first root of the pair, 0 to the
+    other: where in the window it sits moves the spectrum by less than the window, which
+    ``root_uncertainty`` covers (docs/theory.md 6.8).
+    """
+    lead, zero = _leading(fac)
+    batch = lead.shape[0]
+    gamma = fac.gamma.reshape(batch, -1)
+    r = fac.roots.reshape(batch, -1)
+    rows = np.flatnonzero(np.sum(on_circle, axis=-1) >= 2)
+    if rows.size == 0:
+        return
+    radius, partner = pair_radius(
+        gamma[rows] / np.max(np.abs(gamma[rows]), axis=-1, keepdims=True),
+        r[rows], lead[rows], zero[rows],
+    )
+    for row_index, b in enumerate(rows):
+        for j in np.flatnonzero(on_circle[b]):
+            k = int(partner[row_index, j])
+            if k <= j or not on_circle[b, k] or int(partner[row_index, k]) != j:
+                continue
+            reach = max(radius[row_index, j], radius[row_index, k])
+            gap = float(np.angle(np.exp(1j * (theta0[b, k] - theta0[b, j]))))
+            if not abs(gap) <= reach or not 4 * reach + abs(gap) < 0.1:
+                continue
+            mid = theta0[b, j] + gap / 2
+            half = 4 * reach + abs(gap) / 2
+            ends = np.array([[mid - half, mid + half]])
+            w_ends = _eval_laurent(gamma[b : b + 1], -(fac.order + 1), ends)[0]
+            change = float(np.angle(w_ends[1]) - np.angle(w_ends[0]))
+            offset = np.angle(np.exp(1j * (cross_angle[b] - mid)))
+            kept = np.isfinite(cross_angle[b]) & (np.abs(offset) < half)
+            total = TWO_PI * np.round(change / TWO_PI)
+            origin_size[b, j] = total - TWO_PI - float(np.sum(cross_size[b][kept]))
+            origin_size[b, k] = 0.0
+
+
 def jump_points(d: Distortion | Factorization) -> JumpPoints:
     """All jump points of the wrapped error (docs/theory.md 3.4), shape ``(*batch, J)``.
 
@@ -470,6 +561,7 @@ def jump_points(d: Distortion | Factorization) -> JumpPoints:
     dw = _eval_laurent(1j * powers * gamma, -(order + 1), theta0)
     actual = np.where(np.angle(dw) > 0, np.pi, -np.pi)
     origin_size = np.where(on_circle, actual - np.pi, 0.0)
+    _cusp_corrections(fac, on_circle, theta0, cross_angle, cross_size, origin_size)
     origin_angle = np.where(on_circle, theta0, np.nan)
     angle = np.concatenate([cross_angle, origin_angle], axis=-1)
     size = np.concatenate([cross_size, origin_size], axis=-1)
@@ -481,6 +573,7 @@ def jump_points(d: Distortion | Factorization) -> JumpPoints:
         through_origin=through.reshape(*shape, -1),
         slope=slope.reshape(*shape, -1),
         uncertainty=uncertainty.reshape(shape),
+        root_uncertainty=_root_uncertainty(fac).reshape(shape),
     )
 
 
@@ -566,17 +659,32 @@ def harmonic_components(fac: Factorization, jumps: JumpPoints) -> HarmonicCompon
 
 
 def warn_uncertain(jumps: JumpPoints, caller: str) -> None:
-    """A JumpUncertaintyWarning where the jump positions are uncertain beyond ``SPECTRUM_TOL``."""
-    uncertainty = np.asarray(jumps.uncertainty)
+    """A JumpUncertaintyWarning where the jumps or the roots leave more than ``SPECTRUM_TOL``.
+
+    The stated bound is ``jumps.uncertainty + jumps.root_uncertainty`` of the worst member; the
+    message names the larger of the two causes.
+    """
+    jump = np.asarray(jumps.uncertainty)
+    root = np.asarray(jumps.root_uncertainty)
+    uncertainty = jump + root
     bad = uncertainty > SPECTRUM_TOL
     if np.any(bad):
         index = int(np.argmax(np.where(bad, uncertainty, -np.inf)))
         shape = uncertainty.shape
         member = tuple(int(i) for i in np.unravel_index(index, shape))
         where = f" (batch member {member})" if shape else ""
+        if root.reshape(-1)[index] > jump.reshape(-1)[index]:
+            cause = (
+                "the curve has a cusp next to the origin (a near-double root of z on both "
+                "sides of the unit circle) that float64 cannot resolve"
+            )
+        else:
+            cause = (
+                "a crossing of the negative real axis lies next to a tangency that float64 "
+                "barely resolves"
+            )
         warnings.warn(
-            f"{caller}{where}: a crossing of the negative real axis lies next to a tangency "
-            f"that float64 barely resolves; the DC, harmonics and rms are uncertain by up to "
+            f"{caller}{where}: {cause}; the DC, harmonics and rms are uncertain by up to "
             f"{uncertainty.reshape(-1)[index]:.3g} rad",
             JumpUncertaintyWarning,
             stacklevel=3,
