@@ -1,0 +1,98 @@
+"""A cusp of the curve (``w' = 0``) next to the origin: exact, or warned with a covering bound.
+
+Issue 7: DC, harmonics and rms are exact to 1e-9 deg, or a package warning states an
+uncertainty that covers the error.  Near a cusp ``z`` has a near-double root next to the unit
+circle, split by ``delta ~ sqrt(distance)``; the rounding of the coefficients (a few ulps, from
+the parameters) moves the pair by ``~ EPS / delta``, which the spectrum feels one root at a time
+when the pair straddles the circle (docs/theory.md 6.8).  Each case is checked against the
+mpmath oracle (tests/oracle.py): off by at most ``max(1e-9 deg, stated)``.
+"""
+
+from __future__ import annotations
+
+import re
+import warnings
+
+import numpy as np
+import pytest
+
+from oracle import Oracle
+from quaderr import Distortion, error_spectrum
+from quaderr.model import _trig, error_metrics
+from quaderr.model.theory import SPECTRUM_TOL, jump_points
+
+
+def _cusp(distance: float, c: complex, theta0: float, psi: float = 0.0) -> Distortion:
+    """``w = a + c (1 - cos(theta - theta0))``, ``a = distance sigma_w e^{i psi}``.
+
+    ``sigma_w`` is the rounding bound of ``w`` (``_trig.error_bound``), as in
+    tests/test_mutation_edges.py::test_cusp_within_rounding_of_the_origin_is_searched.
+    """
+    e = np.exp(-1j * theta0)
+    gamma = np.array([0, 0, -c / 2 * np.conj(e), c, -c / 2 * e], complex)
+    sigma = float(_trig.error_bound(Distortion.from_laurent(gamma).laurent_coefficients()[None])[0])
+    gamma[3] += distance * sigma * np.exp(1j * psi)
+    return Distortion.from_laurent(gamma)
+
+
+def _pair(delta: float, split: float, theta0: float, extra: tuple[complex, ...]) -> Distortion:
+    """``z`` with roots ``e^{i theta0} (1 - delta)(1 -+ split)`` and ``extra`` (a near-double
+    root near the circle from offsets, amplitudes and harmonics rather than a built cusp)."""
+    r0 = np.exp(1j * theta0) * (1 - delta)
+    q = np.poly([r0 * (1 - split), r0 * (1 + split), *extra])[::-1] * 0.8 * np.exp(0.3j)
+    return Distortion.from_laurent(q)
+
+
+_FAR = (0.3 + 0.1j, 2.5 * np.exp(1j))
+CASES = {
+    # On main these return the spectrum 2.7e-10 .. 6.5e-10 rad off (DC, H_n) with no warning.
+    "cusp 2.5 sigma": _cusp(2.5, 1 + 1j, 0.0),
+    "cusp 3 sigma": _cusp(3.0, 1 + 1j, 0.0),
+    "cusp 100 sigma": _cusp(100.0, 1 + 1j, 0.0),
+    "cusp 30 sigma, complex offset": _cusp(30.0, 1 + 1j, 0.5, 0.7),
+    # The curve passes 0.6 a from the origin: the roots are put on the circle; main: rms 6e-8
+    # off, no warning.
+    "cusp 3 sigma at 143 deg": _cusp(3.0, np.exp(2.5j), 2.0),
+    # Two roots put on the circle at one angle; main: a jump correction 2 pi wrong (DC 2.2 rad,
+    # H_n 2 rad off, stated 1.2e-6 .. 3.7e-7).
+    "pair K=2 both inside": _pair(2e-7, 1e-7, 0.7, _FAR),
+    "pair K=3 straddling": _pair(5e-8, 1e-7, 2.9, (*_FAR, -0.5j, 1.7)),
+    # The window rule must also keep what the w' rule got right here.
+    "pair K=1 straddling": _pair(5e-8, 1e-7, 0.7, ()),
+}
+
+
+def _stated(caught: list[warnings.WarningMessage]) -> float:
+    found = [float(m.group(1)) for w in caught
+             if (m := re.search(r"uncertain by up to ([0-9.e+-]+) rad", str(w.message)))]
+    return max(found, default=0.0)
+
+
+@pytest.mark.parametrize("name", list(CASES))
+def test_cusp_next_to_the_origin_is_exact_or_warned(name: str) -> None:
+    d = CASES[name]
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        spec = error_spectrum(d, 8)
+        rms = float(error_metrics(d).rms)
+    stated = _stated(caught)
+    dc0, harm0, rms0 = Oracle(d).spectrum(8)
+    off = {"dc": abs(float(spec.dc) - dc0), "rms": abs(rms - rms0),
+           "harmonics": float(np.max(np.abs(spec.harmonics - harm0)))}
+    allowed = max(SPECTRUM_TOL, stated)
+    assert max(off.values()) <= allowed, f"{name}: off by {off}, stated {stated:.3g}"
+
+
+def test_straddling_pair_bound_follows_the_split() -> None:
+    """The bound is ``2 eta / |r - s|`` per root of the pair (``eta`` the rounding of ``Q`` over
+    the rest of its factors), so it falls as ``a^-1/2`` with the cusp's distance ``a`` from the
+    origin (to ``a ~ 1e-7``; the warning stops near ``a = 5e-6``); a cusp ``1e-3`` from the
+    origin gets none."""
+    bound = [float(jump_points(_cusp(a, 1 + 1j, 0.0)).root_uncertainty) for a in (10.0, 1000.0)]
+    assert bound[0] / bound[1] == pytest.approx(10.0, rel=0.05)
+    sigma = float(_trig.error_bound(_cusp(0.0, 1 + 1j, 0.0).laurent_coefficients()[None])[0])
+    far = _cusp(1e-3 / sigma, 1 + 1j, 0.0)
+    assert float(jump_points(far).root_uncertainty) < SPECTRUM_TOL / 10
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        error_spectrum(far, 8)
