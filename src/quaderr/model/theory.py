@@ -31,6 +31,7 @@ from numpy.typing import NDArray
 
 from quaderr._errors import InputError
 from quaderr._warnings import JumpUncertaintyWarning
+from quaderr.model._clusters import cusp_corrections, straddle_uncertainty
 from quaderr.model._trig import (
     EPS,
     aberth,
@@ -38,9 +39,7 @@ from quaderr.model._trig import (
     error_bound,
     horner,
     may_reach_left_half_plane,
-    pair_radius,
     quadratic_roots,
-    straddle_uncertainty,
     trig_zeros,
 )
 from quaderr.model.distortion import Distortion
@@ -382,7 +381,7 @@ class JumpPoints:
     root_uncertainty : ndarray, shape ``(*batch,)``
         Bound (radians) on the error that the rounding of ``z`` causes in the DC and in every
         harmonic through roots whose side of the unit circle matters one by one (a cusp of
-        the curve next to the origin, docs/theory.md 6.8; ``_trig.straddle_uncertainty``).
+        the curve next to the origin, docs/theory.md 6.8; ``_clusters.straddle_uncertainty``).
     """
 
     angle: FloatArray
@@ -467,7 +466,7 @@ def _root_uncertainty(fac: Factorization) -> FloatArray:
     """Bound on the move of the DC and of every harmonic through the roots (flat batch).
 
     The rounding of ``z`` moves them through roots whose side of the unit circle matters one by
-    one (a cusp next to the origin).  See :func:`quaderr.model._trig.straddle_uncertainty` and
+    one (a cusp next to the origin).  See :func:`quaderr.model._clusters.straddle_uncertainty` and
     docs/theory.md 6.8; roots in a group on one side enter through power sums and are not
     counted.
     """
@@ -495,47 +494,14 @@ def _cusp_corrections(
 ) -> None:
     """Jump corrections of a cusp within rounding of the origin, in place (flat batch).
 
-    Two roots put on the circle within each other's radius (``_trig.pair_radius``) are a cusp
-    of the curve at the origin: ``w'`` is rounding noise there, so the direction rule of
-    :func:`jump_points` can give both the same correction, a +-2 pi error on the whole circle.
-    Instead the pair's total is fixed by the error itself at the ends of a window of four radii
-    on either side, where ``|w|`` is some 16 rounding bounds: the jumps inside the window (the
-    lift's ``+pi`` per root, the pair's correction, the crossings kept in it) add up to the
-    change of ``eps`` across it, to a multiple of ``2 pi`` (the lift's own change over the
-    window is ``O(window)``).  The correction goes to the first root of the pair, 0 to the
-    other: where in the window it sits moves the spectrum by less than the window, which
-    ``root_uncertainty`` covers (docs/theory.md 6.8).
+    See :func:`quaderr.model._clusters.cusp_corrections` (docs/theory.md 6.8).
     """
     lead, zero = _leading(fac)
     batch = lead.shape[0]
-    gamma = fac.gamma.reshape(batch, -1)
-    r = fac.roots.reshape(batch, -1)
-    rows = np.flatnonzero(np.sum(on_circle, axis=-1) >= 2)
-    if rows.size == 0:
-        return
-    radius, partner = pair_radius(
-        gamma[rows] / np.max(np.abs(gamma[rows]), axis=-1, keepdims=True),
-        r[rows], lead[rows], zero[rows],
+    cusp_corrections(
+        fac.gamma.reshape(batch, -1), fac.roots.reshape(batch, -1), lead, zero, on_circle,
+        theta0, cross_angle, cross_size, origin_size,
     )
-    for row_index, b in enumerate(rows):
-        for j in np.flatnonzero(on_circle[b]):
-            k = int(partner[row_index, j])
-            if k <= j or not on_circle[b, k] or int(partner[row_index, k]) != j:
-                continue
-            reach = max(radius[row_index, j], radius[row_index, k])
-            gap = float(np.angle(np.exp(1j * (theta0[b, k] - theta0[b, j]))))
-            if not abs(gap) <= reach or not 4 * reach + abs(gap) < 0.1:
-                continue
-            mid = theta0[b, j] + gap / 2
-            half = 4 * reach + abs(gap) / 2
-            ends = np.array([[mid - half, mid + half]])
-            w_ends = _eval_laurent(gamma[b : b + 1], -(fac.order + 1), ends)[0]
-            change = float(np.angle(w_ends[1]) - np.angle(w_ends[0]))
-            offset = np.angle(np.exp(1j * (cross_angle[b] - mid)))
-            kept = np.isfinite(cross_angle[b]) & (np.abs(offset) < half)
-            total = TWO_PI * np.round(change / TWO_PI)
-            origin_size[b, j] = total - TWO_PI - float(np.sum(cross_size[b][kept]))
-            origin_size[b, k] = 0.0
 
 
 def jump_points(d: Distortion | Factorization) -> JumpPoints:
