@@ -119,9 +119,10 @@ def cusp_corrections(
     on either side, where ``|w|`` is some 16 rounding bounds: the jumps inside the window (the
     lift's ``+pi`` per root, the pair's correction, the crossings kept in it) add up to the
     change of ``eps`` across it, to a multiple of ``2 pi`` (the lift's own change over the
-    window is ``O(window)``).  The correction goes to the first root of the pair, 0 to the
-    other: where in the window it sits moves the spectrum by less than the window, which
-    ``root_uncertainty`` covers (docs/theory.md 6.8).
+    window is ``O(window)``).  The net jump goes to the first root of the pair (correction
+    ``total - pi - kept``), none to the other (correction ``-pi``): where in the window it sits
+    moves the spectrum by less than the window, which ``root_uncertainty`` covers
+    (docs/theory.md 6.8).
     """
     rows = np.flatnonzero(np.sum(on_circle, axis=-1) >= 2)
     if rows.size == 0:
@@ -151,5 +152,8 @@ def cusp_corrections(
             offset = np.angle(np.exp(1j * (cross_angle[b] - mid)))
             kept = np.isfinite(cross_angle[b]) & (np.abs(offset) < half)
             total = TWO_PI * np.round(change / TWO_PI)
-            origin_size[b, j] = total - TWO_PI - float(np.sum(cross_size[b][kept]))
-            origin_size[b, k] = 0.0
+            # Net jumps (lift + correction): the whole change at root j, none at root k, so
+            # the pair leaves no +-pi rectangle between its two angles (it cost the rms
+            # pi sqrt(gap / 2 pi), 7e-5 rad for an error-free curve through the origin).
+            origin_size[b, j] = total - np.pi - float(np.sum(cross_size[b][kept]))
+            origin_size[b, k] = -np.pi
