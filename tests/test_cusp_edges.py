@@ -50,6 +50,9 @@ CASES = {
     "cusp 3 sigma": _cusp(3.0, 1 + 1j, 0.0),
     "cusp 100 sigma": _cusp(100.0, 1 + 1j, 0.0),
     "cusp 30 sigma, complex offset": _cusp(30.0, 1 + 1j, 0.5, 0.7),
+    # Tangent to the negative real axis 2 sigma from the origin; main: H_n 6.5e-7 off, stated
+    # 6.3e-7 (the tangency's width alone).
+    "cusp -2 sigma": _cusp(-2.0, 1 + 1j, 0.0),
     # The curve passes 0.6 a from the origin: the roots are put on the circle; main: rms 6e-8
     # off, no warning.
     "cusp 3 sigma at 143 deg": _cusp(3.0, np.exp(2.5j), 2.0),
