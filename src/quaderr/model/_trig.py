@@ -567,3 +567,4 @@ def aberth(coeffs: ComplexArray, iterations: int = 200) -> ComplexArray:
         if np.all((np.abs(step) <= 4 * EPS * np.abs(r)) | (rel <= 4 * (degree + 1) * EPS)):
             break
     return r
+
