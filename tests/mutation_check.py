@@ -41,7 +41,7 @@ ROOT = Path(__file__).resolve().parents[1]
 MODEL = ROOT / "src" / "quaderr" / "model"
 # Targeted, fast tests first; the slow population cross-check last.
 TESTS = [
-    "tests/test_trig_isolation.py",
+    "tests/test_trig_isolation.py", "tests/test_cusp_edges.py",
     "tests/test_mutation_edges.py", "tests/test_edges.py", "tests/test_fast_paths.py",
     "tests/test_theory.py", "tests/test_metrics.py", "tests/test_spectrum.py",
     "tests/test_error.py", "tests/test_accuracy.py",
@@ -118,6 +118,17 @@ MUTATIONS: list[tuple[str, str, str, str, str]] = [
     # ------------------------------------------------------------------ error.py
     ("error.py", r"^_MAX_DEGREE = 6$", "_MAX_DEGREE = 600",
      "error._MAX_DEGREE (one-polynomial kernel)", "6 -> 600 (x100)"),
+    # ------------------------------------------------------------------ _clusters.py
+    ("_clusters.py", r"eta = HORNER_FACTOR \* coeffs.shape\[-1\] \* EPS",
+     "eta = 0.01 * HORNER_FACTOR * coeffs.shape[-1] * EPS",
+     "_clusters root radius (rounding of Q)", "/100"),
+    ("_clusters.py", r"half = 4 \* reach \+", "half = 0.04 * reach +",
+     "_clusters cusp window (4 radii each side)", "/100"),
+    ("_clusters.py", r"not 4 \* reach \+ abs\(gap\) < 0.1:", "not 4 * reach + abs(gap) < 10.0:",
+     "_clusters cusp window cap (0.1 rad)", "x100"),
+    ("_clusters.py", r"radius = np.where\(eta <= half\*\*2 / 2,",
+     "radius = np.where(eta <= 100 * half**2 / 2,",
+     "_clusters near-pair switch eta <= h^2/2", "x100"),
 ]
 
 #: Why a row can stay green: the analysis behind each mutation that no test can catch, printed
