@@ -425,10 +425,92 @@ def trig_zeros(coeffs: ComplexArray) -> TrigZeros:
     if dense.size:
         n_s = 16 * int(np.max(m[dense])) + 1
         frac = np.linspace(0.0, 1.0, n_s)
+        xs = lo[dense, None] + frac * (hi[dense] - lo[dense])[:, None]
+        c_d = c_items[dense]
+        gs = horner(c_d, -half, xs)
+        ds = horner(c_d, -half, xs, 1)
+        sig_d = sigma[item_row[dense]]
+        # Certificates per sample interval of width h, from |g^(2)| <= G2 = sum p^2 |c_p| and
+        # |g^(3)| <= G3 = sum |p|^3 |c_p| (Taylor: g is within G2 h^2 / 8 of its chord):
+        # zero-free where both ends have one sign and exceed G2 h^2 / 8 + sigma; monotone
+        # where g' does so with G3 (then it holds at most one zero).
+        p_abs = np.abs(np.arange(-half, half + 1, dtype=np.float64))
+        step = (hi[dense] - lo[dense]) / (n_s - 1)
+        slack = step * step / 8.0 * (1.0 + 8.0 * EPS)
+        g2 = np.sum(np.abs(c_d) * p_abs**2, axis=-1) * slack
+        g3 = np.sum(np.abs(c_d) * p_abs**3, axis=-1) * slack
+        sig1 = error_bound(c_d, derivative=1)
+        same = np.sign(gs[:, :-1]) == np.sign(gs[:, 1:])
+        low = np.minimum(np.abs(gs[:, :-1]), np.abs(gs[:, 1:]))
+        zero_free = same & (low > (g2 + sig_d)[:, None])
+        slope_same = np.sign(ds[:, :-1]) == np.sign(ds[:, 1:])
+        low_d = np.minimum(np.abs(ds[:, :-1]), np.abs(ds[:, 1:]))
+        monotone = slope_same & (low_d > (g3 + sig1)[:, None])
+        # A sample within rounding of 0 has no certain sign; it does no harm inside a monotone
+        # stretch with certain neighbours (one simple zero, counted once whatever its sign).
+        decided = np.abs(gs) > sig_d[:, None]
+        absorbed = np.zeros_like(decided)
+        absorbed[:, 1:-1] = (
+            monotone[:, :-1] & monotone[:, 1:] & (np.sign(ds[:, :-2]) == np.sign(ds[:, 2:]))
+            & decided[:, :-2] & decided[:, 2:]
+        )
+        sure = decided | absorbed
+        certain = zero_free | (monotone & sure[:, :-1] & sure[:, 1:])
+        flat_d = ~sure
+        count = np.zeros(dense.size, dtype=np.int64)
+        # Sample k at 2k, an extremum found in interval k at 2k + 1 (nan: none).
+        points = np.full((dense.size, 2 * n_s - 1), np.nan)
+        points[:, ::2] = gs
+        where_d = xs[np.arange(dense.size), np.argmin(np.abs(gs), axis=-1)]
         for k in range(n_s - 1):
-            x0 = lo[dense] + frac[k] * (hi[dense] - lo[dense])
-            x1 = lo[dense] + frac[k + 1] * (hi[dense] - lo[dense])
-            add_brackets(dense, x0, x1)
+            x0, x1 = xs[:, k], xs[:, k + 1]
+            cross = np.sign(gs[:, k]) * np.sign(gs[:, k + 1]) < 0
+            # An extremum of g between two samples (g' changes sign) may hide a pair of zeros
+            # (or, next to a sign change, two more): split there and decide by its sign.
+            turn_d = np.sign(ds[:, k]) * np.sign(ds[:, k + 1]) < 0
+            plain = np.flatnonzero(~turn_d)
+            if plain.size:
+                add_brackets(dense[plain], x0[plain], x1[plain])
+                count[plain] += cross[plain]
+            tk = np.flatnonzero(turn_d)
+            if tk.size:
+                e = _bracket_solve(c_d[tk], -half, x0[tk], x1[tk], derivative=1)
+                ge = horner(c_d[tk], -half, e[:, None])[:, 0]
+                add_brackets(dense[tk], x0[tk], e)
+                add_brackets(dense[tk], e, x1[tk])
+                count[tk] += (np.sign(gs[tk, k]) * np.sign(ge) < 0).astype(np.int64)
+                count[tk] += (np.sign(ge) * np.sign(gs[tk, k + 1]) < 0).astype(np.int64)
+                at_rounding = np.abs(ge) <= sig_d[tk]
+                new_flat = at_rounding & ~np.any(flat_d[tk], axis=-1)
+                where_d[tk[new_flat]] = e[new_flat]
+                flat_d[tk, k] |= at_rounding
+                points[tk, 2 * k + 1] = ge
+        # The group holds m roots of p, its non-real ones in conjugate pairs: a real count of
+        # the other parity, or above m, is certainly not all of them.
+        # Found m zeros: all of the group's roots are real and accounted for.  Fewer: the rest
+        # may be non-real, certain only if every sample interval is.
+        # Sign changes between points of certain sign (|g| > sigma) are real zeros whatever the
+        # signs in between: m of them account for every root of the group.
+        lower = np.zeros(dense.size, dtype=np.int64)
+        for i in range(dense.size):
+            v = points[i][np.abs(points[i]) > sig_d[i]]
+            lower[i] = np.count_nonzero(np.sign(v[1:]) != np.sign(v[:-1]))
+        full = (lower == m[dense]) & (count == m[dense])
+        odd = (count - m[dense]) % 2 != 0
+        short = (count < m[dense]) & ~np.all(certain, axis=-1)
+        bad_d = ~full & (np.any(flat_d, axis=-1) | odd | (count > m[dense]) | short)
+        if np.any(bad_d):
+            # Every zero of the group lies in [lo, hi]: that is how far an undecided one can be.
+            width_d = np.where(bad_d, hi[dense] - lo[dense], 0.0)
+            r_d = item_row[dense]
+            better = width_d > unresolved[rows[r_d]]
+            np.maximum.at(unresolved, rows[r_d], width_d)
+            unresolved_angle[rows[r_d[better]]] = np.mod(where_d[better], TWO_PI)
+            for i in np.flatnonzero(bad_d):
+                row_i = rows[r_d[i]]
+                slot_i = int(np.argmax(undecided_width[row_i] == 0))
+                undecided_width[row_i, slot_i] = width_d[i]
+                undecided_angle[row_i, slot_i] = np.mod(where_d[i], TWO_PI)
     if found_row:
         fr = rows[np.concatenate(found_row)]
         ft = np.mod(np.concatenate(found_theta), TWO_PI)
