@@ -161,3 +161,40 @@ def test_isolation_holds_for_far_shifts(
     got, unresolved = _found(c)
     _check_all_zeros(c, got, shift)
     assert unresolved == 0.0
+
+
+def _near_triple_at_one(eps: float) -> np.ndarray:
+    """``g = sin x (sin^2 x - eps)``, ``x = theta - 1``: two near-triple zeros, no tilt."""
+    sin_x = np.array([-np.exp(1j) / 2j, 0.0, np.exp(-1j) / 2j])
+    sin2_x = np.array([-np.exp(2j) / 4, 0, 0.5 - eps, 0, -np.exp(-2j) / 4])
+    return _hermitian(np.convolve(sin_x, sin2_x))
+
+
+@pytest.mark.parametrize("eps", np.geomspace(1e-8, 1e-12, 41).tolist())
+def test_dense_group_is_exact_or_unresolved(eps: float) -> None:
+    """_trig dense sampling: a group of 3+ disks is either counted right or flagged.
+
+    Below ``eps`` ~ 6e-10 the extrema of ``g`` between the three zeros of a cluster
+    (``2 eps^1.5 / 3^1.5``) sink below the rounding bound ``sigma`` = 1.7e-14 and float64
+    cannot decide how many zeros there are (mpmath, on the same float coefficients, finds 6 or
+    2).  The dense branch used to return 2 (or an odd 5) with ``unresolved = 0``; it must now
+    return the mpmath count with ``unresolved == 0`` or flag the group.
+    """
+    c = _near_triple_at_one(eps)
+    got, unresolved = _found(c)
+    truth = _true_zeros(c)
+    assert unresolved > 0.0 or got.size == truth.size, (eps, got.size, truth.size)
+    if unresolved == 0.0:
+        _check_all_zeros(c, got)
+    else:
+        # The flag is no larger than the merged interval of a cluster (a few 1e-3 rad here).
+        assert unresolved < 0.1
+
+
+def test_reproducer_is_flagged() -> None:
+    """The reported case (extremum 1.1e-15 against sigma 1.7e-14): 2 of 6 zeros, now flagged."""
+    c = _near_triple_at_one(2.04e-10)
+    got, unresolved = _found(c)
+    assert _true_zeros(c).size == 6
+    assert got.size == 6 or unresolved > 0.0
+    assert unresolved > 0.0
