@@ -506,7 +506,7 @@ def trig_zeros(coeffs: ComplexArray) -> TrigZeros:
             better = width_d > unresolved[rows[r_d]]
             np.maximum.at(unresolved, rows[r_d], width_d)
             unresolved_angle[rows[r_d[better]]] = np.mod(where_d[better], TWO_PI)
-            for i in np.flatnonzero(bad_d):
+            for i in np.flatnonzero(bad_d).tolist():
                 row_i = rows[r_d[i]]
                 slot_i = int(np.argmax(undecided_width[row_i] == 0))
                 undecided_width[row_i, slot_i] = width_d[i]

@@ -10,7 +10,7 @@ from numpy.typing import NDArray
 from scipy.special import spence
 
 from quaderr._warnings import QuaderrWarning
-from quaderr.model._trig import EPS
+from quaderr.model._trig import EPS, TrigZeros, error_bound, horner, trig_zeros
 from quaderr.model.distortion import Distortion
 from quaderr.model.theory import (
     Factorization,
@@ -26,6 +26,7 @@ from quaderr.model.theory import (
 __all__ = ["ErrorExtrema", "ErrorMetrics", "error_extrema", "error_metrics", "stationary_points"]
 
 FloatArray = NDArray[np.float64]
+ComplexArray = NDArray[np.complex128]
 TWO_PI_F = 2.0 * np.pi
 
 #: Accuracy promised for peak and peak-to-peak (1e-6 deg, in radians).  Where the one-sided limit
@@ -188,21 +189,58 @@ def stationary_points(d: Distortion) -> tuple[FloatArray, NDArray[np.bool_]]:
     ``2K``.  All of them are found by certified isolation of the ``4K`` roots of its half-angle
     polynomial (docs/theory.md 6.2): no grid, no acceptance threshold.
     """
-    gamma = d.laurent_coefficients()
-    shape = gamma.shape[:-1]
-    flat = gamma.reshape(-1, gamma.shape[-1])
+    shape = d.batch_shape
+    order = d.max_order
+    f = _stationary_polynomial(d)
+    theta, ok = unit_circle_roots(f, -2 * order)
+    return theta.reshape(*shape, -1), ok.reshape(*shape, -1)
+
+
+def _stationary_polynomial(d: Distortion) -> ComplexArray:
+    """Laurent coefficients (powers ``-2K .. 2K``, flat batch) of ``Im(conj(w) w')``."""
+    flat = d.laurent_coefficients().reshape(-1, 2 * d.max_order + 1)
     width = flat.shape[-1]
     order = (width - 1) // 2
     powers = np.arange(-(order + 1), order).astype(np.float64)
     dw = 1j * powers * flat
     prod = np.zeros((flat.shape[0], 2 * width - 1), dtype=np.complex128)
     for i in range(width):
-        # conj(d_p) u^{-p} times sum_q (i q d_q) u^q -> power q - p
         start = width - 1 - i
         prod[:, start : start + width] += np.conj(flat[:, i, None]) * dw
-    f = (prod - np.conj(prod[:, ::-1])) / 2j  # powers -2K .. 2K
-    theta, ok = unit_circle_roots(f, -2 * order)
-    return theta.reshape(*shape, -1), ok.reshape(*shape, -1)
+    return np.asarray((prod - np.conj(prod[:, ::-1])) / 2j, dtype=np.complex128)
+
+
+def _undecided_stationary(
+    gamma: ComplexArray, f: ComplexArray, zeros: TrigZeros
+) -> FloatArray:
+    """Per row, how far ``eps`` may move inside an undecided window of stationary points.
+
+    Measured from its value at the window's recorded angle; 0 where every one is certain.
+
+    Inside a window of width ``W`` about ``a``, ``|eps'| = |f| / |w|^2`` with
+    ``|f| <= |f(a)| + |f'(a)| W + F2 W^2 / 2 + sigma`` (``F2 = sum p^2 |f_p|``) and
+    ``|w| >= |w(a)| - W sum |k| |gamma_k|``: the bound is ``W`` times their ratio.
+    """
+    at = zeros.undecided_angle
+    has = np.isfinite(at)
+    if not np.any(has):
+        return np.zeros(f.shape[0])
+    width = np.where(has, zeros.undecided_width, 0.0)
+    safe = np.where(has, at, 0.0)
+    half = (f.shape[-1] - 1) // 2
+    order = (gamma.shape[-1] - 1) // 2
+    f_at = np.abs(horner(f, -half, safe))
+    f1_at = np.abs(horner(f, -half, safe, 1))
+    p2 = np.arange(-half, half + 1, dtype=np.float64) ** 2
+    f2 = np.sum(np.abs(f) * p2, axis=-1)[:, None]
+    sig = error_bound(f)[:, None]
+    k = np.abs(np.arange(-(order + 1), order, dtype=np.float64))
+    wp = np.sum(np.abs(gamma) * k, axis=-1)[:, None]
+    w_low = np.abs(_eval_laurent(gamma, -(order + 1), safe)) - width * wp
+    top = width * (f_at + f1_at * width + f2 * width**2 / 2 + sig)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        bound = np.where(has, np.where(w_low > 0, top / w_low**2, np.inf), 0.0)
+    return np.asarray(np.max(bound, axis=-1), dtype=np.float64)
 
 
 def error_metrics(d: Distortion) -> ErrorMetrics:
@@ -284,13 +322,34 @@ def _extrema(
     batch = int(np.prod(shape, dtype=np.int64))
     gamma = fac.gamma.reshape(batch, -1)
     order = fac.order
-    theta, ok = stationary_points(d)
-    theta = theta.reshape(batch, -1)
-    ok = ok.reshape(batch, -1)
-    candidates = np.concatenate([np.where(ok, theta, 0.0), np.zeros((batch, 1))], axis=-1)
+    f = _stationary_polynomial(d)
+    zeros = trig_zeros(f)
+    theta = zeros.angle
+    ok = np.isfinite(theta)
+    # Where float64 cannot decide the stationary points (a near-multiple zero of f within
+    # rounding), eps at the window's angle stands in for them (a real value of eps, never
+    # beyond the supremum); a warning says when the window may hide more than PEAK_TOL.
+    extra = zeros.undecided_angle
+    has_extra = np.isfinite(extra)
+    candidates = np.concatenate(
+        [np.where(ok, theta, 0.0), np.where(has_extra, extra, 0.0), np.zeros((batch, 1))],
+        axis=-1,
+    )
     values = np.angle(_eval_laurent(gamma, -(order + 1), candidates))
     values = np.where(values <= -np.pi, np.pi, values)
-    valid = np.concatenate([ok, np.ones((batch, 1), dtype=bool)], axis=-1)
+    valid = np.concatenate([ok, has_extra, np.ones((batch, 1), dtype=bool)], axis=-1)
+    hidden = _undecided_stationary(gamma, f, zeros)
+    if np.any(hidden > PEAK_TOL):
+        index = int(np.argmax(hidden))
+        member = tuple(int(i) for i in np.unravel_index(index, shape))
+        where = f" (batch member {member})" if shape else ""
+        warnings.warn(
+            f"{caller}{where}: stationary points of the error inside a window "
+            f"{float(np.max(zeros.undecided_width[index])):.3g} rad wide are undecidable in "
+            f"float64; peak and peak-to-peak are uncertain by up to {hidden[index]:.3g} rad",
+            QuaderrWarning,
+            stacklevel=3,
+        )
     maximum = np.max(np.where(valid, values, -np.inf), axis=-1)
     minimum = np.min(np.where(valid, values, np.inf), axis=-1)
     angle = jumps.angle.reshape(batch, -1)
