@@ -16,12 +16,16 @@ coefficients taken exactly) from mpmath at 50 digits:
 from __future__ import annotations
 
 import inspect
+import warnings
 
 import mpmath as mp
 import numpy as np
 import pytest
 
-from quaderr.model import _trig
+from quaderr._warnings import JumpUncertaintyWarning, QuaderrWarning
+from quaderr.model import Distortion, _trig, error_metrics
+from quaderr.model.metrics import PEAK_TOL
+from quaderr.model.theory import jump_points
 
 DPS = 50
 EPS = float(np.finfo(np.float64).eps)
@@ -198,3 +202,64 @@ def test_reproducer_is_flagged() -> None:
     assert _true_zeros(c).size == 6
     assert got.size == 6 or unresolved > 0.0
     assert unresolved > 0.0
+
+
+def _crossing_distortion(eps: float) -> Distortion:
+    """``w = z e^{-i theta} = -1 + 0.5 i g``, ``g`` of :func:`_near_triple_at_one`.
+
+    ``Re w = -1``: every zero of ``Im w = g / 2`` is a crossing of the negative real axis.
+    """
+    c = _near_triple_at_one(eps)
+    gamma = {p + 1: 0.5j * c[p + 3] for p in range(-3, 4)}
+    gamma[1] -= 1.0
+    return Distortion.from_laurent(gamma)
+
+
+def test_unresolved_dense_group_of_crossings_warns() -> None:
+    """An undecided dense group of ``Im w`` reaches the jump uncertainty and its warning.
+
+    At ``eps = 2.04e-10`` the six crossings of the two near-triple clusters are undecidable in
+    float64; ``jump_points`` must count the group's window (twice its width, as for a pair) in
+    ``uncertainty`` and ``error_metrics`` must raise the JumpUncertaintyWarning.
+    """
+    d = _crossing_distortion(2.04e-10)
+    gamma = d.laurent_coefficients()[None]
+    dd = np.zeros((1, gamma.shape[-1] + 2), dtype=np.complex128)
+    dd[:, : gamma.shape[-1]] = gamma
+    zeros = _trig.trig_zeros((dd - np.conj(dd[:, ::-1])) / 2j)
+    assert zeros.unresolved[0] > 0.0
+    jumps = jump_points(d)
+    assert float(jumps.uncertainty) >= 2.0 * zeros.unresolved[0]
+    with pytest.warns(JumpUncertaintyWarning):
+        error_metrics(d)
+
+
+def _stationary_distortion(eps: float) -> Distortion:
+    """``w = 1 + i h``, ``h = ((eps - 3/4) cos x + cos 3x / 12) / 2``, ``x = theta - 1``.
+
+    Then ``Im(conj(w) w') = h' = sin x (sin^2 x - eps) / 2``: the stationary points of the
+    error ``atan h`` form two near-triple clusters, and the peak is ``atan((2/3 - eps) / 2)``.
+    """
+    d = {0: 1.0 + 0j}
+    for k, a in ((1, 0.5 * (eps - 0.75)), (3, 0.5 / 12)):
+        d[k] = d.get(k, 0) + 0.5j * a * np.exp(-1j * k)
+        d[-k] = d.get(-k, 0) + 0.5j * a * np.exp(1j * k)
+    return Distortion.from_laurent({p + 1: v for p, v in d.items()})
+
+
+@pytest.mark.parametrize("eps", np.geomspace(1e-8, 1e-12, 9).tolist())
+def test_near_triple_stationary_points_exact_or_warned(eps: float) -> None:
+    """Peak search over near-triple stationary points: exact to PEAK_TOL, or a QuaderrWarning.
+
+    Where the dense group of ``Im(conj w w')`` is undecided, eps at the group's window stands
+    in for the stationary points in it, and a warning is due when the window may hide more
+    than PEAK_TOL; either way no wrong peak goes out silently.
+    """
+    d = _stationary_distortion(eps)
+    truth = np.arctan((2.0 / 3.0 - eps) / 2.0)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        peak = float(error_metrics(d).peak)
+    warned = any(issubclass(w.category, QuaderrWarning) for w in caught)
+    assert warned or abs(peak - truth) <= PEAK_TOL, (peak, truth)
+    assert abs(peak - truth) <= 1e-12

@@ -500,8 +500,18 @@ def trig_zeros(coeffs: ComplexArray) -> TrigZeros:
         short = (count < m[dense]) & ~np.all(certain, axis=-1)
         bad_d = ~full & (np.any(flat_d, axis=-1) | odd | (count > m[dense]) | short)
         if np.any(bad_d):
-            # Every zero of the group lies in [lo, hi]: that is how far an undecided one can be.
-            width_d = np.where(bad_d, hi[dense] - lo[dense], 0.0)
+            # A certain interval's count is exact, so a miscount lies in the span of the others
+            # (the whole group, [lo, hi], if every interval is certain yet the count is not).
+            unsure = ~certain
+            any_unsure = np.any(unsure, axis=-1)
+            first_u = np.argmax(unsure, axis=-1)
+            last_u = n_s - 2 - np.argmax(unsure[:, ::-1], axis=-1)
+            rng_d = np.arange(dense.size)
+            span_lo = np.where(any_unsure, xs[rng_d, first_u], lo[dense])
+            span_hi = np.where(any_unsure, xs[rng_d, last_u + 1], hi[dense])
+            width_d = np.where(bad_d, span_hi - span_lo, 0.0)
+            inside = (where_d >= span_lo) & (where_d <= span_hi)
+            where_d = np.where(inside, where_d, 0.5 * (span_lo + span_hi))
             r_d = item_row[dense]
             better = width_d > unresolved[rows[r_d]]
             np.maximum.at(unresolved, rows[r_d], width_d)
