@@ -13,8 +13,14 @@ whose union contains *every* root of ``p``, a connected union of ``m`` disks hol
 ``m`` roots.  Outside the disks that meet the real axis ``g`` has no zero, so the real zeros are
 found interval by interval: one disk with a sign change is one zero (bracketed Newton); two disks
 (a near-double zero, e.g. a tangency) hold two zeros or none, decided by the sign of ``g`` at its
-extremum between them; three or more are sampled densely.  Nothing rests on a grid being fine
-enough; the only approximation is the rounding of ``g`` itself, ``sigma`` of :func:`error_bound`.
+extremum between them; three or more are sampled densely (``16 m + 1`` points, split at every
+sign change of ``g'`` between two of them).  A dense group's count is kept as certain only if
+its ``m`` roots are all found between points of certain sign (``|g| > sigma``), or if every
+sample interval is certified zero-free or monotone by the Taylor bounds ``sum p^2 |c_p|`` and
+``sum |p|^3 |c_p|``, no sample is within ``sigma`` of 0 (save a lone one on a certain slope)
+and the count has the parity of ``m``; otherwise the group is reported undecided, like a pair
+whose extremum is within ``sigma``.  Nothing rests on a grid being fine enough; the only
+approximation is the rounding of ``g`` itself, ``sigma`` of :func:`error_bound`.
 """
 
 from __future__ import annotations
@@ -179,12 +185,13 @@ class TrigZeros:
         ``+1`` where ``g`` goes from negative to positive, ``-1`` the other way, 0 unused.
     unresolved : ndarray, shape ``(B,)``
         Width (radians) of the widest near-double zero whose existence float64 cannot decide
-        (``|g| <= sigma`` at the extremum): 0 when every zero is certain.
+        (``|g| <= sigma`` at the extremum), or of the widest span of uncertain sample intervals
+        of a densely sampled group whose count is not certified: 0 when every zero is certain.
     unresolved_angle : ndarray, shape ``(B,)``
         Where that near-double zero lies (``nan`` if none).
     undecided_width, undecided_angle : ndarray, shape ``(B, 2P)``
-        Every such near-double zero of a row: its width and where it lies (0 and ``nan``
-        padded), so that a caller can keep only those that matter to it.
+        Every such near-double zero or dense group of a row: its width and where it lies (0
+        and ``nan`` padded), so that a caller can keep only those that matter to it.
     """
 
     angle: FloatArray
