@@ -126,9 +126,12 @@ MUTATIONS: list[tuple[str, str, str, str, str]] = [
      "_clusters cusp window (4 radii each side)", "/100"),
     ("_clusters.py", r"not 4 \* reach \+ abs\(gap\) < 0.1:", "not 4 * reach + abs(gap) < 10.0:",
      "_clusters cusp window cap (0.1 rad)", "x100"),
-    ("_clusters.py", r"radius = np.where\(eta <= half\*\*2 / 2,",
-     "radius = np.where(eta <= 100 * half**2 / 2,",
-     "_clusters near-pair switch eta <= h^2/2", "x100"),
+    ("_clusters.py", r"            ratio <= 1.0,\n", "            ratio <= 100.0,\n",
+     "_clusters near-pair switch eta <= h^2", "x100"),
+    ("_clusters.py", r"            ratio <= 1.0,\n", "            ratio <= 0.01,\n",
+     "_clusters near-pair switch eta <= h^2", "/100"),
+    ("_clusters.py", r"not abs\(gap\) <= 2 \* reach", "not abs(gap) <= 200 * reach",
+     "_clusters cusp pair test (gap <= 2 radii)", "x100"),
 ]
 
 #: Why a row can stay green: the analysis behind each mutation that no test can catch, printed

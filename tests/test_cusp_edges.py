@@ -19,6 +19,7 @@ import pytest
 from oracle import Oracle
 from quaderr import Distortion, error_spectrum
 from quaderr.model import _trig, error_metrics
+from quaderr.model._clusters import pair_radius
 from quaderr.model.theory import SPECTRUM_TOL, jump_points
 
 
@@ -99,3 +100,39 @@ def test_straddling_pair_bound_follows_the_split() -> None:
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         error_spectrum(far, 8)
+
+
+@pytest.mark.parametrize("t", [1e-3, 0.05, 0.3, 0.7, 0.99, 1.5, 4.0, 30.0, 1e3])
+def test_pair_radius_is_the_worst_move_of_the_pair(t: float) -> None:
+    """``pair_radius`` against the roots of ``(u - r)(u - s) + e``, ``|e| = eta``, at 40 digits
+    over a grid of phases of ``e``: it bounds their move and is attained (to 1e-6), for
+    ``t = eta / h^2`` on both sides of the switch at ``t = 1`` (docs/theory.md 6.8)."""
+    mpmath = pytest.importorskip("mpmath")
+    mpmath.mp.dps = 40
+    far, lead = 0.4 - 2.1j, 0.8 * np.exp(0.3j)
+    r0 = np.exp(0.7j) * (1 - 1e-3)
+    # eta of the documented formula for a pair split by 2 h: sigma(|r|) / |lead (r - far)|.
+    def eta_of(h: complex) -> tuple[np.ndarray, np.ndarray, float]:
+        roots = np.array([r0 + h, r0 - h, far])
+        coeffs = lead * np.poly(roots)[::-1]
+        sigma = _trig.HORNER_FACTOR * coeffs.size * _trig.EPS * np.sum(
+            np.abs(coeffs) * np.abs(roots[0]) ** np.arange(coeffs.size))
+        return roots, coeffs, float(sigma / abs(lead * (roots[0] - far)))
+    h = 1e-7 * np.exp(0.4j)
+    for _ in range(3):  # eta barely depends on h: fix h from the t asked for.
+        roots, coeffs, eta = eta_of(h)
+        h = np.sqrt(eta / t) * np.exp(0.4j)
+    roots, coeffs, eta = eta_of(h)
+    radius, partner = pair_radius(coeffs[None], roots[None], np.array([lead]),
+                                  np.array([0]))
+    assert list(partner[0, :2]) == [1, 0]
+    r, s = (mpmath.mpc(complex(x)) for x in roots[:2])
+    m, hm = (r + s) / 2, (r - s) / 2
+    worst = mpmath.mpf(0)
+    for phi in np.linspace(0.0, 2 * np.pi, 721)[:-1]:
+        e = mpmath.mpf(eta) * (hm / abs(hm)) ** 2 * mpmath.expj(float(phi))
+        root = m + mpmath.sqrt(hm**2 - e)
+        a, b = root, 2 * m - root
+        worst = max(worst, min(max(abs(a - r), abs(b - s)), max(abs(a - s), abs(b - r))))
+    assert float(radius[0, 0]) >= float(worst) * (1 - 1e-9)
+    assert float(radius[0, 0]) <= float(worst) * (1 + 1e-6)

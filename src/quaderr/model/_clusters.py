@@ -42,7 +42,8 @@ def straddle_uncertainty(
     fix (docs/theory.md 6.8).  Per root ``r``, with ``s`` its nearest neighbour,
     ``h = (r - s)/2`` and ``eta = sigma(|r|) / |Q(u) / ((u - r)(u - s))|`` at ``u = r`` (the
     rest of ``Q`` held fixed), the roots of ``(u - r)(u - s) + e``, ``|e| <= eta``, lie within
-    ``eta / |h|`` of ``r, s`` if ``eta <= |h|^2 / 2`` and within ``2 |h| + sqrt(eta)`` otherwise.
+    ``|h| - sqrt(|h|^2 - eta)`` of ``r, s`` if ``eta <= |h|^2`` and within ``sqrt(eta)``
+    otherwise, both attained (:func:`pair_radius`).
     A root inside moves ``conj(r)^n / n`` by at most its own move, one outside ``r^-n / n`` by
     at most its move over ``|r|^2``; the sum bounds the move of every ``H_n`` and of the DC (to
     first order in the rest of ``Q``).  A cusp of the curve next to the origin is such a pair: a
@@ -69,7 +70,17 @@ def pair_radius(
 ) -> tuple[FloatArray, NDArray[np.int64]]:
     """Per root: the radius of :func:`straddle_uncertainty` and the index of its nearest root.
 
-    A root without a neighbour gets radius 0 (``eta / inf``); padding gets ``nan`` or 0.
+    The radius is the largest move of the roots ``r, s`` of ``(u - r)(u - s) + e`` over
+    ``|e| <= eta``, each matched to the nearer of ``r, s``: ``|h| - sqrt(|h|^2 - eta)`` for
+    ``eta <= |h|^2`` and ``sqrt(eta)`` beyond (where ``e`` can merge the pair).  A root
+    without a neighbour gets radius 0 (``eta / inf``); padding gets ``nan`` or 0.
+
+    Notes
+    -----
+    With ``m = (r + s)/2``, ``w = e / h^2`` and ``S = sqrt(1 - w)`` (``Re S >= 0``) the roots are
+    ``m +- h S``; the move is ``|h| min|S -+ 1| = |h| |w| / |S + 1|``.  ``Re S >= sqrt(1 - |w|)``
+    gives ``|S + 1| >= 1 + sqrt(1 - |w|)``, and ``|S - 1| |S + 1| = |w|`` gives
+    ``min|S -+ 1| <= sqrt(|w|)``; ``w = |w|`` attains both.
     """
     valid = np.isfinite(roots)
     n = roots.shape[-1]
@@ -94,7 +105,14 @@ def pair_radius(
         top = np.max(terms, axis=-1)
         log_sigma = top + np.log(np.sum(np.exp(terms - top[..., None]), axis=-1))
         eta = HORNER_FACTOR * coeffs.shape[-1] * EPS * np.exp(log_sigma - log_rest)
-        radius = np.where(eta <= half**2 / 2, eta / half, 2 * half + np.sqrt(eta))
+        # The exact worst move (Notes): with t = eta / h^2 the roots move by at most
+        # |h| - sqrt(|h|^2 - eta) = eta / (|h| (1 + sqrt(1 - t))) for t <= 1, sqrt(eta) beyond.
+        ratio = eta / half**2
+        radius = np.where(
+            ratio <= 1.0,
+            eta / (half * (1.0 + np.sqrt(np.maximum(1.0 - ratio, 0.0)))),
+            np.sqrt(eta),
+        )
     return np.where(valid, radius, 0.0), partner
 
 
@@ -142,7 +160,8 @@ def cusp_corrections(
             gap = float(np.angle(np.exp(1j * (theta0[b, k] - theta0[b, j]))))
             # Only a local pair: a window over 0.1 rad would take in the curve's other jumps
             # (the radius of a cusp within rounding of the origin is ~1e-7).
-            if not abs(gap) <= reach or not 4 * reach + abs(gap) < 0.1:
+            # The rounding can merge the pair (a cusp) iff each root can move half the gap.
+            if not abs(gap) <= 2 * reach or not 4 * reach + abs(gap) < 0.1:
                 continue
             mid = theta0[b, j] + gap / 2
             half = 4 * reach + abs(gap) / 2
