@@ -63,6 +63,12 @@ CASES = {
     "pair K=3 straddling": _pair(5e-8, 1e-7, 2.9, (*_FAR, -0.5j, 1.7)),
     # The window rule must also keep what the w' rule got right here.
     "pair K=1 straddling": _pair(5e-8, 1e-7, 0.7, ()),
+    # A four-fold root on the circle: the rounding spreads it over ~0.03 rad, so pairs reach the
+    # 0.1 rad window cap of cusp_corrections (warned, stated 0.09 .. 0.9 rad), also with a simple
+    # root on the circle 0.06 rad away inside such a window.
+    "four-fold root on the circle": _pair(0.0, 0.0, 0.0, (1.0, 1.0, *_FAR)),
+    "four-fold root and a root 0.06 rad off": _pair(0.0, 0.0, 0.0, (1.0, 1.0, np.exp(0.06j),
+                                                                     *_FAR, 3.0 - 1j)),
 }
 
 
