@@ -94,9 +94,9 @@ def test_cusp_next_to_the_origin_is_exact_or_warned(name: str) -> None:
 
 
 def test_straddling_pair_bound_follows_the_split() -> None:
-    """The bound is ``2 eta / |r - s|`` per root of the pair (``eta`` the rounding of ``Q`` over
+    """The bound is about ``eta / |r - s|`` per root of the pair (``eta`` the rounding of ``Q`` over
     the rest of its factors), so it falls as ``a^-1/2`` with the cusp's distance ``a`` from the
-    origin (to ``a ~ 1e-7``; the warning stops near ``a = 5e-6``); a cusp ``1e-3`` from the
+    origin (to ``a ~ 1e-7``; the warning stops near ``a = 1e-6``); a cusp ``1e-3`` from the
     origin gets none."""
     bound = [float(jump_points(_cusp(a, 1 + 1j, 0.0)).root_uncertainty) for a in (10.0, 1000.0)]
     assert bound[0] / bound[1] == pytest.approx(10.0, rel=0.05)

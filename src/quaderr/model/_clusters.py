@@ -47,7 +47,7 @@ def straddle_uncertainty(
     A root inside moves ``conj(r)^n / n`` by at most its own move, one outside ``r^-n / n`` by
     at most its move over ``|r|^2``; the sum bounds the move of every ``H_n`` and of the DC (to
     first order in the rest of ``Q``).  A cusp of the curve next to the origin is such a pair: a
-    near-double root ``e^{i theta_0} (1 -+ delta)`` (``delta = 2.1e-7``, radius ``7.7e-8``, for
+    near-double root ``e^{i theta_0} (1 -+ delta)`` (``delta = 2.1e-7``, radius ``4.2e-8``, for
     ``w = a + (1 + i)(1 - cos theta)`` with ``a`` three rounding bounds from the origin; its
     spectrum is then 6.5e-10 rad off, tests/test_cusp_edges.py).
     """
