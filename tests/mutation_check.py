@@ -136,7 +136,17 @@ MUTATIONS: list[tuple[str, str, str, str, str]] = [
 
 #: Why a row can stay green: the analysis behind each mutation that no test can catch, printed
 #: under the table for the rows that stayed green (keyed by the constant's label).
-NOTES: dict[str, str] = {}
+NOTES: dict[str, str] = {
+    "_clusters cusp window cap (0.1 rad)": (
+        "Reached only by a pair radius of about 0.025 rad or more (a root of multiplicity 4+ on "
+        "the circle, i.e. a curve through the origin with a flat contact), where the stated "
+        "uncertainty is then 0.09-131 rad: no result it can move is checkable against the "
+        "stated bound. Scanned against the oracle with and without the cap: w = a + c(1 - cos "
+        "theta)^k, k = 4..8, a = 0.1..2 sigma; Q with a 2-, 4- or 6-fold root at u = 1 plus "
+        "simple on-circle roots 0.06-0.2 rad away: the mutation never turned a correct result "
+        "into a wrong one (tests/test_cusp_edges.py keeps two of these cases). Kept as a guard "
+        "that the window takes in no other jump."),
+}
 
 
 def _run(env: dict[str, str]) -> str | None:
