@@ -350,8 +350,22 @@ def _extrema(
             QuaderrWarning,
             stacklevel=3,
         )
+    # Where the curve passes close to the origin (a cusp, w' ~ 0, or a near-double root of z next
+    # to the circle) the slope Im(conj(w) w') is below its rounding and the stationary point can
+    # be lost: the arguments of the roots of u^K z and the midpoints of every pair of them (a
+    # near-double root's midpoint is the cusp's angle) are added as candidates, real values of
+    # eps that can never exceed the supremum (issue 7).
+    near, near_w = _near_origin_candidates(fac, gamma, order)
+    near_ok = np.isfinite(near)
+    near_values = np.angle(near_w)
+    near_values = np.where(near_values <= -np.pi, np.pi, near_values)
+    values = np.concatenate([values, near_values], axis=-1)
+    valid = np.concatenate([valid, near_ok], axis=-1)
     maximum = np.max(np.where(valid, values, -np.inf), axis=-1)
     minimum = np.min(np.where(valid, values, np.inf), axis=-1)
+    w_all = np.concatenate(
+        [_eval_laurent(gamma, -(order + 1), candidates), near_w], axis=-1
+    )
     angle = jumps.angle.reshape(batch, -1)
     size = jumps.size.reshape(batch, -1)
     origin = jumps.through_origin.reshape(batch, -1)
@@ -384,10 +398,83 @@ def _extrema(
         for limit in (np.angle(dw), np.angle(-dw)):
             maximum = np.maximum(maximum, np.max(np.where(origin, limit, -np.inf), axis=-1))
             minimum = np.minimum(minimum, np.min(np.where(origin, limit, np.inf), axis=-1))
+    # After the limits Arg(+-w'): a pass through the origin decided within rounding (the exact
+    # curve may miss it by a few sigma_w) is warned, not silently given the limits.
+    _warn_near_origin(values, valid, w_all, gamma, maximum, minimum, has_crossing, shape, caller)
     peak = np.maximum(np.abs(maximum), np.abs(minimum))
     return ErrorExtrema(
         peak=peak.reshape(shape),
         peak_to_peak=(maximum - minimum).reshape(shape),
         maximum=maximum.reshape(shape),
         minimum=minimum.reshape(shape),
+    )
+
+
+def _near_origin_candidates(
+    fac: Factorization, gamma: ComplexArray, order: int
+) -> tuple[FloatArray, ComplexArray]:
+    """Angles of the roots of ``u^K z`` and of the midpoints of their pairs, and ``w`` there.
+
+    ``nan``-padded ``(B, n)``; the values are ``w`` at those angles (0 where padded).
+    """
+    roots = fac.roots.reshape(gamma.shape[0], -1)
+    count = roots.shape[-1]
+    first, second = np.triu_indices(count, 1)
+    mids = 0.5 * (roots[:, first] + roots[:, second])
+    points = np.concatenate([roots, mids], axis=-1)
+    ok = np.isfinite(points) & (points != 0)
+    theta = np.where(ok, np.angle(np.where(ok, points, 1.0)), np.nan)
+    w = _eval_laurent(gamma, -(order + 1), np.where(ok, theta, 0.0))
+    return theta, np.where(ok, w, 0.0)
+
+
+def _warn_near_origin(
+    values: FloatArray,
+    valid: NDArray[np.bool_],
+    w: ComplexArray,
+    gamma: ComplexArray,
+    maximum: FloatArray,
+    minimum: FloatArray,
+    skip: NDArray[np.bool_],
+    shape: tuple[int, ...],
+    caller: str,
+) -> None:
+    """Warn where ``eps`` at an extreme candidate is known only to ``2 sigma_w / |w|``.
+
+    ``sigma_w`` bounds the rounding of ``w`` (and of its coefficients); where the curve passes
+    within ``sigma_w / PEAK_TOL`` of the origin, float64 cannot give ``Arg w`` to ``PEAK_TOL``
+    there, so a candidate whose value, within that, may be the maximum or the minimum makes
+    both uncertain.  The window is the stretch of ``theta`` in which ``|w|`` stays within twice
+    its value, at least ``2 sqrt(2 |w| / W2)`` wide (``W2 = sum k^2 |gamma_k|``, ``|w''| <=
+    W2``).  Rows with a crossing are skipped (their extremes are the limits ``+-pi``).
+    """
+    sigma = error_bound(gamma)[:, None]
+    size = np.abs(w)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        unc = np.where(valid, np.minimum(np.pi, 2.0 * sigma / size), 0.0)
+    upper = np.max(np.where(valid, values + unc, -np.inf), axis=-1) - maximum
+    lower = minimum - np.min(np.where(valid, values - unc, np.inf), axis=-1)
+    at_max = np.where(valid & (values == maximum[:, None]), unc, 0.0)
+    at_min = np.where(valid & (values == minimum[:, None]), unc, 0.0)
+    hidden = np.maximum.reduce(
+        [upper, lower, np.max(at_max, axis=-1), np.max(at_min, axis=-1)]
+    )
+    hidden = np.where(skip, 0.0, np.minimum(hidden, TWO_PI_F))
+    if not np.any(hidden > PEAK_TOL):
+        return
+    index = int(np.argmax(hidden))
+    member = tuple(int(i) for i in np.unravel_index(index, shape))
+    where = f" (batch member {member})" if shape else ""
+    closest = float(np.min(np.where(valid[index], size[index], np.inf)))
+    order = (gamma.shape[-1] - 1) // 2
+    k2 = np.arange(-(order + 1), order, dtype=np.float64) ** 2
+    w2 = float(np.sum(np.abs(gamma[index]) * k2))
+    width = 2.0 * np.sqrt(2.0 * closest / w2) if w2 > 0 else np.inf
+    warnings.warn(
+        f"{caller}{where}: the curve passes {closest:.3g} from the origin (|w| within twice "
+        f"that over a window at least {width:.3g} rad wide), where float64 gives the error only "
+        f"to {float(2.0 * sigma[index, 0] / closest):.3g} rad; peak and peak-to-peak are "
+        f"uncertain by up to {hidden[index]:.3g} rad",
+        QuaderrWarning,
+        stacklevel=4,
     )
