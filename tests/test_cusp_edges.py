@@ -142,3 +142,34 @@ def test_pair_radius_is_the_worst_move_of_the_pair(t: float) -> None:
         worst = max(worst, min(max(abs(a - r), abs(b - s)), max(abs(a - s), abs(b - r))))
     assert float(radius[0, 0]) >= float(worst) * (1 - 1e-9)
     assert float(radius[0, 0]) <= float(worst) * (1 + 1e-6)
+
+
+_PEAK_FAMILY = [(c, dist, psi) for c in (1 + 1j, 1j, np.exp(2.5j)) for dist, psi in
+                ((2.0, -1.5), (5.0, 0.7), (30.0, 0.7), (300.0, 2.0), (1e4, 0.0))]
+
+
+@pytest.mark.parametrize(("c", "dist", "psi"), _PEAK_FAMILY)
+def test_cusp_peak_is_exact_or_warned(c: complex, dist: float, psi: float) -> None:
+    """Issue 7 for the peaks: near a cusp next to the origin the slope ``Im(conj(w) w')`` is below
+    its rounding and the stationary point at the cusp was lost (main: ``cusp 30 sigma, complex
+    offset`` gave the minimum 0.785 for 0.70, peak-to-peak 1.7e-7 rad, with no peak warning).
+    Checked against the mpmath oracle's extrema and ``eps`` at the cusp's angle (``eps`` along
+    ``a + c t^2 / 2`` is monotone in ``t^2``): off by at most ``max(PEAK_TOL, stated)``, the
+    stated uncertainty from a QuaderrWarning other than the jump warning."""
+    mpmath = pytest.importorskip("mpmath")
+    from quaderr._warnings import JumpUncertaintyWarning
+    from quaderr.model.metrics import PEAK_TOL
+
+    d = _cusp(dist, c, 0.5, psi)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        m = error_metrics(d)
+    stated = _stated([w for w in caught if not issubclass(w.category, JumpUncertaintyWarning)])
+    oracle = Oracle(d)
+    high, low = oracle.extrema()
+    with mpmath.workdps(30):
+        at_cusp = float(oracle.eps(mpmath.mpf(0.5)))
+    high, low = max(high, at_cusp), min(low, at_cusp)
+    off = max(abs(float(m.maximum) - high), abs(float(m.minimum) - low),
+              abs(float(m.peak_to_peak) - (high - low)))
+    assert off <= max(PEAK_TOL, stated), f"off by {off:.3g}, stated {stated:.3g}"

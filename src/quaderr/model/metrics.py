@@ -400,7 +400,10 @@ def _extrema(
             minimum = np.minimum(minimum, np.min(np.where(origin, limit, np.inf), axis=-1))
     # After the limits Arg(+-w'): a pass through the origin decided within rounding (the exact
     # curve may miss it by a few sigma_w) is warned, not silently given the limits.
-    _warn_near_origin(values, valid, w_all, gamma, maximum, minimum, has_crossing, shape, caller)
+    _warn_near_origin(
+        values, valid, w_all, gamma, maximum, minimum, has_crossing, np.any(origin, axis=-1),
+        shape, caller,
+    )
     peak = np.maximum(np.abs(maximum), np.abs(minimum))
     return ErrorExtrema(
         peak=peak.reshape(shape),
@@ -436,6 +439,7 @@ def _warn_near_origin(
     maximum: FloatArray,
     minimum: FloatArray,
     skip: NDArray[np.bool_],
+    through: NDArray[np.bool_],
     shape: tuple[int, ...],
     caller: str,
 ) -> None:
@@ -446,7 +450,9 @@ def _warn_near_origin(
     there, so a candidate whose value, within that, may be the maximum or the minimum makes
     both uncertain.  The window is the stretch of ``theta`` in which ``|w|`` stays within twice
     its value, at least ``2 sqrt(2 |w| / W2)`` wide (``W2 = sum k^2 |gamma_k|``, ``|w''| <=
-    W2``).  Rows with a crossing are skipped (their extremes are the limits ``+-pi``).
+    W2``).  Rows with a crossing are skipped (their extremes are the limits ``+-pi``); in rows
+    through the origin the gap between the limits ``Arg(+-w')`` and the best attained candidate
+    counts too.
     """
     sigma = error_bound(gamma)[:, None]
     size = np.abs(w)
@@ -459,6 +465,12 @@ def _warn_near_origin(
     hidden = np.maximum.reduce(
         [upper, lower, np.max(at_max, axis=-1), np.max(at_min, axis=-1)]
     )
+    # A pass through the origin decided within rounding may be a near miss: the limits
+    # Arg(+-w') are then not attained, and the extremes lie between them and the best value
+    # attained at a candidate.
+    top = np.max(np.where(valid, values, -np.inf), axis=-1)
+    bottom = np.min(np.where(valid, values, np.inf), axis=-1)
+    hidden = np.where(through, np.maximum.reduce([hidden, maximum - top, bottom - minimum]), hidden)
     hidden = np.where(skip, 0.0, np.minimum(hidden, TWO_PI_F))
     if not np.any(hidden > PEAK_TOL):
         return
