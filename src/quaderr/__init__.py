@@ -13,6 +13,7 @@ from quaderr._version import __version__
 from quaderr._warnings import (
     IllConditionedWarning,
     JumpUncertaintyWarning,
+    ParsevalRoundingWarning,
     PartialArcWarning,
     QuaderrWarning,
 )
@@ -63,6 +64,7 @@ __all__ = [
     "IllConditionedWarning",
     "InputError",
     "JumpUncertaintyWarning",
+    "ParsevalRoundingWarning",
     "PartialArcWarning",
     "QuaderrWarning",
     "Recording",

@@ -2,7 +2,13 @@
 
 from __future__ import annotations
 
-__all__ = ["IllConditionedWarning", "JumpUncertaintyWarning", "PartialArcWarning", "QuaderrWarning"]
+__all__ = [
+    "IllConditionedWarning",
+    "JumpUncertaintyWarning",
+    "ParsevalRoundingWarning",
+    "PartialArcWarning",
+    "QuaderrWarning",
+]
 
 
 class QuaderrWarning(UserWarning):
@@ -15,6 +21,16 @@ class JumpUncertaintyWarning(QuaderrWarning):
     The DC, the harmonics and the rms carry the uncertainty the message states; the pointwise
     error and the peaks do not depend on where exactly a jump lies, so a caller that uses only
     peaks may filter this class.
+    """
+
+
+class ParsevalRoundingWarning(QuaderrWarning):
+    """The rms is uncertain beyond the spectrum tolerance from the rounding of its Parseval sum.
+
+    It happens where components of the error nearly cancel next to the unit circle (an almost
+    error-free curve with a root pair ``r``, ``1/conj r`` and ``|r|`` very near 1) and the direct
+    sum of the harmonics is too long to take; the message states the bound.  The DC, the
+    harmonics and the peaks are not concerned.
     """
 
 

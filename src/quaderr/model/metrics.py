@@ -9,10 +9,11 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.special import spence
 
-from quaderr._warnings import QuaderrWarning
+from quaderr._warnings import ParsevalRoundingWarning, QuaderrWarning
 from quaderr.model._trig import EPS, TrigZeros, error_bound, horner, trig_zeros
 from quaderr.model.distortion import Distortion
 from quaderr.model.theory import (
+    SPECTRUM_TOL,
     Factorization,
     JumpPoints,
     _eval_laurent,
@@ -52,18 +53,38 @@ DILOG_PAIR = 0.5
 #: of cancelling components it does not cancel, so it is kept to ``|x|`` near 1 (roots near the
 #: circle), where the series would need thousands of terms.
 DILOG_SERIES = 0.9
+#: Rounding of the closed form ``Li2(x) - sum_{n<=60} x^n / n^2`` for ``|x| <= 1``, in units of
+#: ``EPS`` (absolute).  ``spence(1 - x)``: measured at most 3.3 EPS against mpmath on 3000 points
+#: with ``0.9 <= |x| <= 1`` (including ``1 - 1e-16``, where the rounding of ``1 - x`` counts),
+#: taken as 16 EPS times ``|Li2| <= pi^2/6``; the partial sum: each ``x^n`` carries at most
+#: ``3 n EPS`` (``n`` complex products) and the ``n``-th addition ``EPS`` times a partial sum
+#: ``<= pi^2/6``, so ``sum_n 3 |x|^n / n + 60 pi^2/6 <= 3 H_60 + 60 pi^2/6``; plus one ulp of each
+#: of the subtraction and the product with ``c_a conj(c_b)``.
+CLOSED_FORM_ULPS = (16 + 60) * np.pi**2 / 6 + 3 * float(np.sum(1.0 / np.arange(1, 61))) + 2
+#: Harmonics summed directly, at most, where the rounding bound of the pair sum exceeds
+#: ``SPECTRUM_TOL`` in the rms (near-cancelling clusters of components with ``|x_ab|`` near 1):
+#: the direct sum has a first-order error (``sqrt(sum_n e_n^2 / n^2)``, ``e_n`` the rounding of
+#: ``n H_n``), not the square root of an absolute one.  2^16 terms reach ``|x| = 0.9993``.
+DIRECT_TERMS = 2**16
 
 
 def _parseval_power(
     weight: NDArray[np.complex128], base: NDArray[np.complex128]
-) -> FloatArray:
-    """``sum_n |H_n|^2`` with ``n H_n = sum_a weight_a base_a^n`` (``|base_a| <= 1``).
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """``sum_n |H_n|^2`` with ``n H_n = sum_a weight_a base_a^n`` (``|base_a| <= 1``), and bounds.
 
     The first ``DILOG_TERMS`` harmonics are summed directly (squares after the cancellation
     inside each ``H_n``, so clustered roots cost nothing); the rest in closed form,
     ``sum_{a,b} c_a conj(c_b) R(x_ab)``, ``R(x) = sum_{n>N} x^n / n^2`` (:func:`_dilog_remainder`),
     which only pairs with ``|x_ab| > DILOG_PAIR`` feed (the others are below
     ``2.3e-22 |c_a c_b|``, see ``DILOG_PAIR``).
+
+    Returns the power, a bound on the absolute rounding of its pair sum (which does not cancel
+    with the power: ``|c_a c_b|`` times ``CLOSED_FORM_ULPS EPS`` for a closed-form pair, times
+    the series' rounding ``(3 (N + count) + count + 4) EPS sum_{n>N} |x|^n / n^2`` for a series
+    pair), and a bound on the rounding of the direct terms in the l2 sense,
+    ``sqrt(sum_n e_n^2 / n^2)`` with ``|e_n| <= (m + 3 n) EPS sum_a |c_a| |b_a|^n`` (``n``
+    complex products for ``b^n``, one for ``c b^n``, ``m`` additions).
     """
     # Components of zero weight add exact zeros: move the used ones of each row to the front
     # (stable) and drop the columns no row uses.  The sum over components runs column by column
@@ -75,7 +96,11 @@ def _parseval_power(
         weight = np.take_along_axis(weight, order_idx, -1)[:, :count]
         base = np.take_along_axis(base, order_idx, -1)[:, :count]
     head = np.zeros(weight.shape[0])
+    head_error = np.zeros(weight.shape[0])
     power_n = np.ones_like(base)
+    abs_weight, abs_base = np.abs(weight), np.abs(base)
+    abs_power = np.ones_like(abs_base)
+    width = base.shape[-1]
     for n in range(1, DILOG_TERMS + 1):
         power_n = power_n * base
         term = weight * power_n
@@ -83,32 +108,42 @@ def _parseval_power(
         for j in range(1, term.shape[-1]):
             total += term[:, j]
         head += np.abs(total) ** 2 / (n * n)
+        abs_power = abs_power * abs_base
+        e_n = (width + 3 * n + 2) * EPS * np.sum(abs_weight * abs_power, axis=-1)
+        head_error += (e_n / n) ** 2
     # The pair (b, a) is the conjugate of (a, b) (Li2(conj x) = conj Li2(x)): only a <= b is
     # evaluated, the real part of an off-diagonal pair counted twice.
     pair = base[:, :, None] * np.conj(base[:, None, :])
     coupling = weight[:, :, None] * np.conj(weight[:, None, :])
-    width = base.shape[-1]
     upper = np.triu(np.ones((width, width), dtype=bool))
     big = (np.abs(pair) > DILOG_PAIR) & (coupling != 0) & upper
     tail = np.zeros(weight.shape[0])
+    tail_error = np.zeros(weight.shape[0])
     if np.any(big):
         x = pair[big]
         rows, first, second = np.nonzero(big)
         twice = np.where(first < second, 2.0, 1.0)
-        rest = _dilog_remainder(x)
+        rest, rounding = _dilog_remainder(x)
         np.add.at(tail, rows, twice * (coupling[big] * rest).real)
-    return head + tail
+        np.add.at(tail_error, rows, twice * np.abs(coupling[big]) * rounding)
+    return head + tail, tail_error, np.sqrt(head_error)
 
 
-def _dilog_remainder(x: NDArray[np.complex128]) -> NDArray[np.complex128]:
-    """``R(x) = sum_{n > DILOG_TERMS} x^n / n^2`` for ``|x| <= 1``.
+def _dilog_remainder(
+    x: NDArray[np.complex128],
+) -> tuple[NDArray[np.complex128], FloatArray]:
+    """``R(x) = sum_{n > DILOG_TERMS} x^n / n^2`` for ``|x| <= 1``, and its absolute rounding.
 
     For ``|x| <= DILOG_SERIES`` the series itself, summed until ``|x|^n < EPS / 16`` (the rest is
     below ``EPS |R| / 16 / (1 - |x|)``); above it the closed form
-    ``Li2(x) - sum_{n<=N} x^n / n^2`` (``Li2(x) = spence(1 - x)``).
+    ``Li2(x) - sum_{n<=N} x^n / n^2`` (``Li2(x) = spence(1 - x)``).  The rounding bound is
+    ``CLOSED_FORM_ULPS EPS`` for the closed form and, for the series of ``count`` terms,
+    ``(3 (N + count) + count + 4) EPS`` times ``sum_{n>N} |x|^n / n^2 <= |x|^{N+1} /
+    ((N+1)^2 (1 - |x|))`` (the powers, the additions, the truncation's ``EPS / 16``).
     """
     abs_x = np.abs(x)
     rest = np.zeros_like(x)
+    rounding = np.full(x.shape, CLOSED_FORM_ULPS * EPS)
     series = abs_x <= DILOG_SERIES
     if np.any(series):
         xs, top = x[series], float(np.max(abs_x[series]))
@@ -121,6 +156,11 @@ def _dilog_remainder(x: NDArray[np.complex128]) -> NDArray[np.complex128]:
             px = px * xs
             acc += px * (1.0 / (n * n))
         rest[series] = acc
+        a = abs_x[series]
+        first = DILOG_TERMS + 1
+        rounding[series] = (
+            (3 * (DILOG_TERMS + count) + count + 4) * EPS * a**first / (first**2 * (1 - a))
+        )
     closed = ~series
     if np.any(closed):
         xc = x[closed]
@@ -130,7 +170,73 @@ def _dilog_remainder(x: NDArray[np.complex128]) -> NDArray[np.complex128]:
             px = px * xc
             partial += px * (1.0 / (n * n))
         rest[closed] = spence(1.0 - xc) - partial
-    return rest
+    return rest, rounding
+
+
+def _direct_power(
+    weight: NDArray[np.complex128], base: NDArray[np.complex128], dc: float, rms_floor: float
+) -> tuple[float, float]:
+    """``sum_n |H_n|^2`` of one row summed directly to up to ``DIRECT_TERMS`` terms, and the
+    bound on the rms error it leaves (``inf`` where the truncation cannot be bounded).
+
+    The terms are summed until the truncated rest,
+    ``T_M = sum_{a,b} |c_a c_b| rho_ab^{M+1} / ((M+1)^2 (1 - rho_ab))`` (``rho_ab = |b_a b_b|``),
+    moves the rms by at most ``SPECTRUM_TOL / 4`` (judged with ``rms_floor``, a lower bound of
+    the rms; ``dc`` is the row's ``C0``).  The rms error bound is ``E + min(sqrt(T/2),
+    T/(2 (rms - E)))``: ``sqrt(C0^2 + sum |H_n|^2 / 2)`` is a Euclidean norm of
+    ``(C0, H_n / sqrt 2)``, so the rounding ``e_n`` of ``n H_n`` moves it by at most
+    ``E = sqrt(sum_n e_n^2 / (2 n^2))`` (triangle inequality), and the truncation removes
+    ``T/2 >= 0`` from the mean square, ``|sqrt(A) - sqrt(A - t)| <= min(sqrt t, t / sqrt(A - t))``.
+    ``b^n = exp(n log b)``: ``|e_n| <= (m + 4 + 2 n |log b_a|) EPS |c_a| |b_a|^n`` summed over
+    the ``m`` components (the rounding of ``log b`` scaled by ``n``, of ``exp``, of the
+    products and of the additions).
+    """
+    keep = weight != 0
+    c, b = weight[keep], base[keep]
+    abs_c, rho = np.abs(c), np.abs(b)
+    if c.size == 0:
+        return 0.0, 0.0
+    outer = abs_c[:, None] * abs_c[None, :]
+    rho_ab = np.minimum(rho[:, None] * rho[None, :], 1.0)
+    target = max((SPECTRUM_TOL / 4) ** 2, SPECTRUM_TOL / 4 * rms_floor)
+
+    def rest(m: int) -> float:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = np.where(rho_ab < 1, outer * rho_ab ** (m + 1) / ((m + 1) ** 2 * (1 - rho_ab)),
+                         np.inf)
+        return float(np.sum(t))
+
+    terms = DILOG_TERMS
+    if not np.isfinite(rest(terms)):
+        return float("nan"), float("inf")  # a base on the circle (a jump): no direct sum ends
+    while terms < DIRECT_TERMS and rest(terms) / 2 > target:
+        terms *= 2
+    truncation = rest(terms)
+    log_b = np.log(b)
+    block = 4096
+    power = 0.0
+    error2 = 0.0
+    for lo in range(1, terms + 1, block):
+        n = np.arange(lo, min(lo + block, terms + 1), dtype=np.float64)
+        powers = np.exp(n[:, None] * log_b[None, :])
+        h = powers @ c
+        power += float(np.sum(np.abs(h) ** 2 / n**2))
+        e_n = EPS * (np.abs(powers) * (c.size + 4 + 2 * n[:, None] * np.abs(log_b))) @ abs_c
+        error2 += float(np.sum((e_n / n) ** 2))
+    rounding = float(np.sqrt(error2 / 2))
+    rms = max(float(np.sqrt(dc * dc + power / 2)) - rounding, 0.0)
+    return power, rounding + float(_sqrt_move(truncation / 2, rms))
+
+
+def _sqrt_move(move: float | FloatArray, rms: float | FloatArray) -> FloatArray:
+    """Bound on ``|sqrt(A) - sqrt(A')|`` for ``|A - A'| <= move`` and ``sqrt(A') = rms``.
+
+    ``|sqrt A - sqrt A'| = |A - A'| / (sqrt A + sqrt A')``, at most ``move / rms`` and at most
+    ``sqrt(move)`` (the latter for any ``A, A' >= 0``).
+    """
+    with np.errstate(divide="ignore", invalid="ignore"):
+        by_rms = np.where(np.asarray(rms) > 0, np.asarray(move) / np.asarray(rms), np.inf)
+    return np.asarray(np.minimum(np.sqrt(move), by_rms), dtype=np.float64)
 
 
 @dataclass(frozen=True)
@@ -279,9 +385,33 @@ def error_metrics(d: Distortion) -> ErrorMetrics:
     # sign catch inconsistent roots or jumps: wrong weights keep the sum of squares, and a root
     # on the wrong side (|base| > 1) gave positive sums in every case tried (roots 1e-1 .. 1e-12
     # inside the circle, one flipped), so a negative power is rounding (docs/theory.md 6.7).
-    power = _parseval_power(weight, base)
-    mean_square = comps.dc**2 + 0.5 * np.maximum(power, 0.0)
-    rms = np.sqrt(mean_square)
+    power, tail_error, head_error = _parseval_power(weight, base)
+    dc = comps.dc.reshape(-1)
+    rms = np.sqrt(dc**2 + 0.5 * np.maximum(power, 0.0))
+    # Bound on the rms error (docs/theory.md 6.7): the direct terms move the norm
+    # sqrt(C0^2 + sum |H_n|^2 / 2) by at most head_error / sqrt 2 (triangle inequality); the pair
+    # sum's absolute rounding t = tail_error / 2 of the mean square by min(sqrt t, t / rms).  The
+    # clamp above only moves the power towards the exact one, so it keeps the bound.
+    head_move = head_error / np.sqrt(2.0)
+    bound = head_move + _sqrt_move(0.5 * tail_error, np.maximum(rms - head_move, 0.0))
+    for i in np.flatnonzero(bound > SPECTRUM_TOL):
+        # Near-cancelling components with |x_ab| near 1: sum the row directly instead.
+        floor = max(abs(float(dc[i])), float(rms[i] - bound[i]), 0.0)
+        direct, direct_bound = _direct_power(weight[i], base[i], float(dc[i]), floor)
+        if direct_bound < bound[i]:
+            power[i], bound[i] = direct, direct_bound
+            rms[i] = np.sqrt(dc[i] ** 2 + 0.5 * max(direct, 0.0))
+    if np.any(bound > SPECTRUM_TOL):
+        index = int(np.argmax(bound))
+        member = tuple(int(i) for i in np.unravel_index(index, shape))
+        where = f" (batch member {member})" if shape else ""
+        warnings.warn(
+            f"error_metrics{where}: the rms rests on a Parseval sum of nearly cancelling "
+            f"components next to the unit circle, whose float64 rounding leaves it uncertain "
+            f"by up to {bound[index]:.3g} rad",
+            ParsevalRoundingWarning,
+            stacklevel=2,
+        )
 
     extrema = _extrema(d, fac, jumps, "error_metrics")
     return ErrorMetrics(
