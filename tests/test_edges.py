@@ -19,7 +19,7 @@ import pytest
 from edge_population import population
 from oracle import Oracle
 from quaderr import Distortion, angle_error, error_spectrum, exact_error, wrap
-from quaderr._warnings import QuaderrWarning
+from quaderr._warnings import JumpUncertaintyWarning, QuaderrWarning
 from quaderr.model import error_metrics
 from quaderr.model.metrics import _parseval_power
 from quaderr.model.theory import factorize, harmonic_components, jump_points
@@ -176,10 +176,52 @@ def test_parseval_clamp_on_an_error_free_curve() -> None:
     d = Distortion.from_laurent(np.array([0, 0, -r, 1 + r * r, -r]))
     fac = factorize(d)
     comps = harmonic_components(fac, jump_points(fac))
-    assert _parseval_power(comps.weight, comps.base)[0] < 0
+    assert _parseval_power(comps.weight, comps.base)[0][0] < 0
     _, _, rms = Oracle(d).spectrum(1)
     assert rms < 1e-15
     assert abs(float(error_metrics(d).rms) - rms) <= SPEC_TOL
+
+
+def _cancelling(radius: float, lean: float) -> Distortion:
+    """``w ~ |u - r|^2 (1 + lean)``: a root pair ``r``, ``(1 + lean)/conj r`` next to the circle,
+    whose components cancel in every ``H_n`` up to ``lean`` (0: an error-free curve)."""
+    r1 = radius * np.exp(0.4j)
+    r2 = np.exp(0.4j) * (1 + lean) / radius
+    lead = -np.conj(r1)
+    return Distortion.from_laurent(np.array([0, 0, lead * r1 * r2, -lead * (r1 + r2), lead]))
+
+
+def _rms_and_warnings(d: Distortion) -> tuple[float, list[str]]:
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        rms = float(error_metrics(d).rms)
+    # Next to the circle the pair is also a cusp next to the origin: its (separate) warning on
+    # the spectrum is not the subject here.
+    return rms, [str(w.message) for w in caught if w.category is not JumpUncertaintyWarning]
+
+
+@pytest.mark.parametrize("radius", [0.9, 0.95, 0.97, 0.99, 0.999])
+@pytest.mark.parametrize("lean", [0.0, 1e-12])
+def test_cancelling_root_pair_next_to_the_circle(radius: float, lean: float) -> None:
+    # docs/theory.md 6.7: the closed-form Li2 pairs round by ~EPS |c_a c_b| absolutely, which
+    # gave an rms of 1.05e-8 rad for the error-free curve at |r| = 0.95.  The rounding bound
+    # sends such rows to the direct sum, whose error is first order: exact, no warning.
+    d = _cancelling(radius, lean)
+    rms, messages = _rms_and_warnings(d)
+    assert messages == []
+    _, _, exact = Oracle(d).spectrum(1)
+    assert abs(rms - exact) <= SPEC_TOL
+
+
+def test_cancelling_root_pair_beyond_the_direct_sum_warns() -> None:
+    # |r| = 0.9999: 2^16 direct terms do not reach; the warning states a bound that holds.
+    d = _cancelling(0.9999, 0.0)
+    rms, messages = _rms_and_warnings(d)
+    assert len(messages) == 1 and "Parseval sum" in messages[0]
+    stated = _stated(messages, r"uncertain by up to ([0-9.e+-]+) rad")
+    _, _, exact = Oracle(d).spectrum(1)
+    assert SPEC_TOL < stated < 1e-6
+    assert abs(rms - exact) <= stated
 
 
 def test_tiny_harmonic_keeps_its_phase() -> None:

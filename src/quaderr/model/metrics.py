@@ -60,7 +60,7 @@ DILOG_SERIES = 0.9
 #: ``3 n EPS`` (``n`` complex products) and the ``n``-th addition ``EPS`` times a partial sum
 #: ``<= pi^2/6``, so ``sum_n 3 |x|^n / n + 60 pi^2/6 <= 3 H_60 + 60 pi^2/6``; plus one ulp of each
 #: of the subtraction and the product with ``c_a conj(c_b)``.
-CLOSED_FORM_ULPS = (16 + 60) * np.pi**2 / 6 + 3 * float(np.sum(1.0 / np.arange(1, 61))) + 2
+CLOSED_FORM_ULPS = float((16 + 60) * np.pi**2 / 6 + 3 * np.sum(1.0 / np.arange(1, 61)) + 2)
 #: Harmonics summed directly, at most, where the rounding bound of the pair sum exceeds
 #: ``SPECTRUM_TOL`` in the rms (near-cancelling clusters of components with ``|x_ab|`` near 1):
 #: the direct sum has a first-order error (``sqrt(sum_n e_n^2 / n^2)``, ``e_n`` the rounding of
