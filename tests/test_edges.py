@@ -213,11 +213,33 @@ def test_cancelling_root_pair_next_to_the_circle(radius: float, lean: float) -> 
     assert abs(rms - exact) <= SPEC_TOL
 
 
+def test_parseval_rounding_bound_holds_on_cancelling_pairs() -> None:
+    # The stated bound of the pair sum's rounding (metrics.CLOSED_FORM_ULPS) must hold where it
+    # matters, on cancelling root pairs next to the circle, against the direct sum (first-order
+    # error, ~1e-30 here).  It is a worst case: 70x .. 1000x the rounding seen (median 280x).
+    from quaderr.model.metrics import _direct_power
+
+    rng = np.random.default_rng(7)
+    tightest = np.inf
+    for _ in range(60):
+        radius = 1 - 10 ** rng.uniform(-3.5, np.log10(0.05))
+        d = _cancelling(radius, 0.0) if rng.uniform() < 0.5 else _cancelling(radius, 1e-9)
+        fac = factorize(d)
+        comps = harmonic_components(fac, jump_points(fac))
+        power, tail_error, _ = _parseval_power(comps.weight, comps.base)
+        direct, _ = _direct_power(comps.weight[0], comps.base[0], float(comps.dc[0]), 0.0)
+        off = abs(float(power[0]) - direct)
+        assert off <= tail_error[0]
+        tightest = min(tightest, tail_error[0] / off)
+    assert tightest < 100, tightest
+
+
 def test_cancelling_root_pair_beyond_the_direct_sum_warns() -> None:
     # |r| = 0.9999: 2^16 direct terms do not reach; the warning states a bound that holds.
     d = _cancelling(0.9999, 0.0)
     rms, messages = _rms_and_warnings(d)
-    assert len(messages) == 1 and "Parseval sum" in messages[0]
+    assert len(messages) == 1
+    assert "Parseval sum" in messages[0]
     stated = _stated(messages, r"uncertain by up to ([0-9.e+-]+) rad")
     _, _, exact = Oracle(d).spectrum(1)
     assert SPEC_TOL < stated < 1e-6

@@ -176,8 +176,9 @@ def _dilog_remainder(
 def _direct_power(
     weight: NDArray[np.complex128], base: NDArray[np.complex128], dc: float, rms_floor: float
 ) -> tuple[float, float]:
-    """``sum_n |H_n|^2`` of one row summed directly to up to ``DIRECT_TERMS`` terms, and the
-    bound on the rms error it leaves (``inf`` where the truncation cannot be bounded).
+    """``sum_n |H_n|^2`` of one row summed directly, and the bound on the rms error it leaves.
+
+    At most ``DIRECT_TERMS`` terms; the bound is ``inf`` where the truncation cannot be bounded.
 
     The terms are summed until the truncated rest,
     ``T_M = sum_{a,b} |c_a c_b| rho_ab^{M+1} / ((M+1)^2 (1 - rho_ab))`` (``rho_ab = |b_a b_b|``),
@@ -186,7 +187,8 @@ def _direct_power(
     T/(2 (rms - E)))``: ``sqrt(C0^2 + sum |H_n|^2 / 2)`` is a Euclidean norm of
     ``(C0, H_n / sqrt 2)``, so the rounding ``e_n`` of ``n H_n`` moves it by at most
     ``E = sqrt(sum_n e_n^2 / (2 n^2))`` (triangle inequality), and the truncation removes
-    ``T/2 >= 0`` from the mean square, ``|sqrt(A) - sqrt(A - t)| <= min(sqrt t, t / sqrt(A - t))``.
+    ``T/2 >= 0`` from the mean square,
+    ``|sqrt(A) - sqrt(A - t)| <= min(sqrt t, t / sqrt(A - t))``.
     ``b^n = exp(n log b)``: ``|e_n| <= (m + 4 + 2 n |log b_a|) EPS |c_a| |b_a|^n`` summed over
     the ``m`` components (the rounding of ``log b`` scaled by ``n``, of ``exp``, of the
     products and of the additions).
@@ -366,7 +368,17 @@ def error_metrics(d: Distortion) -> ErrorMetrics:
       ``mean eps^2 = C0^2 + (1/2) sum_n |H_n|^2``, the first 60 terms summed directly and the
       rest pair by pair, ``sum_{n>60} x^n / n^2`` as a series or with the dilogarithm
       ``Li2(x) = spence(1 - x)`` near ``|x| = 1``; pairs with ``|x| <= 1/2`` are left out (below
-      ``2.3e-22 |c_a c_b|``).
+      ``2.3e-22 |c_a c_b|``).  The pair sum's rounding is absolute; where its bound moves the rms
+      by more than ``SPECTRUM_TOL`` (nearly cancelling components next to the unit circle) the
+      row is summed directly, up to ``DIRECT_TERMS`` harmonics (docs/theory.md 6.7).
+
+    Warns
+    -----
+    ParsevalRoundingWarning
+        Where the rms is still uncertain by more than ``SPECTRUM_TOL`` (1e-9 deg), with the
+        bound.
+    JumpUncertaintyWarning
+        Where the jump positions or the roots leave the DC and rms uncertain beyond it.
     """
     if not isinstance(d, Distortion):
         raise TypeError(f"d must be a Distortion, got {type(d).__name__}")
