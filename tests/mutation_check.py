@@ -125,6 +125,10 @@ MUTATIONS: list[tuple[str, str, str, str, str]] = [
     # ------------------------------------------------------------------ error.py
     ("error.py", r"^_MAX_DEGREE = 6$", "_MAX_DEGREE = 600",
      "error._MAX_DEGREE (one-polynomial kernel)", "6 -> 600 (x100)"),
+    # ------------------------------------------------------------------ _near_origin.py
+    ("_near_origin.py", r"unc = np.where\(valid, np.minimum\(np.pi, 2.0 \* sigma / size\)",
+     "unc = np.where(valid, np.minimum(np.pi, 0.02 * sigma / size)",
+     "_near_origin eps uncertainty 2 sigma_w / |w| (peak warning)", "/100"),
     # ------------------------------------------------------------------ _clusters.py
     ("_clusters.py", r"eta = HORNER_FACTOR \* coeffs.shape\[-1\] \* EPS",
      "eta = 0.01 * HORNER_FACTOR * coeffs.shape[-1] * EPS",
