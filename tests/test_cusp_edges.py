@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from oracle import Oracle
-from quaderr import Distortion, error_spectrum
+from quaderr import Distortion, JumpUncertaintyWarning, ParsevalRoundingWarning, error_spectrum
 from quaderr.model import _trig, error_metrics
 from quaderr.model._clusters import pair_radius
 from quaderr.model.theory import SPECTRUM_TOL, jump_points
@@ -85,7 +85,10 @@ def test_cusp_next_to_the_origin_is_exact_or_warned(name: str) -> None:
         warnings.simplefilter("always")
         spec = error_spectrum(d, 8)
         rms = float(error_metrics(d).rms)
-    stated = _stated(caught)
+    # Only the spectrum's and the rms's own bounds count: the peak warning next to the origin
+    # states the peaks' uncertainty (up to pi), which says nothing about DC, H_n or the rms.
+    stated = _stated([w for w in caught
+                      if issubclass(w.category, (JumpUncertaintyWarning, ParsevalRoundingWarning))])
     dc0, harm0, rms0 = Oracle(d).spectrum(8)
     off = {"dc": abs(float(spec.dc) - dc0), "rms": abs(rms - rms0),
            "harmonics": float(np.max(np.abs(spec.harmonics - harm0)))}
