@@ -148,12 +148,6 @@ MUTATIONS: list[tuple[str, str, str, str, str]] = [
 #: Why a row can stay green: the analysis behind each mutation that no test can catch, printed
 #: under the table for the rows that stayed green (keyed by the constant's label).
 NOTES: dict[str, str] = {
-    "_clusters cusp pair test (gap <= 2 radii)": (
-        "Red when it was added (clus7, before the rms re-summation and the near-origin peak "
-        "candidates were merged: tests/test_cusp_edges.py::test_cusp_next_to_the_origin_is_exact"
-        "_or_warned[cusp ...]); green in the full rerun on the final code. Not yet analysed: "
-        "either a later change made the pair rule's reach matter less, or the case that caught "
-        "it now carries a wider stated bound."),
     "_clusters cusp window cap (0.1 rad)": (
         "Reached only by a pair radius of about 0.025 rad or more (a root of multiplicity 4+ on "
         "the circle, i.e. a curve through the origin with a flat contact), where the stated "
