@@ -89,7 +89,10 @@ def test_spectrum_and_rms_match_oracle(i: int) -> None:
     d = MEMBERS[i][2]
     spec, msgs = _run(error_spectrum, d, N_HARM)
     metrics, msgs2 = _run(error_metrics, d)
-    allowed = max(SPEC_TOL, _stated(msgs + msgs2, r"uncertain by up to ([0-9.e+-]+) rad"))
+    # The peak warnings ("peak and peak-to-peak are uncertain by up to ...") say nothing about
+    # DC, H_n or the rms: only the spectrum's and the rms's own bounds are an allowance here.
+    own = [m for m in msgs + msgs2 if "peak and peak-to-peak" not in m]
+    allowed = max(SPEC_TOL, _stated(own, r"uncertain by up to ([0-9.e+-]+) rad"))
     assert abs(float(spec.dc) - dc) <= allowed
     assert np.max(np.abs(spec.harmonics - harm)) <= allowed
     assert abs(float(metrics.rms) - rms) <= max(allowed, 1e-14)
