@@ -1,7 +1,8 @@
 """Loosen each tolerance constant and threshold of the exact model and report which test fails.
 
-Issue 7: for every tolerance constant and threshold of ``quaderr.model`` (theory.py, metrics.py,
-spectrum.py, _trig.py, error.py), loosening it by 100x must make at least one test fail.
+Issue 7: for every tolerance constant and threshold of ``quaderr.model`` (theory.py and its
+root solver _polyroots.py, metrics.py, spectrum.py, _trig.py, error.py), loosening it by 100x
+must make at least one test fail.
 
 Run from the repository root::
 
@@ -15,7 +16,8 @@ of each row) so that it can be regenerated in parts: ::
 reruns only the rows whose text contains "PEAK_TOL" or "DILOG", replaces them in the JSON,
 records which rows were rerun when (and on which commit) and rewrites docs/mutation_table.md
 from the JSON.
-``--update JSON --combine part*.json`` takes the rows of ``--rows`` files instead of running.
+``--update JSON --combine part*.json`` takes the rows of ``--rows`` files instead of running;
+``--render JSON`` only rewrites the table from the JSON (after a row's label was edited there).
 
 Each mutation rewrites one expression in the source, runs the model tests (``-x``: the first
 failure stops), and restores the file byte for byte.  The default suite runs first; only if it
@@ -49,23 +51,23 @@ TESTS = [
 
 # (file, regex, replacement, constant, mutation tried)
 MUTATIONS: list[tuple[str, str, str, str, str]] = [
-    # ------------------------------------------------------------------ theory.py
-    ("theory.py", r"^NEGLIGIBLE = EPS / 8$", "NEGLIGIBLE = 100 * EPS / 8",
-     "theory.NEGLIGIBLE (dropped end coefficients)", "EPS/8 -> x100"),
-    ("theory.py", r"^NEGLIGIBLE = EPS / 8$", "NEGLIGIBLE = 0.0",
-     "theory.NEGLIGIBLE (dropped end coefficients)", "-> 0 (tightened: nothing dropped)"),
+    # ------------------------------------------------------ theory.py (root solver: _polyroots.py)
+    ("_polyroots.py", r"^NEGLIGIBLE = EPS / 8$", "NEGLIGIBLE = 100 * EPS / 8",
+     "_polyroots.NEGLIGIBLE (dropped end coefficients)", "EPS/8 -> x100"),
+    ("_polyroots.py", r"^NEGLIGIBLE = EPS / 8$", "NEGLIGIBLE = 0.0",
+     "_polyroots.NEGLIGIBLE (dropped end coefficients)", "-> 0 (tightened: nothing dropped)"),
     ("theory.py", r"^ORIGIN_FACTOR = 2.0$", "ORIGIN_FACTOR = 200.0",
      "theory.ORIGIN_FACTOR (through-origin band)", "2 -> 200 (x100)"),
     ("theory.py", r"^SPECTRUM_TOL = np.radians\(1e-9\)$", "SPECTRUM_TOL = np.radians(1e-7)",
      "theory.SPECTRUM_TOL (jump-uncertainty warning)", "1e-9 deg -> 1e-7 deg (x100)"),
-    ("theory.py", r"steps: int = 2\) -> ComplexArray:\n    \"\"\"A few",
+    ("_polyroots.py", r"steps: int = 2\) -> ComplexArray:\n    \"\"\"A few",
      "steps: int = 0) -> ComplexArray:\n    \"\"\"A few",
-     "theory._polish steps (Newton polish of eigenvalues)", "2 -> 0"),
-    ("theory.py", r"bad = np.any\(residual > 4 \* \(n_roots",
+     "_polyroots._polish steps (Newton polish of eigenvalues)", "2 -> 0"),
+    ("_polyroots.py", r"bad = np.any\(residual > 4 \* \(n_roots",
      "bad = np.any(residual > 400 * (n_roots",
-     "theory.polynomial_roots Aberth trigger: residual", "4 (n+1) EPS -> x100"),
-    ("theory.py", r"^CLUSTER_FACTOR = 1e6$", "CLUSTER_FACTOR = 1e4",
-     "theory.CLUSTER_FACTOR (close roots kept as eigenvalues)", "1e6 -> 1e4 (/100)"),
+     "_polyroots.polynomial_roots Aberth trigger: residual", "4 (n+1) EPS -> x100"),
+    ("_polyroots.py", r"^CLUSTER_FACTOR = 1e6$", "CLUSTER_FACTOR = 1e4",
+     "_polyroots.CLUSTER_FACTOR (close roots kept as eigenvalues)", "1e6 -> 1e4 (/100)"),
     ("theory.py", r"uncertainty = 2.0 \* \(np.sum", "uncertainty = 0.02 * (np.sum",
      "theory.crossing_points uncertainty factor 2", "2 -> 0.02 (/100)"),
     # ------------------------------------------------------------------ _trig.py
@@ -230,9 +232,17 @@ def _update(path: Path, new: dict[tuple[str, str], Row], run: dict[str, object],
     if dropped:
         run["dropped (no longer in MUTATIONS)"] = dropped
     rows = [table[k] for k in sorted((k for k in table if k in order), key=order.__getitem__)]
-    missing = [k for k in order if k not in table]
     path.write_text(json.dumps({"rows": rows, "runs": runs}, indent=1) + "\n")
+    return _render(path, markdown)
+
+
+def _render(path: Path, markdown: Path) -> int:
+    """Rewrite ``markdown`` from the table JSON ``path`` (no mutation is run)."""
+    data = json.loads(path.read_text())
+    rows, runs = data["rows"], data["runs"]
+    order = {(m[3], m[4]): i for i, m in enumerate(MUTATIONS)}
     by_key = {(r["constant"], r["tried"]): r for r in rows}
+    missing = [k for k in order if k not in by_key]
     lines: list[tuple[str, str, str, str, str]] = []
     for key in order:
         if key in by_key:
@@ -278,7 +288,12 @@ def main(argv: list[str] | None = None) -> int:
         help="replace the rows run (or those of --combine files) in this table JSON "
              "(docs/mutation_rows.json) and rewrite --markdown (default docs/mutation_table.md) "
              "from it")
+    parser.add_argument(
+        "--render", type=Path, metavar="JSON",
+        help="only rewrite --markdown (default docs/mutation_table.md) from this table JSON")
     args = parser.parse_args(argv)
+    if args.render:
+        return _render(args.render, args.markdown or DEFAULT_TABLE)
     if args.combine and args.update:
         parts, runs = _load_parts(args.combine)
         run = {"when": ", ".join(sorted({str(r["when"]) for r in runs})),

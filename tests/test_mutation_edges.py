@@ -18,8 +18,9 @@ import pytest
 from oracle import Oracle
 from quaderr import Distortion, angle_error, error_spectrum, exact_error, wrap
 from quaderr.model import _trig, error_metrics
+from quaderr.model._polyroots import polynomial_roots
 from quaderr.model._trig import backward_error
-from quaderr.model.theory import jump_points, polynomial_roots
+from quaderr.model.theory import jump_points
 
 DEG = 180 / np.pi
 EPS = float(np.finfo(np.float64).eps)
@@ -34,7 +35,7 @@ def _pointwise_tolerance(d: Distortion, theta: np.ndarray) -> np.ndarray:
 
 
 def test_tiny_top_harmonic_next_to_the_origin() -> None:
-    """theory.NEGLIGIBLE: a top harmonic of 24 EPS (coefficients 12 EPS of the largest) is kept.
+    """_polyroots.NEGLIGIBLE: a top harmonic of 24 EPS (coefficients 12 EPS of the largest) is kept.
 
     The curve passes 1e-7 from the origin at theta = pi, where the harmonic adds 24 EPS to Sin:
     it turns the error by 5.3e-8 rad, 1.5x the pointwise bound there.  Dropping it (as a
@@ -88,30 +89,30 @@ def test_tangency_on_the_positive_axis_is_no_uncertainty() -> None:
 def test_polished_eigenvalues_need_no_fallback_on_benign_signals(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
-    """theory._polish: two Newton steps bring every eigenvalue to the residual bound.
+    """_polyroots._polish: two Newton steps bring every eigenvalue to the residual bound.
 
     On 2000 random combined distortions no row is re-solved by Aberth's method: the fast path
     (companion eigenvalues + polish) is the one taken.  Unpolished, 4 % of the rows fail the
     residual check (the results stay right, through the fallback, at several times the cost).
     """
     from population import random_population
-    from quaderr.model import theory
+    from quaderr.model import _polyroots, theory
 
     rows: list[int] = []
-    original = theory.aberth
+    original = _polyroots.aberth
 
     def counting(coeffs: np.ndarray) -> np.ndarray:
         rows.append(coeffs.shape[0])
         return original(coeffs)
 
-    monkeypatch.setattr(theory, "aberth", counting)
+    monkeypatch.setattr(_polyroots, "aberth", counting)
     theory.factorize(random_population(2000, seed=8))
     assert sum(rows) == 0
 
 
 @pytest.mark.parametrize("amplitude", [1.638061061012809e-15, 1.319212519623059e-13])
 def test_roots_meet_their_backward_error_bound(amplitude: float) -> None:
-    """theory.polynomial_roots, Aberth residual trigger: every root satisfies p(r) = 0 to the
+    """_polyroots.polynomial_roots, Aberth residual trigger: every root satisfies p(r) = 0 to the
     rounding bound of its own evaluation, ``4 (n + 1) EPS sum |c_k| |r|^k``.
 
     ``u^2 z`` of an ideal sensor with a tiny 2nd harmonic, ``a + u^3 + b u^4``, has three roots
@@ -209,7 +210,7 @@ _CLUSTERS = [
 @pytest.mark.parametrize("d", _CLUSTERS, ids=["double-K2", "double-K3", "double-K4",
                                               "pair-K3a", "pair-K3b", "pair-K2"])
 def test_close_roots_of_z_keep_the_error_exact(d: Distortion) -> None:
-    """theory.CLUSTER_FACTOR: close roots are kept as companion eigenvalues, not polished.
+    """_polyroots.CLUSTER_FACTOR: close roots are kept as companion eigenvalues, not polished.
 
     Each root of a double root is off by about 3e-7 |r0| (that ill-conditioned), and each of a
     pair 5e-5 apart by about 1e-10, but the pair's sum and product, all that enters the error,

@@ -16,7 +16,8 @@ and the harmonics in the sine convention ``H_n = C_n e^{i phi_n}`` are (theory.m
 where ``theta_j`` are the points at which the wrapped error jumps by ``J_j`` (``+-2 pi`` where
 ``w`` crosses the negative real axis; a correction of ``-2 pi`` or ``0`` where the curve passes
 through the origin).  Everything here is vectorised over a batch of distortions; roots are stored
-in fixed-size padded arrays with a validity mask.
+in fixed-size padded arrays with a validity mask; they come from the polynomial root solver
+:func:`quaderr.model._polyroots.polynomial_roots`.
 
 Every statement was checked against brute-force atan2 (see ``tests/test_theory.py``).
 """
@@ -32,17 +33,8 @@ from numpy.typing import NDArray
 from quaderr._errors import InputError
 from quaderr._warnings import JumpUncertaintyWarning
 from quaderr.model._clusters import cusp_corrections, straddle_uncertainty
-from quaderr.model._trig import (
-    EPS,
-    _ratio_terms,
-    aberth,
-    backward_error,
-    error_bound,
-    horner,
-    may_reach_left_half_plane,
-    quadratic_roots,
-    trig_zeros,
-)
+from quaderr.model._polyroots import NEGLIGIBLE, polynomial_roots
+from quaderr.model._trig import error_bound, horner, may_reach_left_half_plane, trig_zeros
 from quaderr.model.distortion import Distortion
 
 __all__ = [
@@ -65,15 +57,6 @@ IntArray = NDArray[np.int64]
 
 TWO_PI = 2.0 * np.pi
 
-#: Leading or trailing coefficients below this fraction of the largest are dropped (a root at
-#: infinity or at 0).  Bound: the dropped coefficients, at most ``2K + 1 <= 63`` of them, each
-#: below ``EPS/8 max|gamma|``, change ``z`` on the circle by less than ``8 EPS max|gamma|``, so
-#: ``Arg z`` by less than ``8 EPS max|gamma| / |z|`` -- within the pointwise accuracy promised,
-#: ``1e-13 deg sum|gamma| / |z| = 7.9 EPS sum|gamma| / |z|``, since a curve near the origin has
-#: ``sum|gamma| >= 2 max|gamma|`` (docs/theory.md 6.3).  The spectrum moves by ``O(EPS)``.  100x
-#: more (12.5 EPS) drops a harmonic that turns the error 1.5x beyond that bound next to the
-#: origin (tests/test_mutation_edges.py::test_tiny_top_harmonic_next_to_the_origin).
-NEGLIGIBLE = EPS / 8
 #: Half-width, in units of the rounding bound ``sigma`` of ``z`` (see ``_trig.error_bound``), of
 #: the band in which the float64 curve is taken to pass *through* the origin: a root ``r`` is put
 #: on the unit circle when ``|z(arg r)| <= ORIGIN_FACTOR * sigma_z``, and a zero of ``Im w`` with
@@ -84,161 +67,9 @@ ORIGIN_FACTOR = 2.0
 #: Accuracy promised for the DC and the harmonics (1e-9 deg, in radians); where the rounding of
 #: ``Im w`` moves the jump points by more (a crossing next to a tangency), a warning says so.
 SPECTRUM_TOL = np.radians(1e-9)
-#: A root is in a cluster (kept as an eigenvalue, see ``_polish_eigenvalues``) when another
-#: root lies within this many rounding bounds of its Newton step, i.e. closer than about
-#: ``sqrt(CLUSTER_FACTOR * 4 (n + 1) EPS sum |c_k| |r|^k / |p''/2|)``.  Measured on near-double
-#: roots of ``z`` (splits 0 .. 1e-3 |r|): polished, pairs up to 1.4e4 bounds apart turned the
-#: error by up to 6.6x its pointwise bound; kept below 1e6, no case exceeded 0.03x, and beyond
-#: 1e6 bounds (splits over 1e-4) polishing moved it by at most 0.16x.
-CLUSTER_FACTOR = 1e6
 
 
-
-# ----------------------------------------------------------------------------- polynomials
-def _polish(coeffs: ComplexArray, r: ComplexArray, steps: int = 2) -> ComplexArray:
-    """A few Newton steps on the polynomial (ascending ``coeffs``) at the roots ``r``.
-
-    Roots outside the unit circle are polished as roots ``1/r`` of the reversed polynomial, so
-    that Horner's scheme never forms ``r^D`` (no overflow for huge roots).
-    """
-    outside = np.abs(r) > 1.0
-    if np.any(outside):
-        inner = _polish_inner(coeffs, np.where(outside, 1.0 + 0j, r), steps)
-        outer = _polish_inner(coeffs[..., ::-1], (1.0 + 0j) / np.where(outside, r, 1.0), steps)
-        return np.where(outside, 1.0 / outer, inner)
-    return _polish_inner(coeffs, r, steps)
-
-
-def _polish_inner(coeffs: ComplexArray, r: ComplexArray, steps: int) -> ComplexArray:
-    degree = coeffs.shape[-1] - 1
-    for _ in range(steps):
-        value = np.zeros_like(r)
-        deriv = np.zeros_like(r)
-        for j in range(degree, -1, -1):
-            deriv = deriv * r + value
-            value = value * r + coeffs[..., j, None]
-        step = np.where(np.abs(deriv) > 0, value / np.where(deriv == 0, 1, deriv), 0)
-        candidate = r - step
-        # Keep the step only where it did not make things worse (guards multiple roots).
-        new_value = np.zeros_like(r)
-        for j in range(degree, -1, -1):
-            new_value = new_value * candidate + coeffs[..., j, None]
-        r = np.where(np.abs(new_value) <= np.abs(value), candidate, r)
-    return r
-
-
-def _clustered(r: ComplexArray, ratio: ComplexArray, rel: FloatArray) -> BoolArray:
-    """Roots with another within ``CLUSTER_FACTOR`` rounding bounds of their Newton step.
-
-    The bound of the step is ``4 (n + 1) EPS sum |c_k| |r|^k / |p'(r)|``; ``ratio = p / p'`` and
-    ``rel = |p| / sum |c_k| |r|^k`` come from :func:`quaderr.model._trig._ratio_terms`.
-    """
-    n_roots = r.shape[-1]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        noise = 4 * (n_roots + 1) * EPS * np.abs(ratio) / rel
-    noise = np.where(np.isnan(noise), 0.0, noise)  # p(r) = 0 exactly (0/0): a step of 0
-    gap = np.abs(r[..., :, None] - r[..., None, :])
-    gap[..., np.arange(n_roots), np.arange(n_roots)] = np.inf
-    return np.asarray(np.any(gap <= CLUSTER_FACTOR * noise[..., :, None], axis=-1))
-
-
-def _polish_eigenvalues(coeffs: ComplexArray, found: ComplexArray) -> ComplexArray:
-    """Companion eigenvalues ``found``, polished (clusters excepted), re-solved where lost.
-
-    Eigenvalues are accurate only relative to the largest coefficient: with a wide dynamic range
-    (a tiny harmonic next to order-1 terms) the small roots can be lost.  Every root gets two
-    Newton steps; rows in which a root still misses ``p(r) = 0`` by more than the rounding
-    bound of its evaluation, ``4 (n + 1) EPS sum |c_k| |r|^k``, are solved again by Aberth's
-    method (docs/theory.md 6.3).
-    A cluster (double or near-double root) is neither polished nor re-solved: its eigenvalues,
-    each off by up to ``sqrt(EPS)`` (a double root) or ``EPS / gap`` (a close pair), are the
-    roots of a polynomial within a few ulps of ``p`` (backward stability), so the cluster's sum
-    and product -- all that enters the error, through ``prod (1 - r_j / u)`` -- are right to a
-    few ulps.  Newton or Aberth move each root by its own rounding noise and break that
-    (tests/test_mutation_edges.py::test_close_roots_of_z_keep_the_error_exact).
-    """
-    n_roots = found.shape[-1]
-    ratio, residual, _ = _ratio_terms(coeffs, found)
-    cluster = _clustered(found, ratio, residual)
-    rows = np.flatnonzero(np.any(~cluster, axis=-1))
-    if rows.size:
-        sub = coeffs[rows]
-        found[rows] = np.where(cluster[rows], found[rows], _polish(sub, found[rows]))
-        residual[rows] = backward_error(sub, found[rows])
-    residual = np.where(cluster, 0.0, residual)
-    bad = np.any(residual > 4 * (n_roots + 1) * EPS, axis=-1)
-    if np.any(bad):
-        found[bad] = aberth(coeffs[bad])
-    return found
-
-
-def polynomial_roots(
-    coeffs: ComplexArray, *, polish: bool = True
-) -> tuple[ComplexArray, BoolArray, IntArray]:
-    """Roots of a batch of polynomials, with exact handling of roots at 0 and at infinity.
-
-    Parameters
-    ----------
-    coeffs : real or complex ndarray, shape ``(B, D + 1)``
-        Ascending coefficients ``c_0 .. c_D``; rows must not be all zero.
-
-    Returns
-    -------
-    roots : complex ndarray, shape ``(B, D)``
-        Finite nonzero roots, padded with ``nan``.
-    valid : bool ndarray, shape ``(B, D)``
-        Which entries of ``roots`` are roots.
-    zero_roots : int ndarray, shape ``(B,)``
-        Multiplicity of the root ``u = 0`` (trailing zero coefficients).
-    polish : bool
-        Polish companion-matrix eigenvalues (see ``_polish_eigenvalues``).
-
-    Notes
-    -----
-    Only coefficients below ``NEGLIGIBLE`` (``EPS/8``) times the largest give roots at 0 or at
-    infinity: a tiny but larger coefficient gives a tiny or a huge root, which enters every
-    formula through ``r`` or ``1/r`` and so costs no accuracy (docs/theory.md 6.3).  Degree 1
-    and 2 use closed forms; higher degrees companion-matrix eigenvalues (balanced by LAPACK),
-    polished by Newton except in clusters (double or close roots).
-    Rows are grouped by their pattern of zero coefficients so that each group is solved in one
-    vectorised call.
-    """
-    batch, width = coeffs.shape
-    degree = width - 1
-    scale = np.max(np.abs(coeffs), axis=-1, keepdims=True)
-    normalized = coeffs / scale
-    nonzero = np.abs(normalized) > NEGLIGIBLE
-    lowest = np.argmax(nonzero, axis=-1)  # first nonzero = multiplicity of u = 0
-    highest = degree - np.argmax(nonzero[:, ::-1], axis=-1)
-    roots = np.full((batch, degree), np.nan + 0j, dtype=np.complex128)
-    if np.iscomplexobj(coeffs):
-        normalized = normalized.astype(np.complex128)
-    valid = np.zeros((batch, degree), dtype=bool)
-    patterns = lowest * (degree + 1) + highest
-    for pattern in np.unique(patterns):
-        rows = np.flatnonzero(patterns == pattern)
-        lo, hi = int(lowest[rows[0]]), int(highest[rows[0]])
-        n_roots = hi - lo
-        if n_roots == 0:
-            continue
-        trimmed = normalized[rows, lo : hi + 1]
-        if n_roots == 1:
-            found = (-trimmed[:, 0] / trimmed[:, 1])[:, None]
-        elif n_roots == 2:
-            found = quadratic_roots(*(trimmed[:, i].astype(np.complex128) for i in range(3)))
-        else:
-            monic = trimmed[:, :-1] / trimmed[:, -1:]
-            companion = np.zeros((rows.size, n_roots, n_roots), dtype=trimmed.dtype)
-            companion[:, 1:, :-1] = np.eye(n_roots - 1)
-            companion[:, :, -1] = -monic
-            found = np.linalg.eigvals(companion).astype(np.complex128)
-            if polish:
-                found = _polish_eigenvalues(trimmed, found)
-        roots[rows, :n_roots] = found
-        valid[rows, :n_roots] = True
-    return roots, valid, lowest.astype(np.int64)
-
-
+# ----------------------------------------------------------------- trigonometric polynomials
 def _eval_laurent(coeffs: ComplexArray, lowest_power: int, theta: FloatArray) -> ComplexArray:
     """Evaluate ``sum_j coeffs[:, j] e^{i (j + lowest_power) theta}`` at ``theta`` ``(B, P)``.
 
