@@ -70,6 +70,12 @@ MUTATIONS: list[tuple[str, str, str, str, str]] = [
      "_polyroots.CLUSTER_FACTOR (close roots kept as eigenvalues)", "1e6 -> 1e4 (/100)"),
     ("theory.py", r"uncertainty = 2.0 \* \(np.sum", "uncertainty = 0.02 * (np.sum",
      "theory.crossing_points uncertainty factor 2", "2 -> 0.02 (/100)"),
+    ("theory.py", r"matters = has & \(w_at.real <= ORIGIN_FACTOR \* sigma_w",
+     "matters = has & (w_at.real <= 0.01 * ORIGIN_FACTOR * sigma_w",
+     "theory.crossing_points undecided window matters (Re w <= 2 sigma_w)", "/100"),
+    ("_polyroots.py", r"noise = 4 \* \(n_roots \+ 1\) \* EPS \* np.abs\(ratio\) / rel",
+     "noise = 0.04 * (n_roots + 1) * EPS * np.abs(ratio) / rel",
+     "_polyroots._clustered Newton-step noise 4 (n+1) EPS", "/100"),
     # ------------------------------------------------------------------ _trig.py
     ("_trig.py", r"^HORNER_FACTOR = 4.0$", "HORNER_FACTOR = 400.0",
      "_trig.HORNER_FACTOR (rounding bound sigma)", "4 -> 400 (x100)"),
@@ -103,6 +109,12 @@ MUTATIONS: list[tuple[str, str, str, str, str]] = [
     ("_trig.py", r"np.abs\(step\) <= 4 \* EPS \* np.abs\(r\)\) \| \(rel <= 4 \*",
      "np.abs(step) <= 400 * EPS * np.abs(r)) | (rel <= 400 *",
      "_trig.aberth stop (step and residual 4 EPS)", "x100"),
+    ("_trig.py", r"slack = step \* step / 8.0 \* \(1.0 \+ 8.0 \* EPS\)",
+     "slack = 0.01 * step * step / 8.0 * (1.0 + 8.0 * EPS)",
+     "_trig dense-sampling Taylor slack h^2 / 8 (zero-free, monotone)", "/100"),
+    ("_trig.py", r"width_u = 2.0 \* np.sqrt\(2.0 \* sig / ",
+     "width_u = 0.02 * np.sqrt(2.0 * sig / ",
+     "_trig undecided tangency width 2 sqrt(2 sigma / |g''|)", "/100"),
     # ------------------------------------------------------------------ metrics.py
     ("metrics.py", r"^PEAK_TOL = np.radians\(1e-6\)$", "PEAK_TOL = np.radians(1e-4)",
      "metrics.PEAK_TOL (sub-ulp window warning)", "1e-6 deg -> 1e-4 deg (x100)"),
@@ -121,6 +133,20 @@ MUTATIONS: list[tuple[str, str, str, str, str]] = [
     ("metrics.py", r"narrow = has_crossing & \(widest < spacing\)",
      "narrow = has_crossing & (widest < 0.01 * spacing)",
      "metrics window < spacing(2 pi) (peak warning)", "/100"),
+    ("metrics.py", r"^SERIES_CUTOFF = EPS / 16$", "SERIES_CUTOFF = 100 * EPS / 16",
+     "metrics.SERIES_CUTOFF (end of the remainder series)", "EPS/16 -> x100"),
+    ("metrics.py", r"rounding\[series\] = \(\(3 \* \(DILOG_TERMS",
+     "rounding[series] = 0.01 * ((3 * (DILOG_TERMS",
+     "metrics remainder-series rounding bound (3 (N + count) + count + 4) EPS", "/100"),
+    ("metrics.py", r"e_n = \(width \+ 3 \* n \+ 2\) \* EPS",
+     "e_n = 0.01 * (width + 3 * n + 2) * EPS",
+     "metrics rounding bound of the 60 direct terms (m + 3 n + 2) EPS", "/100"),
+    ("metrics.py", r"e_n = EPS \* \(np.abs\(powers\) \* \(c.size \+ 4",
+     "e_n = 0.01 * EPS * (np.abs(powers) * (c.size + 4",
+     "metrics rounding bound of the direct sum (m + 4 + 2 n |log b|) EPS", "/100"),
+    ("metrics.py", r"np.where\(w_low > 0, top / w_low\*\*2, np.inf\)",
+     "np.where(w_low > 0, 0.01 * top / w_low**2, np.inf)",
+     "metrics._undecided_stationary move bound W |f| / |w|^2", "/100"),
     # ------------------------------------------------------------------ spectrum.py
     ("spectrum.py", r"^PHASE_FLOOR = 1e-15$", "PHASE_FLOOR = 1e-13",
      "spectrum.PHASE_FLOOR", "1e-15 -> 1e-13 (x100)"),
@@ -132,6 +158,9 @@ MUTATIONS: list[tuple[str, str, str, str, str]] = [
      "unc = np.where(valid, np.minimum(np.pi, 0.02 * sigma / size)",
      "_near_origin eps uncertainty 2 sigma_w / |w| (peak warning)", "/100"),
     # ------------------------------------------------------------------ _clusters.py
+    ("_clusters.py", r"\(np.abs\(modulus - 1.0\) <= radius\)",
+     "(np.abs(modulus - 1.0) <= 0.01 * radius)",
+     "_clusters roots counted within their radius of the circle", "/100"),
     ("_clusters.py", r"eta = HORNER_FACTOR \* coeffs.shape\[-1\] \* EPS",
      "eta = 0.01 * HORNER_FACTOR * coeffs.shape[-1] * EPS",
      "_clusters root radius (rounding of Q)", "/100"),
@@ -150,6 +179,15 @@ MUTATIONS: list[tuple[str, str, str, str, str]] = [
 #: Why a row can stay green: the analysis behind each mutation that no test can catch, printed
 #: under the table for the rows that stayed green (keyed by the constant's label).
 NOTES: dict[str, str] = {
+    "metrics.SERIES_CUTOFF (end of the remainder series)": (
+        "Not a tolerance (metrics.py, SERIES_CUTOFF): the series' truncated rest, at most "
+        "|x|^count ((N+1)/(N+1+count))^2 S with S = |x|^(N+1) / ((N+1)^2 (1 - |x|)), is added "
+        "to the stated rounding bound as computed, so any cut-off keeps the bound honest and "
+        "only the cost changes. 100x looser (6.25 EPS; count >= 50 for |x| > 1/2) the rest is "
+        "at most 6.25 (61/111)^2 = 1.9 EPS S beside a bound of at least 384 EPS S: the bound "
+        "grows by at most 0.5% and still covers the result (tests/test_edges.py::"
+        "test_parseval_series_rounding_bound_holds_on_cancelling_pairs checks it, 20x to spare; "
+        "the row with the bound itself /100 is red). No result moves beyond its stated bound."),
     "_clusters cusp window cap (0.1 rad)": (
         "Reached only by a pair radius of about 0.025 rad or more (a root of multiplicity 4+ on "
         "the circle, i.e. a curve through the origin with a flat contact), where the stated "

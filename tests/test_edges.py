@@ -239,6 +239,46 @@ def test_parseval_rounding_bound_holds_on_cancelling_pairs() -> None:
     assert tightest < 100, tightest
 
 
+def test_parseval_series_rounding_bound_holds_on_cancelling_pairs() -> None:
+    # The stated rounding of the remainder series (metrics._dilog_remainder, pairs with
+    # DILOG_PAIR < |x_ab| <= DILOG_SERIES) must hold on cancelling root pairs, whose pair terms
+    # cancel while their roundings do not, against the same pair sum in mpmath (40 digits) from
+    # the same float64 bases and weights.  A worst case: 20x .. 7000x the rounding seen (median
+    # 76x), so the bound /100 fails here.
+    import mpmath as mp
+
+    from quaderr.model.metrics import DILOG_PAIR, DILOG_SERIES, DILOG_TERMS, _dilog_remainder
+
+    rng = np.random.default_rng(7)
+    tightest = np.inf
+    with mp.workdps(40):
+        for _ in range(24):
+            d = _cancelling(np.sqrt(rng.uniform(0.6, 0.9)), [0.0, 1e-14, 1e-9][rng.integers(3)])
+            fac = factorize(d)
+            comps = harmonic_components(fac, jump_points(fac))
+            keep = comps.weight[0] != 0
+            c, b = comps.weight[0][keep], comps.base[0][keep]
+            tail, bound, exact = 0.0, 0.0, mp.mpf(0)
+            for i in range(c.size):
+                for j in range(i, c.size):
+                    x = b[i] * np.conj(b[j])
+                    assert abs(x) <= DILOG_SERIES  # the series, not the closed form
+                    if abs(x) <= DILOG_PAIR:
+                        continue
+                    twice, coupling = (2.0 if i < j else 1.0), c[i] * np.conj(c[j])
+                    rest, rounding = _dilog_remainder(np.array([x]))
+                    tail += twice * float((coupling * rest[0]).real)
+                    bound += twice * abs(coupling) * float(rounding[0])
+                    xm = mp.mpc(b[i]) * mp.conj(mp.mpc(b[j]))
+                    r_exact = mp.polylog(2, xm) - mp.fsum(
+                        xm**n / n**2 for n in range(1, DILOG_TERMS + 1))
+                    exact += twice * mp.re(mp.mpc(coupling) * r_exact)
+            off = abs(tail - float(exact))
+            assert off <= bound, (off, bound)
+            tightest = min(tightest, bound / off)
+    assert tightest < 100, tightest
+
+
 def test_cancelling_root_pair_beyond_the_direct_sum_warns() -> None:
     # |r| = 0.9999: 2^16 direct terms do not reach; the warning states a bound that holds.
     d = _cancelling(0.9999, 0.0)

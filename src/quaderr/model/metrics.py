@@ -54,6 +54,15 @@ DILOG_PAIR = 0.5
 #: of cancelling components it does not cancel, so it is kept to ``|x|`` near 1 (roots near the
 #: circle), where the series would need thousands of terms.
 DILOG_SERIES = 0.9
+#: The series of ``R(x)`` (``DILOG_PAIR < |x| <= DILOG_SERIES``) stops after ``count`` terms,
+#: the first with ``top^count <= SERIES_CUTOFF`` (``top`` the largest ``|x|`` summed).  Not a
+#: tolerance: the truncated rest, at most ``|x|^count ((N+1) / (N+1+count))^2 S`` with
+#: ``S = |x|^{N+1} / ((N+1)^2 (1 - |x|))``, is added to the rounding bound as computed, so any
+#: cut-off leaves an honest bound and only the cost changes.  EPS/16 keeps the rest below
+#: ``EPS S / 16``, beside a rounding bound of at least ``384 EPS S`` (``count >= 50`` for
+#: ``top > 1/2``): 100x looser (6.25 EPS) the rest is at most ``6.25 (61/111)^2 = 1.9 EPS S``,
+#: 0.5% of that bound, and the bound still covers it (docs/mutation_table.md, notes).
+SERIES_CUTOFF = EPS / 16
 #: Rounding of the closed form ``Li2(x) - sum_{n<=60} x^n / n^2`` for ``|x| <= 1``, in units of
 #: ``EPS`` (absolute).  ``spence(1 - x)``: measured at most 3.3 EPS against mpmath on 3000 points
 #: with ``0.9 <= |x| <= 1`` (including ``1 - 1e-16``, where the rounding of ``1 - x`` counts),
@@ -135,12 +144,14 @@ def _dilog_remainder(
 ) -> tuple[NDArray[np.complex128], FloatArray]:
     """``R(x) = sum_{n > DILOG_TERMS} x^n / n^2`` for ``|x| <= 1``, and its absolute rounding.
 
-    For ``|x| <= DILOG_SERIES`` the series itself, summed until ``|x|^n < EPS / 16`` (the rest is
-    below ``EPS |R| / 16 / (1 - |x|)``); above it the closed form
-    ``Li2(x) - sum_{n<=N} x^n / n^2`` (``Li2(x) = spence(1 - x)``).  The rounding bound is
-    ``CLOSED_FORM_ULPS EPS`` for the closed form and, for the series of ``count`` terms,
-    ``(3 (N + count) + count + 4) EPS`` times ``sum_{n>N} |x|^n / n^2 <= |x|^{N+1} /
-    ((N+1)^2 (1 - |x|))`` (the powers, the additions, the truncation's ``EPS / 16``).
+    For ``|x| <= DILOG_SERIES`` the series itself, ``count`` terms with ``top^count <=
+    SERIES_CUTOFF``; above it the closed form ``Li2(x) - sum_{n<=N} x^n / n^2``
+    (``Li2(x) = spence(1 - x)``).  The rounding bound is ``CLOSED_FORM_ULPS EPS`` for the closed
+    form and, for the series, ``(3 (N + count) + count + 4) EPS + |x|^count ((N+1) /
+    (N+1+count))^2`` times ``S = |x|^{N+1} / ((N+1)^2 (1 - |x|)) >= sum_{n>N} |x|^n / n^2``:
+    ``3 n EPS`` for ``x^n`` (``n`` complex products), 2 for the product with ``1 / n^2``, one
+    addition per term (each at most ``EPS S``), 2 spare, and the truncated rest
+    ``sum_{n>N+count} |x|^n / n^2 <= |x|^{N+1+count} / ((N+1+count)^2 (1 - |x|))``.
     """
     abs_x = np.abs(x)
     rest = np.zeros_like(x)
@@ -148,7 +159,7 @@ def _dilog_remainder(
     series = abs_x <= DILOG_SERIES
     if np.any(series):
         xs, top = x[series], float(np.max(abs_x[series]))
-        count = int(np.ceil(np.log(EPS / 16) / np.log(top))) if top > 0 else 0
+        count = int(np.ceil(np.log(SERIES_CUTOFF) / np.log(top))) if top > 0 else 0
         px = np.ones_like(xs)
         for _ in range(DILOG_TERMS):
             px = px * xs
@@ -159,9 +170,9 @@ def _dilog_remainder(
         rest[series] = acc
         a = abs_x[series]
         first = DILOG_TERMS + 1
-        rounding[series] = (
-            (3 * (DILOG_TERMS + count) + count + 4) * EPS * a**first / (first**2 * (1 - a))
-        )
+        rest_left = a**count * (first / (first + count)) ** 2  # truncated rest, in units of S
+        sum_bound = a**first / (first**2 * (1 - a))
+        rounding[series] = ((3 * (DILOG_TERMS + count) + count + 4) * EPS + rest_left) * sum_bound
     closed = ~series
     if np.any(closed):
         xc = x[closed]
