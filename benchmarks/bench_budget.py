@@ -25,6 +25,8 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
+import platform
 import time
 import tracemalloc
 from typing import Any
@@ -113,6 +115,22 @@ def timed(fn: Any) -> tuple[float, Any]:
     return time.perf_counter() - start, result
 
 
+def readme_rows(figures: dict[str, Any]) -> list[dict[str, str]]:
+    """The README table's row, formatted from the figures just measured."""
+    return [{
+        "what": f"budget Monte Carlo peak, 6-parameter spec, {figures['units']} units "
+                f"(median of {figures['rounds']} interleaved rounds)",
+        "quaderr": f"{figures['exact_units_per_s'] / 1e3:.0f} k units/s = "
+                   f"{figures['speedup_exact_over_brute_force']:.1f}x the brute force, max error "
+                   f"{figures['exact_max_abs_error_deg']:.1g} deg; {figures['chunked_units']:.0e}"
+                   f" units in chunks of 4096: {figures['chunked_seconds']:.1f} s, "
+                   f"{figures['chunked_peak_traced_MB']:.0f} MB peak traced memory",
+        "baseline": f"numpy brute force on {figures['angles_per_unit_brute_force']} angles "
+                    f"(sin/cos once): {figures['brute_force_units_per_s'] / 1e3:.1f} k units/s, "
+                    f"max error {figures['brute_force_max_abs_error_deg']:.1g} deg",
+    }]
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="fewer units and 10^5 in chunks")
@@ -144,7 +162,16 @@ def main() -> None:
     _, peak_bytes = tracemalloc.get_traced_memory()
     tracemalloc.stop()
 
-    figures = {
+    load_start = os.getloadavg()[0]
+    figures: dict[str, Any] = {
+        "benchmark": "bench_budget.py",
+        "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
+        "machine": {"platform": platform.platform(), "cpus": os.cpu_count(),
+                    "numpy": np.__version__,
+                    "blas_threads": os.environ.get("OPENBLAS_NUM_THREADS", "unset"),
+                    "load_1min_start": load_start},
+        "quick": args.quick,
+        "rounds": rounds,
         "units": n_units,
         "angles_per_unit_brute_force": N_ANGLES,
         "exact_units_per_s": n_units / float(np.median(exact_times)),
@@ -160,6 +187,8 @@ def main() -> None:
         "chunked_values_MB": mc.values.nbytes / 1e6,
         "chunked_yield": mc.yield_fraction,
     }
+    figures["machine"]["load_1min_end"] = os.getloadavg()[0]
+    figures["readme_rows"] = readme_rows(figures)
     if args.json:
         print(json.dumps(figures, indent=2))
         return

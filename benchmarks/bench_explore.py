@@ -19,8 +19,11 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
+import platform
 import statistics
 import time
+from typing import Any
 
 import numpy as np
 
@@ -107,12 +110,42 @@ def timed(fn: object, items: list[Distortion]) -> tuple[float, list[object]]:
     return statistics.median(times) * 1e3, results
 
 
+def readme_rows(data: dict[str, Any]) -> list[dict[str, str]]:
+    """The README table's row, formatted from the figures just measured."""
+    rows = data["rows"]
+
+    def span(values: list[float], fmt: str) -> str:
+        low, high = f"{min(values):{fmt}}", f"{max(values):{fmt}}"
+        return low if low == high else f"{low}-{high}"
+
+    def ms(pick: list[dict[str, Any]]) -> str:
+        return span([r["quaderr_ms"] for r in pick], ".0f")
+
+    plain = [r for r in rows if r["input_harmonics"] == 0]
+    inside = [r for r in rows if r["input_harmonics"] > 0 and not r["origin_outside"]]
+    outside = [r for r in rows if r["origin_outside"]]
+    under = sum(r["under_target"] for r in rows)
+    return [{
+        "what": f"explorer work per change ({data['points']} points, spectrum, metrics, "
+                f"attribution; median of {data['changes']} changes)",
+        "quaderr": f"{ms(plain)} ms without input harmonics, {ms(inside)} ms with 2-10 "
+                   f"(origin inside), {ms(outside)} ms with 2-10 and the origin outside; "
+                   f"{under} of {len(rows)} settings under {data['target_ms']:.0f} ms; grid "
+                   f"error {max(r['quaderr_grid_vs_atan2_deg'] for r in rows):.0e} deg",
+        "baseline": f"brute force on the same points (atan2, FFT, sample metrics): "
+                    f"{span([1 / r['ratio'] for r in rows], '.0f')}x faster, peak off by up to "
+                    f"{max(r['brute_peak_error_deg'] for r in rows):.2g} deg, spectrum by "
+                    f"{max(r['brute_spectrum_error_deg'] for r in rows):.0e} deg",
+    }]
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--changes", type=int, default=40)
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
     rng = np.random.default_rng(20261215)
+    load_start = os.getloadavg()[0]
     rows = []
     for n_input, outside in ((0, False), (2, False), (5, False), (10, False), (2, True),
                              (10, True)):
@@ -136,7 +169,17 @@ def main() -> None:
                      "brute_spectrum_error_deg": spec_gap * DEG,
                      "under_target": q_ms < TARGET_MS})
     if args.json:
-        print(json.dumps(rows, indent=2))
+        data: dict[str, Any] = {
+            "benchmark": "bench_explore.py",
+            "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
+            "machine": {"platform": platform.platform(), "cpus": os.cpu_count(),
+                        "numpy": np.__version__, "load_1min_start": load_start,
+                        "load_1min_end": os.getloadavg()[0]},
+            "changes": args.changes, "points": N_POINTS, "harmonics": N_HARMONICS,
+            "target_ms": TARGET_MS, "rows": rows,
+        }
+        data["readme_rows"] = readme_rows(data)
+        print(json.dumps(data, indent=2))
         return
     print(f"server work per change, median of {args.changes} changes, {N_POINTS} points, "
           f"{N_HARMONICS} error harmonics (target < {TARGET_MS:.0f} ms)")

@@ -279,6 +279,77 @@ def test_parseval_series_rounding_bound_holds_on_cancelling_pairs() -> None:
     assert tightest < 100, tightest
 
 
+def _cancelling_components(
+    radius: float, lean: float
+) -> tuple[np.ndarray, np.ndarray, float]:
+    """Weights, bases (the used ones) and DC of the components of ``_cancelling(radius, lean)``."""
+    fac = factorize(_cancelling(radius, lean))
+    comps = harmonic_components(fac, jump_points(fac))
+    keep = comps.weight[0] != 0
+    return comps.weight[0][keep], comps.base[0][keep], float(comps.dc[0])
+
+
+def test_parseval_head_rounding_bound_holds_on_cancelling_pairs() -> None:
+    # The stated rounding of the first DILOG_TERMS harmonics in _parseval_power,
+    # sqrt(sum_n e_n^2 / n^2) with |e_n| <= (m + 3 n + 2) EPS sum |c_a| |b_a|^n, must hold on
+    # cancelling root pairs (each n H_n cancels to ~0, its rounding does not), against n H_n in
+    # mpmath (40 digits) from the same float64 bases and weights, the float64 sum computed as
+    # _parseval_power does.  A worst case: 45x .. 150x the rounding seen, so /100 fails here.
+    import mpmath as mp
+
+    from quaderr.model.metrics import DILOG_TERMS
+
+    rng = np.random.default_rng(11)
+    tightest = np.inf
+    with mp.workdps(40):
+        for _ in range(12):
+            c, b, _ = _cancelling_components(np.sqrt(rng.uniform(0.6, 0.99)),
+                                             [0.0, 1e-14, 1e-9][rng.integers(3)])
+            cm, bm = [mp.mpc(x) for x in c], [mp.mpc(x) for x in b]
+            err2 = mp.mpf(0)
+            power_n = np.ones_like(b)
+            for n in range(1, DILOG_TERMS + 1):
+                power_n = power_n * b
+                term = c * power_n
+                total = term[0]
+                for j in range(1, term.size):
+                    total += term[j]
+                exact = mp.fsum(ci * bi**n for ci, bi in zip(cm, bm, strict=True))
+                err2 += abs(mp.mpc(total) - exact) ** 2 / n**2
+            _, _, head_error = _parseval_power(c[None], b[None])
+            off = float(mp.sqrt(err2))
+            assert off <= head_error[0], (off, head_error[0])
+            tightest = min(tightest, head_error[0] / off)
+    assert tightest < 100, tightest
+
+
+def test_direct_sum_rounding_bound_holds_on_cancelling_pairs() -> None:
+    # metrics._direct_power's stated bound on the rms (rounding of b^n = exp(n log b) and of the
+    # sums, plus the truncation) must hold on cancelling root pairs against the rms of the same
+    # float64 components in mpmath (40 digits; sum_{a,b} c_a conj(c_b) Li2(b_a conj(b_b))).
+    # A worst case: 23x .. 1e4x the error seen, so the rounding part /100 fails here.
+    import mpmath as mp
+
+    from quaderr.model.metrics import _direct_power
+
+    rng = np.random.default_rng(12)
+    tightest = np.inf
+    with mp.workdps(40):
+        for _ in range(12):
+            c, b, dc = _cancelling_components(np.sqrt(rng.uniform(0.3, 0.95)),
+                                              [0.0, 1e-14, 1e-9][rng.integers(3)])
+            power, bound = _direct_power(c, b, dc, 0.0)
+            cm, bm = [mp.mpc(x) for x in c], [mp.mpc(x) for x in b]
+            pairs = mp.fsum(ci * mp.conj(cj) * mp.polylog(2, bi * mp.conj(bj))
+                            for ci, bi in zip(cm, bm, strict=True)
+                            for cj, bj in zip(cm, bm, strict=True))
+            exact = float(mp.sqrt(mp.mpf(dc) ** 2 + mp.re(pairs) / 2))
+            off = abs(float(np.sqrt(dc * dc + power / 2)) - exact)
+            assert off <= bound, (off, bound)
+            tightest = min(tightest, bound / off)
+    assert tightest < 100, tightest
+
+
 def test_cancelling_root_pair_beyond_the_direct_sum_warns() -> None:
     # |r| = 0.9999: 2^16 direct terms do not reach; the warning states a bound that holds.
     d = _cancelling(0.9999, 0.0)
