@@ -181,6 +181,16 @@ MUTATIONS: list[tuple[str, str, str, str, str]] = [
 #: Why a row can stay green: the analysis behind each mutation that no test can catch, printed
 #: under the table for the rows that stayed green (keyed by the constant's label).
 NOTES: dict[str, str] = {
+    "metrics._undecided_stationary move bound W |f| / |w|^2": (
+        "Not analysed here (the extrema code of metrics.py is another branch's): /100 "
+        "understates how far eps may move inside an undecided window of stationary points, so "
+        "the peak warning (hidden > PEAK_TOL) fires 100x later; no test holds a window whose "
+        "move lies between PEAK_TOL and 100 PEAK_TOL. Reported to the owner."),
+    "_clusters roots counted within their radius of the circle": (
+        "Not analysed here (_clusters.py is another branch's): /100 leaves out of the root "
+        "uncertainty the roots within 1..100 % of their pair radius of the circle (on neither "
+        "side for sure) whose partner is on the same side; no test holds such a root. "
+        "Reported to the owner."),
     "theory.crossing_points undecided window matters (Re w <= 2 sigma_w)": (
         "Not proven harmless. /100 drops the undecided near-tangencies of Im w with "
         "0.02 sigma_w < Re w <= 2 sigma_w, i.e. a tangency of the curve to the real axis "
