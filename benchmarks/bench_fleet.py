@@ -277,6 +277,7 @@ def main() -> None:
     if args.child:
         print(json.dumps(child(args.child, args.dir, args.repeats, args.workers)))
         return
+    started, load_start = time.time(), os.getloadavg()[0]
     base = args.dir or Path(tempfile.mkdtemp(prefix="bench-fleet-"))
     configs = [("plain loop", "plain", 1), ("fleet --workers 1", "serial", 1),
                ("LocalCluster 1 worker", "cluster", 1), ("LocalCluster 2 workers", "cluster", 2)]
@@ -355,9 +356,11 @@ def main() -> None:
                    loadavg_before=before, loadavg_after=os.getloadavg()[0])
     load = os.getloadavg()
     data: dict[str, Any] = {
-        "benchmark": "bench_fleet.py", "date": time.strftime("%Y-%m-%d"),
+        "benchmark": "bench_fleet.py",
+        "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime(started)),
         "machine": {"platform": platform.platform(), "cpus": os.cpu_count(),
-                    "blas_threads": THREADS["OPENBLAS_NUM_THREADS"]},
+                    "blas_threads": THREADS["OPENBLAS_NUM_THREADS"],
+                    "load_1min_start": load_start, "load_1min": load[0]},
         "units": args.units if results else 0, "samples": args.samples,
         "results": results, "ratios": ratios, "rounds": rounds, "big": big,
         "targets": {"LocalCluster 1 / plain": 0.8, "LocalCluster 2 / LocalCluster 1": 1.6},

@@ -18,8 +18,8 @@ Usage::
     python benchmarks/readme_table.py a.json b.json   # use these files
     python benchmarks/readme_table.py --check         # exit 1 if README.md is not up to date
 
-``--run`` runs each script of :data:`ORDER` in benchmarks/ whose ``--help`` offers ``--json``
-and stores its output as ``benchmarks/results/<script>.json``.
+``--run`` runs each entry of :data:`RUNS` (script and options) whose ``--help`` offers
+``--json`` and stores its output as ``benchmarks/results/<stem>.json``.
 """
 
 from __future__ import annotations
@@ -42,9 +42,21 @@ END = "<!-- benchmark-table:end -->"
 #: Thread variables set for ``--run`` (``--blas-threads``): on a shared machine an
 #: oversubscribed threaded BLAS spins and makes BLAS-heavy calls 10-20x slower at random.
 THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
-#: Table order; other benchmarks with a JSON file follow in name order.
-ORDER = ("run.py", "bench_ellipse.py", "bench_correct.py", "bench_large_recording.py",
-         "bench_unit.py")
+#: What ``--run`` runs, in table order: (script, its options, the stem of its results file).
+#: ``benchmarks/results/<stem>.json`` of every stored result is made by one of these.
+RUNS: tuple[tuple[str, tuple[str, ...], str], ...] = (
+    ("run.py", (), "run"),
+    ("bench_ellipse.py", (), "bench_ellipse"),
+    ("bench_correct.py", (), "bench_correct"),
+    ("bench_large_recording.py", (), "bench_large_recording"),
+    ("bench_large_recording.py", ("--format", "parquet"), "bench_large_recording_parquet"),
+    ("bench_csv.py", (), "bench_csv"),
+    ("bench_unit.py", (), "bench_unit"),
+    ("bench_fleet.py", (), "bench_fleet"),
+)
+#: Table order (by the JSON's ``"benchmark"``); other benchmarks with a JSON file follow in
+#: name order.
+ORDER = tuple(dict.fromkeys(script for script, _, _ in RUNS))
 
 
 def supports_json(script: Path) -> bool:
@@ -55,24 +67,24 @@ def supports_json(script: Path) -> bool:
 
 
 def run_benchmarks(extra: dict[str, list[str]], threads: int | None) -> list[Path]:
-    """Run each benchmark of :data:`ORDER` that supports ``--json``; store its output."""
+    """Run each benchmark of :data:`RUNS` that supports ``--json``; store its output."""
     RESULTS.mkdir(exist_ok=True)
     env = dict(os.environ)
     if threads is not None:
         env.update({name: str(threads) for name in THREAD_VARIABLES})
     written = []
-    for name in ORDER:
+    for name, options, stem in RUNS:
         script = HERE / name
         if not script.is_file() or not supports_json(script):
             print(f"readme_table: {name} has no --json option; skipped", file=sys.stderr)
             continue
-        print(f"readme_table: running {name} --json ...", file=sys.stderr)
-        done = subprocess.run([sys.executable, str(script), "--json", *extra.get(name, [])],
-                              capture_output=True, text=True, check=False, env=env)
+        command = [sys.executable, str(script), "--json", *options, *extra.get(name, [])]
+        print(f"readme_table: running {' '.join(command[1:])} ...", file=sys.stderr)
+        done = subprocess.run(command, capture_output=True, text=True, check=False, env=env)
         if done.returncode != 0:
             raise SystemExit(f"readme_table: {name} failed:\n{done.stderr}")
         json.loads(done.stdout)  # refuse to store what is not JSON
-        target = RESULTS / f"{Path(name).stem}.json"
+        target = RESULTS / f"{stem}.json"
         atomic_write_text(target, done.stdout)
         written.append(target)
     return written
@@ -148,6 +160,9 @@ def table(results: list[dict[str, Any]]) -> str:
         where = f"{machine.get('cpus', '?')} CPUs" if machine else "machine not recorded"
         if machine.get("blas_threads"):
             where += f", BLAS threads {machine['blas_threads']}"
+        load = machine.get("load_1min", (machine.get("load_average") or [None])[0])
+        if load is not None:
+            where += f", 1-min load {load:.1f}"
         rel = Path(data["_file"]).resolve()
         shown = rel.relative_to(ROOT) if rel.is_relative_to(ROOT) else rel
         sources.append(f"`{shown}` ({data.get('date', 'undated')}, {where})")
@@ -172,7 +187,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("files", nargs="*", type=Path, help="JSON files (default: results/)")
     parser.add_argument("--run", action="store_true", help="run the --json benchmarks first")
-    parser.add_argument("--quick", action="store_true", help="with --run: run.py --quick")
+    parser.add_argument("--quick", action="store_true",
+                        help="with --run: run.py and bench_csv.py --quick")
     parser.add_argument("--blas-threads", type=int, default=1,
                         help="with --run: BLAS/OpenMP threads of every benchmark (0: leave as is)")
     parser.add_argument("--readme", type=Path, default=ROOT / "README.md")
@@ -180,7 +196,8 @@ def main() -> None:
                         help="do not write; exit 1 if the README table is out of date")
     args = parser.parse_args()
     if args.run:
-        paths = run_benchmarks({"run.py": ["--quick"]} if args.quick else {},
+        paths = run_benchmarks({"run.py": ["--quick"], "bench_csv.py": ["--quick"]}
+                               if args.quick else {},
                                args.blas_threads or None)
     else:
         paths = args.files or sorted(RESULTS.glob("*.json"))
