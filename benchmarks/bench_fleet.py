@@ -231,10 +231,12 @@ def readme_rows(data: dict[str, Any]) -> list[dict[str, str]]:
                        f"{ratios['LocalCluster 1 / plain']:.2f}x the loop (target >= 0.8x); "
                        f"2 workers {two['units_per_s']:.1f} units/s = "
                        f"{ratios['LocalCluster 2 / LocalCluster 1']:.2f}x 1 worker (target "
-                       f">= 1.6x); peak memory {min(memory):.0f}-{max(memory):.0f} MiB per "
-                       "worker",
+                       f">= 1.6x); CPU per unit (median over the rounds, workers included) "
+                       f"{one['cpu_ms_per_unit']:.1f} / {two['cpu_ms_per_unit']:.1f} ms; peak "
+                       f"memory {min(memory):.0f}-{max(memory):.0f} MiB per worker",
             "baseline": f"plain loop (`read_recording`, `Calibration.fit`, `cross_validate`, "
-                        f"`to_json`) {plain['units_per_s']:.1f} units/s; `--workers 1` "
+                        f"`to_json`) {plain['units_per_s']:.1f} units/s, "
+                        f"{plain['cpu_ms_per_unit']:.1f} ms CPU per unit; `--workers 1` "
                         f"{serial['units_per_s']:.1f} ({ratios['fleet --workers 1 / plain']:.2f}x);"
                         f" same per-unit figures (max diff "
                         f"{max(r['max_abs_diff_vs_plain_deg'] for r in results.values()):.1g} "
@@ -290,7 +292,7 @@ def main() -> None:
             make_units(base / "units" / "warm-up", 1, args.samples, seed=99)
         folders = []
         for k in range(args.rounds):
-            folder = base / "units" / f"round-{k}"
+            folder = base / "units" / f"round-{k}-{per_round}x{args.samples}"
             if not folder.is_dir():
                 make_units(folder, per_round, args.samples, seed=100 + k)
             folders.append(folder)
@@ -342,7 +344,7 @@ def main() -> None:
         }
     big: dict[str, float] | None = None
     if args.big:
-        folder = base / f"units-{args.big}"
+        folder = base / f"units-{args.big}x{args.samples}"
         if not folder.is_dir():
             start = time.perf_counter()
             make_units(folder, args.big, args.samples, seed=2)
