@@ -49,6 +49,7 @@ __all__ = [
     "correct_table",
     "exact_degrees",
     "exact_error_rows",
+    "exact_guarded_rows",
     "sincos_array",
     "wrapped_spread",
 ]
@@ -492,6 +493,65 @@ def _exact_blocked(theta: FloatArray, a: FloatArray, b: FloatArray, out: FloatAr
                 u = qr[i]
                 v = qi[i]
                 out[r, start + i] = _wrap_pi(atan2_kernel(x * v + y * u, x * u - y * v))
+    return bad
+
+
+@_jit
+def exact_guarded_rows(theta: FloatArray, a: FloatArray, b: FloatArray, limit2: FloatArray,
+                       out: FloatArray) -> int:
+    """:func:`exact_error_rows` (blocked), ``nan`` where ``|A|^2 |B|^2 < limit2[r]``.
+
+    The rows of ``exact_error`` whose root form may lose digits next to the origin
+    (:mod:`quaderr.model._direct`): the caller evaluates the flagged samples by the direct
+    form.  A select per sample, so the loops still vectorise.
+    """
+    rows, n = theta.shape
+    deg_a = a.shape[1] - 1
+    deg_b = b.shape[1] - 1
+    bad = 0
+    cb = np.empty(BLOCK)
+    sb = np.empty(BLOCK)
+    pr = np.empty(BLOCK)
+    pi = np.empty(BLOCK)
+    qr = np.empty(BLOCK)
+    qi = np.empty(BLOCK)
+    for r in range(rows):
+        a_re, a_im, b_re, b_im = a[r, 0, 0], a[r, 0, 1], b[r, 0, 0], b[r, 0, 1]
+        lim = limit2[r]
+        for start in range(0, n, BLOCK):
+            m = min(BLOCK, n - start)
+            for i in range(m):
+                t = theta[r, start + i]
+                bad += not abs(t) <= SINCOS_LIMIT
+                c, s = sincos_kernel(t)
+                cb[i] = c
+                sb[i] = s
+                pr[i] = a_re
+                pi[i] = a_im
+                qr[i] = b_re
+                qi[i] = b_im
+            for k in range(1, deg_a + 1):
+                k_re, k_im = a[r, k, 0], a[r, k, 1]
+                for i in range(m):
+                    x = pr[i]
+                    y = pi[i]
+                    pr[i] = x * cb[i] + y * sb[i] + k_re
+                    pi[i] = y * cb[i] - x * sb[i] + k_im
+            for k in range(1, deg_b + 1):
+                k_re, k_im = b[r, k, 0], b[r, k, 1]
+                for i in range(m):
+                    x = qr[i]
+                    y = qi[i]
+                    qr[i] = x * cb[i] - y * sb[i] + k_re
+                    qi[i] = y * cb[i] + x * sb[i] + k_im
+            for i in range(m):
+                x = pr[i]
+                y = pi[i]
+                u = qr[i]
+                v = qi[i]
+                size2 = (x * x + y * y) * (u * u + v * v)
+                value = _wrap_pi(atan2_kernel(x * v + y * u, x * u - y * v))
+                out[r, start + i] = math.nan if size2 < lim else value
     return bad
 
 

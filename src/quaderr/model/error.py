@@ -16,6 +16,15 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from quaderr.model._direct import (
+    EPS,
+    ROOT_FLOOR,
+    Guard,
+    direct_error,
+    guard,
+    long_expand,
+    maybe_guarded,
+)
 from quaderr.model._kernels import compiled
 from quaderr.model.distortion import Distortion, _check_theta
 from quaderr.model.theory import factorize
@@ -23,6 +32,7 @@ from quaderr.model.theory import factorize
 __all__ = ["CHUNK", "angle_error", "exact_error", "sincos", "wrap"]
 
 FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
 
 #: Samples per chunk: 2^14 float64 = 128 KiB per buffer, which keeps the working set in L2.
 CHUNK = 1 << 14
@@ -328,14 +338,19 @@ def exact_error(theta: ArrayLike, d: Distortion) -> FloatArray:
     wind = expand(fac.winding.astype(np.float64))
     out = np.empty((rows, n), dtype=np.float64)
     fast = compiled(_COMPILED, flat.size)
+    guarded = _near_origin_guard(fac, expand, used_slots, rho_re, rho_im, sgn, wind, rows)
     if fast is not None:
         a, b = _two_sided(used_slots, rho_re, rho_im, sgn, const, wind, fast.exact_degrees)
         if fast.exact_error_rows(flat, a, b, out) == 0:
+            if guarded.rows.size:
+                _guard_compiled(fast, flat, a, b, guarded, out)
             return out.reshape(shape)
     max_wind = int(np.max(np.abs(wind))) if wind.size else 0
-    if 2 * len(used_slots) + 2 * max_wind <= _MAX_DEGREE:
+    if 2 * len(used_slots) + 2 * max_wind <= _MAX_DEGREE and not guarded.rows.size:
         _exact_kernel(flat, used_slots, rho_re, rho_im, sgn, const, wind, max_wind, out)
         return out.reshape(shape)
+    watch = np.zeros(rows, dtype=bool)
+    watch[guarded.rows] = True
     for r0, r1, c0, c1 in _blocks(rows, n):
         t = flat[r0:r1, c0:c1]
         c, s = sincos(t)
@@ -343,6 +358,8 @@ def exact_error(theta: ArrayLike, d: Distortion) -> FloatArray:
         re = np.empty_like(c)
         im = np.empty_like(c)
         term = np.empty_like(c)
+        check = bool(np.any(watch[r0:r1]))
+        inverse = np.zeros_like(c) if check else None  # sum_j 1 / |f_j| (rounding bound)
         for j in used_slots:
             a, b = rho_re[j][r0:r1], rho_im[j][r0:r1]
             # 1 - rho e^{-it} = (1 - a c - b s) + i (a s - b c)
@@ -354,11 +371,70 @@ def exact_error(theta: ArrayLike, d: Distortion) -> FloatArray:
             np.arctan2(im, re, out=term)
             term *= sgn[j][r0:r1]
             acc += term
+            if inverse is not None:
+                with np.errstate(divide="ignore"):
+                    inverse += np.where(sgn[j][r0:r1] != 0, 1.0 / np.hypot(re, im), 0.0)
         # wrap to (-pi, pi]
         block = out[r0:r1, c0:c1]
         np.subtract(acc, TWO_PI * np.round(acc / TWO_PI), out=block)
         _finish_wrap(block)
+        if inverse is not None:
+            _guard_numpy(t, block, 4.0 * EPS * inverse, guarded, np.arange(r0, r1), watch[r0:r1])
     return out.reshape(shape)
+
+
+def _near_origin_guard(
+    fac: Any,
+    expand: Callable[[ArrayLike], FloatArray],
+    used_slots: list[int],
+    rho_re: dict[int, FloatArray],
+    rho_im: dict[int, FloatArray],
+    sgn: dict[int, FloatArray],
+    wind: FloatArray,
+    rows: int,
+) -> Guard:
+    """The rows of exact_error whose root form may lose digits next to the origin (_direct)."""
+    none = Guard(rows=np.zeros(0, np.int64), threshold=np.zeros(rows),
+                 gamma=np.zeros((rows, 1), np.complex128))
+    if not used_slots:
+        return none
+    rho_abs = np.concatenate([np.hypot(rho_re[j], rho_im[j]) * (sgn[j] != 0)
+                              for j in used_slots], axis=1)
+    degree = np.sum(rho_abs > 0, axis=1) + np.abs(wind[:, 0])
+    if not np.any(maybe_guarded(rho_abs, degree)):
+        return none
+    a, b = _two_sided(used_slots, rho_re, rho_im, sgn, expand(fac.constant), wind,
+                      lambda deg_a, deg_b: (deg_a, deg_b))
+    sum_a = np.sum(np.hypot(a[..., 0], a[..., 1]), axis=-1)
+    sum_b = np.sum(np.hypot(b[..., 0], b[..., 1]), axis=-1)
+    gamma = np.asarray(fac.gamma)
+    gamma_rows = np.concatenate([expand(gamma[..., k].real) + 1j * expand(gamma[..., k].imag)
+                                 for k in range(gamma.shape[-1])], axis=1)
+    return guard(gamma_rows, rho_abs, sum_a, sum_b, degree.astype(np.float64))
+
+
+def _guard_compiled(fast: Any, flat: FloatArray, a: FloatArray, b: FloatArray, g: Guard,
+                    out: FloatArray) -> None:
+    """Guarded rows of the compiled path: the direct form where ``|AB| < threshold``."""
+    sub = np.ascontiguousarray(flat[g.rows])
+    part = np.empty_like(sub)
+    limit2 = np.square(g.threshold[g.rows])
+    fast.exact_guarded_rows(sub, np.ascontiguousarray(a[g.rows]),
+                            np.ascontiguousarray(b[g.rows]), limit2, part)
+    flagged = np.isnan(part)
+    if np.any(flagged):
+        row, col = np.nonzero(flagged)
+        part[row, col] = direct_error(g.gamma[g.rows[row]], sub[row, col])[0]
+    out[g.rows] = part
+
+
+def _guard_numpy(t: FloatArray, block: FloatArray, bound: FloatArray, g: Guard,
+                 rows: IntArray, watch: NDArray[np.bool_]) -> None:
+    """Guarded rows of the numpy path: the direct form where the root form's bound is large."""
+    flagged = watch[:, None] & (bound > ROOT_FLOOR)
+    if np.any(flagged):
+        row, col = np.nonzero(flagged)
+        block[row, col] = direct_error(g.gamma[rows[row]], t[row, col])[0]
 
 
 def _two_sided(
@@ -397,10 +473,7 @@ def _two_sided(
     def expand(first: NDArray[np.complex128], degree: int, roots: list[NDArray[np.complex128]],
                shift: NDArray[np.int64]) -> FloatArray:
         # lowest degree first: multiply by (1 - x_j w) per root (x_j = 0: the identity)
-        low = np.zeros((rows, degree + 1), dtype=np.complex128)
-        low[:, 0] = first
-        for x in roots:
-            low[:, 1:] -= x[:, None] * low[:, :-1].copy()
+        low = long_expand(first, roots, degree)
         for k in np.unique(shift[shift > 0]):  # times w^shift
             sel = shift == k
             low[sel] = np.concatenate([np.zeros((int(sel.sum()), int(k))), low[sel, :-k]], 1)
