@@ -83,19 +83,32 @@ class Guard:
 
 
 def long_expand(first: ComplexArray, roots: list[ComplexArray], degree: int) -> ComplexArray:
-    """``first * prod_j (1 - x_j w)`` per row, ascending, in long double, rounded to complex128.
+    """``first * prod_j (1 - x_j w)`` per row, ascending (complex128).
 
-    The float64 expansion rounds each coefficient by up to ``~n EPS prod_j (1 + |x_j|)``, which
-    for many roots near the unit circle is ``2^n`` times the size of the result's coefficients
-    (measured: 4e-12 rad of error at |z| = 0.5 for a K = 15 curve).  Long double (64-bit
-    mantissa on x86; float64 where the platform has none) leaves ``2^-11`` of that.
+    The float64 expansion rounds the coefficients by up to ``~n EPS |first| prod_j (1 + |x_j|)``
+    in all, which for many roots near the unit circle is up to ``2^n`` times the size of the
+    result's coefficients (measured: 4e-12 rad of error at |z| = 0.5 for a K = 15 curve).
+    Rows where that growth exceeds twice the coefficient sum (the expansion's rounding then
+    exceeds the Horner bound ``2 d EPS sum|a|`` of their evaluation) are expanded again in long
+    double (64-bit mantissa on x86, float64 where the platform has none), which leaves
+    ``2^-11`` of it; the others (every row of a small distortion) keep float64.
     """
     rows = first.shape[0]
-    low = np.zeros((rows, degree + 1), dtype=np.clongdouble)
+    low = np.zeros((rows, degree + 1), dtype=np.complex128)
     low[:, 0] = first
     for x in roots:
-        low[:, 1:] -= x.astype(np.clongdouble)[:, None] * low[:, :-1].copy()
-    return low.astype(np.complex128)
+        low[:, 1:] -= x[:, None] * low[:, :-1].copy()
+    if not roots:
+        return low
+    growth = np.abs(first) * np.prod(1.0 + np.abs(np.stack(roots, axis=-1)), axis=-1)
+    redo = np.flatnonzero(growth > 2.0 * np.sum(np.abs(low), axis=-1))
+    if redo.size:
+        wide = np.zeros((redo.size, degree + 1), dtype=np.clongdouble)
+        wide[:, 0] = first[redo]
+        for x in roots:
+            wide[:, 1:] -= x[redo].astype(np.clongdouble)[:, None] * wide[:, :-1].copy()
+        low[redo] = wide.astype(np.complex128)
+    return low
 
 
 def guard(
@@ -126,16 +139,17 @@ def guard(
 
 
 def maybe_guarded(rho_abs: FloatArray, degree: FloatArray) -> NDArray[np.bool_]:
-    """Rows that :func:`guard` may guard, from ``sum|a| sum|b| <= prod_j (1 + |rho_j|)``.
+    """Rows that :func:`guard` may guard: a superset, from cheap bounds (a per-call prefilter).
 
-    A cheap prefilter: the rows it excludes need no expansion of ``A`` and ``B`` at all.
+    ``sum|a| sum|b| <= prod_j (1 + |rho_j|)`` and ``sum_j 1 / (1 - |rho_j|) <= n / min_j (1 -
+    |rho_j|)``; unused slots (``|rho| = 0``) count 1 in both products and ``n`` is the number of
+    slots.  The rows it excludes need no expansion of ``A`` and ``B`` at all.
     """
-    gap = np.clip(1.0 - rho_abs, 0.0, None)
-    lowest = np.prod(gap, axis=-1)
-    bound = 4.0 * (degree + 1) * np.prod(1.0 + rho_abs, axis=-1) * EPS / ROOT_FLOOR
-    with np.errstate(divide="ignore"):
-        factor_bound = 4.0 * EPS * np.sum(np.where(rho_abs > 0, 1.0 / gap, 0.0), axis=-1)
-    return np.asarray((lowest < bound) | (factor_bound > ROOT_FLOOR))
+    gap = 1.0 - rho_abs
+    lowest = gap.prod(axis=-1)
+    bound = (4.0 * EPS / ROOT_FLOOR) * (degree + 1) * (1.0 + rho_abs).prod(axis=-1)
+    near = gap.min(axis=-1, initial=1.0) < (4.0 * EPS / ROOT_FLOOR) * rho_abs.shape[-1]
+    return np.asarray((lowest < bound) | near)
 
 
 def direct_error(gamma: ComplexArray, theta: FloatArray) -> tuple[FloatArray, FloatArray]:

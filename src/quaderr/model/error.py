@@ -338,7 +338,8 @@ def exact_error(theta: ArrayLike, d: Distortion) -> FloatArray:
     wind = expand(fac.winding.astype(np.float64))
     out = np.empty((rows, n), dtype=np.float64)
     fast = compiled(_COMPILED, flat.size)
-    guarded = _near_origin_guard(fac, expand, used_slots, rho_re, rho_im, sgn, wind, rows)
+    guarded = _near_origin_guard(fac, expand, (rho, sign), used_slots, (rho_re, rho_im, sgn),
+                                 wind, rows)
     if fast is not None:
         a, b = _two_sided(used_slots, rho_re, rho_im, sgn, const, wind, fast.exact_degrees)
         if fast.exact_error_rows(flat, a, b, out) == 0:
@@ -383,26 +384,36 @@ def exact_error(theta: ArrayLike, d: Distortion) -> FloatArray:
     return out.reshape(shape)
 
 
+_NO_GUARD = Guard(rows=np.zeros(0, np.int64), threshold=np.zeros(0),
+                  gamma=np.zeros((0, 1), np.complex128))
+
+
 def _near_origin_guard(
     fac: Any,
     expand: Callable[[ArrayLike], FloatArray],
+    batch_roots: tuple[NDArray[np.complex128], FloatArray],
     used_slots: list[int],
-    rho_re: dict[int, FloatArray],
-    rho_im: dict[int, FloatArray],
-    sgn: dict[int, FloatArray],
+    parts: tuple[dict[int, FloatArray], dict[int, FloatArray], dict[int, FloatArray]],
     wind: FloatArray,
     rows: int,
 ) -> Guard:
-    """The rows of exact_error whose root form may lose digits next to the origin (_direct)."""
-    none = Guard(rows=np.zeros(0, np.int64), threshold=np.zeros(rows),
-                 gamma=np.zeros((rows, 1), np.complex128))
+    """The rows of exact_error whose root form may lose digits next to the origin (_direct).
+
+    ``batch_roots`` is ``(rho, sign)`` of the batch (the prefilter runs on the batch, before
+    any per-row expansion), ``parts`` the per-row ``(rho_re, rho_im, sgn)``.
+    """
+    none = _NO_GUARD
+    rho, _ = batch_roots  # rho is 0 in unused slots
     if not used_slots:
         return none
+    size = np.abs(rho).reshape(-1, rho.shape[-1])
+    turns = np.abs(np.asarray(fac.winding)).reshape(-1)
+    if not maybe_guarded(size, (size > 0).sum(axis=-1) + turns).any():
+        return none
+    rho_re, rho_im, sgn = parts
     rho_abs = np.concatenate([np.hypot(rho_re[j], rho_im[j]) * (sgn[j] != 0)
                               for j in used_slots], axis=1)
     degree = np.sum(rho_abs > 0, axis=1) + np.abs(wind[:, 0])
-    if not np.any(maybe_guarded(rho_abs, degree)):
-        return none
     a, b = _two_sided(used_slots, rho_re, rho_im, sgn, expand(fac.constant), wind,
                       lambda deg_a, deg_b: (deg_a, deg_b))
     sum_a = np.sum(np.hypot(a[..., 0], a[..., 1]), axis=-1)
