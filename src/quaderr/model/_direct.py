@@ -100,8 +100,14 @@ def long_expand(first: ComplexArray, roots: list[ComplexArray], degree: int) -> 
         low[:, 1:] -= x[:, None] * low[:, :-1].copy()
     if not roots:
         return low
-    growth = np.abs(first) * np.prod(1.0 + np.abs(np.stack(roots, axis=-1)), axis=-1)
-    redo = np.flatnonzero(growth > 2.0 * np.sum(np.abs(low), axis=-1))
+    if rows == 1:  # one distortion: Python floats (the per-call cost of numpy ufuncs)
+        growth = abs(complex(first[0]))
+        for x in roots:
+            growth *= 1.0 + abs(complex(x[0]))
+        redo = np.flatnonzero([growth > 2.0 * float(np.abs(low).sum())])
+    else:
+        growth_rows = np.abs(first) * np.prod(1.0 + np.abs(np.stack(roots, axis=-1)), axis=-1)
+        redo = np.flatnonzero(growth_rows > 2.0 * np.sum(np.abs(low), axis=-1))
     if redo.size:
         wide = np.zeros((redo.size, degree + 1), dtype=np.clongdouble)
         wide[:, 0] = first[redo]
@@ -145,6 +151,16 @@ def maybe_guarded(rho_abs: FloatArray, degree: FloatArray) -> NDArray[np.bool_]:
     |rho_j|)``; unused slots (``|rho| = 0``) count 1 in both products and ``n`` is the number of
     slots.  The rows it excludes need no expansion of ``A`` and ``B`` at all.
     """
+    if rho_abs.shape[0] == 1:  # one distortion: Python floats (the per-call cost of numpy ufuncs)
+        sizes = rho_abs[0].tolist()
+        low, grow, least = 1.0, 1.0, 1.0
+        for size in sizes:
+            low *= 1.0 - size
+            grow *= 1.0 + size
+            least = min(least, 1.0 - size)
+        scale = 4.0 * EPS / ROOT_FLOOR
+        return np.array([low < scale * (float(degree[0]) + 1) * grow
+                         or least < scale * len(sizes)])
     gap = 1.0 - rho_abs
     lowest = gap.prod(axis=-1)
     bound = (4.0 * EPS / ROOT_FLOOR) * (degree + 1) * (1.0 + rho_abs).prod(axis=-1)
