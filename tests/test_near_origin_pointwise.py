@@ -130,3 +130,22 @@ def test_compiled_expansion_exact_away_from_the_origin() -> None:
     with use_kernels("numpy"):
         reference = exact_error(theta[far], REVIEWED)
     assert float(np.max(np.abs(wrap(fast - reference)))) <= 1e-13  # test_kernels.PATHS_AGREE
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_guarded_rows_of_a_batch_match_their_single_members(mode: str) -> None:
+    """The guard is per row: guarded, unguarded and shared/own theta rows as one by one."""
+    fields = {name: getattr(REVIEWED, name) for name in (
+        "sin_offset", "cos_amplitude", "sin_amplitude", "cos_phase", "sin_phase")}
+    offsets = np.array([REVIEWED.cos_offset, 0.3, REVIEWED.cos_offset + 1e-9])
+    theta = np.concatenate([0.1595335792613634 + 1.6e-8 * np.arange(-4.0, 5.0),
+                            np.linspace(-3, 3, 50)])
+    own = np.stack([theta, theta[::-1], theta])
+    batch = Distortion(cos_offset=offsets, cos_harmonics=REVIEWED.cos_harmonics, **fields)
+    with use_kernels(mode):  # type: ignore[arg-type]
+        shared, paired = exact_error(theta, batch), exact_error(own, batch)
+        for i, offset in enumerate(offsets):
+            member = Distortion(cos_offset=float(offset), cos_harmonics=REVIEWED.cos_harmonics,
+                                **fields)
+            np.testing.assert_array_equal(shared[i], exact_error(theta, member))
+            np.testing.assert_array_equal(paired[i], exact_error(own[i], member))
