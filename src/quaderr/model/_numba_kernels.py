@@ -20,7 +20,8 @@ The vector width: on AVX-512 CPUs numba is asked for 512-bit vectors before its 
 compilation (:func:`_prefer_512_bit_vectors`, :data:`WIDE_VECTORS`).
 
 :func:`wrapped_spread` (the one-pass statistics of :mod:`quaderr.sensor.assessment`) inlines
-both.
+both; :func:`exact_guarded_rows` is the blocked exact_error kernel that flags (``nan``) the
+samples next to the origin that :mod:`quaderr.model._direct` evaluates by the direct form.
 
 Every kernel is compiled with ``cache=True`` (the first call of a fresh install compiles it,
 later processes load it from ``__pycache__``), ``nogil=True`` (threads calling it run in

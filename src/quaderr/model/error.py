@@ -319,6 +319,13 @@ def exact_error(theta: ArrayLike, d: Distortion) -> FloatArray:
     factors are multiplied out once per distortion into a polynomial in ``e^{-i theta}`` (the
     roots inside) and one in ``e^{i theta}`` (those outside), evaluated by Horner's rule
     (:func:`_two_sided`).
+
+    Next to the origin the root form rounds relative to its smallest factor, which for large
+    high-order coefficients is far below ``|z| / sum|gamma_k|``; in the rows where its rounding
+    bound can exceed 0.5e-9 deg, the samples where it does are evaluated by the direct Laurent
+    form ``Arg(sum_k gamma_k e^{i (k - 1) theta})`` instead (:mod:`quaderr.model._direct`,
+    docs/theory.md 6.10), so the result is within ``max(1e-9 deg, 1e-13 deg sum|gamma| / |z|)``
+    and as accurate as atan2 of the float64 signals.
     """
     if not isinstance(d, Distortion):
         raise TypeError(f"d must be a Distortion, got {type(d).__name__}")
