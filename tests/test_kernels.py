@@ -194,12 +194,18 @@ def test_exact_error_runs_compiled_beyond_eight_factors(
     """Orders 5 and 9 (10 and 18 roots) take the compiled kernels, not the numpy fallback."""
     seen: list[tuple[int, int]] = []
     kernel = numba_kernels.exact_error_rows
+    guarded = numba_kernels.exact_guarded_rows  # rows the near-origin guard watches
 
     def spy(theta, a, b, out):  # type: ignore[no-untyped-def]
         seen.append((a.shape[1] - 1, b.shape[1] - 1))
         return kernel(theta, a, b, out)
 
+    def guarded_spy(theta, a, b, limit2, out):  # type: ignore[no-untyped-def]
+        seen.append((a.shape[1] - 1, b.shape[1] - 1))
+        return guarded(theta, a, b, limit2, out)
+
     monkeypatch.setattr(numba_kernels, "exact_error_rows", spy)
+    monkeypatch.setattr(numba_kernels, "exact_guarded_rows", guarded_spy)
     theta = np.linspace(-4, 4, 101)
     for name in ("order 5", "order 9"):
         exact_error(theta, DISTORTIONS[name])

@@ -75,11 +75,18 @@ class Guard:
         compiled kernel flags the samples with ``|AB| < threshold``.
     gamma : complex ndarray, shape ``(rows, 2K + 1)``
         The Laurent coefficients per row.
+    candidate : bool ndarray, shape ``(rows, slots)``
+        The roots whose factor can be small enough to matter (numpy path): the others, with
+        ``4 EPS / (1 - |rho_j|) <= ROOT_FLOOR / (2 n)``, enter its bound as ``far``.
+    far : ndarray, shape ``(rows,)``
+        ``sum_j 1 / (1 - |rho_j|)`` over the other roots (``|f_j| >= 1 - |rho_j|``).
     """
 
     rows: IntArray
     threshold: FloatArray
     gamma: ComplexArray
+    candidate: NDArray[np.bool_]
+    far: FloatArray
 
 
 def long_expand(first: ComplexArray, roots: list[ComplexArray], degree: int) -> ComplexArray:
@@ -111,8 +118,9 @@ def long_expand(first: ComplexArray, roots: list[ComplexArray], degree: int) -> 
     if redo.size:
         wide = np.zeros((redo.size, degree + 1), dtype=np.clongdouble)
         wide[:, 0] = first[redo]
-        for x in roots:
-            wide[:, 1:] -= x[redo].astype(np.clongdouble)[:, None] * wide[:, :-1].copy()
+        factors = np.stack(roots, axis=-1)[redo].astype(np.clongdouble)
+        for j in range(factors.shape[-1]):
+            wide[:, 1:] -= factors[:, j, None] * wide[:, :-1].copy()
         low[redo] = wide.astype(np.complex128)
     return low
 
@@ -123,6 +131,7 @@ def guard(
     sum_a: FloatArray,
     sum_b: FloatArray,
     degree: FloatArray,
+    dominant: FloatArray | None = None,
 ) -> Guard:
     """The guard of each row (see the module docstring).
 
@@ -131,17 +140,27 @@ def guard(
     coefficient sums of ``A`` and ``B`` and ``degree`` ``deg A + deg B`` per row.  A row is
     guarded where either root form may exceed :data:`ROOT_FLOOR` somewhere on the circle
     (compiled: ``prod (1 - |rho|) < threshold``; numpy: ``4 EPS sum_j 1 / (1 - |rho_j|) >
-    ROOT_FLOOR``).
+    ROOT_FLOOR``).  ``dominant`` (optional, per row) is a second lower bound of ``|AB|`` on
+    the circle: ``max(0, 2 max_k |a_k| - sum|a|) max(0, 2 max_k |b_k| - sum|b|)`` (one
+    coefficient larger than all the others together cannot be cancelled on ``|w| = 1``), far
+    sharper than ``prod (1 - |rho_j|)`` for roots spread evenly round a circle.
     """
     kappa_r = 4.0 * (degree + 1) * sum_a * sum_b
     threshold = EPS * kappa_r / ROOT_FLOOR
     gap = np.clip(1.0 - rho_abs, 0.0, None)
     lowest = np.prod(gap, axis=-1)  # |AB| >= this on the whole circle
+    if dominant is not None:
+        lowest = np.maximum(lowest, dominant)
     with np.errstate(divide="ignore"):
         factor_bound = 4.0 * EPS * np.sum(np.where(rho_abs > 0, 1.0 / gap, 0.0), axis=-1)
     needed = (lowest < threshold) | (factor_bound > ROOT_FLOOR)
     rows = np.flatnonzero(needed)
-    return Guard(rows=rows, threshold=np.where(needed, threshold, 0.0), gamma=gamma)
+    slots = max(rho_abs.shape[-1], 1)
+    candidate = (rho_abs > 0) & (4.0 * EPS * 2 * slots >= ROOT_FLOOR * gap)
+    with np.errstate(divide="ignore"):
+        far = np.sum(np.where((rho_abs > 0) & ~candidate, 1.0 / gap, 0.0), axis=-1)
+    return Guard(rows=rows, threshold=np.where(needed, threshold, 0.0), gamma=gamma,
+                 candidate=candidate, far=far)
 
 
 def maybe_guarded(rho_abs: FloatArray, degree: FloatArray) -> NDArray[np.bool_]:

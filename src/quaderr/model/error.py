@@ -345,14 +345,20 @@ def exact_error(theta: ArrayLike, d: Distortion) -> FloatArray:
     wind = expand(fac.winding.astype(np.float64))
     out = np.empty((rows, n), dtype=np.float64)
     fast = compiled(_COMPILED, flat.size)
-    guarded = _near_origin_guard(fac, expand, (rho, sign), used_slots, (rho_re, rho_im, sgn),
-                                 wind, rows)
     if fast is not None:
         a, b = _two_sided(used_slots, rho_re, rho_im, sgn, const, wind, fast.exact_degrees)
-        if fast.exact_error_rows(flat, a, b, out) == 0:
+        guarded = _near_origin_guard(fac, expand, (rho, sign), used_slots,
+                                     (rho_re, rho_im, sgn), wind, rows, (a, b))
+        if guarded.rows.size == rows:  # every row guarded: one pass, the flagging kernel
+            if _guard_compiled(fast, flat, a, b, guarded, out) == 0:
+                return out.reshape(shape)
+        elif fast.exact_error_rows(flat, a, b, out) == 0:
             if guarded.rows.size:
                 _guard_compiled(fast, flat, a, b, guarded, out)
             return out.reshape(shape)
+    else:
+        guarded = _near_origin_guard(fac, expand, (rho, sign), used_slots,
+                                     (rho_re, rho_im, sgn), wind, rows)
     max_wind = int(np.max(np.abs(wind))) if wind.size else 0
     if 2 * len(used_slots) + 2 * max_wind <= _MAX_DEGREE and not guarded.rows.size:
         _exact_kernel(flat, used_slots, rho_re, rho_im, sgn, const, wind, max_wind, out)
@@ -367,8 +373,9 @@ def exact_error(theta: ArrayLike, d: Distortion) -> FloatArray:
         im = np.empty_like(c)
         term = np.empty_like(c)
         check = bool(np.any(watch[r0:r1]))
-        inverse = np.zeros_like(c) if check else None  # sum_j 1 / |f_j| (rounding bound)
-        for j in used_slots:
+        # rounding bound: sum_j 1 / |f_j| over the candidate roots, the rest by 1 - |rho_j|
+        inverse = np.zeros_like(c) + guarded.far[r0:r1, None] if check else None
+        for slot, j in enumerate(used_slots):
             a, b = rho_re[j][r0:r1], rho_im[j][r0:r1]
             # 1 - rho e^{-it} = (1 - a c - b s) + i (a s - b c)
             np.multiply(a, c, out=re)
@@ -379,9 +386,9 @@ def exact_error(theta: ArrayLike, d: Distortion) -> FloatArray:
             np.arctan2(im, re, out=term)
             term *= sgn[j][r0:r1]
             acc += term
-            if inverse is not None:
+            if inverse is not None and np.any(cand := guarded.candidate[r0:r1, slot]):
                 with np.errstate(divide="ignore"):
-                    inverse += np.where(sgn[j][r0:r1] != 0, 1.0 / np.hypot(re, im), 0.0)
+                    inverse += np.where(cand[:, None], 1.0 / np.hypot(re, im), 0.0)
         # wrap to (-pi, pi]
         block = out[r0:r1, c0:c1]
         np.subtract(acc, TWO_PI * np.round(acc / TWO_PI), out=block)
@@ -392,7 +399,8 @@ def exact_error(theta: ArrayLike, d: Distortion) -> FloatArray:
 
 
 _NO_GUARD = Guard(rows=np.zeros(0, np.int64), threshold=np.zeros(0),
-                  gamma=np.zeros((0, 1), np.complex128))
+                  gamma=np.zeros((0, 1), np.complex128), candidate=np.zeros((0, 0), bool),
+                  far=np.zeros(0))
 
 
 def _near_origin_guard(
@@ -403,11 +411,13 @@ def _near_origin_guard(
     parts: tuple[dict[int, FloatArray], dict[int, FloatArray], dict[int, FloatArray]],
     wind: FloatArray,
     rows: int,
+    expanded: tuple[FloatArray, FloatArray] | None = None,
 ) -> Guard:
     """The rows of exact_error whose root form may lose digits next to the origin (_direct).
 
     ``batch_roots`` is ``(rho, sign)`` of the batch (the prefilter runs on the batch, before
-    any per-row expansion), ``parts`` the per-row ``(rho_re, rho_im, sgn)``.
+    any per-row expansion), ``parts`` the per-row ``(rho_re, rho_im, sgn)``, ``expanded`` the
+    compiled path's ``(a, b)`` of :func:`_two_sided` (zero padding changes no sum), if any.
     """
     none = _NO_GUARD
     rho, _ = batch_roots  # rho is 0 in unused slots
@@ -421,29 +431,39 @@ def _near_origin_guard(
     rho_abs = np.concatenate([np.hypot(rho_re[j], rho_im[j]) * (sgn[j] != 0)
                               for j in used_slots], axis=1)
     degree = np.sum(rho_abs > 0, axis=1) + np.abs(wind[:, 0])
-    a, b = _two_sided(used_slots, rho_re, rho_im, sgn, expand(fac.constant), wind,
-                      lambda deg_a, deg_b: (deg_a, deg_b))
-    sum_a = np.sum(np.hypot(a[..., 0], a[..., 1]), axis=-1)
-    sum_b = np.sum(np.hypot(b[..., 0], b[..., 1]), axis=-1)
+    a, b = expanded or _two_sided(used_slots, rho_re, rho_im, sgn, expand(fac.constant), wind,
+                                  lambda deg_a, deg_b: (deg_a, deg_b))
+    size_a, size_b = np.hypot(a[..., 0], a[..., 1]), np.hypot(b[..., 0], b[..., 1])
+    sum_a, sum_b = np.sum(size_a, axis=-1), np.sum(size_b, axis=-1)
+    dominant = (np.maximum(0.0, 2 * np.max(size_a, axis=-1) - sum_a)
+                * np.maximum(0.0, 2 * np.max(size_b, axis=-1) - sum_b))
     gamma = np.asarray(fac.gamma)
     gamma_rows = np.concatenate([expand(gamma[..., k].real) + 1j * expand(gamma[..., k].imag)
                                  for k in range(gamma.shape[-1])], axis=1)
-    return guard(gamma_rows, rho_abs, sum_a, sum_b, degree.astype(np.float64))
+    return guard(gamma_rows, rho_abs, sum_a, sum_b, degree.astype(np.float64), dominant)
 
 
 def _guard_compiled(fast: Any, flat: FloatArray, a: FloatArray, b: FloatArray, g: Guard,
-                    out: FloatArray) -> None:
-    """Guarded rows of the compiled path: the direct form where ``|AB| < threshold``."""
-    sub = np.ascontiguousarray(flat[g.rows])
-    part = np.empty_like(sub)
+                    out: FloatArray) -> int:
+    """Guarded rows of the compiled path: the direct form where ``|AB| < threshold``.
+
+    Returns the kernel's count of ``|theta|`` beyond its range (the caller then takes numpy).
+    """
+    every = g.rows.size == flat.shape[0]
+    sub = flat if every else np.ascontiguousarray(flat[g.rows])
+    part = out if every else np.empty_like(sub)
     limit2 = np.square(g.threshold[g.rows])
-    fast.exact_guarded_rows(sub, np.ascontiguousarray(a[g.rows]),
-                            np.ascontiguousarray(b[g.rows]), limit2, part)
+    pick = (lambda x: x) if every else (lambda x: np.ascontiguousarray(x[g.rows]))
+    bad = int(fast.exact_guarded_rows(sub, pick(a), pick(b), limit2, part))
+    if bad:
+        return bad
     flagged = np.isnan(part)
     if np.any(flagged):
         row, col = np.nonzero(flagged)
         part[row, col] = direct_error(g.gamma[g.rows[row]], sub[row, col])[0]
-    out[g.rows] = part
+    if not every:
+        out[g.rows] = part
+    return 0
 
 
 def _guard_numpy(t: FloatArray, block: FloatArray, bound: FloatArray, g: Guard,
