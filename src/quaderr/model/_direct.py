@@ -26,7 +26,9 @@ Bounds (``EPS = 2^-52``, ``|w| = |v| = 1``; docs/theory.md 6.10):
   ``kappa_R = 4 (deg A + deg B + 1) sum|a| sum|b|`` (``|A| <= sum|a|``, ``|B| <= sum|b|``), so
   ``|d eps| <= EPS kappa_R / |AB|``; ``|z| = |C| |AB|`` with ``|C| = |gamma_D| prod_{|r|>1} |r|``.
 * numpy root form: each factor ``1 - rho e^{-i theta}`` (``|rho| <= 1``) rounds by
-  ``<= 4 EPS``, so ``|d eps| <= 4 EPS sum_j 1 / |f_j|``, known at each sample.
+  ``<= 4 EPS``, so ``|d eps| <= 4 EPS sum_j 1 / |f_j|``, bounded at each sample by
+  ``4 EPS (n_c / min |f_j| + far)``: the minimum over the ``n_c`` candidate roots (within
+  ``8 n EPS / ROOT_FLOOR`` of the circle), ``far = sum 1 / (1 - |rho_j|)`` over the others.
 
 A row needs the guard only if its root form can exceed :data:`ROOT_FLOOR` somewhere:
 ``|AB| >= prod_j (1 - |rho_j|)`` on the whole circle, so rows with

@@ -373,8 +373,10 @@ def exact_error(theta: ArrayLike, d: Distortion) -> FloatArray:
         im = np.empty_like(c)
         term = np.empty_like(c)
         check = bool(np.any(watch[r0:r1]))
-        # rounding bound: sum_j 1 / |f_j| over the candidate roots, the rest by 1 - |rho_j|
-        inverse = np.zeros_like(c) + guarded.far[r0:r1, None] if check else None
+        # rounding bound: sum_j 1 / |f_j| <= n_c / min |f_j| over the n_c candidate roots, the
+        # rest by 1 / (1 - |rho_j|) (guarded.far)
+        least = np.full_like(c, np.inf) if check else None  # min |f_j|^2 over the candidates
+        square = np.empty_like(c) if check else c
         for slot, j in enumerate(used_slots):
             a, b = rho_re[j][r0:r1], rho_im[j][r0:r1]
             # 1 - rho e^{-it} = (1 - a c - b s) + i (a s - b c)
@@ -386,15 +388,19 @@ def exact_error(theta: ArrayLike, d: Distortion) -> FloatArray:
             np.arctan2(im, re, out=term)
             term *= sgn[j][r0:r1]
             acc += term
-            if inverse is not None and np.any(cand := guarded.candidate[r0:r1, slot]):
-                with np.errstate(divide="ignore"):
-                    inverse += np.where(cand[:, None], 1.0 / np.hypot(re, im), 0.0)
+            if least is not None and np.any(cand := guarded.candidate[r0:r1, slot]):
+                np.multiply(re, re, out=square)
+                square += im * im
+                np.minimum(least, square, out=least, where=cand[:, None])
         # wrap to (-pi, pi]
         block = out[r0:r1, c0:c1]
         np.subtract(acc, TWO_PI * np.round(acc / TWO_PI), out=block)
         _finish_wrap(block)
-        if inverse is not None:
-            _guard_numpy(t, block, 4.0 * EPS * inverse, guarded, np.arange(r0, r1), watch[r0:r1])
+        if least is not None:
+            count = np.sum(guarded.candidate[r0:r1], axis=-1, keepdims=True)
+            with np.errstate(divide="ignore"):
+                bound = 4.0 * EPS * (guarded.far[r0:r1, None] + count / np.sqrt(least))
+            _guard_numpy(t, block, bound, guarded, np.arange(r0, r1), watch[r0:r1])
     return out.reshape(shape)
 
 
