@@ -16,6 +16,15 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from quaderr.model._direct import (
+    EPS,
+    ROOT_FLOOR,
+    Guard,
+    direct_error,
+    guard,
+    long_expand,
+    maybe_guarded,
+)
 from quaderr.model._kernels import compiled
 from quaderr.model.distortion import Distortion, _check_theta
 from quaderr.model.theory import factorize
@@ -23,6 +32,7 @@ from quaderr.model.theory import factorize
 __all__ = ["CHUNK", "angle_error", "exact_error", "sincos", "wrap"]
 
 FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
 
 #: Samples per chunk: 2^14 float64 = 128 KiB per buffer, which keeps the working set in L2.
 CHUNK = 1 << 14
@@ -309,6 +319,13 @@ def exact_error(theta: ArrayLike, d: Distortion) -> FloatArray:
     factors are multiplied out once per distortion into a polynomial in ``e^{-i theta}`` (the
     roots inside) and one in ``e^{i theta}`` (those outside), evaluated by Horner's rule
     (:func:`_two_sided`).
+
+    Next to the origin the root form rounds relative to its smallest factor, which for large
+    high-order coefficients is far below ``|z| / sum|gamma_k|``; in the rows where its rounding
+    bound can exceed 0.5e-9 deg, the samples where it does are evaluated by the direct Laurent
+    form ``Arg(sum_k gamma_k e^{i (k - 1) theta})`` instead (:mod:`quaderr.model._direct`,
+    docs/theory.md 6.10), so the result is within ``max(1e-9 deg, 1e-13 deg sum|gamma| / |z|)``
+    and as accurate as atan2 of the float64 signals.
     """
     if not isinstance(d, Distortion):
         raise TypeError(f"d must be a Distortion, got {type(d).__name__}")
@@ -330,12 +347,24 @@ def exact_error(theta: ArrayLike, d: Distortion) -> FloatArray:
     fast = compiled(_COMPILED, flat.size)
     if fast is not None:
         a, b = _two_sided(used_slots, rho_re, rho_im, sgn, const, wind, fast.exact_degrees)
-        if fast.exact_error_rows(flat, a, b, out) == 0:
+        guarded = _near_origin_guard(fac, expand, (rho, sign), used_slots,
+                                     (rho_re, rho_im, sgn), wind, rows, (a, b))
+        if guarded.rows.size == rows:  # every row guarded: one pass, the flagging kernel
+            if _guard_compiled(fast, flat, a, b, guarded, out) == 0:
+                return out.reshape(shape)
+        elif fast.exact_error_rows(flat, a, b, out) == 0:
+            if guarded.rows.size:
+                _guard_compiled(fast, flat, a, b, guarded, out)
             return out.reshape(shape)
+    else:
+        guarded = _near_origin_guard(fac, expand, (rho, sign), used_slots,
+                                     (rho_re, rho_im, sgn), wind, rows)
     max_wind = int(np.max(np.abs(wind))) if wind.size else 0
-    if 2 * len(used_slots) + 2 * max_wind <= _MAX_DEGREE:
+    if 2 * len(used_slots) + 2 * max_wind <= _MAX_DEGREE and not guarded.rows.size:
         _exact_kernel(flat, used_slots, rho_re, rho_im, sgn, const, wind, max_wind, out)
         return out.reshape(shape)
+    watch = np.zeros(rows, dtype=bool)
+    watch[guarded.rows] = True
     for r0, r1, c0, c1 in _blocks(rows, n):
         t = flat[r0:r1, c0:c1]
         c, s = sincos(t)
@@ -343,7 +372,12 @@ def exact_error(theta: ArrayLike, d: Distortion) -> FloatArray:
         re = np.empty_like(c)
         im = np.empty_like(c)
         term = np.empty_like(c)
-        for j in used_slots:
+        check = bool(np.any(watch[r0:r1]))
+        # rounding bound: sum_j 1 / |f_j| <= n_c / min |f_j| over the n_c candidate roots, the
+        # rest by 1 / (1 - |rho_j|) (guarded.far)
+        least = np.full_like(c, np.inf) if check else None  # min |f_j|^2 over the candidates
+        square = np.empty_like(c) if check else c
+        for slot, j in enumerate(used_slots):
             a, b = rho_re[j][r0:r1], rho_im[j][r0:r1]
             # 1 - rho e^{-it} = (1 - a c - b s) + i (a s - b c)
             np.multiply(a, c, out=re)
@@ -354,11 +388,97 @@ def exact_error(theta: ArrayLike, d: Distortion) -> FloatArray:
             np.arctan2(im, re, out=term)
             term *= sgn[j][r0:r1]
             acc += term
+            if least is not None and np.any(cand := guarded.candidate[r0:r1, slot]):
+                np.multiply(re, re, out=square)
+                square += im * im
+                np.minimum(least, square, out=least, where=cand[:, None])
         # wrap to (-pi, pi]
         block = out[r0:r1, c0:c1]
         np.subtract(acc, TWO_PI * np.round(acc / TWO_PI), out=block)
         _finish_wrap(block)
+        if least is not None:
+            count = np.sum(guarded.candidate[r0:r1], axis=-1, keepdims=True)
+            with np.errstate(divide="ignore"):
+                bound = 4.0 * EPS * (guarded.far[r0:r1, None] + count / np.sqrt(least))
+            _guard_numpy(t, block, bound, guarded, np.arange(r0, r1), watch[r0:r1])
     return out.reshape(shape)
+
+
+_NO_GUARD = Guard(rows=np.zeros(0, np.int64), threshold=np.zeros(0),
+                  gamma=np.zeros((0, 1), np.complex128), candidate=np.zeros((0, 0), bool),
+                  far=np.zeros(0))
+
+
+def _near_origin_guard(
+    fac: Any,
+    expand: Callable[[ArrayLike], FloatArray],
+    batch_roots: tuple[NDArray[np.complex128], FloatArray],
+    used_slots: list[int],
+    parts: tuple[dict[int, FloatArray], dict[int, FloatArray], dict[int, FloatArray]],
+    wind: FloatArray,
+    rows: int,
+    expanded: tuple[FloatArray, FloatArray] | None = None,
+) -> Guard:
+    """The rows of exact_error whose root form may lose digits next to the origin (_direct).
+
+    ``batch_roots`` is ``(rho, sign)`` of the batch (the prefilter runs on the batch, before
+    any per-row expansion), ``parts`` the per-row ``(rho_re, rho_im, sgn)``, ``expanded`` the
+    compiled path's ``(a, b)`` of :func:`_two_sided` (zero padding changes no sum), if any.
+    """
+    none = _NO_GUARD
+    rho, _ = batch_roots  # rho is 0 in unused slots
+    if not used_slots:
+        return none
+    size = np.abs(rho).reshape(-1, rho.shape[-1])
+    turns = np.abs(np.asarray(fac.winding)).reshape(-1)
+    if not maybe_guarded(size, (size > 0).sum(axis=-1) + turns).any():
+        return none
+    rho_re, rho_im, sgn = parts
+    rho_abs = np.concatenate([np.hypot(rho_re[j], rho_im[j]) * (sgn[j] != 0)
+                              for j in used_slots], axis=1)
+    degree = np.sum(rho_abs > 0, axis=1) + np.abs(wind[:, 0])
+    a, b = expanded or _two_sided(used_slots, rho_re, rho_im, sgn, expand(fac.constant), wind,
+                                  lambda deg_a, deg_b: (deg_a, deg_b))
+    size_a, size_b = np.hypot(a[..., 0], a[..., 1]), np.hypot(b[..., 0], b[..., 1])
+    sum_a, sum_b = np.sum(size_a, axis=-1), np.sum(size_b, axis=-1)
+    dominant = (np.maximum(0.0, 2 * np.max(size_a, axis=-1) - sum_a)
+                * np.maximum(0.0, 2 * np.max(size_b, axis=-1) - sum_b))
+    gamma = np.asarray(fac.gamma)
+    gamma_rows = np.concatenate([expand(gamma[..., k].real) + 1j * expand(gamma[..., k].imag)
+                                 for k in range(gamma.shape[-1])], axis=1)
+    return guard(gamma_rows, rho_abs, sum_a, sum_b, degree.astype(np.float64), dominant)
+
+
+def _guard_compiled(fast: Any, flat: FloatArray, a: FloatArray, b: FloatArray, g: Guard,
+                    out: FloatArray) -> int:
+    """Guarded rows of the compiled path: the direct form where ``|AB| < threshold``.
+
+    Returns the kernel's count of ``|theta|`` beyond its range (the caller then takes numpy).
+    """
+    every = g.rows.size == flat.shape[0]
+    sub = flat if every else np.ascontiguousarray(flat[g.rows])
+    part = out if every else np.empty_like(sub)
+    limit2 = np.square(g.threshold[g.rows])
+    pick = (lambda x: x) if every else (lambda x: np.ascontiguousarray(x[g.rows]))
+    bad = int(fast.exact_guarded_rows(sub, pick(a), pick(b), limit2, part))
+    if bad:
+        return bad
+    flagged = np.isnan(part)
+    if np.any(flagged):
+        row, col = np.nonzero(flagged)
+        part[row, col] = direct_error(g.gamma[g.rows[row]], sub[row, col])[0]
+    if not every:
+        out[g.rows] = part
+    return 0
+
+
+def _guard_numpy(t: FloatArray, block: FloatArray, bound: FloatArray, g: Guard,
+                 rows: IntArray, watch: NDArray[np.bool_]) -> None:
+    """Guarded rows of the numpy path: the direct form where the root form's bound is large."""
+    flagged = watch[:, None] & (bound > ROOT_FLOOR)
+    if np.any(flagged):
+        row, col = np.nonzero(flagged)
+        block[row, col] = direct_error(g.gamma[rows[row]], t[row, col])[0]
 
 
 def _two_sided(
@@ -397,10 +517,7 @@ def _two_sided(
     def expand(first: NDArray[np.complex128], degree: int, roots: list[NDArray[np.complex128]],
                shift: NDArray[np.int64]) -> FloatArray:
         # lowest degree first: multiply by (1 - x_j w) per root (x_j = 0: the identity)
-        low = np.zeros((rows, degree + 1), dtype=np.complex128)
-        low[:, 0] = first
-        for x in roots:
-            low[:, 1:] -= x[:, None] * low[:, :-1].copy()
+        low = long_expand(first, roots, degree)
         for k in np.unique(shift[shift > 0]):  # times w^shift
             sel = shift == k
             low[sel] = np.concatenate([np.zeros((int(sel.sum()), int(k))), low[sel, :-k]], 1)
