@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import functools
 import itertools
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -75,16 +76,29 @@ def error_bound(coeffs: ComplexArray, derivative: int = 0) -> FloatArray:
 def _half_angle_matrix(half: int) -> ComplexArray:
     """``M[p, k]``: coefficient of ``t^k`` in ``(1 + i t)^{P+p} (1 - i t)^{P-p}``, p = -P..P.
 
-    Cached per degree (read-only): it is a constant, rebuilt with ``polypow`` it cost about a
-    quarter of the explorer's time per change.
+    Each entry is ``i^k K_k`` with the integer ``K_k = sum_j (-1)^{k-j} C(P+p, j) C(P-p, k-j)``
+    (a Krawtchouk polynomial), summed here in exact integer arithmetic and rounded to float64
+    once: every entry is within half an ulp of itself, which is what the coefficient rounding
+    bound ``poly_err`` of :func:`trig_zeros` assumes.  In float64 the sum is not exact beyond
+    ``2P = 56``: its terms reach ``C(2P, P)`` (``1.2e17 > 2^53`` at ``2P = 60``) while ``K_k``
+    cancels down to ``C(P, k/2)``, so an entry was off by up to 256 absolute (relative error 16 at
+    ``2P = 60``, 256 at ``2P = 64``; 0 up to ``2P = 56``), orders of magnitude past the bound.  A
+    real zero of ``Im(conj w w')`` then fell outside its inclusion disk and was lost (stationary
+    points of ``K >= 15`` with tiny top harmonics, peaks off by up to 4.7e-4 rad, no warning).
+
+    Cached per degree (read-only): it is a constant (about 10 ms to build at ``P = 30``).
     """
     size = 2 * half + 1
-    poly = np.polynomial.polynomial
     matrix = np.zeros((size, size), dtype=np.complex128)
     for index in range(size):
         p = index - half
-        row = poly.polymul(poly.polypow([1.0, 1j], half + p), poly.polypow([1.0, -1j], half - p))
-        matrix[index, : row.size] = row
+        plus = np.array([math.comb(half + p, j) for j in range(half + p + 1)], dtype=object)
+        minus = np.array(
+            [(-1) ** j * math.comb(half - p, j) for j in range(half - p + 1)], dtype=object
+        )
+        krawtchouk = np.convolve(plus, minus)  # exact: Python integers
+        unit = (1.0, 1j, -1.0, -1j)
+        matrix[index] = [float(value) * unit[k % 4] for k, value in enumerate(krawtchouk)]
     matrix.flags.writeable = False
     return matrix
 
