@@ -93,4 +93,24 @@ def population(
             out.append(("origin", dist, base.replace(
                 cos_offset=base.cos_offset - float(c0) + dist * np.cos(psi),
                 sin_offset=base.sin_offset - float(s0) + dist * np.sin(psi))))
+    # Orders 15 .. 31: the stationary polynomial Im(conj w w') then has degree 4K >= 60, where
+    # the binomials of the half-angle transform pass 2^53 (docs/theory.md 6.2); a tiny top
+    # harmonic next to order-one terms lost a stationary point there.  Then every winding class
+    # at K = 15 (the "roots" family above draws only m = 0, 1, 2).  From a generator of their
+    # own, so that the members above keep their draws and their indices.
+    extra = np.random.default_rng(seed + 1)
+    for j in range(4, 16):
+        for _ in range(per_point):
+            k = int(extra.integers(15, 32))
+            base = _base(extra, 2)
+            amp = 10.0**-j * extra.uniform(1, 9)
+            channel = str(extra.choice(["cos", "sin"]))
+            harm = dict(getattr(base, f"{channel}_harmonics"))
+            harm[k] = (amp, extra.uniform(-np.pi, np.pi))
+            out.append(("high small harmonic", amp, base.replace(**{f"{channel}_harmonics": harm})))
+    distances = (0.2, 1e-4, 1e-9)
+    for n_in in range(0, 2 * 15 + 1):
+        for rep in range(per_point):
+            dist = distances[(n_in + rep) % len(distances)]
+            out.append(("winding K=15", dist, from_roots(extra, 15, n_in, dist)))
     return out
