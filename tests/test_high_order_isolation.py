@@ -9,8 +9,10 @@ degree ``2K``; ``trig_zeros`` isolates the ``4K`` roots of its half-angle polyno
 A real zero then fell outside its disk: one of the two stationary points of a first-order
 distortion with a harmonic of order 15 and amplitude 1e-12 was lost and the minimum came out
 4.5e-5 rad high, with no warning.  The tests below check the matrix against exact integers,
-the zeros of that polynomial against mpmath, and the extrema of a seeded scan over orders
-2 .. 31 and amplitudes 1e-15 .. 1e-4 against the oracle (tests/oracle.py) to 1e-6 deg.  By
+the zeros of that polynomial against mpmath, the extrema of a seeded scan over orders
+2 .. 31 and amplitudes 1e-15 .. 1e-4 against the oracle (tests/oracle.py) to 1e-6 deg, and
+the crossings (zeros of ``Im w``, degree ``K + 1``: inexact from ``K = 28``) through the DC
+and harmonics.  By
 default a subset of the scan runs; with CI=true (or QUADERR_FULL_EDGES=1) all of it does.
 """
 
@@ -25,12 +27,13 @@ import numpy as np
 import pytest
 
 from oracle import Oracle
-from quaderr import Distortion
+from quaderr import Distortion, error_spectrum
 from quaderr._warnings import QuaderrWarning
 from quaderr.model import _trig, error_metrics
 from quaderr.model.metrics import _stationary_polynomial, error_extrema, stationary_points
 
 PEAK_TOL = np.radians(1e-6)
+SPEC_TOL = np.radians(1e-9)
 FULL = os.environ.get("CI") == "true" or os.environ.get("QUADERR_FULL_EDGES") == "1"
 _POLYROOTS_ASC = "asc" in inspect.signature(mp.polyroots).parameters
 
@@ -48,8 +51,8 @@ def _exact_row(half: int, p: int) -> list[complex]:
     re, im = [1], [0]
     for sign in [1] * (half + p) + [-1] * (half - p):
         # (re + i im)(t) * (1 + sign i t)
-        new_re = re + [0]
-        new_im = im + [0]
+        new_re = [*re, 0]
+        new_im = [*im, 0]
         for k in range(len(re)):
             new_re[k + 1] -= sign * im[k]
             new_im[k + 1] += sign * re[k]
@@ -158,3 +161,21 @@ def test_stationary_count_of_tiny_harmonics_is_the_base_count() -> None:
         d = Distortion(**base, cos_harmonics={k: (np.full(n, 1e-13), rng.uniform(-3, 3, n))})
         count = stationary_points(d)[1].sum(axis=-1)
         assert np.array_equal(count, plain), (k, count, plain)
+
+
+@pytest.mark.parametrize("order", [28, 31] if FULL else [28])
+def test_crossings_of_high_orders_match_the_oracle(order: int) -> None:
+    # Im w has degree K + 1, so its half-angle polynomial passes 2^53 from K = 28 (2P = 58)
+    # on: with the inexact matrix a crossing was lost and the DC came out about 2 pi off.
+    d = Distortion(
+        cos_offset=0.2, sin_offset=-0.1, sin_amplitude=-0.7, cos_phase=0.05,
+        cos_harmonics={order: (1e-12, 0.4)},
+    )
+    oracle = Oracle(d)
+    dc, harmonics, _ = oracle.spectrum(4)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        spectrum = error_spectrum(d, 4)
+    assert len(oracle.crossings) == 2
+    assert abs(float(spectrum.dc) - dc) <= SPEC_TOL
+    assert np.max(np.abs(spectrum.harmonics - harmonics)) <= SPEC_TOL

@@ -310,7 +310,12 @@ def trig_zeros(coeffs: ComplexArray) -> TrigZeros:
         size_c += abs_shifted[:, index, None] * abs_matrix[index]
     poly = poly_c.real
     # Rounding of the coefficients of p (one inner product each), added to |p(t_j)| below so
-    # that the disks enclose the roots of the exact p, not only of the rounded one.
+    # that the disks enclose the roots of the exact p, not only of the rounded one.  The bound:
+    # each entry of the matrix is i^k times an integer rounded once (relative error EPS / 2,
+    # _half_angle_matrix), so a product with it costs one real rounding per part, and the sum
+    # of degree + 1 of them degree more: (degree + 2) EPS / 2 |c_p| |M_pk| in all, under the
+    # factor (degree + 2) EPS taken.  It holds only for an exactly rounded matrix; the float64
+    # products of binomials it replaced were off by up to 16 absolute at degree 60.
     poly_err = (degree + 2) * EPS * size_c
     lead = poly[:, -1]
     monic = poly[:, :-1] / lead[:, None]
