@@ -5,7 +5,7 @@ degree ``2K``; ``trig_zeros`` isolates the ``4K`` roots of its half-angle polyno
 ``p(t) = (1 + t^2)^{2K} g``.  Its transform matrix holds the integers
 ``K_k = sum_j (-1)^{k-j} C(P+p, j) C(P-p, k-j)``, whose terms reach ``C(4K, 2K)``: beyond
 ``4K = 56`` they pass ``2^53``, and summed in float64 the entries came out up to 16 (``4K =
-60``) .. 256 (``4K = 64``) off, far past the coefficient rounding bound of the inclusion disks.
+60``) .. 372 (``4K = 64``) off, far past the coefficient rounding bound of the inclusion disks.
 A real zero then fell outside its disk: one of the two stationary points of a first-order
 distortion with a harmonic of order 15 and amplitude 1e-12 was lost and the minimum came out
 4.5e-5 rad high, with no warning.  The tests below check the matrix against exact integers,

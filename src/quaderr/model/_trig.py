@@ -81,8 +81,10 @@ def _half_angle_matrix(half: int) -> ComplexArray:
     once: every entry is within half an ulp of itself, which is what the coefficient rounding
     bound ``poly_err`` of :func:`trig_zeros` assumes.  In float64 the sum is not exact beyond
     ``2P = 56``: its terms reach ``C(2P, P)`` (``1.2e17 > 2^53`` at ``2P = 60``) while ``K_k``
-    cancels down to ``C(P, k/2)``, so an entry was off by up to 256 absolute (relative error 16 at
-    ``2P = 60``, 256 at ``2P = 64``; 0 up to ``2P = 56``), orders of magnitude past the bound.  A
+    cancels down to ``C(P, k/2)``, so entries came out up to 4 (``2P = 58``), 16 (``2P = 60``)
+    and 372 (``2P = 64``) off in absolute terms, some that are 0 among them (exact up to
+    ``2P = 56``); e.g. 16 on ``|M| = 1.6e8`` is ``1e-7`` relative, against the bound's
+    ``62 EPS = 1.4e-14``.  A
     real zero of ``Im(conj w w')`` then fell outside its inclusion disk and was lost (stationary
     points of ``K >= 15`` with tiny top harmonics, peaks off by up to 4.7e-4 rad, no warning).
 
