@@ -10,6 +10,7 @@ from numpy.typing import NDArray
 from scipy.special import spence
 
 from quaderr._warnings import ParsevalRoundingWarning, QuaderrWarning
+from quaderr.model._escalate_spectrum import escalate, root_rows
 from quaderr.model._near_origin import near_origin_candidates, warn_near_origin
 from quaderr.model._trig import EPS, TrigZeros, error_bound, horner, trig_zeros
 from quaderr.model.distortion import Distortion
@@ -388,7 +389,6 @@ def error_metrics(d: Distortion) -> ErrorMetrics:
         raise TypeError(f"d must be a Distortion, got {type(d).__name__}")
     fac = factorize(d)
     jumps = jump_points(fac)
-    warn_uncertain(jumps, "error_metrics")
     comps = harmonic_components(fac, jumps)
     shape = fac.batch_shape
 
@@ -417,6 +417,19 @@ def error_metrics(d: Distortion) -> ErrorMetrics:
         if direct_bound < bound[i]:
             power[i], bound[i] = direct, direct_bound
             rms[i] = np.sqrt(dc[i] ** 2 + 0.5 * max(direct, 0.0))
+    # Members float64 cannot decide (a cusp next to the origin: the root bound; or a Parseval
+    # sum still over the promise) are recomputed from their parameters at 40 digits
+    # (docs/theory.md 6.9); only those even that cannot decide are warned about there.
+    flat_jump = (jumps.uncertainty + jumps.root_uncertainty).reshape(-1)
+    rows = np.union1d(root_rows(jumps.root_uncertainty, SPECTRUM_TOL),
+                      np.flatnonzero(bound > SPECTRUM_TOL))
+    exact = escalate(d, rows, 0, tol=SPECTRUM_TOL, float_bound=flat_jump + bound,
+                     caller="error_metrics", stacklevel=3)
+    warn_uncertain(exact.settle(jumps), "error_metrics")
+    dc = dc.copy()
+    dc[exact.rows], rms[exact.rows] = exact.dc, exact.rms
+    bound[exact.rows] = exact.rms_bound
+    bound[np.setdiff1d(exact.attempted, exact.rows)] = 0.0  # warned by escalate
     if np.any(bound > SPECTRUM_TOL):
         index = int(np.argmax(bound))
         member = tuple(int(i) for i in np.unravel_index(index, shape))
@@ -434,7 +447,7 @@ def error_metrics(d: Distortion) -> ErrorMetrics:
         peak=extrema.peak,
         peak_to_peak=extrema.peak_to_peak,
         rms=rms.reshape(shape),
-        dc=comps.dc.reshape(shape),
+        dc=dc.reshape(shape),
         maximum=extrema.maximum,
         minimum=extrema.minimum,
     )

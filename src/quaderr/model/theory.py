@@ -32,6 +32,7 @@ from numpy.typing import NDArray
 from quaderr._errors import InputError
 from quaderr._warnings import JumpUncertaintyWarning
 from quaderr.model._clusters import cusp_corrections, straddle_uncertainty
+from quaderr.model._escalate_spectrum import escalate, root_rows
 from quaderr.model._trig import (
     EPS,
     _ratio_terms,
@@ -708,11 +709,18 @@ def exact_harmonics(d: Distortion, n_harmonics: int) -> tuple[FloatArray, Comple
     -----
     theory.md 3.4:
     ``H_n = (1/n)[sum_in conj(r)^n - sum_out r^{-n} + sum_j (J_j/pi) e^{-i n theta_j}]``.
-    The powers are computed by repeated multiplication.
+    The powers are computed by repeated multiplication.  Members whose float64 bound exceeds the
+    promise because of a cusp next to the origin are recomputed from their parameters at 40
+    digits (:mod:`quaderr.model._escalate_spectrum`, docs/theory.md 6.9).
     """
     fac = factorize(d)
     jumps = jump_points(fac)
-    warn_uncertain(jumps, "error_spectrum")
+    exact = escalate(
+        d, root_rows(jumps.root_uncertainty, SPECTRUM_TOL), n_harmonics, tol=SPECTRUM_TOL,
+        float_bound=jumps.uncertainty + jumps.root_uncertainty, caller="error_spectrum",
+        stacklevel=4,
+    )
+    warn_uncertain(exact.settle(jumps), "error_spectrum")
     comps = harmonic_components(fac, jumps)
     shape = fac.batch_shape
     batch = comps.dc.shape[0]
@@ -727,4 +735,7 @@ def exact_harmonics(d: Distortion, n_harmonics: int) -> tuple[FloatArray, Comple
     for n in range(1, n_harmonics + 1):
         power *= base
         harmonics[:, n - 1] = np.einsum("bj,bj->b", weight, power) / n
-    return comps.dc.reshape(shape), harmonics.reshape(*shape, n_harmonics)
+    dc = comps.dc.copy()
+    dc[exact.rows] = exact.dc
+    harmonics[exact.rows] = exact.harmonics
+    return dc.reshape(shape), harmonics.reshape(*shape, n_harmonics)
