@@ -1,5 +1,9 @@
 """A cusp of the curve (``w' = 0``) next to the origin: exact, or warned with a covering bound.
 
+Since the escalation (model/_escalate_spectrum.py, docs/theory.md 6.9) the members float64
+cannot decide are recomputed from their parameters at 40 digits: exact, no warning, down to a
+curve ``~1e-38 S`` from the origin; closer, the float64 values and their warning remain.
+
 Issue 7: DC, harmonics and rms are exact to 1e-9 deg, or a package warning states an
 uncertainty that covers the error.  Near a cusp ``z`` has a near-double root next to the unit
 circle, split by ``delta ~ sqrt(distance)``; the rounding of the coefficients (a few ulps, from
@@ -17,7 +21,13 @@ import numpy as np
 import pytest
 
 from oracle import Oracle
-from quaderr import Distortion, JumpUncertaintyWarning, ParsevalRoundingWarning, error_spectrum
+from quaderr import (
+    Distortion,
+    JumpUncertaintyWarning,
+    ParsevalRoundingWarning,
+    Spectrum,
+    error_spectrum,
+)
 from quaderr.model import _trig, error_metrics
 from quaderr.model._clusters import pair_radius
 from quaderr.model.theory import SPECTRUM_TOL, jump_points
@@ -78,9 +88,11 @@ def _stated(caught: list[warnings.WarningMessage]) -> float:
     return max(found, default=0.0)
 
 
-@pytest.mark.parametrize("name", list(CASES))
-def test_cusp_next_to_the_origin_is_exact_or_warned(name: str) -> None:
-    d = CASES[name]
+def _spectrum_and_warnings(
+    d: Distortion, messages: list[str] | None = None
+) -> tuple[Spectrum, float, float]:
+    """``error_spectrum(d, 8)``, the rms, and the largest bound stated on them (0: none); the
+    JumpUncertaintyWarnings' messages are appended to ``messages``."""
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         spec = error_spectrum(d, 8)
@@ -89,11 +101,78 @@ def test_cusp_next_to_the_origin_is_exact_or_warned(name: str) -> None:
     # states the peaks' uncertainty (up to pi), which says nothing about DC, H_n or the rms.
     stated = _stated([w for w in caught
                       if issubclass(w.category, (JumpUncertaintyWarning, ParsevalRoundingWarning))])
-    dc0, harm0, rms0 = Oracle(d).spectrum(8)
-    off = {"dc": abs(float(spec.dc) - dc0), "rms": abs(rms - rms0),
-           "harmonics": float(np.max(np.abs(spec.harmonics - harm0)))}
-    allowed = max(SPECTRUM_TOL, stated)
-    assert max(off.values()) <= allowed, f"{name}: off by {off}, stated {stated:.3g}"
+    if messages is not None:
+        messages += [str(w.message) for w in caught if w.category is JumpUncertaintyWarning]
+    return spec, rms, stated
+
+
+def _off(d: Distortion, spec: Spectrum, rms: float, reference: Distortion | None = None) -> dict:
+    dc0, harm0, rms0 = Oracle(reference or d).spectrum(8)
+    return {"dc": abs(float(spec.dc) - dc0), "rms": abs(rms - rms0),
+            "harmonics": float(np.max(np.abs(spec.harmonics - harm0)))}
+
+
+@pytest.mark.parametrize("name", list(CASES))
+def test_cusp_next_to_the_origin_is_exact(name: str) -> None:
+    """Each case is recomputed from its parameters at 40 digits (model/_escalate_spectrum.py,
+    docs/theory.md 6.9): exact to 1e-9 deg against the oracle, and no spectrum or rms warning
+    (main before the escalation: off by up to 6.5e-7 rad, warned with 2.5e-8 .. 1.8e-6)."""
+    d = CASES[name]
+    spec, rms, stated = _spectrum_and_warnings(d)
+    off = _off(d, spec, rms)
+    assert stated == 0.0, f"{name}: warned ({stated:.3g} rad)"
+    assert max(off.values()) <= SPECTRUM_TOL, f"{name}: off by {off}"
+
+
+_SCAN = [(c, dist, psi) for c in (1 + 1j, 1j, np.exp(2.5j))
+         for dist, psi in ((2.0, -1.5), (30.0, 0.7), (1e3, 0.0), (1e5, -1.5), (1e6, 0.7))]
+
+
+@pytest.mark.parametrize(("c", "dist", "psi"), _SCAN)
+def test_cusp_scan_is_exact_without_warning(c: complex, dist: float, psi: float) -> None:
+    """Cusps 2 .. 1e6 rounding bounds from the origin in three shapes: float64 alone was off by
+    up to 6.8e-7 rad here (the rms at 2 sigma, 1.8e-7 and 6.8e-7 rad beyond its stated
+    1.3e-7 and 3.3e-7), and warned to ~1e6 sigma; every member whose float64 root bound
+    exceeds ``ESCALATE_FRACTION`` of the promise is recomputed at 40 digits."""
+    d = _cusp(dist, c, 0.5, psi)
+    spec, rms, stated = _spectrum_and_warnings(d)
+    off = _off(d, spec, rms)
+    assert stated == 0.0, f"warned ({stated:.3g} rad)"
+    assert max(off.values()) <= SPECTRUM_TOL, f"off by {off}"
+
+
+def _exact_cusp(k: int) -> Distortion:
+    """``w = 2^-k + i (1 - cos theta)``: a cusp ``2^-k`` from the origin with exactly binary
+    coefficients (phases 0), so that its distance survives any precision of the parameters."""
+    return Distortion(cos_offset=2.0**-k, sin_offset=1.0, cos_amplitude=1.0, sin_amplitude=0.0,
+                      common_cos=-1.0)
+
+
+@pytest.mark.parametrize("k", [60, 100, 120])
+def test_exact_binary_cusp_below_float64_resolution_is_exact(k: int) -> None:
+    """``2^-60 .. 2^-120`` (8.7e-19 .. 7.5e-37) from the origin, far below float64's resolution
+    (float64 puts both roots on the circle): 40 digits decide it."""
+    d = _exact_cusp(k)
+    spec, rms, stated = _spectrum_and_warnings(d)
+    assert stated == 0.0
+    assert max(_off(d, spec, rms).values()) <= SPECTRUM_TOL
+
+
+@pytest.mark.parametrize("k", [130, 200, 1000])
+def test_cusp_closer_than_forty_digits_warns_with_a_covering_bound(k: int) -> None:
+    """Within ``~1e-39 S`` of the origin even 40 digits cannot tell the root pair's sides: the
+    member keeps its float64 values and a JumpUncertaintyWarning states how close the curve
+    passes and the float64 bound (docs/theory.md 6.8), which covers the error.  Reference: the
+    oracle at ``2^-100``; the spectra of the two differ by ``O(sqrt(2^-100)) ~ 1e-15``, as the
+    curves' errors differ only where ``theta^2 < ~2^-100``."""
+    d = _exact_cusp(k)
+    messages: list[str] = []
+    spec, rms, stated = _spectrum_and_warnings(d, messages)
+    assert messages and "closer than even extended precision resolves" in messages[0]
+    assert re.search(r"within about [0-9.e-]+ S of the origin", messages[0])
+    off = _off(d, spec, rms, reference=_exact_cusp(100))
+    assert SPECTRUM_TOL < stated < 1e-5
+    assert max(off.values()) <= stated, f"off by {off}, stated {stated:.3g}"
 
 
 def test_straddling_pair_bound_follows_the_split() -> None:

@@ -239,16 +239,16 @@ def test_parseval_rounding_bound_holds_on_cancelling_pairs() -> None:
     assert tightest < 100, tightest
 
 
-def test_cancelling_root_pair_beyond_the_direct_sum_warns() -> None:
-    # |r| = 0.9999: 2^16 direct terms do not reach; the warning states a bound that holds.
-    d = _cancelling(0.9999, 0.0)
+@pytest.mark.parametrize("radius", [0.9999, 0.99999])
+def test_cancelling_root_pair_beyond_the_direct_sum_is_exact(radius: float) -> None:
+    # |r| = 0.9999: 2^16 direct terms do not reach, and the float64 pair sum's bound is 3.75e-9
+    # rad (true error 2.8e-12); such a member is recomputed from its parameters at 40 digits
+    # (docs/theory.md 6.9, model/_escalate_spectrum.py): exact, no warning.
+    d = _cancelling(radius, 0.0)
     rms, messages = _rms_and_warnings(d)
-    assert len(messages) == 1
-    assert "Parseval sum" in messages[0]
-    stated = _stated(messages, r"uncertain by up to ([0-9.e+-]+) rad")
+    assert messages == []
     _, _, exact = Oracle(d).spectrum(1)
-    assert SPEC_TOL < stated < 1e-6
-    assert abs(rms - exact) <= stated
+    assert abs(rms - exact) <= SPEC_TOL
 
 
 def test_tiny_harmonic_keeps_its_phase() -> None:

@@ -141,10 +141,10 @@ def escalate(
     if left:
         flat_bound = np.asarray(float_bound, dtype=np.float64).reshape(-1)
         index, reason, distance = max(left, key=lambda item: flat_bound[item[0]])
-        member = tuple(int(j) for j in np.unravel_index(index, shape))
-        where = f" (batch member {member})" if shape else ""
+        position = tuple(int(j) for j in np.unravel_index(index, shape))
+        where = f" (batch member {position})" if shape else ""
         warnings.warn(
-            f"{caller}{where}: the curve passes about {distance:.2g} S from the origin "
+            f"{caller}{where}: the curve passes within about {distance:.2g} S of the origin "
             f"(S = the sum of the parameters' magnitudes), closer than even extended precision "
             f"resolves ({reason}); the DC, harmonics and rms are uncertain by up to "
             f"{flat_bound[index]:.3g} rad",

@@ -370,13 +370,15 @@ def spectrum_mp(d: Distortion, n_harmonics: int, *, dps: int = DEFAULT_DPS) -> E
         if len(poly) >= 2:
             roots, radii, _ = _roots_and_radii(poly, error, dps)
         lead = poly[-1]
-        inside, outside = [], []
+        inside: list[tuple[mp.mpc, mp.mpf]] = []
+        outside: list[tuple[mp.mpc, mp.mpf]] = []
         nearest, distance = mp.inf, mp.inf
         for r, delta in zip(roots, radii, strict=True):
             gap = abs(r) - 1
             if abs(gap) - delta < nearest:
                 nearest = abs(gap) - delta
-                distance = abs(w_mp(gamma, mp.arg(r), dps=dps)) / scale
+                # |w| is known only to about the coefficients' rounding: never state less
+                distance = max(abs(w_mp(gamma, mp.arg(r), dps=dps)), error * len(gamma)) / scale
             if abs(gap) <= delta:
                 return undecided(
                     f"a root of u^K z is within its {dps}-digit rounding radius "
@@ -410,22 +412,29 @@ def spectrum_mp(d: Distortion, n_harmonics: int, *, dps: int = DEFAULT_DPS) -> E
                          and abs(zeros[k] - v) <= rad + zradii[k]]
                 theta = mp.arg(v) % two_pi
                 w = w_mp(gamma, theta, dps=dps)
-                reach = sum((abs(k - order - 1) * abs(g) for k, g in enumerate(gamma)), mp.mpf(0))
-                drift = reach * (rad + sum((zradii[k] + abs(zeros[k] - v) for k in group),
-                                           mp.mpf(0)))
+                # Re w over the disks (the zero may sit anywhere in them): it moves by at most
+                # |w'(theta)| span + W2 span^2 / 2, W2 = sum k^2 |gamma_k| (second order, so a
+                # cusp's tangency, where w' ~ 0, is not lost to the disks' sqrt(eta) width).
+                span = rad + sum((zradii[k] + abs(zeros[k] - v) for k in group), mp.mpf(0))
+                u = mp.expj(theta)
+                slope_w = abs(sum((mp.mpc(0, k - order - 1) * g * u ** (k - order - 1)
+                                   for k, g in enumerate(gamma)), mp.mpc(0)))
+                curvature = sum(((k - order - 1) ** 2 * abs(g) for k, g in enumerate(gamma)),
+                                mp.mpf(0))
+                drift = slope_w * span + curvature * span**2 / 2
                 if abs(w.real) <= sigma_w + drift:
                     return undecided(
                         f"a zero of Im w lies within {dps}-digit rounding of the origin",
-                        float(abs(w) / scale))
+                        float(max(abs(w), sigma_w) / scale))
                 if w.real > 0:
                     continue  # on the positive real axis: no jump, however it is decided
                 if not group:
-                    u = mp.expj(theta)
-                    slope = sum((mp.mpc(0, p + f_low - order - 1) * cp * u ** (p + f_low - order - 1)
-                                 for p, cp in enumerate(f_poly)), mp.mpc(0)).real
+                    shift = f_low - order - 1  # f_poly[q] is the coefficient of u^(q + shift)
+                    slope = sum((mp.mpc(0, q + shift) * cq * u ** (q + shift)
+                                 for q, cq in enumerate(f_poly)), mp.mpc(0)).real
                     if abs(slope) <= error * len(c) * (order + 1):
                         return undecided("a crossing's direction is below rounding",
-                                         float(abs(w) / scale))
+                                         float(max(abs(w), sigma_w) / scale))
                     jumps.append((theta, two_pi if slope > 0 else -two_pi))
                     moved += rad
                     bound += 2 * rad
@@ -437,7 +446,7 @@ def spectrum_mp(d: Distortion, n_harmonics: int, *, dps: int = DEFAULT_DPS) -> E
                     bound += 2 * width
                 else:
                     return undecided("a group of three or more zeros of Im w is undecidable",
-                                     float(abs(w) / scale))
+                                     float(max(abs(w), sigma_w) / scale))
         # --- harmonics, DC and rms
         components = [(mp.mpf(1), mp.conj(r)) for r, _ in inside]
         components += [(mp.mpf(-1), 1 / r) for r, _ in outside]
