@@ -126,6 +126,16 @@ MUTATIONS: list[tuple[str, str, str, str, str]] = [
     ("error.py", r"^_MAX_DEGREE = 6$", "_MAX_DEGREE = 600",
      "error._MAX_DEGREE (one-polynomial kernel)", "6 -> 600 (x100)"),
     # ------------------------------------------------------------------ _near_origin.py
+    # ------------------------------------------------------------------ the escalation
+    ("_escalate_spectrum.py", r"^ESCALATE_FRACTION = 0.25$", "ESCALATE_FRACTION = 25.0",
+     "_escalate_spectrum.ESCALATE_FRACTION (40-digit escalation trigger)", "0.25 -> 25 (x100)"),
+    ("_escalate_spectrum.py", r"max\(result.bound, result.rms_bound\) > tol / 2",
+     "max(result.bound, result.rms_bound) > tol * 50",
+     "_escalate_spectrum acceptance (40-digit bound <= tol / 2)", "x100"),
+    ("_extended.py", r"^COEFF_ULPS = 16$", "COEFF_ULPS = 0.16",
+     "_extended.COEFF_ULPS (coefficient rounding at 40 digits)", "/100"),
+    ("_extended.py", r"^PARSEVAL_ULPS = 32$", "PARSEVAL_ULPS = 0.32",
+     "_extended.PARSEVAL_ULPS (Li2 sum rounding at 40 digits)", "/100"),
     ("_near_origin.py", r"unc = np.where\(valid, np.minimum\(np.pi, 2.0 \* sigma / size\)",
      "unc = np.where(valid, np.minimum(np.pi, 0.02 * sigma / size)",
      "_near_origin eps uncertainty 2 sigma_w / |w| (peak warning)", "/100"),

@@ -205,15 +205,41 @@ def _rms_and_warnings(d: Distortion) -> tuple[float, list[str]]:
                  and "from the origin" not in str(w.message)]
 
 
+def _count_escalations(monkeypatch: pytest.MonkeyPatch) -> list[int]:
+    """Record every member sent to ``_extended.spectrum_mp`` (the list grows as they are)."""
+    from quaderr.model import _extended
+
+    calls: list[int] = []
+    real = _extended.spectrum_mp
+
+    def spy(d: Distortion, n_harmonics: int, **kwargs: object) -> object:
+        calls.append(n_harmonics)
+        return real(d, n_harmonics, **kwargs)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(_extended, "spectrum_mp", spy)
+    return calls
+
+
 @pytest.mark.parametrize("radius", [0.9, 0.95, 0.97, 0.99, 0.999])
 @pytest.mark.parametrize("lean", [0.0, 1e-12])
-def test_cancelling_root_pair_next_to_the_circle(radius: float, lean: float) -> None:
+def test_cancelling_root_pair_next_to_the_circle(
+    radius: float, lean: float, monkeypatch: pytest.MonkeyPatch
+) -> None:
     # docs/theory.md 6.7: the closed-form Li2 pairs round by ~EPS |c_a c_b| absolutely, which
     # gave an rms of 1.05e-8 rad for the error-free curve at |r| = 0.95.  The rounding bound
     # sends such rows to the direct sum, whose error is first order: exact, no warning.
+    # The Parseval sum of these the float64 path decides itself: none is sent to the
+    # extended-precision escalation for its rms bound (which would hide a loosened rounding
+    # bound or a shortened direct sum behind 40 digits); at |r| = 0.999 the straddling pair's
+    # root bound sends it there (a cusp's trigger, docs/theory.md 6.8), and only that.
+    from quaderr.model._escalate_spectrum import root_rows
+
     d = _cancelling(radius, lean)
+    by_roots = root_rows(jump_points(d).root_uncertainty, SPEC_TOL).size
+    escalated = _count_escalations(monkeypatch)
     rms, messages = _rms_and_warnings(d)
     assert messages == []
+    assert len(escalated) == by_roots
     _, _, exact = Oracle(d).spectrum(1)
     assert abs(rms - exact) <= SPEC_TOL
 
