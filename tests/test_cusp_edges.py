@@ -168,7 +168,8 @@ def test_cusp_closer_than_forty_digits_warns_with_a_covering_bound(k: int) -> No
     d = _exact_cusp(k)
     messages: list[str] = []
     spec, rms, stated = _spectrum_and_warnings(d, messages)
-    assert messages and "closer than even extended precision resolves" in messages[0]
+    assert messages
+    assert "closer than even extended precision resolves" in messages[0]
     assert re.search(r"within about [0-9.e-]+ S of the origin", messages[0])
     off = _off(d, spec, rms, reference=_exact_cusp(100))
     assert SPECTRUM_TOL < stated < 1e-5
