@@ -126,8 +126,10 @@ def escalate(
             member = d[np.unravel_index(int(i), shape)] if shape else d
             try:
                 result = spectrum_mp(member, n_harmonics)
-            except ValueError as exc:  # no convergence of the root finder (InputError)
-                left.append((int(i), str(exc), float("nan")))
+            except (ValueError, ArithmeticError) as exc:
+                # no convergence of the root finder (InputError), or an exactly repeated root
+                # (a radius over a zero distance): the member stays with float64, warned
+                left.append((int(i), f"{type(exc).__name__}: {exc}", float("nan")))
                 continue
             if result.undecided:
                 left.append((int(i), result.undecided, result.distance))
