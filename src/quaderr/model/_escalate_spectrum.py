@@ -145,11 +145,15 @@ def escalate(
         index, reason, distance = max(left, key=lambda item: flat_bound[item[0]])
         position = tuple(int(j) for j in np.unravel_index(index, shape))
         where = f" (batch member {position})" if shape else ""
+        what = (
+            f"the curve passes within about {distance:.2g} S of the origin (S = the sum of the "
+            f"parameters' magnitudes), closer than even extended precision resolves"
+            if np.isfinite(distance)
+            else "the extended-precision recomputation of this cusp failed"
+        )
         warnings.warn(
-            f"{caller}{where}: the curve passes within about {distance:.2g} S of the origin "
-            f"(S = the sum of the parameters' magnitudes), closer than even extended precision "
-            f"resolves ({reason}); the DC, harmonics and rms are uncertain by up to "
-            f"{flat_bound[index]:.3g} rad",
+            f"{caller}{where}: {what} ({reason}); the DC, harmonics and rms are uncertain by up "
+            f"to {flat_bound[index]:.3g} rad",
             JumpUncertaintyWarning,
             stacklevel=stacklevel,
         )
