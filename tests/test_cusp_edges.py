@@ -286,3 +286,33 @@ def test_forty_digit_root_radii_cover_the_roots() -> None:
             for r, radius in zip(roots, radii, strict=True):
                 worst = max(worst, float(min(abs(r - x) for x in exact) / radius))
     assert worst <= 1.0
+
+
+def test_escalated_member_of_a_batch_matches_it_alone() -> None:
+    """In a ``(2, 2)`` batch only the cusp members are recomputed; every member's DC, harmonics
+    and rms equal those of the member alone, and the batch raises no spectrum warning."""
+    from quaderr.model.distortion import SCALAR_FIELDS
+
+    members = [CASES["cusp 3 sigma"], Distortion(cos_offset=0.1, sin_phase=0.02),
+               CASES["cusp 3 sigma at 143 deg"], Distortion(sin_amplitude=0.9)]
+    def stack(values: list) -> np.ndarray:
+        return np.array([float(v) for v in values]).reshape(2, 2)
+
+    fields = {name: stack([getattr(m, name) for m in members]) for name in SCALAR_FIELDS}
+    for kind in ("cos_harmonics", "sin_harmonics"):
+        orders = sorted({k for m in members for k in getattr(m, kind)})
+        fields[kind] = {k: tuple(stack([getattr(m, kind).get(k, (0.0, 0.0))[i] for m in members])
+                                 for i in (0, 1)) for k in orders}
+    batch = Distortion(**fields)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        spec = error_spectrum(batch, 8)
+        metrics = error_metrics(batch)
+    assert not [w for w in caught
+                if issubclass(w.category, (JumpUncertaintyWarning, ParsevalRoundingWarning))]
+    for index, member in zip(np.ndindex(2, 2), members, strict=True):
+        alone, alone_rms, _ = _spectrum_and_warnings(member)
+        assert float(spec.dc[index]) == float(alone.dc)
+        np.testing.assert_array_equal(spec.harmonics[index], alone.harmonics)
+        assert float(metrics.rms[index]) == alone_rms
+        assert float(metrics.dc[index]) == float(alone.dc)
