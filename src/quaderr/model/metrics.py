@@ -376,14 +376,18 @@ def error_metrics(d: Distortion) -> ErrorMetrics:
       ``2.3e-22 |c_a c_b|``).  The pair sum's rounding is absolute; where its bound moves the rms
       by more than ``SPECTRUM_TOL`` (nearly cancelling components next to the unit circle) the
       row is summed directly, up to ``DIRECT_TERMS`` harmonics (docs/theory.md 6.7).
+    * Members whose float64 DC or rms is still uncertain beyond ``SPECTRUM_TOL`` (a cusp next to
+      the origin, or a Parseval sum the direct sum does not settle) are recomputed from their
+      parameters at 40 digits (:mod:`quaderr.model._escalate_spectrum`, docs/theory.md 6.9).
 
     Warns
     -----
     ParsevalRoundingWarning
         Where the rms is still uncertain by more than ``SPECTRUM_TOL`` (1e-9 deg), with the
-        bound.
+        bound (only where even 40 digits cannot decide the member).
     JumpUncertaintyWarning
-        Where the jump positions or the roots leave the DC and rms uncertain beyond it.
+        Where the jump positions (a crossing next to a tangency) leave the DC and rms uncertain
+        beyond it, or a cusp lies closer to the origin than even 40 digits resolve.
     """
     if not isinstance(d, Distortion):
         raise TypeError(f"d must be a Distortion, got {type(d).__name__}")

@@ -182,6 +182,9 @@ def error_spectrum(d: Distortion, n_harmonics: int = 15) -> Spectrum:
     ``J_j`` of the wrapped error at ``theta_j``.  The DC follows the general rule of
     docs/theory.md 3.4.  Where rounding makes the jump positions uncertain beyond 1e-9 deg
     (a crossing next to a tangency, docs/theory.md 6.5) a QuaderrWarning states the bound.
+    Members next to a cusp of the curve, where the rounding of the coefficients alone moves
+    the float64 spectrum beyond 1e-9 deg, are recomputed from their parameters at 40 digits
+    (docs/theory.md 6.9); only a curve within about 1e-38 of the origin still warns.
     Correct in every winding class, input harmonics included.
     """
     if not isinstance(d, Distortion):
