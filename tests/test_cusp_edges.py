@@ -258,34 +258,52 @@ def test_cusp_peak_is_exact_or_warned(c: complex, dist: float, psi: float) -> No
     assert off <= max(PEAK_TOL, stated), f"off by {off:.3g}, stated {stated:.3g}"
 
 
+def _cancelling_terms(d: Distortion, common: float) -> Distortion:
+    """The same ``gamma`` (to float64 rounding) built with a common signal ``common`` that the
+    amplitudes cancel in ``gamma_+-1``: the coefficients' rounding is then that of terms ~100x
+    larger than they are (``_extended.coefficient_errors`` counts the terms, not the value)."""
+    g = d.laurent_coefficients()
+    order = d.max_order
+    g1 = g[order + 1] - (1 + 1j) * common / 2
+    gm1 = g[order - 1] - (1 + 1j) * common / 2
+    a, b = g1 + np.conj(gm1), g1 - np.conj(gm1)
+    return Distortion(cos_offset=g[order].real, sin_offset=g[order].imag, cos_amplitude=abs(a),
+                      cos_phase=float(np.angle(a)), sin_amplitude=abs(b),
+                      sin_phase=float(np.angle(b)), common_cos=common)
+
+
 def test_forty_digit_root_radii_cover_the_roots() -> None:
     """The radius of every 40-digit root of ``u^K z`` (``_extended._roots_and_radii``: the
-    coefficients' rounding ``COEFF_ULPS 2^-prec S`` and the residual) covers its distance to the
-    root of the 120-digit coefficients, on cusps 1 .. 1e6 sigma from the origin in random shapes
-    and phases, some with a third harmonic (measured: at most 0.006 of the radius)."""
+    coefficients' rounding, ``_extended.coefficient_errors``, and the residual) covers its
+    distance to the root of the 120-digit coefficients, on cusps 1 .. 1e6 sigma from the origin
+    in random shapes and phases, half with a third harmonic and half with their first-order
+    coefficients built from terms 100x larger (:func:`_cancelling_terms`).  Measured: at most
+    0.032 of the radius (``COEFF_ULPS / 100`` fails here)."""
     mpmath = pytest.importorskip("mpmath")
     from quaderr.model import _extended
 
     rng = np.random.default_rng(1)
     worst = 0.0
-    for _ in range(12):
+    for _ in range(16):
         c = np.exp(1j * rng.uniform(-3, 3)) * rng.uniform(0.5, 2)
         d = _cusp(10 ** rng.uniform(0, 6), c, rng.uniform(-3, 3), rng.uniform(-3, 3))
         if rng.uniform() < 0.5:
             d = Distortion(**{name: getattr(d, name) for name in (
                 "cos_offset", "sin_offset", "cos_amplitude", "sin_amplitude", "cos_phase",
                 "sin_phase")}, cos_harmonics={3: (0.01, rng.uniform(-3, 3))})
+        else:
+            d = _cancelling_terms(d, 100.0)
+        gamma = _extended.laurent_coefficients_mp(d)
         with mpmath.workdps(40):
-            error = (_extended.COEFF_ULPS * mpmath.mpf(2) ** -mpmath.mp.prec
-                     * _extended._parameter_scale(d))
-        poly, _ = _extended._trim(_extended.laurent_coefficients_mp(d))
-        roots, radii, _ = _extended._roots_and_radii(poly, error, 40)
+            errors = _extended.coefficient_errors(d, gamma)
+        poly, low = _extended._trim(gamma)
+        roots, radii, _ = _extended._roots_and_radii(poly, errors[low : low + len(poly)], 40)
         fine, _ = _extended._trim(_extended.laurent_coefficients_mp(d, dps=120))
         exact = _extended.polynomial_roots_mp(fine, dps=120, init=[complex(r) for r in roots])
         with mpmath.workdps(120):
             for r, radius in zip(roots, radii, strict=True):
                 worst = max(worst, float(min(abs(r - x) for x in exact) / radius))
-    assert worst <= 1.0
+    assert worst <= 1.0, worst
 
 
 def test_escalated_member_of_a_batch_matches_it_alone() -> None:

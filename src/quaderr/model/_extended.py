@@ -30,6 +30,7 @@ from quaderr.model.distortion import SCALAR_FIELDS, Distortion
 __all__ = [
     "DEFAULT_DPS",
     "ExactSpectrum",
+    "coefficient_errors",
     "error_mp",
     "laurent_coefficients_mp",
     "polynomial_roots_mp",
@@ -179,13 +180,12 @@ def polynomial_roots_mp(
 
 
 # ----------------------------------------------------------------------------- the spectrum
-#: Absolute rounding of every Laurent coefficient at ``prec`` bits, in units of
-#: ``2^-prec S`` with ``S`` the sum of the parameters' magnitudes (:func:`_parameter_scale`):
-#: each ``gamma_k`` is a sum of at most ``2 + 2 + 2 #harmonics`` terms, each a product of a
-#: parameter and ``e^{i phi}`` (``expj`` and a complex product: <= 4 ulps of the term) and a
-#: half, summed with one rounding per addition (<= 1 ulp of the partial sum <= S), so 16 ulps of
-#: ``S`` cover a coefficient with up to 12 terms; the escalation is used for the few members
-#: with a handful of terms.
+#: Absolute rounding of a Laurent coefficient at ``prec`` bits, in units of ``2^-prec`` times
+#: the sum of the magnitudes of its terms (:func:`_term_scales`): ``gamma_+-1`` is a sum of four
+#: terms (amplitudes times ``e^{i phi}``: ``expj`` and a complex product, <= 4 ulps of the term;
+#: the common signals times ``(1 +- i)/2``, exact), ``gamma_+-k`` of one or two, and each
+#: addition rounds by at most an ulp of a partial sum no larger than that sum, so 16 ulps cover
+#: every coefficient (``coefficient_errors`` adds an ulp of the value).
 COEFF_ULPS = 16
 #: Rounding of the Parseval sum ``sum_ab c_a conj(c_b) Li2(x_ab)`` at ``prec`` bits, in ulps of
 #: ``(sum |c_a|)^2 pi^2 / 6``: ``polylog`` to a few ulps (mpmath works at extra precision), the
@@ -227,12 +227,40 @@ class ExactSpectrum:
 
 def _parameter_scale(d: Distortion) -> mp.mpf:
     """``S``: the magnitudes of the parameters that enter the coefficients (not the phases)."""
-    names = ("cos_offset", "sin_offset", "cos_amplitude", "sin_amplitude", "common_cos",
-             "common_sin")
-    total = sum(abs(float(getattr(d, name))) for name in names)
+    return mp.fsum(_term_scales(d))
+
+
+def _term_scales(d: Distortion) -> list[mp.mpf]:
+    """Per coefficient ``gamma_{j-K}``: the sum of the magnitudes of the terms it is built from.
+
+    Its rounding at ``prec`` bits is at most ``COEFF_ULPS 2^-prec`` times that (the formulas of
+    :func:`laurent_coefficients_mp`): ``|A0| + |B0|`` for ``gamma_0``, ``|A1| + |B1| + |dc| +
+    |ds|`` for ``gamma_+-1``, ``|a_k| + |b_k|`` for ``gamma_+-k``.
+    """
+    order = d.max_order
+    scales = [mp.mpf(0)] * (2 * order + 1)
+    value = {name: abs(float(getattr(d, name))) for name in SCALAR_FIELDS}
+    scales[order] = mp.mpf(value["cos_offset"]) + value["sin_offset"]
+    first = mp.mpf(value["cos_amplitude"]) + value["sin_amplitude"] + value["common_cos"] + value[
+        "common_sin"]
+    scales[order + 1] += first
+    scales[order - 1] += first
     for harmonics in (d.cos_harmonics, d.sin_harmonics):
-        total += sum(abs(float(amplitude)) for amplitude, _ in harmonics.values())
-    return mp.mpf(total)
+        for k, (amplitude, _) in harmonics.items():
+            scales[order + k] += abs(float(amplitude))
+            scales[order - k] += abs(float(amplitude))
+    return scales
+
+
+def coefficient_errors(d: Distortion, gamma: list[mp.mpc]) -> list[mp.mpf]:
+    """Bounds on the absolute rounding of each ``gamma_k`` of :func:`laurent_coefficients_mp`.
+
+    ``COEFF_ULPS 2^-prec`` times the sum of the magnitudes of its terms (:func:`_term_scales`),
+    plus an ulp of its value, at the current precision (call inside ``mpmath.workdps``).
+    """
+    unit = mp.mpf(2) ** (-mp.mp.prec)
+    return [COEFF_ULPS * unit * t + unit * abs(g)
+            for t, g in zip(_term_scales(d), gamma, strict=True)]
 
 
 def _horner(coeffs: list[mp.mpc], u: mp.mpc) -> mp.mpc:
@@ -243,13 +271,13 @@ def _horner(coeffs: list[mp.mpc], u: mp.mpc) -> mp.mpc:
 
 
 def _roots_and_radii(
-    coeffs: list[mp.mpc], error: mp.mpf, dps: int
+    coeffs: list[mp.mpc], errors: list[mp.mpf], dps: int
 ) -> tuple[list[mp.mpc], list[mp.mpf], list[int]]:
     """Roots of ``sum_j coeffs[j] u^j`` (no zero end coefficients), a radius and partner for each.
 
     The radius bounds how far the exact polynomial's root is from the computed one when every
-    coefficient is known to ``error`` (absolute): with ``s`` the nearest other root,
-    ``h = (r - s)/2``, ``eta = (error sum_j |r|^j + |p(r)|) / |lead prod_{k != r, s}(r - r_k)|``
+    coefficient ``j`` is known to ``errors[j]`` (absolute): with ``s`` the nearest other root,
+    ``h = (r - s)/2``, ``eta = (sum_j errors[j] |r|^j + |p(r)|) / |lead prod_{k != r, s}(r - r_k)|``
     (the residual evaluated at ``2 dps`` digits covers the root finder), the roots of
     ``(u - r)(u - s) + e``, ``|e| <= eta``, move by at most ``|h| - sqrt(|h|^2 - eta)`` if
     ``eta <= |h|^2`` and by ``sqrt(eta)`` otherwise (``_clusters.pair_radius``, docs/theory.md
@@ -271,7 +299,7 @@ def _roots_and_radii(
             size = abs(r)
             with mp.workdps(2 * dps):
                 residual = abs(_horner(coeffs, r))
-            sigma = error * sum(size**k for k in range(len(coeffs))) + residual
+            sigma = mp.fsum(e * size**k for k, e in enumerate(errors)) + residual
             if n == 1:
                 radii.append(sigma / lead)
                 partners.append(j)
@@ -353,7 +381,7 @@ def spectrum_mp(d: Distortion, n_harmonics: int, *, dps: int = DEFAULT_DPS) -> E
     with mp.workdps(dps):
         unit = mp.mpf(2) ** (-mp.mp.prec)
         scale = _parameter_scale(d)
-        error = COEFF_ULPS * unit * scale
+        errors = coefficient_errors(d, gamma)
         two_pi = 2 * mp.pi
         empty = np.zeros(n_harmonics, dtype=np.complex128)
 
@@ -368,8 +396,10 @@ def spectrum_mp(d: Distortion, n_harmonics: int, *, dps: int = DEFAULT_DPS) -> E
         roots: list[mp.mpc] = []
         radii: list[mp.mpf] = []
         if len(poly) >= 2:
-            roots, radii, _ = _roots_and_radii(poly, error, dps)
+            roots, radii, _ = _roots_and_radii(
+                poly, errors[zero_roots : zero_roots + len(poly)], dps)
         lead = poly[-1]
+        sigma_w = mp.fsum(errors) + 4 * len(gamma) * unit * mp.fsum(abs(g) for g in gamma)
         inside: list[tuple[mp.mpc, mp.mpf]] = []
         outside: list[tuple[mp.mpc, mp.mpf]] = []
         nearest, distance = mp.inf, mp.inf
@@ -378,7 +408,7 @@ def spectrum_mp(d: Distortion, n_harmonics: int, *, dps: int = DEFAULT_DPS) -> E
             if abs(gap) - delta < nearest:
                 nearest = abs(gap) - delta
                 # |w| is known only to about the coefficients' rounding: never state less
-                distance = max(abs(w_mp(gamma, mp.arg(r), dps=dps)), error * len(gamma)) / scale
+                distance = max(abs(w_mp(gamma, mp.arg(r), dps=dps)), sigma_w) / scale
             if abs(gap) <= delta:
                 return undecided(
                     f"a root of u^K z is within its {dps}-digit rounding radius "
@@ -386,7 +416,9 @@ def spectrum_mp(d: Distortion, n_harmonics: int, *, dps: int = DEFAULT_DPS) -> E
             (inside if gap < 0 else outside).append((r, delta))
         winding = order + 1 - zero_roots - len(inside)
         constant = mp.arg(lead) + sum((mp.arg(-r) for r, _ in outside), mp.mpf(0))
-        bound = sum((delta for _, delta in inside), mp.mpf(0))
+        # arg(lead) in K_c: the DC moves by the lead's rounding over its modulus
+        bound = errors[zero_roots + len(poly) - 1] / abs(lead)
+        bound += sum((delta for _, delta in inside), mp.mpf(0))
         bound += sum((delta / abs(r) for r, delta in outside), mp.mpf(0))
         l2 = mp.mpf(0)
         for r, delta in inside:
@@ -399,13 +431,21 @@ def spectrum_mp(d: Distortion, n_harmonics: int, *, dps: int = DEFAULT_DPS) -> E
         dpow = {p: (gamma[p + 1 + order] if abs(p + 1) <= order else mp.mpc(0))
                 for p in range(-order - 1, order + 2)}
         c = [(dpow[p] - mp.conj(dpow[-p])) / mp.mpc(0, 2) for p in range(-order - 1, order + 2)]
+        epow = {p: (errors[p + 1 + order] if abs(p + 1) <= order else mp.mpf(0))
+                for p in range(-order - 1, order + 2)}
+        c_errors = [(epow[p] + epow[-p]) / 2 + unit * abs(cp)
+                    for p, cp in zip(range(-order - 1, order + 2), c, strict=True)]
         f_poly, f_low = _trim(c)
         jumps: list[tuple[mp.mpf, mp.mpf]] = []
         moved = mp.mpf(0)  # sum of the crossings' moves and the left-out pairs' widths
         if len(f_poly) >= 2:
-            zeros, zradii, _ = _roots_and_radii(f_poly, error, dps)
+            zeros, zradii, _ = _roots_and_radii(
+                f_poly, c_errors[f_low : f_low + len(f_poly)], dps)
             near = [j for j, v in enumerate(zeros) if abs(abs(v) - 1) <= zradii[j]]
-            sigma_w = error * len(gamma)
+            # rounding of f' = d Im w / d theta on the circle (coefficients and evaluation)
+            sigma_slope = mp.fsum((abs(q + f_low - order - 1) * (e + 4 * len(c) * unit * abs(cq)))
+                                  for q, (e, cq) in enumerate(zip(
+                                      c_errors[f_low : f_low + len(f_poly)], f_poly, strict=True)))
             for j in near:
                 v, rad = zeros[j], zradii[j]
                 group = [k for k in range(len(zeros)) if k != j
@@ -432,7 +472,7 @@ def spectrum_mp(d: Distortion, n_harmonics: int, *, dps: int = DEFAULT_DPS) -> E
                     shift = f_low - order - 1  # f_poly[q] is the coefficient of u^(q + shift)
                     slope = sum((mp.mpc(0, q + shift) * cq * u ** (q + shift)
                                  for q, cq in enumerate(f_poly)), mp.mpc(0)).real
-                    if abs(slope) <= error * len(c) * (order + 1):
+                    if abs(slope) <= sigma_slope:
                         return undecided("a crossing's direction is below rounding",
                                          float(max(abs(w), sigma_w) / scale))
                     jumps.append((theta, two_pi if slope > 0 else -two_pi))
