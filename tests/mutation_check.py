@@ -169,6 +169,12 @@ NOTES: dict[str, str] = {
         "simple on-circle roots 0.06-0.2 rad away: the mutation never turned a correct result "
         "into a wrong one (tests/test_cusp_edges.py keeps two of these cases). Kept as a guard "
         "that the window takes in no other jump."),
+    "_extended.PARSEVAL_ULPS (Li2 sum rounding at 40 digits)": (
+        "The 40-digit Parseval sum's rounding, 32 ulps (2^-136) of (sum |c_a|)^2 pi^2/6, moves "
+        "the rms by at most its square root, ~1e-19 rad for weights of order 10: 8 orders of "
+        "magnitude below the promise (1.7e-11 rad) and below every other term of the 40-digit "
+        "bound, so no member's acceptance, and no checkable result, depends on it either way. "
+        "Kept because the bound is stated as proven."),
 }
 
 

@@ -158,9 +158,11 @@ def test_exact_binary_cusp_below_float64_resolution_is_exact(k: int) -> None:
     assert max(_off(d, spec, rms).values()) <= SPECTRUM_TOL
 
 
-@pytest.mark.parametrize("k", [130, 200, 1000])
+@pytest.mark.parametrize("k", [125, 130, 200, 1000])
 def test_cusp_closer_than_forty_digits_warns_with_a_covering_bound(k: int) -> None:
-    """Within ``~1e-39 S`` of the origin even 40 digits cannot tell the root pair's sides: the
+    """Within ``~1e-38 S`` of the origin even 40 digits cannot decide the member (at ``2^-125``
+    they decide it, but the rms bound, 1.1e-11 rad, exceeds half the promise; from ``2^-126`` the
+    sign of ``Re w`` at the tangency, from ``2^-130`` the root pair's sides are undecided): the
     member keeps its float64 values and a JumpUncertaintyWarning states how close the curve
     passes and the float64 bound (docs/theory.md 6.8), which covers the error.  Reference: the
     oracle at ``2^-100``; the spectra of the two differ by ``O(sqrt(2^-100)) ~ 1e-15``, as the
