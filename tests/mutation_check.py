@@ -169,6 +169,15 @@ NOTES: dict[str, str] = {
         "simple on-circle roots 0.06-0.2 rad away: the mutation never turned a correct result "
         "into a wrong one (tests/test_cusp_edges.py keeps two of these cases). Kept as a guard "
         "that the window takes in no other jump."),
+    "_clusters cusp window (4 radii each side)": (
+        "Made moot by the 40-digit escalation (docs/theory.md 6.9): every member whose float64 "
+        "cusp correction it shapes (two roots put on the circle within each other's radius) has "
+        "a float64 root bound far over the promise and is recomputed from its parameters, its "
+        "float64 DC and rms replaced. It still shapes the float64 fallback of members the 40 "
+        "digits cannot decide (a curve within ~1e-38 S of the origin, i.e. exactly cancelling "
+        "parameters); on the four such cases tested (w = 2^-k + i(1 - cos theta), k = 125, 130, "
+        "200, 1000) the result stays within its stated bound (7.4e-7 rad) with the mutation too. "
+        "Red before the escalation (tests/test_cusp_edges.py)."),
     "_extended.PARSEVAL_ULPS (Li2 sum rounding at 40 digits)": (
         "The 40-digit Parseval sum's rounding, 32 ulps (2^-136) of (sum |c_a|)^2 pi^2/6, moves "
         "the rms by at most its square root, ~1e-19 rad for weights of order 10: 8 orders of "
