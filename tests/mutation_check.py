@@ -156,6 +156,16 @@ MUTATIONS: list[tuple[str, str, str, str, str]] = [
     ("error.py", r"^_MAX_DEGREE = 6$", "_MAX_DEGREE = 600",
      "error._MAX_DEGREE (one-polynomial kernel)", "6 -> 600 (x100)"),
     # ------------------------------------------------------------------ _near_origin.py
+    # ------------------------------------------------------------------ the escalation
+    ("_escalate_spectrum.py", r"^ESCALATE_FRACTION = 0.25$", "ESCALATE_FRACTION = 25.0",
+     "_escalate_spectrum.ESCALATE_FRACTION (40-digit escalation trigger)", "0.25 -> 25 (x100)"),
+    ("_escalate_spectrum.py", r"max\(result.bound, result.rms_bound\) > tol / 2",
+     "max(result.bound, result.rms_bound) > tol * 50",
+     "_escalate_spectrum acceptance (40-digit bound <= tol / 2)", "x100"),
+    ("_extended.py", r"^COEFF_ULPS = 16$", "COEFF_ULPS = 0.16",
+     "_extended.COEFF_ULPS (coefficient rounding at 40 digits)", "/100"),
+    ("_extended.py", r"^PARSEVAL_ULPS = 32$", "PARSEVAL_ULPS = 0.32",
+     "_extended.PARSEVAL_ULPS (Li2 sum rounding at 40 digits)", "/100"),
     ("_near_origin.py", r"unc = np.where\(valid, np.minimum\(np.pi, 2.0 \* sigma / size\)",
      "unc = np.where(valid, np.minimum(np.pi, 0.02 * sigma / size)",
      "_near_origin eps uncertainty 2 sigma_w / |w| (peak warning)", "/100"),
@@ -223,6 +233,21 @@ NOTES: dict[str, str] = {
         "simple on-circle roots 0.06-0.2 rad away: the mutation never turned a correct result "
         "into a wrong one (tests/test_cusp_edges.py keeps two of these cases). Kept as a guard "
         "that the window takes in no other jump."),
+    "_clusters cusp window (4 radii each side)": (
+        "Made moot by the 40-digit escalation (docs/theory.md 6.9): every member whose float64 "
+        "cusp correction it shapes (two roots put on the circle within each other's radius) has "
+        "a float64 root bound far over the promise and is recomputed from its parameters, its "
+        "float64 DC and rms replaced. It still shapes the float64 fallback of members the 40 "
+        "digits cannot decide (a curve within ~1e-38 S of the origin, i.e. exactly cancelling "
+        "parameters); on the four such cases tested (w = 2^-k + i(1 - cos theta), k = 125, 130, "
+        "200, 1000) the result stays within its stated bound (7.4e-7 rad) with the mutation too. "
+        "Red before the escalation (tests/test_cusp_edges.py)."),
+    "_extended.PARSEVAL_ULPS (Li2 sum rounding at 40 digits)": (
+        "The 40-digit Parseval sum's rounding, 32 ulps (2^-136) of (sum |c_a|)^2 pi^2/6, moves "
+        "the rms by at most its square root, ~1e-19 rad for weights of order 10: 8 orders of "
+        "magnitude below the promise (1.7e-11 rad) and below every other term of the 40-digit "
+        "bound, so no member's acceptance, and no checkable result, depends on it either way. "
+        "Kept because the bound is stated as proven."),
 }
 
 

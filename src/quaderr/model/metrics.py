@@ -10,6 +10,7 @@ from numpy.typing import NDArray
 from scipy.special import spence
 
 from quaderr._warnings import ParsevalRoundingWarning, QuaderrWarning
+from quaderr.model._escalate_spectrum import escalate, root_rows
 from quaderr.model._near_origin import near_origin_candidates, warn_near_origin
 from quaderr.model._trig import EPS, TrigZeros, error_bound, horner, trig_zeros
 from quaderr.model.distortion import Distortion
@@ -386,20 +387,23 @@ def error_metrics(d: Distortion) -> ErrorMetrics:
       ``2.3e-22 |c_a c_b|``).  The pair sum's rounding is absolute; where its bound moves the rms
       by more than ``SPECTRUM_TOL`` (nearly cancelling components next to the unit circle) the
       row is summed directly, up to ``DIRECT_TERMS`` harmonics (docs/theory.md 6.7).
+    * Members whose float64 DC or rms is still uncertain beyond ``SPECTRUM_TOL`` (a cusp next to
+      the origin, or a Parseval sum the direct sum does not settle) are recomputed from their
+      parameters at 40 digits (:mod:`quaderr.model._escalate_spectrum`, docs/theory.md 6.9).
 
     Warns
     -----
     ParsevalRoundingWarning
         Where the rms is still uncertain by more than ``SPECTRUM_TOL`` (1e-9 deg), with the
-        bound.
+        bound (only where even 40 digits cannot decide the member).
     JumpUncertaintyWarning
-        Where the jump positions or the roots leave the DC and rms uncertain beyond it.
+        Where the jump positions (a crossing next to a tangency) leave the DC and rms uncertain
+        beyond it, or a cusp lies closer to the origin than even 40 digits resolve.
     """
     if not isinstance(d, Distortion):
         raise TypeError(f"d must be a Distortion, got {type(d).__name__}")
     fac = factorize(d)
     jumps = jump_points(fac)
-    warn_uncertain(jumps, "error_metrics")
     comps = harmonic_components(fac, jumps)
     shape = fac.batch_shape
 
@@ -428,6 +432,19 @@ def error_metrics(d: Distortion) -> ErrorMetrics:
         if direct_bound < bound[i]:
             power[i], bound[i] = direct, direct_bound
             rms[i] = np.sqrt(dc[i] ** 2 + 0.5 * max(direct, 0.0))
+    # Members float64 cannot decide (a cusp next to the origin: the root bound; or a Parseval
+    # sum still over the promise) are recomputed from their parameters at 40 digits
+    # (docs/theory.md 6.9); only those even that cannot decide are warned about there.
+    flat_jump = (jumps.uncertainty + jumps.root_uncertainty).reshape(-1)
+    rows = np.union1d(root_rows(jumps.root_uncertainty, SPECTRUM_TOL),
+                      np.flatnonzero(bound > SPECTRUM_TOL))
+    exact = escalate(d, rows, 0, tol=SPECTRUM_TOL, float_bound=flat_jump + bound,
+                     caller="error_metrics", stacklevel=3)
+    warn_uncertain(exact.settle(jumps), "error_metrics")
+    dc = dc.copy()
+    dc[exact.rows], rms[exact.rows] = exact.dc, exact.rms
+    bound[exact.rows] = exact.rms_bound
+    bound[np.setdiff1d(exact.attempted, exact.rows)] = 0.0  # warned by escalate
     if np.any(bound > SPECTRUM_TOL):
         index = int(np.argmax(bound))
         member = tuple(int(i) for i in np.unravel_index(index, shape))
@@ -445,7 +462,7 @@ def error_metrics(d: Distortion) -> ErrorMetrics:
         peak=extrema.peak,
         peak_to_peak=extrema.peak_to_peak,
         rms=rms.reshape(shape),
-        dc=comps.dc.reshape(shape),
+        dc=dc.reshape(shape),
         maximum=extrema.maximum,
         minimum=extrema.minimum,
     )
