@@ -15,7 +15,7 @@ QUADERR = {
     "Attribution", "Calibration", "Contribution", "CorrectionAssessment", "CourseFit",
     "Distortion", "EllipseFit", "ErrorFit", "ErrorMetrics", "FamilyFit", "HarmonicFit",
     "IllConditionedWarning", "InputError", "JumpUncertaintyWarning", "ParsevalRoundingWarning",
-    "PartialArcWarning",
+    "PartialArcWarning", "PeakUncertaintyWarning",
     "QuaderrWarning", "Recording", "Spectrum", "SweepResult", "__version__",
     "angle_error", "attribute", "error_metrics", "error_spectrum", "exact_error", "export_c",
     "fit_course", "fit_ellipse", "fit_ellipse_chunks", "fit_error", "fit_harmonic",

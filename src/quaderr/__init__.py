@@ -15,6 +15,7 @@ from quaderr._warnings import (
     JumpUncertaintyWarning,
     ParsevalRoundingWarning,
     PartialArcWarning,
+    PeakUncertaintyWarning,
     QuaderrWarning,
 )
 from quaderr.model import (
@@ -66,6 +67,7 @@ __all__ = [
     "JumpUncertaintyWarning",
     "ParsevalRoundingWarning",
     "PartialArcWarning",
+    "PeakUncertaintyWarning",
     "QuaderrWarning",
     "Recording",
     "Spectrum",

@@ -7,6 +7,7 @@ __all__ = [
     "JumpUncertaintyWarning",
     "ParsevalRoundingWarning",
     "PartialArcWarning",
+    "PeakUncertaintyWarning",
     "QuaderrWarning",
 ]
 
@@ -31,6 +32,18 @@ class ParsevalRoundingWarning(QuaderrWarning):
     error-free curve with a root pair ``r``, ``1/conj r`` and ``|r|`` very near 1) and the direct
     sum of the harmonics is too long to take; the message states the bound.  The DC, the
     harmonics and the peaks are not concerned.
+    """
+
+
+class PeakUncertaintyWarning(QuaderrWarning):
+    """The peak and the peak-to-peak are not given to the peak tolerance (1e-6 deg) by samples.
+
+    Either float64 cannot decide them to that tolerance (stationary points of the error that
+    rounding cannot separate, a curve through the origin that may be a near miss), and the
+    message states the uncertainty ("uncertain by up to ... rad"), or they are exact suprema
+    that the error reaches only inside a window narrower than the float64 resolution of theta,
+    and the message gives the window's width.  The DC, the harmonics and the rms are not
+    concerned, so a caller that uses only those may filter this class.
     """
 
 

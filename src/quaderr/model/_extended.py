@@ -18,6 +18,8 @@ caller rounds to the caller's context.
 from __future__ import annotations
 
 import inspect
+from contextlib import AbstractContextManager
+from typing import Any
 
 import mpmath as mp
 
@@ -26,9 +28,16 @@ from quaderr.model.distortion import SCALAR_FIELDS, Distortion
 
 __all__ = [
     "DEFAULT_DPS",
+    "argument_mp",
     "error_mp",
+    "imaginary_part_coefficients_mp",
     "laurent_coefficients_mp",
+    "pi_mp",
     "polynomial_roots_mp",
+    "precision",
+    "resolution_mp",
+    "stationary_coefficients_mp",
+    "w_derivatives_mp",
     "w_mp",
 ]
 
@@ -121,6 +130,96 @@ def error_mp(gamma: list[mp.mpc], theta: float | mp.mpf, *, dps: int = DEFAULT_D
     """
     with mp.workdps(dps):
         return mp.arg(w_mp(gamma, theta, dps=dps))
+
+
+def precision(dps: int) -> AbstractContextManager[Any]:
+    """The context in which a caller's own arithmetic on the numbers of this module is exact.
+
+    ``mpmath.workdps(dps)``: inside it, ``+ - * /``, ``abs`` and comparisons of the returned
+    mpmath numbers round at ``dps`` digits (outside, at mpmath's default 15).
+    """
+    return mp.workdps(dps)
+
+
+def pi_mp(dps: int = DEFAULT_DPS) -> mp.mpf:
+    """``pi`` at ``dps`` digits."""
+    with mp.workdps(dps):
+        return +mp.pi
+
+
+def resolution_mp(dps: int = DEFAULT_DPS) -> mp.mpf:
+    """``10^-dps``: the relative rounding of one operation at ``dps`` digits (to a factor 2)."""
+    with mp.workdps(dps):
+        return mp.mpf(10) ** (-dps)
+
+
+def argument_mp(value: mp.mpc, *, dps: int = DEFAULT_DPS) -> mp.mpf:
+    """``Arg value`` in ``(-pi, pi]``, at ``dps`` digits."""
+    with mp.workdps(dps):
+        return mp.arg(value)
+
+
+def w_derivatives_mp(
+    gamma: list[mp.mpc], theta: float | mp.mpf, *, dps: int = DEFAULT_DPS
+) -> tuple[mp.mpc, mp.mpc, mp.mpc]:
+    """``w``, ``dw/dtheta`` and ``d^2 w/dtheta^2`` at ``theta``, at ``dps`` digits.
+
+    ``w = sum_p d_p u^p`` with ``d_p = gamma_{p+1}``, ``p = -(K+1) .. K-1``, ``u = e^{i theta}``:
+    ``w' = sum_p i p d_p u^p`` and ``w'' = -sum_p p^2 d_p u^p``.
+    """
+    order = (len(gamma) - 1) // 2
+    with mp.workdps(dps):
+        u = mp.expj(mp.mpf(theta))
+        power = u ** (-(order + 1))
+        w = w1 = w2 = mp.mpc(0)
+        for j, coefficient in enumerate(gamma):
+            p = j - order - 1
+            term = coefficient * power
+            w += term
+            w1 += mp.mpc(0, p) * term
+            w2 -= p * p * term
+            power *= u
+        return w, w1, w2
+
+
+def stationary_coefficients_mp(gamma: list[mp.mpc], *, dps: int = DEFAULT_DPS) -> list[mp.mpc]:
+    """Laurent coefficients of ``Im(conj(w) w')`` (powers ``-2K .. 2K``), at ``dps`` digits.
+
+    ``d eps / d theta = Im(conj(w) w') / |w|^2``: its real zeros are the stationary points of
+    the error.  With ``w = sum_p d_p u^p`` on the circle, ``conj(w) w' = sum_{p,q} conj(d_p)
+    i q d_q u^{q-p}``, and ``Im g = (g - conj g) / 2i`` with ``conj(u^m) = u^{-m}`` (the same
+    construction as ``metrics._stationary_polynomial`` in float64).
+    """
+    order = (len(gamma) - 1) // 2
+    width = len(gamma)
+    with mp.workdps(dps):
+        prod = [mp.mpc(0)] * (2 * width - 1)
+        for i, left in enumerate(gamma):
+            start = width - 1 - i
+            conj_left = mp.conj(left)
+            for j, right in enumerate(gamma):
+                q = j - order - 1
+                prod[start + j] += conj_left * mp.mpc(0, q) * right
+        return [(prod[m] - mp.conj(prod[-1 - m])) / mp.mpc(0, 2) for m in range(len(prod))]
+
+
+def imaginary_part_coefficients_mp(
+    gamma: list[mp.mpc], *, dps: int = DEFAULT_DPS
+) -> list[mp.mpc]:
+    """Laurent coefficients of ``Im w`` (powers ``-(K+1) .. K+1``), at ``dps`` digits.
+
+    ``Im w = sum_p c_p u^p`` with ``c_p = (d_p - conj(d_{-p})) / 2i``, ``d_p = gamma_{p+1}``
+    (0 outside ``-(K+1) .. K-1``): its real zeros with ``Re w < 0`` are the jumps of ``eps``.
+    """
+    order = (len(gamma) - 1) // 2
+    top = order + 1
+
+    def d(p: int) -> mp.mpc:
+        j = p + order + 1
+        return gamma[j] if 0 <= j < len(gamma) else mp.mpc(0)
+
+    with mp.workdps(dps):
+        return [(d(p) - mp.conj(d(-p))) / mp.mpc(0, 2) for p in range(-top, top + 1)]
 
 
 def polynomial_roots_mp(

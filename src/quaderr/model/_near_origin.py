@@ -2,22 +2,22 @@
 
 Near a cusp next to the origin the slope of ``Im(conj(w) w')`` is below its rounding, so the
 stationary point there can be lost; :func:`near_origin_candidates` gives angles that catch it,
-:func:`warn_near_origin` says when float64 cannot give the extremes there to the tolerance
-(docs/theory.md 6.6a).
+:func:`near_origin_hidden` says how far float64 may be off at the extremes there; the rows
+where that exceeds the tolerance are recomputed in extended precision
+(:mod:`quaderr.model._escalate_peaks`; docs/theory.md 6.6a).
 """
 
 from __future__ import annotations
 
-import warnings
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
-from quaderr._warnings import QuaderrWarning
 from quaderr.model._trig import TWO_PI, error_bound
 from quaderr.model.theory import Factorization, _eval_laurent
 
-__all__ = ["near_origin_candidates", "warn_near_origin"]
+__all__ = ["NearOrigin", "near_origin_candidates", "near_origin_hidden"]
 
 FloatArray = NDArray[np.float64]
 ComplexArray = NDArray[np.complex128]
@@ -41,7 +41,40 @@ def near_origin_candidates(
     return theta, np.where(ok, w, 0.0)
 
 
-def warn_near_origin(
+@dataclass(frozen=True)
+class NearOrigin:
+    """How far float64 may be off at the extremes next to the origin, per row (flat batch).
+
+    Attributes
+    ----------
+    hidden : ndarray
+        Bound on the error of the maximum or minimum (radians; 0 where none).
+    closest : ndarray
+        The smallest ``|w|`` at an extreme candidate.
+    width : ndarray
+        Lower bound ``2 sqrt(2 closest / W2)`` of the window in which ``|w|`` stays within
+        twice ``closest``.
+    rounding : ndarray
+        ``2 sigma_w / closest``: how well float64 knows ``eps`` there.
+    """
+
+    hidden: FloatArray
+    closest: FloatArray
+    width: FloatArray
+    rounding: FloatArray
+
+    def message(self, caller: str, where: str, index: int) -> str:
+        """The warning's text for row ``index`` (``where`` names the batch member)."""
+        return (
+            f"{caller}{where}: the curve passes {self.closest[index]:.3g} from the origin (|w| "
+            f"within twice that over a window at least {self.width[index]:.3g} rad wide), "
+            f"where float64 gives the error only to {self.rounding[index]:.3g} rad and the "
+            f"extended-precision path did not decide; peak and peak-to-peak are uncertain by "
+            f"up to {self.hidden[index]:.3g} rad"
+        )
+
+
+def near_origin_hidden(
     values: FloatArray,
     valid: NDArray[np.bool_],
     w: ComplexArray,
@@ -50,12 +83,8 @@ def warn_near_origin(
     minimum: FloatArray,
     skip: NDArray[np.bool_],
     through: NDArray[np.bool_],
-    shape: tuple[int, ...],
-    caller: str,
-    *,
-    tol: float,
-) -> None:
-    """Warn where ``eps`` at an extreme candidate is known only to ``2 sigma_w / |w|``.
+) -> NearOrigin:
+    """How far the extremes may be off where ``eps`` at a candidate is known to ``2 sigma_w/|w|``.
 
     ``sigma_w`` bounds the rounding of ``w`` (and of its coefficients); where the curve passes
     within ``sigma_w / tol`` of the origin, float64 cannot give ``Arg w`` to ``tol``
@@ -64,7 +93,8 @@ def warn_near_origin(
     stays within twice its value, at least ``2 sqrt(2 |w| / W2)`` wide (``W2 = sum k^2
     |gamma_k|``, ``|w''| <= W2``). Rows with a crossing are skipped (their extremes are the
     limits ``+-pi``); in rows through the origin the gap between the limits ``Arg(+-w')`` and
-    the best attained candidate counts too.
+    the best attained candidate counts too.  Rows whose ``hidden`` exceeds the tolerance go to
+    the extended-precision path (:mod:`quaderr.model._escalate_peaks`).
     """
     sigma = error_bound(gamma)[:, None]
     size = np.abs(w)
@@ -84,21 +114,11 @@ def warn_near_origin(
     bottom = np.min(np.where(valid, values, np.inf), axis=-1)
     hidden = np.where(through, np.maximum.reduce([hidden, maximum - top, bottom - minimum]), hidden)
     hidden = np.where(skip, 0.0, np.minimum(hidden, TWO_PI))
-    if not np.any(hidden > tol):
-        return
-    index = int(np.argmax(hidden))
-    member = tuple(int(i) for i in np.unravel_index(index, shape))
-    where = f" (batch member {member})" if shape else ""
-    closest = float(np.min(np.where(valid[index], size[index], np.inf)))
+    closest = np.min(np.where(valid, size, np.inf), axis=-1, initial=np.inf)
     order = (gamma.shape[-1] - 1) // 2
     k2 = np.arange(-(order + 1), order, dtype=np.float64) ** 2
-    w2 = float(np.sum(np.abs(gamma[index]) * k2))
-    width = 2.0 * np.sqrt(2.0 * closest / w2) if w2 > 0 else np.inf
-    warnings.warn(
-        f"{caller}{where}: the curve passes {closest:.3g} from the origin (|w| within twice "
-        f"that over a window at least {width:.3g} rad wide), where float64 gives the error only "
-        f"to {float(2.0 * sigma[index, 0] / closest):.3g} rad; peak and peak-to-peak are "
-        f"uncertain by up to {hidden[index]:.3g} rad",
-        QuaderrWarning,
-        stacklevel=4,
-    )
+    w2 = np.sum(np.abs(gamma) * k2, axis=-1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        width = np.where(w2 > 0, 2.0 * np.sqrt(2.0 * closest / w2), np.inf)
+        rounding = 2.0 * sigma[:, 0] / closest
+    return NearOrigin(hidden=hidden, closest=closest, width=width, rounding=rounding)

@@ -3,14 +3,16 @@
 from __future__ import annotations
 
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 from scipy.special import spence
 
-from quaderr._warnings import ParsevalRoundingWarning, QuaderrWarning
-from quaderr.model._near_origin import near_origin_candidates, warn_near_origin
+from quaderr._warnings import ParsevalRoundingWarning, PeakUncertaintyWarning, QuaderrWarning
+from quaderr.model._escalate_peaks import escalated_extremes
+from quaderr.model._near_origin import near_origin_candidates, near_origin_hidden
 from quaderr.model._trig import EPS, TrigZeros, error_bound, horner, trig_zeros
 from quaderr.model.distortion import Distortion
 from quaderr.model.theory import (
@@ -417,17 +419,15 @@ def error_metrics(d: Distortion) -> ErrorMetrics:
         if direct_bound < bound[i]:
             power[i], bound[i] = direct, direct_bound
             rms[i] = np.sqrt(dc[i] ** 2 + 0.5 * max(direct, 0.0))
-    if np.any(bound > SPECTRUM_TOL):
-        index = int(np.argmax(bound))
-        member = tuple(int(i) for i in np.unravel_index(index, shape))
-        where = f" (batch member {member})" if shape else ""
-        warnings.warn(
+    _warn_worst(
+        np.where(bound > SPECTRUM_TOL, bound, 0.0), shape,
+        lambda index, where: (
             f"error_metrics{where}: the rms rests on a Parseval sum of nearly cancelling "
             f"components next to the unit circle, whose float64 rounding leaves it uncertain "
-            f"by up to {bound[index]:.3g} rad",
-            ParsevalRoundingWarning,
-            stacklevel=2,
-        )
+            f"by up to {bound[index]:.3g} rad"
+        ),
+        ParsevalRoundingWarning, stacklevel=2,
+    )
 
     extrema = _extrema(d, fac, jumps, "error_metrics")
     return ErrorMetrics(
@@ -460,10 +460,35 @@ def error_extrema(d: Distortion) -> ErrorExtrema:
     return _extrema(d, fac, jump_points(fac), "error_extrema")
 
 
+def _warn_worst(
+    bound: FloatArray,
+    shape: tuple[int, ...],
+    message_fn: Callable[[int, str], str],
+    category: type[QuaderrWarning],
+    stacklevel: int,
+) -> None:
+    """One warning for the batch member with the largest ``bound`` (flat), if any is above 0.
+
+    ``message_fn(index, where)`` gives its text; ``where`` names the member (empty for a single
+    distortion).  ``stacklevel`` as for :func:`warnings.warn` seen from the caller (this
+    function adds its own frame), so that the warning points at the user's line.
+    """
+    if not np.any(bound > 0):
+        return
+    index = int(np.argmax(bound))
+    member = tuple(int(i) for i in np.unravel_index(index, shape))
+    where = f" (batch member {member})" if shape else ""
+    warnings.warn(message_fn(index, where), category, stacklevel=stacklevel + 1)
+
+
 def _extrema(
     d: Distortion, fac: Factorization, jumps: JumpPoints, caller: str
 ) -> ErrorExtrema:
-    """Extremes from the stationary points and the one-sided limits at the jumps."""
+    """Extremes from the stationary points and the one-sided limits at the jumps.
+
+    Members whose extremes float64 cannot give to ``PEAK_TOL`` next to the origin are
+    recomputed from their parameters in extended precision (docs/theory.md 6.6a).
+    """
     shape = fac.batch_shape
     batch = int(np.prod(shape, dtype=np.int64))
     gamma = fac.gamma.reshape(batch, -1)
@@ -485,17 +510,6 @@ def _extrema(
     values = np.where(values <= -np.pi, np.pi, values)
     valid = np.concatenate([ok, has_extra, np.ones((batch, 1), dtype=bool)], axis=-1)
     hidden = _undecided_stationary(gamma, f, zeros)
-    if np.any(hidden > PEAK_TOL):
-        index = int(np.argmax(hidden))
-        member = tuple(int(i) for i in np.unravel_index(index, shape))
-        where = f" (batch member {member})" if shape else ""
-        warnings.warn(
-            f"{caller}{where}: stationary points of the error inside a window "
-            f"{float(np.max(zeros.undecided_width[index])):.3g} rad wide are undecidable in "
-            f"float64; peak and peak-to-peak are uncertain by up to {hidden[index]:.3g} rad",
-            QuaderrWarning,
-            stacklevel=3,
-        )
     # Where the curve passes close to the origin (a cusp, w' ~ 0, or a near-double root of z next
     # to the circle) the slope Im(conj(w) w') is below its rounding and the stationary point can
     # be lost: the arguments of the roots of u^K z and the midpoints of every pair of them (a
@@ -523,20 +537,7 @@ def _extrema(
     slope = np.abs(jumps.slope.reshape(batch, -1))
     with np.errstate(divide="ignore", invalid="ignore"):
         window = np.where(crossing, PEAK_TOL / slope, 0.0)
-    widest = np.max(window, axis=-1, initial=0.0)
-    spacing = np.spacing(TWO_PI_F)
-    narrow = has_crossing & (widest < spacing)
-    if np.any(narrow):
-        index = int(np.flatnonzero(narrow)[0])
-        member = tuple(int(i) for i in np.unravel_index(index, shape))
-        where = f" (batch member {member})" if shape else ""
-        warnings.warn(
-            f"{caller}{where}: the error reaches +-180 deg only inside a window "
-            f"{widest[index]:.3g} rad wide, below the float64 resolution of theta "
-            f"({spacing:.3g} rad); peak and peak-to-peak are suprema no sample can show",
-            QuaderrWarning,
-            stacklevel=3,
-        )
+    widest = np.where(has_crossing, np.max(window, axis=-1, initial=0.0), np.inf)
     if np.any(origin):
         theta0 = np.where(origin, angle, 0.0)
         powers = np.arange(-(order + 1), order).astype(np.float64)
@@ -545,10 +546,55 @@ def _extrema(
             maximum = np.maximum(maximum, np.max(np.where(origin, limit, -np.inf), axis=-1))
             minimum = np.minimum(minimum, np.min(np.where(origin, limit, np.inf), axis=-1))
     # After the limits Arg(+-w'): a pass through the origin decided within rounding (the exact
-    # curve may miss it by a few sigma_w) is warned, not silently given the limits.
-    warn_near_origin(
-        values, valid, w_all, gamma, maximum, minimum, has_crossing, np.any(origin, axis=-1),
-        shape, caller, tol=PEAK_TOL,
+    # curve may miss it by a few sigma_w) is flagged too, not silently given the limits.
+    near_origin = near_origin_hidden(
+        values, valid, w_all, gamma, maximum, minimum, has_crossing, np.any(origin, axis=-1)
+    )
+    unresolved = near_origin.hidden
+    rows = np.flatnonzero(unresolved > PEAK_TOL)
+    if rows.size:
+        # Recompute these members from their exact parameters in extended precision: every
+        # stationary point, jump and pass through the origin at 40+ digits, and eps there
+        # (docs/theory.md 6.6a, 6.9).
+        unresolved, hidden = unresolved.copy(), hidden.copy()
+        maximum, minimum, widest = maximum.copy(), minimum.copy(), widest.copy()
+        angles = np.concatenate(
+            [np.where(valid[:, : candidates.shape[-1]], candidates, np.nan), near], axis=-1
+        )
+        for i in rows:
+            member = d[np.unravel_index(int(i), shape)] if shape else d
+            found = escalated_extremes(member, angles[i], tol=PEAK_TOL)
+            if found.resolved:
+                maximum[i], minimum[i], widest[i] = found.maximum, found.minimum, found.window
+                unresolved[i] = hidden[i] = 0.0  # every stationary point was found at 40+ digits
+    _warn_worst(
+        np.where(hidden > PEAK_TOL, hidden, 0.0), shape,
+        lambda index, where: (
+            f"{caller}{where}: stationary points of the error inside a window "
+            f"{float(np.max(zeros.undecided_width[index])):.3g} rad wide are undecidable in "
+            f"float64; peak and peak-to-peak are uncertain by up to {hidden[index]:.3g} rad"
+        ),
+        PeakUncertaintyWarning, stacklevel=3,
+    )
+    # A supremum reached within PEAK_TOL only inside a window narrower than the float64 spacing
+    # of theta (docs/theory.md 6.6): exact, but no sample can show it.
+    spacing = np.spacing(TWO_PI_F)
+    with np.errstate(divide="ignore"):
+        narrow = np.where(widest < spacing, spacing / widest, 0.0)
+    _warn_worst(
+        narrow, shape,
+        lambda index, where: (
+            f"{caller}{where}: the error reaches its "
+            f"{'+-180 deg' if has_crossing[index] else 'maximum or minimum'} only inside a "
+            f"window {widest[index]:.3g} rad wide, below the float64 resolution of theta "
+            f"({spacing:.3g} rad); peak and peak-to-peak are suprema no sample can show"
+        ),
+        PeakUncertaintyWarning, stacklevel=3,
+    )
+    _warn_worst(
+        np.where(unresolved > PEAK_TOL, unresolved, 0.0), shape,
+        lambda index, where: near_origin.message(caller, where, index),
+        PeakUncertaintyWarning, stacklevel=3,
     )
     peak = np.maximum(np.abs(maximum), np.abs(minimum))
     return ErrorExtrema(
@@ -557,4 +603,3 @@ def _extrema(
         maximum=maximum.reshape(shape),
         minimum=minimum.reshape(shape),
     )
-

@@ -1,0 +1,266 @@
+"""Extremes of the error from the parameters in extended precision (docs/theory.md 6.6a, 6.9).
+
+Where a curve passes within about ``1e6`` rounding bounds of the origin, float64 knows ``eps``
+at the extreme candidates there only to ``2 sigma_w / |w|`` (the rounding of the Laurent
+coefficients alone), and the stationary point of the dip may be lost.  For those members
+(:func:`quaderr.model._near_origin.near_origin_hidden` flags them) :func:`escalated_extremes`
+recomputes the extremes from the exact float64 parameters with :mod:`quaderr.model._extended`
+(mpmath, imported lazily on this path only):
+
+* every stationary point: the arguments of the roots of ``Im(conj(w) w')`` on the unit circle,
+  found at ``dps`` digits (complete by construction: every real zero is such a root);
+* every jump: the real zeros of ``Im w`` with ``Re w < 0``, decided by the sign of ``Im w`` at
+  points between the candidate roots where it is larger than its rounding;
+* every pass through the origin (a root of ``u^K z`` on the circle within the precision), with
+  the one-sided limits ``Arg(+-w')``;
+
+and ``eps`` at each of them and at the float64 candidates, each known to ``2 sigma / |w|``
+with ``sigma = (2K + 6) 10^-dps sum|gamma|``.  A value is used only where that is below
+``tol / 100``; where one is not, or a sign cannot be decided, the precision is doubled (40, 80,
+160 digits).  Every value is ``eps`` at a real angle (or a limit of it), so none can pass the
+supremum, and the stationary points are all there: the result is the supremum and infimum.
+The width of the window in which each is reached within ``tol`` is returned with them
+(``2 sqrt(2 tol / |eps''|)`` at a stationary point, ``tol / |eps'|`` at a jump, ``2 tol |w'| /
+|w''|`` for a limit at the origin), for the caller's warning when it is below the float64
+resolution of ``theta``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from types import ModuleType
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from quaderr._errors import InputError
+from quaderr.model.distortion import Distortion
+
+__all__ = ["MAX_DPS", "EscalatedExtremes", "escalated_extremes"]
+
+FloatArray = NDArray[np.float64]
+
+#: Highest precision tried (decimal digits; 40, 80, 160).  At 160 digits ``eps`` is known to
+#: ``tol / 100`` wherever ``|w| >= ~1e-148 sum|gamma|``; a dip closer to the origin than that
+#: is ``2 sqrt(2 tol |w| / |w''|) < 1e-77`` rad wide, far below any float64 resolution, and is
+#: left to the caller's warning.
+MAX_DPS = 160
+#: Roots of the polynomials farther than this from the unit circle are not looked at: the roots
+#: come to at least ``1e-18`` (a double root at 40 digits), so no real zero lies that far out.
+CIRCLE_BAND = 1e-6
+#: A value of ``eps`` is used where its rounding bound ``2 sigma / |w|`` is at most ``tol`` times
+#: this; a sign of ``Im w`` where ``|Im w|`` exceeds ``sigma`` times ``SIGN_MARGIN``.
+VALUE_SHARE = 0.01
+SIGN_MARGIN = 100.0
+
+
+@dataclass(frozen=True)
+class EscalatedExtremes:
+    """The extremes of one member from extended precision.
+
+    Attributes
+    ----------
+    maximum, minimum : float
+        ``sup eps`` and ``inf eps`` (radians), exact to ``tol / 100`` where ``resolved``.
+    window : float
+        Width (radians) of the narrower of the windows in which ``eps`` comes within ``tol`` of
+        the maximum or of the minimum (``inf`` where not narrow).
+    resolved : bool
+        False where even ``MAX_DPS`` digits did not decide (``reason`` says what); the caller
+        keeps its float64 values and warns.
+    dps : int
+        The precision that decided.
+    closest : float
+        The smallest ``|w|`` met at a candidate (for the caller's message).
+    reason : str
+        Empty where resolved.
+    """
+
+    maximum: float
+    minimum: float
+    window: float
+    resolved: bool
+    dps: int
+    closest: float
+    reason: str = ""
+
+
+def escalated_extremes(d: Distortion, theta: FloatArray, *, tol: float) -> EscalatedExtremes:
+    """Supremum and infimum of ``eps`` of one distortion, recomputed at up to ``MAX_DPS`` digits.
+
+    Parameters
+    ----------
+    d : Distortion
+        One member (``batch_shape == ()``).
+    theta : ndarray
+        The float64 extreme candidates of that member (angles; ``nan`` entries are skipped):
+        their values are recomputed too, a guard that costs little.
+    tol : float
+        The peak tolerance (``metrics.PEAK_TOL``).
+
+    Returns
+    -------
+    EscalatedExtremes
+    """
+    from quaderr.model import _extended as ext  # mpmath only on this path
+
+    dps = ext.DEFAULT_DPS
+    while True:
+        result = _extremes_at(ext, d, np.asarray(theta, dtype=np.float64), tol, dps)
+        if result.resolved or dps >= MAX_DPS:
+            return result
+        dps *= 2
+
+
+def _roots_near_circle(ext: ModuleType, coeffs: list[Any], dps: int) -> list[Any] | None:
+    """Roots of ``sum_j c_j u^j`` within ``CIRCLE_BAND`` of the unit circle (None: no convergence).
+
+    Exact zeros at either end are stripped first (roots at 0 or infinity).
+    """
+    lo, hi = 0, len(coeffs)
+    while hi > lo and coeffs[hi - 1] == 0:
+        hi -= 1
+    while lo < hi and coeffs[lo] == 0:
+        lo += 1
+    coeffs = coeffs[lo:hi]
+    if len(coeffs) < 2:
+        return []
+    floats = np.array([complex(c) for c in coeffs[::-1]])
+    with np.errstate(all="ignore"):
+        init = np.roots(floats) if np.all(np.isfinite(floats)) else np.array([])
+    init = init[np.isfinite(init)]
+    try:
+        roots = ext.polynomial_roots_mp(coeffs, dps=dps, init=list(init))
+    except InputError:
+        return None
+    with ext.precision(dps):
+        return [r for r in roots if abs(abs(r) - 1) < CIRCLE_BAND]
+
+
+def _extremes_at(
+    ext: ModuleType, d: Distortion, theta: FloatArray, tol: float, dps: int
+) -> EscalatedExtremes:
+    """One attempt at ``dps`` digits (``resolved=False`` where that is not enough)."""
+    gamma = ext.laurent_coefficients_mp(d, dps=dps)
+    order = (len(gamma) - 1) // 2
+
+    def unresolved(reason: str, closest: float = math.nan) -> EscalatedExtremes:
+        return EscalatedExtremes(math.nan, math.nan, 0.0, False, dps, closest, reason)
+
+    with ext.precision(dps):
+        scale = sum(abs(g) for g in gamma)
+        sigma = (2 * order + 6) * scale * ext.resolution_mp(dps)
+        w2_scale = sum(abs(g) * (j - order - 1) ** 2 for j, g in enumerate(gamma))
+    z_roots = _roots_near_circle(ext, gamma, dps)
+    im_roots = _roots_near_circle(ext, ext.imaginary_part_coefficients_mp(gamma, dps=dps), dps)
+    f_roots = _roots_near_circle(ext, ext.stationary_coefficients_mp(gamma, dps=dps), dps)
+    if z_roots is None or im_roots is None or f_roots is None:
+        return unresolved(f"no convergence of the roots at {dps} digits")
+
+    # ------------------------------------------------------------ passes through the origin
+    # A root of u^K z on the circle to within the precision: |w| there below the rounding.  For
+    # a regular pass (w' clear of 0) eps tends to Arg(+-w') on either side, and a near miss by
+    # a <= SIGN_MARGIN sigma moves the extremes next to it by at most 2 sqrt(a |w''|) / |w'|
+    # (the stationary point at t ~ sqrt(a / |w''|)), below tol / 10 where |w'| clears `regular`.
+    limits: list[tuple[float, float]] = []  # (value, window)
+    passes: list[Any] = []
+    with ext.precision(dps):
+        regular = 20 * (SIGN_MARGIN * sigma * w2_scale) ** 0.5 / tol
+        for r in z_roots:
+            angle = ext.argument_mp(r, dps=dps)
+            w, w1, w2 = ext.w_derivatives_mp(gamma, angle, dps=dps)
+            if abs(w) > SIGN_MARGIN * sigma:
+                continue
+            if abs(w1) <= regular:
+                return unresolved(f"a cusp through the origin within {dps} digits",
+                                  float(abs(w)))
+            passes.append(angle)
+            span = float(2 * tol * abs(w1) / abs(w2)) if w2 != 0 else math.inf
+            for sign in (1, -1):
+                limits.append((float(ext.argument_mp(sign * w1, dps=dps)), span))
+
+    # ------------------------------------------------------------ jumps (crossings)
+    crossing_windows: list[float] = []
+    with ext.precision(dps):
+        angles = sorted(ext.argument_mp(r, dps=dps) % (2 * ext.pi_mp(dps)) for r in im_roots)
+        if angles:
+            two_pi = 2 * ext.pi_mp(dps)
+            count = len(angles)
+            # the sign of Im w half way to the next candidate, where it clears its rounding
+            signs: list[int] = []
+            for k in range(count):
+                nxt = angles[k + 1] if k + 1 < count else angles[0] + two_pi
+                value = ext.w_mp(gamma, (angles[k] + nxt) / 2, dps=dps).imag
+                signs.append(0 if abs(value) <= SIGN_MARGIN * sigma else (1 if value > 0 else -1))
+            decided = [k for k in range(count) if signs[k] != 0]
+            if not decided:
+                return unresolved(f"the sign of Im w is below the rounding at {dps} digits")
+            # runs of candidates between consecutive decided separators (circularly)
+            for n, k in enumerate(decided):
+                nxt = decided[(n + 1) % len(decided)]
+                run = [(k + 1 + m) % count for m in range((nxt - k) % count or count)]
+                changes = signs[k] != signs[nxt]
+                real = []
+                for j in run:
+                    w, w1, _ = ext.w_derivatives_mp(gamma, angles[j], dps=dps)
+                    if abs(w) <= SIGN_MARGIN * sigma and passes:
+                        continue  # the pass through the origin, not a jump
+                    real.append((w, w1, j))
+                negative = [item for item in real if item[0].real < -SIGN_MARGIN * sigma]
+                unclear = [item for item in real if abs(item[0].real) <= SIGN_MARGIN * sigma]
+                if unclear and changes:
+                    return unresolved(f"a zero of Im w at the origin within {dps} digits")
+                if not changes:
+                    if len(negative) >= 2:  # a pair of jumps closer than the rounding decides
+                        return unresolved(f"a tangency of Im w within {dps} digits")
+                    continue
+                if len(run) == 1 and negative:
+                    w, w1, j = negative[0]
+                    gap = min((abs(angles[j] - angles[i]) for i in range(count) if i != j),
+                              default=math.inf)
+                    slope = abs(w1.imag / w.real)
+                    crossing_windows.append(min(float(tol / slope), float(gap)))
+                elif negative and len(negative) == len(real):
+                    # an odd number of jumps closer together than the separators decide
+                    crossing_windows.append(max(float(tol / abs(w1.imag / w.real))
+                                                for w, w1, _ in negative))
+                elif negative:
+                    return unresolved(f"jumps next to the origin within {dps} digits")
+    closest = math.inf
+    if crossing_windows:
+        return EscalatedExtremes(math.pi, -math.pi, max(crossing_windows), True, dps, closest)
+
+    # ------------------------------------------------------------ stationary points and values
+    usable = (SIGN_MARGIN * sigma, 2 * sigma / (VALUE_SHARE * tol))
+    values: list[tuple[float, float]] = []  # (value, window)
+    with ext.precision(dps):
+        for r in f_roots:
+            angle = ext.argument_mp(r, dps=dps)
+            w, w1, w2 = ext.w_derivatives_mp(gamma, angle, dps=dps)
+            size = abs(w)
+            closest = min(closest, float(size))
+            if size < usable[1]:
+                if passes and size <= usable[0]:
+                    continue  # the pass itself: its limits stand in
+                return unresolved(f"eps next to the origin at {dps} digits", float(size))
+            q = w1 / w
+            curvature = float((w2 / w - q * q).imag)
+            window = math.inf if curvature == 0 else 2 * math.sqrt(2 * tol / abs(curvature))
+            values.append((float(ext.argument_mp(w, dps=dps)), window))
+        for t in theta[np.isfinite(theta)]:
+            w = ext.w_mp(gamma, float(t), dps=dps)
+            if abs(w) >= usable[1]:
+                values.append((float(ext.argument_mp(w, dps=dps)), 0.0))
+    values += limits
+    if not values:
+        return unresolved(f"no usable extreme candidate at {dps} digits", closest)
+    values = [(math.pi if v <= -math.pi else v, s) for v, s in values]
+    top = max(v for v, _ in values)
+    bottom = min(v for v, _ in values)
+    # The supremum's window: the widest among the stationary points (and limits) within tol of
+    # it; the float64 candidates (window 0) never widen it.
+    high = max(s for v, s in values if v >= top - tol)
+    low = max(s for v, s in values if v <= bottom + tol)
+    return EscalatedExtremes(top, bottom, min(high, low), True, dps, closest)
