@@ -13,6 +13,7 @@ from __future__ import annotations
 import re
 import warnings
 
+import mpmath
 import numpy as np
 import pytest
 
@@ -147,32 +148,52 @@ def test_pair_radius_is_the_worst_move_of_the_pair(t: float) -> None:
     assert float(radius[0, 0]) <= float(worst) * (1 + 1e-6)
 
 
-_PEAK_FAMILY = [(c, dist, psi) for c in (1 + 1j, 1j, np.exp(2.5j)) for dist, psi in
-                ((2.0, -1.5), (5.0, 0.7), (30.0, 0.7), (300.0, 2.0), (1e4, 0.0))]
+_PEAK_FAMILY = [(c, dist, psi) for c in (1 + 1j, 1j, np.exp(2.5j), 0.3 - 1j)
+                for dist in (2.0, 5.0, 30.0, 300.0, 1e4) for psi in (-1.5, 0.7, 2.0)]
+SPACING = float(np.spacing(2 * np.pi))
 
 
 @pytest.mark.parametrize(("c", "dist", "psi"), _PEAK_FAMILY)
-def test_cusp_peak_is_exact_or_warned(c: complex, dist: float, psi: float) -> None:
-    """Issue 7 for the peaks: near a cusp next to the origin the slope ``Im(conj(w) w')`` is below
-    its rounding and the stationary point at the cusp was lost (main: ``cusp 30 sigma, complex
-    offset`` gave the minimum 0.785 for 0.70, peak-to-peak 1.7e-7 rad, with no peak warning).
-    Checked against the mpmath oracle's extrema and ``eps`` at the cusp's angle (``eps`` along
-    ``a + c t^2 / 2`` is monotone in ``t^2``): off by at most ``max(PEAK_TOL, stated)``, the
-    stated uncertainty from a QuaderrWarning other than the jump warning."""
-    mpmath = pytest.importorskip("mpmath")
-    from quaderr._warnings import JumpUncertaintyWarning
+def test_cusp_peak_is_exact(c: complex, dist: float, psi: float) -> None:
+    """Issue 7 for the peaks: near a cusp next to the origin float64 knows ``eps`` only to
+    ``2 sigma_w / |w|`` and the slope ``Im(conj(w) w')`` is below its rounding (main, before
+    the near-origin candidates: ``cusp 30 sigma, complex offset`` gave the minimum 0.785 for
+    0.70 silently; with them, 55 of 60 of these cases warned "uncertain by up to" 2e-4 ..
+    3.1 rad, and 2 were 1.46 rad off).  The members are recomputed in extended precision
+    (model/_escalate_peaks.py): exact to PEAK_TOL against the mpmath oracle's extrema and
+    ``eps`` at the cusp's angle (``eps`` along ``a + c t^2 / 2`` is monotone in ``t^2``), with
+    no peak warning -- except where the oracle finds jumps next to the origin whose window
+    ``PEAK_TOL |Re w| / |d Im w / d theta|`` (docs/theory.md 6.6) is narrower than the float64
+    spacing of theta: then one warning, giving that width."""
+    from quaderr._warnings import PeakUncertaintyWarning
     from quaderr.model.metrics import PEAK_TOL
 
     d = _cusp(dist, c, 0.5, psi)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         m = error_metrics(d)
-    stated = _stated([w for w in caught if not issubclass(w.category, JumpUncertaintyWarning)])
+    peak_warnings = [str(w.message) for w in caught
+                     if issubclass(w.category, PeakUncertaintyWarning)]
     oracle = Oracle(d)
     high, low = oracle.extrema()
+    widest = np.inf
     with mpmath.workdps(30):
-        at_cusp = float(oracle.eps(mpmath.mpf(0.5)))
-    high, low = max(high, at_cusp), min(low, at_cusp)
+        if not oracle.crossings:
+            at_cusp = float(oracle.eps(mpmath.mpf(0.5)))
+            high, low = max(high, at_cusp), min(low, at_cusp)
+        else:
+            windows = []
+            for t, _ in oracle.crossings:
+                slope = abs(mpmath.diff(oracle.im_w, t) / mpmath.re(oracle.w(t)))
+                gap = min((abs(t - u) for u, _ in oracle.crossings if u != t), default=mpmath.inf)
+                windows.append(float(min(PEAK_TOL / slope, gap)))
+            widest = max(windows)
     off = max(abs(float(m.maximum) - high), abs(float(m.minimum) - low),
               abs(float(m.peak_to_peak) - (high - low)))
-    assert off <= max(PEAK_TOL, stated), f"off by {off:.3g}, stated {stated:.3g}"
+    assert off <= PEAK_TOL, f"off by {off:.3g}"
+    if widest >= SPACING:
+        assert peak_warnings == []
+    else:
+        assert len(peak_warnings) == 1, peak_warnings
+        stated = float(re.search(r"window ([0-9.e+-]+) rad wide", peak_warnings[0]).group(1))
+        assert stated == pytest.approx(widest, rel=0.01)

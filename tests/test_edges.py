@@ -19,7 +19,7 @@ import pytest
 from edge_population import population
 from oracle import Oracle
 from quaderr import Distortion, angle_error, error_spectrum, exact_error, wrap
-from quaderr._warnings import JumpUncertaintyWarning, QuaderrWarning
+from quaderr._warnings import JumpUncertaintyWarning, PeakUncertaintyWarning, QuaderrWarning
 from quaderr.model import error_metrics
 from quaderr.model.metrics import _parseval_power
 from quaderr.model.theory import factorize, harmonic_components, jump_points
@@ -46,13 +46,14 @@ def _oracle(i: int) -> tuple[Oracle, float, np.ndarray, float, float, float]:
     return o, dc, harm, rms, sup, inf
 
 
-def _run(fn, *args):  # type: ignore[no-untyped-def]
-    """Call fn, collecting QuaderrWarnings (any other warning is an error)."""
+def _run(fn, *args, exclude: type[Warning] | None = None):  # type: ignore[no-untyped-def]
+    """Call fn, collecting QuaderrWarnings (any other warning is an error), but ``exclude``."""
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("error")
         warnings.simplefilter("always", QuaderrWarning)
         out = fn(*args)
-    return out, [str(w.message) for w in caught]
+    return out, [str(w.message) for w in caught
+                 if exclude is None or not issubclass(w.category, exclude)]
 
 
 def _stated(messages: list[str], pattern: str) -> float:
@@ -88,11 +89,10 @@ def test_spectrum_and_rms_match_oracle(i: int) -> None:
     _, dc, harm, rms, _, _ = _oracle(i)
     d = MEMBERS[i][2]
     spec, msgs = _run(error_spectrum, d, N_HARM)
-    metrics, msgs2 = _run(error_metrics, d)
-    # The peak warnings ("peak and peak-to-peak are uncertain by up to ...") say nothing about
-    # DC, H_n or the rms: only the spectrum's and the rms's own bounds are an allowance here.
-    own = [m for m in msgs + msgs2 if "peak and peak-to-peak" not in m]
-    allowed = max(SPEC_TOL, _stated(own, r"uncertain by up to ([0-9.e+-]+) rad"))
+    # The peak warnings (PeakUncertaintyWarning) say nothing about DC, H_n or the rms: only the
+    # spectrum's and the rms's own bounds are an allowance here.
+    metrics, msgs2 = _run(error_metrics, d, exclude=PeakUncertaintyWarning)
+    allowed = max(SPEC_TOL, _stated(msgs + msgs2, r"uncertain by up to ([0-9.e+-]+) rad"))
     assert abs(float(spec.dc) - dc) <= allowed
     assert np.max(np.abs(spec.harmonics - harm)) <= allowed
     assert abs(float(metrics.rms) - rms) <= max(allowed, 1e-14)
@@ -198,11 +198,11 @@ def _rms_and_warnings(d: Distortion) -> tuple[float, list[str]]:
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         rms = float(error_metrics(d).rms)
-    # Next to the circle the pair is also a cusp next to the origin: its (separate) warnings on
-    # the spectrum and on the peaks (the curve passes |w| ~ (1 - radius)^2 from the origin,
-    # where float64 gives eps only to 2 sigma_w / |w|) are not the subject here.
-    return rms, [str(w.message) for w in caught if w.category is not JumpUncertaintyWarning
-                 and "from the origin" not in str(w.message)]
+    # Next to the circle the pair is also a cusp next to the origin: its (separate) warning on
+    # the spectrum is not the subject here.  The peaks there (the curve passes |w| ~
+    # (1 - radius)^2 from the origin, where float64 gives eps only to 2 sigma_w / |w|) come
+    # from extended precision and must not warn either.
+    return rms, [str(w.message) for w in caught if w.category is not JumpUncertaintyWarning]
 
 
 @pytest.mark.parametrize("radius", [0.9, 0.95, 0.97, 0.99, 0.999])

@@ -47,9 +47,6 @@ FloatArray = NDArray[np.float64]
 #: is ``2 sqrt(2 tol |w| / |w''|) < 1e-77`` rad wide, far below any float64 resolution, and is
 #: left to the caller's warning.
 MAX_DPS = 160
-#: Roots of the polynomials farther than this from the unit circle are not looked at: the roots
-#: come to at least ``1e-18`` (a double root at 40 digits), so no real zero lies that far out.
-CIRCLE_BAND = 1e-6
 #: A value of ``eps`` is used where its rounding bound ``2 sigma / |w|`` is at most ``tol`` times
 #: this; a sign of ``Im w`` where ``|Im w|`` exceeds ``sigma`` times ``SIGN_MARGIN``.
 VALUE_SHARE = 0.01
@@ -74,6 +71,8 @@ class EscalatedExtremes:
         The precision that decided.
     closest : float
         The smallest ``|w|`` met at a candidate (for the caller's message).
+    jumps : bool
+        Whether the error jumps across ``+-pi`` (the extremes are then ``+-pi``).
     reason : str
         Empty where resolved.
     """
@@ -84,6 +83,7 @@ class EscalatedExtremes:
     resolved: bool
     dps: int
     closest: float
+    jumps: bool = False
     reason: str = ""
 
 
@@ -114,8 +114,8 @@ def escalated_extremes(d: Distortion, theta: FloatArray, *, tol: float) -> Escal
         dps *= 2
 
 
-def _roots_near_circle(ext: ModuleType, coeffs: list[Any], dps: int) -> list[Any] | None:
-    """Roots of ``sum_j c_j u^j`` within ``CIRCLE_BAND`` of the unit circle (None: no convergence).
+def _roots(ext: ModuleType, coeffs: list[Any], dps: int) -> list[Any] | None:
+    """All roots of ``sum_j c_j u^j`` at ``dps`` digits (None: no convergence).
 
     Exact zeros at either end are stripped first (roots at 0 or infinity).
     """
@@ -135,8 +135,7 @@ def _roots_near_circle(ext: ModuleType, coeffs: list[Any], dps: int) -> list[Any
         roots = ext.polynomial_roots_mp(coeffs, dps=dps, init=list(init))
     except InputError:
         return None
-    with ext.precision(dps):
-        return [r for r in roots if abs(abs(r) - 1) < CIRCLE_BAND]
+    return list(roots)
 
 
 def _extremes_at(
@@ -147,15 +146,15 @@ def _extremes_at(
     order = (len(gamma) - 1) // 2
 
     def unresolved(reason: str, closest: float = math.nan) -> EscalatedExtremes:
-        return EscalatedExtremes(math.nan, math.nan, 0.0, False, dps, closest, reason)
+        return EscalatedExtremes(math.nan, math.nan, 0.0, False, dps, closest, reason=reason)
 
     with ext.precision(dps):
         scale = sum(abs(g) for g in gamma)
         sigma = (2 * order + 6) * scale * ext.resolution_mp(dps)
         w2_scale = sum(abs(g) * (j - order - 1) ** 2 for j, g in enumerate(gamma))
-    z_roots = _roots_near_circle(ext, gamma, dps)
-    im_roots = _roots_near_circle(ext, ext.imaginary_part_coefficients_mp(gamma, dps=dps), dps)
-    f_roots = _roots_near_circle(ext, ext.stationary_coefficients_mp(gamma, dps=dps), dps)
+    z_roots = _roots(ext, gamma, dps)
+    im_roots = _roots(ext, ext.imaginary_part_coefficients_mp(gamma, dps=dps), dps)
+    f_roots = _roots(ext, ext.stationary_coefficients_mp(gamma, dps=dps), dps)
     if z_roots is None or im_roots is None or f_roots is None:
         return unresolved(f"no convergence of the roots at {dps} digits")
 
@@ -182,55 +181,40 @@ def _extremes_at(
                 limits.append((float(ext.argument_mp(sign * w1, dps=dps)), span))
 
     # ------------------------------------------------------------ jumps (crossings)
+    # Every real zero of Im w is a root on the circle, so the candidates' arguments, sorted,
+    # have at most one between two midpoints at which the sign of Im w is decided (|Im w|
+    # clears SIGN_MARGIN sigma); a sign change across a candidate is a zero of odd multiplicity
+    # there, a jump where Re w < 0.  An undecided midpoint (a tangency or a pair of zeros closer
+    # than the rounding resolves) asks for more digits.
     crossing_windows: list[float] = []
     with ext.precision(dps):
-        angles = sorted(ext.argument_mp(r, dps=dps) % (2 * ext.pi_mp(dps)) for r in im_roots)
-        if angles:
-            two_pi = 2 * ext.pi_mp(dps)
-            count = len(angles)
-            # the sign of Im w half way to the next candidate, where it clears its rounding
-            signs: list[int] = []
-            for k in range(count):
-                nxt = angles[k + 1] if k + 1 < count else angles[0] + two_pi
-                value = ext.w_mp(gamma, (angles[k] + nxt) / 2, dps=dps).imag
-                signs.append(0 if abs(value) <= SIGN_MARGIN * sigma else (1 if value > 0 else -1))
-            decided = [k for k in range(count) if signs[k] != 0]
-            if not decided:
+        two_pi = 2 * ext.pi_mp(dps)
+        angles = sorted(ext.argument_mp(r, dps=dps) % two_pi for r in im_roots)
+        count = len(angles)
+        signs: list[int] = []
+        for k in range(count):
+            nxt = angles[k + 1] if k + 1 < count else angles[0] + two_pi
+            value = ext.w_mp(gamma, (angles[k] + nxt) / 2, dps=dps).imag
+            if abs(value) <= SIGN_MARGIN * sigma:
                 return unresolved(f"the sign of Im w is below the rounding at {dps} digits")
-            # runs of candidates between consecutive decided separators (circularly)
-            for n, k in enumerate(decided):
-                nxt = decided[(n + 1) % len(decided)]
-                run = [(k + 1 + m) % count for m in range((nxt - k) % count or count)]
-                changes = signs[k] != signs[nxt]
-                real = []
-                for j in run:
-                    w, w1, _ = ext.w_derivatives_mp(gamma, angles[j], dps=dps)
-                    if abs(w) <= SIGN_MARGIN * sigma and passes:
-                        continue  # the pass through the origin, not a jump
-                    real.append((w, w1, j))
-                negative = [item for item in real if item[0].real < -SIGN_MARGIN * sigma]
-                unclear = [item for item in real if abs(item[0].real) <= SIGN_MARGIN * sigma]
-                if unclear and changes:
-                    return unresolved(f"a zero of Im w at the origin within {dps} digits")
-                if not changes:
-                    if len(negative) >= 2:  # a pair of jumps closer than the rounding decides
-                        return unresolved(f"a tangency of Im w within {dps} digits")
-                    continue
-                if len(run) == 1 and negative:
-                    w, w1, j = negative[0]
-                    gap = min((abs(angles[j] - angles[i]) for i in range(count) if i != j),
-                              default=math.inf)
-                    slope = abs(w1.imag / w.real)
-                    crossing_windows.append(min(float(tol / slope), float(gap)))
-                elif negative and len(negative) == len(real):
-                    # an odd number of jumps closer together than the separators decide
-                    crossing_windows.append(max(float(tol / abs(w1.imag / w.real))
-                                                for w, w1, _ in negative))
-                elif negative:
-                    return unresolved(f"jumps next to the origin within {dps} digits")
+            signs.append(1 if value > 0 else -1)
+        zeros = [k for k in range(count) if signs[k - 1] != signs[k]]
+        for k in zeros:
+            w, w1, _ = ext.w_derivatives_mp(gamma, angles[k], dps=dps)
+            if abs(w) <= SIGN_MARGIN * sigma and passes:
+                continue  # the pass through the origin, not a jump
+            if abs(w.real) <= SIGN_MARGIN * sigma:
+                return unresolved(f"a zero of Im w at the origin within {dps} digits")
+            if w.real < 0:
+                # eps is within tol of +-pi for tol / |eps'| either side, up to the next zero
+                gap = min((min((angles[k] - angles[j]) % two_pi, (angles[j] - angles[k]) % two_pi)
+                           for j in zeros if j != k), default=math.inf)
+                slope = abs(w1.imag / w.real)
+                crossing_windows.append(min(float(tol / slope), float(gap)))
     closest = math.inf
     if crossing_windows:
-        return EscalatedExtremes(math.pi, -math.pi, max(crossing_windows), True, dps, closest)
+        return EscalatedExtremes(math.pi, -math.pi, max(crossing_windows), True, dps, closest,
+                                 jumps=True)
 
     # ------------------------------------------------------------ stationary points and values
     usable = (SIGN_MARGIN * sigma, 2 * sigma / (VALUE_SHARE * tol))

@@ -533,6 +533,9 @@ def _extrema(
     has_crossing = np.any(crossing, axis=-1)
     maximum = np.where(has_crossing, np.pi, maximum)
     minimum = np.where(has_crossing, -np.pi, minimum)
+    # With a jump the extremes are the limits +-pi, whatever the stationary points do.
+    hidden = np.where(has_crossing, 0.0, hidden)
+    at_jump = has_crossing
     # Width of the window in which a crossing's limit +-pi is approached within PEAK_TOL.
     slope = np.abs(jumps.slope.reshape(batch, -1))
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -558,6 +561,7 @@ def _extrema(
         # (docs/theory.md 6.6a, 6.9).
         unresolved, hidden = unresolved.copy(), hidden.copy()
         maximum, minimum, widest = maximum.copy(), minimum.copy(), widest.copy()
+        at_jump = at_jump.copy()
         angles = np.concatenate(
             [np.where(valid[:, : candidates.shape[-1]], candidates, np.nan), near], axis=-1
         )
@@ -566,6 +570,7 @@ def _extrema(
             found = escalated_extremes(member, angles[i], tol=PEAK_TOL)
             if found.resolved:
                 maximum[i], minimum[i], widest[i] = found.maximum, found.minimum, found.window
+                at_jump[i] = found.jumps
                 unresolved[i] = hidden[i] = 0.0  # every stationary point was found at 40+ digits
     _warn_worst(
         np.where(hidden > PEAK_TOL, hidden, 0.0), shape,
@@ -585,7 +590,7 @@ def _extrema(
         narrow, shape,
         lambda index, where: (
             f"{caller}{where}: the error reaches its "
-            f"{'+-180 deg' if has_crossing[index] else 'maximum or minimum'} only inside a "
+            f"{'+-180 deg' if at_jump[index] else 'maximum or minimum'} only inside a "
             f"window {widest[index]:.3g} rad wide, below the float64 resolution of theta "
             f"({spacing:.3g} rad); peak and peak-to-peak are suprema no sample can show"
         ),
