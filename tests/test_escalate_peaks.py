@@ -90,8 +90,10 @@ def test_precision_is_raised_where_forty_digits_do_not_give_eps() -> None:
     the escalation must go on to 80 digits (and stop at 40 where that is enough)."""
     far = escalated_extremes(_dip(1e-14), np.array([]), tol=PEAK_TOL)
     near = escalated_extremes(_dip(1e-30), np.array([]), tol=PEAK_TOL)
-    assert far.resolved and far.dps == 40
-    assert near.resolved and near.dps == 80
+    assert far.resolved
+    assert far.dps == 40
+    assert near.resolved
+    assert near.dps == 80
     assert abs(near.maximum - _true_maximum(1e-30)) <= 1e-15
 
 
@@ -145,7 +147,8 @@ def test_peak_warnings_point_at_the_callers_line(fn, monkeypatch) -> None:  # ty
             warnings.simplefilter("always")
             fn(d)
         mine = [w for w in caught if issubclass(w.category, PeakUncertaintyWarning)]
-        assert mine and text in str(mine[0].message)
+        assert mine
+        assert text in str(mine[0].message)
         assert {w.filename for w in mine} == {__file__}
     # the near-origin fallback (the extended path did not decide) and the stationary points
     monkeypatch.setattr(metrics, "escalated_extremes", _unresolved)
@@ -153,7 +156,8 @@ def test_peak_warnings_point_at_the_callers_line(fn, monkeypatch) -> None:  # ty
         warnings.simplefilter("always")
         fn(_dip(1e-14))
     mine = [w for w in caught if issubclass(w.category, PeakUncertaintyWarning)]
-    assert len(mine) == 1 and "did not decide" in str(mine[0].message)
+    assert len(mine) == 1
+    assert "did not decide" in str(mine[0].message)
     assert mine[0].filename == __file__
     monkeypatch.setattr(metrics, "_undecided_stationary", lambda gamma, f, zeros: np.ones(
         f.shape[0]))
@@ -167,4 +171,5 @@ def test_rms_warning_points_at_the_callers_line() -> None:
         warnings.simplefilter("always")
         error_metrics(_cancelling(0.9999))
     mine = [w for w in caught if w.category is ParsevalRoundingWarning]
-    assert len(mine) == 1 and mine[0].filename == __file__
+    assert len(mine) == 1
+    assert mine[0].filename == __file__
