@@ -41,7 +41,7 @@ ROOT = Path(__file__).resolve().parents[1]
 MODEL = ROOT / "src" / "quaderr" / "model"
 # Targeted, fast tests first; the slow population cross-check last.
 TESTS = [
-    "tests/test_trig_isolation.py", "tests/test_cusp_edges.py",
+    "tests/test_escalate_peaks.py", "tests/test_trig_isolation.py", "tests/test_cusp_edges.py",
     "tests/test_mutation_edges.py", "tests/test_edges.py", "tests/test_fast_paths.py",
     "tests/test_theory.py", "tests/test_metrics.py", "tests/test_spectrum.py",
     "tests/test_error.py", "tests/test_accuracy.py",
@@ -116,8 +116,8 @@ MUTATIONS: list[tuple[str, str, str, str, str]] = [
     ("metrics.py", r"target = max\(\(SPECTRUM_TOL / 4\) \*\* 2, SPECTRUM_TOL / 4 \* rms_floor\)",
      "target = max((SPECTRUM_TOL * 25) ** 2, SPECTRUM_TOL * 25 * rms_floor)",
      "metrics direct-sum truncation target (SPECTRUM_TOL / 4)", "x100"),
-    ("metrics.py", r"narrow = has_crossing & \(widest < spacing\)",
-     "narrow = has_crossing & (widest < 0.01 * spacing)",
+    ("metrics.py", r"narrow = np.where\(widest < spacing,",
+     "narrow = np.where(widest < 0.01 * spacing,",
      "metrics window < spacing(2 pi) (peak warning)", "/100"),
     # ------------------------------------------------------------------ spectrum.py
     ("spectrum.py", r"^PHASE_FLOOR = 1e-15$", "PHASE_FLOOR = 1e-13",
@@ -129,6 +129,15 @@ MUTATIONS: list[tuple[str, str, str, str, str]] = [
     ("_near_origin.py", r"unc = np.where\(valid, np.minimum\(np.pi, 2.0 \* sigma / size\)",
      "unc = np.where(valid, np.minimum(np.pi, 0.02 * sigma / size)",
      "_near_origin eps uncertainty 2 sigma_w / |w| (peak warning)", "/100"),
+    # ------------------------------------------------------------------ _escalate_peaks.py
+    ("_escalate_peaks.py", r"^MAX_DPS = 160$", "MAX_DPS = 40",
+     "_escalate_peaks.MAX_DPS (highest precision tried)", "160 -> 40 (one attempt)"),
+    ("_escalate_peaks.py", r"^VALUE_SHARE = 0.01$", "VALUE_SHARE = 1.0",
+     "_escalate_peaks.VALUE_SHARE (eps used where known to tol/100)", "x100"),
+    ("_escalate_peaks.py", r"    return 2 \* order \+ 6$", "    return 0.01 * (2 * order + 6)",
+     "_escalate_peaks sigma factor 2K + 6 (rounding at dps digits)", "/100"),
+    ("_escalate_peaks.py", r"^REGULAR_PASS = 20.0$", "REGULAR_PASS = 0.2",
+     "_escalate_peaks.REGULAR_PASS (pass through the origin taken as one)", "/100"),
     # ------------------------------------------------------------------ _clusters.py
     ("_clusters.py", r"eta = HORNER_FACTOR \* coeffs.shape\[-1\] \* EPS",
      "eta = 0.01 * HORNER_FACTOR * coeffs.shape[-1] * EPS",

@@ -15,8 +15,8 @@ recomputes the extremes from the exact float64 parameters with :mod:`quaderr.mod
   the one-sided limits ``Arg(+-w')``;
 
 and ``eps`` at each of them and at the float64 candidates, each known to ``2 sigma / |w|``
-with ``sigma = (2K + 6) 10^-dps sum|gamma|``.  A value is used only where that is below
-``tol / 100``; where one is not, or a sign cannot be decided, the precision is doubled (40, 80,
+with ``sigma = (2K + 6) 10^-dps sum|gamma|`` (a bound of the rounding at ``dps`` digits).
+A value is used only where that is below ``tol / 100``; where one is not, or a sign cannot be decided, the precision is doubled (40, 80,
 160 digits).  Every value is ``eps`` at a real angle (or a limit of it), so none can pass the
 supremum, and the stationary points are all there: the result is the supremum and infimum.
 The width of the window in which each is reached within ``tol`` is returned with them
@@ -48,9 +48,29 @@ FloatArray = NDArray[np.float64]
 #: left to the caller's warning.
 MAX_DPS = 160
 #: A value of ``eps`` is used where its rounding bound ``2 sigma / |w|`` is at most ``tol`` times
-#: this; a sign of ``Im w`` where ``|Im w|`` exceeds ``sigma`` times ``SIGN_MARGIN``.
+#: this (so the extremes are exact to ``tol / 100``); elsewhere the precision is raised.
 VALUE_SHARE = 0.01
-SIGN_MARGIN = 100.0
+#: ``sigma = SIGMA_TERMS(K) 10^-dps sum|gamma|`` bounds the rounding of ``w`` (and of ``Im w``) at
+#: ``dps`` digits: mpmath carries ``prec >= 3.32 dps`` bits, a unit roundoff ``u <= 10^-dps / 8``;
+#: each coefficient is a sum of at most 6 terms of at most 3 rounded operations, whose moduli
+#: are bounded by ``sum|gamma|`` (``A e^{i phi} = gamma_1 + conj gamma_-1`` and the like), so it
+#: is off by ``<= 24 u sum|gamma|``; Horner over ``2K + 1`` coefficients adds ``<= (2K + 1) 4 u
+#: sum|gamma|`` (a complex product and sum per step, ``|u| = 1``).  In all ``(8K + 28) u <=
+#: (K + 4) 10^-dps sum|gamma|``; the factor ``2K + 6`` keeps a margin of at least 1.6.  A sign of ``Im w`` or
+#: of ``Re w`` is trusted where its modulus exceeds ``sigma``; ``|w| <= sigma`` is a pass through
+#: the origin within the precision.
+
+
+#: A pass through the origin within the precision is taken as one (its limits ``Arg(+-w')``)
+#: where ``|w'| >= REGULAR_PASS sqrt(sigma W2) / tol``: a near miss by ``a <= sigma`` then moves
+#: the extremes next to it by at most ``2 sqrt(a W2) / |w'| <= tol / 10``.
+REGULAR_PASS = 20.0
+
+
+def sigma_terms(order: int) -> int:
+    """The factor ``2K + 6`` of ``sigma`` (see above)."""
+    return 2 * order + 6
+
 
 
 @dataclass(frozen=True)
@@ -150,7 +170,7 @@ def _extremes_at(
 
     with ext.precision(dps):
         scale = sum(abs(g) for g in gamma)
-        sigma = (2 * order + 6) * scale * ext.resolution_mp(dps)
+        sigma = sigma_terms(order) * scale * ext.resolution_mp(dps)
         w2_scale = sum(abs(g) * (j - order - 1) ** 2 for j, g in enumerate(gamma))
     z_roots = _roots(ext, gamma, dps)
     im_roots = _roots(ext, ext.imaginary_part_coefficients_mp(gamma, dps=dps), dps)
@@ -161,16 +181,17 @@ def _extremes_at(
     # ------------------------------------------------------------ passes through the origin
     # A root of u^K z on the circle to within the precision: |w| there below the rounding.  For
     # a regular pass (w' clear of 0) eps tends to Arg(+-w') on either side, and a near miss by
-    # a <= SIGN_MARGIN sigma moves the extremes next to it by at most 2 sqrt(a |w''|) / |w'|
-    # (the stationary point at t ~ sqrt(a / |w''|)), below tol / 10 where |w'| clears `regular`.
+    # a <= sigma moves the extremes next to it by at most 2 sqrt(a |w''|) / |w'| (the
+    # stationary point at t ~ sqrt(a / |w''|)), below tol / 10 where |w'| clears `regular`;
+    # closer to a cusp the precision is raised.
     limits: list[tuple[float, float]] = []  # (value, window)
     passes: list[Any] = []
     with ext.precision(dps):
-        regular = 20 * (SIGN_MARGIN * sigma * w2_scale) ** 0.5 / tol
+        regular = REGULAR_PASS * (sigma * w2_scale) ** 0.5 / tol
         for r in z_roots:
             angle = ext.argument_mp(r, dps=dps)
             w, w1, w2 = ext.w_derivatives_mp(gamma, angle, dps=dps)
-            if abs(w) > SIGN_MARGIN * sigma:
+            if abs(w) > sigma:
                 continue
             if abs(w1) <= regular:
                 return unresolved(f"a cusp through the origin within {dps} digits",
@@ -183,7 +204,7 @@ def _extremes_at(
     # ------------------------------------------------------------ jumps (crossings)
     # Every real zero of Im w is a root on the circle, so the candidates' arguments, sorted,
     # have at most one between two midpoints at which the sign of Im w is decided (|Im w|
-    # clears SIGN_MARGIN sigma); a sign change across a candidate is a zero of odd multiplicity
+    # clears sigma); a sign change across a candidate is a zero of odd multiplicity
     # there, a jump where Re w < 0.  An undecided midpoint (a tangency or a pair of zeros closer
     # than the rounding resolves) asks for more digits.
     crossing_windows: list[float] = []
@@ -195,15 +216,15 @@ def _extremes_at(
         for k in range(count):
             nxt = angles[k + 1] if k + 1 < count else angles[0] + two_pi
             value = ext.w_mp(gamma, (angles[k] + nxt) / 2, dps=dps).imag
-            if abs(value) <= SIGN_MARGIN * sigma:
+            if abs(value) <= sigma:
                 return unresolved(f"the sign of Im w is below the rounding at {dps} digits")
             signs.append(1 if value > 0 else -1)
         zeros = [k for k in range(count) if signs[k - 1] != signs[k]]
         for k in zeros:
             w, w1, _ = ext.w_derivatives_mp(gamma, angles[k], dps=dps)
-            if abs(w) <= SIGN_MARGIN * sigma and passes:
+            if abs(w) <= sigma and passes:
                 continue  # the pass through the origin, not a jump
-            if abs(w.real) <= SIGN_MARGIN * sigma:
+            if abs(w.real) <= sigma:
                 return unresolved(f"a zero of Im w at the origin within {dps} digits")
             if w.real < 0:
                 # eps is within tol of +-pi for tol / |eps'| either side, up to the next zero
@@ -217,7 +238,7 @@ def _extremes_at(
                                  jumps=True)
 
     # ------------------------------------------------------------ stationary points and values
-    usable = (SIGN_MARGIN * sigma, 2 * sigma / (VALUE_SHARE * tol))
+    usable = (sigma, 2 * sigma / (VALUE_SHARE * tol))
     values: list[tuple[float, float]] = []  # (value, window)
     with ext.precision(dps):
         for r in f_roots:
