@@ -129,6 +129,9 @@ MUTATIONS: list[tuple[str, str, str, str, str]] = [
     ("_near_origin.py", r"unc = np.where\(valid, np.minimum\(np.pi, 2.0 \* sigma / size\)",
      "unc = np.where(valid, np.minimum(np.pi, 0.02 * sigma / size)",
      "_near_origin eps uncertainty 2 sigma_w / |w| (peak warning)", "/100"),
+    ("_near_origin.py", r"unc = np.where\(valid, np.minimum\(np.pi, 2.0 \* sigma / size\)",
+     "unc = np.where(valid, np.minimum(np.pi, 0.002 * sigma / size)",
+     "_near_origin eps uncertainty 2 sigma_w / |w| (peak warning)", "/1000"),
     # ------------------------------------------------------------------ _escalate_peaks.py
     ("_escalate_peaks.py", r"^MAX_DPS = 160$", "MAX_DPS = 40",
      "_escalate_peaks.MAX_DPS (highest precision tried)", "160 -> 40 (one attempt)"),
@@ -136,8 +139,6 @@ MUTATIONS: list[tuple[str, str, str, str, str]] = [
      "_escalate_peaks.VALUE_SHARE (eps used where known to tol/100)", "x100"),
     ("_escalate_peaks.py", r"    return 2 \* order \+ 6$", "    return 0.01 * (2 * order + 6)",
      "_escalate_peaks sigma factor 2K + 6 (rounding at dps digits)", "/100"),
-    ("_escalate_peaks.py", r"^REGULAR_PASS = 20.0$", "REGULAR_PASS = 0.2",
-     "_escalate_peaks.REGULAR_PASS (pass through the origin taken as one)", "/100"),
     # ------------------------------------------------------------------ _clusters.py
     ("_clusters.py", r"eta = HORNER_FACTOR \* coeffs.shape\[-1\] \* EPS",
      "eta = 0.01 * HORNER_FACTOR * coeffs.shape[-1] * EPS",
@@ -157,6 +158,14 @@ MUTATIONS: list[tuple[str, str, str, str, str]] = [
 #: Why a row can stay green: the analysis behind each mutation that no test can catch, printed
 #: under the table for the rows that stayed green (keyed by the constant's label).
 NOTES: dict[str, str] = {
+    "_near_origin eps uncertainty 2 sigma_w / |w| (peak warning)": (
+        "Since the extended-precision path (model/_escalate_peaks.py) this bound only sends a "
+        "member there; it is a worst case, 200x .. 400x the float64 error measured at the dip "
+        "(cusps 3e4 .. 3e5 rounding bounds from the origin: error 2e-8 .. 3.5e-7 rad, bound "
+        "6.7e-6 .. 6.7e-5), so at /100 every member whose float64 extremes are off by more than "
+        "PEAK_TOL is still sent (green by construction); at /1000 the cusps 1.5e5 .. 2e5 "
+        "rounding bounds out (off 4e-8 .. 7e-8) are not, and "
+        "tests/test_cusp_edges.py::test_cusp_far_beyond_the_rounding_is_still_exact fails."),
     "_clusters cusp window cap (0.1 rad)": (
         "Reached only by a pair radius of about 0.025 rad or more (a root of multiplicity 4+ on "
         "the circle, i.e. a curve through the origin with a flat contact), where the stated "

@@ -197,3 +197,23 @@ def test_cusp_peak_is_exact(c: complex, dist: float, psi: float) -> None:
         assert len(peak_warnings) == 1, peak_warnings
         stated = float(re.search(r"window ([0-9.e+-]+) rad wide", peak_warnings[0]).group(1))
         assert stated == pytest.approx(widest, rel=0.01)
+
+
+@pytest.mark.parametrize("dist", [1.5e5, 2e5])
+def test_cusp_far_beyond_the_rounding_is_still_exact(dist: float) -> None:
+    """``1.5e5 .. 2e5`` rounding bounds from the origin float64 alone is still off by 4e-8 ..
+    7e-8 rad at the dip (more than PEAK_TOL), while the bound ``2 sigma_w / |w|`` that sends a
+    member to extended precision is 1e-5 .. 1.3e-5 rad (it is a worst case, 200x .. 400x the
+    error seen): such members must be recomputed too."""
+    from quaderr.model.metrics import PEAK_TOL
+
+    d = _cusp(dist, 1 + 1j, 0.5, 0.7)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", JumpUncertaintyWarning)  # the spectrum's (6.8)
+        m = error_metrics(d)
+    oracle = Oracle(d)
+    high, low = oracle.extrema()
+    with mpmath.workdps(30):
+        low = min(low, float(oracle.eps(mpmath.mpf(0.5))))
+    assert abs(float(m.maximum) - high) <= PEAK_TOL
+    assert abs(float(m.minimum) - low) <= PEAK_TOL

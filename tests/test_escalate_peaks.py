@@ -173,3 +173,35 @@ def test_rms_warning_points_at_the_callers_line() -> None:
     mine = [w for w in caught if w.category is ParsevalRoundingWarning]
     assert len(mine) == 1
     assert mine[0].filename == __file__
+
+
+def _pass(beta: float) -> Distortion:
+    """``w ~ i beta + (1 + i) delta t + t^2 / 2`` at ``theta = t`` near 0 (``delta = 1e-9``),
+    from exact float64 parameters: a regular pass ``beta`` from the origin (0: through it)."""
+    return Distortion(cos_offset=-0.5, sin_offset=beta, cos_amplitude=1.0, sin_amplitude=1.0,
+                      common_sin=1e-9, cos_harmonics={2: (-0.5, 0.0)},
+                      sin_harmonics={2: (-0.5, 0.0)})
+
+
+@pytest.mark.parametrize(("beta", "dps"), [(1e-39, 80), (1e-100, 160), (0.0, 160)])
+def test_pass_next_to_the_origin_is_decided_or_taken_at_full_precision(
+    beta: float, dps: int
+) -> None:
+    """Which side of the origin the curve passes decides whether it crosses the negative real
+    axis there: a miss by ``beta`` gives a jump at ``t = -beta/delta`` (``Re w = -beta``), so
+    ``+-pi`` within a window ``PEAK_TOL beta / delta``; a pass through the origin gives the
+    limits ``Arg(+-w') = pi/4, -3 pi/4``, approached within a window ``2 PEAK_TOL |w'| / |w''|
+    = 4.9e-17``.  A miss below the rounding at 40 digits must not be taken for a pass."""
+    d = _pass(beta)
+    found = escalated_extremes(d, np.array([]), tol=PEAK_TOL)
+    assert found.resolved
+    assert found.dps == dps
+    m, peak_warnings = _peak_warnings(error_metrics, d)
+    stated = float(re.search(r"window ([0-9.e+-]+) rad wide", peak_warnings[0]).group(1))
+    if beta:
+        assert (float(m.maximum), float(m.minimum)) == (np.pi, -np.pi)
+        assert stated == pytest.approx(PEAK_TOL * beta / 1e-9, rel=1e-3)
+    else:
+        assert float(m.maximum) == pytest.approx(np.pi / 4, abs=1e-15)
+        assert float(m.minimum) == pytest.approx(-3 * np.pi / 4, abs=1e-15)
+        assert stated == pytest.approx(2 * PEAK_TOL * np.sqrt(2) * 1e-9, rel=1e-3)

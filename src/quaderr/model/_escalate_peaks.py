@@ -11,18 +11,19 @@ recomputes the extremes from the exact float64 parameters with :mod:`quaderr.mod
   found at ``dps`` digits (complete by construction: every real zero is such a root);
 * every jump: the real zeros of ``Im w`` with ``Re w < 0``, decided by the sign of ``Im w`` at
   points between the candidate roots where it is larger than its rounding;
-* every pass through the origin (a root of ``u^K z`` on the circle within the precision), with
-  the one-sided limits ``Arg(+-w')``;
+* every pass through the origin (a root of ``u^K z`` at which ``|w|`` is below the rounding):
+  the precision is raised, and only at ``MAX_DPS`` is it taken as a pass, with the one-sided
+  limits ``Arg(+-w')``;
 
 and ``eps`` at each of them and at the float64 candidates, each known to ``2 sigma / |w|``
 with ``sigma = (2K + 6) 10^-dps sum|gamma|`` (a bound of the rounding at ``dps`` digits).
-A value is used only where that is below ``tol / 100``; where one is not, or a sign cannot be decided, the precision is doubled (40, 80,
-160 digits).  Every value is ``eps`` at a real angle (or a limit of it), so none can pass the
-supremum, and the stationary points are all there: the result is the supremum and infimum.
-The width of the window in which each is reached within ``tol`` is returned with them
-(``2 sqrt(2 tol / |eps''|)`` at a stationary point, ``tol / |eps'|`` at a jump, ``2 tol |w'| /
-|w''|`` for a limit at the origin), for the caller's warning when it is below the float64
-resolution of ``theta``.
+A value is used only where that is below ``tol / 100``; where one is not, or a sign cannot be
+decided, the precision is doubled (40, 80, 160 digits).  Every value is ``eps`` at a real
+angle (or a limit of it), so none can pass the supremum, and the stationary points are all
+there: the result is the supremum and infimum.  The width of the window in which each is
+reached within ``tol`` is returned with them (``2 sqrt(2 tol / |eps''|)`` at a stationary
+point, ``tol / |eps'|`` at a jump, ``2 tol |w'| / |w''|`` for a limit at the origin), for the
+caller's warning when it is below the float64 resolution of ``theta``.
 """
 
 from __future__ import annotations
@@ -56,15 +57,9 @@ VALUE_SHARE = 0.01
 #: are bounded by ``sum|gamma|`` (``A e^{i phi} = gamma_1 + conj gamma_-1`` and the like), so it
 #: is off by ``<= 24 u sum|gamma|``; Horner over ``2K + 1`` coefficients adds ``<= (2K + 1) 4 u
 #: sum|gamma|`` (a complex product and sum per step, ``|u| = 1``).  In all ``(8K + 28) u <=
-#: (K + 4) 10^-dps sum|gamma|``; the factor ``2K + 6`` keeps a margin of at least 1.6.  A sign of ``Im w`` or
-#: of ``Re w`` is trusted where its modulus exceeds ``sigma``; ``|w| <= sigma`` is a pass through
-#: the origin within the precision.
-
-
-#: A pass through the origin within the precision is taken as one (its limits ``Arg(+-w')``)
-#: where ``|w'| >= REGULAR_PASS sqrt(sigma W2) / tol``: a near miss by ``a <= sigma`` then moves
-#: the extremes next to it by at most ``2 sqrt(a W2) / |w'| <= tol / 10``.
-REGULAR_PASS = 20.0
+#: (K + 4) 10^-dps sum|gamma|``; the factor ``2K + 6`` keeps a margin of at least 1.6.  A sign
+#: of ``Im w`` or of ``Re w`` is trusted where its modulus exceeds ``sigma``; ``|w| <= sigma`` is
+#: a pass through the origin within the precision.
 
 
 def sigma_terms(order: int) -> int:
@@ -127,11 +122,12 @@ def escalated_extremes(d: Distortion, theta: FloatArray, *, tol: float) -> Escal
     from quaderr.model import _extended as ext  # mpmath only on this path
 
     dps = ext.DEFAULT_DPS
-    while True:
-        result = _extremes_at(ext, d, np.asarray(theta, dtype=np.float64), tol, dps)
-        if result.resolved or dps >= MAX_DPS:
-            return result
-        dps *= 2
+    with ext.LOCK:  # mpmath's precision is process-global: one escalation at a time
+        while True:
+            result = _extremes_at(ext, d, np.asarray(theta, dtype=np.float64), tol, dps)
+            if result.resolved or dps >= MAX_DPS:
+                return result
+            dps *= 2
 
 
 def _roots(ext: ModuleType, coeffs: list[Any], dps: int) -> list[Any] | None:
@@ -171,29 +167,31 @@ def _extremes_at(
     with ext.precision(dps):
         scale = sum(abs(g) for g in gamma)
         sigma = sigma_terms(order) * scale * ext.resolution_mp(dps)
-        w2_scale = sum(abs(g) * (j - order - 1) ** 2 for j, g in enumerate(gamma))
+    # Each set of roots only once the previous step has decided (a pass through the origin,
+    # then the jumps, then the stationary points): clusters make mpmath's iteration slow.
+    no_roots = unresolved(f"no convergence of the roots at {dps} digits")
     z_roots = _roots(ext, gamma, dps)
-    im_roots = _roots(ext, ext.imaginary_part_coefficients_mp(gamma, dps=dps), dps)
-    f_roots = _roots(ext, ext.stationary_coefficients_mp(gamma, dps=dps), dps)
-    if z_roots is None or im_roots is None or f_roots is None:
-        return unresolved(f"no convergence of the roots at {dps} digits")
+    if z_roots is None:
+        return no_roots
 
     # ------------------------------------------------------------ passes through the origin
-    # A root of u^K z on the circle to within the precision: |w| there below the rounding.  For
-    # a regular pass (w' clear of 0) eps tends to Arg(+-w') on either side, and a near miss by
-    # a <= sigma moves the extremes next to it by at most 2 sqrt(a |w''|) / |w'| (the
-    # stationary point at t ~ sqrt(a / |w''|)), below tol / 10 where |w'| clears `regular`;
-    # closer to a cusp the precision is raised.
+    # A root of u^K z at which |w| <= sigma: the curve meets the origin within the precision.
+    # A near miss there decides on which side the curve passes, and so whether it crosses the
+    # negative real axis next to the origin (extremes +-pi, in a window ~ tol |w| / |w'|), so
+    # the precision is raised; only at MAX_DPS is it taken as a pass, with the one-sided limits
+    # Arg(+-w') (a curve through the origin to 160 digits: exactly on that boundary).  Where w'
+    # is 0 within its own rounding there too (a cusp through the origin), nothing is decided.
     limits: list[tuple[float, float]] = []  # (value, window)
     passes: list[Any] = []
     with ext.precision(dps):
-        regular = REGULAR_PASS * (sigma * w2_scale) ** 0.5 / tol
         for r in z_roots:
             angle = ext.argument_mp(r, dps=dps)
             w, w1, w2 = ext.w_derivatives_mp(gamma, angle, dps=dps)
             if abs(w) > sigma:
                 continue
-            if abs(w1) <= regular:
+            if dps < MAX_DPS:
+                return unresolved(f"a pass within {dps} digits of the origin", float(abs(w)))
+            if abs(w1) <= (order + 1) * sigma:
                 return unresolved(f"a cusp through the origin within {dps} digits",
                                   float(abs(w)))
             passes.append(angle)
@@ -208,6 +206,9 @@ def _extremes_at(
     # there, a jump where Re w < 0.  An undecided midpoint (a tangency or a pair of zeros closer
     # than the rounding resolves) asks for more digits.
     crossing_windows: list[float] = []
+    im_roots = _roots(ext, ext.imaginary_part_coefficients_mp(gamma, dps=dps), dps)
+    if im_roots is None:
+        return no_roots
     with ext.precision(dps):
         two_pi = 2 * ext.pi_mp(dps)
         angles = sorted(ext.argument_mp(r, dps=dps) % two_pi for r in im_roots)
@@ -238,6 +239,9 @@ def _extremes_at(
                                  jumps=True)
 
     # ------------------------------------------------------------ stationary points and values
+    f_roots = _roots(ext, ext.stationary_coefficients_mp(gamma, dps=dps), dps)
+    if f_roots is None:
+        return no_roots
     usable = (sigma, 2 * sigma / (VALUE_SHARE * tol))
     values: list[tuple[float, float]] = []  # (value, window)
     with ext.precision(dps):

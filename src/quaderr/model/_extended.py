@@ -18,6 +18,7 @@ caller rounds to the caller's context.
 from __future__ import annotations
 
 import inspect
+import threading
 from contextlib import AbstractContextManager
 from typing import Any
 
@@ -28,6 +29,7 @@ from quaderr.model.distortion import SCALAR_FIELDS, Distortion
 
 __all__ = [
     "DEFAULT_DPS",
+    "LOCK",
     "argument_mp",
     "error_mp",
     "imaginary_part_coefficients_mp",
@@ -46,6 +48,11 @@ __all__ = [
 #: i.e. far below float64's own resolution of theta (``1.1e-16 |theta|``), so any dip that
 #: float64 can place is resolved.
 DEFAULT_DPS = 40
+
+#: mpmath's working precision (``mp.prec``) is one process-global setting that ``workdps``
+#: changes and restores: two threads escalating at once would round at each other's precision.
+#: Callers hold this lock for a whole escalation (``_escalate_peaks``).
+LOCK = threading.RLock()
 
 _POLYROOTS_ASC = "asc" in inspect.signature(mp.polyroots).parameters
 
