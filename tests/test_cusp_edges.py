@@ -10,6 +10,7 @@ mpmath oracle (tests/oracle.py): off by at most ``max(1e-9 deg, stated)``.
 
 from __future__ import annotations
 
+import os
 import re
 import warnings
 
@@ -151,9 +152,13 @@ def test_pair_radius_is_the_worst_move_of_the_pair(t: float) -> None:
 _PEAK_FAMILY = [(c, dist, psi) for c in (1 + 1j, 1j, np.exp(2.5j), 0.3 - 1j)
                 for dist in (2.0, 5.0, 30.0, 300.0, 1e4) for psi in (-1.5, 0.7, 2.0)]
 SPACING = float(np.spacing(2 * np.pi))
+# By default one psi per (c, distance), rotating (20 cases, including a sub-ulp jump window);
+# with CI=true (or QUADERR_FULL_EDGES=1) all 60.
+_FULL = os.environ.get("CI") == "true" or os.environ.get("QUADERR_FULL_EDGES") == "1"
+_PEAK_CASES = [case for i, case in enumerate(_PEAK_FAMILY) if _FULL or (i + i // 3 + 1) % 3 == 0]
 
 
-@pytest.mark.parametrize(("c", "dist", "psi"), _PEAK_FAMILY)
+@pytest.mark.parametrize(("c", "dist", "psi"), _PEAK_CASES)
 def test_cusp_peak_is_exact(c: complex, dist: float, psi: float) -> None:
     """Issue 7 for the peaks: near a cusp next to the origin float64 knows ``eps`` only to
     ``2 sigma_w / |w|`` and the slope ``Im(conj(w) w')`` is below its rounding (main, before
