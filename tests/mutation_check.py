@@ -165,9 +165,11 @@ NOTES: dict[str, str] = {
         "member there; it is a worst case, 200x .. 400x the float64 error measured at the dip "
         "(cusps 3e4 .. 3e5 rounding bounds from the origin: error 2e-8 .. 3.5e-7 rad, bound "
         "6.7e-6 .. 6.7e-5), so at /100 every member whose float64 extremes are off by more than "
-        "PEAK_TOL is still sent (green by construction); at /1000 the cusps 1.5e5 .. 2e5 "
-        "rounding bounds out (off 4e-8 .. 7e-8) are not, and "
-        "tests/test_cusp_edges.py::test_cusp_far_beyond_the_rounding_is_still_exact fails."),
+        "PEAK_TOL is still sent (green by construction). At /1000 members are missed: the "
+        "first test to fail is the cancelling root pair at |r| = 0.9999 of "
+        "tests/test_escalate_peaks.py; the cusps 1.5e5 .. 2e5 rounding bounds out of "
+        "tests/test_cusp_edges.py::test_cusp_far_beyond_the_rounding_is_still_exact (float64 "
+        "alone off by 4e-8 .. 7e-8 rad there) would not be sent either."),
     "_clusters cusp window cap (0.1 rad)": (
         "Reached only by a pair radius of about 0.025 rad or more (a root of multiplicity 4+ on "
         "the circle, i.e. a curve through the origin with a flat contact), where the stated "

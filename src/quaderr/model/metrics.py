@@ -368,8 +368,10 @@ def error_metrics(d: Distortion) -> ErrorMetrics:
       limits at each jump: ``+-pi`` at a crossing of the negative real axis, ``Arg(+-w')`` where
       the curve passes through the origin, and at the arguments of the roots of ``u^K z`` and
       of the midpoints of their pairs (a cusp next to the origin, whose stationary point is lost
-      in rounding); a ``QuaderrWarning`` states the uncertainty where ``eps`` at an extreme is
-      known only to ``2 sigma_w / |w| > PEAK_TOL`` (docs/theory.md 6.6a).
+      in rounding).  Members where float64 knows ``eps`` at an extreme only to
+      ``2 sigma_w / |w| > PEAK_TOL`` are recomputed from their parameters in extended
+      precision (every stationary point, jump and pass through the origin; docs/theory.md
+      6.6a).
     * rms: Parseval with the exact harmonics ``H_n = (1/n) sum_a c_a z_a^n``:
       ``mean eps^2 = C0^2 + (1/2) sum_n |H_n|^2``, the first 60 terms summed directly and the
       rest pair by pair, ``sum_{n>60} x^n / n^2`` as a series or with the dilogarithm
@@ -385,6 +387,10 @@ def error_metrics(d: Distortion) -> ErrorMetrics:
         bound.
     JumpUncertaintyWarning
         Where the jump positions or the roots leave the DC and rms uncertain beyond it.
+    PeakUncertaintyWarning
+        Where the supremum or infimum is reached within ``PEAK_TOL`` only inside a window
+        narrower than the float64 spacing of theta (with its width), or the peaks are
+        uncertain beyond ``PEAK_TOL`` (with the bound).
     """
     if not isinstance(d, Distortion):
         raise TypeError(f"d must be a Distortion, got {type(d).__name__}")
@@ -453,6 +459,11 @@ def error_extrema(d: Distortion) -> ErrorExtrema:
     -------
     ErrorExtrema
         Arrays of the batch shape, radians.
+
+    Warns
+    -----
+    PeakUncertaintyWarning
+        As :func:`error_metrics`.
     """
     if not isinstance(d, Distortion):
         raise TypeError(f"d must be a Distortion, got {type(d).__name__}")
