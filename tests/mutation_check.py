@@ -18,6 +18,8 @@ records which rows were rerun when (and on which commit) and rewrites docs/mutat
 from the JSON.
 ``--update JSON --combine part*.json`` takes the rows of ``--rows`` files instead of running;
 ``--render JSON`` only rewrites the table from the JSON (after a row's label was edited there).
+Rewriting docs/mutation_table.md also rewrites the README's sentence on it (between
+``<!-- mutation-summary:begin -->`` and ``<!-- mutation-summary:end -->``, :func:`readme_summary`).
 
 Each mutation rewrites one expression in the source, runs the model tests (``-x``: the first
 failure stops), and restores the file byte for byte.  The default suite runs first; only if it
@@ -70,6 +72,12 @@ MUTATIONS: list[tuple[str, str, str, str, str]] = [
      "_polyroots.CLUSTER_FACTOR (close roots kept as eigenvalues)", "1e6 -> 1e4 (/100)"),
     ("theory.py", r"uncertainty = 2.0 \* \(np.sum", "uncertainty = 0.02 * (np.sum",
      "theory.crossing_points uncertainty factor 2", "2 -> 0.02 (/100)"),
+    ("theory.py", r"matters = has & \(w_at.real <= ORIGIN_FACTOR \* sigma_w",
+     "matters = has & (w_at.real <= 0.01 * ORIGIN_FACTOR * sigma_w",
+     "theory.crossing_points undecided window matters (Re w <= 2 sigma_w)", "/100"),
+    ("_polyroots.py", r"noise = 4 \* \(n_roots \+ 1\) \* EPS \* np.abs\(ratio\) / rel",
+     "noise = 0.04 * (n_roots + 1) * EPS * np.abs(ratio) / rel",
+     "_polyroots._clustered Newton-step noise 4 (n+1) EPS", "/100"),
     # ------------------------------------------------------------------ _trig.py
     ("_trig.py", r"^HORNER_FACTOR = 4.0$", "HORNER_FACTOR = 400.0",
      "_trig.HORNER_FACTOR (rounding bound sigma)", "4 -> 400 (x100)"),
@@ -103,6 +111,12 @@ MUTATIONS: list[tuple[str, str, str, str, str]] = [
     ("_trig.py", r"np.abs\(step\) <= 4 \* EPS \* np.abs\(r\)\) \| \(rel <= 4 \*",
      "np.abs(step) <= 400 * EPS * np.abs(r)) | (rel <= 400 *",
      "_trig.aberth stop (step and residual 4 EPS)", "x100"),
+    ("_trig.py", r"slack = step \* step / 8.0 \* \(1.0 \+ 8.0 \* EPS\)",
+     "slack = 0.01 * step * step / 8.0 * (1.0 + 8.0 * EPS)",
+     "_trig dense-sampling Taylor slack h^2 / 8 (zero-free, monotone)", "/100"),
+    ("_trig.py", r"width_u = 2.0 \* np.sqrt\(2.0 \* sig / ",
+     "width_u = 0.02 * np.sqrt(2.0 * sig / ",
+     "_trig undecided tangency width 2 sqrt(2 sigma / |g''|)", "/100"),
     # ------------------------------------------------------------------ metrics.py
     ("metrics.py", r"^PEAK_TOL = np.radians\(1e-6\)$", "PEAK_TOL = np.radians(1e-4)",
      "metrics.PEAK_TOL (sub-ulp window warning)", "1e-6 deg -> 1e-4 deg (x100)"),
@@ -121,6 +135,20 @@ MUTATIONS: list[tuple[str, str, str, str, str]] = [
     ("metrics.py", r"narrow = np.where\(widest < spacing,",
      "narrow = np.where(widest < 0.01 * spacing,",
      "metrics window < spacing(2 pi) (peak warning)", "/100"),
+    ("metrics.py", r"^SERIES_CUTOFF = EPS / 16$", "SERIES_CUTOFF = 100 * EPS / 16",
+     "metrics.SERIES_CUTOFF (end of the remainder series)", "EPS/16 -> x100"),
+    ("metrics.py", r"rounding\[series\] = \(\(3 \* \(DILOG_TERMS",
+     "rounding[series] = 0.01 * ((3 * (DILOG_TERMS",
+     "metrics remainder-series rounding bound (3 (N + count) + count + 4) EPS", "/100"),
+    ("metrics.py", r"e_n = \(width \+ 3 \* n \+ 2\) \* EPS",
+     "e_n = 0.01 * (width + 3 * n + 2) * EPS",
+     "metrics rounding bound of the 60 direct terms (m + 3 n + 2) EPS", "/100"),
+    ("metrics.py", r"e_n = EPS \* \(np.abs\(powers\) \* \(c.size \+ 4",
+     "e_n = 0.01 * EPS * (np.abs(powers) * (c.size + 4",
+     "metrics rounding bound of the direct sum (m + 4 + 2 n |log b|) EPS", "/100"),
+    ("metrics.py", r"np.where\(w_low > 0, top / w_low\*\*2, np.inf\)",
+     "np.where(w_low > 0, 0.01 * top / w_low**2, np.inf)",
+     "metrics._undecided_stationary move bound W |f| / |w|^2", "/100"),
     # ------------------------------------------------------------------ spectrum.py
     ("spectrum.py", r"^PHASE_FLOOR = 1e-15$", "PHASE_FLOOR = 1e-13",
      "spectrum.PHASE_FLOOR", "1e-15 -> 1e-13 (x100)"),
@@ -142,6 +170,9 @@ MUTATIONS: list[tuple[str, str, str, str, str]] = [
     ("_escalate_peaks.py", r"    return 2 \* order \+ 6$", "    return 0.01 * (2 * order + 6)",
      "_escalate_peaks sigma factor 2K + 6 (rounding at dps digits)", "/100"),
     # ------------------------------------------------------------------ _clusters.py
+    ("_clusters.py", r"\(np.abs\(modulus - 1.0\) <= radius\)",
+     "(np.abs(modulus - 1.0) <= 0.01 * radius)",
+     "_clusters roots counted within their radius of the circle", "/100"),
     ("_clusters.py", r"eta = HORNER_FACTOR \* coeffs.shape\[-1\] \* EPS",
      "eta = 0.01 * HORNER_FACTOR * coeffs.shape[-1] * EPS",
      "_clusters root radius (rounding of Q)", "/100"),
@@ -170,6 +201,39 @@ NOTES: dict[str, str] = {
         "tests/test_escalate_peaks.py; the cusps 1.5e5 .. 2e5 rounding bounds out of "
         "tests/test_cusp_edges.py::test_cusp_far_beyond_the_rounding_is_still_exact (float64 "
         "alone off by 4e-8 .. 7e-8 rad there) would not be sent either."),
+    "metrics._undecided_stationary move bound W |f| / |w|^2": (
+        "Not analysed here (the extrema code of metrics.py is another branch's): /100 "
+        "understates how far eps may move inside an undecided window of stationary points, so "
+        "the peak warning (hidden > PEAK_TOL) fires 100x later; no test holds a window whose "
+        "move lies between PEAK_TOL and 100 PEAK_TOL. Reported to the owner."),
+    "_clusters roots counted within their radius of the circle": (
+        "Not analysed here (_clusters.py is another branch's): /100 leaves out of the root "
+        "uncertainty the roots within 1..100 % of their pair radius of the circle (on neither "
+        "side for sure) whose partner is on the same side; no test holds such a root. "
+        "Reported to the owner."),
+    "theory.crossing_points undecided window matters (Re w <= 2 sigma_w)": (
+        "Not proven harmless. /100 drops the undecided near-tangencies of Im w with "
+        "0.02 sigma_w < Re w <= 2 sigma_w, i.e. a tangency of the curve to the real axis "
+        "within rounding of the origin, where a crossing a few 1e-8 rad away may or may not "
+        "exist. The one such configuration found (w = sin theta + 0.5 i (1 - cos theta), "
+        "which float64 parameters hold only to within rounding of the origin) is wrong by pi "
+        "in the DC without the mutation too (stated uncertainty 1.7e-6 rad; with the mutation "
+        "1.1e-6): tests/test_origin_tangency.py keeps it as a strict xfail. This row can be "
+        "made red only once that case is fixed."),
+    "_trig dense-sampling Taylor slack h^2 / 8 (zero-free, monotone)": (
+        "Not analysed here (_trig.py is being split by another branch): /100 certifies a sample "
+        "interval of a group of 3+ merged disks as zero-free or monotone with 1/100 of the "
+        "Taylor remainder G2 h^2 / 8, so two zeros inside one interval could be missed; no "
+        "test builds such a group. Reported to the owner of _trig.py."),
+    "metrics.SERIES_CUTOFF (end of the remainder series)": (
+        "Not a tolerance (metrics.py, SERIES_CUTOFF): the series' truncated rest, at most "
+        "|x|^count ((N+1)/(N+1+count))^2 S with S = |x|^(N+1) / ((N+1)^2 (1 - |x|)), is added "
+        "to the stated rounding bound as computed, so any cut-off keeps the bound honest and "
+        "only the cost changes. 100x looser (6.25 EPS; count >= 50 for |x| > 1/2) the rest is "
+        "at most 6.25 (61/111)^2 = 1.9 EPS S beside a bound of at least 384 EPS S: the bound "
+        "grows by at most 0.5% and still covers the result (tests/test_edges.py::"
+        "test_parseval_series_rounding_bound_holds_on_cancelling_pairs checks it, 20x to spare; "
+        "the row with the bound itself /100 is red). No result moves beyond its stated bound."),
     "_clusters cusp window cap (0.1 rad)": (
         "Reached only by a pair radius of about 0.025 rad or more (a root of multiplicity 4+ on "
         "the circle, i.e. a curve through the origin with a flat contact), where the stated "
@@ -198,6 +262,45 @@ def _run(env: dict[str, str]) -> str | None:
 
 Row = tuple[str, str, str, str]
 DEFAULT_TABLE = ROOT / "docs" / "mutation_table.md"
+README = ROOT / "README.md"
+SUMMARY_BEGIN = "<!-- mutation-summary:begin -->"
+SUMMARY_END = "<!-- mutation-summary:end -->"
+
+
+def readme_summary(path: Path) -> str:
+    """The README's sentence on the mutation table, computed from the table JSON ``path``.
+
+    Counts the rows of :data:`MUTATIONS` by their last result there (red, green, not run or
+    pattern not found) and names the green ones; tests/test_mutation_summary.py checks that the
+    README holds exactly this.
+    """
+    data = json.loads(path.read_text())
+    by_key = {(r["constant"], r["tried"]): r["failed"] for r in data["rows"]}
+    results = [by_key.get((m[3], m[4]), "NOT RUN") for m in MUTATIONS]
+    green = [f"{m[3]} ({m[4]})" for m, r in zip(MUTATIONS, results, strict=True)
+             if r == "NOTHING FAILED"]
+    broken = sum(r.startswith(("NOT RUN", "PATTERN")) for r in results)
+    red = len(results) - len(green) - broken
+    text = (f"Of the {len(results)} mutations of `docs/mutation_table.md` (generated by "
+            f"`tests/mutation_check.py`), each loosening one tolerance or threshold of the model "
+            f"100x (or tightening it, where so marked), {red} make a test fail")
+    if green:
+        verb = "leaves" if len(green) == 1 else "leave"
+        text += (f"; {len(green)} {verb} every test green, each with its analysis there: "
+                 + "; ".join(green))
+    if broken:
+        text += f"; {broken} were not run or no longer match the source"
+    return text + "."
+
+
+def write_readme_summary(path: Path, readme: Path = README) -> None:
+    """Rewrite the block between the summary markers of ``readme`` from the table JSON."""
+    text = readme.read_text()
+    if text.count(SUMMARY_BEGIN) != 1 or text.count(SUMMARY_END) != 1:
+        raise SystemExit(f"{readme}: needs one {SUMMARY_BEGIN} and one {SUMMARY_END}")
+    head, rest = text.split(SUMMARY_BEGIN)
+    _, tail = rest.split(SUMMARY_END)
+    readme.write_text(f"{head}{SUMMARY_BEGIN}\n{readme_summary(path)}\n{SUMMARY_END}{tail}")
 
 
 def _commit() -> str:
@@ -288,6 +391,8 @@ def _render(path: Path, markdown: Path) -> int:
                        f"{took}{note}")
     if missing:
         history += ["", f"{len(missing)} mutation(s) never run: see `NOT RUN` rows."]
+    if markdown.resolve() == DEFAULT_TABLE.resolve():
+        write_readme_summary(path)  # the README quotes the committed table, not a scratch one
     return _report(lines, None, markdown, history=history, source=path)
 
 
