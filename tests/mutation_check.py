@@ -45,7 +45,7 @@ ROOT = Path(__file__).resolve().parents[1]
 MODEL = ROOT / "src" / "quaderr" / "model"
 # Targeted, fast tests first; the slow population cross-check last.
 TESTS = [
-    "tests/test_trig_isolation.py", "tests/test_cusp_edges.py",
+    "tests/test_escalate_peaks.py", "tests/test_trig_isolation.py", "tests/test_cusp_edges.py",
     "tests/test_mutation_edges.py", "tests/test_edges.py", "tests/test_fast_paths.py",
     "tests/test_theory.py", "tests/test_metrics.py", "tests/test_spectrum.py",
     "tests/test_error.py", "tests/test_accuracy.py",
@@ -132,8 +132,8 @@ MUTATIONS: list[tuple[str, str, str, str, str]] = [
     ("metrics.py", r"target = max\(\(SPECTRUM_TOL / 4\) \*\* 2, SPECTRUM_TOL / 4 \* rms_floor\)",
      "target = max((SPECTRUM_TOL * 25) ** 2, SPECTRUM_TOL * 25 * rms_floor)",
      "metrics direct-sum truncation target (SPECTRUM_TOL / 4)", "x100"),
-    ("metrics.py", r"narrow = has_crossing & \(widest < spacing\)",
-     "narrow = has_crossing & (widest < 0.01 * spacing)",
+    ("metrics.py", r"narrow = np.where\(widest < spacing,",
+     "narrow = np.where(widest < 0.01 * spacing,",
      "metrics window < spacing(2 pi) (peak warning)", "/100"),
     ("metrics.py", r"^SERIES_CUTOFF = EPS / 16$", "SERIES_CUTOFF = 100 * EPS / 16",
      "metrics.SERIES_CUTOFF (end of the remainder series)", "EPS/16 -> x100"),
@@ -169,6 +169,16 @@ MUTATIONS: list[tuple[str, str, str, str, str]] = [
     ("_near_origin.py", r"unc = np.where\(valid, np.minimum\(np.pi, 2.0 \* sigma / size\)",
      "unc = np.where(valid, np.minimum(np.pi, 0.02 * sigma / size)",
      "_near_origin eps uncertainty 2 sigma_w / |w| (peak warning)", "/100"),
+    ("_near_origin.py", r"unc = np.where\(valid, np.minimum\(np.pi, 2.0 \* sigma / size\)",
+     "unc = np.where(valid, np.minimum(np.pi, 0.002 * sigma / size)",
+     "_near_origin eps uncertainty 2 sigma_w / |w| (peak warning)", "/1000"),
+    # ------------------------------------------------------------------ _escalate_peaks.py
+    ("_escalate_peaks.py", r"^MAX_DPS = 160$", "MAX_DPS = 40",
+     "_escalate_peaks.MAX_DPS (highest precision tried)", "160 -> 40 (one attempt)"),
+    ("_escalate_peaks.py", r"^VALUE_SHARE = 0.01$", "VALUE_SHARE = 1.0",
+     "_escalate_peaks.VALUE_SHARE (eps used where known to tol/100)", "x100"),
+    ("_escalate_peaks.py", r"    return 2 \* order \+ 6$", "    return 0.01 * (2 * order + 6)",
+     "_escalate_peaks sigma factor 2K + 6 (rounding at dps digits)", "/100"),
     # ------------------------------------------------------------------ _clusters.py
     ("_clusters.py", r"\(np.abs\(modulus - 1.0\) <= radius\)",
      "(np.abs(modulus - 1.0) <= 0.01 * radius)",
@@ -191,6 +201,16 @@ MUTATIONS: list[tuple[str, str, str, str, str]] = [
 #: Why a row can stay green: the analysis behind each mutation that no test can catch, printed
 #: under the table for the rows that stayed green (keyed by the constant's label).
 NOTES: dict[str, str] = {
+    "_near_origin eps uncertainty 2 sigma_w / |w| (peak warning)": (
+        "Since the extended-precision path (model/_escalate_peaks.py) this bound only sends a "
+        "member there; it is a worst case, 200x .. 400x the float64 error measured at the dip "
+        "(cusps 3e4 .. 3e5 rounding bounds from the origin: error 2e-8 .. 3.5e-7 rad, bound "
+        "6.7e-6 .. 6.7e-5), so at /100 every member whose float64 extremes are off by more than "
+        "PEAK_TOL is still sent (green by construction). At /1000 members are missed: the "
+        "first test to fail is the cancelling root pair at |r| = 0.9999 of "
+        "tests/test_escalate_peaks.py; the cusps 1.5e5 .. 2e5 rounding bounds out of "
+        "tests/test_cusp_edges.py::test_cusp_far_beyond_the_rounding_is_still_exact (float64 "
+        "alone off by 4e-8 .. 7e-8 rad there) would not be sent either."),
     "metrics._undecided_stationary move bound W |f| / |w|^2": (
         "Not analysed here (the extrema code of metrics.py is another branch's): /100 "
         "understates how far eps may move inside an undecided window of stationary points, so "

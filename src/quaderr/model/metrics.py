@@ -3,15 +3,17 @@
 from __future__ import annotations
 
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 from scipy.special import spence
 
-from quaderr._warnings import ParsevalRoundingWarning, QuaderrWarning
+from quaderr._warnings import ParsevalRoundingWarning, PeakUncertaintyWarning, QuaderrWarning
+from quaderr.model._escalate_peaks import escalated_extremes
 from quaderr.model._escalate_spectrum import escalate, root_rows
-from quaderr.model._near_origin import near_origin_candidates, warn_near_origin
+from quaderr.model._near_origin import near_origin_candidates, near_origin_hidden
 from quaderr.model._trig import EPS, TrigZeros, error_bound, horner, trig_zeros
 from quaderr.model.distortion import Distortion
 from quaderr.model.theory import (
@@ -378,8 +380,10 @@ def error_metrics(d: Distortion) -> ErrorMetrics:
       limits at each jump: ``+-pi`` at a crossing of the negative real axis, ``Arg(+-w')`` where
       the curve passes through the origin, and at the arguments of the roots of ``u^K z`` and
       of the midpoints of their pairs (a cusp next to the origin, whose stationary point is lost
-      in rounding); a ``QuaderrWarning`` states the uncertainty where ``eps`` at an extreme is
-      known only to ``2 sigma_w / |w| > PEAK_TOL`` (docs/theory.md 6.6a).
+      in rounding).  Members where float64 knows ``eps`` at an extreme only to
+      ``2 sigma_w / |w| > PEAK_TOL`` are recomputed from their parameters in extended
+      precision (every stationary point, jump and pass through the origin; docs/theory.md
+      6.6a).
     * rms: Parseval with the exact harmonics ``H_n = (1/n) sum_a c_a z_a^n``:
       ``mean eps^2 = C0^2 + (1/2) sum_n |H_n|^2``, the first 60 terms summed directly and the
       rest pair by pair, ``sum_{n>60} x^n / n^2`` as a series or with the dilogarithm
@@ -399,6 +403,10 @@ def error_metrics(d: Distortion) -> ErrorMetrics:
     JumpUncertaintyWarning
         Where the jump positions (a crossing next to a tangency) leave the DC and rms uncertain
         beyond it, or a cusp lies closer to the origin than even 40 digits resolve.
+    PeakUncertaintyWarning
+        Where the supremum or infimum is reached within ``PEAK_TOL`` only inside a window
+        narrower than the float64 spacing of theta (with its width), or the peaks are
+        uncertain beyond ``PEAK_TOL`` (with the bound).
     """
     if not isinstance(d, Distortion):
         raise TypeError(f"d must be a Distortion, got {type(d).__name__}")
@@ -445,17 +453,15 @@ def error_metrics(d: Distortion) -> ErrorMetrics:
     dc[exact.rows], rms[exact.rows] = exact.dc, exact.rms
     bound[exact.rows] = exact.rms_bound
     bound[np.setdiff1d(exact.attempted, exact.rows)] = 0.0  # warned by escalate
-    if np.any(bound > SPECTRUM_TOL):
-        index = int(np.argmax(bound))
-        member = tuple(int(i) for i in np.unravel_index(index, shape))
-        where = f" (batch member {member})" if shape else ""
-        warnings.warn(
+    _warn_worst(
+        np.where(bound > SPECTRUM_TOL, bound, 0.0), shape,
+        lambda index, where: (
             f"error_metrics{where}: the rms rests on a Parseval sum of nearly cancelling "
             f"components next to the unit circle, whose float64 rounding leaves it uncertain "
-            f"by up to {bound[index]:.3g} rad",
-            ParsevalRoundingWarning,
-            stacklevel=2,
-        )
+            f"by up to {bound[index]:.3g} rad"
+        ),
+        ParsevalRoundingWarning, stacklevel=2,
+    )
 
     extrema = _extrema(d, fac, jumps, "error_metrics")
     return ErrorMetrics(
@@ -481,6 +487,11 @@ def error_extrema(d: Distortion) -> ErrorExtrema:
     -------
     ErrorExtrema
         Arrays of the batch shape, radians.
+
+    Warns
+    -----
+    PeakUncertaintyWarning
+        As :func:`error_metrics`.
     """
     if not isinstance(d, Distortion):
         raise TypeError(f"d must be a Distortion, got {type(d).__name__}")
@@ -488,10 +499,35 @@ def error_extrema(d: Distortion) -> ErrorExtrema:
     return _extrema(d, fac, jump_points(fac), "error_extrema")
 
 
+def _warn_worst(
+    bound: FloatArray,
+    shape: tuple[int, ...],
+    message_fn: Callable[[int, str], str],
+    category: type[QuaderrWarning],
+    stacklevel: int,
+) -> None:
+    """One warning for the batch member with the largest ``bound`` (flat), if any is above 0.
+
+    ``message_fn(index, where)`` gives its text; ``where`` names the member (empty for a single
+    distortion).  ``stacklevel`` as for :func:`warnings.warn` seen from the caller (this
+    function adds its own frame), so that the warning points at the user's line.
+    """
+    if not np.any(bound > 0):
+        return
+    index = int(np.argmax(bound))
+    member = tuple(int(i) for i in np.unravel_index(index, shape))
+    where = f" (batch member {member})" if shape else ""
+    warnings.warn(message_fn(index, where), category, stacklevel=stacklevel + 1)
+
+
 def _extrema(
     d: Distortion, fac: Factorization, jumps: JumpPoints, caller: str
 ) -> ErrorExtrema:
-    """Extremes from the stationary points and the one-sided limits at the jumps."""
+    """Extremes from the stationary points and the one-sided limits at the jumps.
+
+    Members whose extremes float64 cannot give to ``PEAK_TOL`` next to the origin are
+    recomputed from their parameters in extended precision (docs/theory.md 6.6a).
+    """
     shape = fac.batch_shape
     batch = int(np.prod(shape, dtype=np.int64))
     gamma = fac.gamma.reshape(batch, -1)
@@ -513,17 +549,6 @@ def _extrema(
     values = np.where(values <= -np.pi, np.pi, values)
     valid = np.concatenate([ok, has_extra, np.ones((batch, 1), dtype=bool)], axis=-1)
     hidden = _undecided_stationary(gamma, f, zeros)
-    if np.any(hidden > PEAK_TOL):
-        index = int(np.argmax(hidden))
-        member = tuple(int(i) for i in np.unravel_index(index, shape))
-        where = f" (batch member {member})" if shape else ""
-        warnings.warn(
-            f"{caller}{where}: stationary points of the error inside a window "
-            f"{float(np.max(zeros.undecided_width[index])):.3g} rad wide are undecidable in "
-            f"float64; peak and peak-to-peak are uncertain by up to {hidden[index]:.3g} rad",
-            QuaderrWarning,
-            stacklevel=3,
-        )
     # Where the curve passes close to the origin (a cusp, w' ~ 0, or a near-double root of z next
     # to the circle) the slope Im(conj(w) w') is below its rounding and the stationary point can
     # be lost: the arguments of the roots of u^K z and the midpoints of every pair of them (a
@@ -547,24 +572,14 @@ def _extrema(
     has_crossing = np.any(crossing, axis=-1)
     maximum = np.where(has_crossing, np.pi, maximum)
     minimum = np.where(has_crossing, -np.pi, minimum)
+    # With a jump the extremes are the limits +-pi, whatever the stationary points do.
+    hidden = np.where(has_crossing, 0.0, hidden)
+    at_jump = has_crossing
     # Width of the window in which a crossing's limit +-pi is approached within PEAK_TOL.
     slope = np.abs(jumps.slope.reshape(batch, -1))
     with np.errstate(divide="ignore", invalid="ignore"):
         window = np.where(crossing, PEAK_TOL / slope, 0.0)
-    widest = np.max(window, axis=-1, initial=0.0)
-    spacing = np.spacing(TWO_PI_F)
-    narrow = has_crossing & (widest < spacing)
-    if np.any(narrow):
-        index = int(np.flatnonzero(narrow)[0])
-        member = tuple(int(i) for i in np.unravel_index(index, shape))
-        where = f" (batch member {member})" if shape else ""
-        warnings.warn(
-            f"{caller}{where}: the error reaches +-180 deg only inside a window "
-            f"{widest[index]:.3g} rad wide, below the float64 resolution of theta "
-            f"({spacing:.3g} rad); peak and peak-to-peak are suprema no sample can show",
-            QuaderrWarning,
-            stacklevel=3,
-        )
+    widest = np.where(has_crossing, np.max(window, axis=-1, initial=0.0), np.inf)
     if np.any(origin):
         theta0 = np.where(origin, angle, 0.0)
         powers = np.arange(-(order + 1), order).astype(np.float64)
@@ -573,10 +588,57 @@ def _extrema(
             maximum = np.maximum(maximum, np.max(np.where(origin, limit, -np.inf), axis=-1))
             minimum = np.minimum(minimum, np.min(np.where(origin, limit, np.inf), axis=-1))
     # After the limits Arg(+-w'): a pass through the origin decided within rounding (the exact
-    # curve may miss it by a few sigma_w) is warned, not silently given the limits.
-    warn_near_origin(
-        values, valid, w_all, gamma, maximum, minimum, has_crossing, np.any(origin, axis=-1),
-        shape, caller, tol=PEAK_TOL,
+    # curve may miss it by a few sigma_w) is flagged too, not silently given the limits.
+    near_origin = near_origin_hidden(
+        values, valid, w_all, gamma, maximum, minimum, has_crossing, np.any(origin, axis=-1)
+    )
+    unresolved = near_origin.hidden
+    rows = np.flatnonzero(unresolved > PEAK_TOL)
+    if rows.size:
+        # Recompute these members from their exact parameters in extended precision: every
+        # stationary point, jump and pass through the origin at 40+ digits, and eps there
+        # (docs/theory.md 6.6a, 6.9).
+        unresolved, hidden = unresolved.copy(), hidden.copy()
+        maximum, minimum, widest = maximum.copy(), minimum.copy(), widest.copy()
+        at_jump = at_jump.copy()
+        angles = np.concatenate(
+            [np.where(valid[:, : candidates.shape[-1]], candidates, np.nan), near], axis=-1
+        )
+        for i in rows:
+            member = d[np.unravel_index(int(i), shape)] if shape else d
+            found = escalated_extremes(member, angles[i], tol=PEAK_TOL)
+            if found.resolved:
+                maximum[i], minimum[i], widest[i] = found.maximum, found.minimum, found.window
+                at_jump[i] = found.jumps
+                unresolved[i] = hidden[i] = 0.0  # every stationary point was found at 40+ digits
+    _warn_worst(
+        np.where(hidden > PEAK_TOL, hidden, 0.0), shape,
+        lambda index, where: (
+            f"{caller}{where}: stationary points of the error inside a window "
+            f"{float(np.max(zeros.undecided_width[index])):.3g} rad wide are undecidable in "
+            f"float64; peak and peak-to-peak are uncertain by up to {hidden[index]:.3g} rad"
+        ),
+        PeakUncertaintyWarning, stacklevel=3,
+    )
+    # A supremum reached within PEAK_TOL only inside a window narrower than the float64 spacing
+    # of theta (docs/theory.md 6.6): exact, but no sample can show it.
+    spacing = np.spacing(TWO_PI_F)
+    with np.errstate(divide="ignore"):
+        narrow = np.where(widest < spacing, spacing / widest, 0.0)
+    _warn_worst(
+        narrow, shape,
+        lambda index, where: (
+            f"{caller}{where}: the error reaches its "
+            f"{'+-180 deg' if at_jump[index] else 'maximum or minimum'} only inside a "
+            f"window {widest[index]:.3g} rad wide, below the float64 resolution of theta "
+            f"({spacing:.3g} rad); peak and peak-to-peak are suprema no sample can show"
+        ),
+        PeakUncertaintyWarning, stacklevel=3,
+    )
+    _warn_worst(
+        np.where(unresolved > PEAK_TOL, unresolved, 0.0), shape,
+        lambda index, where: near_origin.message(caller, where, index),
+        PeakUncertaintyWarning, stacklevel=3,
     )
     peak = np.maximum(np.abs(maximum), np.abs(minimum))
     return ErrorExtrema(
@@ -585,4 +647,3 @@ def _extrema(
         maximum=maximum.reshape(shape),
         minimum=minimum.reshape(shape),
     )
-
