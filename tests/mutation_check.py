@@ -1,7 +1,8 @@
 """Loosen each tolerance constant and threshold of the exact model and report which test fails.
 
 Issue 7: for every tolerance constant and threshold of ``quaderr.model`` (theory.py, metrics.py,
-spectrum.py, _trig.py, error.py), loosening it by 100x must make at least one test fail.
+spectrum.py, _trig.py, _isolation.py, error.py), loosening it by 100x must make at least one
+test fail.
 
 Run from the repository root::
 
@@ -73,25 +74,6 @@ MUTATIONS: list[tuple[str, str, str, str, str]] = [
      "_trig.HORNER_FACTOR (rounding bound sigma)", "4 -> 400 (x100)"),
     ("_trig.py", r"^HORNER_FACTOR = 4.0$", "HORNER_FACTOR = 0.04",
      "_trig.HORNER_FACTOR (rounding bound sigma)", "4 -> 0.04 (/100)"),
-    ("_trig.py", r"^BRACKET_ITERATIONS = 80$", "BRACKET_ITERATIONS = 1",
-     "_trig.BRACKET_ITERATIONS", "80 -> 1"),
-    ("_trig.py", r"poly_err = \(degree \+ 2\) \* EPS", "poly_err = 0.01 * (degree + 2) * EPS",
-     "_trig coefficient rounding of p (inclusion disks)", "/100"),
-    ("_trig.py", r"poly_err = \(degree \+ 2\) \* EPS", "poly_err = 100 * (degree + 2) * EPS",
-     "_trig coefficient rounding of p (inclusion disks)", "x100 (wider disks)"),
-    ("_trig.py", r"real_touch = np.abs\(t.imag\) <= radius",
-     "real_touch = np.abs(t.imag) <= 0.01 * radius",
-     "_trig inclusion radius (disk meets the real axis)", "/100"),
-    ("_trig.py", r"a - 8 \* EPS \* \(1", "a - 0.08 * EPS * (1",
-     "_trig interval widening 8 EPS (lower end)", "/100"),
-    ("_trig.py", r"b \+ 8 \* EPS \* \(1", "b + 0.08 * EPS * (1",
-     "_trig interval widening 8 EPS (upper end)", "/100"),
-    ("_trig.py", r"n_s = 16 \* int", "n_s = 1 * int",
-     "_trig dense sampling 16 m + 1 (3+ merged disks)", "16 -> 1"),
-    ("_trig.py", r"undecided = np.abs\(ge\) <= sig$", "undecided = np.abs(ge) <= 0.01 * sig",
-     "_trig undecided tangency |g(e)| <= sigma", "/100"),
-    ("_trig.py", r"ulp2 = 2.0 \* np.spacing", "ulp2 = 200.0 * np.spacing",
-     "_trig._bracket_solve stop (2 ulp)", "x100"),
     ("_trig.py", r"return np.flatnonzero\(~\(low > 4.0 \* sigma\)\)",
      "return np.flatnonzero(~(low > 0.04 * sigma))",
      "_trig.may_reach_left_half_plane margin 4 sigma", "/100"),
@@ -101,6 +83,26 @@ MUTATIONS: list[tuple[str, str, str, str, str]] = [
     ("_trig.py", r"np.abs\(step\) <= 4 \* EPS \* np.abs\(r\)\) \| \(rel <= 4 \*",
      "np.abs(step) <= 400 * EPS * np.abs(r)) | (rel <= 400 *",
      "_trig.aberth stop (step and residual 4 EPS)", "x100"),
+    # ------------------------------------------------------------------ _isolation.py
+    ("_isolation.py", r"^BRACKET_ITERATIONS = 80$", "BRACKET_ITERATIONS = 1",
+     "_isolation.BRACKET_ITERATIONS", "80 -> 1"),
+    ("_isolation.py", r"poly_err = \(degree \+ 2\) \* EPS", "poly_err = 0.01 * (degree + 2) * EPS",
+     "_isolation coefficient rounding of p (inclusion disks)", "/100"),
+    ("_isolation.py", r"poly_err = \(degree \+ 2\) \* EPS", "poly_err = 100 * (degree + 2) * EPS",
+     "_isolation coefficient rounding of p (inclusion disks)", "x100 (wider disks)"),
+    ("_isolation.py", r"real_touch = np.abs\(t.imag\) <= radius",
+     "real_touch = np.abs(t.imag) <= 0.01 * radius",
+     "_isolation inclusion radius (disk meets the real axis)", "/100"),
+    ("_isolation.py", r"a - 8 \* EPS \* \(1", "a - 0.08 * EPS * (1",
+     "_isolation interval widening 8 EPS (lower end)", "/100"),
+    ("_isolation.py", r"b \+ 8 \* EPS \* \(1", "b + 0.08 * EPS * (1",
+     "_isolation interval widening 8 EPS (upper end)", "/100"),
+    ("_isolation.py", r"n_s = 16 \* int", "n_s = 1 * int",
+     "_isolation dense sampling 16 m + 1 (3+ merged disks)", "16 -> 1"),
+    ("_isolation.py", r"undecided = np.abs\(ge\) <= sig$", "undecided = np.abs(ge) <= 0.01 * sig",
+     "_isolation undecided tangency |g(e)| <= sigma", "/100"),
+    ("_isolation.py", r"ulp2 = 2.0 \* np.spacing", "ulp2 = 200.0 * np.spacing",
+     "_isolation._bracket_solve stop (2 ulp)", "x100"),
     # ------------------------------------------------------------------ metrics.py
     ("metrics.py", r"^PEAK_TOL = np.radians\(1e-6\)$", "PEAK_TOL = np.radians(1e-4)",
      "metrics.PEAK_TOL (sub-ulp window warning)", "1e-6 deg -> 1e-4 deg (x100)"),

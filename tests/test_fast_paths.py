@@ -13,7 +13,7 @@ import pytest
 from edge_population import population
 from population import random_population
 from quaderr import Distortion, error_spectrum
-from quaderr.model import _trig, error_metrics, theory
+from quaderr.model import _isolation, _trig, error_metrics, theory
 
 
 def _trig_polys(seed: int, half: int, n: int) -> np.ndarray:
@@ -45,10 +45,12 @@ def _near_double(n: int) -> np.ndarray:
 def test_quartic_roots_find_what_the_companion_matrix_finds(
     coeffs: np.ndarray, tol: float, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    fast = _trig.trig_zeros(coeffs)
+    fast = _isolation.trig_zeros(coeffs)
     # every row to the companion matrix: closed-form roots of nan have no finite disks
-    monkeypatch.setattr(_trig, "_quartic_roots", lambda m: np.full((m.shape[0], 4), np.nan + 0j))
-    slow = _trig.trig_zeros(coeffs)
+    monkeypatch.setattr(
+        _isolation, "_quartic_roots", lambda m: np.full((m.shape[0], 4), np.nan + 0j)
+    )
+    slow = _isolation.trig_zeros(coeffs)
     assert np.array_equal(np.isfinite(fast.angle), np.isfinite(slow.angle))
     assert np.array_equal(fast.direction, slow.direction)
     assert np.nanmax(np.abs(fast.angle - slow.angle)) < tol
@@ -60,7 +62,7 @@ def test_quartic_roots_are_roots() -> None:
     roots = rng.normal(size=(500, 4)) + 1j * rng.normal(size=(500, 4))
     roots[:, 2:] = np.conj(roots[:, :2])  # real coefficients
     poly = np.array([np.polynomial.polynomial.polyfromroots(r).real for r in roots])
-    found = _trig._quartic_roots(poly[:, :-1])
+    found = _isolation._quartic_roots(poly[:, :-1])
     for f, r in zip(found, roots, strict=True):
         assert np.max(np.min(np.abs(f[:, None] - r[None, :]), axis=0)) < 1e-9 * np.max(abs(r))
 
@@ -124,8 +126,8 @@ def test_a_member_gets_the_same_bits_alone_and_in_a_batch() -> None:
 
 
 def test_half_angle_matrix_is_cached_and_read_only() -> None:
-    first = _trig._half_angle_matrix(3)
-    assert _trig._half_angle_matrix(3) is first
+    first = _isolation._half_angle_matrix(3)
+    assert _isolation._half_angle_matrix(3) is first
     assert not first.flags.writeable
     with pytest.raises(ValueError, match="read-only"):
         first[0, 0] = 2.0

@@ -17,7 +17,7 @@ import pytest
 
 from oracle import Oracle
 from quaderr import Distortion, angle_error, error_spectrum, exact_error, wrap
-from quaderr.model import _trig, error_metrics
+from quaderr.model import _isolation, _trig, error_metrics
 from quaderr.model._trig import backward_error
 from quaderr.model.theory import jump_points, polynomial_roots
 
@@ -73,7 +73,7 @@ def test_tangency_on_the_positive_axis_is_no_uncertainty() -> None:
     padded = np.zeros((1, gamma.shape[1] + 2), complex)
     padded[:, : gamma.shape[1]] = gamma
     assert _trig.may_reach_left_half_plane(padded, _trig.error_bound(gamma)).size == 1
-    assert _trig.trig_zeros((padded - np.conj(padded[:, ::-1])) / 2j).unresolved[0] > 1e-8
+    assert _isolation.trig_zeros((padded - np.conj(padded[:, ::-1])) / 2j).unresolved[0] > 1e-8
     assert float(jump_points(d).uncertainty) == 0.0
     with warnings.catch_warnings():
         warnings.simplefilter("error")
@@ -137,8 +137,8 @@ def _tangent(delta: float) -> Distortion:
 
 @pytest.mark.parametrize("delta", [-1e-15, 0.0, 1e-15])
 def test_undecidable_tangency_warns_on_both_sides(delta: float) -> None:
-    """_trig: the disks of a near-double zero must meet the real axis (``|Im t| <= radius``) and
-    an extremum within ``sigma`` of zero is undecided.
+    """_isolation: the disks of a near-double zero must meet the real axis (``|Im t| <=
+    radius``) and an extremum within ``sigma`` of zero is undecided.
 
     Within 1e-15 of the tangency float64 cannot tell two crossings from none: whichever it
     returns, the warning must state a bound that covers the oracle's answer.  With the disks

@@ -1,7 +1,7 @@
-"""Certified zero isolation of ``quaderr.model._trig.trig_zeros`` at its own edges (issue 7).
+"""Certified zero isolation of ``quaderr.model._isolation.trig_zeros`` at its own edges (issue 7).
 
 ``trig_zeros`` promises *every* real zero of a real trigonometric polynomial ``g`` (module
-docstring of ``_trig``): the Weierstrass disks of ``p(t) = (1 + t^2)^P g(s + 2 atan t)`` hold
+docstring of ``_isolation``): the Weierstrass disks of ``p(t) = (1 + t^2)^P g(s + 2 atan t)`` hold
 the roots of the exact ``p``, one disk with a sign change is one zero, two merged disks are
 decided at their extremum, three or more are sampled densely.  The cases here sit where those
 steps are needed, and each is checked against the zeros of the same ``g`` (its float
@@ -23,7 +23,7 @@ import numpy as np
 import pytest
 
 from quaderr._warnings import JumpUncertaintyWarning, QuaderrWarning
-from quaderr.model import Distortion, _trig, error_metrics
+from quaderr.model import Distortion, _isolation, _trig, error_metrics
 from quaderr.model.metrics import PEAK_TOL
 from quaderr.model.theory import jump_points
 
@@ -62,7 +62,7 @@ def _slope(c: np.ndarray, theta: np.ndarray) -> np.ndarray:
 
 
 def _found(c: np.ndarray) -> tuple[np.ndarray, float]:
-    zeros = _trig.trig_zeros(c[None])
+    zeros = _isolation.trig_zeros(c[None])
     angle = zeros.angle[0]
     return np.sort(angle[np.isfinite(angle)]), float(zeros.unresolved[0])
 
@@ -96,7 +96,8 @@ def _check_all_zeros(c: np.ndarray, got: np.ndarray, shift: float = 0.0) -> None
 
 @pytest.mark.parametrize("eps", [3.7e-9, 1.8e-9])
 def test_near_triple_zero_keeps_all_three(eps: float) -> None:
-    """_trig dense sampling (``16 m + 1`` points) and the coefficient-rounding term of the disks.
+    """_isolation dense sampling (``16 m + 1`` points) and the coefficient-rounding term of the
+    disks.
 
     The three zeros of each cluster are ``sqrt(eps)`` = 6e-5 and 4e-5 apart, and the extrema of
     ``g`` between them are at least 3.8 and 1.3 times the rounding bound ``sigma`` away from 0
@@ -118,8 +119,8 @@ def test_near_triple_zero_keeps_all_three(eps: float) -> None:
 def test_isolation_holds_for_any_shift(
     monkeypatch: pytest.MonkeyPatch, which: int, offset: float
 ) -> None:
-    """_trig coefficient rounding of ``p`` (``poly_err``): the disks hold the roots of the exact
-    ``p``, whatever the half-angle shift ``s``.
+    """_isolation coefficient rounding of ``p`` (``poly_err``): the disks hold the roots of the
+    exact ``p``, whatever the half-angle shift ``s``.
 
     ``_choose_shift`` keeps ``g(s)`` and ``g(s + pi)`` far from zero for conditioning only;
     the inclusion must hold for any ``s`` with ``g(s) g(s + pi) != 0``.  Here ``s`` is forced
@@ -133,7 +134,7 @@ def test_isolation_holds_for_any_shift(
     truth = _true_zeros(c)
     assert truth.size == 2
     shift = truth[which] + offset
-    monkeypatch.setattr(_trig, "_choose_shift", lambda sub: np.full(sub.shape[0], shift))
+    monkeypatch.setattr(_isolation, "_choose_shift", lambda sub: np.full(sub.shape[0], shift))
     got, unresolved = _found(c)
     _check_all_zeros(c, got)
     # The extremum between them is -1e-6, far beyond rounding: both zeros are certain.
@@ -144,7 +145,7 @@ def test_isolation_holds_for_any_shift(
 def test_isolation_holds_for_far_shifts(
     monkeypatch: pytest.MonkeyPatch, phase: float, turns: int
 ) -> None:
-    """_trig interval widening ``8 EPS (1 + |end|)`` at both ends of each interval.
+    """_isolation interval widening ``8 EPS (1 + |end|)`` at both ends of each interval.
 
     ``theta = s + 2 atan(t)`` holds for every real ``s``; its rounding grows with ``|s|``,
     which is why each end is widened relative to its size.  The shift that ``_choose_shift``
@@ -161,7 +162,7 @@ def test_isolation_holds_for_far_shifts(
     truth = _true_zeros(c)
     assert truth.size == 2
     shift = truth[0] + 2 * np.pi * turns + 1e-10
-    monkeypatch.setattr(_trig, "_choose_shift", lambda sub: np.full(sub.shape[0], shift))
+    monkeypatch.setattr(_isolation, "_choose_shift", lambda sub: np.full(sub.shape[0], shift))
     got, unresolved = _found(c)
     _check_all_zeros(c, got, shift)
     assert unresolved == 0.0
@@ -176,7 +177,7 @@ def _near_triple_at_one(eps: float) -> np.ndarray:
 
 @pytest.mark.parametrize("eps", np.geomspace(1e-8, 1e-12, 41).tolist())
 def test_dense_group_is_exact_or_unresolved(eps: float) -> None:
-    """_trig dense sampling: a group of 3+ disks is either counted right or flagged.
+    """_isolation dense sampling: a group of 3+ disks is either counted right or flagged.
 
     Below ``eps`` ~ 6e-10 the extrema of ``g`` between the three zeros of a cluster
     (``2 eps^1.5 / 3^1.5``) sink below the rounding bound ``sigma`` = 1.7e-14 and float64
@@ -226,7 +227,7 @@ def test_unresolved_dense_group_of_crossings_warns() -> None:
     gamma = d.laurent_coefficients()[None]
     dd = np.zeros((1, gamma.shape[-1] + 2), dtype=np.complex128)
     dd[:, : gamma.shape[-1]] = gamma
-    zeros = _trig.trig_zeros((dd - np.conj(dd[:, ::-1])) / 2j)
+    zeros = _isolation.trig_zeros((dd - np.conj(dd[:, ::-1])) / 2j)
     assert zeros.unresolved[0] > 0.0
     jumps = jump_points(d)
     assert float(jumps.uncertainty) >= 2.0 * zeros.unresolved[0]

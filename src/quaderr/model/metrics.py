@@ -10,8 +10,9 @@ from numpy.typing import NDArray
 from scipy.special import spence
 
 from quaderr._warnings import ParsevalRoundingWarning, QuaderrWarning
+from quaderr.model._isolation import TrigZeros, trig_zeros
 from quaderr.model._near_origin import near_origin_candidates, warn_near_origin
-from quaderr.model._trig import EPS, TrigZeros, error_bound, horner, trig_zeros
+from quaderr.model._trig import EPS, error_bound, horner
 from quaderr.model.distortion import Distortion
 from quaderr.model.theory import (
     SPECTRUM_TOL,

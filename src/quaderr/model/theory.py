@@ -32,6 +32,7 @@ from numpy.typing import NDArray
 from quaderr._errors import InputError
 from quaderr._warnings import JumpUncertaintyWarning
 from quaderr.model._clusters import cusp_corrections, straddle_uncertainty
+from quaderr.model._isolation import trig_zeros
 from quaderr.model._trig import (
     EPS,
     _ratio_terms,
@@ -41,7 +42,6 @@ from quaderr.model._trig import (
     horner,
     may_reach_left_half_plane,
     quadratic_roots,
-    trig_zeros,
 )
 from quaderr.model.distortion import Distortion
 
@@ -271,7 +271,7 @@ def unit_circle_roots(coeffs: ComplexArray, lowest_power: int) -> tuple[FloatArr
     Notes
     -----
     Certified isolation of the roots of the half-angle polynomial, see
-    :func:`quaderr.model._trig.trig_zeros` and docs/theory.md 6.2.
+    :func:`quaderr.model._isolation.trig_zeros` and docs/theory.md 6.2.
     """
     half = (coeffs.shape[-1] - 1) // 2
     if lowest_power != -half:
@@ -445,8 +445,8 @@ def crossing_points(fac: Factorization) -> tuple[FloatArray, FloatArray, FloatAr
     -----
     ``Im w = sum_p c_p u^p`` with ``c_p = (d_p - conj(d_{-p})) / (2i)`` and ``d_p = gamma_{p+1}``
     (docs/theory.md 3.4, 3.6).  All its real zeros are found by certified isolation
-    (:func:`quaderr.model._trig.trig_zeros`); those with ``Re w < 0`` are the crossings, and the
-    jump is ``+2 pi`` where ``Im w`` goes from negative to positive.  A zero with ``|w|`` within
+    (:func:`quaderr.model._isolation.trig_zeros`); those with ``Re w < 0`` are the crossings, and
+    the jump is ``+2 pi`` where ``Im w`` goes from negative to positive.  A zero with ``|w|`` within
     ``ORIGIN_FACTOR`` rounding bounds of 0 is a passage through the origin (handled by
     :func:`jump_points`).  A near-tangency is decided by the sign of ``Im w`` at its extremum.
     """
