@@ -345,10 +345,14 @@ def _bracket_solve(
     return np.asarray(out, dtype=np.float64)
 
 
-def trig_zeros(coeffs: ComplexArray) -> TrigZeros:
+def trig_zeros(coeffs: ComplexArray, coeff_error: FloatArray | None = None) -> TrigZeros:
     """All real zeros in one turn of ``g = sum_{p=-P}^{P} c_p e^{i p theta}`` (``(B, 2P+1)``).
 
     Rows that are identically zero have no zeros.  See the module docstring for the method.
+    ``coeff_error`` (``(B, 2P+1)``, optional) bounds the rounding of the coefficients
+    themselves, where they are computed with cancellation (``Im(conj w w')``): the zeros are
+    then certified for every ``g`` within it, its sum joining ``sigma`` in every decision and
+    its half-angle image joining the coefficient errors of ``p`` in the disks.
 
     A row whose top harmonics are exactly zero (a member of lower order in a batch, or a product
     whose top terms vanish) is solved at its own degree: the same ``g``, so the same zeros (to
@@ -358,11 +362,11 @@ def trig_zeros(coeffs: ComplexArray) -> TrigZeros:
     """
     batch, width = coeffs.shape
     half = (width - 1) // 2
-    magnitude = np.abs(coeffs)
+    magnitude = np.abs(coeffs) if coeff_error is None else np.abs(coeffs) + coeff_error
     pair = magnitude[:, half + 1 :] + magnitude[:, half - 1 :: -1] if half else magnitude[:, :0]
     top = np.max(np.where(pair > 0, np.arange(1, half + 1), 0), axis=-1, initial=0)
     if half == 0 or np.all(top == half):
-        return _isolate(coeffs)
+        return _isolate(coeffs, coeff_error)
     slots = max(2 * half, 1)
     angle = np.full((batch, slots), np.nan)
     direction = np.zeros((batch, slots))
@@ -372,7 +376,10 @@ def trig_zeros(coeffs: ComplexArray) -> TrigZeros:
     undecided_angle = np.full((batch, slots), np.nan)
     for level in np.unique(top[top > 0]).tolist():
         rows = np.flatnonzero(top == level)
-        part = _isolate(coeffs[rows, half - level : half + level + 1])
+        keep = slice(half - level, half + level + 1)
+        part = _isolate(
+            coeffs[rows, keep], None if coeff_error is None else coeff_error[rows, keep], width
+        )
         used = 2 * level
         angle[rows, :used] = part.angle
         direction[rows, :used] = part.direction
@@ -386,8 +393,15 @@ def trig_zeros(coeffs: ComplexArray) -> TrigZeros:
     )
 
 
-def _isolate(coeffs: ComplexArray) -> TrigZeros:
-    """:func:`trig_zeros` at the full degree of ``coeffs``."""
+def _isolate(
+    coeffs: ComplexArray, coeff_error: FloatArray | None, terms: int | None = None
+) -> TrigZeros:
+    """:func:`trig_zeros` at the full degree of ``coeffs``.
+
+    ``terms``: the number of coefficients the rounding bounds ``sigma`` count (default: those
+    of ``coeffs``).  A row solved at a lower degree than its caller's keeps the caller's, so
+    that trimming exactly zero top harmonics changes no bound, window or warning.
+    """
     batch, width = coeffs.shape
     half = (width - 1) // 2
     degree = 2 * half
@@ -404,13 +418,25 @@ def _isolate(coeffs: ComplexArray) -> TrigZeros:
             angle, direction, unresolved, unresolved_angle, undecided_width, undecided_angle
         )
     sub = coeffs[rows] / scale[rows, None]
-    sigma = error_bound(sub)
+    # terms / width is exactly 1.0 unless trimmed (x * 1.0 is exact: bit-identical then).
+    widen = 1.0 if terms is None else terms / width
+    sigma = error_bound(sub) * widen
+    sub_err = None if coeff_error is None else coeff_error[rows] / scale[rows, None]
+    if sub_err is not None:
+        sigma = sigma + np.sum(sub_err, axis=-1)
     shift = _choose_shift(sub)
     shifted = sub * np.exp(1j * shift[:, None] * np.arange(-half, half + 1))
     poly, size_c = _half_angle_poly(shifted)
     # Rounding of the coefficients of p (one inner product each), added to |p(t_j)| below so
     # that the disks enclose the roots of the exact p, not only of the rounded one.
     poly_err = (degree + 2) * EPS * size_c
+    if sub_err is not None:
+        # |e^{i s p}| = 1: the shift leaves each coefficient's error bound as it is.
+        # Term by term, as the polynomial itself, so that a member's bound does not depend on
+        # its batch.
+        abs_half_angle = np.abs(_half_angle_matrix(half))
+        for index in range(width):
+            poly_err = poly_err + sub_err[:, index, None] * abs_half_angle[index]
     lead = poly[:, -1]
     monic = poly[:, :-1] / lead[:, None]
     # The inclusion below holds for any distinct approximations t_j.  Quartics (first-order
@@ -520,7 +546,24 @@ def _isolate(coeffs: ComplexArray) -> TrigZeros:
     single = np.flatnonzero(m == 1)
     if single.size:
         add_brackets(single, lo[single], hi[single])
-    double = np.flatnonzero(m == 2)
+    # Two disks hold two zeros or none, decided at the one extremum of g between them: that
+    # needs g' monotone on [lo, hi], certified where |g''(mid)| > G3 (hi - lo) / 2 + sigma_2
+    # (|g'''| <= G3 = sum |p|^3 |c_p|).  A pair whose interval is too wide for that (disks
+    # widened by a large coefficient error) could hide two extrema: it is sampled densely.
+    p_abs = np.abs(np.arange(-half, half + 1, dtype=np.float64))
+    pairs = np.flatnonzero(m == 2)
+    wide_pair = np.zeros(m.shape, dtype=bool)
+    if pairs.size:
+        c_p = c_items[pairs]
+        err_p = None if sub_err is None else sub_err[item_row[pairs]]
+        abs_p = np.abs(c_p) if err_p is None else np.abs(c_p) + err_p
+        curv = np.abs(horner(c_p, -half, 0.5 * (lo[pairs] + hi[pairs])[:, None], 2)[:, 0])
+        sig2 = error_bound(c_p, 2) * widen
+        if err_p is not None:
+            sig2 = sig2 + np.sum(err_p * p_abs**2, axis=-1)
+        third = np.sum(abs_p * p_abs**3, axis=-1) * (1.0 + 8.0 * EPS)
+        wide_pair[pairs] = ~(curv > third * (hi[pairs] - lo[pairs]) / 2 + sig2)
+    double = np.flatnonzero((m == 2) & ~wide_pair)
     if double.size:
         # The extremum of g between the two zeros: a zero of g' (if g' changes sign).
         d0 = horner(c_items[double], -half, lo[double, None], 1)[:, 0]
@@ -551,7 +594,7 @@ def _isolate(coeffs: ComplexArray) -> TrigZeros:
                 u_slot = np.arange(u_row.size) - np.searchsorted(u_row, u_row, side="left")
                 undecided_width[u_row, u_slot] = width_u[undecided][by_row]
                 undecided_angle[u_row, u_slot] = np.mod(e[undecided][by_row], TWO_PI)
-    dense = np.flatnonzero(m >= 3)
+    dense = np.flatnonzero((m >= 3) | wide_pair)
     if dense.size:
         n_s = 16 * int(np.max(m[dense])) + 1
         frac = np.linspace(0.0, 1.0, n_s)
@@ -564,12 +607,14 @@ def _isolate(coeffs: ComplexArray) -> TrigZeros:
         # |g^(3)| <= G3 = sum |p|^3 |c_p| (Taylor: g is within G2 h^2 / 8 of its chord):
         # zero-free where both ends have one sign and exceed G2 h^2 / 8 + sigma; monotone
         # where g' does so with G3 (then it holds at most one zero).
-        p_abs = np.abs(np.arange(-half, half + 1, dtype=np.float64))
         step = (hi[dense] - lo[dense]) / (n_s - 1)
         slack = step * step / 8.0 * (1.0 + 8.0 * EPS)
-        g2 = np.sum(np.abs(c_d) * p_abs**2, axis=-1) * slack
-        g3 = np.sum(np.abs(c_d) * p_abs**3, axis=-1) * slack
-        sig1 = error_bound(c_d, derivative=1)
+        abs_d = np.abs(c_d) if sub_err is None else np.abs(c_d) + sub_err[item_row[dense]]
+        g2 = np.sum(abs_d * p_abs**2, axis=-1) * slack
+        g3 = np.sum(abs_d * p_abs**3, axis=-1) * slack
+        sig1 = error_bound(c_d, derivative=1) * widen
+        if sub_err is not None:
+            sig1 = sig1 + np.sum(sub_err[item_row[dense]] * p_abs, axis=-1)
         same = np.sign(gs[:, :-1]) == np.sign(gs[:, 1:])
         low = np.minimum(np.abs(gs[:, :-1]), np.abs(gs[:, 1:]))
         zero_free = same & (low > (g2 + sig_d)[:, None])

@@ -32,6 +32,14 @@ FloatArray = NDArray[np.float64]
 ComplexArray = NDArray[np.complex128]
 TWO_PI_F = 2.0 * np.pi
 
+#: Steps across each undecided window of stationary points (:func:`_undecided_stationary`) at
+#: the start, and at most after halving: ``eps`` at their left ends become peak candidates and
+#: bound it on each step.  The cap keeps a window next to the origin (where ``|w|`` is within a
+#: few rounding bounds, so no step is fine enough) to a few ms; the warning then states the
+#: bound that is left.
+WINDOW_SAMPLES = 32
+WINDOW_MAX = 4096
+
 #: Accuracy promised for peak and peak-to-peak (1e-6 deg, in radians).  Where the one-sided limit
 #: +-pi at a crossing is approached within this only in a window narrower than the float64 spacing
 #: of theta there, ``error_metrics`` warns with that window's width (docs/theory.md 6.6).
@@ -320,37 +328,98 @@ def _stationary_polynomial(d: Distortion) -> ComplexArray:
     return np.asarray((prod - np.conj(prod[:, ::-1])) / 2j, dtype=np.complex128)
 
 
+def _stationary_rounding(d: Distortion) -> FloatArray:
+    """Bound on the rounding of :func:`_stationary_polynomial`'s coefficients, same shape.
+
+    ``f_q = (P_q - conj P_{-q}) / 2i`` with ``P_q = sum conj(gamma_i) (i k_j gamma_j)`` over the
+    pairs of powers with ``k_j - k_i = q``: ``i k_j gamma_j`` is off by ``EPS |k_j gamma_j|``,
+    each complex product by ``sqrt(5) EPS`` of its size (Brent, Percival & Zimmermann 2007),
+    the ``n`` additions of a slot (``n = 2K + 1``) by ``n EPS`` of the sum of the sizes, the
+    difference and the division by ``2i`` by ``4 EPS``: ``(n + 8) EPS (S_q + S_{-q}) / 2`` with
+    ``S_q = sum |gamma_i| |k_j gamma_j|`` (the sizes' own rounding is of second order).  Where
+    the curve's error is nearly constant (``Im(conj w w')`` far below ``|w| |w'|``, a curve
+    almost on a ray from the origin) this is most of ``f`` and the stationary points rest on it.
+    """
+    flat = d.laurent_coefficients().reshape(-1, 2 * d.max_order + 1)
+    width = flat.shape[-1]
+    order = (width - 1) // 2
+    size = np.abs(flat)
+    slope = np.abs(np.arange(-(order + 1), order, dtype=np.float64)) * size
+    total = np.zeros((flat.shape[0], 2 * width - 1))
+    for i in range(width):
+        start = width - 1 - i
+        total[:, start : start + width] += size[:, i, None] * slope
+    return np.asarray((width + 8) * EPS * (total + total[:, ::-1]) / 2, dtype=np.float64)
+
+
 def _undecided_stationary(
-    gamma: ComplexArray, f: ComplexArray, zeros: TrigZeros
-) -> FloatArray:
-    """Per row, how far ``eps`` may move inside an undecided window of stationary points.
+    gamma: ComplexArray, f: ComplexArray, zeros: TrigZeros, f_error: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """Sample angles across every undecided window of stationary points, and their reach.
 
-    Measured from its value at the window's recorded angle; 0 where every one is certain.
+    Returns ``theta`` and ``reach``, shape ``(B, S)`` (``nan`` and 0 where unused): ``eps`` at
+    the samples are real values of the error (peak candidates), and on ``[x_i, x_{i+1}]`` it
+    stays within ``reach_i`` of ``eps(x_i)``.  A window of width ``W`` about its recorded angle
+    ``a`` is covered from ``a - W`` to ``a + W`` by ``WINDOW_SAMPLES`` steps, each halved while
+    the move of ``eps`` on it may exceed ``PEAK_TOL / 4`` (at most ``WINDOW_MAX`` steps per
+    window): next to the origin, where ``|w|`` is small, the steps grow fine.
 
-    Inside a window of width ``W`` about ``a``, ``|eps'| = |f| / |w|^2`` with
-    ``|f| <= |f(a)| + |f'(a)| W + F2 W^2 / 2 + sigma`` (``F2 = sum p^2 |f_p|``) and
-    ``|w| >= |w(a)| - W sum |k| |gamma_k|``: the bound is ``W`` times their ratio.
+    On a step of width ``h``, ``|eps'| = |f| / |w|^2`` with ``|f| <= |f(x_i)| + sigma +
+    (|f'(x_i)| + sigma_1) h + F2 h^2 / 2`` (``F2 = sum p^2 (|f_p| + e_p)``; ``sigma``, ``sigma_1``
+    the rounding of ``f`` and ``f'``, of the evaluation and of the coefficients ``e_p =
+    f_error``) and ``|w| >= |w(x_i)| - sigma_w - (|w'(x_i)| + sigma_w') h - W2 h^2 / 2`` (``W2 =
+    sum k^2 |gamma_k|``, ``sigma_w' = 4 n EPS sum |k| |gamma_k|``): the reach is ``h`` times
+    their ratio, plus the rounding ``2 sigma_w / |w(x_i)|`` of ``eps(x_i)`` itself (cf.
+    docs/theory.md 6.6a).
     """
     at = zeros.undecided_angle
     has = np.isfinite(at)
+    batch = f.shape[0]
     if not np.any(has):
-        return np.zeros(f.shape[0])
-    width = np.where(has, zeros.undecided_width, 0.0)
-    safe = np.where(has, at, 0.0)
+        return np.full((batch, 0), np.nan), np.zeros((batch, 0))
     half = (f.shape[-1] - 1) // 2
     order = (gamma.shape[-1] - 1) // 2
-    f_at = np.abs(horner(f, -half, safe))
-    f1_at = np.abs(horner(f, -half, safe, 1))
-    p2 = np.arange(-half, half + 1, dtype=np.float64) ** 2
-    f2 = np.sum(np.abs(f) * p2, axis=-1)[:, None]
-    sig = error_bound(f)[:, None]
-    k = np.abs(np.arange(-(order + 1), order, dtype=np.float64))
-    wp = np.sum(np.abs(gamma) * k, axis=-1)[:, None]
-    w_low = np.abs(_eval_laurent(gamma, -(order + 1), safe)) - width * wp
-    top = width * (f_at + f1_at * width + f2 * width**2 / 2 + sig)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        bound = np.where(has, np.where(w_low > 0, top / w_low**2, np.inf), 0.0)
-    return np.asarray(np.max(bound, axis=-1), dtype=np.float64)
+    p1 = np.abs(np.arange(-half, half + 1, dtype=np.float64))
+    k1 = np.abs(np.arange(-(order + 1), order, dtype=np.float64))
+    pieces: list[list[tuple[FloatArray, FloatArray]]] = [[] for _ in range(batch)]
+    for row, slot in zip(*np.nonzero(has), strict=True):
+        fr, gr, er = f[row : row + 1], gamma[row : row + 1], f_error[row : row + 1]
+        sig = float(error_bound(fr)[0] + np.sum(er))
+        sig1 = float(error_bound(fr, 1)[0] + np.sum(er * p1))
+        f2 = float(np.sum((np.abs(fr) + er) * p1**2))
+        w2 = float(np.sum(np.abs(gr) * k1**2))
+        sigma_w = float(error_bound(gr)[0])
+        sigma_w1 = float(4.0 * gr.shape[-1] * EPS * np.sum(np.abs(gr) * k1))
+        dgr = 1j * np.arange(-(order + 1), order) * gr
+        width = float(zeros.undecided_width[row, slot])
+        edges = float(at[row, slot]) + width * np.linspace(-1.0, 1.0, WINDOW_SAMPLES + 1)
+        while True:
+            x, h = edges[:-1], np.diff(edges)
+            f_at = np.abs(horner(fr, -half, x[None]))[0] + sig
+            f1_at = np.abs(horner(fr, -half, x[None], 1))[0] + sig1
+            w_at = np.abs(_eval_laurent(gr, -(order + 1), x[None]))[0]
+            w1_at = np.abs(_eval_laurent(dgr, -(order + 1), x[None]))[0] + sigma_w1
+            w_low = w_at - sigma_w - h * w1_at - h * h * w2 / 2
+            with np.errstate(divide="ignore", invalid="ignore"):
+                move = np.where(
+                    w_low > 0, h * (f_at + f1_at * h + f2 * h * h / 2) / w_low**2, np.inf
+                )
+                reach = move + np.where(w_at > 0, 2.0 * sigma_w / w_at, np.inf)
+            # Halving shrinks the move, not the rounding of eps(x_i) (that is the origin's).
+            split = move > PEAK_TOL / 4
+            if not np.any(split) or x.size + np.count_nonzero(split) > WINDOW_MAX:
+                break
+            edges = np.sort(np.concatenate([edges, x[split] + h[split] / 2]))
+        pieces[row].append((x, reach))
+    size = max(sum(p[0].size for p in rows) for rows in pieces)
+    theta = np.full((batch, size), np.nan)
+    out = np.zeros((batch, size))
+    for row, rows in enumerate(pieces):
+        if rows:
+            xs = np.concatenate([p[0] for p in rows])
+            theta[row, : xs.size] = xs
+            out[row, : xs.size] = np.concatenate([p[1] for p in rows])
+    return theta, out
 
 
 def error_metrics(d: Distortion) -> ErrorMetrics:
@@ -470,13 +539,16 @@ def _extrema(
     gamma = fac.gamma.reshape(batch, -1)
     order = fac.order
     f = _stationary_polynomial(d)
-    zeros = trig_zeros(f)
+    f_error = _stationary_rounding(d)
+    zeros = trig_zeros(f, f_error)
     theta = zeros.angle
     ok = np.isfinite(theta)
     # Where float64 cannot decide the stationary points (a near-multiple zero of f within
     # rounding), eps at the window's angle stands in for them (a real value of eps, never
     # beyond the supremum); a warning says when the window may hide more than PEAK_TOL.
-    extra = zeros.undecided_angle
+    # Samples across each window (real values of eps, never beyond the supremum) stand in for
+    # them; a warning says when eps between the samples may pass the extremes by PEAK_TOL.
+    extra, reach = _undecided_stationary(gamma, f, zeros, f_error)
     has_extra = np.isfinite(extra)
     candidates = np.concatenate(
         [np.where(ok, theta, 0.0), np.where(has_extra, extra, 0.0), np.zeros((batch, 1))],
@@ -485,18 +557,12 @@ def _extrema(
     values = np.angle(_eval_laurent(gamma, -(order + 1), candidates))
     values = np.where(values <= -np.pi, np.pi, values)
     valid = np.concatenate([ok, has_extra, np.ones((batch, 1), dtype=bool)], axis=-1)
-    hidden = _undecided_stationary(gamma, f, zeros)
-    if np.any(hidden > PEAK_TOL):
-        index = int(np.argmax(hidden))
-        member = tuple(int(i) for i in np.unravel_index(index, shape))
-        where = f" (batch member {member})" if shape else ""
-        warnings.warn(
-            f"{caller}{where}: stationary points of the error inside a window "
-            f"{float(np.max(zeros.undecided_width[index])):.3g} rad wide are undecidable in "
-            f"float64; peak and peak-to-peak are uncertain by up to {hidden[index]:.3g} rad",
-            QuaderrWarning,
-            stacklevel=3,
-        )
+    window_values = values[:, ok.shape[-1] : ok.shape[-1] + extra.shape[-1]]
+    angle = jumps.angle.reshape(batch, -1)
+    size = jumps.size.reshape(batch, -1)
+    origin = jumps.through_origin.reshape(batch, -1)
+    crossing = np.isfinite(angle) & ~origin & (size != 0)
+    has_crossing = np.any(crossing, axis=-1)
     # Where the curve passes close to the origin (a cusp, w' ~ 0, or a near-double root of z next
     # to the circle) the slope Im(conj(w) w') is below its rounding and the stationary point can
     # be lost: the arguments of the roots of u^K z and the midpoints of every pair of them (a
@@ -513,11 +579,27 @@ def _extrema(
     w_all = np.concatenate(
         [_eval_laurent(gamma, -(order + 1), candidates), near_w], axis=-1
     )
-    angle = jumps.angle.reshape(batch, -1)
-    size = jumps.size.reshape(batch, -1)
-    origin = jumps.through_origin.reshape(batch, -1)
-    crossing = np.isfinite(angle) & ~origin & (size != 0)
-    has_crossing = np.any(crossing, axis=-1)
+    # How far eps between the window samples may pass the extremes; a row with a crossing has
+    # the extremes +-pi (the one-sided limits) whatever its stationary points (as in
+    # warn_near_origin).
+    hidden = np.maximum(
+        np.max(np.where(has_extra, window_values + reach, -np.inf), axis=-1, initial=-np.inf)
+        - maximum,
+        minimum
+        - np.min(np.where(has_extra, window_values - reach, np.inf), axis=-1, initial=np.inf),
+    )
+    hidden = np.where(has_crossing | ~np.any(has_extra, axis=-1), 0.0, np.maximum(hidden, 0.0))
+    if np.any(hidden > PEAK_TOL):
+        index = int(np.argmax(hidden))
+        member = tuple(int(i) for i in np.unravel_index(index, shape))
+        where = f" (batch member {member})" if shape else ""
+        warnings.warn(
+            f"{caller}{where}: stationary points of the error inside a window "
+            f"{float(np.max(zeros.undecided_width[index])):.3g} rad wide are undecidable in "
+            f"float64; peak and peak-to-peak are uncertain by up to {hidden[index]:.3g} rad",
+            QuaderrWarning,
+            stacklevel=3,
+        )
     maximum = np.where(has_crossing, np.pi, maximum)
     minimum = np.where(has_crossing, -np.pi, minimum)
     # Width of the window in which a crossing's limit +-pi is approached within PEAK_TOL.
