@@ -264,3 +264,23 @@ def test_near_triple_stationary_points_exact_or_warned(eps: float) -> None:
     warned = any(issubclass(w.category, QuaderrWarning) for w in caught)
     assert warned or abs(peak - truth) <= PEAK_TOL, (peak, truth)
     assert abs(peak - truth) <= 1e-12
+
+
+@pytest.mark.parametrize("pad", [5, 12])
+def test_zero_padded_rows_keep_their_zeros(pad: int) -> None:
+    """_isolation: exactly zero top harmonics are solved at the row's own degree.
+
+    A member of order 3 in a batch of order 8 or 15 gets its coefficients zero-padded; at the
+    padded degree its half-angle polynomial has ``pad``-fold roots at ``t = +-i``, whose disks
+    reached the real axis: without the trim 2 of the 6 zeros were found in 12 (pad 5) and 25
+    (pad 12) of 25 members, with windows of 3.2 rad flagged.  Now the padded row gives what the
+    unpadded one gives.
+    """
+    for eps in np.geomspace(1e-6, 1e-12, 13):
+        c = _near_triple_at_one(eps)
+        alone, unresolved = _found(c)
+        padded, unresolved_p = _found(np.concatenate([np.zeros(pad), c, np.zeros(pad)]))
+        assert unresolved_p < 1e-2
+        if unresolved == 0.0 and unresolved_p == 0.0:
+            assert padded.size == alone.size
+            assert np.max(np.abs(padded - alone), initial=0.0) < 1e-9

@@ -42,18 +42,6 @@ IntArray = NDArray[np.int64]
 #: Bracketed Newton iterations; each one at least halves the bracket, so 80 reach one ulp from a
 #: bracket of width 2 pi (2 pi 2^-80 < 1e-23).
 BRACKET_ITERATIONS = 80
-#: Top harmonics whose coefficients sum (both signs) to at most this times ``sum |c_p|`` are left
-#: out of the *approximations* of the roots (not out of ``g``): see
-#: :func:`_trimmed_approximations`.  The disks are those of the full polynomial, so the value
-#: moves no zero and no certificate -- a larger one only makes more rows try approximations
-#: that may be rejected (then the companion matrix of the full degree decides, as before), a
-#: smaller one leaves rounding-level top harmonics (a product whose top terms cancel, as
-#: ``Im(conj w w')`` of ``w = 1 + i h`` with real ``h``) to that companion matrix, whose tight
-#: cluster at ``t = +-i`` can give disks that reach the real axis: at ``EPS / 100`` the
-#: stationary points of tests/test_trig_isolation.py's near-triple family come out undecided in a
-#: window of 3.2 rad (a false peak warning).  One ulp of the sum of the terms, below the
-#: rounding ``sigma`` of ``g`` itself.
-NEGLIGIBLE_TOP = EPS
 
 
 @functools.lru_cache(maxsize=64)
@@ -192,87 +180,6 @@ class TrigZeros:
     unresolved_angle: FloatArray
     undecided_width: FloatArray
     undecided_angle: FloatArray
-
-
-def _negligible_top(sub: ComplexArray) -> IntArray:
-    """Per row, the lowest ``P'`` whose higher harmonics sum to ``NEGLIGIBLE_TOP * sum |c_p|``.
-
-    ``sum_{|p| > P'} |c_p|`` at most that (both signs counted).
-    """
-    half = (sub.shape[-1] - 1) // 2
-    magnitude = np.abs(sub)
-    pair = magnitude[:, half + 1 :] + magnitude[:, half - 1 :: -1]
-    # above[:, q] = sum over p > q of pair[p - 1], for q = 0..P.
-    above = np.concatenate(
-        [np.cumsum(pair[:, ::-1], axis=-1)[:, ::-1], np.zeros((sub.shape[0], 1))], axis=-1
-    )
-    limit = NEGLIGIBLE_TOP * np.sum(magnitude, axis=-1)
-    return np.asarray(np.argmax(above <= limit[:, None], axis=-1), dtype=np.int64)
-
-
-def _trimmed_approximations(
-    shifted: ComplexArray, poly: FloatArray, poly_err: FloatArray, low: IntArray
-) -> tuple[NDArray[np.bool_], ComplexArray, FloatArray]:
-    """Approximations of the roots of ``p`` from the trimmed ``g``, with their inclusion radii.
-
-    Negligible top harmonics ``P' < |p| <= P`` put ``m = P - P'`` roots of ``p`` next to each of
-    ``t = +-i`` (``e^{i theta} = 0`` and ``infinity``), as a cluster that the companion matrix
-    resolves only to about ``EPS^(1/m)``, and the Weierstrass radii of so tight a cluster can
-    reach the real axis.  Here the approximations are the roots of the trimmed half-angle
-    polynomial (degree ``2P'``, the same shift) and ``m`` points on a circle of radius ``rho``
-    about each of ``+-i``.  The radii are those of the *full* ``p`` (:func:`_inclusion_radii`,
-    which holds for any distinct approximations), so the trimming moves no zero and no disk
-    certificate: it only chooses the approximations.  A row is accepted (``ok``) where every
-    radius is finite and the disks about ``+-i`` neither meet the real axis nor another disk:
-    they then hold ``2m`` non-real roots of ``p`` and change nothing of the real intervals.
-    ``rho`` is tried at ``(1/2, 1/8, 1/32, 1/128) / (1 + 2P/m)``: with ``rho (1 + 2P/m) < 1``
-    the ``2P |W| ~ 2P rho / m`` of the cluster's points stays off the real axis.
-    """
-    count, width = poly.shape
-    degree = width - 1
-    half = degree // 2
-    t_out = np.zeros((count, degree), dtype=np.complex128)
-    r_out = np.full((count, degree), np.inf)
-    ok = np.zeros(count, dtype=bool)
-    for level in np.unique(low).tolist():
-        sel = np.flatnonzero(low == level)
-        roots = np.zeros((sel.size, 0), dtype=np.complex128)
-        if level > 0:
-            p_low, _ = _half_angle_poly(shifted[sel, half - level : half + level + 1])
-            monic = p_low[:, :-1] / p_low[:, -1:]
-            companion = np.zeros((sel.size, 2 * level, 2 * level))
-            companion[:, 1:, :-1] = np.eye(2 * level - 1)
-            companion[:, :, -1] = -monic
-            with np.errstate(all="ignore"):
-                roots = np.linalg.eigvals(companion).astype(np.complex128)
-        m = half - level
-        ring = np.exp(2j * np.pi * (np.arange(m) + 0.25) / m)
-        for fraction in (1 / 2, 1 / 8, 1 / 32, 1 / 128):
-            todo = sel[~ok[sel]]
-            if todo.size == 0:
-                break
-            rho = fraction / (1 + 2 * half / m)
-            points = np.concatenate([1j + rho * ring, -1j + rho * np.conj(ring)])
-            approx = np.concatenate(
-                [roots[np.searchsorted(sel, todo)], np.broadcast_to(points, (todo.size, 2 * m))],
-                axis=-1,
-            )
-            with np.errstate(all="ignore"):
-                rad = _inclusion_radii(poly[todo], poly_err[todo], approx)
-            gap = np.abs(approx[:, :, None] - approx[:, None, :])
-            apart = gap > rad[:, :, None] + rad[:, None, :]
-            cluster = np.arange(degree) >= 2 * level
-            apart[:, np.arange(degree), np.arange(degree)] = True
-            off_axis = np.abs(approx.imag) > rad
-            good = (
-                np.all(np.isfinite(rad), axis=-1)
-                & np.all(off_axis[:, cluster], axis=-1)
-                & np.all(apart[:, cluster, :], axis=(-1, -2))
-            )
-            t_out[todo[good]] = approx[good]
-            r_out[todo[good]] = rad[good]
-            ok[todo[good]] = True
-    return ok, t_out, r_out
 
 
 def _choose_shift(coeffs: ComplexArray) -> FloatArray:
@@ -462,19 +369,6 @@ def _isolate(
         apart[:, np.arange(degree), np.arange(degree)] = True
         finite = np.isfinite(radius)
         again = np.flatnonzero(~(np.all(apart, axis=(-1, -2)) & np.all(finite, axis=-1)))
-    if again.size and half > 1:
-        # Negligible top harmonics (rounding of a product whose top terms cancel): roots of the
-        # trimmed polynomial plus points around t = +-i, certified on the full p below.
-        low = _negligible_top(sub[again])
-        trimmed = np.flatnonzero(low < half)
-        if trimmed.size:
-            rows_t = again[trimmed]
-            ok, t_t, r_t = _trimmed_approximations(
-                shifted[rows_t], poly[rows_t], poly_err[rows_t], low[trimmed]
-            )
-            t[rows_t[ok]] = t_t[ok]
-            radius[rows_t[ok]] = r_t[ok]
-            again = np.setdiff1d(again, rows_t[ok])
     if again.size:
         companion = np.zeros((again.size, degree, degree))
         companion[:, 1:, :-1] = np.eye(degree - 1)
