@@ -200,9 +200,10 @@ def _rms_and_warnings(d: Distortion) -> tuple[float, list[str]]:
         rms = float(error_metrics(d).rms)
     # Next to the circle the pair is also a cusp next to the origin: its (separate) warnings on
     # the spectrum and on the peaks (the curve passes |w| ~ (1 - radius)^2 from the origin,
-    # where float64 gives eps only to 2 sigma_w / |w|) are not the subject here.
+    # where float64 gives eps only to 2 sigma_w / |w|, and Im(conj w w') only to the rounding
+    # of its coefficients, so its stationary points are undecided) are not the subject here.
     return rms, [str(w.message) for w in caught if w.category is not JumpUncertaintyWarning
-                 and "from the origin" not in str(w.message)]
+                 and "peak and peak-to-peak are uncertain" not in str(w.message)]
 
 
 @pytest.mark.parametrize("radius", [0.9, 0.95, 0.97, 0.99, 0.999])

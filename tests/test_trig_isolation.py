@@ -284,3 +284,37 @@ def test_zero_padded_rows_keep_their_zeros(pad: int) -> None:
         if unresolved == 0.0 and unresolved_p == 0.0:
             assert padded.size == alone.size
             assert np.max(np.abs(padded - alone), initial=0.0) < 1e-9
+
+
+def _near_triple_at(eps: float, theta0: float) -> np.ndarray:
+    """``g = sin x (sin^2 x - eps)``, ``x = theta - theta0``."""
+    e1, e2 = np.exp(1j * theta0), np.exp(2j * theta0)
+    sin_x = np.array([-e1 / 2j, 0.0, np.conj(e1) / 2j])
+    sin2_x = np.array([-e2 / 4, 0, 0.5 - eps, 0, -np.conj(e2) / 4])
+    return _hermitian(np.convolve(sin_x, sin2_x))
+
+
+@pytest.mark.parametrize("theta0", [6.2, 3.1])
+def test_dense_certificates_at_their_rounding_limit(theta0: float) -> None:
+    """_isolation dense branch, rounding of its certificates (docs/theory.md 6.2).
+
+    Near-triple zeros at ``theta0`` (6.2: samples where the float spacing of theta is largest)
+    with ``eps`` swept across the limit where the extrema between the three zeros of a cluster,
+    ``2 (eps / 3)^1.5``, pass the rounding bound ``sigma``: each member is counted as mpmath
+    counts it (zeros to ``2 sigma / |g'|``) or flagged, and members decided with extrema
+    within 1 .. 2 sigma are among them (the certificates are used at their limit).
+    """
+    at_limit = 0
+    for eps in np.geomspace(4e-9, 3e-10, 17):
+        c = _near_triple_at(eps, theta0)
+        got, unresolved = _found(c)
+        truth = _true_zeros(c)
+        sigma = float(_trig.error_bound(c[None])[0])
+        ratio = 2 * (eps / 3) ** 1.5 / sigma
+        if unresolved == 0.0:
+            _check_all_zeros(c, got)
+            assert got.size == truth.size == 6
+            at_limit += 1.0 < ratio <= 2.0
+        else:
+            assert unresolved < 0.1
+    assert at_limit >= 3

@@ -493,28 +493,39 @@ def _isolate(
         n_s = 16 * int(np.max(m[dense])) + 1
         frac = np.linspace(0.0, 1.0, n_s)
         xs = lo[dense, None] + frac * (hi[dense] - lo[dense])[:, None]
+        # The last sample is hi itself (lo + 1.0 (hi - lo) can round below it, leaving a sliver
+        # of the interval unsampled).
+        xs[:, -1] = hi[dense]
         c_d = c_items[dense]
         gs = horner(c_d, -half, xs)
         ds = horner(c_d, -half, xs, 1)
         sig_d = sigma[item_row[dense]]
-        # Certificates per sample interval of width h, from |g^(2)| <= G2 = sum p^2 |c_p| and
-        # |g^(3)| <= G3 = sum |p|^3 |c_p| (Taylor: g is within G2 h^2 / 8 of its chord):
-        # zero-free where both ends have one sign and exceed G2 h^2 / 8 + sigma; monotone
-        # where g' does so with G3 (then it holds at most one zero).
-        step = (hi[dense] - lo[dense]) / (n_s - 1)
-        slack = step * step / 8.0 * (1.0 + 8.0 * EPS)
+        # Certificates per sample interval [x_k, x_k+1] of width h_k, from |g^(2)| <= G2 =
+        # sum p^2 |c_p| and |g^(3)| <= G3 = sum |p|^3 |c_p| (Taylor: g is within G2 h^2 / 8 of
+        # its chord): zero-free where both ends have one sign and exceed G2 h^2 / 8 + sigma;
+        # monotone where g' does so with G3 and sigma_1 (then it holds at most one zero).
+        # Rounding (docs/theory.md 6.2): the computed g(x_k) is within sigma of the exact g at
+        # the float x_k, so the certificates speak of the float samples; h_k = x_k+1 - x_k is
+        # computed exactly (Sterbenz: neighbours of one sign are within a factor 2 of each
+        # other) or, across 0, to EPS/2 (+EPS in h^2); G2 and G3 are sums of 2P + 1 terms,
+        # each within (2P + 3) EPS (the squares, the products, the additions), h^2 / 8 within
+        # 2 EPS more: all of it inside the factor 1 + (2 n + 8) EPS (n = 2P + 1 coefficients).
+        # The comparison with the rounded sum G h^2 / 8 + sigma is made against that sum times
+        # 1 + 2 EPS, above the EPS / 2 of the addition and of the product.
+        gap = xs[:, 1:] - xs[:, :-1]
+        slack = gap * gap / 8.0 * (1.0 + (2 * width + 8) * EPS)
         abs_d = np.abs(c_d) if sub_err is None else np.abs(c_d) + sub_err[item_row[dense]]
-        g2 = np.sum(abs_d * p_abs**2, axis=-1) * slack
-        g3 = np.sum(abs_d * p_abs**3, axis=-1) * slack
+        g2 = np.sum(abs_d * p_abs**2, axis=-1)[:, None] * slack
+        g3 = np.sum(abs_d * p_abs**3, axis=-1)[:, None] * slack
         sig1 = error_bound(c_d, derivative=1) * widen
         if sub_err is not None:
             sig1 = sig1 + np.sum(sub_err[item_row[dense]] * p_abs, axis=-1)
         same = np.sign(gs[:, :-1]) == np.sign(gs[:, 1:])
         low = np.minimum(np.abs(gs[:, :-1]), np.abs(gs[:, 1:]))
-        zero_free = same & (low > (g2 + sig_d)[:, None])
+        zero_free = same & (low > (g2 + sig_d[:, None]) * (1.0 + 2.0 * EPS))
         slope_same = np.sign(ds[:, :-1]) == np.sign(ds[:, 1:])
         low_d = np.minimum(np.abs(ds[:, :-1]), np.abs(ds[:, 1:]))
-        monotone = slope_same & (low_d > (g3 + sig1)[:, None])
+        monotone = slope_same & (low_d > (g3 + sig1[:, None]) * (1.0 + 2.0 * EPS))
         # A sample within rounding of 0 has no certain sign; it does no harm inside a monotone
         # stretch with certain neighbours (one simple zero, counted once whatever its sign).
         decided = np.abs(gs) > sig_d[:, None]

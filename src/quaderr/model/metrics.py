@@ -361,16 +361,17 @@ def _undecided_stationary(
     the samples are real values of the error (peak candidates), and on ``[x_i, x_{i+1}]`` it
     stays within ``reach_i`` of ``eps(x_i)``.  A window of width ``W`` about its recorded angle
     ``a`` is covered from ``a - W`` to ``a + W`` by ``WINDOW_SAMPLES`` steps, each halved while
-    the move of ``eps`` on it may exceed ``PEAK_TOL / 4`` (at most ``WINDOW_MAX`` steps per
-    window): next to the origin, where ``|w|`` is small, the steps grow fine.
+    its reach exceeds ``PEAK_TOL / 4`` (at most ``WINDOW_MAX`` steps per window): next to the
+    origin, where ``|w|`` is small, the steps grow fine.
 
     On a step of width ``h``, ``|eps'| = |f| / |w|^2`` with ``|f| <= |f(x_i)| + sigma +
     (|f'(x_i)| + sigma_1) h + F2 h^2 / 2`` (``F2 = sum p^2 (|f_p| + e_p)``; ``sigma``, ``sigma_1``
     the rounding of ``f`` and ``f'``, of the evaluation and of the coefficients ``e_p =
     f_error``) and ``|w| >= |w(x_i)| - sigma_w - (|w'(x_i)| + sigma_w') h - W2 h^2 / 2`` (``W2 =
     sum k^2 |gamma_k|``, ``sigma_w' = 4 n EPS sum |k| |gamma_k|``): the reach is ``h`` times
-    their ratio, plus the rounding ``2 sigma_w / |w(x_i)|`` of ``eps(x_i)`` itself (cf.
-    docs/theory.md 6.6a).
+    their ratio.  The rounding ``2 sigma_w / |w(x_i)|`` of ``eps(x_i)`` itself is not in it:
+    the samples are candidates like the others, and ``warn_near_origin`` states that
+    (docs/theory.md 6.6a).
     """
     at = zeros.undecided_angle
     has = np.isfinite(at)
@@ -401,12 +402,10 @@ def _undecided_stationary(
             w1_at = np.abs(_eval_laurent(dgr, -(order + 1), x[None]))[0] + sigma_w1
             w_low = w_at - sigma_w - h * w1_at - h * h * w2 / 2
             with np.errstate(divide="ignore", invalid="ignore"):
-                move = np.where(
+                reach = np.where(
                     w_low > 0, h * (f_at + f1_at * h + f2 * h * h / 2) / w_low**2, np.inf
                 )
-                reach = move + np.where(w_at > 0, 2.0 * sigma_w / w_at, np.inf)
-            # Halving shrinks the move, not the rounding of eps(x_i) (that is the origin's).
-            split = move > PEAK_TOL / 4
+            split = reach > PEAK_TOL / 4
             if not np.any(split) or x.size + np.count_nonzero(split) > WINDOW_MAX:
                 break
             edges = np.sort(np.concatenate([edges, x[split] + h[split] / 2]))
