@@ -31,7 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from quaderr.model._trig import EPS, HORNER_FACTOR, TWO_PI, error_bound, horner, quadratic_roots
+from quaderr.model._trig import EPS, HORNER_FACTOR, TWO_PI, error_bound, ferrari_roots, horner
 
 __all__ = ["BRACKET_ITERATIONS", "TrigZeros", "trig_zeros"]
 
@@ -117,40 +117,7 @@ def _quartic_roots(monic: FloatArray) -> ComplexArray:
     their accuracy cannot change a zero beyond its own rounding: see :func:`trig_zeros`.
     """
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        return _ferrari(monic)
-
-
-def _ferrari(monic: FloatArray) -> ComplexArray:
-    c0, c1, c2, c3 = (monic[:, k].astype(np.complex128) for k in range(4))
-    shift = c3 / 4.0
-    p = c2 - 6.0 * shift**2
-    q = c1 - 2.0 * c2 * shift + 8.0 * shift**3
-    r = c0 - c1 * shift + c2 * shift**2 - 3.0 * shift**4
-    # Resolvent cubic m^3 - (p/2) m^2 - r m + (p r / 2 - q^2 / 8) = 0 (Cardano); of its three
-    # roots the one with the largest |2m - p| splits the depressed quartic best.
-    a2, a1, a0 = -p / 2.0, -r, p * r / 2.0 - q * q / 8.0
-    big_p = a1 - a2 * a2 / 3.0
-    big_q = 2.0 * a2**3 / 27.0 - a2 * a1 / 3.0 + a0
-    root = np.sqrt(big_q * big_q / 4.0 + big_p**3 / 27.0)
-    cube = np.where(np.abs(-big_q / 2 + root) >= np.abs(-big_q / 2 - root), -big_q / 2 + root,
-                    -big_q / 2 - root)
-    u = cube ** (1.0 / 3.0)
-    best = np.zeros_like(u)
-    score = np.full(u.shape, -1.0)
-    for k in range(3):
-        uk = u * np.exp(2j * np.pi * k / 3.0)
-        m = np.where(uk != 0, uk - big_p / (3.0 * uk), 0.0) - a2 / 3.0
-        s = np.abs(2.0 * m - p)
-        better = s > score
-        best = np.where(better, m, best)
-        score = np.where(better, s, score)
-    s = np.sqrt(2.0 * best - p)
-    half = np.where(s != 0, q / (2.0 * s), 0.0).astype(np.complex128)
-    one = np.ones_like(s)
-    y = np.concatenate(
-        [quadratic_roots(best + half, -s, one), quadratic_roots(best - half, s, one)], axis=-1
-    )
-    return np.asarray(y - shift[:, None], dtype=np.complex128)
+        return ferrari_roots(monic)
 
 
 @dataclass(frozen=True)

@@ -4,8 +4,8 @@
 :func:`error_bound` bounds the rounding of that evaluation (``sigma``, the only approximation
 the certified zero isolation of :mod:`quaderr.model._isolation` rests on),
 :func:`may_reach_left_half_plane` skips the crossing search where ``Re w`` is certainly positive,
-and the polynomial helpers (:func:`quadratic_roots`, :func:`backward_error`, :func:`aberth`)
-serve the root solver of :mod:`quaderr.model.theory`.
+and the polynomial helpers (:func:`quadratic_roots`, :func:`ferrari_roots`, :func:`backward_error`,
+:func:`aberth`) serve the root solvers of :mod:`quaderr.model.theory` and ``_isolation``.
 """
 
 from __future__ import annotations
@@ -79,6 +79,40 @@ def quadratic_roots(c0: ComplexArray, c1: ComplexArray, c2: ComplexArray) -> Com
     out[..., 0] = q / c2
     out[..., 1] = c0 / q
     return out
+
+
+def ferrari_roots(monic: FloatArray) -> ComplexArray:
+    """Roots of ``x^4 + sum_k monic[:, k] x^k`` by Ferrari's method (approximations only)."""
+    c0, c1, c2, c3 = (monic[:, k].astype(np.complex128) for k in range(4))
+    shift = c3 / 4.0
+    p = c2 - 6.0 * shift**2
+    q = c1 - 2.0 * c2 * shift + 8.0 * shift**3
+    r = c0 - c1 * shift + c2 * shift**2 - 3.0 * shift**4
+    # Resolvent cubic m^3 - (p/2) m^2 - r m + (p r / 2 - q^2 / 8) = 0 (Cardano); of its three
+    # roots the one with the largest |2m - p| splits the depressed quartic best.
+    a2, a1, a0 = -p / 2.0, -r, p * r / 2.0 - q * q / 8.0
+    big_p = a1 - a2 * a2 / 3.0
+    big_q = 2.0 * a2**3 / 27.0 - a2 * a1 / 3.0 + a0
+    root = np.sqrt(big_q * big_q / 4.0 + big_p**3 / 27.0)
+    cube = np.where(np.abs(-big_q / 2 + root) >= np.abs(-big_q / 2 - root), -big_q / 2 + root,
+                    -big_q / 2 - root)
+    u = cube ** (1.0 / 3.0)
+    best = np.zeros_like(u)
+    score = np.full(u.shape, -1.0)
+    for k in range(3):
+        uk = u * np.exp(2j * np.pi * k / 3.0)
+        m = np.where(uk != 0, uk - big_p / (3.0 * uk), 0.0) - a2 / 3.0
+        s = np.abs(2.0 * m - p)
+        better = s > score
+        best = np.where(better, m, best)
+        score = np.where(better, s, score)
+    s = np.sqrt(2.0 * best - p)
+    half = np.where(s != 0, q / (2.0 * s), 0.0).astype(np.complex128)
+    one = np.ones_like(s)
+    y = np.concatenate(
+        [quadratic_roots(best + half, -s, one), quadratic_roots(best - half, s, one)], axis=-1
+    )
+    return np.asarray(y - shift[:, None], dtype=np.complex128)
 
 
 def _ratio_terms(
