@@ -116,6 +116,9 @@ MUTATIONS: list[tuple[str, str, str, str, str]] = [
     ("_stationary.py", r"return np.asarray\(\(width \+ 8\) \* EPS",
      "return np.asarray(0.01 * (width + 8) * EPS",
      "_stationary coefficient rounding of Im(conj w w') ((n + 8) EPS)", "/100"),
+    ("_stationary.py", r"return np.asarray\(\(width \+ 8\) \* EPS",
+     "return np.asarray(0.0 * (width + 8) * EPS",
+     "_stationary coefficient rounding of Im(conj w w') ((n + 8) EPS)", "-> 0 (dropped)"),
     ("_stationary.py", r"split = reach > tol / 4$", "split = reach > tol * 25",
      "_stationary window steps halved while reach > PEAK_TOL / 4", "x100"),
     ("_stationary.py", r"^WINDOW_MAX = 4096$", "WINDOW_MAX = 40",
@@ -176,6 +179,26 @@ NOTES: dict[str, str] = {
         "simple on-circle roots 0.06-0.2 rad away: the mutation never turned a correct result "
         "into a wrong one (tests/test_cusp_edges.py keeps two of these cases). Kept as a guard "
         "that the window takes in no other jump."),
+    "_isolation coefficient error in sigma (coeff_error)": (
+        "One of two guards of the same proof step, each enough in every case constructed: the "
+        "coefficient rounding of Im(conj w w') widens the inclusion disks (row below) and joins "
+        "sigma in the sign decisions. With sigma alone cut, the widened disks still send the "
+        "near-cusp pairs of tests/test_stationary_edges.py to the dense branch, whose slope "
+        "certificate (sigma_1, G2, G3 carry the coefficient error too) fails there and flags "
+        "the window; with both cut they are taken as certain and the peak is off by 1.1x "
+        "PEAK_TOL (main). Kept: the sign of the exact f at a sample needs it."),
+    "_stationary coefficient rounding of Im(conj w w') ((n + 8) EPS)": (
+        "A worst-case bound (every product and addition rounding the same way); the rounding "
+        "that actually occurs is far smaller, so a bound 100x too small still covers it in the "
+        "near-cusp cases of tests/test_stationary_edges.py (measured: the same results and no "
+        "warning with the bound /100). Dropped altogether (-> 0, as on main) the zeros of that "
+        "noise are taken as certain and the row is red."),
+    "_isolation coefficient error in the disks (coeff_error)": (
+        "The other guard of that step: with the disks' term cut, the near-cusp pair stays a "
+        "narrow pair, whose extremum |f(e)| is then within sigma (which carries the "
+        "coefficient error) and is flagged undecided; the window samples then find the "
+        "extremes. Kept: without it the disks enclose the roots of the computed f only, not of "
+        "every f within its rounding."),
 }
 
 

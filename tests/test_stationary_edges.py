@@ -110,6 +110,7 @@ def _ray(r: float, delta: float, asymmetric: bool = False) -> Distortion:
 @pytest.mark.parametrize(("r", "delta", "asymmetric"), [
     (1.5e-6, 1e-11, False),  # main: off by 1.1x PEAK_TOL, no warning
     (2e-6, 1e-11, False),  # main: 1.1x, no warning
+    (1.5e-6, 3e-11, False),  # a pair too wide for one extremum: 4x, no warning, if not dense
     (1e-6, 3e-11, True),  # main: 0.57x
     (2e-6, 3e-12, True),  # main: 0.55x
 ])
@@ -124,6 +125,10 @@ def test_near_cusp_extremes_off_the_root_angles_are_exact(
     """
     d = _ray(r, delta, asymmetric)
     m, caught = _run(d)
+    # Exact, so no stationary-point warning (the window samples must be fine enough to show
+    # it); the near-origin warning of the asymmetric case at r = 1e-6 (2 sigma_w / |w| =
+    # 1.8e-8) is allowed for.
+    assert not [w for w in caught if STATIONARY in str(w.message)]
     assert _off(m, d) <= max(PEAK_TOL / 10, _stated(caught))
 
 
