@@ -1,8 +1,8 @@
 """Loosen each tolerance constant and threshold of the exact model and report which test fails.
 
 Issue 7: for every tolerance constant and threshold of ``quaderr.model`` (theory.py and its
-root solver _polyroots.py, metrics.py, spectrum.py, _trig.py, error.py), loosening it by 100x
-must make at least one test fail.
+root solver _polyroots.py, metrics.py, spectrum.py, _trig.py, _isolation.py, _stationary.py,
+error.py), loosening it by 100x must make at least one test fail.
 
 Run from the repository root::
 
@@ -45,7 +45,8 @@ ROOT = Path(__file__).resolve().parents[1]
 MODEL = ROOT / "src" / "quaderr" / "model"
 # Targeted, fast tests first; the slow population cross-check last.
 TESTS = [
-    "tests/test_escalate_peaks.py", "tests/test_trig_isolation.py", "tests/test_cusp_edges.py",
+    "tests/test_escalate_peaks.py", "tests/test_trig_isolation.py", "tests/test_stationary_edges.py",
+    "tests/test_cusp_edges.py",
     "tests/test_mutation_edges.py", "tests/test_edges.py", "tests/test_fast_paths.py",
     "tests/test_theory.py", "tests/test_metrics.py", "tests/test_spectrum.py",
     "tests/test_error.py", "tests/test_accuracy.py",
@@ -83,25 +84,6 @@ MUTATIONS: list[tuple[str, str, str, str, str]] = [
      "_trig.HORNER_FACTOR (rounding bound sigma)", "4 -> 400 (x100)"),
     ("_trig.py", r"^HORNER_FACTOR = 4.0$", "HORNER_FACTOR = 0.04",
      "_trig.HORNER_FACTOR (rounding bound sigma)", "4 -> 0.04 (/100)"),
-    ("_trig.py", r"^BRACKET_ITERATIONS = 80$", "BRACKET_ITERATIONS = 1",
-     "_trig.BRACKET_ITERATIONS", "80 -> 1"),
-    ("_trig.py", r"poly_err = \(degree \+ 2\) \* EPS", "poly_err = 0.01 * (degree + 2) * EPS",
-     "_trig coefficient rounding of p (inclusion disks)", "/100"),
-    ("_trig.py", r"poly_err = \(degree \+ 2\) \* EPS", "poly_err = 100 * (degree + 2) * EPS",
-     "_trig coefficient rounding of p (inclusion disks)", "x100 (wider disks)"),
-    ("_trig.py", r"real_touch = np.abs\(t.imag\) <= radius",
-     "real_touch = np.abs(t.imag) <= 0.01 * radius",
-     "_trig inclusion radius (disk meets the real axis)", "/100"),
-    ("_trig.py", r"a - 8 \* EPS \* \(1", "a - 0.08 * EPS * (1",
-     "_trig interval widening 8 EPS (lower end)", "/100"),
-    ("_trig.py", r"b \+ 8 \* EPS \* \(1", "b + 0.08 * EPS * (1",
-     "_trig interval widening 8 EPS (upper end)", "/100"),
-    ("_trig.py", r"n_s = 16 \* int", "n_s = 1 * int",
-     "_trig dense sampling 16 m + 1 (3+ merged disks)", "16 -> 1"),
-    ("_trig.py", r"undecided = np.abs\(ge\) <= sig$", "undecided = np.abs(ge) <= 0.01 * sig",
-     "_trig undecided tangency |g(e)| <= sigma", "/100"),
-    ("_trig.py", r"ulp2 = 2.0 \* np.spacing", "ulp2 = 200.0 * np.spacing",
-     "_trig._bracket_solve stop (2 ulp)", "x100"),
     ("_trig.py", r"return np.flatnonzero\(~\(low > 4.0 \* sigma\)\)",
      "return np.flatnonzero(~(low > 0.04 * sigma))",
      "_trig.may_reach_left_half_plane margin 4 sigma", "/100"),
@@ -111,12 +93,52 @@ MUTATIONS: list[tuple[str, str, str, str, str]] = [
     ("_trig.py", r"np.abs\(step\) <= 4 \* EPS \* np.abs\(r\)\) \| \(rel <= 4 \*",
      "np.abs(step) <= 400 * EPS * np.abs(r)) | (rel <= 400 *",
      "_trig.aberth stop (step and residual 4 EPS)", "x100"),
-    ("_trig.py", r"slack = step \* step / 8.0 \* \(1.0 \+ 8.0 \* EPS\)",
-     "slack = 0.01 * step * step / 8.0 * (1.0 + 8.0 * EPS)",
-     "_trig dense-sampling Taylor slack h^2 / 8 (zero-free, monotone)", "/100"),
-    ("_trig.py", r"width_u = 2.0 \* np.sqrt\(2.0 \* sig / ",
+    # ------------------------------------------------------------------ _isolation.py
+    ("_isolation.py", r"^BRACKET_ITERATIONS = 80$", "BRACKET_ITERATIONS = 1",
+     "_isolation.BRACKET_ITERATIONS", "80 -> 1"),
+    ("_isolation.py", r"poly_err = \(degree \+ 2\) \* EPS", "poly_err = 0.01 * (degree + 2) * EPS",
+     "_isolation coefficient rounding of p (inclusion disks)", "/100"),
+    ("_isolation.py", r"poly_err = \(degree \+ 2\) \* EPS", "poly_err = 100 * (degree + 2) * EPS",
+     "_isolation coefficient rounding of p (inclusion disks)", "x100 (wider disks)"),
+    ("_isolation.py", r"real_touch = np.abs\(t.imag\) <= radius",
+     "real_touch = np.abs(t.imag) <= 0.01 * radius",
+     "_isolation inclusion radius (disk meets the real axis)", "/100"),
+    ("_isolation.py", r"a - 8 \* EPS \* \(1", "a - 0.08 * EPS * (1",
+     "_isolation interval widening 8 EPS (lower end)", "/100"),
+    ("_isolation.py", r"b \+ 8 \* EPS \* \(1", "b + 0.08 * EPS * (1",
+     "_isolation interval widening 8 EPS (upper end)", "/100"),
+    ("_isolation.py", r"n_s = 16 \* int", "n_s = 1 * int",
+     "_isolation dense sampling 16 m + 1 (3+ merged disks)", "16 -> 1"),
+    ("_isolation.py", r"undecided = np.abs\(ge\) <= sig$", "undecided = np.abs(ge) <= 0.01 * sig",
+     "_isolation undecided tangency |g(e)| <= sigma", "/100"),
+    ("_isolation.py", r"ulp2 = 2.0 \* np.spacing", "ulp2 = 200.0 * np.spacing",
+     "_isolation._bracket_solve stop (2 ulp)", "x100"),
+    ("_isolation.py", r"sigma = sigma \+ np.sum\(sub_err, axis=-1\)",
+     "sigma = sigma + 0.01 * np.sum(sub_err, axis=-1)",
+     "_isolation coefficient error in sigma (coeff_error)", "/100"),
+    ("_isolation.py", r"poly_err = poly_err \+ sub_err\[:, index, None\]",
+     "poly_err = poly_err + 0.01 * sub_err[:, index, None]",
+     "_isolation coefficient error in the disks (coeff_error)", "/100"),
+    ("_isolation.py", r"wide_pair\[pairs\] = ~\(curv > third",
+     "wide_pair[pairs] = ~(curv > 0.01 * third",
+     "_isolation pair certificate (g' monotone: G3 (hi - lo) / 2 + sigma_2)", "/100"),
+    # ------------------------------------------------------------------ _stationary.py
+    ("_stationary.py", r"return np.asarray\(\(width \+ 8\) \* EPS",
+     "return np.asarray(0.01 * (width + 8) * EPS",
+     "_stationary coefficient rounding of Im(conj w w') ((n + 8) EPS)", "/100"),
+    ("_stationary.py", r"return np.asarray\(\(width \+ 8\) \* EPS",
+     "return np.asarray(0.0 * (width + 8) * EPS",
+     "_stationary coefficient rounding of Im(conj w w') ((n + 8) EPS)", "-> 0 (dropped)"),
+    ("_stationary.py", r"split = reach > tol / 4$", "split = reach > tol * 25",
+     "_stationary window steps halved while reach > PEAK_TOL / 4", "x100"),
+    ("_stationary.py", r"^WINDOW_MAX = 4096$", "WINDOW_MAX = 40",
+     "_stationary.WINDOW_MAX (steps per window)", "4096 -> 40 (/100)"),
+    ("_isolation.py", r"slack = gap \* gap / 8.0 \* \(1.0",
+     "slack = 0.01 * gap * gap / 8.0 * (1.0",
+     "_isolation dense-sampling Taylor slack h^2 / 8 (zero-free, monotone)", "/100"),
+    ("_isolation.py", r"width_u = 2.0 \* np.sqrt\(2.0 \* sig / ",
      "width_u = 0.02 * np.sqrt(2.0 * sig / ",
-     "_trig undecided tangency width 2 sqrt(2 sigma / |g''|)", "/100"),
+     "_isolation undecided tangency width 2 sqrt(2 sigma / |g''|)", "/100"),
     # ------------------------------------------------------------------ metrics.py
     ("metrics.py", r"^PEAK_TOL = np.radians\(1e-6\)$", "PEAK_TOL = np.radians(1e-4)",
      "metrics.PEAK_TOL (sub-ulp window warning)", "1e-6 deg -> 1e-4 deg (x100)"),
@@ -146,9 +168,9 @@ MUTATIONS: list[tuple[str, str, str, str, str]] = [
     ("metrics.py", r"e_n = EPS \* \(np.abs\(powers\) \* \(c.size \+ 4",
      "e_n = 0.01 * EPS * (np.abs(powers) * (c.size + 4",
      "metrics rounding bound of the direct sum (m + 4 + 2 n |log b|) EPS", "/100"),
-    ("metrics.py", r"np.where\(w_low > 0, top / w_low\*\*2, np.inf\)",
-     "np.where(w_low > 0, 0.01 * top / w_low**2, np.inf)",
-     "metrics._undecided_stationary move bound W |f| / |w|^2", "/100"),
+    ("_stationary.py", r"w_low > 0, h \* \(f_at \+ f1_at \* h \+ f2 \* h \* h / 2\) / w_low\*\*2",
+     "w_low > 0, 0.01 * h * (f_at + f1_at * h + f2 * h * h / 2) / w_low**2",
+     "_stationary._undecided_stationary reach h |f| / |w|^2", "/100"),
     # ------------------------------------------------------------------ spectrum.py
     ("spectrum.py", r"^PHASE_FLOOR = 1e-15$", "PHASE_FLOOR = 1e-13",
      "spectrum.PHASE_FLOOR", "1e-15 -> 1e-13 (x100)"),
@@ -211,7 +233,7 @@ NOTES: dict[str, str] = {
         "tests/test_escalate_peaks.py; the cusps 1.5e5 .. 2e5 rounding bounds out of "
         "tests/test_cusp_edges.py::test_cusp_far_beyond_the_rounding_is_still_exact (float64 "
         "alone off by 4e-8 .. 7e-8 rad there) would not be sent either."),
-    "metrics._undecided_stationary move bound W |f| / |w|^2": (
+    "_stationary._undecided_stationary reach h |f| / |w|^2": (
         "Not analysed here (the extrema code of metrics.py is another branch's): /100 "
         "understates how far eps may move inside an undecided window of stationary points, so "
         "the peak warning (hidden > PEAK_TOL) fires 100x later; no test holds a window whose "
@@ -230,7 +252,7 @@ NOTES: dict[str, str] = {
         "in the DC without the mutation too (stated uncertainty 1.7e-6 rad; with the mutation "
         "1.1e-6): tests/test_origin_tangency.py keeps it as a strict xfail. This row can be "
         "made red only once that case is fixed."),
-    "_trig dense-sampling Taylor slack h^2 / 8 (zero-free, monotone)": (
+    "_isolation dense-sampling Taylor slack h^2 / 8 (zero-free, monotone)": (
         "Not analysed here (_trig.py is being split by another branch): /100 certifies a sample "
         "interval of a group of 3+ merged disks as zero-free or monotone with 1/100 of the "
         "Taylor remainder G2 h^2 / 8, so two zeros inside one interval could be missed; no "
@@ -268,6 +290,26 @@ NOTES: dict[str, str] = {
         "magnitude below the promise (1.7e-11 rad) and below every other term of the 40-digit "
         "bound, so no member's acceptance, and no checkable result, depends on it either way. "
         "Kept because the bound is stated as proven."),
+    "_isolation coefficient error in sigma (coeff_error)": (
+        "One of two guards of the same proof step, each enough in every case constructed: the "
+        "coefficient rounding of Im(conj w w') widens the inclusion disks (row below) and joins "
+        "sigma in the sign decisions. With sigma alone cut, the widened disks still send the "
+        "near-cusp pairs of tests/test_stationary_edges.py to the dense branch, whose slope "
+        "certificate (sigma_1, G2, G3 carry the coefficient error too) fails there and flags "
+        "the window; with both cut they are taken as certain and the peak is off by 1.1x "
+        "PEAK_TOL (main). Kept: the sign of the exact f at a sample needs it."),
+    "_stationary coefficient rounding of Im(conj w w') ((n + 8) EPS)": (
+        "A worst-case bound (every product and addition rounding the same way); the rounding "
+        "that actually occurs is far smaller, so a bound 100x too small still covers it in the "
+        "near-cusp cases of tests/test_stationary_edges.py (measured: the same results and no "
+        "warning with the bound /100). Dropped altogether (-> 0, as on main) the zeros of that "
+        "noise are taken as certain and the row is red."),
+    "_isolation coefficient error in the disks (coeff_error)": (
+        "The other guard of that step: with the disks' term cut, the near-cusp pair stays a "
+        "narrow pair, whose extremum |f(e)| is then within sigma (which carries the "
+        "coefficient error) and is flagged undecided; the window samples then find the "
+        "extremes. Kept: without it the disks enclose the roots of the computed f only, not of "
+        "every f within its rounding."),
 }
 
 

@@ -29,7 +29,7 @@ import pytest
 from oracle import Oracle
 from quaderr import Distortion, error_spectrum
 from quaderr._warnings import QuaderrWarning
-from quaderr.model import _trig, error_metrics
+from quaderr.model import _isolation, error_metrics
 from quaderr.model.metrics import _stationary_polynomial, error_extrema, stationary_points
 
 PEAK_TOL = np.radians(1e-6)
@@ -45,7 +45,7 @@ REPRODUCERS = [{15: (1e-12, 0.7)}, {16: (1e-9, 0.7)}, {15: (1e-6, 0.7)}]
 def _exact_row(half: int, p: int) -> list[complex]:
     """Coefficients of ``(1 + i t)^{P+p} (1 - i t)^{P-p}``, by repeated exact multiplication.
 
-    Gaussian integers as pairs of Python ints (independent of the Krawtchouk sum in _trig),
+    Gaussian integers as pairs of Python ints (independent of the Krawtchouk sum in _isolation),
     rounded to float64 once at the end.
     """
     re, im = [1], [0]
@@ -62,7 +62,7 @@ def _exact_row(half: int, p: int) -> list[complex]:
 
 @pytest.mark.parametrize("half", [2, 28, 29, 30, 32, 62])
 def test_half_angle_matrix_is_exactly_rounded(half: int) -> None:
-    matrix = _trig._half_angle_matrix(half)
+    matrix = _isolation._half_angle_matrix(half)
     for index in range(2 * half + 1):
         row = _exact_row(half, index - half)
         assert matrix[index].tolist() == row, (half, index - half)

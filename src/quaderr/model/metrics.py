@@ -13,8 +13,15 @@ from scipy.special import spence
 from quaderr._warnings import ParsevalRoundingWarning, PeakUncertaintyWarning, QuaderrWarning
 from quaderr.model._escalate_peaks import escalated_extremes
 from quaderr.model._escalate_spectrum import escalate, root_rows
+from quaderr.model._isolation import trig_zeros
 from quaderr.model._near_origin import near_origin_candidates, near_origin_hidden
-from quaderr.model._trig import EPS, TrigZeros, error_bound, horner, trig_zeros
+from quaderr.model._stationary import (
+    _stationary_polynomial,
+    _stationary_rounding,
+    _undecided_stationary,
+    stationary_points,
+)
+from quaderr.model._trig import EPS
 from quaderr.model.distortion import Distortion
 from quaderr.model.theory import (
     SPECTRUM_TOL,
@@ -24,7 +31,6 @@ from quaderr.model.theory import (
     factorize,
     harmonic_components,
     jump_points,
-    unit_circle_roots,
     warn_uncertain,
 )
 
@@ -302,70 +308,6 @@ class ErrorMetrics:
     minimum: FloatArray
 
 
-def stationary_points(d: Distortion) -> tuple[FloatArray, NDArray[np.bool_]]:
-    """Angles where ``d eps / d theta = 0``, shape ``(*batch, 4K)``, ``nan``-padded, and a mask.
-
-    Notes
-    -----
-    ``d eps/d theta = Im(conj(w) w') / |w|^2`` with ``w = z e^{-i theta}``, so the stationary
-    points are the real zeros of the trigonometric polynomial ``Im(conj(w) w')`` of degree
-    ``2K``.  All of them are found by certified isolation of the ``4K`` roots of its half-angle
-    polynomial (docs/theory.md 6.2): no grid, no acceptance threshold.
-    """
-    shape = d.batch_shape
-    order = d.max_order
-    f = _stationary_polynomial(d)
-    theta, ok = unit_circle_roots(f, -2 * order)
-    return theta.reshape(*shape, -1), ok.reshape(*shape, -1)
-
-
-def _stationary_polynomial(d: Distortion) -> ComplexArray:
-    """Laurent coefficients (powers ``-2K .. 2K``, flat batch) of ``Im(conj(w) w')``."""
-    flat = d.laurent_coefficients().reshape(-1, 2 * d.max_order + 1)
-    width = flat.shape[-1]
-    order = (width - 1) // 2
-    powers = np.arange(-(order + 1), order).astype(np.float64)
-    dw = 1j * powers * flat
-    prod = np.zeros((flat.shape[0], 2 * width - 1), dtype=np.complex128)
-    for i in range(width):
-        start = width - 1 - i
-        prod[:, start : start + width] += np.conj(flat[:, i, None]) * dw
-    return np.asarray((prod - np.conj(prod[:, ::-1])) / 2j, dtype=np.complex128)
-
-
-def _undecided_stationary(
-    gamma: ComplexArray, f: ComplexArray, zeros: TrigZeros
-) -> FloatArray:
-    """Per row, how far ``eps`` may move inside an undecided window of stationary points.
-
-    Measured from its value at the window's recorded angle; 0 where every one is certain.
-
-    Inside a window of width ``W`` about ``a``, ``|eps'| = |f| / |w|^2`` with
-    ``|f| <= |f(a)| + |f'(a)| W + F2 W^2 / 2 + sigma`` (``F2 = sum p^2 |f_p|``) and
-    ``|w| >= |w(a)| - W sum |k| |gamma_k|``: the bound is ``W`` times their ratio.
-    """
-    at = zeros.undecided_angle
-    has = np.isfinite(at)
-    if not np.any(has):
-        return np.zeros(f.shape[0])
-    width = np.where(has, zeros.undecided_width, 0.0)
-    safe = np.where(has, at, 0.0)
-    half = (f.shape[-1] - 1) // 2
-    order = (gamma.shape[-1] - 1) // 2
-    f_at = np.abs(horner(f, -half, safe))
-    f1_at = np.abs(horner(f, -half, safe, 1))
-    p2 = np.arange(-half, half + 1, dtype=np.float64) ** 2
-    f2 = np.sum(np.abs(f) * p2, axis=-1)[:, None]
-    sig = error_bound(f)[:, None]
-    k = np.abs(np.arange(-(order + 1), order, dtype=np.float64))
-    wp = np.sum(np.abs(gamma) * k, axis=-1)[:, None]
-    w_low = np.abs(_eval_laurent(gamma, -(order + 1), safe)) - width * wp
-    top = width * (f_at + f1_at * width + f2 * width**2 / 2 + sig)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        bound = np.where(has, np.where(w_low > 0, top / w_low**2, np.inf), 0.0)
-    return np.asarray(np.max(bound, axis=-1), dtype=np.float64)
-
-
 def error_metrics(d: Distortion) -> ErrorMetrics:
     """Exact peak, peak-to-peak, rms and DC of the wrapped error of ``d``.
 
@@ -533,13 +475,16 @@ def _extrema(
     gamma = fac.gamma.reshape(batch, -1)
     order = fac.order
     f = _stationary_polynomial(d)
-    zeros = trig_zeros(f)
+    f_error = _stationary_rounding(d)
+    zeros = trig_zeros(f, f_error)
     theta = zeros.angle
     ok = np.isfinite(theta)
     # Where float64 cannot decide the stationary points (a near-multiple zero of f within
     # rounding), eps at the window's angle stands in for them (a real value of eps, never
     # beyond the supremum); a warning says when the window may hide more than PEAK_TOL.
-    extra = zeros.undecided_angle
+    # Samples across each window (real values of eps, never beyond the supremum) stand in for
+    # them; a warning says when eps between the samples may pass the extremes by PEAK_TOL.
+    extra, reach = _undecided_stationary(gamma, f, zeros, f_error, tol=PEAK_TOL)
     has_extra = np.isfinite(extra)
     candidates = np.concatenate(
         [np.where(ok, theta, 0.0), np.where(has_extra, extra, 0.0), np.zeros((batch, 1))],
@@ -548,7 +493,12 @@ def _extrema(
     values = np.angle(_eval_laurent(gamma, -(order + 1), candidates))
     values = np.where(values <= -np.pi, np.pi, values)
     valid = np.concatenate([ok, has_extra, np.ones((batch, 1), dtype=bool)], axis=-1)
-    hidden = _undecided_stationary(gamma, f, zeros)
+    window_values = values[:, ok.shape[-1] : ok.shape[-1] + extra.shape[-1]]
+    angle = jumps.angle.reshape(batch, -1)
+    size = jumps.size.reshape(batch, -1)
+    origin = jumps.through_origin.reshape(batch, -1)
+    crossing = np.isfinite(angle) & ~origin & (size != 0)
+    has_crossing = np.any(crossing, axis=-1)
     # Where the curve passes close to the origin (a cusp, w' ~ 0, or a near-double root of z next
     # to the circle) the slope Im(conj(w) w') is below its rounding and the stationary point can
     # be lost: the arguments of the roots of u^K z and the midpoints of every pair of them (a
@@ -565,11 +515,16 @@ def _extrema(
     w_all = np.concatenate(
         [_eval_laurent(gamma, -(order + 1), candidates), near_w], axis=-1
     )
-    angle = jumps.angle.reshape(batch, -1)
-    size = jumps.size.reshape(batch, -1)
-    origin = jumps.through_origin.reshape(batch, -1)
-    crossing = np.isfinite(angle) & ~origin & (size != 0)
-    has_crossing = np.any(crossing, axis=-1)
+    # How far eps between the window samples may pass the extremes; a row with a crossing has
+    # the extremes +-pi (the one-sided limits) whatever its stationary points (as in
+    # warn_near_origin).
+    hidden = np.maximum(
+        np.max(np.where(has_extra, window_values + reach, -np.inf), axis=-1, initial=-np.inf)
+        - maximum,
+        minimum
+        - np.min(np.where(has_extra, window_values - reach, np.inf), axis=-1, initial=np.inf),
+    )
+    hidden = np.where(has_crossing | ~np.any(has_extra, axis=-1), 0.0, np.maximum(hidden, 0.0))
     maximum = np.where(has_crossing, np.pi, maximum)
     minimum = np.where(has_crossing, -np.pi, minimum)
     # With a jump the extremes are the limits +-pi, whatever the stationary points do.
