@@ -156,17 +156,29 @@ def test_peak_warnings_point_at_the_callers_line(fn, monkeypatch) -> None:  # ty
         warnings.simplefilter("always")
         fn(_dip(1e-14))
     mine = [w for w in caught if issubclass(w.category, PeakUncertaintyWarning)]
-    assert len(mine) == 1
-    assert "did not decide" in str(mine[0].message)
-    assert mine[0].filename == __file__
-    monkeypatch.setattr(metrics, "_undecided_stationary", lambda gamma, f, zeros: np.ones(
-        f.shape[0]))
+    assert len([w for w in mine if "did not decide" in str(w.message)]) == 1
+    assert {w.filename for w in mine} == {__file__}
+
+    def wide_window(gamma, f, zeros, f_error, *, tol):  # type: ignore[no-untyped-def]
+        # one undecided window at theta = 1 whose samples may reach 1 rad beyond (metrics'
+        # stationary warning; _stationary._undecided_stationary's (theta, reach) contract)
+        return np.ones((f.shape[0], 1)), np.ones((f.shape[0], 1))
+
+    monkeypatch.setattr(metrics, "_undecided_stationary", wide_window)
     with pytest.warns(PeakUncertaintyWarning, match="stationary points") as record:
         fn(Distortion(sin_amplitude=0.9))
     assert {w.filename for w in record} == {__file__}
 
 
-def test_rms_warning_points_at_the_callers_line() -> None:
+def test_rms_warning_points_at_the_callers_line(monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    # |r| = 0.9999 is recomputed at 40 digits (exact, no warning); with the escalation
+    # withheld the float64 bound (3.75e-9 rad) is warned about, at the caller's line.
+    real = metrics.escalate
+
+    def withheld(d, rows, *args, **kwargs):  # type: ignore[no-untyped-def]
+        return real(d, rows[:0], *args, **kwargs)
+
+    monkeypatch.setattr(metrics, "escalate", withheld)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         error_metrics(_cancelling(0.9999))

@@ -132,11 +132,24 @@ def test_near_cusp_extremes_off_the_root_angles_are_exact(
     assert _off(m, d) <= max(PEAK_TOL / 10, _stated(caught))
 
 
-def test_uncertain_stationary_window_still_warns() -> None:
+def test_uncertain_stationary_window_still_warns(monkeypatch: pytest.MonkeyPatch) -> None:
     """Closer to the origin (``r = 1e-9``) no float64 step across the window bounds ``eps``:
-    the result is off by 4.4x PEAK_TOL, and the stationary-point warning says so with a bound
-    that covers it (the near-origin warning fires too)."""
+    float64 alone is off by 4.4x PEAK_TOL, and the stationary-point warning says so with a
+    bound that covers it (the near-origin warning fires too).  error_metrics sends such a
+    member to extended precision (model/_escalate_peaks.py), exact and silent; withheld, the
+    float64 path must still warn."""
+    from quaderr.model import metrics
+    from quaderr.model._escalate_peaks import EscalatedExtremes
+
     d = _ray(1e-9, 1e-12)
+    m, caught = _run(d)
+    assert _off(m, d) <= PEAK_TOL
+    assert not [w for w in caught if STATIONARY in str(w.message)]
+
+    def withheld(*args: object, **kwargs: object) -> EscalatedExtremes:
+        return EscalatedExtremes(np.nan, np.nan, 0.0, False, 160, 1e-300, reason="withheld")
+
+    monkeypatch.setattr(metrics, "escalated_extremes", withheld)
     m, caught = _run(d)
     off = _off(m, d)
     assert off > PEAK_TOL
