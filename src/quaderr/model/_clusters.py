@@ -122,57 +122,179 @@ def cusp_corrections(
     lead: ComplexArray,
     zero_roots: NDArray[np.int64],
     on_circle: NDArray[np.bool_],
+    inside: NDArray[np.bool_],
+    outside: NDArray[np.bool_],
+    winding: NDArray[np.int64],
     theta0: FloatArray,
     cross_angle: FloatArray,
     cross_size: FloatArray,
     origin_size: FloatArray,
-) -> None:
+) -> FloatArray:
     """Jump corrections of a cusp within rounding of the origin, in place in ``origin_size``.
 
-    Two roots put on the circle within each other's radius (:func:`pair_radius`) are a cusp
-    of the curve at the origin: ``w'`` is rounding noise there, so the direction rule of
-    :func:`quaderr.model.theory.jump_points` can give both the same correction, a +-2 pi error
-    on the whole circle.
-    Instead the pair's total is fixed by the error itself at the ends of a window of four radii
-    on either side, where ``|w|`` is some 16 rounding bounds: the jumps inside the window (the
-    lift's ``+pi`` per root, the pair's correction, the crossings kept in it) add up to the
-    change of ``eps`` across it, to a multiple of ``2 pi`` (the lift's own change over the
-    window is ``O(window)``).  The net jump goes to the first root of the pair (correction
-    ``total - pi - kept``), none to the other (correction ``-pi``): where in the window it sits
-    moves the spectrum by less than the window, which ``root_uncertainty`` covers
-    (docs/theory.md 6.8).
+    Roots put on the circle within each other's reach (:func:`pair_radius`) are a cusp of the
+    curve at the origin, or a flatter contact (a root of multiplicity 3+ spread by the
+    rounding): ``w'`` is rounding noise there, so the direction rule of
+    :func:`quaderr.model.theory.jump_points` can give them wrong corrections, a +-2 pi error on
+    the whole circle.  Instead each cluster (:func:`_cluster_windows`) gets its total fixed by
+    the error itself at the ends ``a < b`` of its window, four radii beyond its outer roots,
+    where ``|w|`` is some 16 rounding bounds: ``D = eps - L`` (``L`` the continuous lift of
+    docs/theory.md 3.3, with its ``+pi`` at each root on the circle) is a step function whose
+    steps are the jump corrections and the crossings, so their sum over the window is
+    ``D(b) - D(a)``, a multiple of ``2 pi`` (both ``eps`` and ``L`` evaluated, not assumed
+    small: the window may be of any width up to the whole circle, and every root on the circle
+    inside it is a member).  The net jump goes to the member nearest the window's middle, none
+    to the others (correction ``-pi``): where in the window it sits, and what the curve does
+    inside it, moves the spectrum by at most :func:`_window_bound`, returned per row (shape
+    ``(B,)``, 0 where no cluster) and added to ``root_uncertainty`` (docs/theory.md 6.8).
     """
+    bound = np.zeros(gamma.shape[0])
     rows = np.flatnonzero(np.sum(on_circle, axis=-1) >= 2)
     if rows.size == 0:
-        return
+        return bound
     order = (gamma.shape[-1] - 1) // 2
-    radius, partner = pair_radius(
+    radius, _ = pair_radius(
         gamma[rows] / np.max(np.abs(gamma[rows]), axis=-1, keepdims=True),
         roots[rows], lead[rows], zero_roots[rows],
     )
     powers = np.arange(gamma.shape[-1]) - (order + 1)  # w = sum_j gamma_j u^(j - K - 1)
     for row_index, b in enumerate(rows):
-        for j in np.flatnonzero(on_circle[b]):
-            k = int(partner[row_index, j])
-            if k <= j or not on_circle[b, k] or int(partner[row_index, k]) != j:
+        members_all = np.flatnonzero(on_circle[b])
+        for members, low, high in _cluster_windows(theta0[b, members_all],
+                                                   radius[row_index, members_all]):
+            idx = members_all[members]
+            ends = np.array([low, high])
+            w_ends = np.sum(gamma[b] * np.exp(1j * ends)[:, None] ** powers, axis=-1)
+            lift = _lift(roots[b], inside[b], outside[b], float(winding[b]), ends)
+            steps = float(np.angle(w_ends[1]) - np.angle(w_ends[0]) - (lift[1] - lift[0]))
+            offset = np.mod(cross_angle[b] - low, TWO_PI)
+            kept = np.isfinite(cross_angle[b]) & (offset < high - low)
+            kept_sum = float(np.sum(cross_size[b][kept]))
+            mid = (low + high) / 2
+            angles = low + np.mod(theta0[b, idx] - low, TWO_PI)
+            centre = idx[int(np.argmin(np.abs(angles - mid)))]
+            # Corrections: -pi at every member but the centre (net jump 0: no +-pi rectangle
+            # between two angles, which cost an error-free curve through the origin 7e-5 rad of
+            # rms), and at the centre whatever makes the steps in the window sum to D(b) - D(a).
+            total = TWO_PI * np.round(steps / TWO_PI)
+            origin_size[b, idx] = -np.pi
+            origin_size[b, centre] = total - kept_sum + (idx.size - 1) * np.pi
+            bound[b] += _window_bound(
+                high - low, abs(total - kept_sum + idx.size * np.pi)
+                + float(np.sum(np.abs(cross_size[b][kept]))),
+                roots[b], inside[b], outside[b], on_circle[b], float(winding[b]))
+    return bound
+
+
+def _cluster_windows(
+    angle: FloatArray, radius: FloatArray
+) -> list[tuple[NDArray[np.int64], float, float]]:
+    """Clusters of roots on the circle and their windows ``[low, high]`` (``high - low <= 2 pi``).
+
+    Two neighbours in angle are linked when the rounding can merge them (their gap at most twice
+    the larger radius: each can move half of it); a cluster's window reaches four of its largest
+    radii beyond its outer members.  Every root on the circle inside a window joins its cluster
+    and overlapping windows merge (repeated until stable), so that no jump inside a window is
+    left out of its sum.  Returns the members (indices into ``angle``) of clusters of two or
+    more roots.
+    """
+    n = angle.size
+    order = np.argsort(np.mod(angle, TWO_PI))
+    t = np.mod(angle, TWO_PI)[order]
+    r = radius[order]
+    groups: list[list[int]] = []
+    for i in range(n):
+        j = (i + 1) % n
+        gap = (t[j] - t[i]) % TWO_PI if n > 1 else np.inf
+        reach = max(r[i], r[j])
+        linked = n > 1 and (j != i) and abs(gap) <= 2 * reach
+        if linked:
+            groups.append([i, j])
+    # Union of linked neighbours, then grow each window over the roots it covers.
+    parent = list(range(n))
+
+    def find(k: int) -> int:
+        while parent[k] != k:
+            parent[k] = parent[parent[k]]
+            k = parent[k]
+        return k
+
+    for i, j in groups:
+        parent[find(i)] = find(j)
+    changed = True
+    windows: dict[int, tuple[float, float]] = {}
+    while changed:
+        changed = False
+        clusters: dict[int, list[int]] = {}
+        for k in range(n):
+            clusters.setdefault(find(k), []).append(k)
+        windows = {}
+        for root, members in clusters.items():
+            if len(members) < 2:
                 continue
-            reach = max(radius[row_index, j], radius[row_index, k])
-            gap = float(np.angle(np.exp(1j * (theta0[b, k] - theta0[b, j]))))
-            # Only a local pair: a window over 0.1 rad would take in the curve's other jumps
-            # (the radius of a cusp within rounding of the origin is ~1e-7).
-            # The rounding can merge the pair (a cusp) iff each root can move half the gap.
-            if not abs(gap) <= 2 * reach or not 4 * reach + abs(gap) < 0.1:
-                continue
-            mid = theta0[b, j] + gap / 2
-            half = 4 * reach + abs(gap) / 2
-            ends = np.exp(1j * np.array([mid - half, mid + half]))
-            w_ends = np.sum(gamma[b] * ends[:, None] ** powers, axis=-1)
-            change = float(np.angle(w_ends[1]) - np.angle(w_ends[0]))
-            offset = np.angle(np.exp(1j * (cross_angle[b] - mid)))
-            kept = np.isfinite(cross_angle[b]) & (np.abs(offset) < half)
-            total = TWO_PI * np.round(change / TWO_PI)
-            # Net jumps (lift + correction): the whole change at root j, none at root k, so
-            # the pair leaves no +-pi rectangle between its two angles (it cost the rms
-            # pi sqrt(gap / 2 pi), 7e-5 rad for an error-free curve through the origin).
-            origin_size[b, j] = total - np.pi - float(np.sum(cross_size[b][kept]))
-            origin_size[b, k] = -np.pi
+            reach = float(np.max(r[members]))
+            # The members' arc: start after the largest gap between them (circularly).
+            tm = np.sort(t[members])
+            gaps = np.diff(np.concatenate([tm, tm[:1] + TWO_PI]))
+            start = tm[(int(np.argmax(gaps)) + 1) % tm.size]
+            span = TWO_PI - float(np.max(gaps))
+            low = start - 4 * reach
+            high = min(start + span + 4 * reach, low + TWO_PI)
+            windows[root] = (low, high)
+            for k in range(n):
+                if find(k) != root and (t[k] - low) % TWO_PI < high - low:
+                    parent[find(k)] = root
+                    changed = True
+        if not changed:
+            keys = list(windows)
+            for a_i, a in enumerate(keys):
+                for c in keys[a_i + 1:]:
+                    la, ha = windows[a]
+                    lc, hc = windows[c]
+                    if (lc - la) % TWO_PI < ha - la or (la - lc) % TWO_PI < hc - lc:
+                        parent[find(c)] = find(a)
+                        changed = True
+    out = []
+    for root, (low, high) in windows.items():
+        members = np.array([k for k in range(n) if find(k) == root], dtype=np.int64)
+        out.append((order[members].astype(np.int64), float(low), float(high)))
+    return out
+
+
+def _lift(
+    roots: ComplexArray, inside: NDArray[np.bool_], outside: NDArray[np.bool_], winding: float,
+    theta: FloatArray,
+) -> FloatArray:
+    """The lift ``-m theta + g(theta)`` of docs/theory.md 3.3 (without ``K_c``) at ``theta``."""
+    rho = np.where(inside, roots, np.where(outside, np.conj(1.0 / np.where(outside, roots, 1.0)),
+                                           0.0))
+    sign = np.where(inside, 1.0, np.where(outside, -1.0, 0.0))
+    factor = 1.0 - rho[None, :] * np.exp(-1j * theta)[:, None]
+    return np.asarray(-winding * theta + np.sum(sign * np.angle(factor), axis=-1))
+
+
+def _window_bound(
+    width: float, jumps: float, roots: ComplexArray, inside: NDArray[np.bool_],
+    outside: NDArray[np.bool_], on_circle: NDArray[np.bool_], winding: float,
+) -> float:
+    """Bound on what a cluster's window moves the DC and every harmonic: ``width S / pi``.
+
+    Inside a window of width ``W`` the corrected model ``L + D`` and the true error differ by
+    at most ``S = pi + pi + dev``: ``|eps| <= pi``, the model equals ``eps`` at the window's
+    start (``|.| <= pi``), and it departs from that value by at most ``dev = jumps`` (the net
+    jumps inside: the centre's and the kept crossings') plus the lift's continuous change,
+    ``|m| W`` from ``-m theta``, ``W / 2`` per root on the circle (``arg(1 - e^{-ix}) = (pi -
+    x)/2``) and ``min(pi, W |rho| / (1 - |rho|))`` per other root (``|d arg(1 - rho e^{-i theta})
+    / d theta| <= |rho| / (1 - |rho|)``, and the term stays within an interval of length pi).
+    So ``|Delta DC| <= W S / 2 pi`` and ``|Delta H_n| = |(1/pi) int Delta e^{-in theta}| <=
+    W S / pi`` (docs/theory.md 6.8).
+    """
+    valid = inside | outside
+    rho = np.abs(np.where(inside, roots, np.where(outside, 1.0 / np.where(outside, roots, 1.0),
+                                                  0.0)))
+    off = valid & ~on_circle
+    with np.errstate(divide="ignore"):
+        slope = np.where(off, rho / np.maximum(1.0 - rho, 0.0), 0.0)
+    terms = np.where(off, np.minimum(np.pi, width * slope), 0.0)
+    dev = jumps + abs(winding) * width + np.sum(on_circle) * width / 2 + float(np.sum(terms))
+    return width * (TWO_PI + dev) / np.pi

@@ -530,16 +530,18 @@ def _cusp_corrections(
     cross_angle: FloatArray,
     cross_size: FloatArray,
     origin_size: FloatArray,
-) -> None:
+) -> FloatArray:
     """Jump corrections of a cusp within rounding of the origin, in place (flat batch).
 
-    See :func:`quaderr.model._clusters.cusp_corrections` (docs/theory.md 6.8).
+    Returns the bound on what the clusters' windows move the DC and the harmonics, shape
+    ``(B,)``.  See :func:`quaderr.model._clusters.cusp_corrections` (docs/theory.md 6.8).
     """
     lead, zero = _leading(fac)
     batch = lead.shape[0]
-    cusp_corrections(
+    return cusp_corrections(
         fac.gamma.reshape(batch, -1), fac.roots.reshape(batch, -1), lead, zero, on_circle,
-        theta0, cross_angle, cross_size, origin_size,
+        fac.inside.reshape(batch, -1), fac.outside.reshape(batch, -1),
+        fac.winding.reshape(batch), theta0, cross_angle, cross_size, origin_size,
     )
 
 
@@ -566,7 +568,7 @@ def jump_points(d: Distortion | Factorization) -> JumpPoints:
     dw = _eval_laurent(1j * powers * gamma, -(order + 1), theta0)
     actual = np.where(np.angle(dw) > 0, np.pi, -np.pi)
     origin_size = np.where(on_circle, actual - np.pi, 0.0)
-    _cusp_corrections(fac, on_circle, theta0, cross_angle, cross_size, origin_size)
+    window = _cusp_corrections(fac, on_circle, theta0, cross_angle, cross_size, origin_size)
     origin_angle = np.where(on_circle, theta0, np.nan)
     angle = np.concatenate([cross_angle, origin_angle], axis=-1)
     size = np.concatenate([cross_size, origin_size], axis=-1)
@@ -578,7 +580,7 @@ def jump_points(d: Distortion | Factorization) -> JumpPoints:
         through_origin=through.reshape(*shape, -1),
         slope=slope.reshape(*shape, -1),
         uncertainty=uncertainty.reshape(shape),
-        root_uncertainty=_root_uncertainty(fac).reshape(shape),
+        root_uncertainty=(_root_uncertainty(fac) + window).reshape(shape),
     )
 
 
