@@ -133,30 +133,23 @@ MUTATIONS: list[tuple[str, str, str, str, str]] = [
     ("_clusters.py", r"eta = HORNER_FACTOR \* coeffs.shape\[-1\] \* EPS",
      "eta = 0.01 * HORNER_FACTOR * coeffs.shape[-1] * EPS",
      "_clusters root radius (rounding of Q)", "/100"),
-    ("_clusters.py", r"half = 4 \* reach \+", "half = 0.04 * reach +",
+    ("_clusters.py", r"low = start - 4 \* reach\n(\s+)high = min\(start \+ span \+ 4 \* reach",
+     r"low = start - 0.04 * reach\n\1high = min(start + span + 0.04 * reach",
      "_clusters cusp window (4 radii each side)", "/100"),
-    ("_clusters.py", r"not 4 \* reach \+ abs\(gap\) < 0.1:", "not 4 * reach + abs(gap) < 10.0:",
-     "_clusters cusp window cap (0.1 rad)", "x100"),
+    ("_clusters.py", r"return width \* \(TWO_PI \+ dev\) / np.pi$",
+     "return width * (TWO_PI + dev) / (100 * np.pi)",
+     "_clusters cluster window bound W S / pi", "/100"),
     ("_clusters.py", r"            ratio <= 1.0,\n", "            ratio <= 100.0,\n",
      "_clusters near-pair switch eta <= h^2", "x100"),
     ("_clusters.py", r"            ratio <= 1.0,\n", "            ratio <= 0.01,\n",
      "_clusters near-pair switch eta <= h^2", "/100"),
-    ("_clusters.py", r"not abs\(gap\) <= 2 \* reach", "not abs(gap) <= 200 * reach",
+    ("_clusters.py", r"abs\(gap\) <= 2 \* reach$", "abs(gap) <= 200 * reach",
      "_clusters cusp pair test (gap <= 2 radii)", "x100"),
 ]
 
 #: Why a row can stay green: the analysis behind each mutation that no test can catch, printed
 #: under the table for the rows that stayed green (keyed by the constant's label).
 NOTES: dict[str, str] = {
-    "_clusters cusp window cap (0.1 rad)": (
-        "Reached only by a pair radius of about 0.025 rad or more (a root of multiplicity 4+ on "
-        "the circle, i.e. a curve through the origin with a flat contact), where the stated "
-        "uncertainty is then 0.09-131 rad: no result it can move is checkable against the "
-        "stated bound. Scanned against the oracle with and without the cap: w = a + c(1 - cos "
-        "theta)^k, k = 4..8, a = 0.1..2 sigma; Q with a 2-, 4- or 6-fold root at u = 1 plus "
-        "simple on-circle roots 0.06-0.2 rad away: the mutation never turned a correct result "
-        "into a wrong one (tests/test_cusp_edges.py keeps two of these cases). Kept as a guard "
-        "that the window takes in no other jump."),
 }
 
 

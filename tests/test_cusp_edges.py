@@ -36,6 +36,21 @@ def _cusp(distance: float, c: complex, theta0: float, psi: float = 0.0) -> Disto
     return Distortion.from_laurent(gamma)
 
 
+def _flat(k: int, distance: float, c: complex, theta0: float) -> Distortion:
+    """``w = a + c (1 - cos(theta - theta0))^k``, ``a = distance sigma_w``: a contact of order
+    ``2k`` with the origin, so ``z`` has a ``2k``-fold root near ``e^{i theta0}`` that the rounding
+    spreads over ``~EPS^(1/2k)`` rad."""
+    half = np.array([1.0])
+    for _ in range(k):
+        half = np.convolve(half, [-0.5, 1.0, -0.5])  # 1 - (v + 1/v)/2, v = u e^{-i theta0}
+    gamma = np.zeros(2 * k + 3, complex)  # z = u w: powers -k + 1 .. k + 1 of K = k + 1
+    gamma[1 : 2 * k + 2] = c * half * np.exp(-1j * theta0) ** np.arange(-k, k + 1)
+    gamma = np.roll(gamma, 1)
+    sigma = float(_trig.error_bound(Distortion.from_laurent(gamma).laurent_coefficients()[None])[0])
+    gamma[k + 2] += distance * sigma
+    return Distortion.from_laurent(gamma)
+
+
 def _pair(delta: float, split: float, theta0: float, extra: tuple[complex, ...]) -> Distortion:
     """``z`` with roots ``e^{i theta0} (1 - delta)(1 -+ split)`` and ``extra`` (a near-double
     root near the circle from offsets, amplitudes and harmonics rather than a built cusp)."""
@@ -69,6 +84,17 @@ CASES = {
     "four-fold root on the circle": _pair(0.0, 0.0, 0.0, (1.0, 1.0, *_FAR)),
     "four-fold root and a root 0.06 rad off": _pair(0.0, 0.0, 0.0, (1.0, 1.0, np.exp(0.06j),
                                                                      *_FAR, 3.0 - 1j)),
+    # Clusters of three or more roots on the circle (the rounding spreads a k-fold root over
+    # ~EPS^(1/k) rad): before, each was handled as pairs or, past a 0.1 rad window cap, by the
+    # direction rule on rounding noise.  Main: DC 3.76 rad off, stated 0.0078 (three-fold); DC
+    # 3.8 off, stated 3.15 (six-fold, issue 7's exact-boundary case); DC 3.09 off, stated 2.95
+    # (contact of order 8).  Now within 2.4e-5, 0.048 and 0.052 rad; the flat contact 2 sigma
+    # away is 5.6e-4 off with 5.1e-3 stated, nearly all of it the window bound.
+    "three-fold root on the circle": _pair(0.0, 0.0, 0.0, (1.0, *_FAR, 3.0 - 1j)),
+    "six-fold root and a root 0.06 rad off": _pair(0.0, 0.0, 0.0, (1.0,) * 4 + (
+        np.exp(0.06j), *_FAR, 3.0 - 1j)),
+    "contact of order 8 at 143 deg": _flat(4, 0.5, np.exp(2.5j), 2.0),
+    "contact of order 8, 2 sigma": _flat(4, 2.0, 1 + 1j, 0.0),
 }
 
 
