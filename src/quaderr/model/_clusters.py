@@ -126,10 +126,11 @@ def cusp_corrections(
     outside: NDArray[np.bool_],
     winding: NDArray[np.int64],
     theta0: FloatArray,
+    undecided: NDArray[np.bool_],
     cross_angle: FloatArray,
     cross_size: FloatArray,
     origin_size: FloatArray,
-) -> FloatArray:
+) -> tuple[FloatArray, FloatArray]:
     """Jump corrections of a cusp within rounding of the origin, in place in ``origin_size``.
 
     Roots put on the circle within each other's reach (:func:`pair_radius`) are a cusp of the
@@ -145,13 +146,18 @@ def cusp_corrections(
     small: the window may be of any width up to the whole circle, and every root on the circle
     inside it is a member).  The net jump goes to the member nearest the window's middle, none
     to the others (correction ``-pi``): where in the window it sits, and what the curve does
-    inside it, moves the spectrum by at most :func:`_window_bound`, returned per row (shape
-    ``(B,)``, 0 where no cluster) and added to ``root_uncertainty`` (docs/theory.md 6.8).
+    inside it, moves the spectrum by at most ``W S / pi`` (``S`` of :func:`_window_bound`),
+    returned per row (shape ``(B,)``, 0 where no cluster) and added to ``root_uncertainty``; the
+    second array bounds the move of the mean square, ``sum W S^2 / 2 pi`` (``|eps^2 - eps'^2| <=
+    |eps - eps'| |eps + eps'| <= S^2``), for the rms (docs/theory.md 6.8).  ``undecided`` marks
+    the passages whose direction ``Arg w'`` is within rounding of the real axis (a curve running
+    along it, e.g. ``Im w = 0``): two such neighbours form a cluster whatever their gap.
     """
     bound = np.zeros(gamma.shape[0])
+    square = np.zeros(gamma.shape[0])
     rows = np.flatnonzero(np.sum(on_circle, axis=-1) >= 2)
     if rows.size == 0:
-        return bound
+        return bound, square
     order = (gamma.shape[-1] - 1) // 2
     radius, _ = pair_radius(
         gamma[rows] / np.max(np.abs(gamma[rows]), axis=-1, keepdims=True),
@@ -161,7 +167,8 @@ def cusp_corrections(
     for row_index, b in enumerate(rows):
         members_all = np.flatnonzero(on_circle[b])
         for members, low, high in _cluster_windows(theta0[b, members_all],
-                                                   radius[row_index, members_all]):
+                                                   radius[row_index, members_all],
+                                                   undecided[b, members_all]):
             idx = members_all[members]
             ends = np.array([low, high])
             w_ends = np.sum(gamma[b] * np.exp(1j * ends)[:, None] ** powers, axis=-1)
@@ -173,26 +180,37 @@ def cusp_corrections(
             mid = (low + high) / 2
             angles = low + np.mod(theta0[b, idx] - low, TWO_PI)
             centre = idx[int(np.argmin(np.abs(angles - mid)))]
-            # Corrections: -pi at every member but the centre (net jump 0: no +-pi rectangle
-            # between two angles, which cost an error-free curve through the origin 7e-5 rad of
-            # rms), and at the centre whatever makes the steps in the window sum to D(b) - D(a).
             total = TWO_PI * np.round(steps / TWO_PI)
-            origin_size[b, idx] = -np.pi
-            origin_size[b, centre] = total - kept_sum + (idx.size - 1) * np.pi
-            bound[b] += _window_bound(
-                high - low, abs(total - kept_sum + idx.size * np.pi)
+            # Passages along the real axis keep the corrections of their direction rule (exact
+            # for a real curve) where those sum to D(b) - D(a); the bound below covers a curve
+            # just off the axis.
+            keep = bool(np.all(undecided[b, idx])) and abs(
+                float(np.sum(origin_size[b, idx])) - (total - kept_sum)) < np.pi
+            if not keep:
+                # Corrections: -pi at every member but the centre (net jump 0: no +-pi
+                # rectangle between two angles, which cost an error-free curve through the
+                # origin 7e-5 rad of rms), and at the centre whatever makes the steps in the
+                # window sum to D(b) - D(a).
+                origin_size[b, idx] = -np.pi
+                origin_size[b, centre] = total - kept_sum + (idx.size - 1) * np.pi
+            width = high - low
+            spread = _window_bound(
+                width, float(np.sum(np.abs(origin_size[b, idx] + np.pi)))
                 + float(np.sum(np.abs(cross_size[b][kept]))),
                 roots[b], inside[b], outside[b], on_circle[b], float(winding[b]))
-    return bound
+            bound[b] += width * spread / np.pi
+            square[b] += width * spread**2 / TWO_PI
+    return bound, square
 
 
 def _cluster_windows(
-    angle: FloatArray, radius: FloatArray
+    angle: FloatArray, radius: FloatArray, undecided: NDArray[np.bool_]
 ) -> list[tuple[NDArray[np.int64], float, float]]:
     """Clusters of roots on the circle and their windows ``[low, high]`` (``high - low <= 2 pi``).
 
     Two neighbours in angle are linked when the rounding can merge them (their gap at most twice
-    the larger radius: each can move half of it); a cluster's window reaches four of its largest
+    the larger radius: each can move half of it) or when the directions of both are undecidable
+    (``undecided``: the curve runs along the real axis between them); a cluster's window reaches four of its largest
     radii beyond its outer members.  Every root on the circle inside a window joins its cluster
     and overlapping windows merge (repeated until stable), so that no jump inside a window is
     left out of its sum.  Returns the members (indices into ``angle``) of clusters of two or
@@ -202,12 +220,13 @@ def _cluster_windows(
     order = np.argsort(np.mod(angle, TWO_PI))
     t = np.mod(angle, TWO_PI)[order]
     r = radius[order]
+    flat = undecided[order]
     groups: list[list[int]] = []
     for i in range(n):
         j = (i + 1) % n
         gap = (t[j] - t[i]) % TWO_PI if n > 1 else np.inf
         reach = max(r[i], r[j])
-        linked = n > 1 and (j != i) and abs(gap) <= 2 * reach
+        linked = n > 1 and (j != i) and (bool(flat[i] and flat[j]) or abs(gap) <= 2 * reach)
         if linked:
             groups.append([i, j])
     # Union of linked neighbours, then grow each window over the roots it covers.
@@ -277,7 +296,7 @@ def _window_bound(
     width: float, jumps: float, roots: ComplexArray, inside: NDArray[np.bool_],
     outside: NDArray[np.bool_], on_circle: NDArray[np.bool_], winding: float,
 ) -> float:
-    """Bound on what a cluster's window moves the DC and every harmonic: ``width S / pi``.
+    """``S``: bound on the error of the model inside a cluster's window of width ``W``.
 
     Inside a window of width ``W`` the corrected model ``L + D`` and the true error differ by
     at most ``S = pi + pi + dev``: ``|eps| <= pi``, the model equals ``eps`` at the window's
@@ -286,8 +305,8 @@ def _window_bound(
     ``|m| W`` from ``-m theta``, ``W / 2`` per root on the circle (``arg(1 - e^{-ix}) = (pi -
     x)/2``) and ``min(pi, W |rho| / (1 - |rho|))`` per other root (``|d arg(1 - rho e^{-i theta})
     / d theta| <= |rho| / (1 - |rho|)``, and the term stays within an interval of length pi).
-    So ``|Delta DC| <= W S / 2 pi`` and ``|Delta H_n| = |(1/pi) int Delta e^{-in theta}| <=
-    W S / pi`` (docs/theory.md 6.8).
+    So ``|Delta DC| <= W S / 2 pi``, ``|Delta H_n| = |(1/pi) int Delta e^{-in theta}| <=
+    W S / pi`` and the mean square moves by at most ``W S^2 / 2 pi`` (docs/theory.md 6.8).
     """
     valid = inside | outside
     rho = np.abs(np.where(inside, roots, np.where(outside, 1.0 / np.where(outside, roots, 1.0),
@@ -297,4 +316,4 @@ def _window_bound(
         slope = np.where(off, rho / np.maximum(1.0 - rho, 0.0), 0.0)
     terms = np.where(off, np.minimum(np.pi, width * slope), 0.0)
     dev = jumps + abs(winding) * width + np.sum(on_circle) * width / 2 + float(np.sum(terms))
-    return width * (TWO_PI + dev) / np.pi
+    return float(TWO_PI + dev)

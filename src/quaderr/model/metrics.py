@@ -9,7 +9,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.special import spence
 
-from quaderr._warnings import ParsevalRoundingWarning, QuaderrWarning
+from quaderr._warnings import JumpUncertaintyWarning, ParsevalRoundingWarning, QuaderrWarning
 from quaderr.model._near_origin import near_origin_candidates, warn_near_origin
 from quaderr.model._trig import EPS, TrigZeros, error_bound, horner, trig_zeros
 from quaderr.model.distortion import Distortion
@@ -417,6 +417,7 @@ def error_metrics(d: Distortion) -> ErrorMetrics:
         if direct_bound < bound[i]:
             power[i], bound[i] = direct, direct_bound
             rms[i] = np.sqrt(dc[i] ** 2 + 0.5 * max(direct, 0.0))
+    _warn_window_rms(jumps, rms, shape)
     if np.any(bound > SPECTRUM_TOL):
         index = int(np.argmax(bound))
         member = tuple(int(i) for i in np.unravel_index(index, shape))
@@ -438,6 +439,34 @@ def error_metrics(d: Distortion) -> ErrorMetrics:
         maximum=extrema.maximum,
         minimum=extrema.minimum,
     )
+
+
+def _warn_window_rms(jumps: JumpPoints, rms: FloatArray, shape: tuple[int, ...]) -> None:
+    """A JumpUncertaintyWarning where a cluster window leaves the rms beyond the stated bound.
+
+    Inside the window of a cluster of roots on the circle (``_clusters.cusp_corrections``) the
+    mean square moves by at most ``jumps.window_square``, so the rms by ``min(sqrt t, t / rms)``
+    (:func:`_sqrt_move`).  For a small rms that is far more than the DC's and the harmonics'
+    bound ``W S / pi`` (an error-free curve that dips through the origin within rounding gives
+    an rms of ``pi sqrt(W / 2 pi)`` or 0), so it is stated where it exceeds both that and
+    ``SPECTRUM_TOL`` (docs/theory.md 6.8).
+    """
+    square = np.asarray(jumps.window_square).reshape(-1)
+    if not np.any(square > 0):
+        return
+    move = _sqrt_move(square, rms)
+    stated = (np.asarray(jumps.uncertainty) + np.asarray(jumps.root_uncertainty)).reshape(-1)
+    bad = (move > SPECTRUM_TOL) & (move > stated)
+    if np.any(bad):
+        index = int(np.argmax(np.where(bad, move, -np.inf)))
+        member = tuple(int(i) for i in np.unravel_index(index, shape))
+        where = f" (batch member {member})" if shape else ""
+        warnings.warn(
+            f"error_metrics{where}: the curve passes through the origin within rounding at a "
+            f"cluster of roots of z; the rms is uncertain by up to {move[index]:.3g} rad",
+            JumpUncertaintyWarning,
+            stacklevel=3,
+        )
 
 
 def error_extrema(d: Distortion) -> ErrorExtrema:

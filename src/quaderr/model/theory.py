@@ -420,7 +420,11 @@ class JumpPoints:
     root_uncertainty : ndarray, shape ``(*batch,)``
         Bound (radians) on the error that the rounding of ``z`` causes in the DC and in every
         harmonic through roots whose side of the unit circle matters one by one (a cusp of
-        the curve next to the origin, docs/theory.md 6.8; ``_clusters.straddle_uncertainty``).
+        the curve next to the origin, docs/theory.md 6.8; ``_clusters.straddle_uncertainty``),
+        and through the windows of clusters of roots on the circle (``_clusters.cusp_corrections``).
+    window_square : ndarray, shape ``(*batch,)``
+        Bound on what those windows move the mean square of ``eps`` (for the rms bound of
+        :func:`quaderr.model.metrics.error_metrics`).
     """
 
     angle: FloatArray
@@ -429,6 +433,7 @@ class JumpPoints:
     slope: FloatArray
     uncertainty: FloatArray
     root_uncertainty: FloatArray
+    window_square: FloatArray
 
 
 def crossing_points(fac: Factorization) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
@@ -461,6 +466,12 @@ def crossing_points(fac: Factorization) -> tuple[FloatArray, FloatArray, FloatAr
     # Where Re w > 0 is certified beyond its rounding no zero of Im w is a crossing (nor is a
     # near-tangency on the positive real axis uncertain): only the other rows are searched.
     rows = may_reach_left_half_plane(d, sigma_w[:, 0])
+    # A curve on the real axis within rounding (sum |c_p| <= ORIGIN_FACTOR sigma_w bounds |Im w|
+    # on the whole circle: Im w = 0 in float64, e.g. all gamma real): the sign of Im w is noise
+    # everywhere, so its zeros are no crossings; eps is 0 or pi and jumps only where the curve
+    # passes through the origin, which jump_points handles (the convention Arg(-1) = pi).
+    on_axis = np.sum(np.abs(c), axis=-1) <= ORIGIN_FACTOR * sigma_w[:, 0]
+    rows = rows[~on_axis[rows]]
     theta = np.full((batch, 2 * order + 2), np.nan)
     direction = np.zeros((batch, 2 * order + 2))
     unresolved = np.zeros(batch)
@@ -527,21 +538,23 @@ def _cusp_corrections(
     fac: Factorization,
     on_circle: BoolArray,
     theta0: FloatArray,
+    undecided: BoolArray,
     cross_angle: FloatArray,
     cross_size: FloatArray,
     origin_size: FloatArray,
-) -> FloatArray:
+) -> tuple[FloatArray, FloatArray]:
     """Jump corrections of a cusp within rounding of the origin, in place (flat batch).
 
-    Returns the bound on what the clusters' windows move the DC and the harmonics, shape
-    ``(B,)``.  See :func:`quaderr.model._clusters.cusp_corrections` (docs/theory.md 6.8).
+    Returns the bounds on what the clusters' windows move the DC and the harmonics, and the
+    mean square, shape ``(B,)`` each.  See :func:`quaderr.model._clusters.cusp_corrections`
+    (docs/theory.md 6.8).
     """
     lead, zero = _leading(fac)
     batch = lead.shape[0]
     return cusp_corrections(
         fac.gamma.reshape(batch, -1), fac.roots.reshape(batch, -1), lead, zero, on_circle,
         fac.inside.reshape(batch, -1), fac.outside.reshape(batch, -1),
-        fac.winding.reshape(batch), theta0, cross_angle, cross_size, origin_size,
+        fac.winding.reshape(batch), theta0, undecided, cross_angle, cross_size, origin_size,
     )
 
 
@@ -566,9 +579,23 @@ def jump_points(d: Distortion | Factorization) -> JumpPoints:
     theta0 = np.mod(np.angle(np.where(on_circle, r, 1.0)), TWO_PI)
     powers = np.arange(-(order + 1), order).astype(np.float64)
     dw = _eval_laurent(1j * powers * gamma, -(order + 1), theta0)
-    actual = np.where(np.angle(dw) > 0, np.pi, -np.pi)
+    # The direction rule reads the sign of Im w'; it is undecidable where |Im w'| is within the
+    # rounding of w' (error_bound of its coefficients) plus what the root's angle error moves
+    # it: the root is put on the circle where |z| <= ORIGIN_FACTOR sigma_z, so its angle is off
+    # by up to that over |w'|, and |w''| <= sum k^2 |gamma_k|.  There (a curve running along the
+    # real axis, e.g. Im w = 0) w' is taken as real, and Arg in (-pi, pi] gives +pi for w' < 0:
+    # exact for a real curve; such passages are grouped into clusters, whose window checks the
+    # choice and bounds what a curve just off the axis would change (_clusters.cusp_corrections).
+    derivative = 1j * powers * gamma
+    sigma_dw = error_bound(derivative)[:, None]
+    curvature = np.sum(powers**2 * np.abs(gamma), axis=-1)[:, None]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        drift = curvature * ORIGIN_FACTOR * error_bound(gamma)[:, None] / np.abs(dw)
+    undecided = on_circle & ~(np.abs(dw.imag) > ORIGIN_FACTOR * (sigma_dw + drift))
+    actual = np.where(np.where(undecided, dw.real < 0, np.angle(dw) > 0), np.pi, -np.pi)
     origin_size = np.where(on_circle, actual - np.pi, 0.0)
-    window = _cusp_corrections(fac, on_circle, theta0, cross_angle, cross_size, origin_size)
+    window, window_square = _cusp_corrections(
+        fac, on_circle, theta0, undecided, cross_angle, cross_size, origin_size)
     origin_angle = np.where(on_circle, theta0, np.nan)
     angle = np.concatenate([cross_angle, origin_angle], axis=-1)
     size = np.concatenate([cross_size, origin_size], axis=-1)
@@ -581,6 +608,7 @@ def jump_points(d: Distortion | Factorization) -> JumpPoints:
         slope=slope.reshape(*shape, -1),
         uncertainty=uncertainty.reshape(shape),
         root_uncertainty=(_root_uncertainty(fac) + window).reshape(shape),
+        window_square=window_square.reshape(shape),
     )
 
 
