@@ -202,3 +202,35 @@ def test_cusp_peak_is_exact_or_warned(c: complex, dist: float, psi: float) -> No
     off = max(abs(float(m.maximum) - high), abs(float(m.minimum) - low),
               abs(float(m.peak_to_peak) - (high - low)))
     assert off <= max(PEAK_TOL, stated), f"off by {off:.3g}, stated {stated:.3g}"
+
+
+@pytest.mark.parametrize("distance", [-1.5, 0.5, 1.5, 10.0, 1e6])
+def test_curve_on_the_real_axis_is_exact_or_warned(distance: float) -> None:
+    """``w = 1 - a + cos(theta)`` with every ``gamma`` real, so ``Im w = 0`` exactly: ``eps`` is
+    ``pi`` (``Arg(-1)``) on the dip ``|theta - pi| < s``, ``cos s = 1 - a``, and 0 elsewhere, so
+    ``C0 = s``, ``H_n = 2i (-1)^n sin(n s)/n`` and ``rms = sqrt(pi s)`` (in mpmath from the float
+    parameters).  ``a = distance sigma_w``: 1.5 rounding bounds is issue 7's exact-boundary case.
+    Main: the noise of ``Im w`` gave crossings and the sign of ``Arg w'`` at the passages, rms
+    5.4e-4 .. 7.2e-4 rad off within 2 sigma (stated 5e-7), DC 3.3e-7 off at 1.5 sigma (stated
+    1.4e-7), DC 3.1 and rms 3.6 off at 1e6 sigma (stated 1.6e-10).  Now exact to 1e-12; the
+    stated bound (a curve just off the axis could turn the dip's sign) is 2e-3 .. 0.09 rad."""
+    mpmath = pytest.importorskip("mpmath")
+    sigma = float(_trig.error_bound(Distortion.from_laurent(
+        np.array([0, 0, 0.5, 1.0, 0.5], complex)).laurent_coefficients()[None])[0])
+    d = Distortion.from_laurent(np.array([0, 0, 0.5, 1.0 - distance * sigma, 0.5], complex))
+    g = d.laurent_coefficients()
+    assert np.all(g.imag == 0) and g[2] == g[4] == 0.5
+    with mpmath.workdps(40):
+        a = 1 - mpmath.mpf(float(d.cos_amplitude + d.sin_amplitude)) / 2  # gamma_1 = 1 - a
+        s = mpmath.pi - mpmath.acos(a - 1) if a > 0 else mpmath.mpf(0)
+        dc0, rms0 = float(s), float(mpmath.sqrt(mpmath.pi * s))
+        harm0 = np.array([complex(2j * (-1) ** n * mpmath.sin(n * s) / n) for n in range(1, 9)])
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        spec = error_spectrum(d, 8)
+        rms = float(error_metrics(d).rms)
+    stated = _stated([w for w in caught
+                      if issubclass(w.category, (JumpUncertaintyWarning, ParsevalRoundingWarning))])
+    off = {"dc": abs(float(spec.dc) - dc0), "rms": abs(rms - rms0),
+           "harmonics": float(np.max(np.abs(spec.harmonics - harm0)))}
+    assert max(off.values()) <= max(SPECTRUM_TOL, stated), f"off by {off}, stated {stated:.3g}"
