@@ -234,3 +234,40 @@ def test_curve_on_the_real_axis_is_exact_or_warned(distance: float) -> None:
     off = {"dc": abs(float(spec.dc) - dc0), "rms": abs(rms - rms0),
            "harmonics": float(np.max(np.abs(spec.harmonics - harm0)))}
     assert max(off.values()) <= max(SPECTRUM_TOL, stated), f"off by {off}, stated {stated:.3g}"
+
+
+@pytest.mark.parametrize(("modulus", "angle", "extra"), [
+    (0.99, 0.4, (-1.5, 0.3)),
+    (0.999, 2.0, (-1.2 + 0.5j, 0.2j)),
+    (0.9999, 0.4, (2.0j, -0.5, 0.1, 3.0)),
+    (0.9999, 2.0, (-1.2 + 0.5j, 0.2j)),
+])
+def test_cancelling_pair_with_a_jump_matches_the_oracle(
+    modulus: float, angle: float, extra: tuple[complex, ...]
+) -> None:
+    """A cancelling root pair ``r, 1/conj(r)`` next to the circle (the curve passes about
+    ``(1 - |r|)^2`` from the origin) together with a crossing of the negative real axis (the
+    ``extra`` roots give one), the case that docs/theory.md 6.7 leaves to a warning.  Against the
+    mpmath oracle: DC, H_1..H_8 and rms off by at most ``max(SPECTRUM_TOL, stated)``, the
+    extremes by at most PEAK_TOL.  Measured: <= 2.8e-13 rad up to ``|r| = 0.999`` with no warning
+    of the spectrum; at 0.9999 4.3e-11 rad with 4.3e-10 .. 6.3e-10 stated (the straddling pair's
+    ``root_uncertainty``); extremes exact."""
+    from quaderr.model.metrics import PEAK_TOL
+
+    r = modulus * np.exp(1j * angle)
+    d = Distortion.from_laurent(np.poly([r, 1 / np.conj(r), *extra])[::-1] * 0.8 * np.exp(0.3j))
+    assert int(np.sum(np.isfinite(jump_points(d).angle) & ~jump_points(d).through_origin)) == 1
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        spec = error_spectrum(d, 8)
+        m = error_metrics(d)
+    stated = _stated([w for w in caught
+                      if issubclass(w.category, (JumpUncertaintyWarning, ParsevalRoundingWarning))])
+    oracle = Oracle(d)
+    dc0, harm0, rms0 = oracle.spectrum(8)
+    off = {"dc": abs(float(spec.dc) - dc0), "rms": abs(float(m.rms) - rms0),
+           "harmonics": float(np.max(np.abs(spec.harmonics - harm0)))}
+    assert max(off.values()) <= max(SPECTRUM_TOL, stated), f"off by {off}, stated {stated:.3g}"
+    high, low = oracle.extrema()
+    assert abs(float(m.maximum) - high) <= PEAK_TOL
+    assert abs(float(m.minimum) - low) <= PEAK_TOL
