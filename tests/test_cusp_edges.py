@@ -255,19 +255,26 @@ def test_cancelling_pair_with_a_jump_matches_the_oracle(
     from quaderr.model.metrics import PEAK_TOL
 
     r = modulus * np.exp(1j * angle)
-    d = Distortion.from_laurent(np.poly([r, 1 / np.conj(r), *extra])[::-1] * 0.8 * np.exp(0.3j))
+    d = Distortion.from_laurent(np.poly([r, 1 / np.conj(r), *extra])[::-1] * (0.8 * np.exp(0.3j)))
     assert int(np.sum(np.isfinite(jump_points(d).angle) & ~jump_points(d).through_origin)) == 1
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         spec = error_spectrum(d, 8)
+    # DC and harmonics against the spectrum's own bound only (the rms's Parseval bound, 3.75e-9
+    # at |r| = 0.9999, says nothing about them).
+    stated_spectrum = _stated(caught)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
         m = error_metrics(d)
-    stated = _stated([w for w in caught
-                      if issubclass(w.category, (JumpUncertaintyWarning, ParsevalRoundingWarning))])
+    stated_rms = _stated([w for w in caught
+                          if issubclass(w.category, (JumpUncertaintyWarning,
+                                                     ParsevalRoundingWarning))])
     oracle = Oracle(d)
     dc0, harm0, rms0 = oracle.spectrum(8)
-    off = {"dc": abs(float(spec.dc) - dc0), "rms": abs(float(m.rms) - rms0),
-           "harmonics": float(np.max(np.abs(spec.harmonics - harm0)))}
-    assert max(off.values()) <= max(SPECTRUM_TOL, stated), f"off by {off}, stated {stated:.3g}"
+    off = max(abs(float(spec.dc) - dc0), float(np.max(np.abs(spec.harmonics - harm0))))
+    assert off <= max(SPECTRUM_TOL, stated_spectrum), f"off by {off:.3g}, {stated_spectrum:.3g}"
+    off_rms = abs(float(m.rms) - rms0)
+    assert off_rms <= max(SPECTRUM_TOL, stated_rms), f"rms off by {off_rms:.3g}, {stated_rms:.3g}"
     high, low = oracle.extrema()
     assert abs(float(m.maximum) - high) <= PEAK_TOL
     assert abs(float(m.minimum) - low) <= PEAK_TOL
