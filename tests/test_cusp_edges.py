@@ -278,3 +278,23 @@ def test_cancelling_pair_with_a_jump_matches_the_oracle(
     high, low = oracle.extrema()
     assert abs(float(m.maximum) - high) <= PEAK_TOL
     assert abs(float(m.minimum) - low) <= PEAK_TOL
+
+
+@pytest.mark.parametrize("tilt", [1e-13, -3e-12])
+def test_curve_just_off_the_real_axis_keeps_its_crossings(tilt: float) -> None:
+    """``w = -1 + cos(theta)/2 + i tilt sin(theta)``: far from the origin, within ``1e-13`` of the
+    real axis, but not on it beyond rounding (``sum |c_p| = |tilt|`` against ``2 sigma_w =
+    2e-14``), so its two crossings (``theta = 0, pi``, jumps of ``2 pi``) are real and
+    ``eps ~ +-pi`` flips between the halves of the turn.  Against the oracle: exact.  Taken for
+    a curve on the axis (the bound of ``crossing_points`` 100x looser) its crossings would be
+    dropped and the DC pi off."""
+    gamma = np.array([0, 0, 0.25 - tilt / 2, -1.0, 0.25 + tilt / 2], complex)
+    d = Distortion.from_laurent(gamma)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        spec = error_spectrum(d, 8)
+        rms = float(error_metrics(d).rms)
+    dc0, harm0, rms0 = Oracle(d).spectrum(8)
+    off = max(abs(float(spec.dc) - dc0), abs(rms - rms0),
+              float(np.max(np.abs(spec.harmonics - harm0))))
+    assert off <= SPECTRUM_TOL, f"off by {off:.3g}"
