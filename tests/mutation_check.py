@@ -137,6 +137,8 @@ MUTATIONS: list[tuple[str, str, str, str, str]] = [
      "unc = np.where(valid, np.minimum(np.pi, 0.02 * sigma / size)",
      "_near_origin eps uncertainty 2 sigma_w / |w| (peak warning)", "/100"),
     # ------------------------------------------------------------------ _clusters.py
+    ("_polyroots.py", r"abs\(half\) <= 2 \* abs\(a - e\)\)$", "abs(half) <= 200 * abs(a - e))",
+     "_polyroots._rebuild_pairs locality (2x the pair's gap)", "x100"),
     ("_clusters.py", r"eta = HORNER_FACTOR \* coeffs.shape\[-1\] \* EPS",
      "eta = 0.01 * HORNER_FACTOR * coeffs.shape[-1] * EPS",
      "_clusters root radius (rounding of Q)", "/100"),

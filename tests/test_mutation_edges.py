@@ -309,3 +309,42 @@ def test_cancelling_root_pair_at_the_pair_threshold() -> None:
     _, _, rms = Oracle(d).spectrum(1)
     assert rms < 1e-11
     assert abs(float(error_metrics(d).rms) - rms) <= SPEC_TOL
+
+
+@pytest.mark.parametrize(("r0", "split"), [(0.8j, 0.0), (0.8j, 1e-7), (0.3, 3e-7), (0.8j, 1e-5)])
+def test_resolve_keeps_a_close_pair_exact(
+    r0: complex, split: float, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """_polyroots._rebuild_pairs: a row re-solved by Aberth's method keeps a close pair exact.
+
+    ``u^2 z`` of an ideal sensor with a 2nd harmonic of 5e-16 (three tiny roots the eigenvalues
+    lose, so the row fails the residual check and is re-solved whole), times a double or close
+    pair ``r0 (1 -+ split)`` and two simple roots.  Aberth's method stops a double root within
+    ``sqrt(EPS)`` and left the pair's sum off: on main the error was up to 5.4e-9 rad off
+    pointwise and H_n 1.4e-9 (splits 0 .. 1e-5 |r|; 56 of 76 scanned rows beyond 1e-9 deg).
+    Rebuilt from the pair's midpoint and spread: <= 6.2e-15 on all 76.  Against the oracle."""
+    from quaderr.model import _polyroots
+
+    calls: list[int] = []
+    original = _polyroots.aberth
+
+    def counting(coeffs: np.ndarray) -> np.ndarray:
+        calls.append(coeffs.shape[0])
+        return original(coeffs)
+
+    monkeypatch.setattr(_polyroots, "aberth", counting)
+    base = Distortion(sin_harmonics={2: (5e-16, 1.1)}).laurent_coefficients()
+    pair = np.poly([r0 * (1 - split), r0 * (1 + split), 0.2 - 0.1j, 3.0])[::-1]
+    d = Distortion.from_laurent(np.convolve(base, pair))
+    theta = np.linspace(0.0, 2 * np.pi, 300, endpoint=False) + 0.0123
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        err = exact_error(theta, d)
+        spec = error_spectrum(d, 8)
+    assert sum(calls) >= 1  # the row did take the Aberth path
+    oracle = Oracle(d)
+    pointwise = float(np.max(np.abs(wrap(err - oracle.error(theta)))))
+    dc0, harm0, _ = oracle.spectrum(8)
+    off = max(abs(float(spec.dc) - dc0), float(np.max(np.abs(spec.harmonics - harm0))))
+    assert pointwise <= np.radians(1e-9), f"pointwise {pointwise:.3g}"
+    assert off <= np.radians(1e-9), f"spectrum {off:.3g}"

@@ -14,7 +14,8 @@ one vectorised call per pattern of zero end coefficients (docs/theory.md 6.3):
   would break that);
 - rows in which a root still misses ``p(r) = 0`` by more than the rounding bound of its
   evaluation, ``4 (n + 1) EPS sum |c_k| |r|^k``, are solved again by Aberth's method
-  (:func:`quaderr.model._trig.aberth`).
+  (:func:`quaderr.model._trig.aberth`), and close pairs among its roots rebuilt from their
+  midpoint and spread (:func:`_rebuild_pairs`).
 
 The theory (:mod:`quaderr.model.theory`) factors ``u^K z(u)`` with it.
 """
@@ -124,7 +125,59 @@ def _polish_eigenvalues(coeffs: ComplexArray, found: ComplexArray) -> ComplexArr
     residual = np.where(cluster, 0.0, residual)
     bad = np.any(residual > 4 * (n_roots + 1) * EPS, axis=-1)
     if np.any(bad):
-        found[bad] = aberth(coeffs[bad])
+        found[bad] = _rebuild_pairs(coeffs[bad], aberth(coeffs[bad]))
+    return found
+
+
+def _rebuild_pairs(coeffs: ComplexArray, found: ComplexArray) -> ComplexArray:
+    """Close pairs among Aberth's roots rebuilt from their midpoint and spread, per row.
+
+    Aberth's method stops a double root within about ``sqrt(4 (n + 1) EPS) |r|`` of the truth
+    and leaves the pair's sum and product off by about as much: a double root at 0.3i next to a
+    tiny root the eigenvalues lost (the row re-solved whole) was 3.1e-10 off in its sum, the
+    error 4e-10 rad (23x the pointwise bound), H_n 3.1e-10 rad
+    (tests/test_mutation_edges.py::test_resolve_keeps_a_close_pair_exact).  For
+    ``p = ((u - m)^2 - h^2) g``, ``p'`` has a simple zero ``m'`` (three Newton steps from the
+    pair's midpoint) with ``m = m' - h^2 g'/2g + O(h^4)``, ``g'/g = p'''/3p'' + O(h^2)`` and
+    ``h^2 = -2 p(m) / p''(m) + O(h^4)``; so the pair ``m +- h`` has its sum and product to the
+    rounding of ``p'`` and ``p`` there, a few ulps (5e-15 there).  Only mutual nearest neighbours in a cluster of exactly two
+    (:func:`_clustered`) are rebuilt, outside the circle as roots ``1/r`` of the reversed
+    polynomial; a rebuilt pair that leaves its neighbourhood (more than twice its spread from
+    the old midpoint) is discarded.
+    """
+    ratio, residual, _ = _ratio_terms(coeffs, found)
+    cluster = _clustered(found, ratio, residual)
+    poly = np.polynomial.polynomial
+    for b in np.flatnonzero(np.sum(cluster, axis=-1) >= 2):
+        r = found[b]
+        gap = np.abs(r[:, None] - r[None, :])
+        np.fill_diagonal(gap, np.inf)
+        partner = np.argmin(gap, axis=-1)
+        for j in np.flatnonzero(cluster[b]):
+            k = int(partner[j])
+            # the pair's own cluster: no third root closer than twice its gap
+            if k <= j or int(partner[k]) != j or np.sum(gap[j] <= 2 * gap[j, k]) > 1:
+                continue
+            outside = abs(r[j] + r[k]) > 2.0
+            c = coeffs[b, ::-1] if outside else coeffs[b]
+            a, e = (1 / r[j], 1 / r[k]) if outside else (r[j], r[k])
+            d1, d2 = poly.polyder(c), poly.polyder(c, 2)
+            mid = (a + e) / 2
+            for _ in range(3):
+                mid = mid - poly.polyval(mid, d1) / poly.polyval(mid, d2)
+            # p = ((u - mu)^2 - P) g: the zero m of p' lies P g'/2g = P p'''/6p'' (to O(P^2))
+            # from the midpoint mu, and P = -p(mu)/g(mu) = -2 p(mu)/p''(mu) (to O(P^2)).
+            square = -2 * poly.polyval(mid, c) / poly.polyval(mid, d2)
+            mid = mid - square * poly.polyval(mid, poly.polyder(c, 3)) / (
+                6 * poly.polyval(mid, d2))
+            half = np.sqrt(-2 * poly.polyval(mid, c) / poly.polyval(mid, d2))
+            if not (np.isfinite(mid) and np.isfinite(half)
+                    and abs(mid - (a + e) / 2) + abs(half) <= 2 * abs(a - e)):
+                continue
+            new = (mid + half, mid - half)
+            if abs(new[0] - a) + abs(new[1] - e) > abs(new[1] - a) + abs(new[0] - e):
+                new = new[::-1]
+            found[b, j], found[b, k] = (1 / new[0], 1 / new[1]) if outside else new
     return found
 
 
