@@ -219,9 +219,11 @@ def test_curve_on_the_real_axis_is_exact_or_warned(distance: float) -> None:
         np.array([0, 0, 0.5, 1.0, 0.5], complex)).laurent_coefficients()[None])[0])
     d = Distortion.from_laurent(np.array([0, 0, 0.5, 1.0 - distance * sigma, 0.5], complex))
     g = d.laurent_coefficients()
-    assert np.all(g.imag == 0) and g[2] == g[4] == 0.5
+    assert np.all(g.imag == 0)
+    assert g[2] == g[4] == 0.5
     with mpmath.workdps(40):
-        a = 1 - mpmath.mpf(float(d.cos_amplitude + d.sin_amplitude)) / 2  # gamma_1 = 1 - a
+        # gamma_1 = (A_c + A_s) / 2 = 1 - a (phases and common signals 0)
+        a = 1 - (mpmath.mpf(float(d.cos_amplitude)) + mpmath.mpf(float(d.sin_amplitude))) / 2
         s = mpmath.pi - mpmath.acos(a - 1) if a > 0 else mpmath.mpf(0)
         dc0, rms0 = float(s), float(mpmath.sqrt(mpmath.pi * s))
         harm0 = np.array([complex(2j * (-1) ** n * mpmath.sin(n * s) / n) for n in range(1, 9)])

@@ -210,10 +210,10 @@ def _cluster_windows(
 
     Two neighbours in angle are linked when the rounding can merge them (their gap at most twice
     the larger radius: each can move half of it) or when the directions of both are undecidable
-    (``undecided``: the curve runs along the real axis between them); a cluster's window reaches four of its largest
-    radii beyond its outer members.  Every root on the circle inside a window joins its cluster
-    and overlapping windows merge (repeated until stable), so that no jump inside a window is
-    left out of its sum.  Returns the members (indices into ``angle``) of clusters of two or
+    (``undecided``: the curve runs along the real axis between them); a cluster's window
+    reaches four of its largest radii beyond its outer members.  Every root on the circle
+    inside a window joins its cluster and overlapping windows merge (repeated until stable), so
+    that no jump inside a window is left out of its sum.  Returns the members (indices into ``angle``) of clusters of two or
     more roots.
     """
     n = angle.size
@@ -275,8 +275,8 @@ def _cluster_windows(
                         changed = True
     out = []
     for root, (low, high) in windows.items():
-        members = np.array([k for k in range(n) if find(k) == root], dtype=np.int64)
-        out.append((order[members].astype(np.int64), float(low), float(high)))
+        picked = np.array([k for k in range(n) if find(k) == root], dtype=np.int64)
+        out.append((order[picked].astype(np.int64), float(low), float(high)))
     return out
 
 
