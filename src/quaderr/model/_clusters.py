@@ -213,8 +213,8 @@ def _cluster_windows(
     (``undecided``: the curve runs along the real axis between them); a cluster's window
     reaches four of its largest radii beyond its outer members.  Every root on the circle
     inside a window joins its cluster and overlapping windows merge (repeated until stable), so
-    that no jump inside a window is left out of its sum.  Returns the members (indices into ``angle``) of clusters of two or
-    more roots.
+    that no jump inside a window is left out of its sum.  Returns the members (indices into
+    ``angle``) of clusters of two or more roots.
     """
     n = angle.size
     order = np.argsort(np.mod(angle, TWO_PI))

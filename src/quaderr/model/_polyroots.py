@@ -142,8 +142,8 @@ def _rebuild_pairs(coeffs: ComplexArray, found: ComplexArray) -> ComplexArray:
     ``h^2 = -2 p(m) / p''(m) + O(h^4)``; so the pair ``m +- h`` has its sum and product to the
     rounding of ``p'`` and ``p`` there, a few ulps (5e-15 there).  Only mutual nearest
     neighbours in a cluster of exactly two (:func:`_clustered`) are rebuilt, outside the circle
-    as roots ``1/r`` of the reversed polynomial; a rebuilt pair that leaves its neighbourhood (more than twice its spread from
-    the old midpoint) is discarded.
+    as roots ``1/r`` of the reversed polynomial; a rebuilt pair that leaves its neighbourhood
+    (more than twice its spread from the old midpoint) is discarded.
     """
     ratio, residual, _ = _ratio_terms(coeffs, found)
     cluster = _clustered(found, ratio, residual)
