@@ -7,6 +7,8 @@ circle, and the radius of each root that it rests on.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -127,6 +129,7 @@ def cusp_corrections(
     winding: NDArray[np.int64],
     theta0: FloatArray,
     undecided: NDArray[np.bool_],
+    band: FloatArray,
     cross_angle: FloatArray,
     cross_size: FloatArray,
     origin_size: FloatArray,
@@ -151,7 +154,8 @@ def cusp_corrections(
     second array bounds the move of the mean square, ``sum W S^2 / 2 pi`` (``|eps^2 - eps'^2| <=
     |eps - eps'| |eps + eps'| <= S^2``), for the rms (docs/theory.md 6.8).  ``undecided`` marks
     the passages whose direction ``Arg w'`` is within rounding of the real axis (a curve running
-    along it, e.g. ``Im w = 0``): two such neighbours form a cluster whatever their gap.
+    along it, e.g. ``Im w = 0``): two such neighbours form a cluster whatever their gap where the
+    curve half-way lies on the negative real axis within ``band`` (``ORIGIN_FACTOR sigma_w``).
     """
     bound = np.zeros(gamma.shape[0])
     square = np.zeros(gamma.shape[0])
@@ -166,9 +170,14 @@ def cusp_corrections(
     powers = np.arange(gamma.shape[-1]) - (order + 1)  # w = sum_j gamma_j u^(j - K - 1)
     for row_index, b in enumerate(rows):
         members_all = np.flatnonzero(on_circle[b])
+        def negative(a: float, c: float, row: int = int(b)) -> bool:
+            # On the negative real axis within rounding (band: the through-origin band of |w|)
+            middle = np.sum(gamma[row] * np.exp(0.5j * (a + c)) ** powers)
+            return bool(middle.real < 0 and abs(middle.imag) <= band[row])
+
         for members, low, high in _cluster_windows(theta0[b, members_all],
                                                    radius[row_index, members_all],
-                                                   undecided[b, members_all]):
+                                                   undecided[b, members_all], negative):
             idx = members_all[members]
             ends = np.array([low, high])
             w_ends = np.sum(gamma[b] * np.exp(1j * ends)[:, None] ** powers, axis=-1)
@@ -204,80 +213,108 @@ def cusp_corrections(
 
 
 def _cluster_windows(
-    angle: FloatArray, radius: FloatArray, undecided: NDArray[np.bool_]
+    angle: FloatArray,
+    radius: FloatArray,
+    undecided: NDArray[np.bool_],
+    negative: Callable[[float, float], bool],
 ) -> list[tuple[NDArray[np.int64], float, float]]:
     """Clusters of roots on the circle and their windows ``[low, high]`` (``high - low <= 2 pi``).
 
     Two neighbours in angle are linked when the rounding can merge them (their gap at most twice
     the larger radius: each can move half of it) or when the directions of both are undecidable
-    (``undecided``: the curve runs along the real axis between them); a cluster's window
-    reaches four of its largest radii beyond its outer members.  Every root on the circle
-    inside a window joins its cluster and overlapping windows merge (repeated until stable), so
-    that no jump inside a window is left out of its sum.  Returns the members (indices into
-    ``angle``) of clusters of two or more roots.
+    (``undecided``) and the curve runs along the negative real axis between them
+    (``negative(a, b)``: ``Re w < 0`` half-way), where the sign of ``eps = +-pi`` rests on
+    rounding.  A run of linked gaps is a cluster; its window reaches four of its largest radii
+    beyond its outer members.  Every root on the circle inside a window joins its cluster and
+    overlapping windows merge (repeated until stable), so that no jump inside a window is left
+    out of its sum.  Returns the members (indices into ``angle``) of clusters of two or more
+    roots.
     """
     n = angle.size
+    if n < 2:
+        return []
     order = np.argsort(np.mod(angle, TWO_PI))
     t = np.mod(angle, TWO_PI)[order]
     r = radius[order]
     flat = undecided[order]
-    groups: list[list[int]] = []
+    following = np.roll(np.arange(n), -1)
+    gap = np.diff(np.append(t, t[0] + TWO_PI))  # gap i -> i + 1; the last one wraps
+    link = gap <= 2 * np.maximum(r, r[following])
     for i in range(n):
-        j = (i + 1) % n
-        gap = (t[j] - t[i]) % TWO_PI if n > 1 else np.inf
-        reach = max(r[i], r[j])
-        linked = n > 1 and (j != i) and (bool(flat[i] and flat[j]) or abs(gap) <= 2 * reach)
-        if linked:
-            groups.append([i, j])
-    # Union of linked neighbours, then grow each window over the roots it covers.
-    parent = list(range(n))
-
-    def find(k: int) -> int:
-        while parent[k] != k:
-            parent[k] = parent[parent[k]]
-            k = parent[k]
-        return k
-
-    for i, j in groups:
-        parent[find(i)] = find(j)
+        k = int(following[i])
+        if not link[i] and flat[i] and flat[k]:
+            link[i] = negative(float(t[i]), float(t[i] + gap[i]))
+    # Arcs: [start, start + length] with their members; runs of linked gaps first.
+    arcs: list[tuple[float, float, set[int]]] = []
+    if np.all(link):
+        arcs.append((float(t[0]), TWO_PI, set(range(n))))
+    else:
+        first = int(np.flatnonzero(~link)[0]) + 1  # a run never starts inside a linked gap
+        i = 0
+        while i < n:
+            a = (first + i) % n
+            members, length = {a}, 0.0
+            while link[(first + i) % n] and i < n - 1:
+                length += float(gap[(first + i) % n])
+                i += 1
+                members.add((first + i) % n)
+            i += 1
+            arcs.append((float(t[a]), length, members))
     changed = True
-    windows: dict[int, tuple[float, float]] = {}
     while changed:
         changed = False
-        clusters: dict[int, list[int]] = {}
-        for k in range(n):
-            clusters.setdefault(find(k), []).append(k)
-        windows = {}
-        for root, members in clusters.items():
-            if len(members) < 2:
-                continue
-            reach = float(np.max(r[members]))
-            # The members' arc: start after the largest gap between them (circularly).
-            tm = np.sort(t[members])
-            gaps = np.diff(np.concatenate([tm, tm[:1] + TWO_PI]))
-            start = tm[(int(np.argmax(gaps)) + 1) % tm.size]
-            span = TWO_PI - float(np.max(gaps))
-            low = start - 4 * reach
-            high = min(start + span + 4 * reach, low + TWO_PI)
-            windows[root] = (low, high)
-            for k in range(n):
-                if find(k) != root and (t[k] - low) % TWO_PI < high - low:
-                    parent[find(k)] = root
+        grown: list[tuple[float, float, set[int]]] = []
+        for start, length, members in arcs:
+            reach = 4 * float(np.max(r[list(members)]))
+            low, width = start - reach, min(length + 2 * reach, TWO_PI)
+            for k in range(n):  # roots inside the window join
+                offset = float(np.mod(t[k] - low, TWO_PI))
+                if k not in members and offset < width and len(members) > 1:
+                    members = members | {k}
+                    start, length = _arc_union(start, length, float(t[k]), 0.0)
                     changed = True
-        if not changed:
-            keys = list(windows)
-            for a_i, a in enumerate(keys):
-                for c in keys[a_i + 1:]:
-                    la, ha = windows[a]
-                    lc, hc = windows[c]
-                    if (lc - la) % TWO_PI < ha - la or (la - lc) % TWO_PI < hc - lc:
-                        parent[find(c)] = find(a)
-                        changed = True
+            merged = False
+            for index, (other_start, other_length, other_members) in enumerate(grown):
+                if len(members) > 1 and len(other_members) > 1 and _windows_meet(
+                        start, length, reach, other_start, other_length,
+                        4 * float(np.max(r[list(other_members)]))):
+                    grown[index] = (*_arc_union(other_start, other_length, start, length),
+                                    other_members | members)
+                    merged = changed = True
+                    break
+            if not merged:
+                grown.append((start, length, members))
+        arcs = grown
     out = []
-    for root, (low, high) in windows.items():
-        picked = np.array([k for k in range(n) if find(k) == root], dtype=np.int64)
-        out.append((order[picked].astype(np.int64), float(low), float(high)))
+    for start, length, members in arcs:
+        if len(members) < 2:
+            continue
+        reach = 4 * float(np.max(r[list(members)]))
+        low = start - reach
+        picked = np.array(sorted(members), dtype=np.int64)
+        out.append((order[picked].astype(np.int64), low, low + min(length + 2 * reach, TWO_PI)))
     return out
+
+
+def _arc_union(start: float, length: float, other: float, other_length: float
+               ) -> tuple[float, float]:
+    """The shorter of the two arcs that cover ``[start, start + length]`` and ``[other, other +
+    other_length]``, one beginning at each start, as ``(start, length)`` (length at most
+    ``2 pi``)."""
+    from_first = max(length, float(np.mod(other - start, TWO_PI)) + other_length)
+    from_other = max(other_length, float(np.mod(start - other, TWO_PI)) + length)
+    if from_first <= from_other:
+        return start, min(from_first, TWO_PI)
+    return other, min(from_other, TWO_PI)
+
+
+def _windows_meet(start: float, length: float, reach: float, other: float, other_length: float,
+                  other_reach: float) -> bool:
+    """Whether the windows of two arcs (each widened by its reach on both sides) overlap."""
+    low, width = start - reach, length + 2 * reach
+    other_low, other_width = other - other_reach, other_length + 2 * other_reach
+    return bool(np.mod(other_low - low, TWO_PI) < width
+                or np.mod(low - other_low, TWO_PI) < other_width)
 
 
 def _lift(

@@ -385,7 +385,9 @@ def _cusp_corrections(
     return cusp_corrections(
         fac.gamma.reshape(batch, -1), fac.roots.reshape(batch, -1), lead, zero, on_circle,
         fac.inside.reshape(batch, -1), fac.outside.reshape(batch, -1),
-        fac.winding.reshape(batch), theta0, undecided, cross_angle, cross_size, origin_size,
+        fac.winding.reshape(batch), theta0, undecided,
+        ORIGIN_FACTOR * error_bound(fac.gamma.reshape(batch, -1)), cross_angle, cross_size,
+        origin_size,
     )
 
 
