@@ -137,13 +137,12 @@ MUTATIONS: list[tuple[str, str, str, str, str]] = [
      "unc = np.where(valid, np.minimum(np.pi, 0.02 * sigma / size)",
      "_near_origin eps uncertainty 2 sigma_w / |w| (peak warning)", "/100"),
     # ------------------------------------------------------------------ _clusters.py
-    ("_polyroots.py", r"abs\(half\) <= 2 \* abs\(a - e\)\)$", "abs(half) <= 200 * abs(a - e))",
+    ("_polyroots.py", r"abs\(half\) <= 2 \* abs\(a - e\)\):$", "abs(half) <= 200 * abs(a - e)):",
      "_polyroots._rebuild_pairs locality (2x the pair's gap)", "x100"),
     ("_clusters.py", r"eta = HORNER_FACTOR \* coeffs.shape\[-1\] \* EPS",
      "eta = 0.01 * HORNER_FACTOR * coeffs.shape[-1] * EPS",
      "_clusters root radius (rounding of Q)", "/100"),
-    ("_clusters.py", r"low = start - 4 \* reach\n(\s+)high = min\(start \+ span \+ 4 \* reach",
-     r"low = start - 0.04 * reach\n\1high = min(start + span + 0.04 * reach",
+    ("_clusters.py", r"^WINDOW_RADII = 4.0$", "WINDOW_RADII = 0.04",
      "_clusters cusp window (4 radii each side)", "/100"),
     ("_clusters.py", r"bound\[b\] \+= width \* spread / np.pi$",
      "bound[b] += width * spread / (100 * np.pi)",
@@ -155,7 +154,7 @@ MUTATIONS: list[tuple[str, str, str, str, str]] = [
      "_clusters near-pair switch eta <= h^2", "x100"),
     ("_clusters.py", r"            ratio <= 1.0,\n", "            ratio <= 0.01,\n",
      "_clusters near-pair switch eta <= h^2", "/100"),
-    ("_clusters.py", r"abs\(gap\) <= 2 \* reach\)$", "abs(gap) <= 200 * reach)",
+    ("_clusters.py", r"link = gap <= 2 \* np.maximum", "link = gap <= 200 * np.maximum",
      "_clusters cusp pair test (gap <= 2 radii)", "x100"),
 ]
 

@@ -20,6 +20,12 @@ FloatArray = NDArray[np.float64]
 ComplexArray = NDArray[np.complex128]
 
 TWO_PI = 2.0 * np.pi
+#: A cluster's window reaches this many of its largest radii (:func:`pair_radius`) beyond its
+#: outer roots: there ``|w|`` is some ``4^2 = 16`` rounding bounds (``w ~ c t^2`` next to a
+#: cusp), so ``eps`` at the ends is known to ``asin(1/16)`` and the window sum ``D(b) - D(a)``
+#: rounds to the right multiple of ``2 pi``.  100x less puts the ends inside the rounding
+#: (tests/test_cusp_edges.py: a pair within rounding of the origin gets a 2 pi error).
+WINDOW_RADII = 4.0
 
 
 def straddle_uncertainty(
@@ -265,7 +271,7 @@ def _cluster_windows(
         changed = False
         grown: list[tuple[float, float, set[int]]] = []
         for start, length, members in arcs:
-            reach = 4 * float(np.max(r[list(members)]))
+            reach = WINDOW_RADII * float(np.max(r[list(members)]))
             low, width = start - reach, min(length + 2 * reach, TWO_PI)
             for k in range(n):  # roots inside the window join
                 offset = float(np.mod(t[k] - low, TWO_PI))
@@ -277,7 +283,7 @@ def _cluster_windows(
             for index, (other_start, other_length, other_members) in enumerate(grown):
                 if len(members) > 1 and len(other_members) > 1 and _windows_meet(
                         start, length, reach, other_start, other_length,
-                        4 * float(np.max(r[list(other_members)]))):
+                        WINDOW_RADII * float(np.max(r[list(other_members)]))):
                     grown[index] = (*_arc_union(other_start, other_length, start, length),
                                     other_members | members)
                     merged = changed = True
@@ -289,7 +295,7 @@ def _cluster_windows(
     for start, length, members in arcs:
         if len(members) < 2:
             continue
-        reach = 4 * float(np.max(r[list(members)]))
+        reach = WINDOW_RADII * float(np.max(r[list(members)]))
         low = start - reach
         picked = np.array(sorted(members), dtype=np.int64)
         out.append((order[picked].astype(np.int64), low, low + min(length + 2 * reach, TWO_PI)))
