@@ -302,30 +302,27 @@ def test_curve_just_off_the_real_axis_keeps_its_crossings(tilt: float) -> None:
     assert off <= SPECTRUM_TOL, f"off by {off:.3g}"
 
 
-@pytest.mark.parametrize("level", [0.3, 0.4375])
+@pytest.mark.parametrize("level", [0.3125, 0.4375])
 def test_real_curve_with_two_dips_is_exact(level: float) -> None:
-    """``w = level + cos(2 theta)/2``, every coefficient real (checked in mpmath from the float
-    parameters): ``eps = pi`` on the measure ``M = 2 (pi - acos(-2 level))`` where ``w < 0``,
-    so ``C0 = M / 2`` and ``rms = sqrt(pi M / 2)``.  Main: DC 4.25 and 4.97 rad (true 0.93,
-    0.51), no warning; now exact to 2e-15, with the bound for a curve just off the axis stated
-    (9.6 and 4.7 rad; at ``level = 0.45`` the parameters give such a curve, ``d_2 - d_-2 = 3e-17``:
-    the oracle's DC is 0.45 rad away, inside the 5.4 stated).
+    """``w = level + cos(2 theta)/2``: ``Cos = (level + 1/4) cos t + cos(3t)/4``, ``Sin = (level -
+    1/4) sin t + sin(3t)/4``, every ``gamma`` real and ``d_2 = d_-2`` exactly (checked in mpmath
+    at 50 digits from the float parameters; ``Distortion.from_laurent`` would leave ``d_2 - d_-2
+    = 3e-17``, a curve just off the axis).  ``eps = pi`` on the measure ``M = 2 (pi - acos(-2
+    level))`` where ``w < 0``, so ``C0 = M / 2`` and ``rms = sqrt(pi M / 2)``.  Main: DC 1.79 and
+    4.46 rad off, no spectrum warning; now exact to 2.2e-15, with the bound for a curve just off
+    the axis stated (9.2 and 4.7 rad)."""
     mpmath = pytest.importorskip("mpmath")
     from oracle import _gammas
 
-    gamma = np.zeros(7, complex)
-    gamma[4], gamma[6], gamma[2] = level, 0.25, 0.25  # d_0, d_2, d_-2 (d_p = gamma_{p+1})
-    d = Distortion.from_laurent(gamma)
-    exact = _gammas(d)
-    assert all(mpmath.im(v) == 0 for v in exact.values())
-    assert exact[3] == exact[-1] == 0.25
-    assert all(exact[k] == 0 for k in exact if k not in (-1, 1, 3))
-    with mpmath.workdps(40):
-        # d_0 = gamma_1 as the parameters give it (within an ulp of level)
-        measure = 2 * (mpmath.pi - mpmath.acos(-2 * mpmath.re(exact[1])))
+    d = Distortion(cos_amplitude=level + 0.25, sin_amplitude=level - 0.25,
+                   cos_harmonics={3: (0.25, 0.0)}, sin_harmonics={3: (0.25, 0.0)})
+    with mpmath.workdps(50):
+        exact = _gammas(d)
+        assert {k: v for k, v in exact.items() if v != 0} == {1: level, -1: 0.25, 3: 0.25}
+        measure = 2 * (mpmath.pi - mpmath.acos(-2 * mpmath.mpf(level)))
         dc0, rms0 = float(measure / 2), float(mpmath.sqrt(mpmath.pi * measure / 2))
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # the stated bounds are checked to cover, above
+        warnings.simplefilter("ignore")  # stated bounds: the real-axis test above checks them
         dc, rms = float(error_spectrum(d, 4).dc), float(error_metrics(d).rms)
     assert abs(dc - dc0) <= SPECTRUM_TOL
     assert abs(rms - rms0) <= SPECTRUM_TOL

@@ -304,9 +304,11 @@ def _cluster_windows(
 
 def _arc_union(start: float, length: float, other: float, other_length: float
                ) -> tuple[float, float]:
-    """The shorter of the two arcs that cover ``[start, start + length]`` and ``[other, other +
-    other_length]``, one beginning at each start, as ``(start, length)`` (length at most
-    ``2 pi``)."""
+    """The shorter covering arc of two arcs, as ``(start, length)``.
+
+    Of the arcs that cover ``[start, start + length]`` and ``[other, other + other_length]`` and
+    begin at one of the two starts, the shorter (length at most ``2 pi``).
+    """
     from_first = max(length, float(np.mod(other - start, TWO_PI)) + other_length)
     from_other = max(other_length, float(np.mod(start - other, TWO_PI)) + length)
     if from_first <= from_other:
