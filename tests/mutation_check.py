@@ -161,6 +161,19 @@ MUTATIONS: list[tuple[str, str, str, str, str]] = [
 #: Why a row can stay green: the analysis behind each mutation that no test can catch, printed
 #: under the table for the rows that stayed green (keyed by the constant's label).
 NOTES: dict[str, str] = {
+    "theory undecidable passage direction (|Im w'| bound)": (
+        "The bound only decides which passages through the origin are grouped into a cluster "
+        "window (docs/theory.md 6.8); grouping more can only widen the stated bound. On exactly "
+        "real curves (test_cusp_edges: one dip 0.5 .. 1e6 sigma deep, two dips) the computed "
+        "Im w' is rounding noise far below 1 % of the bound, whose drift term (the root angle's "
+        "error times |w''|, about 1e-7 for these dips) dominates, so /100 still groups them; "
+        "where Im w' is above that noise its sign is the true direction and the rule is right "
+        "either way. No case found where /100 moves a result beyond its stated bound."),
+    "_polyroots._rebuild_pairs locality (2x the pair's gap)": (
+        "A guard against a divergent Newton step on p' (p'' near 0), never reached: on the 76 "
+        "re-solved rows with a close pair (tests/test_mutation_edges.py::"
+        "test_resolve_keeps_a_close_pair_exact and its scan) the rebuilt roots moved at most "
+        "0.63x the pair's gap, below the guard's 2x, so x100 changes no result."),
 }
 
 
