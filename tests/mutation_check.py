@@ -169,6 +169,24 @@ NOTES: dict[str, str] = {
         "error times |w''|, about 1e-7 for these dips) dominates, so /100 still groups them; "
         "where Im w' is above that noise its sign is the true direction and the rule is right "
         "either way. No case found where /100 moves a result beyond its stated bound."),
+    "_clusters cluster window bound W S / pi (DC, H_n)": (
+        "A proven bound (docs/theory.md 6.8) far from tight: on 90 scanned contacts and 3- to "
+        "8-fold roots on the circle the true error is 9x to 3e4x below it, and where it is "
+        "closest (a contact of order 8, 2 sigma from the origin: 5.6e-4 rad against 5.1e-3 "
+        "stated) the straddling roots' own bound alone still covers the error, so /100 leaves "
+        "every result covered. Not analysed further (no case found where the window bound is "
+        "the binding term within 100x)."),
+    "_clusters cluster window bound W S^2 / 2 pi (mean square)": (
+        "Stated only where it exceeds the spectrum's bound. Exactly real curves now come out "
+        "exact, a +-pi sign flip leaves eps^2 unchanged, and on the cluster cases the rms error "
+        "lies within the DC/H_n bound, so /100 removes no allowance a test needs; it covers a "
+        "curve whose dip through the origin is undecidable (rms pi sqrt(W / 2 pi) against 0), "
+        "for which no float64 case was constructed."),
+    "_clusters cusp pair test (gap <= 2 radii)": (
+        "Since the window sum is evaluated (D(b) - D(a), not the change of Arg w across an "
+        "assumed-flat window), linking roots up to 200 radii apart only makes windows wider: "
+        "the corrections stay exact and the stated bound grows, so no result becomes wrong. "
+        "(Red before the rewrite, when a wider window took in jumps it did not count.)"),
     "_polyroots._rebuild_pairs locality (2x the pair's gap)": (
         "A guard against a divergent Newton step on p' (p'' near 0), never reached: on the 76 "
         "re-solved rows with a close pair (tests/test_mutation_edges.py::"
