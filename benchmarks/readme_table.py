@@ -53,6 +53,8 @@ RUNS: tuple[tuple[str, tuple[str, ...], str], ...] = (
     ("bench_csv.py", (), "bench_csv"),
     ("bench_unit.py", (), "bench_unit"),
     ("bench_fleet.py", (), "bench_fleet"),
+    ("bench_budget.py", (), "bench_budget"),
+    ("bench_explore.py", (), "bench_explore"),
 )
 #: Table order (by the JSON's ``"benchmark"``); other benchmarks with a JSON file follow in
 #: name order.

@@ -1,5 +1,9 @@
 """A cusp of the curve (``w' = 0``) next to the origin: exact, or warned with a covering bound.
 
+Since the escalation (model/_escalate_spectrum.py, docs/theory.md 6.9) the members float64
+cannot decide are recomputed from their parameters at 40 digits: exact, no warning, down to a
+curve ``~1e-38 S`` from the origin; closer, the float64 values and their warning remain.
+
 Issue 7: DC, harmonics and rms are exact to 1e-9 deg, or a package warning states an
 uncertainty that covers the error.  Near a cusp ``z`` has a near-double root next to the unit
 circle, split by ``delta ~ sqrt(distance)``; the rounding of the coefficients (a few ulps, from
@@ -10,14 +14,22 @@ mpmath oracle (tests/oracle.py): off by at most ``max(1e-9 deg, stated)``.
 
 from __future__ import annotations
 
+import os
 import re
 import warnings
 
+import mpmath
 import numpy as np
 import pytest
 
 from oracle import Oracle
-from quaderr import Distortion, JumpUncertaintyWarning, ParsevalRoundingWarning, error_spectrum
+from quaderr import (
+    Distortion,
+    JumpUncertaintyWarning,
+    ParsevalRoundingWarning,
+    Spectrum,
+    error_spectrum,
+)
 from quaderr.model import _trig, error_metrics
 from quaderr.model._clusters import pair_radius
 from quaderr.model.theory import SPECTRUM_TOL, jump_points
@@ -104,9 +116,11 @@ def _stated(caught: list[warnings.WarningMessage]) -> float:
     return max(found, default=0.0)
 
 
-@pytest.mark.parametrize("name", list(CASES))
-def test_cusp_next_to_the_origin_is_exact_or_warned(name: str) -> None:
-    d = CASES[name]
+def _spectrum_and_warnings(
+    d: Distortion, messages: list[str] | None = None
+) -> tuple[Spectrum, float, float]:
+    """``error_spectrum(d, 8)``, the rms, and the largest bound stated on them (0: none); the
+    JumpUncertaintyWarnings' messages are appended to ``messages``."""
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         spec = error_spectrum(d, 8)
@@ -115,11 +129,81 @@ def test_cusp_next_to_the_origin_is_exact_or_warned(name: str) -> None:
     # states the peaks' uncertainty (up to pi), which says nothing about DC, H_n or the rms.
     stated = _stated([w for w in caught
                       if issubclass(w.category, (JumpUncertaintyWarning, ParsevalRoundingWarning))])
-    dc0, harm0, rms0 = Oracle(d).spectrum(8)
-    off = {"dc": abs(float(spec.dc) - dc0), "rms": abs(rms - rms0),
-           "harmonics": float(np.max(np.abs(spec.harmonics - harm0)))}
-    allowed = max(SPECTRUM_TOL, stated)
-    assert max(off.values()) <= allowed, f"{name}: off by {off}, stated {stated:.3g}"
+    if messages is not None:
+        messages += [str(w.message) for w in caught if w.category is JumpUncertaintyWarning]
+    return spec, rms, stated
+
+
+def _off(d: Distortion, spec: Spectrum, rms: float, reference: Distortion | None = None) -> dict:
+    dc0, harm0, rms0 = Oracle(reference or d).spectrum(8)
+    return {"dc": abs(float(spec.dc) - dc0), "rms": abs(rms - rms0),
+            "harmonics": float(np.max(np.abs(spec.harmonics - harm0)))}
+
+
+@pytest.mark.parametrize("name", list(CASES))
+def test_cusp_next_to_the_origin_is_exact(name: str) -> None:
+    """Each case is recomputed from its parameters at 40 digits (model/_escalate_spectrum.py,
+    docs/theory.md 6.9): exact to 1e-9 deg against the oracle, and no spectrum or rms warning
+    (main before the escalation: off by up to 6.5e-7 rad, warned with 2.5e-8 .. 1.8e-6)."""
+    d = CASES[name]
+    spec, rms, stated = _spectrum_and_warnings(d)
+    off = _off(d, spec, rms)
+    assert stated == 0.0, f"{name}: warned ({stated:.3g} rad)"
+    assert max(off.values()) <= SPECTRUM_TOL, f"{name}: off by {off}"
+
+
+_SCAN = [(c, dist, psi) for c in (1 + 1j, 1j, np.exp(2.5j))
+         for dist, psi in ((2.0, -1.5), (30.0, 0.7), (1e3, 0.0), (1e5, -1.5), (1e6, 0.7))]
+
+
+@pytest.mark.parametrize(("c", "dist", "psi"), _SCAN)
+def test_cusp_scan_is_exact_without_warning(c: complex, dist: float, psi: float) -> None:
+    """Cusps 2 .. 1e6 rounding bounds from the origin in three shapes: float64 alone was off by
+    up to 6.8e-7 rad here (the rms at 2 sigma, 1.8e-7 and 6.8e-7 rad beyond its stated
+    1.3e-7 and 3.3e-7), and warned to ~1e6 sigma; every member whose float64 root bound
+    exceeds ``ESCALATE_FRACTION`` of the promise is recomputed at 40 digits."""
+    d = _cusp(dist, c, 0.5, psi)
+    spec, rms, stated = _spectrum_and_warnings(d)
+    off = _off(d, spec, rms)
+    assert stated == 0.0, f"warned ({stated:.3g} rad)"
+    assert max(off.values()) <= SPECTRUM_TOL, f"off by {off}"
+
+
+def _exact_cusp(k: int) -> Distortion:
+    """``w = 2^-k + i (1 - cos theta)``: a cusp ``2^-k`` from the origin with exactly binary
+    coefficients (phases 0), so that its distance survives any precision of the parameters."""
+    return Distortion(cos_offset=2.0**-k, sin_offset=1.0, cos_amplitude=1.0, sin_amplitude=0.0,
+                      common_cos=-1.0)
+
+
+@pytest.mark.parametrize("k", [60, 100, 120])
+def test_exact_binary_cusp_below_float64_resolution_is_exact(k: int) -> None:
+    """``2^-60 .. 2^-120`` (8.7e-19 .. 7.5e-37) from the origin, far below float64's resolution
+    (float64 puts both roots on the circle): 40 digits decide it."""
+    d = _exact_cusp(k)
+    spec, rms, stated = _spectrum_and_warnings(d)
+    assert stated == 0.0
+    assert max(_off(d, spec, rms).values()) <= SPECTRUM_TOL
+
+
+@pytest.mark.parametrize("k", [125, 130, 200, 1000])
+def test_cusp_closer_than_forty_digits_warns_with_a_covering_bound(k: int) -> None:
+    """Within ``~1e-38 S`` of the origin even 40 digits cannot decide the member (at ``2^-125``
+    they decide it, but the rms bound, 1.1e-11 rad, exceeds half the promise; from ``2^-126`` the
+    sign of ``Re w`` at the tangency, from ``2^-130`` the root pair's sides are undecided): the
+    member keeps its float64 values and a JumpUncertaintyWarning states how close the curve
+    passes and the float64 bound (docs/theory.md 6.8), which covers the error.  Reference: the
+    oracle at ``2^-100``; the spectra of the two differ by ``O(sqrt(2^-100)) ~ 1e-15``, as the
+    curves' errors differ only where ``theta^2 < ~2^-100``."""
+    d = _exact_cusp(k)
+    messages: list[str] = []
+    spec, rms, stated = _spectrum_and_warnings(d, messages)
+    assert messages
+    assert "closer than even extended precision resolves" in messages[0]
+    assert re.search(r"within about [0-9.e-]+ S of the origin", messages[0])
+    off = _off(d, spec, rms, reference=_exact_cusp(100))
+    assert SPECTRUM_TOL < stated < 1e-5
+    assert max(off.values()) <= stated, f"off by {off}, stated {stated:.3g}"
 
 
 def test_straddling_pair_bound_follows_the_split() -> None:
@@ -173,35 +257,157 @@ def test_pair_radius_is_the_worst_move_of_the_pair(t: float) -> None:
     assert float(radius[0, 0]) <= float(worst) * (1 + 1e-6)
 
 
-_PEAK_FAMILY = [(c, dist, psi) for c in (1 + 1j, 1j, np.exp(2.5j)) for dist, psi in
-                ((2.0, -1.5), (5.0, 0.7), (30.0, 0.7), (300.0, 2.0), (1e4, 0.0))]
+_PEAK_FAMILY = [(c, dist, psi) for c in (1 + 1j, 1j, np.exp(2.5j), 0.3 - 1j)
+                for dist in (2.0, 5.0, 30.0, 300.0, 1e4) for psi in (-1.5, 0.7, 2.0)]
+SPACING = float(np.spacing(2 * np.pi))
+# By default one psi per (c, distance), rotating (20 cases, including a sub-ulp jump window);
+# with CI=true (or QUADERR_FULL_EDGES=1) all 60.
+_FULL = os.environ.get("CI") == "true" or os.environ.get("QUADERR_FULL_EDGES") == "1"
+_PEAK_CASES = [case for i, case in enumerate(_PEAK_FAMILY) if _FULL or (i + i // 3 + 1) % 3 == 0]
 
 
-@pytest.mark.parametrize(("c", "dist", "psi"), _PEAK_FAMILY)
-def test_cusp_peak_is_exact_or_warned(c: complex, dist: float, psi: float) -> None:
-    """Issue 7 for the peaks: near a cusp next to the origin the slope ``Im(conj(w) w')`` is below
-    its rounding and the stationary point at the cusp was lost (main: ``cusp 30 sigma, complex
-    offset`` gave the minimum 0.785 for 0.70, peak-to-peak 1.7e-7 rad, with no peak warning).
-    Checked against the mpmath oracle's extrema and ``eps`` at the cusp's angle (``eps`` along
-    ``a + c t^2 / 2`` is monotone in ``t^2``): off by at most ``max(PEAK_TOL, stated)``, the
-    stated uncertainty from a QuaderrWarning other than the jump warning."""
-    mpmath = pytest.importorskip("mpmath")
-    from quaderr._warnings import JumpUncertaintyWarning
+@pytest.mark.parametrize(("c", "dist", "psi"), _PEAK_CASES)
+def test_cusp_peak_is_exact(c: complex, dist: float, psi: float) -> None:
+    """Issue 7 for the peaks: near a cusp next to the origin float64 knows ``eps`` only to
+    ``2 sigma_w / |w|`` and the slope ``Im(conj(w) w')`` is below its rounding (main, before
+    the near-origin candidates: ``cusp 30 sigma, complex offset`` gave the minimum 0.785 for
+    0.70 silently; with them, 55 of 60 of these cases warned "uncertain by up to" 2e-4 ..
+    3.1 rad, and 2 were 1.46 rad off).  The members are recomputed in extended precision
+    (model/_escalate_peaks.py): exact to PEAK_TOL against the mpmath oracle's extrema and
+    ``eps`` at the cusp's angle (``eps`` along ``a + c t^2 / 2`` is monotone in ``t^2``), with
+    no peak warning -- except where the oracle finds jumps next to the origin whose window
+    ``PEAK_TOL |Re w| / |d Im w / d theta|`` (docs/theory.md 6.6) is narrower than the float64
+    spacing of theta: then one warning, giving that width."""
+    from quaderr._warnings import PeakUncertaintyWarning
     from quaderr.model.metrics import PEAK_TOL
 
     d = _cusp(dist, c, 0.5, psi)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         m = error_metrics(d)
-    stated = _stated([w for w in caught if not issubclass(w.category, JumpUncertaintyWarning)])
+    peak_warnings = [str(w.message) for w in caught
+                     if issubclass(w.category, PeakUncertaintyWarning)]
+    oracle = Oracle(d)
+    high, low = oracle.extrema()
+    widest = np.inf
+    with mpmath.workdps(30):
+        if not oracle.crossings:
+            at_cusp = float(oracle.eps(mpmath.mpf(0.5)))
+            high, low = max(high, at_cusp), min(low, at_cusp)
+        else:
+            windows = []
+            for t, _ in oracle.crossings:
+                slope = abs(mpmath.diff(oracle.im_w, t) / mpmath.re(oracle.w(t)))
+                gap = min((abs(t - u) for u, _ in oracle.crossings if u != t), default=mpmath.inf)
+                windows.append(float(min(PEAK_TOL / slope, gap)))
+            widest = max(windows)
+    off = max(abs(float(m.maximum) - high), abs(float(m.minimum) - low),
+              abs(float(m.peak_to_peak) - (high - low)))
+    assert off <= PEAK_TOL, f"off by {off:.3g}"
+    if widest >= SPACING:
+        assert peak_warnings == []
+    else:
+        assert len(peak_warnings) == 1, peak_warnings
+        stated = float(re.search(r"window ([0-9.e+-]+) rad wide", peak_warnings[0]).group(1))
+        assert stated == pytest.approx(widest, rel=0.01)
+
+
+@pytest.mark.parametrize("dist", [1.5e5, 2e5])
+def test_cusp_far_beyond_the_rounding_is_still_exact(dist: float) -> None:
+    """``1.5e5 .. 2e5`` rounding bounds from the origin float64 alone is still off by 4e-8 ..
+    7e-8 rad at the dip (more than PEAK_TOL), while the bound ``2 sigma_w / |w|`` that sends a
+    member to extended precision is 1e-5 .. 1.3e-5 rad (it is a worst case, 200x .. 400x the
+    error seen): such members must be recomputed too."""
+    from quaderr.model.metrics import PEAK_TOL
+
+    d = _cusp(dist, 1 + 1j, 0.5, 0.7)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", JumpUncertaintyWarning)  # the spectrum's (6.8)
+        m = error_metrics(d)
     oracle = Oracle(d)
     high, low = oracle.extrema()
     with mpmath.workdps(30):
-        at_cusp = float(oracle.eps(mpmath.mpf(0.5)))
-    high, low = max(high, at_cusp), min(low, at_cusp)
-    off = max(abs(float(m.maximum) - high), abs(float(m.minimum) - low),
-              abs(float(m.peak_to_peak) - (high - low)))
-    assert off <= max(PEAK_TOL, stated), f"off by {off:.3g}, stated {stated:.3g}"
+        low = min(low, float(oracle.eps(mpmath.mpf(0.5))))
+    assert abs(float(m.maximum) - high) <= PEAK_TOL
+    assert abs(float(m.minimum) - low) <= PEAK_TOL
+
+
+def _cancelling_terms(d: Distortion, common: float) -> Distortion:
+    """The same ``gamma`` (to float64 rounding) built with a common signal ``common`` that the
+    amplitudes cancel in ``gamma_+-1``: the coefficients' rounding is then that of terms ~100x
+    larger than they are (``_extended.coefficient_errors`` counts the terms, not the value)."""
+    g = d.laurent_coefficients()
+    order = d.max_order
+    g1 = g[order + 1] - (1 + 1j) * common / 2
+    gm1 = g[order - 1] - (1 + 1j) * common / 2
+    a, b = g1 + np.conj(gm1), g1 - np.conj(gm1)
+    return Distortion(cos_offset=g[order].real, sin_offset=g[order].imag, cos_amplitude=abs(a),
+                      cos_phase=float(np.angle(a)), sin_amplitude=abs(b),
+                      sin_phase=float(np.angle(b)), common_cos=common)
+
+
+def test_forty_digit_root_radii_cover_the_roots() -> None:
+    """The radius of every 40-digit root of ``u^K z`` (``_extended._roots_and_radii``: the
+    coefficients' rounding, ``_extended.coefficient_errors``, and the residual) covers its
+    distance to the root of the 120-digit coefficients, on cusps 1 .. 1e6 sigma from the origin
+    in random shapes and phases, half with a third harmonic and half with their first-order
+    coefficients built from terms 100x larger (:func:`_cancelling_terms`).  Measured: at most
+    0.032 of the radius (``COEFF_ULPS / 100`` fails here)."""
+    mpmath = pytest.importorskip("mpmath")
+    from quaderr.model import _extended
+
+    rng = np.random.default_rng(1)
+    worst = 0.0
+    for _ in range(16):
+        c = np.exp(1j * rng.uniform(-3, 3)) * rng.uniform(0.5, 2)
+        d = _cusp(10 ** rng.uniform(0, 6), c, rng.uniform(-3, 3), rng.uniform(-3, 3))
+        if rng.uniform() < 0.5:
+            d = Distortion(**{name: getattr(d, name) for name in (
+                "cos_offset", "sin_offset", "cos_amplitude", "sin_amplitude", "cos_phase",
+                "sin_phase")}, cos_harmonics={3: (0.01, rng.uniform(-3, 3))})
+        else:
+            d = _cancelling_terms(d, 100.0)
+        gamma = _extended.laurent_coefficients_mp(d)
+        with mpmath.workdps(40):
+            errors = _extended.coefficient_errors(d, gamma)
+        poly, low = _extended._trim(gamma)
+        roots, radii, _ = _extended._roots_and_radii(poly, errors[low : low + len(poly)], 40)
+        fine, _ = _extended._trim(_extended.laurent_coefficients_mp(d, dps=120))
+        exact = _extended.polynomial_roots_mp(fine, dps=120, init=[complex(r) for r in roots])
+        with mpmath.workdps(120):
+            for r, radius in zip(roots, radii, strict=True):
+                worst = max(worst, float(min(abs(r - x) for x in exact) / radius))
+    assert worst <= 1.0, worst
+
+
+def test_escalated_member_of_a_batch_matches_it_alone() -> None:
+    """In a ``(2, 2)`` batch only the cusp members are recomputed; every member's DC, harmonics
+    and rms equal those of the member alone, and the batch raises no spectrum warning."""
+    from quaderr.model.distortion import SCALAR_FIELDS
+
+    members = [CASES["cusp 3 sigma"], Distortion(cos_offset=0.1, sin_phase=0.02),
+               CASES["cusp 3 sigma at 143 deg"], Distortion(sin_amplitude=0.9)]
+    def stack(values: list) -> np.ndarray:
+        return np.array([float(v) for v in values]).reshape(2, 2)
+
+    fields = {name: stack([getattr(m, name) for m in members]) for name in SCALAR_FIELDS}
+    for kind in ("cos_harmonics", "sin_harmonics"):
+        orders = sorted({k for m in members for k in getattr(m, kind)})
+        fields[kind] = {k: tuple(stack([getattr(m, kind).get(k, (0.0, 0.0))[i] for m in members])
+                                 for i in (0, 1)) for k in orders}
+    batch = Distortion(**fields)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        spec = error_spectrum(batch, 8)
+        metrics = error_metrics(batch)
+    assert not [w for w in caught
+                if issubclass(w.category, (JumpUncertaintyWarning, ParsevalRoundingWarning))]
+    for index, member in zip(np.ndindex(2, 2), members, strict=True):
+        alone, alone_rms, _ = _spectrum_and_warnings(member)
+        assert float(spec.dc[index]) == float(alone.dc)
+        np.testing.assert_array_equal(spec.harmonics[index], alone.harmonics)
+        assert float(metrics.rms[index]) == alone_rms
+        assert float(metrics.dc[index]) == float(alone.dc)
 
 
 @pytest.mark.parametrize("distance", [-1.5, 0.5, 1.5, 10.0, 1e6])

@@ -19,7 +19,7 @@ import pytest
 from edge_population import population
 from oracle import Oracle
 from quaderr import Distortion, angle_error, error_spectrum, exact_error, wrap
-from quaderr._warnings import JumpUncertaintyWarning, QuaderrWarning
+from quaderr._warnings import JumpUncertaintyWarning, PeakUncertaintyWarning, QuaderrWarning
 from quaderr.model import error_metrics
 from quaderr.model.metrics import _parseval_power
 from quaderr.model.theory import factorize, harmonic_components, jump_points
@@ -46,13 +46,14 @@ def _oracle(i: int) -> tuple[Oracle, float, np.ndarray, float, float, float]:
     return o, dc, harm, rms, sup, inf
 
 
-def _run(fn, *args):  # type: ignore[no-untyped-def]
-    """Call fn, collecting QuaderrWarnings (any other warning is an error)."""
+def _run(fn, *args, exclude: type[Warning] | None = None):  # type: ignore[no-untyped-def]
+    """Call fn, collecting QuaderrWarnings (any other warning is an error), but ``exclude``."""
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("error")
         warnings.simplefilter("always", QuaderrWarning)
         out = fn(*args)
-    return out, [str(w.message) for w in caught]
+    return out, [str(w.message) for w in caught
+                 if exclude is None or not issubclass(w.category, exclude)]
 
 
 def _stated(messages: list[str], pattern: str) -> float:
@@ -88,11 +89,10 @@ def test_spectrum_and_rms_match_oracle(i: int) -> None:
     _, dc, harm, rms, _, _ = _oracle(i)
     d = MEMBERS[i][2]
     spec, msgs = _run(error_spectrum, d, N_HARM)
-    metrics, msgs2 = _run(error_metrics, d)
-    # The peak warnings ("peak and peak-to-peak are uncertain by up to ...") say nothing about
-    # DC, H_n or the rms: only the spectrum's and the rms's own bounds are an allowance here.
-    own = [m for m in msgs + msgs2 if "peak and peak-to-peak" not in m]
-    allowed = max(SPEC_TOL, _stated(own, r"uncertain by up to ([0-9.e+-]+) rad"))
+    # The peak warnings (PeakUncertaintyWarning) say nothing about DC, H_n or the rms: only the
+    # spectrum's and the rms's own bounds are an allowance here.
+    metrics, msgs2 = _run(error_metrics, d, exclude=PeakUncertaintyWarning)
+    allowed = max(SPEC_TOL, _stated(msgs + msgs2, r"uncertain by up to ([0-9.e+-]+) rad"))
     assert abs(float(spec.dc) - dc) <= allowed
     assert np.max(np.abs(spec.harmonics - harm)) <= allowed
     assert abs(float(metrics.rms) - rms) <= max(allowed, 1e-14)
@@ -198,22 +198,48 @@ def _rms_and_warnings(d: Distortion) -> tuple[float, list[str]]:
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         rms = float(error_metrics(d).rms)
-    # Next to the circle the pair is also a cusp next to the origin: its (separate) warnings on
-    # the spectrum and on the peaks (the curve passes |w| ~ (1 - radius)^2 from the origin,
-    # where float64 gives eps only to 2 sigma_w / |w|) are not the subject here.
-    return rms, [str(w.message) for w in caught if w.category is not JumpUncertaintyWarning
-                 and "from the origin" not in str(w.message)]
+    # Next to the circle the pair is also a cusp next to the origin: its (separate) warning on
+    # the spectrum is not the subject here.  The peaks there (the curve passes |w| ~
+    # (1 - radius)^2 from the origin, where float64 gives eps only to 2 sigma_w / |w|) come
+    # from extended precision and must not warn either.
+    return rms, [str(w.message) for w in caught if w.category is not JumpUncertaintyWarning]
+
+
+def _count_escalations(monkeypatch: pytest.MonkeyPatch) -> list[int]:
+    """Record every member sent to ``_extended.spectrum_mp`` (the list grows as they are)."""
+    from quaderr.model import _extended
+
+    calls: list[int] = []
+    real = _extended.spectrum_mp
+
+    def spy(d: Distortion, n_harmonics: int, **kwargs: object) -> object:
+        calls.append(n_harmonics)
+        return real(d, n_harmonics, **kwargs)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(_extended, "spectrum_mp", spy)
+    return calls
 
 
 @pytest.mark.parametrize("radius", [0.9, 0.95, 0.97, 0.99, 0.999])
 @pytest.mark.parametrize("lean", [0.0, 1e-12])
-def test_cancelling_root_pair_next_to_the_circle(radius: float, lean: float) -> None:
+def test_cancelling_root_pair_next_to_the_circle(
+    radius: float, lean: float, monkeypatch: pytest.MonkeyPatch
+) -> None:
     # docs/theory.md 6.7: the closed-form Li2 pairs round by ~EPS |c_a c_b| absolutely, which
     # gave an rms of 1.05e-8 rad for the error-free curve at |r| = 0.95.  The rounding bound
     # sends such rows to the direct sum, whose error is first order: exact, no warning.
+    # The Parseval sum of these the float64 path decides itself: none is sent to the
+    # extended-precision escalation for its rms bound (which would hide a loosened rounding
+    # bound or a shortened direct sum behind 40 digits); at |r| = 0.999 the straddling pair's
+    # root bound sends it there (a cusp's trigger, docs/theory.md 6.8), and only that.
+    from quaderr.model._escalate_spectrum import root_rows
+
     d = _cancelling(radius, lean)
+    by_roots = root_rows(jump_points(d).root_uncertainty, SPEC_TOL).size
+    escalated = _count_escalations(monkeypatch)
     rms, messages = _rms_and_warnings(d)
     assert messages == []
+    assert len(escalated) == by_roots
     _, _, exact = Oracle(d).spectrum(1)
     assert abs(rms - exact) <= SPEC_TOL
 
@@ -239,16 +265,127 @@ def test_parseval_rounding_bound_holds_on_cancelling_pairs() -> None:
     assert tightest < 100, tightest
 
 
-def test_cancelling_root_pair_beyond_the_direct_sum_warns() -> None:
-    # |r| = 0.9999: 2^16 direct terms do not reach; the warning states a bound that holds.
-    d = _cancelling(0.9999, 0.0)
+def test_parseval_series_rounding_bound_holds_on_cancelling_pairs() -> None:
+    # The stated rounding of the remainder series (metrics._dilog_remainder, pairs with
+    # DILOG_PAIR < |x_ab| <= DILOG_SERIES) must hold on cancelling root pairs, whose pair terms
+    # cancel while their roundings do not, against the same pair sum in mpmath (40 digits) from
+    # the same float64 bases and weights.  A worst case: 20x .. 7000x the rounding seen (median
+    # 76x), so the bound /100 fails here.
+    import mpmath as mp
+
+    from quaderr.model.metrics import DILOG_PAIR, DILOG_SERIES, DILOG_TERMS, _dilog_remainder
+
+    rng = np.random.default_rng(7)
+    tightest = np.inf
+    with mp.workdps(40):
+        for _ in range(24):
+            d = _cancelling(np.sqrt(rng.uniform(0.6, 0.9)), [0.0, 1e-14, 1e-9][rng.integers(3)])
+            fac = factorize(d)
+            comps = harmonic_components(fac, jump_points(fac))
+            keep = comps.weight[0] != 0
+            c, b = comps.weight[0][keep], comps.base[0][keep]
+            tail, bound, exact = 0.0, 0.0, mp.mpf(0)
+            for i in range(c.size):
+                for j in range(i, c.size):
+                    x = b[i] * np.conj(b[j])
+                    assert abs(x) <= DILOG_SERIES  # the series, not the closed form
+                    if abs(x) <= DILOG_PAIR:
+                        continue
+                    twice, coupling = (2.0 if i < j else 1.0), c[i] * np.conj(c[j])
+                    rest, rounding = _dilog_remainder(np.array([x]))
+                    tail += twice * float((coupling * rest[0]).real)
+                    bound += twice * abs(coupling) * float(rounding[0])
+                    xm = mp.mpc(b[i]) * mp.conj(mp.mpc(b[j]))
+                    r_exact = mp.polylog(2, xm) - mp.fsum(
+                        xm**n / n**2 for n in range(1, DILOG_TERMS + 1))
+                    exact += twice * mp.re(mp.mpc(coupling) * r_exact)
+            off = abs(tail - float(exact))
+            assert off <= bound, (off, bound)
+            tightest = min(tightest, bound / off)
+    assert tightest < 100, tightest
+
+
+def _cancelling_components(
+    radius: float, lean: float
+) -> tuple[np.ndarray, np.ndarray, float]:
+    """Weights, bases (the used ones) and DC of the components of ``_cancelling(radius, lean)``."""
+    fac = factorize(_cancelling(radius, lean))
+    comps = harmonic_components(fac, jump_points(fac))
+    keep = comps.weight[0] != 0
+    return comps.weight[0][keep], comps.base[0][keep], float(comps.dc[0])
+
+
+def test_parseval_head_rounding_bound_holds_on_cancelling_pairs() -> None:
+    # The stated rounding of the first DILOG_TERMS harmonics in _parseval_power,
+    # sqrt(sum_n e_n^2 / n^2) with |e_n| <= (m + 3 n + 2) EPS sum |c_a| |b_a|^n, must hold on
+    # cancelling root pairs (each n H_n cancels to ~0, its rounding does not), against n H_n in
+    # mpmath (40 digits) from the same float64 bases and weights, the float64 sum computed as
+    # _parseval_power does.  A worst case: 45x .. 150x the rounding seen, so /100 fails here.
+    import mpmath as mp
+
+    from quaderr.model.metrics import DILOG_TERMS
+
+    rng = np.random.default_rng(11)
+    tightest = np.inf
+    with mp.workdps(40):
+        for _ in range(12):
+            c, b, _ = _cancelling_components(np.sqrt(rng.uniform(0.6, 0.99)),
+                                             [0.0, 1e-14, 1e-9][rng.integers(3)])
+            cm, bm = [mp.mpc(x) for x in c], [mp.mpc(x) for x in b]
+            err2 = mp.mpf(0)
+            power_n = np.ones_like(b)
+            for n in range(1, DILOG_TERMS + 1):
+                power_n = power_n * b
+                term = c * power_n
+                total = term[0]
+                for j in range(1, term.size):
+                    total += term[j]
+                exact = mp.fsum(ci * bi**n for ci, bi in zip(cm, bm, strict=True))
+                err2 += abs(mp.mpc(total) - exact) ** 2 / n**2
+            _, _, head_error = _parseval_power(c[None], b[None])
+            off = float(mp.sqrt(err2))
+            assert off <= head_error[0], (off, head_error[0])
+            tightest = min(tightest, head_error[0] / off)
+    assert tightest < 100, tightest
+
+
+def test_direct_sum_rounding_bound_holds_on_cancelling_pairs() -> None:
+    # metrics._direct_power's stated bound on the rms (rounding of b^n = exp(n log b) and of the
+    # sums, plus the truncation) must hold on cancelling root pairs against the rms of the same
+    # float64 components in mpmath (40 digits; sum_{a,b} c_a conj(c_b) Li2(b_a conj(b_b))).
+    # A worst case: 23x .. 1e4x the error seen, so the rounding part /100 fails here.
+    import mpmath as mp
+
+    from quaderr.model.metrics import _direct_power
+
+    rng = np.random.default_rng(12)
+    tightest = np.inf
+    with mp.workdps(40):
+        for _ in range(12):
+            c, b, dc = _cancelling_components(np.sqrt(rng.uniform(0.3, 0.95)),
+                                              [0.0, 1e-14, 1e-9][rng.integers(3)])
+            power, bound = _direct_power(c, b, dc, 0.0)
+            cm, bm = [mp.mpc(x) for x in c], [mp.mpc(x) for x in b]
+            pairs = mp.fsum(ci * mp.conj(cj) * mp.polylog(2, bi * mp.conj(bj))
+                            for ci, bi in zip(cm, bm, strict=True)
+                            for cj, bj in zip(cm, bm, strict=True))
+            exact = float(mp.sqrt(mp.mpf(dc) ** 2 + mp.re(pairs) / 2))
+            off = abs(float(np.sqrt(dc * dc + power / 2)) - exact)
+            assert off <= bound, (off, bound)
+            tightest = min(tightest, bound / off)
+    assert tightest < 100, tightest
+
+
+@pytest.mark.parametrize("radius", [0.9999, 0.99999])
+def test_cancelling_root_pair_beyond_the_direct_sum_is_exact(radius: float) -> None:
+    # |r| = 0.9999: 2^16 direct terms do not reach, and the float64 pair sum's bound is 3.75e-9
+    # rad (true error 2.8e-12); such a member is recomputed from its parameters at 40 digits
+    # (docs/theory.md 6.9, model/_escalate_spectrum.py): exact, no warning.
+    d = _cancelling(radius, 0.0)
     rms, messages = _rms_and_warnings(d)
-    assert len(messages) == 1
-    assert "Parseval sum" in messages[0]
-    stated = _stated(messages, r"uncertain by up to ([0-9.e+-]+) rad")
+    assert messages == []
     _, _, exact = Oracle(d).spectrum(1)
-    assert SPEC_TOL < stated < 1e-6
-    assert abs(rms - exact) <= stated
+    assert abs(rms - exact) <= SPEC_TOL
 
 
 def test_tiny_harmonic_keeps_its_phase() -> None:
