@@ -62,6 +62,11 @@ MUTATIONS: list[tuple[str, str, str, str, str]] = [
      "_polyroots.NEGLIGIBLE (dropped end coefficients)", "-> 0 (tightened: nothing dropped)"),
     ("theory.py", r"^ORIGIN_FACTOR = 2.0$", "ORIGIN_FACTOR = 200.0",
      "theory.ORIGIN_FACTOR (through-origin band)", "2 -> 200 (x100)"),
+    ("theory.py", r"<= ORIGIN_FACTOR \* sigma_w\[:, 0\]$", "<= 100 * ORIGIN_FACTOR * sigma_w[:, 0]",
+     "theory curve on the real axis (sum |c_p| <= ORIGIN_FACTOR sigma_w)", "x100"),
+    ("theory.py", r"> ORIGIN_FACTOR \* \(sigma_dw \+ drift\)\)",
+     "> 0.01 * ORIGIN_FACTOR * (sigma_dw + drift))",
+     "theory undecidable passage direction (|Im w'| bound)", "/100"),
     ("theory.py", r"^SPECTRUM_TOL = np.radians\(1e-9\)$", "SPECTRUM_TOL = np.radians(1e-7)",
      "theory.SPECTRUM_TOL (jump-uncertainty warning)", "1e-9 deg -> 1e-7 deg (x100)"),
     ("_polyroots.py", r"steps: int = 2\) -> ComplexArray:\n    \"\"\"A few",
@@ -203,27 +208,64 @@ MUTATIONS: list[tuple[str, str, str, str, str]] = [
     ("_escalate_peaks.py", r"    return 2 \* order \+ 6$", "    return 0.01 * (2 * order + 6)",
      "_escalate_peaks sigma factor 2K + 6 (rounding at dps digits)", "/100"),
     # ------------------------------------------------------------------ _clusters.py
+    ("_polyroots.py", r"abs\(half\) <= 2 \* abs\(a - e\)\):$", "abs(half) <= 200 * abs(a - e)):",
+     "_polyroots._rebuild_pairs locality (2x the pair's gap)", "x100"),
     ("_clusters.py", r"\(np.abs\(modulus - 1.0\) <= radius\)",
      "(np.abs(modulus - 1.0) <= 0.01 * radius)",
      "_clusters roots counted within their radius of the circle", "/100"),
     ("_clusters.py", r"eta = HORNER_FACTOR \* coeffs.shape\[-1\] \* EPS",
      "eta = 0.01 * HORNER_FACTOR * coeffs.shape[-1] * EPS",
      "_clusters root radius (rounding of Q)", "/100"),
-    ("_clusters.py", r"half = 4 \* reach \+", "half = 0.04 * reach +",
+    ("_clusters.py", r"^WINDOW_RADII = 4.0$", "WINDOW_RADII = 0.04",
      "_clusters cusp window (4 radii each side)", "/100"),
-    ("_clusters.py", r"not 4 \* reach \+ abs\(gap\) < 0.1:", "not 4 * reach + abs(gap) < 10.0:",
-     "_clusters cusp window cap (0.1 rad)", "x100"),
+    ("_clusters.py", r"bound\[b\] \+= width \* spread / np.pi$",
+     "bound[b] += width * spread / (100 * np.pi)",
+     "_clusters cluster window bound W S / pi (DC, H_n)", "/100"),
+    ("_clusters.py", r"square\[b\] \+= width \* spread\*\*2 / TWO_PI$",
+     "square[b] += width * spread**2 / (100 * TWO_PI)",
+     "_clusters cluster window bound W S^2 / 2 pi (mean square)", "/100"),
     ("_clusters.py", r"            ratio <= 1.0,\n", "            ratio <= 100.0,\n",
      "_clusters near-pair switch eta <= h^2", "x100"),
     ("_clusters.py", r"            ratio <= 1.0,\n", "            ratio <= 0.01,\n",
      "_clusters near-pair switch eta <= h^2", "/100"),
-    ("_clusters.py", r"not abs\(gap\) <= 2 \* reach", "not abs(gap) <= 200 * reach",
+    ("_clusters.py", r"link = gap <= 2 \* np.maximum", "link = gap <= 200 * np.maximum",
      "_clusters cusp pair test (gap <= 2 radii)", "x100"),
 ]
 
 #: Why a row can stay green: the analysis behind each mutation that no test can catch, printed
 #: under the table for the rows that stayed green (keyed by the constant's label).
 NOTES: dict[str, str] = {
+    "theory undecidable passage direction (|Im w'| bound)": (
+        "The bound only decides which passages through the origin are grouped into a cluster "
+        "window (docs/theory.md 6.8); grouping more can only widen the stated bound. On exactly "
+        "real curves (test_cusp_edges: one dip 0.5 .. 1e6 sigma deep, two dips) the computed "
+        "Im w' is rounding noise far below 1 % of the bound, whose drift term (the root angle's "
+        "error times |w''|, about 1e-7 for these dips) dominates, so /100 still groups them; "
+        "where Im w' is above that noise its sign is the true direction and the rule is right "
+        "either way. No case found where /100 moves a result beyond its stated bound."),
+    "_clusters cluster window bound W S / pi (DC, H_n)": (
+        "A proven bound (docs/theory.md 6.8) far from tight: on 90 scanned contacts and 3- to "
+        "8-fold roots on the circle the true error is 9x to 3e4x below it, and where it is "
+        "closest (a contact of order 8, 2 sigma from the origin: 5.6e-4 rad against 5.1e-3 "
+        "stated) the straddling roots' own bound alone still covers the error, so /100 leaves "
+        "every result covered. Not analysed further (no case found where the window bound is "
+        "the binding term within 100x)."),
+    "_clusters cluster window bound W S^2 / 2 pi (mean square)": (
+        "Stated only where it exceeds the spectrum's bound. Exactly real curves now come out "
+        "exact, a +-pi sign flip leaves eps^2 unchanged, and on the cluster cases the rms error "
+        "lies within the DC/H_n bound, so /100 removes no allowance a test needs; it covers a "
+        "curve whose dip through the origin is undecidable (rms pi sqrt(W / 2 pi) against 0), "
+        "for which no float64 case was constructed."),
+    "_clusters cusp pair test (gap <= 2 radii)": (
+        "Since the window sum is evaluated (D(b) - D(a), not the change of Arg w across an "
+        "assumed-flat window), linking roots up to 200 radii apart only makes windows wider: "
+        "the corrections stay exact and the stated bound grows, so no result becomes wrong. "
+        "(Red before the rewrite, when a wider window took in jumps it did not count.)"),
+    "_polyroots._rebuild_pairs locality (2x the pair's gap)": (
+        "A guard against a divergent Newton step on p' (p'' near 0), never reached: on the 76 "
+        "re-solved rows with a close pair (tests/test_mutation_edges.py::"
+        "test_resolve_keeps_a_close_pair_exact and its scan) the rebuilt roots moved at most "
+        "0.63x the pair's gap, below the guard's 2x, so x100 changes no result."),
     "_near_origin eps uncertainty 2 sigma_w / |w| (peak warning)": (
         "Since the extended-precision path (model/_escalate_peaks.py) this bound only sends a "
         "member there; it is a worst case, 200x .. 400x the float64 error measured at the dip "
@@ -267,24 +309,6 @@ NOTES: dict[str, str] = {
         "grows by at most 0.5% and still covers the result (tests/test_edges.py::"
         "test_parseval_series_rounding_bound_holds_on_cancelling_pairs checks it, 20x to spare; "
         "the row with the bound itself /100 is red). No result moves beyond its stated bound."),
-    "_clusters cusp window cap (0.1 rad)": (
-        "Reached only by a pair radius of about 0.025 rad or more (a root of multiplicity 4+ on "
-        "the circle, i.e. a curve through the origin with a flat contact), where the stated "
-        "uncertainty is then 0.09-131 rad: no result it can move is checkable against the "
-        "stated bound. Scanned against the oracle with and without the cap: w = a + c(1 - cos "
-        "theta)^k, k = 4..8, a = 0.1..2 sigma; Q with a 2-, 4- or 6-fold root at u = 1 plus "
-        "simple on-circle roots 0.06-0.2 rad away: the mutation never turned a correct result "
-        "into a wrong one (tests/test_cusp_edges.py keeps two of these cases). Kept as a guard "
-        "that the window takes in no other jump."),
-    "_clusters cusp window (4 radii each side)": (
-        "Made moot by the 40-digit escalation (docs/theory.md 6.9): every member whose float64 "
-        "cusp correction it shapes (two roots put on the circle within each other's radius) has "
-        "a float64 root bound far over the promise and is recomputed from its parameters, its "
-        "float64 DC and rms replaced. It still shapes the float64 fallback of members the 40 "
-        "digits cannot decide (a curve within ~1e-38 S of the origin, i.e. exactly cancelling "
-        "parameters); on the four such cases tested (w = 2^-k + i(1 - cos theta), k = 125, 130, "
-        "200, 1000) the result stays within its stated bound (7.4e-7 rad) with the mutation too. "
-        "Red before the escalation (tests/test_cusp_edges.py)."),
     "_extended.PARSEVAL_ULPS (Li2 sum rounding at 40 digits)": (
         "The 40-digit Parseval sum's rounding, 32 ulps (2^-136) of (sum |c_a|)^2 pi^2/6, moves "
         "the rms by at most its square root, ~1e-19 rad for weights of order 10: 8 orders of "

@@ -48,6 +48,21 @@ def _cusp(distance: float, c: complex, theta0: float, psi: float = 0.0) -> Disto
     return Distortion.from_laurent(gamma)
 
 
+def _flat(k: int, distance: float, c: complex, theta0: float) -> Distortion:
+    """``w = a + c (1 - cos(theta - theta0))^k``, ``a = distance sigma_w``: a contact of order
+    ``2k`` with the origin, so ``z`` has a ``2k``-fold root near ``e^{i theta0}`` that the rounding
+    spreads over ``~EPS^(1/2k)`` rad."""
+    half = np.array([1.0])
+    for _ in range(k):
+        half = np.convolve(half, [-0.5, 1.0, -0.5])  # 1 - (v + 1/v)/2, v = u e^{-i theta0}
+    gamma = np.zeros(2 * k + 3, complex)  # z = u w: powers -k + 1 .. k + 1 of K = k + 1
+    gamma[1 : 2 * k + 2] = c * half * np.exp(-1j * theta0) ** np.arange(-k, k + 1)
+    gamma = np.roll(gamma, 1)
+    sigma = float(_trig.error_bound(Distortion.from_laurent(gamma).laurent_coefficients()[None])[0])
+    gamma[k + 2] += distance * sigma
+    return Distortion.from_laurent(gamma)
+
+
 def _pair(delta: float, split: float, theta0: float, extra: tuple[complex, ...]) -> Distortion:
     """``z`` with roots ``e^{i theta0} (1 - delta)(1 -+ split)`` and ``extra`` (a near-double
     root near the circle from offsets, amplitudes and harmonics rather than a built cusp)."""
@@ -81,6 +96,17 @@ CASES = {
     "four-fold root on the circle": _pair(0.0, 0.0, 0.0, (1.0, 1.0, *_FAR)),
     "four-fold root and a root 0.06 rad off": _pair(0.0, 0.0, 0.0, (1.0, 1.0, np.exp(0.06j),
                                                                      *_FAR, 3.0 - 1j)),
+    # Clusters of three or more roots on the circle (the rounding spreads a k-fold root over
+    # ~EPS^(1/k) rad): before, each was handled as pairs or, past a 0.1 rad window cap, by the
+    # direction rule on rounding noise.  Main: DC 3.76 rad off, stated 0.0078 (three-fold); DC
+    # 3.8 off, stated 3.15 (six-fold, issue 7's exact-boundary case); DC 3.09 off, stated 2.95
+    # (contact of order 8).  Now within 2.4e-5, 0.048 and 0.052 rad; the flat contact 2 sigma
+    # away is 5.6e-4 off with 5.1e-3 stated, nearly all of it the window bound.
+    "three-fold root on the circle": _pair(0.0, 0.0, 0.0, (1.0, *_FAR, 3.0 - 1j)),
+    "six-fold root and a root 0.06 rad off": _pair(0.0, 0.0, 0.0, (1.0,) * 4 + (
+        np.exp(0.06j), *_FAR, 3.0 - 1j)),
+    "contact of order 8 at 143 deg": _flat(4, 0.5, np.exp(2.5j), 2.0),
+    "contact of order 8, 2 sigma": _flat(4, 2.0, 1 + 1j, 0.0),
 }
 
 
@@ -382,3 +408,127 @@ def test_escalated_member_of_a_batch_matches_it_alone() -> None:
         np.testing.assert_array_equal(spec.harmonics[index], alone.harmonics)
         assert float(metrics.rms[index]) == alone_rms
         assert float(metrics.dc[index]) == float(alone.dc)
+
+
+@pytest.mark.parametrize("distance", [-1.5, 0.5, 1.5, 10.0, 1e6])
+def test_curve_on_the_real_axis_is_exact_or_warned(distance: float) -> None:
+    """``w = 1 - a + cos(theta)`` with every ``gamma`` real, so ``Im w = 0`` exactly: ``eps`` is
+    ``pi`` (``Arg(-1)``) on the dip ``|theta - pi| < s``, ``cos s = 1 - a``, and 0 elsewhere, so
+    ``C0 = s``, ``H_n = 2i (-1)^n sin(n s)/n`` and ``rms = sqrt(pi s)`` (in mpmath from the float
+    parameters).  ``a = distance sigma_w``: 1.5 rounding bounds is issue 7's exact-boundary case.
+    Main: the noise of ``Im w`` gave crossings and the sign of ``Arg w'`` at the passages, rms
+    5.4e-4 .. 7.2e-4 rad off within 2 sigma (stated 5e-7), DC 3.3e-7 off at 1.5 sigma (stated
+    1.4e-7), DC 3.1 and rms 3.6 off at 1e6 sigma (stated 1.6e-10).  Now exact to 1e-12; the
+    stated bound (a curve just off the axis could turn the dip's sign) is 2e-3 .. 0.09 rad."""
+    mpmath = pytest.importorskip("mpmath")
+    sigma = float(_trig.error_bound(Distortion.from_laurent(
+        np.array([0, 0, 0.5, 1.0, 0.5], complex)).laurent_coefficients()[None])[0])
+    d = Distortion.from_laurent(np.array([0, 0, 0.5, 1.0 - distance * sigma, 0.5], complex))
+    g = d.laurent_coefficients()
+    assert np.all(g.imag == 0)
+    assert g[2] == g[4] == 0.5
+    with mpmath.workdps(40):
+        # gamma_1 = (A_c + A_s) / 2 = 1 - a (phases and common signals 0)
+        a = 1 - (mpmath.mpf(float(d.cos_amplitude)) + mpmath.mpf(float(d.sin_amplitude))) / 2
+        s = mpmath.pi - mpmath.acos(a - 1) if a > 0 else mpmath.mpf(0)
+        dc0, rms0 = float(s), float(mpmath.sqrt(mpmath.pi * s))
+        harm0 = np.array([complex(2j * (-1) ** n * mpmath.sin(n * s) / n) for n in range(1, 9)])
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        spec = error_spectrum(d, 8)
+        rms = float(error_metrics(d).rms)
+    stated = _stated([w for w in caught
+                      if issubclass(w.category, (JumpUncertaintyWarning, ParsevalRoundingWarning))])
+    off = {"dc": abs(float(spec.dc) - dc0), "rms": abs(rms - rms0),
+           "harmonics": float(np.max(np.abs(spec.harmonics - harm0)))}
+    assert max(off.values()) <= max(SPECTRUM_TOL, stated), f"off by {off}, stated {stated:.3g}"
+
+
+@pytest.mark.parametrize(("modulus", "angle", "extra"), [
+    (0.99, 0.4, (-1.5, 0.3)),
+    (0.999, 2.0, (-1.2 + 0.5j, 0.2j)),
+    (0.9999, 0.4, (2.0j, -0.5, 0.1, 3.0)),
+    (0.9999, 2.0, (-1.2 + 0.5j, 0.2j)),
+])
+def test_cancelling_pair_with_a_jump_matches_the_oracle(
+    modulus: float, angle: float, extra: tuple[complex, ...]
+) -> None:
+    """A cancelling root pair ``r, 1/conj(r)`` next to the circle (the curve passes about
+    ``(1 - |r|)^2`` from the origin) together with a crossing of the negative real axis (the
+    ``extra`` roots give one), the case that docs/theory.md 6.7 leaves to a warning.  Against the
+    mpmath oracle: DC, H_1..H_8 and rms off by at most ``max(SPECTRUM_TOL, stated)``, the
+    extremes by at most PEAK_TOL.  Measured: <= 2.8e-13 rad up to ``|r| = 0.999`` with no warning
+    of the spectrum; at 0.9999 4.3e-11 rad with 4.3e-10 .. 6.3e-10 stated (the straddling pair's
+    ``root_uncertainty``); extremes exact."""
+    from quaderr.model.metrics import PEAK_TOL
+
+    r = modulus * np.exp(1j * angle)
+    d = Distortion.from_laurent(np.poly([r, 1 / np.conj(r), *extra])[::-1] * (0.8 * np.exp(0.3j)))
+    assert int(np.sum(np.isfinite(jump_points(d).angle) & ~jump_points(d).through_origin)) == 1
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        spec = error_spectrum(d, 8)
+    # DC and harmonics against the spectrum's own bound only (the rms's Parseval bound, 3.75e-9
+    # at |r| = 0.9999, says nothing about them).
+    stated_spectrum = _stated(caught)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        m = error_metrics(d)
+    stated_rms = _stated([w for w in caught
+                          if issubclass(w.category, (JumpUncertaintyWarning,
+                                                     ParsevalRoundingWarning))])
+    oracle = Oracle(d)
+    dc0, harm0, rms0 = oracle.spectrum(8)
+    off = max(abs(float(spec.dc) - dc0), float(np.max(np.abs(spec.harmonics - harm0))))
+    assert off <= max(SPECTRUM_TOL, stated_spectrum), f"off by {off:.3g}, {stated_spectrum:.3g}"
+    off_rms = abs(float(m.rms) - rms0)
+    assert off_rms <= max(SPECTRUM_TOL, stated_rms), f"rms off by {off_rms:.3g}, {stated_rms:.3g}"
+    high, low = oracle.extrema()
+    assert abs(float(m.maximum) - high) <= PEAK_TOL
+    assert abs(float(m.minimum) - low) <= PEAK_TOL
+
+
+@pytest.mark.parametrize("tilt", [1e-13, -3e-12])
+def test_curve_just_off_the_real_axis_keeps_its_crossings(tilt: float) -> None:
+    """``w = -1 + cos(theta)/2 + i tilt sin(theta)``: far from the origin, within ``1e-13`` of the
+    real axis, but not on it beyond rounding (``sum |c_p| = |tilt|`` against ``2 sigma_w =
+    2e-14``), so its two crossings (``theta = 0, pi``, jumps of ``2 pi``) are real and
+    ``eps ~ +-pi`` flips between the halves of the turn.  Against the oracle: exact.  Taken for
+    a curve on the axis (the bound of ``crossing_points`` 100x looser) its crossings would be
+    dropped and the DC pi off."""
+    gamma = np.array([0, 0, 0.25 - tilt / 2, -1.0, 0.25 + tilt / 2], complex)
+    d = Distortion.from_laurent(gamma)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        spec = error_spectrum(d, 8)
+        rms = float(error_metrics(d).rms)
+    dc0, harm0, rms0 = Oracle(d).spectrum(8)
+    off = max(abs(float(spec.dc) - dc0), abs(rms - rms0),
+              float(np.max(np.abs(spec.harmonics - harm0))))
+    assert off <= SPECTRUM_TOL, f"off by {off:.3g}"
+
+
+@pytest.mark.parametrize("level", [0.3125, 0.4375])
+def test_real_curve_with_two_dips_is_exact(level: float) -> None:
+    """``w = level + cos(2 theta)/2``: ``Cos = (level + 1/4) cos t + cos(3t)/4``, ``Sin = (level -
+    1/4) sin t + sin(3t)/4``, every ``gamma`` real and ``d_2 = d_-2`` exactly (checked in mpmath
+    at 50 digits from the float parameters; ``Distortion.from_laurent`` would leave ``d_2 - d_-2
+    = 3e-17``, a curve just off the axis).  ``eps = pi`` on the measure ``M = 2 (pi - acos(-2
+    level))`` where ``w < 0``, so ``C0 = M / 2`` and ``rms = sqrt(pi M / 2)``.  Main: DC 1.79 and
+    4.46 rad off, no spectrum warning; now exact to 2.2e-15, with the bound for a curve just off
+    the axis stated (9.2 and 4.7 rad)."""
+    mpmath = pytest.importorskip("mpmath")
+    from oracle import _gammas
+
+    d = Distortion(cos_amplitude=level + 0.25, sin_amplitude=level - 0.25,
+                   cos_harmonics={3: (0.25, 0.0)}, sin_harmonics={3: (0.25, 0.0)})
+    with mpmath.workdps(50):
+        exact = _gammas(d)
+        assert {k: v for k, v in exact.items() if v != 0} == {1: level, -1: 0.25, 3: 0.25}
+        measure = 2 * (mpmath.pi - mpmath.acos(-2 * mpmath.mpf(level)))
+        dc0, rms0 = float(measure / 2), float(mpmath.sqrt(mpmath.pi * measure / 2))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # stated bounds: the real-axis test above checks them
+        dc, rms = float(error_spectrum(d, 4).dc), float(error_metrics(d).rms)
+    assert abs(dc - dc0) <= SPECTRUM_TOL
+    assert abs(rms - rms0) <= SPECTRUM_TOL

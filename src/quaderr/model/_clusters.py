@@ -7,6 +7,8 @@ circle, and the radius of each root that it rests on.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -18,6 +20,12 @@ FloatArray = NDArray[np.float64]
 ComplexArray = NDArray[np.complex128]
 
 TWO_PI = 2.0 * np.pi
+#: A cluster's window reaches this many of its largest radii (:func:`pair_radius`) beyond its
+#: outer roots: there ``|w|`` is some ``4^2 = 16`` rounding bounds (``w ~ c t^2`` next to a
+#: cusp), so ``eps`` at the ends is known to ``asin(1/16)`` and the window sum ``D(b) - D(a)``
+#: rounds to the right multiple of ``2 pi``.  100x less puts the ends inside the rounding
+#: (tests/test_cusp_edges.py: a pair within rounding of the origin gets a 2 pi error).
+WINDOW_RADII = 4.0
 
 
 def straddle_uncertainty(
@@ -122,57 +130,235 @@ def cusp_corrections(
     lead: ComplexArray,
     zero_roots: NDArray[np.int64],
     on_circle: NDArray[np.bool_],
+    inside: NDArray[np.bool_],
+    outside: NDArray[np.bool_],
+    winding: NDArray[np.int64],
     theta0: FloatArray,
+    undecided: NDArray[np.bool_],
+    band: FloatArray,
     cross_angle: FloatArray,
     cross_size: FloatArray,
     origin_size: FloatArray,
-) -> None:
+) -> tuple[FloatArray, FloatArray]:
     """Jump corrections of a cusp within rounding of the origin, in place in ``origin_size``.
 
-    Two roots put on the circle within each other's radius (:func:`pair_radius`) are a cusp
-    of the curve at the origin: ``w'`` is rounding noise there, so the direction rule of
-    :func:`quaderr.model.theory.jump_points` can give both the same correction, a +-2 pi error
-    on the whole circle.
-    Instead the pair's total is fixed by the error itself at the ends of a window of four radii
-    on either side, where ``|w|`` is some 16 rounding bounds: the jumps inside the window (the
-    lift's ``+pi`` per root, the pair's correction, the crossings kept in it) add up to the
-    change of ``eps`` across it, to a multiple of ``2 pi`` (the lift's own change over the
-    window is ``O(window)``).  The net jump goes to the first root of the pair (correction
-    ``total - pi - kept``), none to the other (correction ``-pi``): where in the window it sits
-    moves the spectrum by less than the window, which ``root_uncertainty`` covers
-    (docs/theory.md 6.8).
+    Roots put on the circle within each other's reach (:func:`pair_radius`) are a cusp of the
+    curve at the origin, or a flatter contact (a root of multiplicity 3+ spread by the
+    rounding): ``w'`` is rounding noise there, so the direction rule of
+    :func:`quaderr.model.theory.jump_points` can give them wrong corrections, a +-2 pi error on
+    the whole circle.  Instead each cluster (:func:`_cluster_windows`) gets its total fixed by
+    the error itself at the ends ``a < b`` of its window, four radii beyond its outer roots,
+    where ``|w|`` is some 16 rounding bounds: ``D = eps - L`` (``L`` the continuous lift of
+    docs/theory.md 3.3, with its ``+pi`` at each root on the circle) is a step function whose
+    steps are the jump corrections and the crossings, so their sum over the window is
+    ``D(b) - D(a)``, a multiple of ``2 pi`` (both ``eps`` and ``L`` evaluated, not assumed
+    small: the window may be of any width up to the whole circle, and every root on the circle
+    inside it is a member).  The net jump goes to the member nearest the window's middle, none
+    to the others (correction ``-pi``): where in the window it sits, and what the curve does
+    inside it, moves the spectrum by at most ``W S / pi`` (``S`` of :func:`_window_bound`),
+    returned per row (shape ``(B,)``, 0 where no cluster) and added to ``root_uncertainty``; the
+    second array bounds the move of the mean square, ``sum W S^2 / 2 pi`` (``|eps^2 - eps'^2| <=
+    |eps - eps'| |eps + eps'| <= S^2``), for the rms (docs/theory.md 6.8).  ``undecided`` marks
+    the passages whose direction ``Arg w'`` is within rounding of the real axis (a curve running
+    along it, e.g. ``Im w = 0``): two such neighbours form a cluster whatever their gap where the
+    curve half-way lies on the negative real axis within ``band`` (``ORIGIN_FACTOR sigma_w``).
     """
+    bound = np.zeros(gamma.shape[0])
+    square = np.zeros(gamma.shape[0])
     rows = np.flatnonzero(np.sum(on_circle, axis=-1) >= 2)
     if rows.size == 0:
-        return
+        return bound, square
     order = (gamma.shape[-1] - 1) // 2
-    radius, partner = pair_radius(
+    radius, _ = pair_radius(
         gamma[rows] / np.max(np.abs(gamma[rows]), axis=-1, keepdims=True),
         roots[rows], lead[rows], zero_roots[rows],
     )
     powers = np.arange(gamma.shape[-1]) - (order + 1)  # w = sum_j gamma_j u^(j - K - 1)
     for row_index, b in enumerate(rows):
-        for j in np.flatnonzero(on_circle[b]):
-            k = int(partner[row_index, j])
-            if k <= j or not on_circle[b, k] or int(partner[row_index, k]) != j:
-                continue
-            reach = max(radius[row_index, j], radius[row_index, k])
-            gap = float(np.angle(np.exp(1j * (theta0[b, k] - theta0[b, j]))))
-            # Only a local pair: a window over 0.1 rad would take in the curve's other jumps
-            # (the radius of a cusp within rounding of the origin is ~1e-7).
-            # The rounding can merge the pair (a cusp) iff each root can move half the gap.
-            if not abs(gap) <= 2 * reach or not 4 * reach + abs(gap) < 0.1:
-                continue
-            mid = theta0[b, j] + gap / 2
-            half = 4 * reach + abs(gap) / 2
-            ends = np.exp(1j * np.array([mid - half, mid + half]))
-            w_ends = np.sum(gamma[b] * ends[:, None] ** powers, axis=-1)
-            change = float(np.angle(w_ends[1]) - np.angle(w_ends[0]))
-            offset = np.angle(np.exp(1j * (cross_angle[b] - mid)))
-            kept = np.isfinite(cross_angle[b]) & (np.abs(offset) < half)
-            total = TWO_PI * np.round(change / TWO_PI)
-            # Net jumps (lift + correction): the whole change at root j, none at root k, so
-            # the pair leaves no +-pi rectangle between its two angles (it cost the rms
-            # pi sqrt(gap / 2 pi), 7e-5 rad for an error-free curve through the origin).
-            origin_size[b, j] = total - np.pi - float(np.sum(cross_size[b][kept]))
-            origin_size[b, k] = -np.pi
+        members_all = np.flatnonzero(on_circle[b])
+        def negative(a: float, c: float, row: int = int(b)) -> bool:
+            # On the negative real axis within rounding (band: the through-origin band of |w|)
+            middle = np.sum(gamma[row] * np.exp(0.5j * (a + c)) ** powers)
+            return bool(middle.real < 0 and abs(middle.imag) <= band[row])
+
+        for members, low, high in _cluster_windows(theta0[b, members_all],
+                                                   radius[row_index, members_all],
+                                                   undecided[b, members_all], negative):
+            idx = members_all[members]
+            ends = np.array([low, high])
+            w_ends = np.sum(gamma[b] * np.exp(1j * ends)[:, None] ** powers, axis=-1)
+            lift = _lift(roots[b], inside[b], outside[b], float(winding[b]), ends)
+            steps = float(np.angle(w_ends[1]) - np.angle(w_ends[0]) - (lift[1] - lift[0]))
+            offset = np.mod(cross_angle[b] - low, TWO_PI)
+            kept = np.isfinite(cross_angle[b]) & (offset < high - low)
+            kept_sum = float(np.sum(cross_size[b][kept]))
+            mid = (low + high) / 2
+            angles = low + np.mod(theta0[b, idx] - low, TWO_PI)
+            centre = idx[int(np.argmin(np.abs(angles - mid)))]
+            total = TWO_PI * np.round(steps / TWO_PI)
+            # Passages along the real axis keep the corrections of their direction rule (exact
+            # for a real curve) where those sum to D(b) - D(a); the bound below covers a curve
+            # just off the axis.
+            keep = bool(np.all(undecided[b, idx])) and abs(
+                float(np.sum(origin_size[b, idx])) - (total - kept_sum)) < np.pi
+            if not keep:
+                # Corrections: -pi at every member but the centre (net jump 0: no +-pi
+                # rectangle between two angles, which cost an error-free curve through the
+                # origin 7e-5 rad of rms), and at the centre whatever makes the steps in the
+                # window sum to D(b) - D(a).
+                origin_size[b, idx] = -np.pi
+                origin_size[b, centre] = total - kept_sum + (idx.size - 1) * np.pi
+            width = high - low
+            spread = _window_bound(
+                width, float(np.sum(np.abs(origin_size[b, idx] + np.pi)))
+                + float(np.sum(np.abs(cross_size[b][kept]))),
+                roots[b], inside[b], outside[b], on_circle[b], float(winding[b]))
+            bound[b] += width * spread / np.pi
+            square[b] += width * spread**2 / TWO_PI
+    return bound, square
+
+
+def _cluster_windows(
+    angle: FloatArray,
+    radius: FloatArray,
+    undecided: NDArray[np.bool_],
+    negative: Callable[[float, float], bool],
+) -> list[tuple[NDArray[np.int64], float, float]]:
+    """Clusters of roots on the circle and their windows ``[low, high]`` (``high - low <= 2 pi``).
+
+    Two neighbours in angle are linked when the rounding can merge them (their gap at most twice
+    the larger radius: each can move half of it) or when the directions of both are undecidable
+    (``undecided``) and the curve runs along the negative real axis between them
+    (``negative(a, b)``: ``Re w < 0`` half-way), where the sign of ``eps = +-pi`` rests on
+    rounding.  A run of linked gaps is a cluster; its window reaches four of its largest radii
+    beyond its outer members.  Every root on the circle inside a window joins its cluster and
+    overlapping windows merge (repeated until stable), so that no jump inside a window is left
+    out of its sum.  Returns the members (indices into ``angle``) of clusters of two or more
+    roots.
+    """
+    n = angle.size
+    if n < 2:
+        return []
+    order = np.argsort(np.mod(angle, TWO_PI))
+    t = np.mod(angle, TWO_PI)[order]
+    r = radius[order]
+    flat = undecided[order]
+    following = np.roll(np.arange(n), -1)
+    gap = np.diff(np.append(t, t[0] + TWO_PI))  # gap i -> i + 1; the last one wraps
+    link = gap <= 2 * np.maximum(r, r[following])
+    for i in range(n):
+        k = int(following[i])
+        if not link[i] and flat[i] and flat[k]:
+            link[i] = negative(float(t[i]), float(t[i] + gap[i]))
+    # Arcs: [start, start + length] with their members; runs of linked gaps first.
+    arcs: list[tuple[float, float, set[int]]] = []
+    if np.all(link):
+        arcs.append((float(t[0]), TWO_PI, set(range(n))))
+    else:
+        first = int(np.flatnonzero(~link)[0]) + 1  # a run never starts inside a linked gap
+        i = 0
+        while i < n:
+            a = (first + i) % n
+            members, length = {a}, 0.0
+            while link[(first + i) % n] and i < n - 1:
+                length += float(gap[(first + i) % n])
+                i += 1
+                members.add((first + i) % n)
+            i += 1
+            arcs.append((float(t[a]), length, members))
+    changed = True
+    while changed:
+        changed = False
+        grown: list[tuple[float, float, set[int]]] = []
+        for start, length, members in arcs:
+            reach = WINDOW_RADII * float(np.max(r[list(members)]))
+            low, width = start - reach, min(length + 2 * reach, TWO_PI)
+            for k in range(n):  # roots inside the window join
+                offset = float(np.mod(t[k] - low, TWO_PI))
+                if k not in members and offset < width and len(members) > 1:
+                    members = members | {k}
+                    start, length = _arc_union(start, length, float(t[k]), 0.0)
+                    changed = True
+            merged = False
+            for index, (other_start, other_length, other_members) in enumerate(grown):
+                if len(members) > 1 and len(other_members) > 1 and _windows_meet(
+                        start, length, reach, other_start, other_length,
+                        WINDOW_RADII * float(np.max(r[list(other_members)]))):
+                    grown[index] = (*_arc_union(other_start, other_length, start, length),
+                                    other_members | members)
+                    merged = changed = True
+                    break
+            if not merged:
+                grown.append((start, length, members))
+        arcs = grown
+    out = []
+    for start, length, members in arcs:
+        if len(members) < 2:
+            continue
+        reach = WINDOW_RADII * float(np.max(r[list(members)]))
+        low = start - reach
+        picked = np.array(sorted(members), dtype=np.int64)
+        out.append((order[picked].astype(np.int64), low, low + min(length + 2 * reach, TWO_PI)))
+    return out
+
+
+def _arc_union(start: float, length: float, other: float, other_length: float
+               ) -> tuple[float, float]:
+    """The shorter covering arc of two arcs, as ``(start, length)``.
+
+    Of the arcs that cover ``[start, start + length]`` and ``[other, other + other_length]`` and
+    begin at one of the two starts, the shorter (length at most ``2 pi``).
+    """
+    from_first = max(length, float(np.mod(other - start, TWO_PI)) + other_length)
+    from_other = max(other_length, float(np.mod(start - other, TWO_PI)) + length)
+    if from_first <= from_other:
+        return start, min(from_first, TWO_PI)
+    return other, min(from_other, TWO_PI)
+
+
+def _windows_meet(start: float, length: float, reach: float, other: float, other_length: float,
+                  other_reach: float) -> bool:
+    """Whether the windows of two arcs (each widened by its reach on both sides) overlap."""
+    low, width = start - reach, length + 2 * reach
+    other_low, other_width = other - other_reach, other_length + 2 * other_reach
+    return bool(np.mod(other_low - low, TWO_PI) < width
+                or np.mod(low - other_low, TWO_PI) < other_width)
+
+
+def _lift(
+    roots: ComplexArray, inside: NDArray[np.bool_], outside: NDArray[np.bool_], winding: float,
+    theta: FloatArray,
+) -> FloatArray:
+    """The lift ``-m theta + g(theta)`` of docs/theory.md 3.3 (without ``K_c``) at ``theta``."""
+    rho = np.where(inside, roots, np.where(outside, np.conj(1.0 / np.where(outside, roots, 1.0)),
+                                           0.0))
+    sign = np.where(inside, 1.0, np.where(outside, -1.0, 0.0))
+    factor = 1.0 - rho[None, :] * np.exp(-1j * theta)[:, None]
+    return np.asarray(-winding * theta + np.sum(sign * np.angle(factor), axis=-1))
+
+
+def _window_bound(
+    width: float, jumps: float, roots: ComplexArray, inside: NDArray[np.bool_],
+    outside: NDArray[np.bool_], on_circle: NDArray[np.bool_], winding: float,
+) -> float:
+    """``S``: bound on the error of the model inside a cluster's window of width ``W``.
+
+    Inside a window of width ``W`` the corrected model ``L + D`` and the true error differ by
+    at most ``S = pi + pi + dev``: ``|eps| <= pi``, the model equals ``eps`` at the window's
+    start (``|.| <= pi``), and it departs from that value by at most ``dev = jumps`` (the net
+    jumps inside: the centre's and the kept crossings') plus the lift's continuous change,
+    ``|m| W`` from ``-m theta``, ``W / 2`` per root on the circle (``arg(1 - e^{-ix}) = (pi -
+    x)/2``) and ``min(pi, W |rho| / (1 - |rho|))`` per other root (``|d arg(1 - rho e^{-i theta})
+    / d theta| <= |rho| / (1 - |rho|)``, and the term stays within an interval of length pi).
+    So ``|Delta DC| <= W S / 2 pi``, ``|Delta H_n| = |(1/pi) int Delta e^{-in theta}| <=
+    W S / pi`` and the mean square moves by at most ``W S^2 / 2 pi`` (docs/theory.md 6.8).
+    """
+    valid = inside | outside
+    rho = np.abs(np.where(inside, roots, np.where(outside, 1.0 / np.where(outside, roots, 1.0),
+                                                  0.0)))
+    off = valid & ~on_circle
+    with np.errstate(divide="ignore"):
+        slope = np.where(off, rho / np.maximum(1.0 - rho, 0.0), 0.0)
+    terms = np.where(off, np.minimum(np.pi, width * slope), 0.0)
+    dev = jumps + abs(winding) * width + np.sum(on_circle) * width / 2 + float(np.sum(terms))
+    return float(TWO_PI + dev)
