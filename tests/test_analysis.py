@@ -155,3 +155,31 @@ def test_error_figure_legend_has_a_fixed_place():
     assert legend is not None
     assert legend._loc != 0  # 0 is matplotlib's code for "best"
     plt.close(ax.get_figure(root=True))
+
+
+def test_analysis_passes_warnings_on_with_their_class(monkeypatch: pytest.MonkeyPatch) -> None:
+    # analyze_recording collects the wings' warnings and re-emits them once each: a subclass
+    # (here a PeakUncertaintyWarning raised inside the ellipse fit) must keep its class, so
+    # that callers (the fleet, tests) can tell the kinds apart.
+    import warnings
+
+    from quaderr import PeakUncertaintyWarning, QuaderrWarning
+    from quaderr.sensor import analysis
+
+    real = analysis.fit_ellipse
+
+    def noisy_fit(*args: object, **kwargs: object) -> object:
+        warnings.warn("peaks uncertain (injected)", PeakUncertaintyWarning, stacklevel=2)
+        warnings.warn("plain (injected)", QuaderrWarning, stacklevel=2)
+        return real(*args, **kwargs)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(analysis, "fit_ellipse", noisy_fit)
+    d = Distortion(cos_offset=0.01, sin_amplitude=0.98)
+    s, c = d.signals(_theta())
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        result = analyze_recording(Recording(sin=s, cos=c))
+    kinds = {str(w.message): w.category for w in caught}
+    assert kinds["peaks uncertain (injected)"] is PeakUncertaintyWarning
+    assert kinds["plain (injected)"] is QuaderrWarning
+    assert "peaks uncertain (injected)" in result.warnings

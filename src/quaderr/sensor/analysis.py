@@ -512,6 +512,8 @@ def analyze_recording(
         )
     steps = _adc_steps(recording, adc_steps)
     caught: list[str] = []
+    # the class of each caught warning, re-emitted with it (a PeakUncertaintyWarning stays one)
+    category: dict[str, type[Warning]] = {}
     with warnings.catch_warnings(record=True) as seen:
         warnings.simplefilter("always", QuaderrWarning)
         ellipse = fit_ellipse(recording.sin, recording.cos)
@@ -547,10 +549,11 @@ def analyze_recording(
     for item in seen:
         if issubclass(item.category, QuaderrWarning):
             caught.append(str(item.message))
+            category.setdefault(str(item.message), item.category)
         else:  # pragma: no cover - pass foreign warnings on
             warnings.warn_explicit(item.message, item.category, item.filename, item.lineno)
     for message in dict.fromkeys(caught):
-        warnings.warn(message, QuaderrWarning, stacklevel=2)
+        warnings.warn(message, category.get(message, QuaderrWarning), stacklevel=2)
     raw = np.arctan2(recording.sin, recording.cos)
     if harmonic is not None and recording.reference is not None:
         distortion = harmonic.distortion
