@@ -46,7 +46,7 @@ MODEL = ROOT / "src" / "quaderr" / "model"
 # Targeted, fast tests first; the slow population cross-check last.
 TESTS = [
     "tests/test_escalate_peaks.py", "tests/test_trig_isolation.py",
-    "tests/test_stationary_edges.py", "tests/test_cusp_edges.py",
+    "tests/test_stationary_edges.py", "tests/test_stat7c_stationary.py", "tests/test_cusp_edges.py",
     "tests/test_high_order_isolation.py",
     "tests/test_mutation_edges.py", "tests/test_edges.py", "tests/test_fast_paths.py",
     "tests/test_theory.py", "tests/test_metrics.py", "tests/test_spectrum.py",
@@ -163,8 +163,6 @@ MUTATIONS: list[tuple[str, str, str, str, str]] = [
     ("metrics.py", r"narrow = np.where\(widest < spacing,",
      "narrow = np.where(widest < 0.01 * spacing,",
      "metrics window < spacing(2 pi) (peak warning)", "/100"),
-    ("metrics.py", r"^SERIES_CUTOFF = EPS / 16$", "SERIES_CUTOFF = 100 * EPS / 16",
-     "metrics.SERIES_CUTOFF (end of the remainder series)", "EPS/16 -> x100"),
     ("metrics.py", r"rounding\[series\] = \(\(3 \* \(DILOG_TERMS",
      "rounding[series] = 0.01 * ((3 * (DILOG_TERMS",
      "metrics remainder-series rounding bound (3 (N + count) + count + 4) EPS", "/100"),
@@ -276,11 +274,6 @@ NOTES: dict[str, str] = {
         "tests/test_escalate_peaks.py; the cusps 1.5e5 .. 2e5 rounding bounds out of "
         "tests/test_cusp_edges.py::test_cusp_far_beyond_the_rounding_is_still_exact (float64 "
         "alone off by 4e-8 .. 7e-8 rad there) would not be sent either."),
-    "_stationary._undecided_stationary reach h |f| / |w|^2": (
-        "Not analysed here (the extrema code of metrics.py is another branch's): /100 "
-        "understates how far eps may move inside an undecided window of stationary points, so "
-        "the peak warning (hidden > PEAK_TOL) fires 100x later; no test holds a window whose "
-        "move lies between PEAK_TOL and 100 PEAK_TOL. Reported to the owner."),
     "_clusters roots counted within their radius of the circle": (
         "Not analysed here (_clusters.py is another branch's): /100 leaves out of the root "
         "uncertainty the roots within 1..100 % of their pair radius of the circle (on neither "
@@ -300,15 +293,6 @@ NOTES: dict[str, str] = {
         "interval of a group of 3+ merged disks as zero-free or monotone with 1/100 of the "
         "Taylor remainder G2 h^2 / 8, so two zeros inside one interval could be missed; no "
         "test builds such a group. Reported to the owner of _trig.py."),
-    "metrics.SERIES_CUTOFF (end of the remainder series)": (
-        "Not a tolerance (metrics.py, SERIES_CUTOFF): the series' truncated rest, at most "
-        "|x|^count ((N+1)/(N+1+count))^2 S with S = |x|^(N+1) / ((N+1)^2 (1 - |x|)), is added "
-        "to the stated rounding bound as computed, so any cut-off keeps the bound honest and "
-        "only the cost changes. 100x looser (6.25 EPS; count >= 50 for |x| > 1/2) the rest is "
-        "at most 6.25 (61/111)^2 = 1.9 EPS S beside a bound of at least 384 EPS S: the bound "
-        "grows by at most 0.5% and still covers the result (tests/test_edges.py::"
-        "test_parseval_series_rounding_bound_holds_on_cancelling_pairs checks it, 20x to spare; "
-        "the row with the bound itself /100 is red). No result moves beyond its stated bound."),
     "_extended.PARSEVAL_ULPS (Li2 sum rounding at 40 digits)": (
         "The 40-digit Parseval sum's rounding, 32 ulps (2^-136) of (sum |c_a|)^2 pi^2/6, moves "
         "the rms by at most its square root, ~1e-19 rad for weights of order 10: 8 orders of "
@@ -323,18 +307,28 @@ NOTES: dict[str, str] = {
         "certificate (sigma_1, G2, G3 carry the coefficient error too) fails there and flags "
         "the window; with both cut they are taken as certain and the peak is off by 1.1x "
         "PEAK_TOL (main). Kept: the sign of the exact f at a sample needs it."),
-    "_stationary coefficient rounding of Im(conj w w') ((n + 8) EPS)": (
-        "A worst-case bound (every product and addition rounding the same way); the rounding "
-        "that actually occurs is far smaller, so a bound 100x too small still covers it in the "
-        "near-cusp cases of tests/test_stationary_edges.py (measured: the same results and no "
-        "warning with the bound /100). Dropped altogether (-> 0, as on main) the zeros of that "
-        "noise are taken as certain and the row is red."),
     "_isolation coefficient error in the disks (coeff_error)": (
         "The other guard of that step: with the disks' term cut, the near-cusp pair stays a "
         "narrow pair, whose extremum |f(e)| is then within sigma (which carries the "
         "coefficient error) and is flagged undecided; the window samples then find the "
         "extremes. Kept: without it the disks enclose the roots of the computed f only, not of "
         "every f within its rounding."),
+}
+
+#: Rows taken out of :data:`MUTATIONS` because the constant they loosened is gone from the code,
+#: and why (printed under the table).
+REMOVED: dict[str, str] = {
+    "metrics.SERIES_CUTOFF (end of the remainder series) | EPS/16 -> x100": (
+        "The constant is gone (metrics._series_count). The remainder series of the Parseval "
+        "pairs stopped where top^count <= EPS/16, a free choice that could not change a result "
+        "beyond its stated bound, since the truncated rest is part of that bound (the row was "
+        "green for that reason). The count is now the one that minimises the stated bound "
+        "itself, (3 (N + c) + c + 4) EPS + top^c ((N+1)/(N+1+c))^2, over c = 0 .. "
+        "ceil(log EPS / log top) (beyond that a term removes at most EPS of rest and adds "
+        "4 EPS of rounding): 276 terms at top = 0.9 instead of 369, the rest at most 2.7 % of "
+        "the bound. The bound it leaves is still checked against mpmath by tests/test_edges.py"
+        "::test_parseval_series_rounding_bound_holds_on_cancelling_pairs, and the row that "
+        "cuts that bound 100x stays."),
 }
 
 
@@ -640,6 +634,9 @@ def _report(rows: list[tuple[str, ...]], minutes: float | None, markdown: Path |
             lines += ["## Rows that stay green, and why", ""]
             for r in green:
                 lines += [f"* **{r[0]}** ({r[1]}): {NOTES.get(r[0], 'not analysed yet.')}", ""]
+        if REMOVED:
+            lines += ["## Rows removed, and why", ""]
+            lines += [line for key, why in REMOVED.items() for line in (f"* **{key}**: {why}", "")]
         markdown.write_text("\n".join(lines))
     return 0 if ok else 1
 

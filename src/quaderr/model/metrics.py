@@ -68,15 +68,8 @@ DILOG_PAIR = 0.5
 #: of cancelling components it does not cancel, so it is kept to ``|x|`` near 1 (roots near the
 #: circle), where the series would need thousands of terms.
 DILOG_SERIES = 0.9
-#: The series of ``R(x)`` (``DILOG_PAIR < |x| <= DILOG_SERIES``) stops after ``count`` terms,
-#: the first with ``top^count <= SERIES_CUTOFF`` (``top`` the largest ``|x|`` summed).  Not a
-#: tolerance: the truncated rest, at most ``|x|^count ((N+1) / (N+1+count))^2 S`` with
-#: ``S = |x|^{N+1} / ((N+1)^2 (1 - |x|))``, is added to the rounding bound as computed, so any
-#: cut-off leaves an honest bound and only the cost changes.  EPS/16 keeps the rest below
-#: ``EPS S / 16``, beside a rounding bound of at least ``384 EPS S`` (``count >= 50`` for
-#: ``top > 1/2``): 100x looser (6.25 EPS) the rest is at most ``6.25 (61/111)^2 = 1.9 EPS S``,
-#: 0.5% of that bound, and the bound still covers it (docs/mutation_table.md, notes).
-SERIES_CUTOFF = EPS / 16
+#: The series of ``R(x)`` (``DILOG_PAIR < |x| <= DILOG_SERIES``) stops after the ``count``
+#: terms that minimise its own stated bound (:func:`_series_count`): no cut-off constant.
 #: Rounding of the closed form ``Li2(x) - sum_{n<=60} x^n / n^2`` for ``|x| <= 1``, in units of
 #: ``EPS`` (absolute).  ``spence(1 - x)``: measured at most 3.3 EPS against mpmath on 3000 points
 #: with ``0.9 <= |x| <= 1`` (including ``1 - 1e-16``, where the rounding of ``1 - x`` counts),
@@ -158,8 +151,8 @@ def _dilog_remainder(
 ) -> tuple[NDArray[np.complex128], FloatArray]:
     """``R(x) = sum_{n > DILOG_TERMS} x^n / n^2`` for ``|x| <= 1``, and its absolute rounding.
 
-    For ``|x| <= DILOG_SERIES`` the series itself, ``count`` terms with ``top^count <=
-    SERIES_CUTOFF``; above it the closed form ``Li2(x) - sum_{n<=N} x^n / n^2``
+    For ``|x| <= DILOG_SERIES`` the series itself, ``count`` terms (:func:`_series_count`);
+    above it the closed form ``Li2(x) - sum_{n<=N} x^n / n^2``
     (``Li2(x) = spence(1 - x)``).  The rounding bound is ``CLOSED_FORM_ULPS EPS`` for the closed
     form and, for the series, ``(3 (N + count) + count + 4) EPS + |x|^count ((N+1) /
     (N+1+count))^2`` times ``S = |x|^{N+1} / ((N+1)^2 (1 - |x|)) >= sum_{n>N} |x|^n / n^2``:
@@ -173,7 +166,7 @@ def _dilog_remainder(
     series = abs_x <= DILOG_SERIES
     if np.any(series):
         xs, top = x[series], float(np.max(abs_x[series]))
-        count = int(np.ceil(np.log(SERIES_CUTOFF) / np.log(top))) if top > 0 else 0
+        count = _series_count(top)
         px = np.ones_like(xs)
         for _ in range(DILOG_TERMS):
             px = px * xs
@@ -197,6 +190,32 @@ def _dilog_remainder(
             partial += px * (1.0 / (n * n))
         rest[closed] = spence(1.0 - xc) - partial
     return rest, rounding
+
+
+def _series_count(top: float) -> int:
+    """Terms of the remainder series after the first ``DILOG_TERMS``, minimising its bound.
+
+    The count is that of the largest ``|x|`` summed, ``top``.
+
+    Notes
+    -----
+    The bound of :func:`_dilog_remainder` is ``B(c) S`` with ``B(c) = (3 (N + c) + c + 4) EPS
+    + top^c ((N+1) / (N+1+c))^2``: the rounding grows by ``4 EPS`` per term, the truncated rest
+    shrinks.  Beyond ``c_max = ceil(log EPS / log top)`` a term removes at most ``top^c <= EPS``
+    of rest and adds ``4 EPS`` of rounding, so ``B`` only grows: the minimum over ``0 ..
+    c_max`` is the minimum.  Since the rest is part of the bound, no cut-off can make the bound
+    dishonest; this one is the count at which it is smallest (276 terms at ``top = 0.9``, 48
+    at ``top = 1/2``), with the rest at most 2.7 % of it (the former cut-off ``top^c <= EPS /
+    16``, a free constant, summed 369 terms at ``top = 0.9``).
+    """
+    if not top > 0:
+        return 0
+    first = DILOG_TERMS + 1
+    counts = np.arange(int(np.ceil(np.log(EPS) / np.log(top))) + 1, dtype=np.float64)
+    bound = (3 * (DILOG_TERMS + counts) + counts + 4) * EPS + top**counts * (
+        first / (first + counts)
+    ) ** 2
+    return int(np.argmin(bound))
 
 
 def _direct_power(
