@@ -8,7 +8,8 @@ recomputes the extremes from the exact float64 parameters with :mod:`quaderr.mod
 (mpmath, imported lazily on this path only):
 
 * every stationary point: the arguments of the roots of ``Im(conj(w) w')`` on the unit circle,
-  found at ``dps`` digits (complete by construction: every real zero is such a root);
+  found at ``dps`` digits (complete by construction: every real zero is such a root; the
+  double root at a pass through the origin is divided out first);
 * every jump: the real zeros of ``Im w`` with ``Re w < 0``, decided by the sign of ``Im w`` at
   points between the candidate roots where it is larger than its rounding;
 * every pass through the origin (a root of ``u^K z`` at which ``|w|`` is below the rounding):
@@ -37,7 +38,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from quaderr._errors import InputError
+from quaderr.model._trig import EPS, error_bound
 from quaderr.model.distortion import Distortion
+from quaderr.model.theory import _eval_laurent
 
 __all__ = ["MAX_DPS", "EscalatedExtremes", "escalated_extremes"]
 
@@ -111,7 +114,8 @@ def escalated_extremes(d: Distortion, theta: FloatArray, *, tol: float) -> Escal
         One member (``batch_shape == ()``).
     theta : ndarray
         The float64 extreme candidates of that member (angles; ``nan`` entries are skipped):
-        their values are recomputed too, a guard that costs little.
+        their values are recomputed too, a guard, where float64 cannot show them more than
+        ``tol`` inside the extremes (:func:`_may_matter`).
     tol : float
         The peak tolerance (``metrics.PEAK_TOL``).
 
@@ -154,6 +158,57 @@ def _roots(ext: ModuleType, coeffs: list[Any], dps: int) -> list[Any] | None:
     return list(roots)
 
 
+def _deflate(ext: ModuleType, coeffs: list[Any], roots: list[Any], dps: int) -> list[Any]:
+    """``sum_j c_j u^j`` (ascending) divided by ``(u - a)^2``, ``a = r / |r|`` for each ``r``.
+
+    Synthetic division at ``dps`` digits.  At a pass through the origin (``|w| <= sigma`` at
+    ``a``) ``f = Im(conj(w) w')`` and ``f' = Im(conj(w) w'')`` both vanish within the precision,
+    so the remainders are ``O(sigma)`` and dropping them moves the other roots by ``O(sigma)``
+    over their distance to the pass.
+    """
+    with ext.precision(dps):
+        out = list(coeffs)
+        for r in roots:
+            root = r / abs(r)
+            for _ in range(2):
+                quotient = [out[-1]]
+                for c in out[-2:0:-1]:
+                    quotient.append(c + root * quotient[-1])
+                out = quotient[::-1]
+        return out
+
+
+def _may_matter(
+    gamma: list[Any], theta: FloatArray, known: list[float], margin: float
+) -> FloatArray:
+    """The float64 candidates ``theta`` whose ``eps`` may pass the range of ``known``.
+
+    The candidates are a guard: real values of ``eps``, never beyond the supremum, which the
+    stationary points and limits (``known``) already give, and their windows are 0, so one
+    changes the result only where its value passes ``max(known)`` or ``min(known)``.  Each
+    costs a ``dps``-digit evaluation (about 1 ms; a pass through the origin brings thousands of
+    window samples), so those that float64 shows to stay inside by more than their bound plus
+    ``margin`` (the rounding of their ``dps``-digit value) are not recomputed, and the result
+    is the same.  ``w`` from ``gamma`` rounded to float64 (``<= EPS sum|gamma|``) by Horner
+    (``error_bound``), ``sigma`` the sum of both, is within ``sigma`` of the exact ``w``, so
+    ``eps`` is within ``pi sigma / |w|`` where ``|w| > 2 sigma`` (else the candidate is kept).
+    """
+    theta = theta[np.isfinite(theta)]
+    if theta.size == 0 or not known:
+        return theta
+    coeffs = np.array([complex(c) for c in gamma])[None]
+    order = (coeffs.shape[-1] - 1) // 2
+    w = _eval_laurent(coeffs, -(order + 1), theta[None])[0]
+    sigma = float(error_bound(coeffs)[0] + EPS * np.sum(np.abs(coeffs)))
+    size = np.abs(w)
+    with np.errstate(divide="ignore"):
+        bound = np.where(size > 2 * sigma, np.pi * sigma / size, np.inf)
+    value = np.angle(w)
+    keep = ((value + bound + margin >= max(known)) | (value - bound - margin <= min(known))
+            | (np.abs(value) + bound + margin >= np.pi))
+    return theta[keep]
+
+
 def _extremes_at(
     ext: ModuleType, d: Distortion, theta: FloatArray, tol: float, dps: int
 ) -> EscalatedExtremes:
@@ -183,6 +238,8 @@ def _extremes_at(
     # is 0 within its own rounding there too (a cusp through the origin), nothing is decided.
     limits: list[tuple[float, float]] = []  # (value, window)
     passes: list[Any] = []
+    pass_roots: list[Any] = []  # the roots of u^K z at the passes, and |w| there
+    pass_sizes: list[Any] = []
     with ext.precision(dps):
         for r in z_roots:
             angle = ext.argument_mp(r, dps=dps)
@@ -195,6 +252,8 @@ def _extremes_at(
                 return unresolved(f"a cusp through the origin within {dps} digits",
                                   float(abs(w)))
             passes.append(angle)
+            pass_roots.append(r)
+            pass_sizes.append(abs(w))
             span = float(2 * tol * abs(w1) / abs(w2)) if w2 != 0 else math.inf
             for sign in (1, -1):
                 limits.append((float(ext.argument_mp(sign * w1, dps=dps)), span))
@@ -233,13 +292,20 @@ def _extremes_at(
                            for j in zeros if j != k), default=math.inf)
                 slope = abs(w1.imag / w.real)
                 crossing_windows.append(min(float(tol / slope), float(gap)))
-    closest = math.inf
+    closest = min((float(size) for size in pass_sizes), default=math.inf)
     if crossing_windows:
         return EscalatedExtremes(math.pi, -math.pi, max(crossing_windows), True, dps, closest,
                                  jumps=True)
 
     # ------------------------------------------------------------ stationary points and values
-    f_roots = _roots(ext, ext.stationary_coefficients_mp(gamma, dps=dps), dps)
+    f_coeffs = ext.stationary_coefficients_mp(gamma, dps=dps)
+    if passes:
+        # Each pass is a double zero of f = Im(conj(w) w') (f and f' vanish where w does):
+        # divided out, the iteration converges quadratically instead of linearly on that pair
+        # (1.9 s -> 0.08 s for a pass at order 2).  The two roots taken out are the pass
+        # itself, whose limits stand in for it (they were skipped below, |w| <= sigma).
+        f_coeffs = _deflate(ext, f_coeffs, pass_roots, dps)
+    f_roots = _roots(ext, f_coeffs, dps)
     if f_roots is None:
         return no_roots
     usable = (sigma, 2 * sigma / (VALUE_SHARE * tol))
@@ -258,7 +324,8 @@ def _extremes_at(
             curvature = float((w2 / w - q * q).imag)
             window = math.inf if curvature == 0 else 2 * math.sqrt(2 * tol / abs(curvature))
             values.append((float(ext.argument_mp(w, dps=dps)), window))
-        for t in theta[np.isfinite(theta)]:
+        known = [math.pi if v <= -math.pi else v for v, _ in values + limits]
+        for t in _may_matter(gamma, theta, known, VALUE_SHARE * tol):
             w = ext.w_mp(gamma, float(t), dps=dps)
             if abs(w) >= usable[1]:
                 values.append((float(ext.argument_mp(w, dps=dps)), 0.0))
