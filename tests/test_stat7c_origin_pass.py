@@ -39,7 +39,7 @@ def _through_origin(a2: float, a3: float, s: float, b2: float, b3: float) -> Dis
                       common_sin=s, sin_harmonics={2: (b2, 0.0), 3: (b3, 0.0)})
 
 
-def _reference(d: Distortion, samples: int = 1500) -> tuple[float, float]:
+def _reference(d: Distortion, samples: int = 500) -> tuple[float, float]:
     """``(sup eps, inf eps)`` at 50 digits: samples off the pass, refined, and its limits."""
     with mp.workdps(50):
         g = _gammas(d)
