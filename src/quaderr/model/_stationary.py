@@ -74,6 +74,8 @@ def _stationary_rounding(d: Distortion) -> FloatArray:
     ``S_q = sum |gamma_i| |k_j gamma_j|`` (the sizes' own rounding is of second order).  Where
     the curve's error is nearly constant (``Im(conj w w')`` far below ``|w| |w'|``, a curve
     almost on a ray from the origin) this is most of ``f`` and the stationary points rest on it.
+    The rounding measured in exact arithmetic is 2 % .. 5 % of this bound (orders 1 .. 15,
+    near-ray curves; tests/test_stat7c_stationary.py).
     """
     flat = d.laurent_coefficients().reshape(-1, 2 * d.max_order + 1)
     width = flat.shape[-1]
@@ -106,7 +108,8 @@ def _undecided_stationary(
     sum k^2 |gamma_k|``, ``sigma_w' = 4 n EPS sum |k| |gamma_k|``): the reach is ``h`` times
     their ratio.  The rounding ``2 sigma_w / |w(x_i)|`` of ``eps(x_i)`` itself is not in it:
     the samples are candidates like the others, and ``warn_near_origin`` states that
-    (docs/theory.md 6.6a).
+    (docs/theory.md 6.6a).  Where ``|f(x_i)|`` dominates, the reach is nearly the move itself
+    (up to 0.66 of it measured at 40 digits on near-cusp windows; tests/test_stat7c_stationary.py).
     """
     at = zeros.undecided_angle
     has = np.isfinite(at)
