@@ -191,7 +191,8 @@ def _may_matter(
     ``margin`` (the rounding of their ``dps``-digit value) are not recomputed, and the result
     is the same.  ``w`` from ``gamma`` rounded to float64 (``<= EPS sum|gamma|``) by Horner
     (``error_bound``), ``sigma`` the sum of both, is within ``sigma`` of the exact ``w``, so
-    ``eps`` is within ``pi sigma / |w|`` where ``|w| > 2 sigma`` (else the candidate is kept).
+    ``eps`` is within ``arcsin(sigma / |w|)`` of its float64 value where ``|w| > sigma`` (the
+    widest angle the disk of radius ``sigma`` about ``w`` subtends; else the candidate is kept).
     """
     theta = theta[np.isfinite(theta)]
     if theta.size == 0 or not known:
@@ -201,8 +202,8 @@ def _may_matter(
     w = _eval_laurent(coeffs, -(order + 1), theta[None])[0]
     sigma = float(error_bound(coeffs)[0] + EPS * np.sum(np.abs(coeffs)))
     size = np.abs(w)
-    with np.errstate(divide="ignore"):
-        bound = np.where(size > 2 * sigma, np.pi * sigma / size, np.inf)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        bound = np.where(size > sigma, np.arcsin(np.minimum(sigma / size, 1.0)), np.inf)
     value = np.angle(w)
     keep = ((value + bound + margin >= max(known)) | (value - bound - margin <= min(known))
             | (np.abs(value) + bound + margin >= np.pi))
