@@ -25,14 +25,13 @@ approximation is the rounding of ``g`` itself, ``sigma`` of :func:`error_bound`.
 
 from __future__ import annotations
 
-import functools
-import math
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
-from quaderr.model._trig import EPS, HORNER_FACTOR, TWO_PI, error_bound, ferrari_roots, horner
+from quaderr.model._inclusion import _half_angle_matrix, _half_angle_poly, _inclusion_radii
+from quaderr.model._trig import EPS, TWO_PI, error_bound, ferrari_roots, horner
 
 __all__ = ["BRACKET_ITERATIONS", "TrigZeros", "trig_zeros"]
 
@@ -43,86 +42,6 @@ IntArray = NDArray[np.int64]
 #: Bracketed Newton iterations; each one at least halves the bracket, so 80 reach one ulp from a
 #: bracket of width 2 pi (2 pi 2^-80 < 1e-23).
 BRACKET_ITERATIONS = 80
-
-
-@functools.lru_cache(maxsize=64)
-def _half_angle_matrix(half: int) -> ComplexArray:
-    """``M[p, k]``: coefficient of ``t^k`` in ``(1 + i t)^{P+p} (1 - i t)^{P-p}``, p = -P..P.
-
-    Each entry is ``i^k K_k`` with the integer ``K_k = sum_j (-1)^{k-j} C(P+p, j) C(P-p, k-j)``
-    (a Krawtchouk polynomial), summed here in exact integer arithmetic and rounded to float64
-    once: every entry is within half an ulp of itself, which is what the coefficient rounding
-    bound ``poly_err`` of :func:`trig_zeros` assumes.  In float64 the sum is not exact beyond
-    ``2P = 56``: its terms reach ``C(2P, P)`` (``1.2e17 > 2^53`` at ``2P = 60``) while ``K_k``
-    cancels down to ``C(P, k/2)``, so entries came out up to 4 (``2P = 58``), 16 (``2P = 60``)
-    and 372 (``2P = 64``) off in absolute terms, some that are 0 among them (exact up to
-    ``2P = 56``); e.g. 16 on ``|M| = 1.6e8`` is ``1e-7`` relative, against the bound's
-    ``62 EPS = 1.4e-14``.  A
-    real zero of ``Im(conj w w')`` then fell outside its inclusion disk and was lost (stationary
-    points of ``K >= 15`` with tiny top harmonics, peaks off by up to 4.7e-4 rad, no warning).
-
-    Cached per degree (read-only): it is a constant (about 10 ms to build at ``P = 30``).
-    """
-    size = 2 * half + 1
-    matrix = np.zeros((size, size), dtype=np.complex128)
-    for index in range(size):
-        p = index - half
-        plus = np.array([math.comb(half + p, j) for j in range(half + p + 1)], dtype=object)
-        minus = np.array(
-            [(-1) ** j * math.comb(half - p, j) for j in range(half - p + 1)], dtype=object
-        )
-        krawtchouk = np.convolve(plus, minus)  # exact: Python integers
-        unit = (1.0, 1j, -1.0, -1j)
-        matrix[index] = [float(value) * unit[k % 4] for k, value in enumerate(krawtchouk)]
-    matrix.flags.writeable = False
-    return matrix
-
-
-def _half_angle_poly(shifted: ComplexArray) -> tuple[FloatArray, FloatArray]:
-    """``p(t) = (1 + t^2)^P g(s + 2 atan t)`` (ascending, ``(B, 2P + 1)``) and ``sum |c_p| |M_pk|``.
-
-    ``shifted`` holds the coefficients of ``g(s + theta)``.  The products run term by term, not
-    through BLAS, whose rounding depends on the batch size: a member then gets the same
-    polynomial (and the same zeros, to the bit) alone or in a batch.
-    """
-    width = shifted.shape[-1]
-    matrix = _half_angle_matrix((width - 1) // 2)
-    poly_c = np.zeros((shifted.shape[0], width), dtype=np.complex128)
-    size_c = np.zeros((shifted.shape[0], width))
-    abs_shifted = np.abs(shifted)
-    abs_matrix = np.abs(matrix)
-    for index in range(width):
-        poly_c += shifted[:, index, None] * matrix[index]
-        size_c += abs_shifted[:, index, None] * abs_matrix[index]
-    return poly_c.real, size_c
-
-
-def _poly_eval(coeffs: NDArray[np.generic], x: ComplexArray) -> ComplexArray:
-    value = np.zeros(x.shape, dtype=np.complex128)
-    c = np.asarray(coeffs, dtype=np.complex128)
-    for j in range(c.shape[-1] - 1, -1, -1):
-        value = value * x + c[:, j, None]
-    return value
-
-
-def _inclusion_radii(poly: FloatArray, poly_err: FloatArray, t: ComplexArray) -> FloatArray:
-    """Weierstrass inclusion radii (Braess & Hadeler 1973) of the approximations ``t``.
-
-    All roots of ``poly`` (ascending, ``(B, D + 1)``, coefficient errors ``poly_err``) lie in the
-    union of the disks ``|t - t_j| <= D |W_j|``, a component of ``m`` disks holding ``m`` roots.
-    """
-    degree = t.shape[-1]
-    abs_t = np.abs(t).astype(np.complex128)
-    value = (
-        np.abs(_poly_eval(poly, t))
-        + HORNER_FACTOR * (degree + 1) * EPS * np.abs(_poly_eval(np.abs(poly), abs_t))
-        + np.abs(_poly_eval(poly_err, abs_t))
-    )
-    diff = t[:, :, None] - t[:, None, :]
-    diff[:, np.arange(degree), np.arange(degree)] = 1.0
-    denom = np.abs(poly[:, -1])[:, None] * np.prod(np.abs(diff), axis=-1)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        return np.asarray(np.where(denom > 0, degree * value / denom, np.inf), dtype=np.float64)
 
 
 def _quartic_roots(monic: FloatArray) -> ComplexArray:
