@@ -73,7 +73,8 @@ def test_radii_of_degree_256_are_the_formula_without_overflow() -> None:
     # and a few real ones far out (|t| up to 300: |t|^256 ~ 1e634), the approximations off by
     # a relative 1e-13, so that every radius is finite and about 1e-13 |t_j| D.
     rng = np.random.default_rng(48)
-    crowd = 1j * np.sign(rng.uniform(-1, 1, 240)) * (1 + 0.05 * np.exp(2j * np.pi * rng.random(240)))
+    sides = np.sign(rng.uniform(-1, 1, 240))
+    crowd = 1j * sides * (1 + 0.05 * np.exp(2j * np.pi * rng.random(240)))
     far = np.array([20.0, -35.0, 60.0, -90.0, 150.0, 300.0, -0.4, 0.7])
     roots = np.concatenate([crowd[:124], np.conj(crowd[:124]), far])
     poly = np.real(np.poly(roots))[::-1].copy()  # ascending, real (conjugate pairs)
@@ -83,7 +84,8 @@ def test_radii_of_degree_256_are_the_formula_without_overflow() -> None:
         warnings.simplefilter("error")
         got = _inclusion_radii(poly[None], poly_err[None], t)[0]
     need, want = _mp_radii(poly, poly_err, t[0])
-    assert np.all(np.isfinite(want)) and np.all(need > 0)
+    assert np.all(np.isfinite(want))
+    assert np.all(need > 0)
     assert np.all(np.isfinite(got))
     # The float64 |p(t_j)| is mostly rounding, which its bound (the second term) covers: so the
     # radius is at least the one the inclusion needs (the disks enclose the roots; scaling by
