@@ -345,8 +345,19 @@ def _isolate(
         found_dir.append(np.sign(g1[change]))
 
     single = np.flatnonzero(m == 1)
+    lone_unsure = np.zeros(m.shape, dtype=bool)
     if single.size:
         add_brackets(single, lo[single], hi[single])
+        # A lone disk holds exactly one root of p (of every p within its errors), and [lo, hi]
+        # meets no other disk: g has 0 or 1 zeros there.  Without a sign change between ends
+        # of certain sign (|g| > sigma, one sign) the count is even, so 0: a non-real root
+        # whose disk reaches the axis.  An end within sigma of 0 decides nothing; such a disk
+        # is sampled densely (m = 1), which finds its zero or flags it, never drops it.
+        g_lo = horner(c_items[single], -half, lo[single, None])[:, 0]
+        g_hi = horner(c_items[single], -half, hi[single, None])[:, 0]
+        sig_s = sigma[item_row[single]]
+        unsure = (np.abs(g_lo) <= sig_s) | (np.abs(g_hi) <= sig_s)
+        lone_unsure[single] = unsure & ~(np.sign(g_lo) * np.sign(g_hi) < 0)
     # Two disks hold two zeros or none, decided at the one extremum of g between them: that
     # needs g' monotone on [lo, hi], certified where |g''(mid)| > G3 (hi - lo) / 2 + sigma_2
     # (|g'''| <= G3 = sum |p|^3 |c_p|).  A pair whose interval is too wide for that (disks
@@ -395,7 +406,7 @@ def _isolate(
                 u_slot = np.arange(u_row.size) - np.searchsorted(u_row, u_row, side="left")
                 undecided_width[u_row, u_slot] = width_u[undecided][by_row]
                 undecided_angle[u_row, u_slot] = np.mod(e[undecided][by_row], TWO_PI)
-    dense = np.flatnonzero((m >= 3) | wide_pair)
+    dense = np.flatnonzero((m >= 3) | wide_pair | lone_unsure)
     if dense.size:
         n_s = 16 * int(np.max(m[dense])) + 1
         frac = np.linspace(0.0, 1.0, n_s)
@@ -483,7 +494,9 @@ def _isolate(
             v = points[i][np.abs(points[i]) > sig_d[i]]
             lower[i] = np.count_nonzero(np.sign(v[1:]) != np.sign(v[:-1]))
         full = (lower == m[dense]) & (count == m[dense])
-        odd = (count - m[dense]) % 2 != 0
+        # (A lone disk, m = 1, need not be conjugate-closed: its count is certain only where
+        # every interval is, below.)
+        odd = ((count - m[dense]) % 2 != 0) & (m[dense] >= 2)
         short = (count < m[dense]) & ~np.all(certain, axis=-1)
         bad_d = ~full & (np.any(flat_d, axis=-1) | odd | (count > m[dense]) | short)
         if np.any(bad_d):
