@@ -331,33 +331,30 @@ def _isolate(
     found_theta: list[FloatArray] = []
     found_dir: list[FloatArray] = []
 
-    def add_brackets(sel: IntArray, x0: FloatArray, x1: FloatArray) -> None:
-        """Zeros where g changes sign between x0 and x1 (items ``sel``)."""
+    def add_brackets(sel: IntArray, x0: FloatArray, x1: FloatArray) -> NDArray[np.bool_]:
+        """Zeros where g changes sign between x0 and x1 (items ``sel``); where it does."""
         g0 = horner(c_items[sel], -half, x0[:, None])[:, 0]
         g1 = horner(c_items[sel], -half, x1[:, None])[:, 0]
         change = np.sign(g0) * np.sign(g1) < 0
         if not np.any(change):
-            return
+            return change
         s = sel[change]
         zero = _bracket_solve(c_items[s], -half, x0[change], x1[change])
         found_row.append(item_row[s])
         found_theta.append(zero)
         found_dir.append(np.sign(g1[change]))
+        return change
 
     single = np.flatnonzero(m == 1)
     lone_unsure = np.zeros(m.shape, dtype=bool)
     if single.size:
-        add_brackets(single, lo[single], hi[single])
+        change = add_brackets(single, lo[single], hi[single])
         # A lone disk holds exactly one root of p (of every p within its errors), and [lo, hi]
-        # meets no other disk: g has 0 or 1 zeros there.  Without a sign change between ends
-        # of certain sign (|g| > sigma, one sign) the count is even, so 0: a non-real root
-        # whose disk reaches the axis.  An end within sigma of 0 decides nothing; such a disk
-        # is sampled densely (m = 1), which finds its zero or flags it, never drops it.
-        g_lo = horner(c_items[single], -half, lo[single, None])[:, 0]
-        g_hi = horner(c_items[single], -half, hi[single, None])[:, 0]
-        sig_s = sigma[item_row[single]]
-        unsure = (np.abs(g_lo) <= sig_s) | (np.abs(g_hi) <= sig_s)
-        lone_unsure[single] = unsure & ~(np.sign(g_lo) * np.sign(g_hi) < 0)
+        # meets no other disk: g has 0 or 1 zeros there.  One without a sign change at its ends
+        # (a non-real root whose disk reaches the axis, or an end within rounding of 0) is not
+        # dropped: it is sampled densely (m = 1), which finds its zero, certifies that there
+        # is none (every sample interval zero-free or monotone) or flags it.
+        lone_unsure[single] = ~change
     # Two disks hold two zeros or none, decided at the one extremum of g between them: that
     # needs g' monotone on [lo, hi], certified where |g''(mid)| > G3 (hi - lo) / 2 + sigma_2
     # (|g'''| <= G3 = sum |p|^3 |c_p|).  A pair whose interval is too wide for that (disks
