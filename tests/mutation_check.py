@@ -46,6 +46,8 @@ MODEL = ROOT / "src" / "quaderr" / "model"
 # Targeted, fast tests first; the slow population cross-check last.
 TESTS = [
     "tests/test_escalate_peaks.py", "tests/test_trig_isolation.py",
+    "tests/test_iso7_coeff_error.py", "tests/test_iso7_lone_disk.py",
+    "tests/test_iso7_high_orders.py",
     "tests/test_stationary_edges.py", "tests/test_cusp_edges.py",
     "tests/test_high_order_isolation.py",
     "tests/test_mutation_edges.py", "tests/test_edges.py", "tests/test_fast_paths.py",
@@ -295,11 +297,6 @@ NOTES: dict[str, str] = {
         "in the DC without the mutation too (stated uncertainty 1.7e-6 rad; with the mutation "
         "1.1e-6): tests/test_origin_tangency.py keeps it as a strict xfail. This row can be "
         "made red only once that case is fixed."),
-    "_isolation dense-sampling Taylor slack h^2 / 8 (zero-free, monotone)": (
-        "Not analysed here (_trig.py is being split by another branch): /100 certifies a sample "
-        "interval of a group of 3+ merged disks as zero-free or monotone with 1/100 of the "
-        "Taylor remainder G2 h^2 / 8, so two zeros inside one interval could be missed; no "
-        "test builds such a group. Reported to the owner of _trig.py."),
     "metrics.SERIES_CUTOFF (end of the remainder series)": (
         "Not a tolerance (metrics.py, SERIES_CUTOFF): the series' truncated rest, at most "
         "|x|^count ((N+1)/(N+1+count))^2 S with S = |x|^(N+1) / ((N+1)^2 (1 - |x|)), is added "
@@ -315,26 +312,12 @@ NOTES: dict[str, str] = {
         "magnitude below the promise (1.7e-11 rad) and below every other term of the 40-digit "
         "bound, so no member's acceptance, and no checkable result, depends on it either way. "
         "Kept because the bound is stated as proven."),
-    "_isolation coefficient error in sigma (coeff_error)": (
-        "One of two guards of the same proof step, each enough in every case constructed: the "
-        "coefficient rounding of Im(conj w w') widens the inclusion disks (row below) and joins "
-        "sigma in the sign decisions. With sigma alone cut, the widened disks still send the "
-        "near-cusp pairs of tests/test_stationary_edges.py to the dense branch, whose slope "
-        "certificate (sigma_1, G2, G3 carry the coefficient error too) fails there and flags "
-        "the window; with both cut they are taken as certain and the peak is off by 1.1x "
-        "PEAK_TOL (main). Kept: the sign of the exact f at a sample needs it."),
     "_stationary coefficient rounding of Im(conj w w') ((n + 8) EPS)": (
         "A worst-case bound (every product and addition rounding the same way); the rounding "
         "that actually occurs is far smaller, so a bound 100x too small still covers it in the "
         "near-cusp cases of tests/test_stationary_edges.py (measured: the same results and no "
         "warning with the bound /100). Dropped altogether (-> 0, as on main) the zeros of that "
         "noise are taken as certain and the row is red."),
-    "_isolation coefficient error in the disks (coeff_error)": (
-        "The other guard of that step: with the disks' term cut, the near-cusp pair stays a "
-        "narrow pair, whose extremum |f(e)| is then within sigma (which carries the "
-        "coefficient error) and is flagged undecided; the window samples then find the "
-        "extremes. Kept: without it the disks enclose the roots of the computed f only, not of "
-        "every f within its rounding."),
 }
 
 
