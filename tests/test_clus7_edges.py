@@ -46,7 +46,7 @@ def _within_radius_same_side(d: Distortion) -> np.ndarray:
 
 # (near, half, theta0, side): a radial near-double root ~1e-7 from the circle, both roots on one
 # side, the nearer within its pair radius (1.5e-7) of the circle but not on it; the other roots
-# counted by straddle_uncertainty move the spectrum by < 1e-14.  float64 alone is 4e-11 ..
+# counted by straddle_uncertainty move the spectrum by < 1e-14.  float64 alone is 1.2e-9 ..
 # 1.3e-9 rad off here (DC, H_n; checked with the escalation switched off), beyond the promise.
 RADIAL = [
     (1.1e-7, 0.9e-7, 2.7, -1),
@@ -63,14 +63,16 @@ def test_root_within_its_radius_of_the_circle_is_counted(
     """_clusters.straddle_uncertainty counts a root within its radius of the circle even when
     its partner is on its side: the rounding can carry it across.  Counted, the member is
     recomputed at 40 digits and comes out exact; left out (as with the radius cut 100x), its
-    float64 spectrum is returned with no warning, up to 1.3e-9 rad off."""
+    float64 spectrum is returned, up to 1.3e-9 rad off (beyond the promise; warned only through
+    a crossing's bound, 1.1e-7 rad, where there is one)."""
     d = _radial_pair(near, half, theta0, side)
     assert np.any(_within_radius_same_side(d)), "the case lost its root within its radius"
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
         spec = error_spectrum(d, 8)
         rms = float(error_metrics(d).rms)
     dc0, harm0, rms0 = Oracle(d).spectrum(8)
     off = max(abs(float(spec.dc) - dc0), float(np.max(np.abs(spec.harmonics - harm0))),
               abs(rms - rms0))
-    assert off <= SPECTRUM_TOL, f"off by {off:.3g} rad"
+    assert off <= SPECTRUM_TOL, f"off by {off:.3g} rad; warnings: {[str(w.message) for w in caught]}"
+    assert not caught, [str(w.message) for w in caught]
