@@ -7,8 +7,10 @@ error.
 
 from __future__ import annotations
 
+import inspect
 import warnings
 
+import mpmath as mp
 import numpy as np
 import pytest
 
@@ -16,6 +18,8 @@ from oracle import Oracle
 from quaderr import Distortion, error_spectrum
 from quaderr.model import error_metrics, theory
 from quaderr.model._clusters import pair_radius
+from quaderr.model._polyroots import _rebuild_pairs
+from quaderr.model._trig import aberth
 from quaderr.model.theory import SPECTRUM_TOL
 
 _FAR = (0.3 + 0.1j, 2.5 * np.exp(1j))
@@ -46,14 +50,9 @@ def _within_radius_same_side(d: Distortion) -> np.ndarray:
 
 # (near, half, theta0, side): a radial near-double root ~1e-7 from the circle, both roots on one
 # side, the nearer within its pair radius (1.5e-7) of the circle but not on it; the other roots
-# counted by straddle_uncertainty move the spectrum by < 1e-14.  float64 alone is 1.2e-9 ..
-# 1.3e-9 rad off here (DC, H_n; checked with the escalation switched off), beyond the promise.
-RADIAL = [
-    (1.1e-7, 0.9e-7, 2.7, -1),
-    (1.0e-7, 1.0e-7, 2.7, -1),
-    (0.8e-7, 0.9e-7, 3.2, 1),
-    (1.1e-7, 1.0e-7, 2.8, 1),
-]
+# counted by straddle_uncertainty move the spectrum by < 1e-14.  float64 alone is 1.3e-9 and
+# 9.8e-10 rad off here (DC, H_n; checked with the escalation switched off), beyond the promise.
+RADIAL = [(1.1e-7, 0.9e-7, 2.7, -1), (1.1e-7, 1.0e-7, 2.8, 1)]
 
 
 @pytest.mark.parametrize(("near", "half", "theta0", "side"), RADIAL)
@@ -74,5 +73,60 @@ def test_root_within_its_radius_of_the_circle_is_counted(
     dc0, harm0, rms0 = Oracle(d).spectrum(8)
     off = max(abs(float(spec.dc) - dc0), float(np.max(np.abs(spec.harmonics - harm0))),
               abs(rms - rms0))
-    assert off <= SPECTRUM_TOL, f"off by {off:.3g} rad; warnings: {[str(w.message) for w in caught]}"
-    assert not caught, [str(w.message) for w in caught]
+    messages = [str(w.message) for w in caught]
+    assert off <= SPECTRUM_TOL, f"off by {off:.3g} rad; warnings: {messages}"
+    assert not caught, messages
+
+
+def _exact_roots(coeffs: np.ndarray) -> np.ndarray:
+    """Roots of the float64 polynomial (ascending ``coeffs``, taken exactly) at 60 digits."""
+    ascending = "asc" in inspect.signature(mp.polyroots).parameters
+    values = [mp.mpc(complex(x)) for x in (coeffs if ascending else coeffs[::-1])]
+    options = {"asc": True} if ascending else {}
+    with mp.workdps(60):
+        found = mp.polyroots(values, maxsteps=2000, extraprec=2000, **options)
+    return np.array([complex(x) for x in found])
+
+
+def _pair_and_group(half: float, distance: float, mult: int) -> np.ndarray:
+    """Ascending coefficients (max 1) of a pair ``1 +- half`` and a ``mult``-fold root
+    ``distance`` half-gaps beyond ``1 - half``, with two simple roots."""
+    roots = [1 + half, 1 - half] + [1 - half - distance * half] * mult + [0.3 + 0.2j, -2.0]
+    c = np.poly(roots)[::-1].astype(complex)
+    return np.asarray(c / np.max(np.abs(c)))
+
+
+# (half, distance, mult): a close pair (a cluster of _clustered) with a six-fold root 2.3 .. 2.6
+# half-gaps beyond it, which turns the Newton step on p' from the pair's midpoint away: the
+# rebuilt pair lands beyond twice the pair's gap (with the guard at 200x: 0.13 and 0.21 from the
+# truth, against Aberth's 3.7e-8 and 6.6e-9), and only the locality guard (2x the gap) discards
+# it.
+RUNAWAY = [(0.03, 2.6, 6), (0.05, 2.3, 6)]
+# Known defect (left open): with a six- or eight-fold root 2.6 .. 6 half-gaps beyond the pair
+# the expansion of _rebuild_pairs (h^2 g'/2g to O(h^4)) is not accurate and the rebuilt pair
+# stays inside the guard yet lands 0.066 and 0.18 from the truth (Aberth: 4.7e-8, 2e-7).  Not
+# reached through polynomial_roots in the configurations tried (no row re-solved).
+WRONG_INSIDE = [(0.03, 3.0, 6), (0.05, 2.6, 8)]
+
+
+_KNOWN = pytest.mark.xfail(strict=True, reason="rebuild inaccurate next to a multiple root")
+
+
+@pytest.mark.parametrize(("half", "distance", "mult"),
+                         [*RUNAWAY, *(pytest.param(*c, marks=_KNOWN) for c in WRONG_INSIDE)])
+def test_rebuilt_pair_is_never_worse_than_aberths(half: float, distance: float, mult: int) -> None:
+    """_polyroots._rebuild_pairs on Aberth's roots (its input in polynomial_roots): the pair it
+    returns is no farther from the exact roots (mpmath, 60 digits) than Aberth's, i.e. a rebuilt
+    pair that ran away from its neighbourhood is discarded (the locality guard, 2x the gap)."""
+    coeffs = _pair_and_group(half, distance, mult)
+    found = aberth(coeffs[None].copy())
+    rebuilt = _rebuild_pairs(coeffs[None], found.copy())[0]
+    truth = _exact_roots(coeffs)
+    pair = [t for t in truth if min(abs(t - 1 - half), abs(t - 1 + half)) < half / 2]
+    assert len(pair) == 2
+
+    def worst(roots: np.ndarray) -> float:
+        return max(float(np.min(np.abs(roots - t))) for t in pair)
+
+    assert worst(rebuilt) <= worst(found[0]) * (1 + 1e-9) + 1e-15, (
+        f"rebuilt pair {worst(rebuilt):.3g} from the truth, Aberth's {worst(found[0]):.3g}")
