@@ -46,7 +46,7 @@ MODEL = ROOT / "src" / "quaderr" / "model"
 # Targeted, fast tests first; the slow population cross-check last.
 TESTS = [
     "tests/test_escalate_peaks.py", "tests/test_trig_isolation.py",
-    "tests/test_stationary_edges.py", "tests/test_cusp_edges.py",
+    "tests/test_stationary_edges.py", "tests/test_cusp_edges.py", "tests/test_clus7_edges.py",
     "tests/test_high_order_isolation.py",
     "tests/test_mutation_edges.py", "tests/test_edges.py", "tests/test_fast_paths.py",
     "tests/test_theory.py", "tests/test_metrics.py", "tests/test_spectrum.py",

@@ -8,6 +8,8 @@ error.
 from __future__ import annotations
 
 import inspect
+import itertools
+import re
 import warnings
 
 import mpmath as mp
@@ -130,3 +132,79 @@ def test_rebuilt_pair_is_never_worse_than_aberths(half: float, distance: float, 
 
     assert worst(rebuilt) <= worst(found[0]) * (1 + 1e-9) + 1e-15, (
         f"rebuilt pair {worst(rebuilt):.3g} from the truth, Aberth's {worst(found[0]):.3g}")
+
+
+def _line_through_origin(k: int) -> Distortion:
+    """``z = (1 + i)(cos theta - c)``, ``c = 1 - 2^-k``: a curve through the origin exactly twice,
+    at ``theta = +-alpha`` (``alpha = acos c ~ 2^((1 - k)/2)``), with exactly binary parameters."""
+    c = 1 - 2.0**-k
+    return Distortion(cos_offset=-c, sin_offset=-c, cos_amplitude=0.0, sin_amplitude=0.0,
+                      common_cos=1.0)
+
+
+def _line_truth(k: int, n_harmonics: int) -> tuple[float, np.ndarray, float]:
+    """DC, H_n (``H_n = C_n e^{i phi_n} = 2i X_n``) and rms of :func:`_line_through_origin`.
+
+    ``eps = Arg(z e^{-i theta})`` is ``pi/4 - theta`` for ``|theta| < alpha`` and ``-3 pi/4 -
+    theta`` outside, each wrapped to ``(-pi, pi]``: integrated piece by piece at 40 digits
+    (the oracle of tests/oracle.py refuses curves exactly through the origin)."""
+    with mp.workdps(40):
+        alpha = mp.acos(1 - mp.mpf(2) ** -k)
+        starts = (mp.pi / 4, -3 * mp.pi / 4)
+        cuts = {-mp.pi, mp.pi, -alpha, alpha}
+        for s in starts:  # where s - theta = pi (mod 2 pi): the wrap
+            cuts |= {t for j in range(-2, 3) if -mp.pi < (t := s - mp.pi + 2 * mp.pi * j) < mp.pi}
+        points = sorted(cuts)
+        dc, square = mp.mpf(0), mp.mpf(0)
+        harm = [mp.mpc(0)] * n_harmonics
+        for a, b in itertools.pairwise(points):
+            mid = (a + b) / 2
+            s = starts[0] if abs(mid) < alpha else starts[1]
+            shift = -2 * mp.pi * mp.floor((s - mid + mp.pi) / (2 * mp.pi))
+
+            def eps(t: mp.mpf, s: mp.mpf = s, shift: mp.mpf = shift) -> mp.mpf:
+                return s - t + shift
+
+            dc += mp.quad(eps, [a, b])
+            square += mp.quad(lambda t: eps(t) ** 2, [a, b])
+            for n in range(1, n_harmonics + 1):
+                harm[n - 1] += mp.quad(lambda t, n=n: eps(t) * mp.expj(-n * t), [a, b])
+        return (float(dc / (2 * mp.pi)), np.array([complex(1j * h / mp.pi) for h in harm]),
+                float(mp.sqrt(square / (2 * mp.pi))))
+
+
+def _line_case(k: int) -> tuple[float, float]:
+    """Worst error of DC, H_1..H_8 and the rms of the line case, and the largest bound stated."""
+    d = _line_through_origin(k)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        spec = error_spectrum(d, 8)
+        rms = float(error_metrics(d).rms)
+    dc0, harm0, rms0 = _line_truth(k, 8)
+    off = max(abs(float(spec.dc) - dc0), float(np.max(np.abs(spec.harmonics - harm0))),
+              abs(rms - rms0))
+    stated = [float(m.group(1)) for w in caught
+              if (m := re.search(r"uncertain by up to ([0-9.e+-]+) rad", str(w.message)))]
+    return off, max(stated, default=0.0)
+
+
+@pytest.mark.parametrize("k", [48, 51])
+def test_two_exact_passes_in_one_cluster_window_are_covered(k: int) -> None:
+    """Two passes through the origin 1.7e-7 and 6e-8 apart, within each other's reach: one
+    cluster window (_clusters.cusp_corrections), which 40 digits cannot settle (the curve is
+    exactly through the origin).  The float64 values are off by 3.4e-7 and 1.2e-7 rad (H_n; the
+    net jump put on one member), and the warning's bound (4.8e-6, 4.4e-6 rad, nearly all of it
+    the window's W S / pi) covers that."""
+    off, stated = _line_case(k)
+    assert stated > 0.0
+    assert off <= stated, f"off by {off:.3g} rad, stated {stated:.3g}"
+
+
+@pytest.mark.xfail(strict=True, reason="exact passes just beyond the pair reach: bound too small")
+def test_two_exact_passes_apart_are_covered() -> None:
+    """Known wrong value at an exact boundary (left open; theory.py's passes and crossings): the
+    passes 4.8e-7 apart (``k = 45``), too far apart to link, are corrected one by one; the DC
+    comes out 4.8e-7 rad off (2 alpha: a 2 pi jump between the passes) and H_n 9.5e-7, while the
+    warning states 4.7e-8."""
+    off, stated = _line_case(45)
+    assert off <= stated, f"off by {off:.3g} rad, stated {stated:.3g}"
