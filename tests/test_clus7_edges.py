@@ -200,11 +200,14 @@ def test_two_exact_passes_in_one_cluster_window_are_covered(k: int) -> None:
     assert off <= stated, f"off by {off:.3g} rad, stated {stated:.3g}"
 
 
-@pytest.mark.xfail(strict=True, reason="exact passes just beyond the pair reach: bound too small")
+@pytest.mark.xfail(strict=True, reason="undecided passages off the real axis are not linked")
 def test_two_exact_passes_apart_are_covered() -> None:
-    """Known wrong value at an exact boundary (left open; theory.py's passes and crossings): the
-    passes 4.8e-7 apart (``k = 45``), too far apart to link, are corrected one by one; the DC
-    comes out 4.8e-7 rad off (2 alpha: a 2 pi jump between the passes) and H_n 9.5e-7, while the
-    warning states 4.7e-8."""
+    """Known wrong value at an exact boundary (left open): the passes 4.8e-7 apart (``k = 45``)
+    are too far apart to link by their radii (2.3e-8), and both directions count as undecided
+    (``|Im w'| = 2.4e-7`` is within theory.jump_points' drift bound, 3.7e-7), so the rule for a
+    curve along the real axis (``+pi`` for ``w' < 0``) corrects them, which is wrong for this
+    curve at 45 deg; _clusters links undecided neighbours only where the curve between them
+    lies on the negative real axis.  The DC comes out 4.8e-7 rad off (2 alpha: a 2 pi jump
+    between the passes) and H_n 9.5e-7, while the warning states 4.7e-8."""
     off, stated = _line_case(45)
     assert off <= stated, f"off by {off:.3g} rad, stated {stated:.3g}"
