@@ -111,7 +111,9 @@ RUNAWAY = [(0.03, 2.6, 6), (0.05, 2.3, 6)]
 WRONG_INSIDE = [(0.03, 3.0, 6), (0.05, 2.6, 8)]
 
 
-_KNOWN = pytest.mark.xfail(strict=True, reason="rebuild inaccurate next to a multiple root")
+# Known defects are non-strict xfails: a mutation elsewhere that happens to change them (e.g.
+# linking more roots, which states a larger bound) must not count as a test that bites.
+_KNOWN = pytest.mark.xfail(strict=False, reason="rebuild inaccurate next to a multiple root")
 
 
 @pytest.mark.parametrize(("half", "distance", "mult"),
@@ -200,7 +202,7 @@ def test_two_exact_passes_in_one_cluster_window_are_covered(k: int) -> None:
     assert off <= stated, f"off by {off:.3g} rad, stated {stated:.3g}"
 
 
-@pytest.mark.xfail(strict=True, reason="undecided passages off the real axis are not linked")
+@pytest.mark.xfail(strict=False, reason="undecided passages off the real axis are not linked")
 def test_two_exact_passes_apart_are_covered() -> None:
     """Known wrong value at an exact boundary (left open): the passes 4.8e-7 apart (``k = 45``)
     are too far apart to link by their radii (2.3e-8), and both directions count as undecided
@@ -208,6 +210,7 @@ def test_two_exact_passes_apart_are_covered() -> None:
     curve along the real axis (``+pi`` for ``w' < 0``) corrects them, which is wrong for this
     curve at 45 deg; _clusters links undecided neighbours only where the curve between them
     lies on the negative real axis.  The DC comes out 4.8e-7 rad off (2 alpha: a 2 pi jump
-    between the passes) and H_n 9.5e-7, while the warning states 4.7e-8."""
+    between the passes) and H_n 9.5e-7, while the warning states 4.7e-8.  (The cusp pair test
+    at 200 radii links them: still 9.5e-7 off, but then 9.2e-6 stated.)"""
     off, stated = _line_case(45)
     assert off <= stated, f"off by {off:.3g} rad, stated {stated:.3g}"
