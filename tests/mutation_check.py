@@ -244,28 +244,42 @@ NOTES: dict[str, str] = {
         "where Im w' is above that noise its sign is the true direction and the rule is right "
         "either way. No case found where /100 moves a result beyond its stated bound."),
     "_clusters cluster window bound W S / pi (DC, H_n)": (
-        "A proven bound (docs/theory.md 6.8) far from tight: on 90 scanned contacts and 3- to "
-        "8-fold roots on the circle the true error is 9x to 3e4x below it, and where it is "
-        "closest (a contact of order 8, 2 sigma from the origin: 5.6e-4 rad against 5.1e-3 "
-        "stated) the straddling roots' own bound alone still covers the error, so /100 leaves "
-        "every result covered. Not analysed further (no case found where the window bound is "
-        "the binding term within 100x)."),
+        "A proven bound (docs/theory.md 6.8) that reaches a user only where 40 digits cannot "
+        "settle the member (model/_escalate_spectrum.py): in every cluster case built the "
+        "members' own radii already exceed ESCALATE_FRACTION of the promise, so the row is "
+        "recomputed whatever the window bound. Built there "
+        "(tests/test_clus7_edges.py::test_two_exact_passes_in_one_cluster_window_are_covered: "
+        "z = (1 + i)(cos theta - c), c = 1 - 2^-k, two exact passes 1.7e-7 and 6e-8 apart, "
+        "truth in closed form at 40 digits): H_n is 3.4e-7 and 1.2e-7 rad off, the window "
+        "bound 4.0e-6 and 3.5e-6 (12x and 30x), and the crossings' bound at the passes "
+        "(6.1e-7) with the roots' radii (2.1e-7) covers the error alone, so /100 leaves it "
+        "covered. On the 90 scanned contacts of before the true error was 9x to 3e4x below "
+        "the bound. No case found where the window bound is the binding term within 100x."),
     "_clusters cluster window bound W S^2 / 2 pi (mean square)": (
-        "Stated only where it exceeds the spectrum's bound. Exactly real curves now come out "
-        "exact, a +-pi sign flip leaves eps^2 unchanged, and on the cluster cases the rms error "
-        "lies within the DC/H_n bound, so /100 removes no allowance a test needs; it covers a "
-        "curve whose dip through the origin is undecidable (rms pi sqrt(W / 2 pi) against 0), "
-        "for which no float64 case was constructed."),
+        "Stated only where it exceeds the spectrum's bound, which covers the rms as well. On "
+        "the exact double passes of tests/test_clus7_edges.py (one cluster window, 40 digits "
+        "cannot settle them) the rms is 2.2e-7 and 7.7e-8 rad off, the window's rms bound "
+        "1.4e-5 and 1.2e-5, and the spectrum's bound without the window (8.2e-7) covers the "
+        "rms alone; exactly real curves come out exact and a +-pi sign flip leaves eps^2 "
+        "unchanged. It covers a curve whose dip through the origin is undecidable (rms pi "
+        "sqrt(W / 2 pi) against 0), for which no float64 case was constructed."),
     "_clusters cusp pair test (gap <= 2 radii)": (
-        "Since the window sum is evaluated (D(b) - D(a), not the change of Arg w across an "
-        "assumed-flat window), linking roots up to 200 radii apart only makes windows wider: "
-        "the corrections stay exact and the stated bound grows, so no result becomes wrong. "
-        "(Red before the rewrite, when a wider window took in jumps it did not count.)"),
+        "Linking more (x100) only widens windows: each window's total is evaluated (D(b) - "
+        "D(a)), so the corrections stay within the (larger) stated bound. The other direction "
+        "(/100, linking less) was tried by hand and also stays green on "
+        "tests/test_cusp_edges.py and tests/test_clus7_edges.py (90 passed): every near pair "
+        "is now recomputed at 40 digits, so the link matters only for members 40 digits "
+        "cannot settle (curves exactly through the origin). There x100 links two exact passes "
+        "4.8e-7 apart (k = 45 in tests/test_clus7_edges.py, a known wrong value, xfail): "
+        "still 9.5e-7 rad off but 9.2e-6 stated instead of 4.7e-8, i.e. more honest, not "
+        "wrong."),
     "_polyroots._rebuild_pairs locality (2x the pair's gap)": (
-        "A guard against a divergent Newton step on p' (p'' near 0), never reached: on the 76 "
-        "re-solved rows with a close pair (tests/test_mutation_edges.py::"
-        "test_resolve_keeps_a_close_pair_exact and its scan) the rebuilt roots moved at most "
-        "0.63x the pair's gap, below the guard's 2x, so x100 changes no result."),
+        "Red since tests/test_clus7_edges.py::test_rebuilt_pair_is_never_worse_than_aberths: "
+        "a close pair with a six-fold root 2.3 .. 2.6 half-gaps away turns the Newton step on "
+        "p' away, and only this guard discards the rebuilt pair (x100: 0.13 and 0.21 from the "
+        "exact roots, Aberth's 3.7e-8 and 6.6e-9). On the 76 re-solved rows of "
+        "test_resolve_keeps_a_close_pair_exact the rebuilt roots moved at most 0.63x the "
+        "pair's gap."),
     "_near_origin eps uncertainty 2 sigma_w / |w| (peak warning)": (
         "Since the extended-precision path (model/_escalate_peaks.py) this bound only sends a "
         "member there; it is a worst case, 200x .. 400x the float64 error measured at the dip "
@@ -282,10 +296,12 @@ NOTES: dict[str, str] = {
         "the peak warning (hidden > PEAK_TOL) fires 100x later; no test holds a window whose "
         "move lies between PEAK_TOL and 100 PEAK_TOL. Reported to the owner."),
     "_clusters roots counted within their radius of the circle": (
-        "Not analysed here (_clusters.py is another branch's): /100 leaves out of the root "
-        "uncertainty the roots within 1..100 % of their pair radius of the circle (on neither "
-        "side for sure) whose partner is on the same side; no test holds such a root. "
-        "Reported to the owner."),
+        "Red since "
+        "tests/test_clus7_edges.py::test_root_within_its_radius_of_the_circle_is_counted: a "
+        "radial near-double root ~1e-7 from the circle, both roots on one side, the nearer "
+        "within its pair radius of the circle but not on it. Counted, the member is "
+        "recomputed at 40 digits (exact); /100 leaves it to float64, 1.3e-9 and 9.8e-10 rad "
+        "off (warned only through a crossing's bound)."),
     "theory.crossing_points undecided window matters (Re w <= 2 sigma_w)": (
         "Not proven harmless. /100 drops the undecided near-tangencies of Im w with "
         "0.02 sigma_w < Re w <= 2 sigma_w, i.e. a tangency of the curve to the real axis "
