@@ -241,7 +241,10 @@ def _cluster_windows(
         return []
     order = np.argsort(np.mod(angle, TWO_PI))
     t = np.mod(angle, TWO_PI)[order]
-    r = radius[order]
+    # A radius of 2 pi or more (infinite where a multiple root's radius has no finite bound)
+    # places the root anywhere on the circle: its window is the whole circle.  Clipping keeps
+    # the window arithmetic finite (an infinite reach made ``low`` infinite and its offsets NaN).
+    r = np.minimum(radius[order], TWO_PI)
     flat = undecided[order]
     following = np.roll(np.arange(n), -1)
     gap = np.diff(np.append(t, t[0] + TWO_PI))  # gap i -> i + 1; the last one wraps
