@@ -181,7 +181,8 @@ def test_exact_kernels_evaluate_the_two_sided_product(pair: tuple[int, int]) -> 
     assert float(np.max(np.abs(wrapped_diff(out, expected)))) <= 1e-14
     assert np.all(out > -math.pi)
     blocked = np.empty((rows, n))
-    numba_kernels._exact_blocked(theta, parts(a_low), parts(b_low), blocked)
+    numba_kernels._exact_blocked(theta, parts(a_low), parts(b_low), np.zeros(rows), blocked,
+                                 np.empty(1, np.int64))
     assert float(np.max(np.abs(wrapped_diff(out, blocked)))) <= 4e-15  # FMA contractions differ
     # padding: the cheapest unrolled pair that holds the degrees, else the degrees themselves
     expected_pad = {(3, 0): (3, 1), (0, 5): (8, 8), (10, 8): (10, 8)}.get(pair, pair)

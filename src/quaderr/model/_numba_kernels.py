@@ -358,9 +358,9 @@ def angle_error_rows(
 
 
 @_inline
-def _two_sided(c: float, s: float, a: FloatArray, b: FloatArray, r: int, deg_a: int,
-               deg_b: int) -> float:
-    """``arg(A(w) B(v))`` with ``w = c - i s``, ``v = c + i s``, by two Horner sums.
+def _horner(c: float, s: float, a: FloatArray, b: FloatArray, r: int, deg_a: int,
+            deg_b: int) -> tuple[float, float, float, float]:
+    """``(Re, Im)`` of ``A(w)`` and of ``B(v)``, ``w = c - i s``, ``v = c + i s``, by Horner.
 
     ``a[r, k] = (Re, Im)`` of the coefficients of ``A``, highest degree first (``deg_a + 1``
     of them), ``b[r, k]`` those of ``B``.  Zero leading coefficients (padding) are exact.
@@ -378,67 +378,88 @@ def _two_sided(c: float, s: float, a: FloatArray, b: FloatArray, r: int, deg_a: 
         v = qr * c - qi * s + b[r, k, 0]
         qi = qi * c + qr * s + b[r, k, 1]
         qr = v
+    return pr, pi, qr, qi
+
+
+@_inline
+def _arg_product(pr: float, pi: float, qr: float, qi: float) -> float:
+    """``arg((pr + i pi) (qr + i qi))`` in ``(-pi, pi]``: one atan2."""
     return _wrap_pi(atan2_kernel(pr * qi + pi * qr, pr * qr - pi * qi))
 
 
 @_inline
-def _exact_rows(theta: FloatArray, a: FloatArray, b: FloatArray, out: FloatArray,
-                deg_a: int, deg_b: int) -> int:
-    """The sample loops of :func:`exact_error_rows` for literal degrees."""
+def _guarded(pr: float, pi: float, qr: float, qi: float, lim: float) -> tuple[float, bool]:
+    """:func:`_arg_product`, or ``nan`` (and ``True``) where ``|A|^2 |B|^2 < lim``."""
+    small = (pr * pr + pi * pi) * (qr * qr + qi * qi) < lim
+    value = _arg_product(pr, pi, qr, qi)
+    return (math.nan if small else value), small
+
+
+@_inline
+def _flag(out: FloatArray, r: int, start: int, m: int, index: NDArray[np.int64],
+          count: int) -> int:
+    """Append the flat indices of the ``nan`` in ``out[r, start:start + m]`` to ``index``."""
+    n = out.shape[1]
+    for i in range(m):
+        if out[r, start + i] != out[r, start + i]:
+            index[count] = r * n + start + i
+            count += 1
+    return count
+
+
+@_inline
+def _exact_rows(theta: FloatArray, a: FloatArray, b: FloatArray, limit2: FloatArray,
+                out: FloatArray, index: NDArray[np.int64], deg_a: int,
+                deg_b: int) -> tuple[int, int]:
+    """The sample loops of the unrolled kernels for literal degrees (see :func:`_exact_blocked`).
+
+    A row with ``limit2[r] > 0`` runs in blocks of :data:`BLOCK` samples, each with a count of
+    its flagged samples (a vectorised sum) and, where it is not zero, the scalar pass of
+    :func:`_flag`; the others run the plain loop.
+    """
     rows, n = theta.shape
     bad = 0
+    count = 0
     for r in range(rows):
+        lim = limit2[r]
+        if lim > 0.0:
+            for start in range(0, n, BLOCK):
+                m = min(BLOCK, n - start)
+                near = 0
+                for i in range(m):
+                    t = theta[r, start + i]
+                    bad += not abs(t) <= SINCOS_LIMIT
+                    c, s = sincos_kernel(t)
+                    pr, pi, qr, qi = _horner(c, s, a, b, r, deg_a, deg_b)
+                    out[r, start + i], small = _guarded(pr, pi, qr, qi, lim)
+                    near += small
+                if near:
+                    count = _flag(out, r, start, m, index, count)
+            continue
         for i in range(n):
             t = theta[r, i]
             bad += not abs(t) <= SINCOS_LIMIT
             c, s = sincos_kernel(t)
-            out[r, i] = _two_sided(c, s, a, b, r, deg_a, deg_b)
-    return bad
+            pr, pi, qr, qi = _horner(c, s, a, b, r, deg_a, deg_b)
+            out[r, i] = _arg_product(pr, pi, qr, qi)
+    return bad, count
 
 
-# One compiled function per degree pair (numba compiles, and caches, only the ones called).
-@_jit
-def _exact_2_0(theta: FloatArray, a: FloatArray, b: FloatArray, out: FloatArray) -> int:
-    return _exact_rows(theta, a, b, out, 2, 0)
+def _unrolled(deg_a: int, deg_b: int) -> Any:
+    """The compiled kernel of one degree pair (numba compiles, and caches, the ones called)."""
+    def kernel(theta: FloatArray, a: FloatArray, b: FloatArray, limit2: FloatArray,
+               out: FloatArray, index: NDArray[np.int64]) -> tuple[int, int]:
+        return _exact_rows(theta, a, b, limit2, out, index, deg_a, deg_b)
+
+    kernel.__name__ = kernel.__qualname__ = f"_exact_{deg_a}_{deg_b}"  # one cache file each
+    return _jit(kernel)
 
 
-@_jit
-def _exact_2_2(theta: FloatArray, a: FloatArray, b: FloatArray, out: FloatArray) -> int:
-    return _exact_rows(theta, a, b, out, 2, 2)
-
-
-@_jit
-def _exact_3_1(theta: FloatArray, a: FloatArray, b: FloatArray, out: FloatArray) -> int:
-    return _exact_rows(theta, a, b, out, 3, 1)
-
-
-@_jit
-def _exact_4_2(theta: FloatArray, a: FloatArray, b: FloatArray, out: FloatArray) -> int:
-    return _exact_rows(theta, a, b, out, 4, 2)
-
-
-@_jit
-def _exact_4_4(theta: FloatArray, a: FloatArray, b: FloatArray, out: FloatArray) -> int:
-    return _exact_rows(theta, a, b, out, 4, 4)
-
-
-@_jit
-def _exact_6_4(theta: FloatArray, a: FloatArray, b: FloatArray, out: FloatArray) -> int:
-    return _exact_rows(theta, a, b, out, 6, 4)
-
-
-@_jit
-def _exact_8_8(theta: FloatArray, a: FloatArray, b: FloatArray, out: FloatArray) -> int:
-    return _exact_rows(theta, a, b, out, 8, 8)
-
-
-_EXACT = {
-    (2, 0): _exact_2_0, (2, 2): _exact_2_2, (3, 1): _exact_3_1, (4, 2): _exact_4_2,
-    (4, 4): _exact_4_4, (6, 4): _exact_6_4, (8, 8): _exact_8_8,
-}
 #: Degree pairs ``(deg A, deg B)`` of the unrolled exact_error kernels, cheapest first; the
 #: typical harmonic distortion of order K has ``(K + 1, K - 1)``.  Larger degrees run blocked.
-EXACT_DEGREES = tuple(sorted(_EXACT, key=lambda pair: (pair[0] + pair[1], pair)))
+EXACT_DEGREES = ((2, 0), (2, 2), (3, 1), (4, 2), (4, 4), (6, 4), (8, 8))
+_EXACT = {pair: _unrolled(*pair) for pair in EXACT_DEGREES}
+_NO_INDEX = np.empty(1, dtype=np.int64)  # the index of unguarded calls (never written)
 
 
 def exact_degrees(deg_a: int, deg_b: int) -> tuple[int, int]:
@@ -448,68 +469,19 @@ def exact_degrees(deg_a: int, deg_b: int) -> tuple[int, int]:
 
 
 @_jit
-def _exact_blocked(theta: FloatArray, a: FloatArray, b: FloatArray, out: FloatArray) -> int:
-    """:func:`exact_error_rows` for any degrees: each Horner step over a block of samples."""
-    rows, n = theta.shape
-    deg_a = a.shape[1] - 1
-    deg_b = b.shape[1] - 1
-    bad = 0
-    cb = np.empty(BLOCK)
-    sb = np.empty(BLOCK)
-    pr = np.empty(BLOCK)
-    pi = np.empty(BLOCK)
-    qr = np.empty(BLOCK)
-    qi = np.empty(BLOCK)
-    for r in range(rows):
-        a_re, a_im, b_re, b_im = a[r, 0, 0], a[r, 0, 1], b[r, 0, 0], b[r, 0, 1]
-        for start in range(0, n, BLOCK):
-            m = min(BLOCK, n - start)
-            for i in range(m):
-                t = theta[r, start + i]
-                bad += not abs(t) <= SINCOS_LIMIT
-                c, s = sincos_kernel(t)
-                cb[i] = c
-                sb[i] = s
-                pr[i] = a_re
-                pi[i] = a_im
-                qr[i] = b_re
-                qi[i] = b_im
-            for k in range(1, deg_a + 1):
-                k_re, k_im = a[r, k, 0], a[r, k, 1]
-                for i in range(m):
-                    x = pr[i]
-                    y = pi[i]
-                    pr[i] = x * cb[i] + y * sb[i] + k_re
-                    pi[i] = y * cb[i] - x * sb[i] + k_im
-            for k in range(1, deg_b + 1):
-                k_re, k_im = b[r, k, 0], b[r, k, 1]
-                for i in range(m):
-                    x = qr[i]
-                    y = qi[i]
-                    qr[i] = x * cb[i] - y * sb[i] + k_re
-                    qi[i] = y * cb[i] + x * sb[i] + k_im
-            for i in range(m):
-                x = pr[i]
-                y = pi[i]
-                u = qr[i]
-                v = qi[i]
-                out[r, start + i] = _wrap_pi(atan2_kernel(x * v + y * u, x * u - y * v))
-    return bad
+def _exact_blocked(theta: FloatArray, a: FloatArray, b: FloatArray, limit2: FloatArray,
+                   out: FloatArray, index: NDArray[np.int64]) -> tuple[int, int]:
+    """The exact_error kernel for any degrees: each Horner step over a block of samples.
 
-
-@_jit
-def exact_guarded_rows(theta: FloatArray, a: FloatArray, b: FloatArray, limit2: FloatArray,
-                       out: FloatArray) -> int:
-    """:func:`exact_error_rows` (blocked), ``nan`` where ``|A|^2 |B|^2 < limit2[r]``.
-
-    The rows of ``exact_error`` whose root form may lose digits next to the origin
-    (:mod:`quaderr.model._direct`): the caller evaluates the flagged samples by the direct
-    form.  A select per sample, so the loops still vectorise.
+    Returns the number of ``|theta|`` beyond :data:`SINCOS_LIMIT` and the number of samples
+    flagged: in a row with ``limit2[r] > 0``, those with ``|A|^2 |B|^2 < limit2[r]`` get
+    ``nan`` and their flat indices ``r n + i`` go to ``index`` (its first ``count`` entries).
     """
     rows, n = theta.shape
     deg_a = a.shape[1] - 1
     deg_b = b.shape[1] - 1
     bad = 0
+    count = 0
     cb = np.empty(BLOCK)
     sb = np.empty(BLOCK)
     pr = np.empty(BLOCK)
@@ -545,15 +517,17 @@ def exact_guarded_rows(theta: FloatArray, a: FloatArray, b: FloatArray, limit2: 
                     y = qi[i]
                     qr[i] = x * cb[i] - y * sb[i] + k_re
                     qi[i] = y * cb[i] + x * sb[i] + k_im
+            if lim > 0.0:
+                near = 0
+                for i in range(m):
+                    out[r, start + i], small = _guarded(pr[i], pi[i], qr[i], qi[i], lim)
+                    near += small
+                if near:
+                    count = _flag(out, r, start, m, index, count)
+                continue
             for i in range(m):
-                x = pr[i]
-                y = pi[i]
-                u = qr[i]
-                v = qi[i]
-                size2 = (x * x + y * y) * (u * u + v * v)
-                value = _wrap_pi(atan2_kernel(x * v + y * u, x * u - y * v))
-                out[r, start + i] = math.nan if size2 < lim else value
-    return bad
+                out[r, start + i] = _arg_product(pr[i], pi[i], qr[i], qi[i])
+    return bad, count
 
 
 def exact_error_rows(theta: FloatArray, a: FloatArray, b: FloatArray, out: FloatArray) -> int:
@@ -566,7 +540,25 @@ def exact_error_rows(theta: FloatArray, a: FloatArray, b: FloatArray, out: Float
     :data:`BLOCK` samples.  Returns the number of ``|theta|`` beyond :data:`SINCOS_LIMIT`.
     """
     kernel = _EXACT.get((a.shape[1] - 1, b.shape[1] - 1), _exact_blocked)
-    return int(kernel(theta, a, b, out))
+    return int(kernel(theta, a, b, np.zeros(theta.shape[0]), out, _NO_INDEX)[0])
+
+
+def exact_guarded_rows(theta: FloatArray, a: FloatArray, b: FloatArray, limit2: FloatArray,
+                       out: FloatArray) -> tuple[int, NDArray[np.int64]]:
+    """:func:`exact_error_rows`, ``nan`` where ``|A|^2 |B|^2 < limit2[r]`` (rows with ``> 0``).
+
+    The rows of ``exact_error`` whose root form may lose digits next to the origin
+    (:mod:`quaderr.model._direct`): the caller evaluates the flagged samples, whose flat
+    indices (``r n + i``, ascending) are returned with the out-of-range count, by the direct
+    form.  Rows with ``limit2[r] = 0`` run the plain loop; the flag is a select per sample,
+    so the guarded loops still vectorise.
+    """
+    guarded = bool(np.any(limit2 > 0.0))
+    kernel = _exact_blocked if guarded else _EXACT.get((a.shape[1] - 1, b.shape[1] - 1),
+                                                       _exact_blocked)
+    index = np.empty(theta.size if guarded else 1, dtype=np.int64)
+    bad, count = kernel(theta, a, b, limit2, out, index)
+    return int(bad), index[:count]
 
 
 # ---------------------------------------------------------------- Calibration.correct

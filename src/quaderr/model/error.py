@@ -460,12 +460,11 @@ def _guard_compiled(fast: Any, flat: FloatArray, a: FloatArray, b: FloatArray, g
     part = out if every else np.empty_like(sub)
     limit2 = np.square(g.threshold[g.rows])
     pick = (lambda x: x) if every else (lambda x: np.ascontiguousarray(x[g.rows]))
-    bad = int(fast.exact_guarded_rows(sub, pick(a), pick(b), limit2, part))
+    bad, index = fast.exact_guarded_rows(sub, pick(a), pick(b), limit2, part)
     if bad:
-        return bad
-    flagged = np.isnan(part)
-    if np.any(flagged):
-        row, col = np.nonzero(flagged)
+        return int(bad)
+    if index.size:
+        row, col = np.divmod(index, sub.shape[1])
         part[row, col] = direct_error(g.gamma[g.rows[row]], sub[row, col])[0]
     if not every:
         out[g.rows] = part
