@@ -1,8 +1,10 @@
 """exact_error of this checkout against another's, interleaved: the before/after of a change.
 
 The cases of ``benchmarks/run.py``'s pointwise rows (the first-harmonic distortion and the one
-with input harmonics 2 and 3; ``--samples`` angles, default 10^6), on the compiled kernels and
-on the numpy path, plus the per-call cost (64 samples, the fixed part: factorisation and set-up).
+with input harmonics 2 and 3) and two curves passing 1e-7 from the origin, whose rows the
+near-origin guard of exact_error watches (harmonics 2, 3: an unrolled kernel; order 15: the
+blocked one); ``--samples`` angles, default 10^6, on the compiled kernels and on the numpy
+path, plus the per-call cost (64 samples, the fixed part: factorisation and set-up).
 Two worker processes, one per code base (this checkout's ``src`` and ``--against SRC``, e.g. a
 ``git archive`` of main unpacked), take turns round by round, so both see the same machine load;
 each times every case ``--repeats`` times by the process's CPU time (which preemption on a
@@ -34,6 +36,17 @@ SIN_HARMONICS = {2: (0.01, 0.3), 3: (0.005, -0.2)}  # as benchmarks/run.py
 COS_HARMONICS = {2: (0.004, 1.1), 3: (0.006, 0.1)}
 
 
+def _near_origin(sin_harmonics: dict[int, tuple[float, float]],
+                 cos_harmonics: dict[int, tuple[float, float]]) -> Any:
+    """A curve 1e-7 from the origin (at theta = 0.7): every sample row is guarded."""
+    from quaderr import Distortion
+
+    shape: dict[str, Any] = {"sin_amplitude": 1.02, "sin_phase": 0.01,
+                             "sin_harmonics": sin_harmonics, "cos_harmonics": cos_harmonics}
+    sin, cos = Distortion(**shape).signals(np.array([0.7]))
+    return Distortion(cos_offset=float(1e-7 - cos[0]), sin_offset=float(-sin[0]), **shape)
+
+
 def worker(samples: int, repeats: int) -> dict[str, float]:
     """Median CPU seconds of each case with the quaderr found on sys.path."""
     from quaderr import Distortion, exact_error
@@ -46,7 +59,9 @@ def worker(samples: int, repeats: int) -> dict[str, float]:
                             "sin_phase": 0.01, "common_cos": 0.01}
     cases = {"first-harmonic": Distortion(**base),
              "harmonics 2, 3": Distortion(**base, sin_harmonics=SIN_HARMONICS,
-                                          cos_harmonics=COS_HARMONICS)}
+                                          cos_harmonics=COS_HARMONICS),
+             "near origin, harmonics 2, 3": _near_origin(SIN_HARMONICS, COS_HARMONICS),
+             "near origin, order 15": _near_origin({15: (0.8, 0.3)}, {4: (0.01, -1.0)})}
     out: dict[str, float] = {}
     for label, d in cases.items():
         for mode in ("numba", "numpy"):

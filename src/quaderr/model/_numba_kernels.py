@@ -553,10 +553,8 @@ def exact_guarded_rows(theta: FloatArray, a: FloatArray, b: FloatArray, limit2: 
     form.  Rows with ``limit2[r] = 0`` run the plain loop; the flag is a select per sample,
     so the guarded loops still vectorise.
     """
-    guarded = bool(np.any(limit2 > 0.0))
-    kernel = _exact_blocked if guarded else _EXACT.get((a.shape[1] - 1, b.shape[1] - 1),
-                                                       _exact_blocked)
-    index = np.empty(theta.size if guarded else 1, dtype=np.int64)
+    kernel = _EXACT.get((a.shape[1] - 1, b.shape[1] - 1), _exact_blocked)
+    index = np.empty(theta.size if np.any(limit2 > 0.0) else 1, dtype=np.int64)
     bad, count = kernel(theta, a, b, limit2, out, index)
     return int(bad), index[:count]
 

@@ -349,12 +349,10 @@ def exact_error(theta: ArrayLike, d: Distortion) -> FloatArray:
         a, b = _two_sided(used_slots, rho_re, rho_im, sgn, const, wind, fast.exact_degrees)
         guarded = _near_origin_guard(fac, expand, (rho, sign), used_slots,
                                      (rho_re, rho_im, sgn), wind, rows, (a, b))
-        if guarded.rows.size == rows:  # every row guarded: one pass, the flagging kernel
-            if _guard_compiled(fast, flat, a, b, guarded, out) == 0:
+        if not guarded.rows.size:
+            if fast.exact_error_rows(flat, a, b, out) == 0:
                 return out.reshape(shape)
-        elif fast.exact_error_rows(flat, a, b, out) == 0:
-            if guarded.rows.size:
-                _guard_compiled(fast, flat, a, b, guarded, out)
+        elif _guard_compiled(fast, flat, a, b, guarded, out) == 0:
             return out.reshape(shape)
     else:
         guarded = _near_origin_guard(fac, expand, (rho, sign), used_slots,
@@ -451,23 +449,18 @@ def _near_origin_guard(
 
 def _guard_compiled(fast: Any, flat: FloatArray, a: FloatArray, b: FloatArray, g: Guard,
                     out: FloatArray) -> int:
-    """Guarded rows of the compiled path: the direct form where ``|AB| < threshold``.
+    """The compiled path with guarded rows: the direct form where ``|AB| < threshold``.
 
-    Returns the kernel's count of ``|theta|`` beyond its range (the caller then takes numpy).
+    One pass over every row (``threshold`` is 0 in the unguarded ones, which run the plain
+    loop); returns the kernel's count of ``|theta|`` beyond its range (the caller then takes
+    numpy).
     """
-    every = g.rows.size == flat.shape[0]
-    sub = flat if every else np.ascontiguousarray(flat[g.rows])
-    part = out if every else np.empty_like(sub)
-    limit2 = np.square(g.threshold[g.rows])
-    pick = (lambda x: x) if every else (lambda x: np.ascontiguousarray(x[g.rows]))
-    bad, index = fast.exact_guarded_rows(sub, pick(a), pick(b), limit2, part)
+    bad, index = fast.exact_guarded_rows(flat, a, b, np.square(g.threshold), out)
     if bad:
         return int(bad)
     if index.size:
-        row, col = np.divmod(index, sub.shape[1])
-        part[row, col] = direct_error(g.gamma[g.rows[row]], sub[row, col])[0]
-    if not every:
-        out[g.rows] = part
+        row, col = np.divmod(index, flat.shape[1])
+        out[row, col] = direct_error(g.gamma[row], flat[row, col])[0]
     return 0
 
 
