@@ -91,24 +91,31 @@ class Guard:
     far: FloatArray
 
 
-def long_expand(first: ComplexArray, roots: list[ComplexArray], degree: int) -> ComplexArray:
-    """``first * prod_j (1 - x_j w)`` per row, ascending (complex128).
+def long_expand(first: ComplexArray, roots: list[ComplexArray],
+                degree: int) -> tuple[ComplexArray, FloatArray]:
+    """``first * prod_j (1 - x_j w)`` per row, ascending (complex128), and its rounding bound.
 
     The float64 expansion rounds the coefficients by up to ``~n EPS |first| prod_j (1 + |x_j|)``
     in all, which for many roots near the unit circle is up to ``2^n`` times the size of the
     result's coefficients (measured: 4e-12 rad of error at |z| = 0.5 for a K = 15 curve).
     Rows where that growth exceeds twice the coefficient sum (the expansion's rounding then
     exceeds the Horner bound ``2 d EPS sum|a|`` of their evaluation) are expanded again in long
-    double (64-bit mantissa on x86, float64 where the platform has none), which leaves
-    ``2^-11`` of it; the others (every row of a small distortion) keep float64.
+    double (64-bit mantissa on x86, float64 where the platform has none).  That leaves
+    ``2^-11`` of the growth, which from about 90 roots (K >= 45) is still far above an ulp of
+    the coefficients (K = 48: 6e-9 absolute on a sum of 1.8), so those rows carry a running
+    bound of their rounding: per step ``c_k <- c_k - x c_{k-1}`` the error ``E_k <- E_k +
+    |x| E_{k-1} + 4 u (|c_k| + |x| |c_{k-1}|)`` (complex multiply and subtract, unit roundoff
+    ``u``, to first order), returned as ``sum_k E_k`` per row (the other rows: 0, their
+    rounding is within the Horner bound).  It bounds ``|dA|`` on ``|w| = 1``.
     """
     rows = first.shape[0]
     low = np.zeros((rows, degree + 1), dtype=np.complex128)
     low[:, 0] = first
     for x in roots:
         low[:, 1:] -= x[:, None] * low[:, :-1].copy()
+    bound = np.zeros(rows)
     if not roots:
-        return low
+        return low, bound
     if rows == 1:  # one distortion: Python floats (the per-call cost of numpy ufuncs)
         growth = abs(complex(first[0]))
         for x in roots:
@@ -118,13 +125,22 @@ def long_expand(first: ComplexArray, roots: list[ComplexArray], degree: int) -> 
         growth_rows = np.abs(first) * np.prod(1.0 + np.abs(np.stack(roots, axis=-1)), axis=-1)
         redo = np.flatnonzero(growth_rows > 2.0 * np.sum(np.abs(low), axis=-1))
     if redo.size:
+        unit = float(np.finfo(np.longdouble).eps) / 2
         wide = np.zeros((redo.size, degree + 1), dtype=np.clongdouble)
         wide[:, 0] = first[redo]
+        error = np.zeros((redo.size, degree + 1))
         factors = np.stack(roots, axis=-1)[redo].astype(np.clongdouble)
         for j in range(factors.shape[-1]):
-            wide[:, 1:] -= factors[:, j, None] * wide[:, :-1].copy()
+            factor = factors[:, j, None]
+            size = np.abs(factor).astype(np.float64)
+            before = wide[:, :-1].copy()
+            wide[:, 1:] -= factor * before
+            local = np.abs(wide[:, 1:]).astype(np.float64) + size * np.abs(before).astype(
+                np.float64)
+            error[:, 1:] = error[:, 1:] + size * error[:, :-1] + 4.0 * unit * local
         low[redo] = wide.astype(np.complex128)
-    return low
+        bound[redo] = np.sum(error, axis=-1)
+    return low, bound
 
 
 def guard(
@@ -134,6 +150,7 @@ def guard(
     sum_b: FloatArray,
     degree: FloatArray,
     dominant: FloatArray | None = None,
+    expansion: FloatArray | float = 0.0,
 ) -> Guard:
     """The guard of each row (see the module docstring).
 
@@ -146,9 +163,12 @@ def guard(
     the circle: ``max(0, 2 max_k |a_k| - sum|a|) max(0, 2 max_k |b_k| - sum|b|)`` (one
     coefficient larger than all the others together cannot be cancelled on ``|w| = 1``), far
     sharper than ``prod (1 - |rho_j|)`` for roots spread evenly round a circle.
+    ``expansion`` (per row) is the rounding of the expansion of ``A`` and ``B`` beyond an ulp
+    of their coefficients, ``E_A sum|b| + E_B sum|a|`` (:func:`long_expand`), added to
+    ``EPS kappa_R`` (``|dA| |B| + |dB| |A|`` on the circle).
     """
     kappa_r = 4.0 * (degree + 1) * sum_a * sum_b
-    threshold = EPS * kappa_r / ROOT_FLOOR
+    threshold = (EPS * kappa_r + expansion) / ROOT_FLOOR
     gap = np.clip(1.0 - rho_abs, 0.0, None)
     lowest = np.prod(gap, axis=-1)  # |AB| >= this on the whole circle
     if dominant is not None:

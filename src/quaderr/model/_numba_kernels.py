@@ -425,13 +425,15 @@ def _exact_rows(theta: FloatArray, a: FloatArray, b: FloatArray, limit2: FloatAr
         if lim > 0.0:
             for start in range(0, n, BLOCK):
                 m = min(BLOCK, n - start)
+                part = out[r, start : start + m]  # views: indexing out[r, start + i] here
+                angles = theta[r, start : start + m]  # keeps LLVM from vectorising (9x slower)
                 near = 0
                 for i in range(m):
-                    t = theta[r, start + i]
+                    t = angles[i]
                     bad += not abs(t) <= SINCOS_LIMIT
                     c, s = sincos_kernel(t)
                     pr, pi, qr, qi = _horner(c, s, a, b, r, deg_a, deg_b)
-                    out[r, start + i], small = _guarded(pr, pi, qr, qi, lim)
+                    part[i], small = _guarded(pr, pi, qr, qi, lim)
                     near += small
                 if near:
                     count = _flag(out, r, start, m, index, count)
@@ -519,8 +521,9 @@ def _exact_blocked(theta: FloatArray, a: FloatArray, b: FloatArray, limit2: Floa
                     qi[i] = y * cb[i] + x * sb[i] + k_im
             if lim > 0.0:
                 near = 0
+                part = out[r, start : start + m]
                 for i in range(m):
-                    out[r, start + i], small = _guarded(pr[i], pi[i], qr[i], qi[i], lim)
+                    part[i], small = _guarded(pr[i], pi[i], qr[i], qi[i], lim)
                     near += small
                 if near:
                     count = _flag(out, r, start, m, index, count)

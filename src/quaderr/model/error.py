@@ -346,9 +346,10 @@ def exact_error(theta: ArrayLike, d: Distortion) -> FloatArray:
     out = np.empty((rows, n), dtype=np.float64)
     fast = compiled(_COMPILED, flat.size)
     if fast is not None:
-        a, b = _two_sided(used_slots, rho_re, rho_im, sgn, const, wind, fast.exact_degrees)
+        a, b, err_a, err_b = _two_sided(used_slots, rho_re, rho_im, sgn, const, wind,
+                                        fast.exact_degrees)
         guarded = _near_origin_guard(fac, expand, (rho, sign), used_slots,
-                                     (rho_re, rho_im, sgn), wind, rows, (a, b))
+                                     (rho_re, rho_im, sgn), wind, rows, (a, b, err_a, err_b))
         if not guarded.rows.size:
             if fast.exact_error_rows(flat, a, b, out) == 0:
                 return out.reshape(shape)
@@ -415,13 +416,14 @@ def _near_origin_guard(
     parts: tuple[dict[int, FloatArray], dict[int, FloatArray], dict[int, FloatArray]],
     wind: FloatArray,
     rows: int,
-    expanded: tuple[FloatArray, FloatArray] | None = None,
+    expanded: tuple[FloatArray, FloatArray, FloatArray, FloatArray] | None = None,
 ) -> Guard:
     """The rows of exact_error whose root form may lose digits next to the origin (_direct).
 
     ``batch_roots`` is ``(rho, sign)`` of the batch (the prefilter runs on the batch, before
     any per-row expansion), ``parts`` the per-row ``(rho_re, rho_im, sgn)``, ``expanded`` the
-    compiled path's ``(a, b)`` of :func:`_two_sided` (zero padding changes no sum), if any.
+    compiled path's ``(a, b, E_a, E_b)`` of :func:`_two_sided` (zero padding changes no
+    sum), if any.
     """
     none = _NO_GUARD
     rho, _ = batch_roots  # rho is 0 in unused slots
@@ -435,8 +437,9 @@ def _near_origin_guard(
     rho_abs = np.concatenate([np.hypot(rho_re[j], rho_im[j]) * (sgn[j] != 0)
                               for j in used_slots], axis=1)
     degree = np.sum(rho_abs > 0, axis=1) + np.abs(wind[:, 0])
-    a, b = expanded or _two_sided(used_slots, rho_re, rho_im, sgn, expand(fac.constant), wind,
-                                  lambda deg_a, deg_b: (deg_a, deg_b))
+    a, b, err_a, err_b = expanded or _two_sided(
+        used_slots, rho_re, rho_im, sgn, expand(fac.constant), wind,
+        lambda deg_a, deg_b: (deg_a, deg_b))
     size_a, size_b = np.hypot(a[..., 0], a[..., 1]), np.hypot(b[..., 0], b[..., 1])
     sum_a, sum_b = np.sum(size_a, axis=-1), np.sum(size_b, axis=-1)
     dominant = (np.maximum(0.0, 2 * np.max(size_a, axis=-1) - sum_a)
@@ -444,7 +447,8 @@ def _near_origin_guard(
     gamma = np.asarray(fac.gamma)
     gamma_rows = np.concatenate([expand(gamma[..., k].real) + 1j * expand(gamma[..., k].imag)
                                  for k in range(gamma.shape[-1])], axis=1)
-    return guard(gamma_rows, rho_abs, sum_a, sum_b, degree.astype(np.float64), dominant)
+    return guard(gamma_rows, rho_abs, sum_a, sum_b, degree.astype(np.float64), dominant,
+                 err_a * sum_b + err_b * sum_a)
 
 
 def _guard_compiled(fast: Any, flat: FloatArray, a: FloatArray, b: FloatArray, g: Guard,
@@ -481,7 +485,7 @@ def _two_sided(
     const: FloatArray,
     wind: FloatArray,
     degrees: Callable[[int, int], tuple[int, int]],
-) -> tuple[FloatArray, FloatArray]:
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
     """Coefficients of the compiled exact_error kernel (``_numba_kernels.exact_error_rows``).
 
     Notes
@@ -494,7 +498,8 @@ def _two_sided(
     Both are expanded here, once per distortion, and returned as ``(rows, degree + 1, 2)``
     arrays of real and imaginary parts, highest degree first, zero-padded at the top to the
     degrees that ``degrees(deg A, deg B)`` chooses (the compiled kernels' pairs); the kernel
-    evaluates them by Horner's rule and takes one ``atan2`` of the product.
+    evaluates them by Horner's rule and takes one ``atan2`` of the product.  Also returned:
+    the bounds ``E_A``, ``E_B`` of the expansions' rounding beyond an ulp (:func:`long_expand`).
     """
     rows = const.shape[0]
     inside = [sgn[j][:, 0] > 0 for j in used_slots]
@@ -507,21 +512,21 @@ def _two_sided(
     deg_a, deg_b = degrees(int(np.max(deg_a_rows, initial=0)), int(np.max(deg_b_rows, initial=0)))
 
     def expand(first: NDArray[np.complex128], degree: int, roots: list[NDArray[np.complex128]],
-               shift: NDArray[np.int64]) -> FloatArray:
+               shift: NDArray[np.int64]) -> tuple[FloatArray, FloatArray]:
         # lowest degree first: multiply by (1 - x_j w) per root (x_j = 0: the identity)
-        low = long_expand(first, roots, degree)
+        low, error = long_expand(first, roots, degree)
         for k in np.unique(shift[shift > 0]):  # times w^shift
             sel = shift == k
             low[sel] = np.concatenate([np.zeros((int(sel.sum()), int(k))), low[sel, :-k]], 1)
         high = low[:, ::-1]
-        return np.ascontiguousarray(np.stack([high.real, high.imag], axis=-1))
+        return np.ascontiguousarray(np.stack([high.real, high.imag], axis=-1)), error
 
     rho = [rho_re[j][:, 0] + 1j * rho_im[j][:, 0] for j in used_slots]
     roots_a = [np.where(use, x, 0) for use, x in zip(inside, rho, strict=True)]
     roots_b = [np.where(use, np.conj(x), 0) for use, x in zip(outside, rho, strict=True)]
-    a = expand(np.exp(1j * const[:, 0]), deg_a, roots_a, np.maximum(m, 0))
-    b = expand(np.ones(rows, dtype=np.complex128), deg_b, roots_b, np.maximum(-m, 0))
-    return a, b
+    a, err_a = expand(np.exp(1j * const[:, 0]), deg_a, roots_a, np.maximum(m, 0))
+    b, err_b = expand(np.ones(rows, dtype=np.complex128), deg_b, roots_b, np.maximum(-m, 0))
+    return a, b, err_a, err_b
 
 
 def _exact_kernel(
