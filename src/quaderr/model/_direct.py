@@ -22,9 +22,11 @@ Bounds (``EPS = 2^-52``, ``|w| = |v| = 1``; docs/theory.md 6.10):
   ``S = sum|gamma_k|`` the float64 signals carry, times a factor that grows with the order as
   the signals' own does (their ``sin(k theta + phi)`` rounds ``k theta`` by ``|k theta| EPS``).
 * compiled root form: the same Horner bound for ``A`` and ``B`` (coefficients expanded in
-  long double, so each is within an ulp), ``|dA| |B| + |dB| |A| <= EPS kappa_R`` with
+  long double, so each is within an ulp at low orders; from K ~ 30 the expansion's rounding
+  ``E_A``, ``E_B``, a running bound from :func:`long_expand`, is added),
+  ``|dA| |B| + |dB| |A| <= EPS kappa_R + E_A sum|b| + E_B sum|a|`` with
   ``kappa_R = 4 (deg A + deg B + 1) sum|a| sum|b|`` (``|A| <= sum|a|``, ``|B| <= sum|b|``), so
-  ``|d eps| <= EPS kappa_R / |AB|``; ``|z| = |C| |AB|`` with ``|C| = |gamma_D| prod_{|r|>1} |r|``.
+  ``|d eps| <=`` that over ``|AB|``; ``|z| = |C| |AB|`` with ``|C| = |gamma_D| prod_{|r|>1} |r|``.
 * numpy root form: each factor ``1 - rho e^{-i theta}`` (``|rho| <= 1``) rounds by
   ``<= 4 EPS``, so ``|d eps| <= 4 EPS sum_j 1 / |f_j|``, bounded at each sample by
   ``4 EPS (n_c / min |f_j| + far)``: the minimum over the ``n_c`` candidate roots (within
