@@ -9,11 +9,11 @@
   ``max(1e-9 deg, 1e-13 deg S / |z|)`` (README, docs/theory.md 6.10); orders 3 (an unrolled
   kernel) and 12 (the blocked one).
 * High orders, K = 48 and 64 (96 and 128 roots), pointwise against the oracle: the long-double
-  expansion of the compiled root form rounds there far beyond an ulp of its coefficients
+  expansion of the compiled root form rounded there far beyond an ulp of its coefficients
   (K = 48: 6e-9 on a coefficient sum of 1.8; the result was 100x the promise on an ordinary
-  curve, 2e5x at 1e-10 from the origin), so :func:`quaderr.model._direct.long_expand` returns
-  a running bound of that rounding, checked here against 60-digit arithmetic, and the guard
-  adds it.
+  curve, 2e5x at 1e-10 from the origin).  :func:`quaderr.model._direct.long_expand` now
+  multiplies the roots in a spread order (5e-17 there) and returns a bound of its rounding,
+  checked here against 60-digit arithmetic, which the guard adds.
 """
 
 from __future__ import annotations

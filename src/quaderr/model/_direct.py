@@ -22,8 +22,8 @@ Bounds (``EPS = 2^-52``, ``|w| = |v| = 1``; docs/theory.md 6.10):
   ``S = sum|gamma_k|`` the float64 signals carry, times a factor that grows with the order as
   the signals' own does (their ``sin(k theta + phi)`` rounds ``k theta`` by ``|k theta| EPS``).
 * compiled root form: the same Horner bound for ``A`` and ``B`` (coefficients expanded in
-  long double, so each is within an ulp at low orders; from K ~ 30 the expansion's rounding
-  ``E_A``, ``E_B``, a running bound from :func:`long_expand`, is added),
+  long double in a spread order of the roots, so each is within an ulp; the expansion's
+  rounding ``E_A``, ``E_B``, a first-order bound from :func:`long_expand`, is added),
   ``|dA| |B| + |dB| |A| <= EPS kappa_R + E_A sum|b| + E_B sum|a|`` with
   ``kappa_R = 4 (deg A + deg B + 1) sum|a| sum|b|`` (``|A| <= sum|a|``, ``|B| <= sum|b|``), so
   ``|d eps| <=`` that over ``|AB|``; ``|z| = |C| |AB|`` with ``|C| = |gamma_D| prod_{|r|>1} |r|``.
@@ -103,12 +103,16 @@ def long_expand(first: ComplexArray, roots: list[ComplexArray],
     Rows where that growth exceeds twice the coefficient sum (the expansion's rounding then
     exceeds the Horner bound ``2 d EPS sum|a|`` of their evaluation) are expanded again in long
     double (64-bit mantissa on x86, float64 where the platform has none).  That leaves
-    ``2^-11`` of the growth, which from about 90 roots (K >= 45) is still far above an ulp of
-    the coefficients (K = 48: 6e-9 absolute on a sum of 1.8), so those rows carry a running
-    bound of their rounding: per step ``c_k <- c_k - x c_{k-1}`` the error ``E_k <- E_k +
-    |x| E_{k-1} + 4 u (|c_k| + |x| |c_{k-1}|)`` (complex multiply and subtract, unit roundoff
-    ``u``, to first order), returned as ``sum_k E_k`` per row (the other rows: 0, their
-    rounding is within the Horner bound).  It bounds ``|dA|`` on ``|w| = 1``.
+    ``2^-11`` of the growth; and as the partial products' coefficients, not the final ones,
+    set the rounding, the roots are multiplied in an order that keeps those small: sorted by
+    angle, then taken in bit-reversed order, so each partial product has its roots spread
+    round the circle (K = 48: 6e-9 absolute on a coefficient sum of 1.8 in the order given,
+    5e-17 so).  Those rows carry a bound of their rounding, to first order: the multiply and
+    subtract of step ``j`` round by ``4 u (||c^(j)||_1 + |x_j| ||c^(j-1)||_1)`` (unit roundoff
+    ``u``; complex operations), which the remaining factors multiply by at most
+    ``||prod_{i > j} (1 - x_i w)||_1`` (their expansion's coefficient sum, computed beside it),
+    returned summed per row (the other rows: 0, their rounding is within the Horner bound).
+    It bounds ``|dA|`` on ``|w| = 1``.
     """
     rows = first.shape[0]
     low = np.zeros((rows, degree + 1), dtype=np.complex128)
@@ -128,21 +132,37 @@ def long_expand(first: ComplexArray, roots: list[ComplexArray],
         redo = np.flatnonzero(growth_rows > 2.0 * np.sum(np.abs(low), axis=-1))
     if redo.size:
         unit = float(np.finfo(np.longdouble).eps) / 2
+        stacked = np.stack(roots, axis=-1)[redo]
+        # roots by angle, taken in bit-reversed order: each partial product has its roots
+        # spread round the circle, which keeps its coefficients (and their rounding) small
+        by_angle = np.argsort(np.angle(stacked), axis=-1)
+        factors = np.take_along_axis(stacked, by_angle[:, _spread(stacked.shape[-1])],
+                                     axis=-1).astype(np.clongdouble)
+        count = factors.shape[-1]
+        # ||prod_{i >= j} (1 - x_i w)||_1 (coefficient sums): what a rounding at step j is
+        # multiplied by on its way to the result
+        tail = np.zeros((redo.size, count + 1), dtype=np.clongdouble)
+        tail[:, 0] = 1.0
+        after = np.ones((redo.size, count + 1))
+        for j in range(count - 1, -1, -1):
+            tail[:, 1:] -= factors[:, j, None] * tail[:, :-1].copy()
+            after[:, j] = np.sum(np.abs(tail), axis=-1)
         wide = np.zeros((redo.size, degree + 1), dtype=np.clongdouble)
         wide[:, 0] = first[redo]
-        error = np.zeros((redo.size, degree + 1))
-        factors = np.stack(roots, axis=-1)[redo].astype(np.clongdouble)
-        for j in range(factors.shape[-1]):
-            factor = factors[:, j, None]
-            size = np.abs(factor).astype(np.float64)
+        for j in range(count):
+            factor = factors[:, j]
             before = wide[:, :-1].copy()
-            wide[:, 1:] -= factor * before
-            local = np.abs(wide[:, 1:]).astype(np.float64) + size * np.abs(before).astype(
-                np.float64)
-            error[:, 1:] = error[:, 1:] + size * error[:, :-1] + 4.0 * unit * local
+            wide[:, 1:] -= factor[:, None] * before
+            local = np.sum(np.abs(wide), axis=-1) + np.abs(factor) * np.sum(np.abs(before), -1)
+            bound[redo] += 4.0 * unit * local.astype(np.float64) * after[:, j + 1]
         low[redo] = wide.astype(np.complex128)
-        bound[redo] = np.sum(error, axis=-1)
     return low, bound
+
+
+def _spread(n: int) -> list[int]:
+    """``0 .. n-1`` in the order of their bit-reversed values (van der Corput)."""
+    bits = max(n - 1, 1).bit_length()
+    return sorted(range(n), key=lambda i: int(format(i, f"0{bits}b")[::-1], 2))
 
 
 def guard(
