@@ -47,6 +47,7 @@ harmonics up to order 15, within ``2.3 EPS S / |z|`` where atan2 reaches ``5.9 E
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -159,6 +160,7 @@ def long_expand(first: ComplexArray, roots: list[ComplexArray],
     return low, bound
 
 
+@functools.lru_cache(maxsize=64)
 def _spread(n: int) -> list[int]:
     """``0 .. n-1`` in the order of their bit-reversed values (van der Corput)."""
     bits = max(n - 1, 1).bit_length()
