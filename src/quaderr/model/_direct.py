@@ -22,9 +22,11 @@ Bounds (``EPS = 2^-52``, ``|w| = |v| = 1``; docs/theory.md 6.10):
   ``S = sum|gamma_k|`` the float64 signals carry, times a factor that grows with the order as
   the signals' own does (their ``sin(k theta + phi)`` rounds ``k theta`` by ``|k theta| EPS``).
 * compiled root form: the same Horner bound for ``A`` and ``B`` (coefficients expanded in
-  long double, so each is within an ulp), ``|dA| |B| + |dB| |A| <= EPS kappa_R`` with
+  long double in a spread order of the roots, so each is within an ulp; the expansion's
+  rounding ``E_A``, ``E_B``, a first-order bound from :func:`long_expand`, is added),
+  ``|dA| |B| + |dB| |A| <= EPS kappa_R + E_A sum|b| + E_B sum|a|`` with
   ``kappa_R = 4 (deg A + deg B + 1) sum|a| sum|b|`` (``|A| <= sum|a|``, ``|B| <= sum|b|``), so
-  ``|d eps| <= EPS kappa_R / |AB|``; ``|z| = |C| |AB|`` with ``|C| = |gamma_D| prod_{|r|>1} |r|``.
+  ``|d eps| <=`` that over ``|AB|``; ``|z| = |C| |AB|`` with ``|C| = |gamma_D| prod_{|r|>1} |r|``.
 * numpy root form: each factor ``1 - rho e^{-i theta}`` (``|rho| <= 1``) rounds by
   ``<= 4 EPS``, so ``|d eps| <= 4 EPS sum_j 1 / |f_j|``, bounded at each sample by
   ``4 EPS (n_c / min |f_j| + far)``: the minimum over the ``n_c`` candidate roots (within
@@ -45,6 +47,7 @@ harmonics up to order 15, within ``2.3 EPS S / |z|`` where atan2 reaches ``5.9 E
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -91,24 +94,35 @@ class Guard:
     far: FloatArray
 
 
-def long_expand(first: ComplexArray, roots: list[ComplexArray], degree: int) -> ComplexArray:
-    """``first * prod_j (1 - x_j w)`` per row, ascending (complex128).
+def long_expand(first: ComplexArray, roots: list[ComplexArray],
+                degree: int) -> tuple[ComplexArray, FloatArray]:
+    """``first * prod_j (1 - x_j w)`` per row, ascending (complex128), and its rounding bound.
 
     The float64 expansion rounds the coefficients by up to ``~n EPS |first| prod_j (1 + |x_j|)``
     in all, which for many roots near the unit circle is up to ``2^n`` times the size of the
     result's coefficients (measured: 4e-12 rad of error at |z| = 0.5 for a K = 15 curve).
     Rows where that growth exceeds twice the coefficient sum (the expansion's rounding then
     exceeds the Horner bound ``2 d EPS sum|a|`` of their evaluation) are expanded again in long
-    double (64-bit mantissa on x86, float64 where the platform has none), which leaves
-    ``2^-11`` of it; the others (every row of a small distortion) keep float64.
+    double (64-bit mantissa on x86, float64 where the platform has none).  That leaves
+    ``2^-11`` of the growth; and as the partial products' coefficients, not the final ones,
+    set the rounding, the roots are multiplied in an order that keeps those small: sorted by
+    angle, then taken in bit-reversed order, so each partial product has its roots spread
+    round the circle (K = 48: 6e-9 absolute on a coefficient sum of 1.8 in the order given,
+    5e-17 so).  Those rows carry a bound of their rounding, to first order: the multiply and
+    subtract of step ``j`` round by ``4 u (||c^(j)||_1 + |x_j| ||c^(j-1)||_1)`` (unit roundoff
+    ``u``; complex operations), which the remaining factors multiply by at most
+    ``||prod_{i > j} (1 - x_i w)||_1`` (their expansion's coefficient sum, computed beside it),
+    returned summed per row (the other rows: 0, their rounding is within the Horner bound).
+    It bounds ``|dA|`` on ``|w| = 1``.
     """
     rows = first.shape[0]
     low = np.zeros((rows, degree + 1), dtype=np.complex128)
     low[:, 0] = first
     for x in roots:
         low[:, 1:] -= x[:, None] * low[:, :-1].copy()
+    bound = np.zeros(rows)
     if not roots:
-        return low
+        return low, bound
     if rows == 1:  # one distortion: Python floats (the per-call cost of numpy ufuncs)
         growth = abs(complex(first[0]))
         for x in roots:
@@ -118,13 +132,39 @@ def long_expand(first: ComplexArray, roots: list[ComplexArray], degree: int) -> 
         growth_rows = np.abs(first) * np.prod(1.0 + np.abs(np.stack(roots, axis=-1)), axis=-1)
         redo = np.flatnonzero(growth_rows > 2.0 * np.sum(np.abs(low), axis=-1))
     if redo.size:
+        unit = float(np.finfo(np.longdouble).eps) / 2
+        stacked = np.stack(roots, axis=-1)[redo]
+        # roots by angle, taken in bit-reversed order: each partial product has its roots
+        # spread round the circle, which keeps its coefficients (and their rounding) small
+        by_angle = np.argsort(np.angle(stacked), axis=-1)
+        factors = np.take_along_axis(stacked, by_angle[:, _spread(stacked.shape[-1])],
+                                     axis=-1).astype(np.clongdouble)
+        count = factors.shape[-1]
+        # ||prod_{i >= j} (1 - x_i w)||_1 (coefficient sums): what a rounding at step j is
+        # multiplied by on its way to the result
+        tail = np.zeros((redo.size, count + 1), dtype=np.clongdouble)
+        tail[:, 0] = 1.0
+        after = np.ones((redo.size, count + 1))
+        for j in range(count - 1, -1, -1):
+            tail[:, 1:] -= factors[:, j, None] * tail[:, :-1].copy()
+            after[:, j] = np.sum(np.abs(tail), axis=-1)
         wide = np.zeros((redo.size, degree + 1), dtype=np.clongdouble)
         wide[:, 0] = first[redo]
-        factors = np.stack(roots, axis=-1)[redo].astype(np.clongdouble)
-        for j in range(factors.shape[-1]):
-            wide[:, 1:] -= factors[:, j, None] * wide[:, :-1].copy()
+        for j in range(count):
+            factor = factors[:, j]
+            before = wide[:, :-1].copy()
+            wide[:, 1:] -= factor[:, None] * before
+            local = np.sum(np.abs(wide), axis=-1) + np.abs(factor) * np.sum(np.abs(before), -1)
+            bound[redo] += 4.0 * unit * local.astype(np.float64) * after[:, j + 1]
         low[redo] = wide.astype(np.complex128)
-    return low
+    return low, bound
+
+
+@functools.lru_cache(maxsize=64)
+def _spread(n: int) -> list[int]:
+    """``0 .. n-1`` in the order of their bit-reversed values (van der Corput)."""
+    bits = max(n - 1, 1).bit_length()
+    return sorted(range(n), key=lambda i: int(format(i, f"0{bits}b")[::-1], 2))
 
 
 def guard(
@@ -134,6 +174,7 @@ def guard(
     sum_b: FloatArray,
     degree: FloatArray,
     dominant: FloatArray | None = None,
+    expansion: FloatArray | float = 0.0,
 ) -> Guard:
     """The guard of each row (see the module docstring).
 
@@ -146,9 +187,12 @@ def guard(
     the circle: ``max(0, 2 max_k |a_k| - sum|a|) max(0, 2 max_k |b_k| - sum|b|)`` (one
     coefficient larger than all the others together cannot be cancelled on ``|w| = 1``), far
     sharper than ``prod (1 - |rho_j|)`` for roots spread evenly round a circle.
+    ``expansion`` (per row) is the rounding of the expansion of ``A`` and ``B`` beyond an ulp
+    of their coefficients, ``E_A sum|b| + E_B sum|a|`` (:func:`long_expand`), added to
+    ``EPS kappa_R`` (``|dA| |B| + |dB| |A|`` on the circle).
     """
     kappa_r = 4.0 * (degree + 1) * sum_a * sum_b
-    threshold = EPS * kappa_r / ROOT_FLOOR
+    threshold = (EPS * kappa_r + expansion) / ROOT_FLOOR
     gap = np.clip(1.0 - rho_abs, 0.0, None)
     lowest = np.prod(gap, axis=-1)  # |AB| >= this on the whole circle
     if dominant is not None:
