@@ -15,6 +15,7 @@ mpmath and gives:
 
 from __future__ import annotations
 
+import functools
 import inspect
 import itertools
 from dataclasses import dataclass
@@ -26,6 +27,14 @@ from quaderr import Distortion
 
 DPS = 30
 GL_POINTS = 24
+
+
+@functools.cache
+def _gauss_legendre(n: int, dps: int) -> tuple[list[mp.mpf], list[mp.mpf]]:
+    """Gauss-Legendre nodes and weights on [-1, 1] at ``dps`` digits (computed once)."""
+    with mp.workdps(dps):
+        x, w = mp.gauss_quadrature(n, "legendre")
+        return list(x), list(w)
 
 
 def _gammas(d: Distortion) -> dict[int, mp.mpc]:
@@ -54,6 +63,58 @@ def _gammas(d: Distortion) -> dict[int, mp.mpc]:
 
 
 _POLYROOTS_ASC = "asc" in inspect.signature(mp.polyroots).parameters
+_POLYROOTS_INIT = "roots_init" in inspect.signature(mp.polyroots).parameters
+
+
+def _rebuilds(coeffs_asc: list[mp.mpc], roots: list[mp.mpc], tol: mp.mpf) -> bool:
+    """Whether ``prod (x - r)`` is ``p(x)/lead`` to ``tol`` of the size of its terms
+    (``prod (x + |r|)``): true for p's roots with multiplicity; false for a Durand-Kerner fixed
+    point with two approximations on one root, which leaves another root out."""
+    prod, size = [mp.mpc(1)], [mp.mpf(1)]
+    for r in roots:
+        prod, size = [mp.mpc(0), *prod], [mp.mpf(0), *size]
+        for k in range(len(prod) - 1):
+            prod[k] -= r * prod[k + 1]
+            size[k] += abs(r) * size[k + 1]
+    lead = coeffs_asc[-1]
+    return all(abs(a - c / lead) <= tol * (s + abs(c / lead))
+               for a, s, c in zip(prod, size, coeffs_asc, strict=True))
+
+
+def mp_polyroots(coeffs_asc: list[mp.mpc], *, maxsteps: int, extraprec: int) -> list[mp.mpc]:
+    """``mp.polyroots`` (Durand-Kerner to the working precision), started at float64 roots.
+
+    The stopping rule is mpmath's own (every correction below the working epsilon), so the
+    roots are as accurate as from mpmath's default start; the float64 start only saves steps
+    (the oracle's constructor was 0.9 s per member, almost all of it here).  Such a fixed point
+    is accepted only if the roots rebuild the polynomial to ``10^(10 - dps)`` of the size of
+    its terms (:func:`_rebuilds`); otherwise, or if
+    the float64 roots are not finite and distinct, mpmath's default start is used.
+    """
+    def solve(init: list[mp.mpc] | None) -> list[mp.mpc]:
+        options: dict[str, object] = {"maxsteps": maxsteps, "extraprec": extraprec}
+        if init is not None:
+            options["roots_init"] = init
+        if _POLYROOTS_ASC:  # mpmath >= 1.4 deprecates the descending order
+            return mp.polyroots(coeffs_asc, asc=True, **options)
+        return mp.polyroots(coeffs_asc[::-1], **options)
+
+    if _POLYROOTS_INIT and len(coeffs_asc) > 2:
+        lead = coeffs_asc[-1]
+        with np.errstate(all="ignore"):
+            start = np.polynomial.polynomial.polyroots(
+                np.array([complex(c / lead) for c in coeffs_asc]))
+        if np.all(np.isfinite(start)) and np.unique(start).size == start.size:
+            try:
+                roots = solve([mp.mpc(r) for r in start])
+            except mp.NoConvergence:
+                roots = None
+            if roots is not None:
+                tol = mp.mpf(10) ** (10 - mp.mp.dps)  # the roots carry the working precision
+                with mp.extraprec(extraprec):
+                    if _rebuilds(coeffs_asc, roots, tol):
+                        return roots
+    return solve(None)
 
 
 def _real_circle_roots(
@@ -68,10 +129,7 @@ def _real_circle_roots(
     coeffs_asc = coeffs_asc[lead:]
     if len(coeffs_asc) < 2:
         return [], []
-    if _POLYROOTS_ASC:  # mpmath >= 1.4 deprecates the descending order
-        roots = mp.polyroots(coeffs_asc, maxsteps=400, extraprec=120, asc=True)
-    else:
-        roots = mp.polyroots(coeffs_asc[::-1], maxsteps=400, extraprec=120)
+    roots = mp_polyroots(coeffs_asc, maxsteps=400, extraprec=120)
     on, off = [], []
     for r in roots:
         dist = abs(abs(r) - 1)
@@ -147,8 +205,16 @@ class Oracle:
         points = sorted(set(p % two_pi for p in points))
         return points
 
+    @functools.cached_property
+    def _quadrature(self) -> tuple[list[mp.mpf], list[mp.mpf], list[mp.mpf]]:
+        """Nodes, weights and ``eps`` at the nodes (computed once; spectrum and extrema use
+        the same ones)."""
+        with mp.workdps(DPS):
+            nodes, weights = self._nodes()
+            return nodes, weights, [self.eps(t) for t in nodes]
+
     def _nodes(self) -> tuple[list[mp.mpf], list[mp.mpf]]:
-        x, wts = mp.gauss_quadrature(GL_POINTS, "legendre")
+        x, wts = _gauss_legendre(GL_POINTS, DPS)
         points = self._breakpoints()
         ends = [*points, points[0] + 2 * mp.pi]
         nodes, weights = [], []
@@ -164,12 +230,11 @@ class Oracle:
     def spectrum(self, n_harmonics: int) -> tuple[float, np.ndarray, float]:
         """DC, H_1..H_n (sine convention, complex) and rms, to ~1e-20 rad."""
         with mp.workdps(DPS):
-            nodes, weights = self._nodes()
+            nodes, weights, values = self._quadrature
             dc = mp.mpf(0)
             ms = mp.mpf(0)
             x_n = [mp.mpc(0)] * n_harmonics
-            for t, wt in zip(nodes, weights, strict=True):
-                e = self.eps(t)
+            for t, wt, e in zip(nodes, weights, values, strict=True):
                 dc += wt * e
                 ms += wt * e * e
                 rot = mp.expj(-t)
@@ -187,8 +252,7 @@ class Oracle:
         with mp.workdps(DPS):
             if self.crossings:
                 return float(mp.pi), float(-mp.pi)
-            nodes, _ = self._nodes()
-            values = [self.eps(t) for t in nodes]
+            nodes, _, values = self._quadrature
             order = np.argsort(np.array([float(v) for v in values]))
 
             def slope(t: mp.mpf) -> mp.mpf:
