@@ -18,7 +18,6 @@ default a subset of the scan runs; with CI=true (or QUADERR_FULL_EDGES=1) all of
 
 from __future__ import annotations
 
-import inspect
 import os
 import warnings
 
@@ -26,7 +25,7 @@ import mpmath as mp
 import numpy as np
 import pytest
 
-from oracle import Oracle
+from oracle import Oracle, mp_polyroots
 from quaderr import Distortion, error_spectrum
 from quaderr._warnings import QuaderrWarning
 from quaderr.model import _isolation, error_metrics
@@ -35,7 +34,6 @@ from quaderr.model.metrics import _stationary_polynomial, error_extrema, station
 PEAK_TOL = np.radians(1e-6)
 SPEC_TOL = np.radians(1e-9)
 FULL = os.environ.get("CI") == "true" or os.environ.get("QUADERR_FULL_EDGES") == "1"
-_POLYROOTS_ASC = "asc" in inspect.signature(mp.polyroots).parameters
 
 #: The reviewer's base (two stationary points) and the harmonics that lost one of them.
 BASE = {"cos_offset": 0.04, "sin_offset": -0.07, "sin_amplitude": 1.01, "cos_phase": 0.04}
@@ -76,10 +74,7 @@ def _zeros_mpmath(c: np.ndarray) -> np.ndarray:
             coeffs = coeffs[:-1]
         while coeffs and coeffs[0] == 0:
             coeffs = coeffs[1:]
-        if _POLYROOTS_ASC:
-            roots = mp.polyroots(coeffs, maxsteps=600, extraprec=400, asc=True)
-        else:
-            roots = mp.polyroots(coeffs[::-1], maxsteps=600, extraprec=400)
+        roots = mp_polyroots(coeffs, maxsteps=600, extraprec=400)
         on = [r for r in roots if abs(abs(r) - 1) < mp.mpf(10) ** -20]
         return np.sort([float(mp.arg(r) % (2 * mp.pi)) for r in on])
 

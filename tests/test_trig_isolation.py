@@ -15,13 +15,13 @@ coefficients taken exactly) from mpmath at 50 digits:
 
 from __future__ import annotations
 
-import inspect
 import warnings
 
 import mpmath as mp
 import numpy as np
 import pytest
 
+from oracle import mp_polyroots
 from quaderr._warnings import JumpUncertaintyWarning, QuaderrWarning
 from quaderr.model import Distortion, _isolation, _trig, error_metrics
 from quaderr.model.metrics import PEAK_TOL
@@ -29,7 +29,6 @@ from quaderr.model.theory import jump_points
 
 DPS = 50
 EPS = float(np.finfo(np.float64).eps)
-_POLYROOTS_ASC = "asc" in inspect.signature(mp.polyroots).parameters
 
 
 def _true_zeros(c: np.ndarray) -> np.ndarray:
@@ -40,10 +39,7 @@ def _true_zeros(c: np.ndarray) -> np.ndarray:
     """
     with mp.workdps(DPS):
         coeffs = [mp.mpc(complex(x)) for x in c]
-        if _POLYROOTS_ASC:  # mpmath >= 1.4 deprecates the descending order
-            roots = mp.polyroots(coeffs, maxsteps=400, extraprec=4 * DPS, asc=True)
-        else:
-            roots = mp.polyroots(coeffs[::-1], maxsteps=400, extraprec=4 * DPS)
+        roots = mp_polyroots(coeffs, maxsteps=400, extraprec=4 * DPS)
         on = [r for r in roots if abs(abs(r) - 1) < mp.mpf(10) ** (-DPS // 2)]
         return np.sort([float(mp.arg(r) % (2 * mp.pi)) for r in on])
 
