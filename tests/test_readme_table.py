@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import contextlib
 import importlib.util
+import io
 import json
 import subprocess
 import sys
@@ -19,8 +21,27 @@ RESULTS = ROOT / "benchmarks" / "results"
 
 
 def _run(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, str(SCRIPT), *args], capture_output=True, text=True,
-                          check=False, timeout=60)
+    """``python benchmarks/readme_table.py ARGS``, run in this process (its ``main()`` with
+    ``sys.argv`` set; an interpreter per call cost about 2 CPU s of imports): exit status,
+    stdout and stderr as the interpreter gives them (``SystemExit("text")`` prints the text
+    to stderr and exits 1)."""
+    module = _module("readme_table.py")
+    out, err = io.StringIO(), io.StringIO()
+    argv = sys.argv
+    sys.argv = [str(SCRIPT), *args]
+    try:
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            module.main()
+        code = 0
+    except SystemExit as done:
+        if done.code is None or isinstance(done.code, int):
+            code = done.code or 0
+        else:
+            print(done.code, file=err)
+            code = 1
+    finally:
+        sys.argv = argv
+    return subprocess.CompletedProcess(sys.argv, code, out.getvalue(), err.getvalue())
 
 
 def _bench(path: Path, name: str, rows: list[dict[str, str]] | None) -> Path:
