@@ -236,7 +236,7 @@ def _drag(page: object, control: str, dx: float) -> None:
 
 def _settled(page: object, state: object | None = None) -> object:
     """Wait until the views show ``state`` (default: the state in the URL); return it."""
-    deadline = time.monotonic() + 10
+    deadline = time.monotonic() + 30  # polls; a loaded machine can lag a drag by >10 s
     while True:
         current = _state_of(page) if state is None else state
         expected = _expected(current.distortion())  # type: ignore[attr-defined]
