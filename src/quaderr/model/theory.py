@@ -69,6 +69,11 @@ ORIGIN_FACTOR = 2.0
 #: Accuracy promised for the DC and the harmonics (1e-9 deg, in radians); where the rounding of
 #: ``Im w`` moves the jump points by more (a crossing next to a tangency), a warning says so.
 SPECTRUM_TOL = np.radians(1e-9)
+#: Half-widths ``h`` tried for the window beside a passage through the origin in which the
+#: error itself fixes the passage's jump correction (:func:`_settle_passages`): ``1e-12 4^k``
+#: up to ``1.1`` rad.  Not a tolerance: the smallest at which ``Arg w`` is decided at both ends
+#: is taken, and any such ``h`` gives the same correction.
+PASSAGE_HALF_WIDTHS = 1e-12 * 4.0 ** np.arange(21)
 
 
 # ----------------------------------------------------------------- trigonometric polynomials
@@ -393,6 +398,85 @@ def _cusp_corrections(
     )
 
 
+def _settle_passages(
+    fac: Factorization,
+    on_circle: BoolArray,
+    theta0: FloatArray,
+    cross_angle: FloatArray,
+    cross_size: FloatArray,
+    origin_size: FloatArray,
+) -> None:
+    """Fix the jump correction of each passage through the origin by the error beside it.
+
+    In place in ``origin_size`` (flat batch).  The direction rule of :func:`jump_points` reads
+    ``Arg w'`` at the passage alone; where the curve is tangent to the real axis within rounding
+    of the origin (``w = sin theta + i c (1 - cos theta)``, ``c`` within a few hundred ulp of
+    ``1/2``) the root is put on the circle while the exact curve passes just below the origin,
+    with a crossing of the negative real axis some ``sqrt(|w(theta_0)| / |Im w''|)`` (1e-8 ..
+    1e-7 rad) before it.  The crossing is real, and :func:`crossing_points` finds it; with the
+    passage's own ``-pi`` it made a jump ``-2 pi`` too many, a DC off by ``pi`` (the
+    tangency's ``Arg w'`` says nothing about which side of the origin the curve passes).
+    Instead, as for a cluster (:func:`quaderr.model._clusters.cusp_corrections`), the sum of the
+    jumps in a window ``[theta_0 - h, theta_0 + h]`` is read off the error itself: ``D = eps -
+    L`` (``L`` the continuous lift, with its ``+pi`` at the root) is a step function whose steps
+    are the corrections and the crossings, so the passage's correction is ``D(theta_0 + h) -
+    D(theta_0 - h)`` (rounded to a multiple of ``2 pi``) less the crossings found inside.  ``h``
+    is the smallest of ``1e-12 4^k`` at which ``Arg w`` is decided at both ends: ``Re w`` or
+    ``|Im w|`` above ``ORIGIN_FACTOR sigma_w``, beyond the rounding of ``w`` (so ``eps`` is
+    known to well within ``pi`` there and ``D`` exactly), and less than half the gap to the
+    next passage; where no such ``h`` exists the direction rule stands.  This moves no jump:
+    the crossings stay where :func:`crossing_points` put them, with their uncertainty; the
+    passage gets the remainder (docs/theory.md 6.4).
+    """
+    batch = on_circle.shape[0]
+    rows = np.flatnonzero(np.any(on_circle, axis=-1))
+    if rows.size == 0:
+        return
+    order = fac.order
+    gamma = fac.gamma.reshape(batch, -1)
+    band = ORIGIN_FACTOR * error_bound(gamma)
+    for b in rows.tolist():
+        members = np.flatnonzero(on_circle[b])
+        t = theta0[b, members]
+        apart = np.abs(np.mod(t[:, None] - t[None, :] + np.pi, TWO_PI) - np.pi)
+        np.fill_diagonal(apart, np.inf)
+        gap = np.min(apart, axis=-1)
+        ends = t[:, None, None] + PASSAGE_HALF_WIDTHS[None, :, None] * np.array([-1.0, 1.0])
+        w = _eval_laurent(gamma[b : b + 1], -(order + 1), ends.reshape(1, -1)).reshape(ends.shape)
+        decided = np.all((w.real > band[b]) | (np.abs(w.imag) > band[b]), axis=-1)
+        decided &= PASSAGE_HALF_WIDTHS[None, :] < gap[:, None] / 2
+        if not np.any(decided):
+            continue
+        pick = np.argmax(decided, axis=-1)
+        settled = np.flatnonzero(np.any(decided, axis=-1))
+        at = np.arange(t.size)
+        edge = ends[at, pick]  # (R, 2)
+        w_edge = w[at, pick]
+        sub = _row(fac, b)
+        lift = (sub.constant[0] - float(sub.winding[0]) * edge
+                + lift_terms(sub, edge.reshape(1, -1)).reshape(edge.shape))
+        steps = np.angle(w_edge[:, 1]) - np.angle(w_edge[:, 0]) - (lift[:, 1] - lift[:, 0])
+        for i in settled.tolist():
+            low, high = edge[i]
+            inner = np.isfinite(cross_angle[b]) & (
+                np.mod(cross_angle[b] - low, TWO_PI) <= high - low)
+            origin_size[b, members[i]] = TWO_PI * np.round(steps[i] / TWO_PI) - float(
+                np.sum(cross_size[b, inner]))
+
+
+def _row(fac: Factorization, b: int) -> Factorization:
+    """Member ``b`` of the flat batch of ``fac`` as a batch of one."""
+    lead = len(fac.batch_shape)
+
+    def pick(a: NDArray[np.generic]) -> NDArray[np.generic]:
+        return a.reshape(-1, *a.shape[lead:])[b : b + 1]
+
+    return Factorization(
+        roots=pick(fac.roots), inside=pick(fac.inside), outside=pick(fac.outside),
+        on_circle=pick(fac.on_circle), zero_roots=pick(fac.zero_roots), winding=pick(fac.winding),
+        constant=pick(fac.constant), order=fac.order, gamma=pick(fac.gamma))
+
+
 def jump_points(d: Distortion | Factorization) -> JumpPoints:
     """All jump points of the wrapped error (docs/theory.md 3.4), shape ``(*batch, J)``.
 
@@ -429,6 +513,7 @@ def jump_points(d: Distortion | Factorization) -> JumpPoints:
     undecided = on_circle & ~(np.abs(dw.imag) > ORIGIN_FACTOR * (sigma_dw + drift))
     actual = np.where(np.where(undecided, dw.real < 0, np.angle(dw) > 0), np.pi, -np.pi)
     origin_size = np.where(on_circle, actual - np.pi, 0.0)
+    _settle_passages(fac, on_circle, theta0, cross_angle, cross_size, origin_size)
     window, window_square = _cusp_corrections(
         fac, on_circle, theta0, undecided, cross_angle, cross_size, origin_size)
     origin_angle = np.where(on_circle, theta0, np.nan)
