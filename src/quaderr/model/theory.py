@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass
+from typing import TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -56,6 +57,7 @@ FloatArray = NDArray[np.float64]
 ComplexArray = NDArray[np.complex128]
 BoolArray = NDArray[np.bool_]
 IntArray = NDArray[np.int64]
+_T = TypeVar("_T", bound=np.generic)
 
 TWO_PI = 2.0 * np.pi
 
@@ -467,14 +469,16 @@ def _settle_passages(
 def _row(fac: Factorization, b: int) -> Factorization:
     """Member ``b`` of the flat batch of ``fac`` as a batch of one."""
     lead = len(fac.batch_shape)
-
-    def pick(a: NDArray[np.generic]) -> NDArray[np.generic]:
-        return a.reshape(-1, *a.shape[lead:])[b : b + 1]
-
     return Factorization(
-        roots=pick(fac.roots), inside=pick(fac.inside), outside=pick(fac.outside),
-        on_circle=pick(fac.on_circle), zero_roots=pick(fac.zero_roots), winding=pick(fac.winding),
-        constant=pick(fac.constant), order=fac.order, gamma=pick(fac.gamma))
+        roots=_pick(fac.roots, lead, b), inside=_pick(fac.inside, lead, b),
+        outside=_pick(fac.outside, lead, b), on_circle=_pick(fac.on_circle, lead, b),
+        zero_roots=_pick(fac.zero_roots, lead, b), winding=_pick(fac.winding, lead, b),
+        constant=_pick(fac.constant, lead, b), order=fac.order, gamma=_pick(fac.gamma, lead, b))
+
+
+def _pick(a: NDArray[_T], lead: int, b: int) -> NDArray[_T]:
+    """Row ``b`` of ``a`` with its ``lead`` batch axes flattened, keeping a batch axis of 1."""
+    return a.reshape(-1, *a.shape[lead:])[b : b + 1]
 
 
 def jump_points(d: Distortion | Factorization) -> JumpPoints:
