@@ -37,7 +37,7 @@ from quaderr.model._clusters import cusp_corrections, straddle_uncertainty
 from quaderr.model._escalate_spectrum import escalate, root_rows
 from quaderr.model._isolation import trig_zeros
 from quaderr.model._polyroots import NEGLIGIBLE, polynomial_roots
-from quaderr.model._trig import error_bound, horner, may_reach_left_half_plane
+from quaderr.model._trig import EPS, error_bound, horner, may_reach_left_half_plane
 from quaderr.model.distortion import Distortion
 
 __all__ = [
@@ -302,6 +302,13 @@ def crossing_points(fac: Factorization) -> tuple[FloatArray, FloatArray, FloatAr
     d = np.zeros((batch, width + 2), dtype=np.complex128)
     d[:, :width] = gamma
     c = (d - np.conj(d[:, ::-1])) / 2j  # powers -(K+1) .. K+1
+    # The coefficients of Im w are rounded themselves: fl(a - b) = (a - b)(1 + delta) in each
+    # real component with |delta| <= EPS / 2, so |fl(a - b) - (a - b)| <= (EPS / 2)|a - b|, and
+    # the division by 2i is exact (a swap and a halving); hence the exact c_p is within
+    # (EPS / 2) |c_p| / (1 - EPS / 2) <= EPS |c_p| of the computed one.  That joins the
+    # rounding of the evaluation in every decision of the isolation and in the shift of each
+    # crossing (it is below 1 / (4 n) of error_bound(c), 4 n EPS sum |c_p|).
+    c_error = EPS * np.abs(c)
     sigma_w = error_bound(gamma)[:, None]
     # Where Re w > 0 is certified beyond its rounding no zero of Im w is a crossing (nor is a
     # near-tangency on the positive real axis uncertain): only the other rows are searched.
@@ -316,7 +323,7 @@ def crossing_points(fac: Factorization) -> tuple[FloatArray, FloatArray, FloatAr
     direction = np.zeros((batch, 2 * order + 2))
     unresolved = np.zeros(batch)
     if rows.size:
-        zeros = trig_zeros(c[rows])
+        zeros = trig_zeros(c[rows], c_error[rows])
         theta[rows] = zeros.angle
         direction[rows] = zeros.direction
         # An undecidable near-tangency matters only on the negative real axis (a possible pair
@@ -330,7 +337,7 @@ def crossing_points(fac: Factorization) -> tuple[FloatArray, FloatArray, FloatAr
     ok = np.isfinite(theta)
     safe = np.where(ok, theta, 0.0)
     w = _eval_laurent(gamma, -(order + 1), safe)
-    sigma_f = error_bound(c)[:, None]
+    sigma_f = (error_bound(c) + np.sum(c_error, axis=-1))[:, None]
     slope_f = horner(c, -(order + 1), safe, 1)
     crossing = ok & (w.real < 0) & (np.abs(w) > ORIGIN_FACTOR * sigma_w)
     sizes = np.where(crossing, direction * TWO_PI, 0.0)
