@@ -46,6 +46,7 @@ MODEL = ROOT / "src" / "quaderr" / "model"
 # Targeted, fast tests first; the slow population cross-check last.
 TESTS = [
     "tests/test_escalate_peaks.py", "tests/test_trig_isolation.py",
+    "tests/test_origin7_near_origin_rounding.py", "tests/test_origin_tangency.py",
     "tests/test_stationary_edges.py", "tests/test_cusp_edges.py",
     "tests/test_high_order_isolation.py",
     "tests/test_mutation_edges.py", "tests/test_edges.py", "tests/test_fast_paths.py",
