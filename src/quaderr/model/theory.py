@@ -326,13 +326,22 @@ def crossing_points(fac: Factorization) -> tuple[FloatArray, FloatArray, FloatAr
         zeros = trig_zeros(c[rows], c_error[rows])
         theta[rows] = zeros.angle
         direction[rows] = zeros.direction
-        # An undecidable near-tangency matters only on the negative real axis (a possible pair
-        # of jumps) or within rounding of the origin; one on the positive axis makes no jump
-        # whichever way float64 would decide it.
+        # An undecidable near-tangency matters where one of its zeros may lie on the negative
+        # real axis (a possible pair of jumps, or one jump beside a passage through the origin)
+        # or within rounding of the origin; one wholly on the positive axis makes no jump
+        # whichever way float64 would decide it.  Its zeros lie within its width ``h`` of the
+        # extremum ``e``, where Re w >= Re w(e) - |Re w'(e)| h - W2 h^2 / 2 (|w''| <= W2 = sum
+        # k^2 |gamma_k|): a tangency 1e-13 right of the origin reaches Re w < 0 within 1e-7 rad.
         at = zeros.undecided_angle
         has = np.isfinite(at)
-        w_at = _eval_laurent(gamma[rows], -(order + 1), np.where(has, at, 0.0))
-        matters = has & (w_at.real <= ORIGIN_FACTOR * sigma_w[rows])
+        where = np.where(has, at, 0.0)
+        w_at = _eval_laurent(gamma[rows], -(order + 1), where)
+        powers = np.arange(-(order + 1), order, dtype=np.float64)
+        dw_at = _eval_laurent(1j * powers * gamma[rows], -(order + 1), where)
+        w2 = np.sum(powers**2 * np.abs(gamma[rows]), axis=-1)[:, None]
+        reach = zeros.undecided_width
+        low_re = w_at.real - np.abs(dw_at.real) * reach - 0.5 * w2 * reach**2
+        matters = has & (low_re <= ORIGIN_FACTOR * sigma_w[rows])
         unresolved[rows] = np.sum(np.where(matters, zeros.undecided_width, 0.0), axis=-1)
     ok = np.isfinite(theta)
     safe = np.where(ok, theta, 0.0)
