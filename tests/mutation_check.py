@@ -237,13 +237,16 @@ MUTATIONS: list[tuple[str, str, str, str, str]] = [
 #: under the table for the rows that stayed green (keyed by the constant's label).
 NOTES: dict[str, str] = {
     "theory undecidable passage direction (|Im w'| bound)": (
-        "The bound only decides which passages through the origin are grouped into a cluster "
-        "window (docs/theory.md 6.8); grouping more can only widen the stated bound. On exactly "
-        "real curves (test_cusp_edges: one dip 0.5 .. 1e6 sigma deep, two dips) the computed "
-        "Im w' is rounding noise far below 1 % of the bound, whose drift term (the root angle's "
-        "error times |w''|, about 1e-7 for these dips) dominates, so /100 still groups them; "
-        "where Im w' is above that noise its sign is the true direction and the rule is right "
-        "either way. No case found where /100 moves a result beyond its stated bound."),
+        "Since the passages are settled by the error beside them (theory._settle_passages, "
+        "docs/theory.md 6.4), the direction rule decides a single passage only where no window "
+        "of up to half the gap to the next one has Arg w decided at both ends; otherwise the "
+        "bound only decides which passages join a cluster window (docs/theory.md 6.8), where "
+        "grouping more can only widen the stated bound. On exactly real curves "
+        "(test_cusp_edges: one dip 0.5 .. 1e6 sigma deep, two dips) the computed Im w' is "
+        "rounding noise far below 1 % of the bound, whose drift term (the root angle's error "
+        "times |w''|) dominates, so /100 still groups them; where Im w' is above that noise its "
+        "sign is the true direction and the rule is right either way. No case found where /100 "
+        "moves a result beyond its stated bound."),
     "_clusters cluster window bound W S / pi (DC, H_n)": (
         "A proven bound (docs/theory.md 6.8) far from tight: on 90 scanned contacts and 3- to "
         "8-fold roots on the circle the true error is 9x to 3e4x below it, and where it is "
@@ -268,15 +271,13 @@ NOTES: dict[str, str] = {
         "test_resolve_keeps_a_close_pair_exact and its scan) the rebuilt roots moved at most "
         "0.63x the pair's gap, below the guard's 2x, so x100 changes no result."),
     "_near_origin eps uncertainty 2 sigma_w / |w| (peak warning)": (
-        "Since the extended-precision path (model/_escalate_peaks.py) this bound only sends a "
-        "member there; it is a worst case, 200x .. 400x the float64 error measured at the dip "
-        "(cusps 3e4 .. 3e5 rounding bounds from the origin: error 2e-8 .. 3.5e-7 rad, bound "
-        "6.7e-6 .. 6.7e-5), so at /100 every member whose float64 extremes are off by more than "
-        "PEAK_TOL is still sent (green by construction). At /1000 members are missed: the "
-        "first test to fail is the cancelling root pair at |r| = 0.9999 of "
-        "tests/test_escalate_peaks.py; the cusps 1.5e5 .. 2e5 rounding bounds out of "
-        "tests/test_cusp_edges.py::test_cusp_far_beyond_the_rounding_is_still_exact (float64 "
-        "alone off by 4e-8 .. 7e-8 rad there) would not be sent either."),
+        "Red since tests/test_origin7_near_origin_rounding.py: a segment cusp turned to a "
+        "generic angle, the worst of 3000 seeded candidates, whose float64 rounding of w at the "
+        "dip is 0.0245 sigma_w (most curves: ~1e-3). 0.0215 sigma_w / PEAK_TOL from the origin, "
+        "float64 alone misses its minimum by 1.14 PEAK_TOL; /100 (hidden 0.93 PEAK_TOL) keeps "
+        "it from the extended path. The margin is 14 %, so on a platform whose libm rounds "
+        "differently this row may stay green; the /1000 row is red on the cancelling pair of "
+        "tests/test_escalate_peaks.py."),
     "_stationary._undecided_stationary reach h |f| / |w|^2": (
         "Not analysed here (the extrema code of metrics.py is another branch's): /100 "
         "understates how far eps may move inside an undecided window of stationary points, so "
@@ -288,14 +289,17 @@ NOTES: dict[str, str] = {
         "side for sure) whose partner is on the same side; no test holds such a root. "
         "Reported to the owner."),
     "theory.crossing_points undecided window matters (Re w <= 2 sigma_w)": (
-        "Not proven harmless. /100 drops the undecided near-tangencies of Im w with "
-        "0.02 sigma_w < Re w <= 2 sigma_w, i.e. a tangency of the curve to the real axis "
-        "within rounding of the origin, where a crossing a few 1e-8 rad away may or may not "
-        "exist. The one such configuration found (w = sin theta + 0.5 i (1 - cos theta), "
-        "which float64 parameters hold only to within rounding of the origin) is wrong by pi "
-        "in the DC without the mutation too (stated uncertainty 1.7e-6 rad; with the mutation "
-        "1.1e-6): tests/test_origin_tangency.py keeps it as a strict xfail. This row can be "
-        "made red only once that case is fixed."),
+        "The tangency through the origin that kept this row green is fixed "
+        "(theory._settle_passages; tests/test_origin_tangency.py, 25 cases against the oracle), "
+        "and the test is now rigorous: a tangency counts where its zeros may reach Re w <= "
+        "ORIGIN_FACTOR sigma_w, with the reach |Re w'(e)| h + W2 h^2 / 2 over its width h. The "
+        "band left is the rounding margin of the evaluated Re w, and next to the origin the "
+        "reach (about |w'| sqrt(sigma / |Im w''|), 1e-7 against sigma_w ~ 1e-14) decides alone, "
+        "so /100 drops only tangencies whose reach ends between 0.02 and 2 sigma_w right of the "
+        "imaginary axis: a coincidence of relative measure sigma_w / reach (~1e-7), or a cusp "
+        "(w' ~ 0 too), which the clusters bound (6.8). In every tangency built (offsets 1e-14 .. 1e-9 from the origin, 1 .. 1000 ulp "
+        "above or below) float64 decides the pair as the oracle does, so no result moves beyond "
+        "its stated bound."),
     "_isolation dense-sampling Taylor slack h^2 / 8 (zero-free, monotone)": (
         "Not analysed here (_trig.py is being split by another branch): /100 certifies a sample "
         "interval of a group of 3+ merged disks as zero-free or monotone with 1/100 of the "
