@@ -297,7 +297,8 @@ NOTES: dict[str, str] = {
         "reach (about |w'| sqrt(sigma / |Im w''|), 1e-7 against sigma_w ~ 1e-14) decides alone, "
         "so /100 drops only tangencies whose reach ends between 0.02 and 2 sigma_w right of the "
         "imaginary axis: a coincidence of relative measure sigma_w / reach (~1e-7), or a cusp "
-        "(w' ~ 0 too), which the clusters bound (6.8). In every tangency built (offsets 1e-14 .. 1e-9 from the origin, 1 .. 1000 ulp "
+        "(w' ~ 0 too), which the clusters bound (6.8). In every tangency built (offsets "
+        "1e-14 .. 1e-9 from the origin, 1 .. 1000 ulp "
         "above or below) float64 decides the pair as the oracle does, so no result moves beyond "
         "its stated bound."),
     "_isolation dense-sampling Taylor slack h^2 / 8 (zero-free, monotone)": (
