@@ -50,6 +50,7 @@ TESTS = [
     "tests/test_iso7_high_orders.py",
     "tests/test_stationary_edges.py", "tests/test_stat7c_stationary.py", "tests/test_cusp_edges.py",
     "tests/test_clus7_edges.py",
+    "tests/test_origin7_near_origin_rounding.py", "tests/test_origin_tangency.py",
     "tests/test_high_order_isolation.py",
     "tests/test_mutation_edges.py", "tests/test_edges.py", "tests/test_fast_paths.py",
     "tests/test_theory.py", "tests/test_metrics.py", "tests/test_spectrum.py",
@@ -82,8 +83,8 @@ MUTATIONS: list[tuple[str, str, str, str, str]] = [
      "_polyroots.CLUSTER_FACTOR (close roots kept as eigenvalues)", "1e6 -> 1e4 (/100)"),
     ("theory.py", r"uncertainty = 2.0 \* \(np.sum", "uncertainty = 0.02 * (np.sum",
      "theory.crossing_points uncertainty factor 2", "2 -> 0.02 (/100)"),
-    ("theory.py", r"matters = has & \(w_at.real <= ORIGIN_FACTOR \* sigma_w",
-     "matters = has & (w_at.real <= 0.01 * ORIGIN_FACTOR * sigma_w",
+    ("theory.py", r"matters = has & \(low_re <= ORIGIN_FACTOR \* sigma_w",
+     "matters = has & (low_re <= 0.01 * ORIGIN_FACTOR * sigma_w",
      "theory.crossing_points undecided window matters (Re w <= 2 sigma_w)", "/100"),
     ("_polyroots.py", r"noise = 4 \* \(n_roots \+ 1\) \* EPS \* np.abs\(ratio\) / rel",
      "noise = 0.04 * (n_roots + 1) * EPS * np.abs(ratio) / rel",
@@ -237,13 +238,16 @@ MUTATIONS: list[tuple[str, str, str, str, str]] = [
 #: under the table for the rows that stayed green (keyed by the constant's label).
 NOTES: dict[str, str] = {
     "theory undecidable passage direction (|Im w'| bound)": (
-        "The bound only decides which passages through the origin are grouped into a cluster "
-        "window (docs/theory.md 6.8); grouping more can only widen the stated bound. On exactly "
-        "real curves (test_cusp_edges: one dip 0.5 .. 1e6 sigma deep, two dips) the computed "
-        "Im w' is rounding noise far below 1 % of the bound, whose drift term (the root angle's "
-        "error times |w''|, about 1e-7 for these dips) dominates, so /100 still groups them; "
-        "where Im w' is above that noise its sign is the true direction and the rule is right "
-        "either way. No case found where /100 moves a result beyond its stated bound."),
+        "Since the passages are settled by the error beside them (theory._settle_passages, "
+        "docs/theory.md 6.4), the direction rule decides a single passage only where no window "
+        "of up to half the gap to the next one has Arg w decided at both ends; otherwise the "
+        "bound only decides which passages join a cluster window (docs/theory.md 6.8), where "
+        "grouping more can only widen the stated bound. On exactly real curves "
+        "(test_cusp_edges: one dip 0.5 .. 1e6 sigma deep, two dips) the computed Im w' is "
+        "rounding noise far below 1 % of the bound, whose drift term (the root angle's error "
+        "times |w''|) dominates, so /100 still groups them; where Im w' is above that noise its "
+        "sign is the true direction and the rule is right either way. No case found where /100 "
+        "moves a result beyond its stated bound."),
     "_clusters cluster window bound W S / pi (DC, H_n)": (
         "A proven bound (docs/theory.md 6.8) that reaches a user only where 40 digits cannot "
         "settle the member (model/_escalate_spectrum.py): in every cluster case built the "
@@ -282,15 +286,13 @@ NOTES: dict[str, str] = {
         "test_resolve_keeps_a_close_pair_exact the rebuilt roots moved at most 0.63x the "
         "pair's gap."),
     "_near_origin eps uncertainty 2 sigma_w / |w| (peak warning)": (
-        "Since the extended-precision path (model/_escalate_peaks.py) this bound only sends a "
-        "member there; it is a worst case, 200x .. 400x the float64 error measured at the dip "
-        "(cusps 3e4 .. 3e5 rounding bounds from the origin: error 2e-8 .. 3.5e-7 rad, bound "
-        "6.7e-6 .. 6.7e-5), so at /100 every member whose float64 extremes are off by more than "
-        "PEAK_TOL is still sent (green by construction). At /1000 members are missed: the "
-        "first test to fail is the cancelling root pair at |r| = 0.9999 of "
-        "tests/test_escalate_peaks.py; the cusps 1.5e5 .. 2e5 rounding bounds out of "
-        "tests/test_cusp_edges.py::test_cusp_far_beyond_the_rounding_is_still_exact (float64 "
-        "alone off by 4e-8 .. 7e-8 rad there) would not be sent either."),
+        "Red since tests/test_origin7_near_origin_rounding.py: a segment cusp turned to a "
+        "generic angle, the worst of 3000 seeded candidates, whose float64 rounding of w at the "
+        "dip is 0.0245 sigma_w (most curves: ~1e-3). 0.0215 sigma_w / PEAK_TOL from the origin, "
+        "float64 alone misses its minimum by 1.14 PEAK_TOL; /100 (hidden 0.93 PEAK_TOL) keeps "
+        "it from the extended path. The margin is 14 %, so on a platform whose libm rounds "
+        "differently this row may stay green; the /1000 row is red on the cancelling pair of "
+        "tests/test_escalate_peaks.py."),
     "_clusters roots counted within their radius of the circle": (
         "Red since "
         "tests/test_clus7_edges.py::test_root_within_its_radius_of_the_circle_is_counted: a "
@@ -299,14 +301,32 @@ NOTES: dict[str, str] = {
         "recomputed at 40 digits (exact); /100 leaves it to float64, 1.3e-9 and 9.8e-10 rad "
         "off (warned only through a crossing's bound)."),
     "theory.crossing_points undecided window matters (Re w <= 2 sigma_w)": (
-        "Not proven harmless. /100 drops the undecided near-tangencies of Im w with "
-        "0.02 sigma_w < Re w <= 2 sigma_w, i.e. a tangency of the curve to the real axis "
-        "within rounding of the origin, where a crossing a few 1e-8 rad away may or may not "
-        "exist. The one such configuration found (w = sin theta + 0.5 i (1 - cos theta), "
-        "which float64 parameters hold only to within rounding of the origin) is wrong by pi "
-        "in the DC without the mutation too (stated uncertainty 1.7e-6 rad; with the mutation "
-        "1.1e-6): tests/test_origin_tangency.py keeps it as a strict xfail. This row can be "
-        "made red only once that case is fixed."),
+        "The tangency through the origin that kept this row green is fixed "
+        "(theory._settle_passages; tests/test_origin_tangency.py, 25 cases against the oracle), "
+        "and the test is now rigorous: a tangency counts where its zeros may reach Re w <= "
+        "ORIGIN_FACTOR sigma_w, with the reach |Re w'(e)| h + W2 h^2 / 2 over its width h. The "
+        "band left is the rounding margin of the evaluated Re w, and next to the origin the "
+        "reach (about |w'| sqrt(sigma / |Im w''|), 1e-7 against sigma_w ~ 1e-14) decides alone, "
+        "so /100 drops only tangencies whose reach ends between 0.02 and 2 sigma_w right of the "
+        "imaginary axis: a coincidence of relative measure sigma_w / reach (~1e-7), or a cusp "
+        "(w' ~ 0 too), which the clusters bound (6.8). In every tangency built (offsets "
+        "1e-14 .. 1e-9 from the origin, 1 .. 1000 ulp "
+        "above or below) float64 decides the pair as the oracle does, so no result moves beyond "
+        "its stated bound."),
+    "_isolation dense-sampling Taylor slack h^2 / 8 (zero-free, monotone)": (
+        "Not analysed here (_trig.py is being split by another branch): /100 certifies a sample "
+        "interval of a group of 3+ merged disks as zero-free or monotone with 1/100 of the "
+        "Taylor remainder G2 h^2 / 8, so two zeros inside one interval could be missed; no "
+        "test builds such a group. Reported to the owner of _trig.py."),
+    "metrics.SERIES_CUTOFF (end of the remainder series)": (
+        "Not a tolerance (metrics.py, SERIES_CUTOFF): the series' truncated rest, at most "
+        "|x|^count ((N+1)/(N+1+count))^2 S with S = |x|^(N+1) / ((N+1)^2 (1 - |x|)), is added "
+        "to the stated rounding bound as computed, so any cut-off keeps the bound honest and "
+        "only the cost changes. 100x looser (6.25 EPS; count >= 50 for |x| > 1/2) the rest is "
+        "at most 6.25 (61/111)^2 = 1.9 EPS S beside a bound of at least 384 EPS S: the bound "
+        "grows by at most 0.5% and still covers the result (tests/test_edges.py::"
+        "test_parseval_series_rounding_bound_holds_on_cancelling_pairs checks it, 20x to spare; "
+        "the row with the bound itself /100 is red). No result moves beyond its stated bound."),
     "_extended.PARSEVAL_ULPS (Li2 sum rounding at 40 digits)": (
         "The 40-digit Parseval sum's rounding, 32 ulps (2^-136) of (sum |c_a|)^2 pi^2/6, moves "
         "the rms by at most its square root, ~1e-19 rad for weights of order 10: 8 orders of "

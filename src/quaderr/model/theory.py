@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass
+from typing import TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -36,7 +37,7 @@ from quaderr.model._clusters import cusp_corrections, straddle_uncertainty
 from quaderr.model._escalate_spectrum import escalate, root_rows
 from quaderr.model._isolation import trig_zeros
 from quaderr.model._polyroots import NEGLIGIBLE, polynomial_roots
-from quaderr.model._trig import error_bound, horner, may_reach_left_half_plane
+from quaderr.model._trig import EPS, error_bound, horner, may_reach_left_half_plane
 from quaderr.model.distortion import Distortion
 
 __all__ = [
@@ -56,6 +57,7 @@ FloatArray = NDArray[np.float64]
 ComplexArray = NDArray[np.complex128]
 BoolArray = NDArray[np.bool_]
 IntArray = NDArray[np.int64]
+_T = TypeVar("_T", bound=np.generic)
 
 TWO_PI = 2.0 * np.pi
 
@@ -69,6 +71,11 @@ ORIGIN_FACTOR = 2.0
 #: Accuracy promised for the DC and the harmonics (1e-9 deg, in radians); where the rounding of
 #: ``Im w`` moves the jump points by more (a crossing next to a tangency), a warning says so.
 SPECTRUM_TOL = np.radians(1e-9)
+#: Half-widths ``h`` tried for the window beside a passage through the origin in which the
+#: error itself fixes the passage's jump correction (:func:`_settle_passages`): ``1e-12 4^k``
+#: up to ``1.1`` rad.  Not a tolerance: the smallest at which ``Arg w`` is decided at both ends
+#: is taken, and any such ``h`` gives the same correction.
+PASSAGE_HALF_WIDTHS = 1e-12 * 4.0 ** np.arange(21)
 
 
 # ----------------------------------------------------------------- trigonometric polynomials
@@ -295,6 +302,13 @@ def crossing_points(fac: Factorization) -> tuple[FloatArray, FloatArray, FloatAr
     d = np.zeros((batch, width + 2), dtype=np.complex128)
     d[:, :width] = gamma
     c = (d - np.conj(d[:, ::-1])) / 2j  # powers -(K+1) .. K+1
+    # The coefficients of Im w are rounded themselves: fl(a - b) = (a - b)(1 + delta) in each
+    # real component with |delta| <= EPS / 2, so |fl(a - b) - (a - b)| <= (EPS / 2)|a - b|, and
+    # the division by 2i is exact (a swap and a halving); hence the exact c_p is within
+    # (EPS / 2) |c_p| / (1 - EPS / 2) <= EPS |c_p| of the computed one.  That joins the
+    # rounding of the evaluation in every decision of the isolation and in the shift of each
+    # crossing (it is below 1 / (4 n) of error_bound(c), 4 n EPS sum |c_p|).
+    c_error = EPS * np.abs(c)
     sigma_w = error_bound(gamma)[:, None]
     # Where Re w > 0 is certified beyond its rounding no zero of Im w is a crossing (nor is a
     # near-tangency on the positive real axis uncertain): only the other rows are searched.
@@ -309,21 +323,30 @@ def crossing_points(fac: Factorization) -> tuple[FloatArray, FloatArray, FloatAr
     direction = np.zeros((batch, 2 * order + 2))
     unresolved = np.zeros(batch)
     if rows.size:
-        zeros = trig_zeros(c[rows])
+        zeros = trig_zeros(c[rows], c_error[rows])
         theta[rows] = zeros.angle
         direction[rows] = zeros.direction
-        # An undecidable near-tangency matters only on the negative real axis (a possible pair
-        # of jumps) or within rounding of the origin; one on the positive axis makes no jump
-        # whichever way float64 would decide it.
+        # An undecidable near-tangency matters where one of its zeros may lie on the negative
+        # real axis (a possible pair of jumps, or one jump beside a passage through the origin)
+        # or within rounding of the origin; one wholly on the positive axis makes no jump
+        # whichever way float64 would decide it.  Its zeros lie within its width ``h`` of the
+        # extremum ``e``, where Re w >= Re w(e) - |Re w'(e)| h - W2 h^2 / 2 (|w''| <= W2 = sum
+        # k^2 |gamma_k|): a tangency 1e-13 right of the origin reaches Re w < 0 within 1e-7 rad.
         at = zeros.undecided_angle
         has = np.isfinite(at)
-        w_at = _eval_laurent(gamma[rows], -(order + 1), np.where(has, at, 0.0))
-        matters = has & (w_at.real <= ORIGIN_FACTOR * sigma_w[rows])
+        where = np.where(has, at, 0.0)
+        w_at = _eval_laurent(gamma[rows], -(order + 1), where)
+        powers = np.arange(-(order + 1), order, dtype=np.float64)
+        dw_at = _eval_laurent(1j * powers * gamma[rows], -(order + 1), where)
+        w2 = np.sum(powers**2 * np.abs(gamma[rows]), axis=-1)[:, None]
+        reach = zeros.undecided_width
+        low_re = w_at.real - np.abs(dw_at.real) * reach - 0.5 * w2 * reach**2
+        matters = has & (low_re <= ORIGIN_FACTOR * sigma_w[rows])
         unresolved[rows] = np.sum(np.where(matters, zeros.undecided_width, 0.0), axis=-1)
     ok = np.isfinite(theta)
     safe = np.where(ok, theta, 0.0)
     w = _eval_laurent(gamma, -(order + 1), safe)
-    sigma_f = error_bound(c)[:, None]
+    sigma_f = (error_bound(c) + np.sum(c_error, axis=-1))[:, None]
     slope_f = horner(c, -(order + 1), safe, 1)
     crossing = ok & (w.real < 0) & (np.abs(w) > ORIGIN_FACTOR * sigma_w)
     sizes = np.where(crossing, direction * TWO_PI, 0.0)
@@ -393,6 +416,87 @@ def _cusp_corrections(
     )
 
 
+def _settle_passages(
+    fac: Factorization,
+    on_circle: BoolArray,
+    theta0: FloatArray,
+    cross_angle: FloatArray,
+    cross_size: FloatArray,
+    origin_size: FloatArray,
+) -> None:
+    """Fix the jump correction of each passage through the origin by the error beside it.
+
+    In place in ``origin_size`` (flat batch).  The direction rule of :func:`jump_points` reads
+    ``Arg w'`` at the passage alone; where the curve is tangent to the real axis within rounding
+    of the origin (``w = sin theta + i c (1 - cos theta)``, ``c`` within a few hundred ulp of
+    ``1/2``) the root is put on the circle while the exact curve passes just below the origin,
+    with a crossing of the negative real axis some ``sqrt(|w(theta_0)| / |Im w''|)`` (1e-8 ..
+    1e-7 rad) before it.  The crossing is real, and :func:`crossing_points` finds it; with the
+    passage's own ``-pi`` it made a jump ``-2 pi`` too many, a DC off by ``pi`` (the
+    tangency's ``Arg w'`` says nothing about which side of the origin the curve passes).
+    Instead, as for a cluster (:func:`quaderr.model._clusters.cusp_corrections`), the sum of the
+    jumps in a window ``[theta_0 - h, theta_0 + h]`` is read off the error itself: ``D = eps -
+    L`` (``L`` the continuous lift, with its ``+pi`` at the root) is a step function whose steps
+    are the corrections and the crossings, so the passage's correction is ``D(theta_0 + h) -
+    D(theta_0 - h)`` (rounded to a multiple of ``2 pi``) less the crossings found inside.  ``h``
+    is the smallest of ``1e-12 4^k`` at which ``Arg w`` is decided at both ends: ``Re w`` or
+    ``|Im w|`` above ``ORIGIN_FACTOR sigma_w``, beyond the rounding of ``w`` (so ``eps`` is
+    known to well within ``pi`` there and ``D`` exactly), and less than half the gap to the
+    next passage; where no such ``h`` exists the direction rule stands.  This moves no jump:
+    the crossings stay where :func:`crossing_points` put them, with their uncertainty; the
+    passage gets the remainder (docs/theory.md 6.4).
+    """
+    batch = on_circle.shape[0]
+    rows = np.flatnonzero(np.any(on_circle, axis=-1))
+    if rows.size == 0:
+        return
+    order = fac.order
+    gamma = fac.gamma.reshape(batch, -1)
+    band = ORIGIN_FACTOR * error_bound(gamma)
+    for b in rows.tolist():
+        members = np.flatnonzero(on_circle[b])
+        t = theta0[b, members]
+        apart = np.abs(np.mod(t[:, None] - t[None, :] + np.pi, TWO_PI) - np.pi)
+        np.fill_diagonal(apart, np.inf)
+        gap = np.min(apart, axis=-1)
+        ends = t[:, None, None] + PASSAGE_HALF_WIDTHS[None, :, None] * np.array([-1.0, 1.0])
+        w = _eval_laurent(gamma[b : b + 1], -(order + 1), ends.reshape(1, -1)).reshape(ends.shape)
+        decided = np.all((w.real > band[b]) | (np.abs(w.imag) > band[b]), axis=-1)
+        decided &= PASSAGE_HALF_WIDTHS[None, :] < gap[:, None] / 2
+        if not np.any(decided):
+            continue
+        pick = np.argmax(decided, axis=-1)
+        settled = np.flatnonzero(np.any(decided, axis=-1))
+        at = np.arange(t.size)
+        edge = ends[at, pick]  # (R, 2)
+        w_edge = w[at, pick]
+        sub = _row(fac, b)
+        lift = (sub.constant[0] - float(sub.winding[0]) * edge
+                + lift_terms(sub, edge.reshape(1, -1)).reshape(edge.shape))
+        steps = np.angle(w_edge[:, 1]) - np.angle(w_edge[:, 0]) - (lift[:, 1] - lift[:, 0])
+        for i in settled.tolist():
+            low, high = edge[i]
+            inner = np.isfinite(cross_angle[b]) & (
+                np.mod(cross_angle[b] - low, TWO_PI) <= high - low)
+            origin_size[b, members[i]] = TWO_PI * np.round(steps[i] / TWO_PI) - float(
+                np.sum(cross_size[b, inner]))
+
+
+def _row(fac: Factorization, b: int) -> Factorization:
+    """Member ``b`` of the flat batch of ``fac`` as a batch of one."""
+    lead = len(fac.batch_shape)
+    return Factorization(
+        roots=_pick(fac.roots, lead, b), inside=_pick(fac.inside, lead, b),
+        outside=_pick(fac.outside, lead, b), on_circle=_pick(fac.on_circle, lead, b),
+        zero_roots=_pick(fac.zero_roots, lead, b), winding=_pick(fac.winding, lead, b),
+        constant=_pick(fac.constant, lead, b), order=fac.order, gamma=_pick(fac.gamma, lead, b))
+
+
+def _pick(a: NDArray[_T], lead: int, b: int) -> NDArray[_T]:
+    """Row ``b`` of ``a`` with its ``lead`` batch axes flattened, keeping a batch axis of 1."""
+    return a.reshape(-1, *a.shape[lead:])[b : b + 1]
+
+
 def jump_points(d: Distortion | Factorization) -> JumpPoints:
     """All jump points of the wrapped error (docs/theory.md 3.4), shape ``(*batch, J)``.
 
@@ -429,6 +533,7 @@ def jump_points(d: Distortion | Factorization) -> JumpPoints:
     undecided = on_circle & ~(np.abs(dw.imag) > ORIGIN_FACTOR * (sigma_dw + drift))
     actual = np.where(np.where(undecided, dw.real < 0, np.angle(dw) > 0), np.pi, -np.pi)
     origin_size = np.where(on_circle, actual - np.pi, 0.0)
+    _settle_passages(fac, on_circle, theta0, cross_angle, cross_size, origin_size)
     window, window_square = _cusp_corrections(
         fac, on_circle, theta0, undecided, cross_angle, cross_size, origin_size)
     origin_angle = np.where(on_circle, theta0, np.nan)
