@@ -139,22 +139,24 @@ def test_split_tangency_against_oracle(delta: float) -> None:
     spec, msgs = _run(error_spectrum, d, N_HARM)
     metrics, _ = _run(error_metrics, d)
     dc, harm, _ = o.spectrum(N_HARM)
-    stated = _stated(msgs, r"uncertain by up to ([0-9.e+-]+) rad")
-    if abs(delta) >= 1e-6:
-        assert not msgs  # resolved well above float64 rounding: no warning, full accuracy
-    if delta == 1e-8:  # the certified bound (about 1e-10 rad) exceeds 1e-9 deg: it is stated
-        assert 1e-11 < stated < 1e-9
-    # Within 1e-8 of the tangency the rigorous rounding bound may exceed 1e-9 deg: then it
-    # must be stated, and it must hold.
-    assert abs(float(spec.dc) - dc) < max(SPEC_TOL, stated)
-    assert np.max(np.abs(spec.harmonics - harm)) < max(SPEC_TOL, stated)
+    # At 1e-8 the float64 bound (about 1e-10 rad) exceeds 1e-9 deg: the member is recomputed at
+    # 40 digits (docs/theory.md 6.9) and comes out exact, with no warning, like the others.
+    assert not msgs
+    assert abs(float(spec.dc) - dc) < SPEC_TOL
+    assert np.max(np.abs(spec.harmonics - harm)) < SPEC_TOL
     sup, inf = o.extrema()
     assert abs(float(metrics.peak_to_peak) - (sup - inf)) < PEAK_TOL
 
 
-def test_undecidable_tangency_warns() -> None:
-    with pytest.warns(QuaderrWarning, match="uncertain by up to"):
-        error_spectrum(_tangent(0.0), 4)
+def test_tangency_float64_cannot_decide_is_exact_without_warning() -> None:
+    # Float64 cannot tell two crossings from none here (bound 2.8e-7 rad, it warned); the
+    # parameters decide it, and 40 digits read them (docs/theory.md 6.9).
+    d = _tangent(0.0)
+    spec, msgs = _run(error_spectrum, d, N_HARM)
+    assert not msgs
+    dc, harm, _ = Oracle(d).spectrum(N_HARM)
+    assert abs(float(spec.dc) - dc) < SPEC_TOL
+    assert np.max(np.abs(spec.harmonics - harm)) < SPEC_TOL
 
 
 # ---------------------------------------------------------------- completeness, clamps, phases

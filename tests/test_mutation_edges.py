@@ -137,25 +137,34 @@ def _tangent(delta: float) -> Distortion:
 
 
 @pytest.mark.parametrize("delta", [-1e-15, 0.0, 1e-15])
-def test_undecidable_tangency_warns_on_both_sides(delta: float) -> None:
+def test_undecidable_tangency_is_bounded_then_exact(delta: float) -> None:
     """_isolation: the disks of a near-double zero must meet the real axis (``|Im t| <=
     radius``) and an extremum within ``sigma`` of zero is undecided.
 
     Within 1e-15 of the tangency float64 cannot tell two crossings from none: whichever it
-    returns, the warning must state a bound that covers the oracle's answer.  With the disks
-    shrunk 100x where they meet the axis (the complex pair is then ignored), or the undecided
-    band shrunk 100x, the warning is lost on the side without crossings.
+    returns, its bound (``JumpPoints.uncertainty``) must cover the oracle's answer, since it is
+    what sends the member to the 40-digit path (docs/theory.md 6.5, 6.9); and there the member
+    comes out exact, with no warning.
     """
+    from quaderr.model.theory import factorize, harmonic_components
+
     d = _tangent(delta)
+    dc, harm, _ = Oracle(d).spectrum(8)
+    fac = factorize(d)
+    jumps = jump_points(fac)
+    comps = harmonic_components(fac, jumps)
+    n = np.arange(1, 9)
+    float_harm = np.sum(comps.weight[0] * comps.base[0] ** n[:, None], axis=1) / n
+    bound = float(jumps.uncertainty + jumps.root_uncertainty)
+    assert abs(float(comps.dc[0]) - dc) <= max(bound, 1e-15)
+    assert np.max(np.abs(float_harm - harm)) <= max(bound, 1e-15)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         spec = error_spectrum(d, 8)
-    stated = [float(m.group(1)) for w in caught
-              if (m := re.search(r"uncertain by up to ([0-9.e+-]+) rad", str(w.message)))]
-    assert stated, "no uncertainty warning"
-    dc, harm, _ = Oracle(d).spectrum(8)
-    assert abs(float(spec.dc) - dc) <= max(stated)
-    assert np.max(np.abs(spec.harmonics - harm)) <= max(stated)
+    assert not [w for w in caught if "uncertain by up to" in str(w.message)]
+    tol = np.radians(1e-9)
+    assert abs(float(spec.dc) - dc) <= tol
+    assert np.max(np.abs(spec.harmonics - harm)) <= tol
 
 
 # z with a double root r0 inside the circle (|r0| = 0.079, 0.071, 0.19): from_laurent of

@@ -216,13 +216,15 @@ def _crossing_distortion(eps: float) -> Distortion:
     return Distortion.from_laurent(gamma)
 
 
-def test_unresolved_dense_group_of_crossings_warns() -> None:
-    """An undecided dense group of ``Im w`` reaches the jump uncertainty and its warning.
+def test_unresolved_dense_group_of_crossings_is_escalated() -> None:
+    """An undecided dense group of ``Im w`` reaches the jump uncertainty and the 40-digit path.
 
     At ``eps = 2.04e-10`` the six crossings of the two near-triple clusters are undecidable in
     float64; ``jump_points`` must count the group's window (twice its width, as for a pair) in
-    ``uncertainty`` and ``error_metrics`` must raise the JumpUncertaintyWarning.
+    ``uncertainty``, which sends the member to extended precision (docs/theory.md 6.9): the DC
+    and the rms then come out as the oracle's, with no warning.
     """
+    from oracle import Oracle
     d = _crossing_distortion(2.04e-10)
     gamma = d.laurent_coefficients()[None]
     dd = np.zeros((1, gamma.shape[-1] + 2), dtype=np.complex128)
@@ -231,8 +233,12 @@ def test_unresolved_dense_group_of_crossings_warns() -> None:
     assert zeros.unresolved[0] > 0.0
     jumps = jump_points(d)
     assert float(jumps.uncertainty) >= 2.0 * zeros.unresolved[0]
-    with pytest.warns(JumpUncertaintyWarning):
-        error_metrics(d)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", JumpUncertaintyWarning)
+        metrics = error_metrics(d)
+    dc, _, rms = Oracle(d).spectrum(1)
+    assert abs(float(metrics.dc) - dc) <= np.radians(1e-9)
+    assert abs(float(metrics.rms) - rms) <= np.radians(1e-9)
 
 
 def _stationary_distortion(eps: float) -> Distortion:

@@ -1,9 +1,11 @@
 """The spectrum and the rms of the members float64 cannot decide, from extended precision.
 
 Next to a cusp of the curve (a near-double root of ``u^K z`` straddling the unit circle) the
-rounding of the Laurent coefficients alone moves the spectrum by ``EPS / delta``, beyond the
-1e-9 deg promised, and no float64 method does better (docs/theory.md 6.8).  The members whose
-float64 bound says so are recomputed one by one from their exact parameters at 40 digits
+rounding of the Laurent coefficients alone moves the spectrum by ``EPS / delta``, and next to a
+tangency of the curve to the negative real axis (a near-double zero of ``Im w``) it moves the
+crossings by ``sigma_f / |f'|`` or leaves their pair undecided: beyond the 1e-9 deg promised,
+and no float64 method does better (docs/theory.md 6.5, 6.8).  The members whose float64 bound
+says so are recomputed one by one from their exact parameters at 40 digits
 (:func:`quaderr.model._extended.spectrum_mp`, docs/theory.md 6.9), and their DC, harmonics and
 rms replaced; only where even 40 digits cannot decide (the curve passes within about
 ``1e-40 S`` of the origin, ``S`` the parameters' magnitudes) does a warning remain.  The float64
@@ -23,29 +25,40 @@ from numpy.typing import NDArray
 from quaderr._warnings import JumpUncertaintyWarning
 from quaderr.model.distortion import Distortion
 
-__all__ = ["ESCALATE_FRACTION", "Escalation", "escalate", "root_rows"]
+__all__ = ["ESCALATE_FRACTION", "Escalation", "escalate", "root_rows", "spectrum_rows"]
 
 FloatArray = NDArray[np.float64]
 ComplexArray = NDArray[np.complex128]
 IntArray = NDArray[np.int64]
 
 #: A member is recomputed in extended precision where the float64 bound on what the rounding of
-#: ``z`` moves its spectrum through single roots (``JumpPoints.root_uncertainty``,
-#: docs/theory.md 6.8) exceeds this fraction of ``SPECTRUM_TOL``.  Below it the float64 result
-#: stands: that bound, the jump positions' (``JumpPoints.uncertainty``) and the Parseval sum's
-#: then add up to at most ``SPECTRUM_TOL`` where each other part stays below ``3/4`` of it, and
-#: if they do not, the float64 warning names the jumps, which are not a cusp's.  A fraction of 1
-#: (no margin) would leave members with a root bound just under the promise and a jump bound
-#: beside it warned for a cusp that 40 digits decide.
+#: ``z`` moves its spectrum, through single roots (``JumpPoints.root_uncertainty``, a cusp,
+#: docs/theory.md 6.8) plus through the crossings' positions and undecided tangencies
+#: (``JumpPoints.uncertainty``, 6.5), exceeds this fraction of ``SPECTRUM_TOL``.  Below it the
+#: float64 result stands: those bounds then leave ``3/4`` of the promise to the Parseval sum's
+#: (``error_metrics`` escalates a member whose Parseval bound alone exceeds the promise), and
+#: the float64 warning (``theory.warn_uncertain``, at the whole promise) can no longer fire.
+#: A fraction of 1 (no margin) would leave a member with a bound just under the promise and a
+#: Parseval bound beside it over the promise in total, undecided, where 40 digits decide it.
 ESCALATE_FRACTION = 0.25
 
 _J = TypeVar("_J")
 
 
 def root_rows(root_uncertainty: FloatArray, tol: float) -> IntArray:
-    """Flat indices of the members whose float64 root bound exceeds ``ESCALATE_FRACTION tol``."""
+    """Flat indices of the members whose float64 bound exceeds ``ESCALATE_FRACTION tol``."""
     flat = np.asarray(root_uncertainty, dtype=np.float64).reshape(-1)
     return np.flatnonzero(flat > ESCALATE_FRACTION * tol).astype(np.int64)
+
+
+def spectrum_rows(jumps: Any, tol: float) -> IntArray:
+    """The members to escalate: float64 bound ``uncertainty + root_uncertainty`` over the trigger.
+
+    ``jumps`` is a :class:`quaderr.model.theory.JumpPoints`: a cusp (the root bound) and a
+    crossing next to a tangency (the jump bound) alike, so that the float64 spectrum warning is
+    left to nothing that 40 digits decide.
+    """
+    return root_rows(np.asarray(jumps.uncertainty) + np.asarray(jumps.root_uncertainty), tol)
 
 
 @dataclass(frozen=True)

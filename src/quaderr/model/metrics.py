@@ -17,7 +17,7 @@ from quaderr._warnings import (
     QuaderrWarning,
 )
 from quaderr.model._escalate_peaks import escalated_extremes
-from quaderr.model._escalate_spectrum import escalate, root_rows
+from quaderr.model._escalate_spectrum import escalate, spectrum_rows
 from quaderr.model._isolation import trig_zeros
 from quaderr.model._near_origin import near_origin_candidates, near_origin_hidden
 from quaderr.model._stationary import (
@@ -387,11 +387,11 @@ def error_metrics(d: Distortion) -> ErrorMetrics:
         if direct_bound < bound[i]:
             power[i], bound[i] = direct, direct_bound
             rms[i] = np.sqrt(dc[i] ** 2 + 0.5 * max(direct, 0.0))
-    # Members float64 cannot decide (a cusp next to the origin: the root bound; or a Parseval
-    # sum still over the promise) are recomputed from their parameters at 40 digits
+    # Members float64 cannot decide (a cusp or a tangency: the root and jump bounds; or a
+    # Parseval sum still over the promise) are recomputed from their parameters at 40 digits
     # (docs/theory.md 6.9); only those even that cannot decide are warned about there.
     flat_jump = (jumps.uncertainty + jumps.root_uncertainty).reshape(-1)
-    rows = np.union1d(root_rows(jumps.root_uncertainty, SPECTRUM_TOL),
+    rows = np.union1d(spectrum_rows(jumps, SPECTRUM_TOL),
                       np.flatnonzero(bound > SPECTRUM_TOL))
     exact = escalate(d, rows, 0, tol=SPECTRUM_TOL, float_bound=flat_jump + bound,
                      caller="error_metrics", stacklevel=3)

@@ -33,7 +33,7 @@ from numpy.typing import NDArray
 from quaderr._errors import InputError
 from quaderr._warnings import JumpUncertaintyWarning
 from quaderr.model._clusters import cusp_corrections, straddle_uncertainty
-from quaderr.model._escalate_spectrum import escalate, root_rows
+from quaderr.model._escalate_spectrum import escalate, spectrum_rows
 from quaderr.model._isolation import trig_zeros
 from quaderr.model._polyroots import NEGLIGIBLE, polynomial_roots
 from quaderr.model._trig import error_bound, horner, may_reach_left_half_plane
@@ -574,13 +574,13 @@ def exact_harmonics(d: Distortion, n_harmonics: int) -> tuple[FloatArray, Comple
     theory.md 3.4:
     ``H_n = (1/n)[sum_in conj(r)^n - sum_out r^{-n} + sum_j (J_j/pi) e^{-i n theta_j}]``.
     The powers are computed by repeated multiplication.  Members whose float64 bound exceeds the
-    promise because of a cusp next to the origin are recomputed from their parameters at 40
-    digits (:mod:`quaderr.model._escalate_spectrum`, docs/theory.md 6.9).
+    promise (a cusp next to the origin, or a crossing next to a tangency) are recomputed from
+    their parameters at 40 digits (:mod:`quaderr.model._escalate_spectrum`, docs/theory.md 6.9).
     """
     fac = factorize(d)
     jumps = jump_points(fac)
     exact = escalate(
-        d, root_rows(jumps.root_uncertainty, SPECTRUM_TOL), n_harmonics, tol=SPECTRUM_TOL,
+        d, spectrum_rows(jumps, SPECTRUM_TOL), n_harmonics, tol=SPECTRUM_TOL,
         float_bound=jumps.uncertainty + jumps.root_uncertainty, caller="error_spectrum",
         stacklevel=4,
     )
