@@ -335,7 +335,8 @@ def test_cusp_far_beyond_the_rounding_is_still_exact(dist: float) -> None:
 def _cancelling_terms(d: Distortion, common: float) -> Distortion:
     """The same ``gamma`` (to float64 rounding) built with a common signal ``common`` that the
     amplitudes cancel in ``gamma_+-1``: the coefficients' rounding is then that of terms ~100x
-    larger than they are (``_extended.coefficient_errors`` counts the terms, not the value)."""
+    larger than they are (``_extended_spectrum.coefficient_errors`` counts the terms, not the
+    value)."""
     g = d.laurent_coefficients()
     order = d.max_order
     g1 = g[order + 1] - (1 + 1j) * common / 2
@@ -347,14 +348,14 @@ def _cancelling_terms(d: Distortion, common: float) -> Distortion:
 
 
 def test_forty_digit_root_radii_cover_the_roots() -> None:
-    """The radius of every 40-digit root of ``u^K z`` (``_extended._roots_and_radii``: the
-    coefficients' rounding, ``_extended.coefficient_errors``, and the residual) covers its
+    """The radius of every 40-digit root of ``u^K z`` (``_extended_spectrum._roots_and_radii``: the
+    coefficients' rounding, ``_extended_spectrum.coefficient_errors``, and the residual) covers its
     distance to the root of the 120-digit coefficients, on cusps 1 .. 1e6 sigma from the origin
     in random shapes and phases, half with a third harmonic and half with their first-order
     coefficients built from terms 100x larger (:func:`_cancelling_terms`).  Measured: at most
     0.032 of the radius (``COEFF_ULPS / 100`` fails here)."""
     mpmath = pytest.importorskip("mpmath")
-    from quaderr.model import _extended
+    from quaderr.model import _extended, _extended_spectrum
 
     rng = np.random.default_rng(1)
     worst = 0.0
@@ -369,10 +370,11 @@ def test_forty_digit_root_radii_cover_the_roots() -> None:
             d = _cancelling_terms(d, 100.0)
         gamma = _extended.laurent_coefficients_mp(d)
         with mpmath.workdps(40):
-            errors = _extended.coefficient_errors(d, gamma)
-        poly, low = _extended._trim(gamma)
-        roots, radii, _ = _extended._roots_and_radii(poly, errors[low : low + len(poly)], 40)
-        fine, _ = _extended._trim(_extended.laurent_coefficients_mp(d, dps=120))
+            errors = _extended_spectrum.coefficient_errors(d, gamma)
+        poly, low = _extended_spectrum._trim(gamma)
+        roots, radii, _ = _extended_spectrum._roots_and_radii(
+            poly, errors[low : low + len(poly)], 40)
+        fine, _ = _extended_spectrum._trim(_extended.laurent_coefficients_mp(d, dps=120))
         exact = _extended.polynomial_roots_mp(fine, dps=120, init=[complex(r) for r in roots])
         with mpmath.workdps(120):
             for r, radius in zip(roots, radii, strict=True):

@@ -208,17 +208,17 @@ def _rms_and_warnings(d: Distortion) -> tuple[float, list[str]]:
 
 
 def _count_escalations(monkeypatch: pytest.MonkeyPatch) -> list[int]:
-    """Record every member sent to ``_extended.spectrum_mp`` (the list grows as they are)."""
-    from quaderr.model import _extended
+    """Record every member sent to ``_extended_spectrum.spectrum_mp`` (the list grows)."""
+    from quaderr.model import _extended_spectrum
 
     calls: list[int] = []
-    real = _extended.spectrum_mp
+    real = _extended_spectrum.spectrum_mp
 
     def spy(d: Distortion, n_harmonics: int, **kwargs: object) -> object:
         calls.append(n_harmonics)
         return real(d, n_harmonics, **kwargs)  # type: ignore[arg-type]
 
-    monkeypatch.setattr(_extended, "spectrum_mp", spy)
+    monkeypatch.setattr(_extended_spectrum, "spectrum_mp", spy)
     return calls
 
 

@@ -6,8 +6,8 @@ tangency of the curve to the negative real axis (a near-double zero of ``Im w``)
 crossings by ``sigma_f / |f'|`` or leaves their pair undecided: beyond the 1e-9 deg promised,
 and no float64 method does better (docs/theory.md 6.5, 6.8).  The members whose float64 bound
 says so are recomputed one by one from their exact parameters at 40 digits
-(:func:`quaderr.model._extended.spectrum_mp`, docs/theory.md 6.9), and their DC, harmonics and
-rms replaced; only where even 40 digits cannot decide (the curve passes within about
+(:func:`quaderr.model._extended_spectrum.spectrum_mp`, docs/theory.md 6.9), and their DC,
+harmonics and rms replaced; only where even 40 digits cannot decide (the curve passes within about
 ``1e-40 S`` of the origin, ``S`` the parameters' magnitudes) does a warning remain.  The float64
 path of every other member is untouched: the trigger is one comparison per member.
 """
@@ -133,7 +133,8 @@ def escalate(
     results = []
     left: list[tuple[int, str, float]] = []
     if rows.size:
-        from quaderr.model._extended import DEFAULT_DPS, spectrum_mp
+        from quaderr.model._extended import DEFAULT_DPS
+        from quaderr.model._extended_spectrum import spectrum_mp
 
         for i in rows:
             member = d[np.unravel_index(int(i), shape)] if shape else d

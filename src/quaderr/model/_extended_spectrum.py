@@ -1,0 +1,392 @@
+"""The DC, harmonics and rms of one distortion at 40 digits, with proven bounds (theory.md 6.9).
+
+The escalation path of the spectrum (:mod:`quaderr.model._escalate_spectrum`): the float64
+formulas of :mod:`quaderr.model.theory`, every step from the exact parameters in mpmath, built on
+the coefficients, evaluations and root finder of :mod:`quaderr.model._extended`.  It and that
+module alone import mpmath (pyproject's ``mpmath-contained`` contract); callers import it lazily.
+mpmath's precision is process-global: :func:`spectrum_mp` holds ``_extended.LOCK`` throughout.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mpmath as mp
+import numpy as np
+from numpy.typing import NDArray
+
+from quaderr.model._extended import (
+    DEFAULT_DPS,
+    LOCK,
+    laurent_coefficients_mp,
+    polynomial_roots_mp,
+    w_mp,
+)
+from quaderr.model.distortion import SCALAR_FIELDS, Distortion
+
+__all__ = ["COEFF_ULPS", "ExactSpectrum", "coefficient_errors", "spectrum_mp"]
+
+
+#: Absolute rounding of a Laurent coefficient at ``prec`` bits, in units of ``2^-prec`` times
+#: the sum of the magnitudes of its terms (:func:`_term_scales`): ``gamma_+-1`` is a sum of four
+#: terms (amplitudes times ``e^{i phi}``: ``expj`` and a complex product, <= 4 ulps of the term;
+#: the common signals times ``(1 +- i)/2``, exact), ``gamma_+-k`` of one or two, and each
+#: addition rounds by at most an ulp of a partial sum no larger than that sum, so 16 ulps cover
+#: every coefficient (``coefficient_errors`` adds an ulp of the value).
+COEFF_ULPS = 16
+#: Rounding of the Parseval sum ``sum_ab c_a conj(c_b) Li2(x_ab)`` at ``prec`` bits, in ulps of
+#: ``(sum |c_a|)^2 pi^2 / 6``: ``polylog`` to a few ulps (mpmath works at extra precision), the
+#: product with ``c_a conj(c_b)`` (2 ulps) and one addition each (<= 1 ulp of the partial sum).
+PARSEVAL_ULPS = 32
+
+
+@dataclass(frozen=True)
+class ExactSpectrum:
+    """DC, harmonics and rms of one distortion from its exact parameters (radians, float64).
+
+    Attributes
+    ----------
+    dc : float
+        ``C0``, rounded to float64 from the extended computation.
+    harmonics : complex ndarray, shape ``(n_harmonics,)``
+        ``H_n`` (sine convention), rounded to float64.
+    rms : float
+        ``sqrt(mean eps^2)``.
+    bound, rms_bound : float
+        Bounds on the error of the extended DC and every ``H_n``, and of the rms, before the
+        rounding to float64 (radians).
+    undecided : str
+        Empty when every root's side of the unit circle, every crossing and its direction were
+        decided at ``dps`` digits; else why not (the member is then left to float64).
+    distance : float
+        ``|w|`` at the argument of the root of ``u^K z`` nearest the unit circle (about how close
+        the curve passes to the origin), in units of ``S`` (the parameters' magnitudes).
+    """
+
+    dc: float
+    harmonics: NDArray[np.complex128]
+    rms: float
+    bound: float
+    rms_bound: float
+    undecided: str
+    distance: float
+
+
+def _parameter_scale(d: Distortion) -> mp.mpf:
+    """``S``: the magnitudes of the parameters that enter the coefficients (not the phases)."""
+    return mp.fsum(_term_scales(d))
+
+
+def _term_scales(d: Distortion) -> list[mp.mpf]:
+    """Per coefficient ``gamma_{j-K}``: the sum of the magnitudes of the terms it is built from.
+
+    Its rounding at ``prec`` bits is at most ``COEFF_ULPS 2^-prec`` times that (the formulas of
+    :func:`laurent_coefficients_mp`): ``|A0| + |B0|`` for ``gamma_0``, ``|A1| + |B1| + |dc| +
+    |ds|`` for ``gamma_+-1``, ``|a_k| + |b_k|`` for ``gamma_+-k``.
+    """
+    order = d.max_order
+    scales = [mp.mpf(0)] * (2 * order + 1)
+    value = {name: abs(float(getattr(d, name))) for name in SCALAR_FIELDS}
+    scales[order] = mp.mpf(value["cos_offset"]) + value["sin_offset"]
+    first = mp.mpf(value["cos_amplitude"]) + value["sin_amplitude"] + value["common_cos"] + value[
+        "common_sin"]
+    scales[order + 1] += first
+    scales[order - 1] += first
+    for harmonics in (d.cos_harmonics, d.sin_harmonics):
+        for k, (amplitude, _) in harmonics.items():
+            scales[order + k] += abs(float(amplitude))
+            scales[order - k] += abs(float(amplitude))
+    return scales
+
+
+def coefficient_errors(d: Distortion, gamma: list[mp.mpc]) -> list[mp.mpf]:
+    """Bounds on the absolute rounding of each ``gamma_k`` of :func:`laurent_coefficients_mp`.
+
+    ``COEFF_ULPS 2^-prec`` times the sum of the magnitudes of its terms (:func:`_term_scales`),
+    plus an ulp of its value, at the current precision (call inside ``mpmath.workdps``).
+    """
+    unit = mp.mpf(2) ** (-mp.mp.prec)
+    return [COEFF_ULPS * unit * t + unit * abs(g)
+            for t, g in zip(_term_scales(d), gamma, strict=True)]
+
+
+def _horner(coeffs: list[mp.mpc], u: mp.mpc) -> mp.mpc:
+    value = mp.mpc(0)
+    for c in reversed(coeffs):
+        value = value * u + c
+    return value
+
+
+def _roots_and_radii(
+    coeffs: list[mp.mpc], errors: list[mp.mpf], dps: int
+) -> tuple[list[mp.mpc], list[mp.mpf], list[int]]:
+    """Roots of ``sum_j coeffs[j] u^j`` (no zero end coefficients), a radius and partner for each.
+
+    The radius bounds how far the exact polynomial's root is from the computed one when every
+    coefficient ``j`` is known to ``errors[j]`` (absolute): with ``s`` the nearest other root,
+    ``h = (r - s)/2``, ``eta = (sum_j errors[j] |r|^j + |p(r)|) / |lead prod_{k != r, s}(r - r_k)|``
+    (the residual evaluated at ``2 dps`` digits covers the root finder), the roots of
+    ``(u - r)(u - s) + e``, ``|e| <= eta``, move by at most ``|h| - sqrt(|h|^2 - eta)`` if
+    ``eta <= |h|^2`` and by ``sqrt(eta)`` otherwise (``_clusters.pair_radius``, docs/theory.md
+    6.8; to first order in the rest of the polynomial).  A lone root moves by ``eta``.
+    """
+    init = None
+    values = np.array([complex(c) for c in coeffs])
+    if np.all(np.isfinite(values)) and values[-1] != 0 and values[0] != 0:
+        start = np.roots(values[::-1])
+        if start.size == len(coeffs) - 1 and np.all(np.isfinite(start)):
+            init = [complex(r) for r in start]
+    roots = polynomial_roots_mp(coeffs, dps=dps, init=init)
+    n = len(roots)
+    radii: list[mp.mpf] = []
+    partners: list[int] = []
+    with mp.workdps(dps):
+        lead = abs(coeffs[-1])
+        for j, r in enumerate(roots):
+            size = abs(r)
+            with mp.workdps(2 * dps):
+                residual = abs(_horner(coeffs, r))
+            sigma = mp.fsum(e * size**k for k, e in enumerate(errors)) + residual
+            if n == 1:
+                radii.append(sigma / lead)
+                partners.append(j)
+                continue
+            k = min((i for i in range(n) if i != j), key=lambda i: abs(r - roots[i]))
+            rest = lead
+            for i in range(n):
+                if i not in (j, k):
+                    rest *= abs(r - roots[i])
+            eta = sigma / rest
+            half = abs(r - roots[k]) / 2
+            if eta <= half**2:
+                radii.append(eta / (half * (1 + mp.sqrt(1 - eta / half**2))))
+            else:
+                radii.append(mp.sqrt(eta))
+            partners.append(k)
+    return roots, radii, partners
+
+
+def _trim(coeffs: list[mp.mpc]) -> tuple[list[mp.mpc], int]:
+    """Drop exactly zero end coefficients: the rest and the multiplicity of the root 0."""
+    lo = 0
+    while lo < len(coeffs) and coeffs[lo] == 0:
+        lo += 1
+    hi = len(coeffs)
+    while hi > lo and coeffs[hi - 1] == 0:
+        hi -= 1
+    return coeffs[lo:hi], lo
+
+
+def spectrum_mp(d: Distortion, n_harmonics: int, *, dps: int = DEFAULT_DPS) -> ExactSpectrum:
+    """DC, ``H_1 .. H_n`` and rms of one distortion, computed at ``dps`` digits (theory.md 3.4).
+
+    Thread-safe: mpmath's working precision is one process-global setting, so the whole
+    computation holds ``_extended.LOCK`` (an ``RLock``, shared with the peak escalation); a
+    thread escalating at other digits waits instead of rounding at this one's precision.
+
+    Parameters
+    ----------
+    d : Distortion
+        One distortion (``batch_shape == ()``).
+    n_harmonics : int
+        Number of harmonics (0: only the DC and the rms).
+    dps : int
+        Decimal digits.
+
+    Returns
+    -------
+    ExactSpectrum
+
+    Notes
+    -----
+    The float64 formulas of :mod:`quaderr.model.theory`, every step at ``dps`` digits from the
+    exact parameters:
+
+    * the roots ``r`` of ``Q = u^K z`` (:func:`polynomial_roots_mp`), each with a radius that
+      covers the coefficients' rounding (:func:`_roots_and_radii`); a root whose disk meets the
+      unit circle leaves the member undecided;
+    * the crossings: roots of ``u^{K+1} Im w`` on the circle (a disk that meets the circle and
+      holds one root holds a real zero, the polynomial being self-inversive) with ``Re w < 0``,
+      jump ``+2 pi`` where ``Im w`` increases; two overlapping disks that meet the circle (an
+      undecidable near-tangency) give at most a pair of opposite jumps as far apart as the
+      disks reach, which moves ``H_n`` by at most twice that and the DC by once: they are left
+      out and that goes into the bound.  A larger group, or a zero with ``|w|`` within its
+      rounding, leaves the member undecided;
+    * ``H_n = (1/n)[sum_in conj(r)^n - sum_out r^-n + sum_j (J_j/pi) e^{-i n theta_j}]``;
+    * ``C0 = K_c - m (theta_ref + pi) - 2 pi k + sum_j J_j (1 - ((theta_j - theta_ref) mod 2 pi)
+      / 2 pi)``, ``k = round((L - Arg w(theta_ref)) / 2 pi)`` with the lift
+      ``L = K_c - m theta_ref + g(theta_ref)`` (only its multiple of ``2 pi`` is used);
+    * ``mean eps^2 = C0^2 + (1/2) sum_ab c_a conj(c_b) Li2(b_a conj b_b)`` over the components
+      ``(1, conj r)`` inside, ``(-1, 1/r)`` outside, ``(J/pi, e^{-i theta_j})``.
+
+    Bounds: a root inside moves ``conj(r)^n / n`` by at most its radius ``delta``, one outside
+    ``r^-n / n`` and ``arg(-r)`` by at most ``delta / |r|``; a crossing moved by ``dt`` moves
+    ``H_n`` by ``2 dt`` and the DC by ``dt``; the sums' own rounding is added.  For the rms the
+    norm ``(C0, H_n / sqrt 2)`` moves by the DC's bound plus ``delta / sqrt(2 (1 - rho^2))`` per
+    root (``rho`` the largest modulus of its base within the disk), and the mean square by
+    ``2 pi`` times the crossings' moves and the left-out pairs' widths (``|eps^2 - eps'^2| <=
+    4 pi^2`` on that set) plus the Parseval rounding, i.e. the rms by ``min(sqrt M, M / rms)``.
+    """
+    with LOCK:
+        return _spectrum_mp(d, n_harmonics, dps)
+
+
+def _spectrum_mp(d: Distortion, n_harmonics: int, dps: int) -> ExactSpectrum:
+    """:func:`spectrum_mp` without the lock."""
+    gamma = laurent_coefficients_mp(d, dps=dps)
+    order = d.max_order
+    with mp.workdps(dps):
+        unit = mp.mpf(2) ** (-mp.mp.prec)
+        scale = _parameter_scale(d)
+        errors = coefficient_errors(d, gamma)
+        two_pi = 2 * mp.pi
+        empty = np.zeros(n_harmonics, dtype=np.complex128)
+
+        def undecided(reason: str, distance: float) -> ExactSpectrum:
+            return ExactSpectrum(float("nan"), empty, float("nan"), float("inf"),
+                                 float("inf"), reason, distance)
+
+        if scale == 0:
+            return undecided("the signal is zero", 0.0)
+        # --- roots of Q and their sides of the circle
+        poly, zero_roots = _trim(gamma)
+        roots: list[mp.mpc] = []
+        radii: list[mp.mpf] = []
+        if len(poly) >= 2:
+            roots, radii, _ = _roots_and_radii(
+                poly, errors[zero_roots : zero_roots + len(poly)], dps)
+        lead = poly[-1]
+        sigma_w = mp.fsum(errors) + 4 * len(gamma) * unit * mp.fsum(abs(g) for g in gamma)
+        inside: list[tuple[mp.mpc, mp.mpf]] = []
+        outside: list[tuple[mp.mpc, mp.mpf]] = []
+        nearest, distance = mp.inf, mp.inf
+        for r, delta in zip(roots, radii, strict=True):
+            gap = abs(r) - 1
+            if abs(gap) - delta < nearest:
+                nearest = abs(gap) - delta
+                # |w| is known only to about the coefficients' rounding: never state less
+                distance = max(abs(w_mp(gamma, mp.arg(r), dps=dps)), sigma_w) / scale
+            if abs(gap) <= delta:
+                return undecided(
+                    f"a root of u^K z is within its {dps}-digit rounding radius "
+                    f"({float(delta):.2g}) of the unit circle", float(distance))
+            (inside if gap < 0 else outside).append((r, delta))
+        winding = order + 1 - zero_roots - len(inside)
+        constant = mp.arg(lead) + sum((mp.arg(-r) for r, _ in outside), mp.mpf(0))
+        # arg(lead) in K_c: the DC moves by the lead's rounding over its modulus
+        bound = errors[zero_roots + len(poly) - 1] / abs(lead)
+        bound += sum((delta for _, delta in inside), mp.mpf(0))
+        bound += sum((delta / abs(r) for r, delta in outside), mp.mpf(0))
+        l2 = mp.mpf(0)
+        for r, delta in inside:
+            rho = min(abs(r) + delta, mp.mpf(1))
+            l2 += delta / mp.sqrt(2 * (1 - rho**2))
+        for r, delta in outside:
+            rho = min(1 / (abs(r) - delta), mp.mpf(1))
+            l2 += delta / abs(r) ** 2 / mp.sqrt(2 * (1 - rho**2))
+        # --- crossings of the negative real axis: real zeros of Im w with Re w < 0
+        dpow = {p: (gamma[p + 1 + order] if abs(p + 1) <= order else mp.mpc(0))
+                for p in range(-order - 1, order + 2)}
+        c = [(dpow[p] - mp.conj(dpow[-p])) / mp.mpc(0, 2) for p in range(-order - 1, order + 2)]
+        epow = {p: (errors[p + 1 + order] if abs(p + 1) <= order else mp.mpf(0))
+                for p in range(-order - 1, order + 2)}
+        c_errors = [(epow[p] + epow[-p]) / 2 + unit * abs(cp)
+                    for p, cp in zip(range(-order - 1, order + 2), c, strict=True)]
+        f_poly, f_low = _trim(c)
+        jumps: list[tuple[mp.mpf, mp.mpf]] = []
+        moved = mp.mpf(0)  # sum of the crossings' moves and the left-out pairs' widths
+        if len(f_poly) >= 2:
+            zeros, zradii, _ = _roots_and_radii(
+                f_poly, c_errors[f_low : f_low + len(f_poly)], dps)
+            near = [j for j, v in enumerate(zeros) if abs(abs(v) - 1) <= zradii[j]]
+            # rounding of f' = d Im w / d theta on the circle (coefficients and evaluation)
+            sigma_slope = mp.fsum((abs(q + f_low - order - 1) * (e + 4 * len(c) * unit * abs(cq)))
+                                  for q, (e, cq) in enumerate(zip(
+                                      c_errors[f_low : f_low + len(f_poly)], f_poly, strict=True)))
+            for j in near:
+                v, rad = zeros[j], zradii[j]
+                group = [k for k in range(len(zeros)) if k != j
+                         and abs(zeros[k] - v) <= rad + zradii[k]]
+                theta = mp.arg(v) % two_pi
+                w = w_mp(gamma, theta, dps=dps)
+                # Re w over the disks (the zero may sit anywhere in them): it moves by at most
+                # |w'(theta)| span + W2 span^2 / 2, W2 = sum k^2 |gamma_k| (second order, so a
+                # cusp's tangency, where w' ~ 0, is not lost to the disks' sqrt(eta) width).
+                span = rad + sum((zradii[k] + abs(zeros[k] - v) for k in group), mp.mpf(0))
+                u = mp.expj(theta)
+                slope_w = abs(sum((mp.mpc(0, k - order - 1) * g * u ** (k - order - 1)
+                                   for k, g in enumerate(gamma)), mp.mpc(0)))
+                curvature = sum(((k - order - 1) ** 2 * abs(g) for k, g in enumerate(gamma)),
+                                mp.mpf(0))
+                drift = slope_w * span + curvature * span**2 / 2
+                if abs(w.real) <= sigma_w + drift:
+                    return undecided(
+                        f"a zero of Im w lies within {dps}-digit rounding of the origin",
+                        float(max(abs(w), sigma_w) / scale))
+                if w.real > 0:
+                    continue  # on the positive real axis: no jump, however it is decided
+                if not group:
+                    shift = f_low - order - 1  # f_poly[q] is the coefficient of u^(q + shift)
+                    slope = sum((mp.mpc(0, q + shift) * cq * u ** (q + shift)
+                                 for q, cq in enumerate(f_poly)), mp.mpc(0)).real
+                    if abs(slope) <= sigma_slope:
+                        return undecided("a crossing's direction is below rounding",
+                                         float(max(abs(w), sigma_w) / scale))
+                    jumps.append((theta, two_pi if slope > 0 else -two_pi))
+                    moved += rad
+                    bound += 2 * rad
+                elif len(group) == 1:
+                    if group[0] < j and group[0] in near:
+                        continue  # counted once, with its partner
+                    width = abs(zeros[group[0]] - v) + rad + zradii[group[0]]
+                    moved += width
+                    bound += 2 * width
+                else:
+                    return undecided("a group of three or more zeros of Im w is undecidable",
+                                     float(max(abs(w), sigma_w) / scale))
+        # --- harmonics, DC and rms
+        components = [(mp.mpf(1), mp.conj(r)) for r, _ in inside]
+        components += [(mp.mpf(-1), 1 / r) for r, _ in outside]
+        components += [(size / mp.pi, mp.expj(-theta)) for theta, size in jumps]
+        harmonics = np.empty(n_harmonics, dtype=np.complex128)
+        powers = [b for _, b in components]
+        for n in range(1, n_harmonics + 1):
+            total = sum((cw * p for (cw, _), p in zip(components, powers, strict=True)),
+                        mp.mpc(0))
+            harmonics[n - 1] = complex(total / n)
+            powers = [p * b for p, (_, b) in zip(powers, components, strict=True)]
+        angles = sorted(theta for theta, _ in jumps)
+        if angles:
+            gaps = [(b - a, a) for a, b in zip(angles, [*angles[1:], angles[0] + two_pi],
+                                               strict=True)]
+            width, start = max(gaps)
+            theta_ref = (start + width / 2) % two_pi
+        else:
+            theta_ref = mp.mpf(0)
+        u_ref = mp.expj(theta_ref)
+        lift = constant - winding * theta_ref
+        lift += sum((mp.arg(1 - r / u_ref) for r, _ in inside), mp.mpf(0))
+        lift += sum((mp.arg(1 - u_ref / r) for r, _ in outside), mp.mpf(0))
+        turns = mp.nint((lift - mp.arg(w_mp(gamma, theta_ref, dps=dps))) / two_pi)
+        jump_sum = sum((size * (1 - ((theta - theta_ref) % two_pi) / two_pi)
+                        for theta, size in jumps), mp.mpf(0))
+        dc = constant - winding * (theta_ref + mp.pi) - two_pi * turns + jump_sum
+        power = mp.mpf(0)
+        weights = sum((abs(cw) for cw, _ in components), mp.mpf(0))
+        for a, (ca, ba) in enumerate(components):
+            for b in range(a, len(components)):
+                cb, bb = components[b]
+                term = (ca * mp.conj(cb) * mp.polylog(2, ba * mp.conj(bb))).real
+                power += term if a == b else 2 * term
+        mean_square = dc**2 + power / 2
+        count = len(components) + n_harmonics + len(jumps) + 4
+        bound += 8 * count * unit * (weights + 2 * mp.pi * (1 + winding**2))
+        rms = mp.sqrt(max(mean_square, mp.mpf(0)))
+        square_error = moved * 2 * mp.pi + (
+            PARSEVAL_ULPS * unit * (weights**2 * mp.pi**2 / 6 + 2 * dc**2))
+        norm_move = bound + l2
+        low = max(rms - norm_move, mp.mpf(0))
+        by_rms = square_error / low if low > 0 else mp.inf
+        rms_bound = norm_move + min(mp.sqrt(square_error), by_rms)
+        return ExactSpectrum(float(dc), harmonics, float(rms), float(bound), float(rms_bound),
+                             "", float(distance))
