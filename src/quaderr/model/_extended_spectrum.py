@@ -117,18 +117,48 @@ def _horner(coeffs: list[mp.mpc], u: mp.mpc) -> mp.mpc:
     return value
 
 
+def _expand(lead: mp.mpc, roots: list[mp.mpc]) -> list[mp.mpc]:
+    """Ascending coefficients of ``lead prod_k (u - roots[k])`` (at the current precision)."""
+    coeffs = [lead]
+    for r in roots:
+        grown = [mp.mpc(0)] * (len(coeffs) + 1)
+        for i, c in enumerate(coeffs):
+            grown[i + 1] += c
+            grown[i] -= c * r
+        coeffs = grown
+    return coeffs
+
+
+#: Most steps of the radius iteration of :func:`_roots_and_radii` (each multiplies the radius by
+#: at least ``1 + 2^-20``; they converge in 2 .. 5 in every case tried).
+RADIUS_STEPS = 60
+
+
 def _roots_and_radii(
     coeffs: list[mp.mpc], errors: list[mp.mpf], dps: int
 ) -> tuple[list[mp.mpc], list[mp.mpf], list[int]]:
     """Roots of ``sum_j coeffs[j] u^j`` (no zero end coefficients), a radius and partner for each.
 
-    The radius bounds how far the exact polynomial's root is from the computed one when every
-    coefficient ``j`` is known to ``errors[j]`` (absolute): with ``s`` the nearest other root,
-    ``h = (r - s)/2``, ``eta = (sum_j errors[j] |r|^j + |p(r)|) / |lead prod_{k != r, s}(r - r_k)|``
-    (the residual evaluated at ``2 dps`` digits covers the root finder), the roots of
-    ``(u - r)(u - s) + e``, ``|e| <= eta``, move by at most ``|h| - sqrt(|h|^2 - eta)`` if
-    ``eta <= |h|^2`` and by ``sqrt(eta)`` otherwise (``_clusters.pair_radius``, docs/theory.md
-    6.8; to first order in the rest of the polynomial).  A lone root moves by ``eta``.
+    Every coefficient ``j`` of the exact polynomial ``q`` is known to ``errors[j]`` (absolute).
+    The radii are certified by Rouche's theorem, with no first-order step: the computed roots
+    ``r_k`` are the exact roots of ``p~ = lead prod_k (u - r_k)``, whose coefficients differ from
+    ``coeffs`` by ``disc_j`` (expanded at ``2 dps`` digits, plus a bound on that expansion's own
+    rounding), so ``q = p~ + e`` with ``|e_j| <= E_j = errors[j] + disc_j``.  On the circle
+    ``|u - r| = rho`` (``rho`` no root distance ``d_k = |r - r_k|``),
+    ``|p~(u)| >= |lead| rho prod_{d_k < rho} (rho - d_k) prod_{d_k > rho} (d_k - rho) = L`` and
+    ``|e(u)| <= sum_j E_j (|r| + rho)^j = E``; where ``L > E`` the disk holds as many roots of ``q``
+    as of ``p~``.  The radius starts from the pair formula of docs/theory.md 6.8 and grows until
+    that holds, the disk holding ``r`` alone (a lone root; radius below half the distance to every
+    other root) or ``r`` and its nearest root (a pair, whose two disks must then hold each other's
+    root).  The units (lone disks, pairs' unions) must be disjoint: then each holds exactly its
+    roots of ``q`` (they are ``n`` in all, the leading coefficient being certified nonzero), which
+    pairs every root of ``q`` with a computed root within its radius.
+
+    Raises
+    ------
+    ArithmeticError
+        Where no radius is certified so (three or more roots within reach of each other, or
+        overlapping units): the caller leaves the member to float64, with its warning.
     """
     init = None
     values = np.array([complex(c) for c in coeffs])
@@ -138,31 +168,71 @@ def _roots_and_radii(
             init = [complex(r) for r in start]
     roots = polynomial_roots_mp(coeffs, dps=dps, init=init)
     n = len(roots)
+    with mp.workdps(2 * dps):
+        fine = mp.mpf(2) ** (-mp.mp.prec)
+        built = _expand(coeffs[-1], roots)
+        sizes = _expand(abs(coeffs[-1]), [-abs(r) for r in roots])
+        # each of the n steps rounds a coefficient by <= 2 ulps of its bound in sizes, and the
+        # subtraction by one of the value
+        total = [e + abs(c - b) + (4 * (n + 1) * fine) * abs(m) + fine * abs(c)
+                 for e, c, b, m in zip(errors, coeffs, built, sizes, strict=True)]
     radii: list[mp.mpf] = []
     partners: list[int] = []
     with mp.workdps(dps):
         lead = abs(coeffs[-1])
+        if not lead > total[-1]:
+            raise ArithmeticError("the leading coefficient is within its rounding of 0")
+        margin = 1 + mp.mpf(2) ** (-(mp.mp.prec // 2))  # covers the rounding of L and E
         for j, r in enumerate(roots):
             size = abs(r)
-            with mp.workdps(2 * dps):
-                residual = abs(_horner(coeffs, r))
-            sigma = mp.fsum(e * size**k for k, e in enumerate(errors)) + residual
+            dist = [abs(r - roots[i]) for i in range(n)]
             if n == 1:
-                radii.append(sigma / lead)
-                partners.append(j)
-                continue
-            k = min((i for i in range(n) if i != j), key=lambda i: abs(r - roots[i]))
-            rest = lead
-            for i in range(n):
-                if i not in (j, k):
-                    rest *= abs(r - roots[i])
-            eta = sigma / rest
-            half = abs(r - roots[k]) / 2
-            if eta <= half**2:
-                radii.append(eta / (half * (1 + mp.sqrt(1 - eta / half**2))))
+                rho = total[0] / lead  # a first guess
             else:
-                radii.append(mp.sqrt(eta))
-            partners.append(k)
+                k = min((i for i in range(n) if i != j), key=lambda i: dist[i])
+                rest = lead
+                for i in range(n):
+                    if i not in (j, k):
+                        rest *= dist[i]
+                eta = mp.fsum(e * size**i for i, e in enumerate(total)) / rest
+                half = dist[k] / 2
+                rho = (eta / (half * (1 + mp.sqrt(1 - eta / half**2))) if eta <= half**2
+                       else mp.sqrt(eta))
+            rho = max(rho, mp.mpf(2) ** (-2 * mp.mp.prec)) * (1 + mp.mpf(2) ** -20)
+            held: list[int] | None = None
+            for _ in range(RADIUS_STEPS):
+                inner = [i for i in range(n) if i != j and dist[i] < rho]
+                if any(dist[i] == rho for i in range(n) if i != j) or len(inner) > 1:
+                    break
+                low = lead * rho
+                for i in range(n):
+                    if i != j:
+                        low *= abs(rho - dist[i])
+                high = mp.fsum(e * (size + rho) ** i for i, e in enumerate(total))
+                if low > high * margin:
+                    held = inner
+                    break
+                ratio = high * margin / low if low > 0 else mp.mpf(4)
+                rho *= min(max(ratio ** (mp.mpf(1) / (1 + len(inner))), 1 + mp.mpf(2) ** -20),
+                           mp.mpf(4))
+            if held is None:
+                raise ArithmeticError(
+                    f"no certified radius for a root at {dps} digits (a cluster of 3+ roots)")
+            if not held and n > 1 and not rho < min(dist[i] for i in range(n) if i != j) / 2:
+                raise ArithmeticError(f"a root's radius at {dps} digits reaches its neighbour")
+            radii.append(rho)
+            partners.append(held[0] if held else j)
+        for j in range(n):  # a pair's disks hold each other's root; units are disjoint
+            k = partners[j]
+            if k != j and partners[k] != j:
+                raise ArithmeticError(f"an inconsistent root pair at {dps} digits")
+            unit_j = {j, k}
+            for i in range(n):
+                if i in unit_j:
+                    continue
+                if any(abs(roots[a] - roots[b]) <= radii[a] + radii[b]
+                       for a in unit_j for b in {i, partners[i]}):
+                    raise ArithmeticError(f"overlapping root disks at {dps} digits")
     return roots, radii, partners
 
 
@@ -273,17 +343,21 @@ def _spectrum_mp(d: Distortion, n_harmonics: int, dps: int) -> ExactSpectrum:
             (inside if gap < 0 else outside).append((r, delta))
         winding = order + 1 - zero_roots - len(inside)
         constant = mp.arg(lead) + sum((mp.arg(-r) for r, _ in outside), mp.mpf(0))
-        # arg(lead) in K_c: the DC moves by the lead's rounding over its modulus
-        bound = errors[zero_roots + len(poly) - 1] / abs(lead)
+        # arg(lead) in K_c: the DC moves by at most asin(rounding / |lead|).  A root inside
+        # moves conj(r)^n / n by at most delta (the segment to the true root stays in its disk,
+        # inside the circle); one outside moves r^-n / n by at most delta / (|r| - delta)^(n+1)
+        # <= delta / (|r| - delta), and arg(-r) by asin(delta / |r|) <= delta / (|r| - delta)
+        # (asin x <= x / sqrt(1 - x^2) <= x / (1 - x)).  No first-order step.
+        bound = mp.asin(min(errors[zero_roots + len(poly) - 1] / abs(lead), mp.mpf(1)))
         bound += sum((delta for _, delta in inside), mp.mpf(0))
-        bound += sum((delta / abs(r) for r, delta in outside), mp.mpf(0))
+        bound += sum((delta / (abs(r) - delta) for r, delta in outside), mp.mpf(0))
         l2 = mp.mpf(0)
         for r, delta in inside:
             rho = min(abs(r) + delta, mp.mpf(1))
             l2 += delta / mp.sqrt(2 * (1 - rho**2))
-        for r, delta in outside:
+        for r, delta in outside:  # |d(r^-n / n)| <= delta (|r| - delta)^-2 rho^(n-1)
             rho = min(1 / (abs(r) - delta), mp.mpf(1))
-            l2 += delta / abs(r) ** 2 / mp.sqrt(2 * (1 - rho**2))
+            l2 += delta / (abs(r) - delta) ** 2 / mp.sqrt(2 * (1 - rho**2))
         # --- crossings of the negative real axis: real zeros of Im w with Re w < 0
         dpow = {p: (gamma[p + 1 + order] if abs(p + 1) <= order else mp.mpc(0))
                 for p in range(-order - 1, order + 2)}
@@ -313,6 +387,8 @@ def _spectrum_mp(d: Distortion, n_harmonics: int, dps: int) -> ExactSpectrum:
                 # |w'(theta)| span + W2 span^2 / 2, W2 = sum k^2 |gamma_k| (second order, so a
                 # cusp's tangency, where w' ~ 0, is not lost to the disks' sqrt(eta) width).
                 span = rad + sum((zradii[k] + abs(zeros[k] - v) for k in group), mp.mpf(0))
+                # as an angle: a point within span of v is seen within asin(span / |v|) of it
+                span = mp.asin(span / abs(v)) if span < abs(v) else mp.pi
                 u = mp.expj(theta)
                 slope_w = abs(sum((mp.mpc(0, k - order - 1) * g * u ** (k - order - 1)
                                    for k, g in enumerate(gamma)), mp.mpc(0)))
@@ -333,12 +409,17 @@ def _spectrum_mp(d: Distortion, n_harmonics: int, dps: int) -> ExactSpectrum:
                         return undecided("a crossing's direction is below rounding",
                                          float(max(abs(w), sigma_w) / scale))
                     jumps.append((theta, two_pi if slope > 0 else -two_pi))
-                    moved += rad
-                    bound += 2 * rad
+                    # the true zero is on the circle within rad of v: its angle within
+                    # asin(rad / |v|) of theta
+                    turn = mp.asin(rad / abs(v)) if rad < abs(v) else mp.pi
+                    moved += turn
+                    bound += 2 * turn
                 elif len(group) == 1:
                     if group[0] < j and group[0] in near:
                         continue  # counted once, with its partner
-                    width = abs(zeros[group[0]] - v) + rad + zradii[group[0]]
+                    chord = abs(zeros[group[0]] - v) + rad + zradii[group[0]]
+                    # two points of the circle a chord apart are 2 asin(chord / 2) apart
+                    width = 2 * mp.asin(chord / 2) if chord < 2 else mp.pi
                     moved += width
                     bound += 2 * width
                 else:
