@@ -192,8 +192,6 @@ MUTATIONS: list[tuple[str, str, str, str, str]] = [
      "_escalate_spectrum acceptance (40-digit bound <= tol / 2)", "x100"),
     ("_extended_spectrum.py", r"^COEFF_ULPS = 16$", "COEFF_ULPS = 0.16",
      "_extended_spectrum.COEFF_ULPS (coefficient rounding at 40 digits)", "/100"),
-    ("_extended.py", r"^PARSEVAL_ULPS = 32$", "PARSEVAL_ULPS = 0.32",
-     "_extended.PARSEVAL_ULPS (Li2 sum rounding at 40 digits)", "/100"),
     ("_near_origin.py", r"unc = np.where\(valid, np.minimum\(np.pi, 2.0 \* sigma / size\)",
      "unc = np.where(valid, np.minimum(np.pi, 0.02 * sigma / size)",
      "_near_origin eps uncertainty 2 sigma_w / |w| (peak warning)", "/100"),
@@ -309,12 +307,6 @@ NOTES: dict[str, str] = {
         "grows by at most 0.5% and still covers the result (tests/test_edges.py::"
         "test_parseval_series_rounding_bound_holds_on_cancelling_pairs checks it, 20x to spare; "
         "the row with the bound itself /100 is red). No result moves beyond its stated bound."),
-    "_extended.PARSEVAL_ULPS (Li2 sum rounding at 40 digits)": (
-        "The 40-digit Parseval sum's rounding, 32 ulps (2^-136) of (sum |c_a|)^2 pi^2/6, moves "
-        "the rms by at most its square root, ~1e-19 rad for weights of order 10: 8 orders of "
-        "magnitude below the promise (1.7e-11 rad) and below every other term of the 40-digit "
-        "bound, so no member's acceptance, and no checkable result, depends on it either way. "
-        "Kept because the bound is stated as proven."),
     "_isolation coefficient error in sigma (coeff_error)": (
         "One of two guards of the same proof step, each enough in every case constructed: the "
         "coefficient rounding of Im(conj w w') widens the inclusion disks (row below) and joins "

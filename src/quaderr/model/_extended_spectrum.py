@@ -34,10 +34,6 @@ __all__ = ["COEFF_ULPS", "ExactSpectrum", "coefficient_errors", "spectrum_mp"]
 #: addition rounds by at most an ulp of a partial sum no larger than that sum, so 16 ulps cover
 #: every coefficient (``coefficient_errors`` adds an ulp of the value).
 COEFF_ULPS = 16
-#: Rounding of the Parseval sum ``sum_ab c_a conj(c_b) Li2(x_ab)`` at ``prec`` bits, in ulps of
-#: ``(sum |c_a|)^2 pi^2 / 6``: ``polylog`` to a few ulps (mpmath works at extra precision), the
-#: product with ``c_a conj(c_b)`` (2 ulps) and one addition each (<= 1 ulp of the partial sum).
-PARSEVAL_ULPS = 32
 
 
 @dataclass(frozen=True)
@@ -234,6 +230,18 @@ def _roots_and_radii(
                        for a in unit_j for b in {i, partners[i]}):
                     raise ArithmeticError(f"overlapping root disks at {dps} digits")
     return roots, radii, partners
+
+
+def _mean_square(components: list[tuple[mp.mpf, mp.mpc]], dc: mp.mpf, dps: int) -> mp.mpf:
+    """``C0^2 + (1/2) sum_ab c_a conj(c_b) Li2(b_a conj b_b)``, every step at ``dps`` digits."""
+    with mp.workdps(dps):
+        power = mp.mpf(0)
+        for a, (ca, ba) in enumerate(components):
+            for b in range(a, len(components)):
+                cb, bb = components[b]
+                term = (ca * mp.conj(cb) * mp.polylog(2, ba * mp.conj(bb))).real
+                power += term if a == b else 2 * term
+        return dc**2 + power / 2
 
 
 def _trim(coeffs: list[mp.mpc]) -> tuple[list[mp.mpc], int]:
@@ -452,19 +460,19 @@ def _spectrum_mp(d: Distortion, n_harmonics: int, dps: int) -> ExactSpectrum:
         jump_sum = sum((size * (1 - ((theta - theta_ref) % two_pi) / two_pi)
                         for theta, size in jumps), mp.mpf(0))
         dc = constant - winding * (theta_ref + mp.pi) - two_pi * turns + jump_sum
-        power = mp.mpf(0)
         weights = sum((abs(cw) for cw, _ in components), mp.mpf(0))
-        for a, (ca, ba) in enumerate(components):
-            for b in range(a, len(components)):
-                cb, bb = components[b]
-                term = (ca * mp.conj(cb) * mp.polylog(2, ba * mp.conj(bb))).real
-                power += term if a == b else 2 * term
-        mean_square = dc**2 + power / 2
+        # Parseval at dps and at 2 dps digits: the value from 2 dps, and as the bound on its
+        # error the difference of the two (docs/theory.md 6.9: the 2 dps evaluation, with 2^prec
+        # times finer rounding and polylog at its own working precision, is assumed to err by
+        # at most half as much as the dps one; then |e_2dps| <= |e_dps| / 2 <= |difference|).
+        coarse = _mean_square(components, dc, dps)
+        mean_square = _mean_square(components, dc, 2 * dps)
+        with mp.workdps(2 * dps):
+            parseval_error = abs(coarse - mean_square)
         count = len(components) + n_harmonics + len(jumps) + 4
         bound += 8 * count * unit * (weights + 2 * mp.pi * (1 + winding**2))
         rms = mp.sqrt(max(mean_square, mp.mpf(0)))
-        square_error = moved * 2 * mp.pi + (
-            PARSEVAL_ULPS * unit * (weights**2 * mp.pi**2 / 6 + 2 * dc**2))
+        square_error = moved * 2 * mp.pi + parseval_error
         norm_move = bound + l2
         low = max(rms - norm_move, mp.mpf(0))
         by_rms = square_error / low if low > 0 else mp.inf
