@@ -45,7 +45,8 @@ ROOT = Path(__file__).resolve().parents[1]
 MODEL = ROOT / "src" / "quaderr" / "model"
 # Targeted, fast tests first; the slow population cross-check last.
 TESTS = [
-    "tests/test_escalate_peaks.py", "tests/test_trig_isolation.py",
+    "tests/test_escalate_peaks.py", "tests/test_tang7_tangency.py", "tests/test_tang7_extended.py",
+    "tests/test_origin_tangency.py", "tests/test_trig_isolation.py",
     "tests/test_stationary_edges.py", "tests/test_cusp_edges.py",
     "tests/test_high_order_isolation.py",
     "tests/test_mutation_edges.py", "tests/test_edges.py", "tests/test_fast_paths.py",
