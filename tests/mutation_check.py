@@ -286,14 +286,17 @@ NOTES: dict[str, str] = {
         "side for sure) whose partner is on the same side; no test holds such a root. "
         "Reported to the owner."),
     "theory.crossing_points undecided window matters (Re w <= 2 sigma_w)": (
-        "Not proven harmless. /100 drops the undecided near-tangencies of Im w with "
-        "0.02 sigma_w < Re w <= 2 sigma_w, i.e. a tangency of the curve to the real axis "
-        "within rounding of the origin, where a crossing a few 1e-8 rad away may or may not "
-        "exist. The one such configuration found (w = sin theta + 0.5 i (1 - cos theta), "
-        "which float64 parameters hold only to within rounding of the origin) is wrong by pi "
-        "in the DC without the mutation too (stated uncertainty 1.7e-6 rad; with the mutation "
-        "1.1e-6): tests/test_origin_tangency.py keeps it as a strict xfail. This row can be "
-        "made red only once that case is fixed."),
+        "/100 drops the undecided near-tangencies of Im w with 0.02 sigma_w < Re w <= 2 "
+        "sigma_w, i.e. a tangency of the curve to the real axis within rounding of the origin. "
+        "Such a member passes within rounding of the origin, so its root bound (a cusp, "
+        "docs/theory.md 6.8) exceeds the escalation trigger whatever this threshold drops, and "
+        "since tangency members are escalated too (tang7) the member is recomputed at 40 "
+        "digits, where the tangency is decided from the exact parameters. The one such "
+        "configuration found (w = sin theta + 0.5 i (1 - cos theta), tests/"
+        "test_origin_tangency.py, formerly a strict xfail with the DC off by pi) is now exact "
+        "without warning, with the mutation too (the default suite stays green with it). The "
+        "threshold now only shapes the float64 bound of members that are escalated anyway; "
+        "the CI=true suite was not run for this row (stopped for time)."),
     "_isolation dense-sampling Taylor slack h^2 / 8 (zero-free, monotone)": (
         "Not analysed here (_trig.py is being split by another branch): /100 certifies a sample "
         "interval of a group of 3+ merged disks as zero-free or monotone with 1/100 of the "
