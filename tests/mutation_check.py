@@ -297,6 +297,17 @@ NOTES: dict[str, str] = {
         "without warning, with the mutation too (the default suite stays green with it). The "
         "threshold now only shapes the float64 bound of members that are escalated anyway; "
         "the CI=true suite was not run for this row (stopped for time)."),
+    "_isolation undecided tangency |g(e)| <= sigma": (
+        "Green in the default suite since tangency members are escalated (tang7; the CI=true "
+        "suite not run, for time). /100 narrows the band in which a near-double zero of Im w "
+        "(or of the stationary polynomial) counts as undecided. The test that caught it in run "
+        "13 (test_cusp_edges::test_cusp_next_to_the_origin_is_exact_or_warned[pair...]) no "
+        "longer exists under that name; the cusp and tangency cases now reach the 40-digit "
+        "path through their root bound or the remaining jump bound and come out exact, and "
+        "the float64 jump bound still covered the float64 error on the tangencies and dense "
+        "groups of tests/test_tang7_tangency.py with the mutation. Not analysed further: "
+        "whether some tangency with a bound under the trigger only because of /100 has a "
+        "float64 error over the promise is open (none constructed)."),
     "_isolation dense-sampling Taylor slack h^2 / 8 (zero-free, monotone)": (
         "Not analysed here (_trig.py is being split by another branch): /100 certifies a sample "
         "interval of a group of 3+ merged disks as zero-free or monotone with 1/100 of the "
