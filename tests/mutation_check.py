@@ -47,7 +47,10 @@ MODEL = ROOT / "src" / "quaderr" / "model"
 TESTS = [
     "tests/test_escalate_peaks.py", "tests/test_tang7_tangency.py", "tests/test_tang7_extended.py",
     "tests/test_origin_tangency.py", "tests/test_trig_isolation.py",
-    "tests/test_stationary_edges.py", "tests/test_cusp_edges.py",
+    "tests/test_iso7_coeff_error.py", "tests/test_iso7_lone_disk.py",
+    "tests/test_iso7_high_orders.py",
+    "tests/test_stationary_edges.py", "tests/test_stat7c_stationary.py", "tests/test_cusp_edges.py",
+    "tests/test_clus7_edges.py",
     "tests/test_high_order_isolation.py",
     "tests/test_mutation_edges.py", "tests/test_edges.py", "tests/test_fast_paths.py",
     "tests/test_theory.py", "tests/test_metrics.py", "tests/test_spectrum.py",
@@ -164,8 +167,6 @@ MUTATIONS: list[tuple[str, str, str, str, str]] = [
     ("metrics.py", r"narrow = np.where\(widest < spacing,",
      "narrow = np.where(widest < 0.01 * spacing,",
      "metrics window < spacing(2 pi) (peak warning)", "/100"),
-    ("metrics.py", r"^SERIES_CUTOFF = EPS / 16$", "SERIES_CUTOFF = 100 * EPS / 16",
-     "metrics.SERIES_CUTOFF (end of the remainder series)", "EPS/16 -> x100"),
     ("metrics.py", r"rounding\[series\] = \(\(3 \* \(DILOG_TERMS",
      "rounding[series] = 0.01 * ((3 * (DILOG_TERMS",
      "metrics remainder-series rounding bound (3 (N + count) + count + 4) EPS", "/100"),
@@ -243,28 +244,42 @@ NOTES: dict[str, str] = {
         "where Im w' is above that noise its sign is the true direction and the rule is right "
         "either way. No case found where /100 moves a result beyond its stated bound."),
     "_clusters cluster window bound W S / pi (DC, H_n)": (
-        "A proven bound (docs/theory.md 6.8) far from tight: on 90 scanned contacts and 3- to "
-        "8-fold roots on the circle the true error is 9x to 3e4x below it, and where it is "
-        "closest (a contact of order 8, 2 sigma from the origin: 5.6e-4 rad against 5.1e-3 "
-        "stated) the straddling roots' own bound alone still covers the error, so /100 leaves "
-        "every result covered. Not analysed further (no case found where the window bound is "
-        "the binding term within 100x)."),
+        "A proven bound (docs/theory.md 6.8) that reaches a user only where 40 digits cannot "
+        "settle the member (model/_escalate_spectrum.py): in every cluster case built the "
+        "members' own radii already exceed ESCALATE_FRACTION of the promise, so the row is "
+        "recomputed whatever the window bound. Built there "
+        "(tests/test_clus7_edges.py::test_two_exact_passes_in_one_cluster_window_are_covered: "
+        "z = (1 + i)(cos theta - c), c = 1 - 2^-k, two exact passes 1.7e-7 and 6e-8 apart, "
+        "truth in closed form at 40 digits): H_n is 3.4e-7 and 1.2e-7 rad off, the window "
+        "bound 4.0e-6 and 3.5e-6 (12x and 30x), and the crossings' bound at the passes "
+        "(6.1e-7) with the roots' radii (2.1e-7) covers the error alone, so /100 leaves it "
+        "covered. On the 90 scanned contacts of before the true error was 9x to 3e4x below "
+        "the bound. No case found where the window bound is the binding term within 100x."),
     "_clusters cluster window bound W S^2 / 2 pi (mean square)": (
-        "Stated only where it exceeds the spectrum's bound. Exactly real curves now come out "
-        "exact, a +-pi sign flip leaves eps^2 unchanged, and on the cluster cases the rms error "
-        "lies within the DC/H_n bound, so /100 removes no allowance a test needs; it covers a "
-        "curve whose dip through the origin is undecidable (rms pi sqrt(W / 2 pi) against 0), "
-        "for which no float64 case was constructed."),
+        "Stated only where it exceeds the spectrum's bound, which covers the rms as well. On "
+        "the exact double passes of tests/test_clus7_edges.py (one cluster window, 40 digits "
+        "cannot settle them) the rms is 2.2e-7 and 7.7e-8 rad off, the window's rms bound "
+        "1.4e-5 and 1.2e-5, and the spectrum's bound without the window (8.2e-7) covers the "
+        "rms alone; exactly real curves come out exact and a +-pi sign flip leaves eps^2 "
+        "unchanged. It covers a curve whose dip through the origin is undecidable (rms pi "
+        "sqrt(W / 2 pi) against 0), for which no float64 case was constructed."),
     "_clusters cusp pair test (gap <= 2 radii)": (
-        "Since the window sum is evaluated (D(b) - D(a), not the change of Arg w across an "
-        "assumed-flat window), linking roots up to 200 radii apart only makes windows wider: "
-        "the corrections stay exact and the stated bound grows, so no result becomes wrong. "
-        "(Red before the rewrite, when a wider window took in jumps it did not count.)"),
+        "Linking more (x100) only widens windows: each window's total is evaluated (D(b) - "
+        "D(a)), so the corrections stay within the (larger) stated bound. The other direction "
+        "(/100, linking less) was tried by hand and also stays green on "
+        "tests/test_cusp_edges.py and tests/test_clus7_edges.py (90 passed): every near pair "
+        "is now recomputed at 40 digits, so the link matters only for members 40 digits "
+        "cannot settle (curves exactly through the origin). There x100 links two exact passes "
+        "4.8e-7 apart (k = 45 in tests/test_clus7_edges.py, a known wrong value, xfail): "
+        "still 9.5e-7 rad off but 9.2e-6 stated instead of 4.7e-8, i.e. more honest, not "
+        "wrong."),
     "_polyroots._rebuild_pairs locality (2x the pair's gap)": (
-        "A guard against a divergent Newton step on p' (p'' near 0), never reached: on the 76 "
-        "re-solved rows with a close pair (tests/test_mutation_edges.py::"
-        "test_resolve_keeps_a_close_pair_exact and its scan) the rebuilt roots moved at most "
-        "0.63x the pair's gap, below the guard's 2x, so x100 changes no result."),
+        "Red since tests/test_clus7_edges.py::test_rebuilt_pair_is_never_worse_than_aberths: "
+        "a close pair with a six-fold root 2.3 .. 2.6 half-gaps away turns the Newton step on "
+        "p' away, and only this guard discards the rebuilt pair (x100: 0.13 and 0.21 from the "
+        "exact roots, Aberth's 3.7e-8 and 6.6e-9). On the 76 re-solved rows of "
+        "test_resolve_keeps_a_close_pair_exact the rebuilt roots moved at most 0.63x the "
+        "pair's gap."),
     "_near_origin eps uncertainty 2 sigma_w / |w| (peak warning)": (
         "Since the extended-precision path (model/_escalate_peaks.py) this bound only sends a "
         "member there; it is a worst case, 200x .. 400x the float64 error measured at the dip "
@@ -275,16 +290,13 @@ NOTES: dict[str, str] = {
         "tests/test_escalate_peaks.py; the cusps 1.5e5 .. 2e5 rounding bounds out of "
         "tests/test_cusp_edges.py::test_cusp_far_beyond_the_rounding_is_still_exact (float64 "
         "alone off by 4e-8 .. 7e-8 rad there) would not be sent either."),
-    "_stationary._undecided_stationary reach h |f| / |w|^2": (
-        "Not analysed here (the extrema code of metrics.py is another branch's): /100 "
-        "understates how far eps may move inside an undecided window of stationary points, so "
-        "the peak warning (hidden > PEAK_TOL) fires 100x later; no test holds a window whose "
-        "move lies between PEAK_TOL and 100 PEAK_TOL. Reported to the owner."),
     "_clusters roots counted within their radius of the circle": (
-        "Not analysed here (_clusters.py is another branch's): /100 leaves out of the root "
-        "uncertainty the roots within 1..100 % of their pair radius of the circle (on neither "
-        "side for sure) whose partner is on the same side; no test holds such a root. "
-        "Reported to the owner."),
+        "Red since "
+        "tests/test_clus7_edges.py::test_root_within_its_radius_of_the_circle_is_counted: a "
+        "radial near-double root ~1e-7 from the circle, both roots on one side, the nearer "
+        "within its pair radius of the circle but not on it. Counted, the member is "
+        "recomputed at 40 digits (exact); /100 leaves it to float64, 1.3e-9 and 9.8e-10 rad "
+        "off (warned only through a crossing's bound)."),
     "theory.crossing_points undecided window matters (Re w <= 2 sigma_w)": (
         "/100 drops the undecided near-tangencies of Im w with 0.02 sigma_w < Re w <= 2 "
         "sigma_w, i.e. a tangency of the curve to the real axis within rounding of the origin. "
@@ -308,40 +320,30 @@ NOTES: dict[str, str] = {
         "groups of tests/test_tang7_tangency.py with the mutation. Not analysed further: "
         "whether some tangency with a bound under the trigger only because of /100 has a "
         "float64 error over the promise is open (none constructed)."),
-    "_isolation dense-sampling Taylor slack h^2 / 8 (zero-free, monotone)": (
-        "Not analysed here (_trig.py is being split by another branch): /100 certifies a sample "
-        "interval of a group of 3+ merged disks as zero-free or monotone with 1/100 of the "
-        "Taylor remainder G2 h^2 / 8, so two zeros inside one interval could be missed; no "
-        "test builds such a group. Reported to the owner of _trig.py."),
-    "metrics.SERIES_CUTOFF (end of the remainder series)": (
-        "Not a tolerance (metrics.py, SERIES_CUTOFF): the series' truncated rest, at most "
-        "|x|^count ((N+1)/(N+1+count))^2 S with S = |x|^(N+1) / ((N+1)^2 (1 - |x|)), is added "
-        "to the stated rounding bound as computed, so any cut-off keeps the bound honest and "
-        "only the cost changes. 100x looser (6.25 EPS; count >= 50 for |x| > 1/2) the rest is "
-        "at most 6.25 (61/111)^2 = 1.9 EPS S beside a bound of at least 384 EPS S: the bound "
-        "grows by at most 0.5% and still covers the result (tests/test_edges.py::"
-        "test_parseval_series_rounding_bound_holds_on_cancelling_pairs checks it, 20x to spare; "
-        "the row with the bound itself /100 is red). No result moves beyond its stated bound."),
-    "_isolation coefficient error in sigma (coeff_error)": (
-        "One of two guards of the same proof step, each enough in every case constructed: the "
-        "coefficient rounding of Im(conj w w') widens the inclusion disks (row below) and joins "
-        "sigma in the sign decisions. With sigma alone cut, the widened disks still send the "
-        "near-cusp pairs of tests/test_stationary_edges.py to the dense branch, whose slope "
-        "certificate (sigma_1, G2, G3 carry the coefficient error too) fails there and flags "
-        "the window; with both cut they are taken as certain and the peak is off by 1.1x "
-        "PEAK_TOL (main). Kept: the sign of the exact f at a sample needs it."),
-    "_stationary coefficient rounding of Im(conj w w') ((n + 8) EPS)": (
-        "A worst-case bound (every product and addition rounding the same way); the rounding "
-        "that actually occurs is far smaller, so a bound 100x too small still covers it in the "
-        "near-cusp cases of tests/test_stationary_edges.py (measured: the same results and no "
-        "warning with the bound /100). Dropped altogether (-> 0, as on main) the zeros of that "
-        "noise are taken as certain and the row is red."),
-    "_isolation coefficient error in the disks (coeff_error)": (
-        "The other guard of that step: with the disks' term cut, the near-cusp pair stays a "
-        "narrow pair, whose extremum |f(e)| is then within sigma (which carries the "
-        "coefficient error) and is flagged undecided; the window samples then find the "
-        "extremes. Kept: without it the disks enclose the roots of the computed f only, not of "
-        "every f within its rounding."),
+}
+
+#: Rows taken out of :data:`MUTATIONS` because the constant they loosened is gone from the code,
+#: and why (printed under the table).
+REMOVED: dict[str, str] = {
+    "_extended.PARSEVAL_ULPS (Li2 sum rounding at 40 digits) | /100": (
+        "The constant is gone (tang7). The 40-digit path's Parseval sum was bounded by a "
+        "worst case of 32 ulps of (sum |c_a|)^2 pi^2/6, 8 orders below the promise (the row "
+        "was green for that reason). It is now evaluated at 40 and at 80 digits "
+        "(_extended_spectrum._mean_square), the 80-digit value used and the difference of the "
+        "two taken as its bound, under the assumption that the 80-digit evaluation errs by at "
+        "most half as much as the 40-digit one (docs/theory.md 6.9), which tests/"
+        "test_tang7_extended.py checks against 160 digits and polylog's closed forms."),
+    "metrics.SERIES_CUTOFF (end of the remainder series) | EPS/16 -> x100": (
+        "The constant is gone (metrics._series_count). The remainder series of the Parseval "
+        "pairs stopped where top^count <= EPS/16, a free choice that could not change a result "
+        "beyond its stated bound, since the truncated rest is part of that bound (the row was "
+        "green for that reason). The count is now the one that minimises the stated bound "
+        "itself, (3 (N + c) + c + 4) EPS + top^c ((N+1)/(N+1+c))^2, over c = 0 .. "
+        "ceil(log EPS / log top) (beyond that a term removes at most EPS of rest and adds "
+        "4 EPS of rounding): 276 terms at top = 0.9 instead of 369, the rest at most 2.7 % of "
+        "the bound. The bound it leaves is still checked against mpmath by tests/test_edges.py"
+        "::test_parseval_series_rounding_bound_holds_on_cancelling_pairs, and the row that "
+        "cuts that bound 100x stays."),
 }
 
 
@@ -647,6 +649,9 @@ def _report(rows: list[tuple[str, ...]], minutes: float | None, markdown: Path |
             lines += ["## Rows that stay green, and why", ""]
             for r in green:
                 lines += [f"* **{r[0]}** ({r[1]}): {NOTES.get(r[0], 'not analysed yet.')}", ""]
+        if REMOVED:
+            lines += ["## Rows removed, and why", ""]
+            lines += [line for key, why in REMOVED.items() for line in (f"* **{key}**: {why}", "")]
         markdown.write_text("\n".join(lines))
     return 0 if ok else 1
 
