@@ -45,7 +45,8 @@ ROOT = Path(__file__).resolve().parents[1]
 MODEL = ROOT / "src" / "quaderr" / "model"
 # Targeted, fast tests first; the slow population cross-check last.
 TESTS = [
-    "tests/test_escalate_peaks.py", "tests/test_trig_isolation.py",
+    "tests/test_escalate_peaks.py", "tests/test_tang7_tangency.py", "tests/test_tang7_extended.py",
+    "tests/test_origin_tangency.py", "tests/test_trig_isolation.py",
     "tests/test_iso7_coeff_error.py", "tests/test_iso7_lone_disk.py",
     "tests/test_iso7_high_orders.py",
     "tests/test_stationary_edges.py", "tests/test_stat7c_stationary.py", "tests/test_cusp_edges.py",
@@ -192,10 +193,8 @@ MUTATIONS: list[tuple[str, str, str, str, str]] = [
     ("_escalate_spectrum.py", r"max\(result.bound, result.rms_bound\) > tol / 2",
      "max(result.bound, result.rms_bound) > tol * 50",
      "_escalate_spectrum acceptance (40-digit bound <= tol / 2)", "x100"),
-    ("_extended.py", r"^COEFF_ULPS = 16$", "COEFF_ULPS = 0.16",
-     "_extended.COEFF_ULPS (coefficient rounding at 40 digits)", "/100"),
-    ("_extended.py", r"^PARSEVAL_ULPS = 32$", "PARSEVAL_ULPS = 0.32",
-     "_extended.PARSEVAL_ULPS (Li2 sum rounding at 40 digits)", "/100"),
+    ("_extended_spectrum.py", r"^COEFF_ULPS = 16$", "COEFF_ULPS = 0.16",
+     "_extended_spectrum.COEFF_ULPS (coefficient rounding at 40 digits)", "/100"),
     ("_near_origin.py", r"unc = np.where\(valid, np.minimum\(np.pi, 2.0 \* sigma / size\)",
      "unc = np.where(valid, np.minimum(np.pi, 0.02 * sigma / size)",
      "_near_origin eps uncertainty 2 sigma_w / |w| (peak warning)", "/100"),
@@ -313,31 +312,30 @@ NOTES: dict[str, str] = {
         "1e-14 .. 1e-9 from the origin, 1 .. 1000 ulp "
         "above or below) float64 decides the pair as the oracle does, so no result moves beyond "
         "its stated bound."),
-    "_isolation dense-sampling Taylor slack h^2 / 8 (zero-free, monotone)": (
-        "Not analysed here (_trig.py is being split by another branch): /100 certifies a sample "
-        "interval of a group of 3+ merged disks as zero-free or monotone with 1/100 of the "
-        "Taylor remainder G2 h^2 / 8, so two zeros inside one interval could be missed; no "
-        "test builds such a group. Reported to the owner of _trig.py."),
-    "metrics.SERIES_CUTOFF (end of the remainder series)": (
-        "Not a tolerance (metrics.py, SERIES_CUTOFF): the series' truncated rest, at most "
-        "|x|^count ((N+1)/(N+1+count))^2 S with S = |x|^(N+1) / ((N+1)^2 (1 - |x|)), is added "
-        "to the stated rounding bound as computed, so any cut-off keeps the bound honest and "
-        "only the cost changes. 100x looser (6.25 EPS; count >= 50 for |x| > 1/2) the rest is "
-        "at most 6.25 (61/111)^2 = 1.9 EPS S beside a bound of at least 384 EPS S: the bound "
-        "grows by at most 0.5% and still covers the result (tests/test_edges.py::"
-        "test_parseval_series_rounding_bound_holds_on_cancelling_pairs checks it, 20x to spare; "
-        "the row with the bound itself /100 is red). No result moves beyond its stated bound."),
-    "_extended.PARSEVAL_ULPS (Li2 sum rounding at 40 digits)": (
-        "The 40-digit Parseval sum's rounding, 32 ulps (2^-136) of (sum |c_a|)^2 pi^2/6, moves "
-        "the rms by at most its square root, ~1e-19 rad for weights of order 10: 8 orders of "
-        "magnitude below the promise (1.7e-11 rad) and below every other term of the 40-digit "
-        "bound, so no member's acceptance, and no checkable result, depends on it either way. "
-        "Kept because the bound is stated as proven."),
+    "_isolation undecided tangency |g(e)| <= sigma": (
+        "Green in the default suite since tangency members are escalated (tang7; the CI=true "
+        "suite not run, for time). /100 narrows the band in which a near-double zero of Im w "
+        "(or of the stationary polynomial) counts as undecided. The test that caught it in run "
+        "13 (test_cusp_edges::test_cusp_next_to_the_origin_is_exact_or_warned[pair...]) no "
+        "longer exists under that name; the cusp and tangency cases now reach the 40-digit "
+        "path through their root bound or the remaining jump bound and come out exact, and "
+        "the float64 jump bound still covered the float64 error on the tangencies and dense "
+        "groups of tests/test_tang7_tangency.py with the mutation. Not analysed further: "
+        "whether some tangency with a bound under the trigger only because of /100 has a "
+        "float64 error over the promise is open (none constructed)."),
 }
 
 #: Rows taken out of :data:`MUTATIONS` because the constant they loosened is gone from the code,
 #: and why (printed under the table).
 REMOVED: dict[str, str] = {
+    "_extended.PARSEVAL_ULPS (Li2 sum rounding at 40 digits) | /100": (
+        "The constant is gone (tang7). The 40-digit path's Parseval sum was bounded by a "
+        "worst case of 32 ulps of (sum |c_a|)^2 pi^2/6, 8 orders below the promise (the row "
+        "was green for that reason). It is now evaluated at 40 and at 80 digits "
+        "(_extended_spectrum._mean_square), the 80-digit value used and the difference of the "
+        "two taken as its bound, under the assumption that the 80-digit evaluation errs by at "
+        "most half as much as the 40-digit one (docs/theory.md 6.9), which tests/"
+        "test_tang7_extended.py checks against 160 digits and polylog's closed forms."),
     "metrics.SERIES_CUTOFF (end of the remainder series) | EPS/16 -> x100": (
         "The constant is gone (metrics._series_count). The remainder series of the Parseval "
         "pairs stopped where top^count <= EPS/16, a free choice that could not change a result "

@@ -24,7 +24,8 @@ import numpy as np
 import pytest
 
 from oracle import Oracle
-from quaderr import Distortion, error_spectrum, exact_error
+from quaderr import Distortion, JumpUncertaintyWarning, error_spectrum, exact_error
+from quaderr.model import error_metrics
 from quaderr.model.theory import SPECTRUM_TOL
 
 # Each case costs about 1 s of oracle quadrature: a representative third by default, all of them
@@ -111,3 +112,21 @@ def test_dc_at_a_tangency_agrees_with_the_mean_of_exact_error() -> None:
     theta = (np.arange(2**16) + 0.5) * (2 * np.pi / 2**16)
     sampled = float(np.mean(exact_error(theta, d)))
     assert abs(float(spec.dc) - sampled) <= 1e-4
+
+
+def test_dc_at_a_tangency_through_the_origin_is_exact_without_warning() -> None:
+    """The case that was a strict xfail (DC off by pi under a stated 1.7e-6 rad): its jump bound
+    now sends it to 40 digits (docs/theory.md 6.9), exact and with no warning."""
+    b, c = 1.0, 0.5 * (1 - 1e-16)
+    d = Distortion.from_laurent(np.array([0, 0, 0.5j * (b - 0.5), 1j * c, -0.5j * (b + 0.5)]))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", JumpUncertaintyWarning)
+        spec = error_spectrum(d, 4)
+        rms = float(error_metrics(d).rms)
+    theta = (np.arange(2**16) + 0.5) * (2 * np.pi / 2**16)
+    sampled = float(np.mean(exact_error(theta, d)))
+    assert abs(float(spec.dc) - sampled) <= 1e-4  # the sign of the DC (it was off by pi)
+    dc, harmonics, oracle_rms = Oracle(d).spectrum(4)
+    assert abs(float(spec.dc) - dc) <= SPECTRUM_TOL
+    assert np.max(np.abs(spec.harmonics - harmonics)) <= SPECTRUM_TOL
+    assert abs(rms - oracle_rms) <= SPECTRUM_TOL
