@@ -50,7 +50,7 @@ TESTS = [
     "tests/test_iso7_coeff_error.py", "tests/test_iso7_lone_disk.py",
     "tests/test_iso7_high_orders.py",
     "tests/test_stationary_edges.py", "tests/test_stat7c_stationary.py", "tests/test_cusp_edges.py",
-    "tests/test_clus7_edges.py",
+    "tests/test_clus7_edges.py", "tests/test_float64_cluster_bounds.py",
     "tests/test_origin7_near_origin_rounding.py", "tests/test_origin_tangency.py",
     "tests/test_high_order_isolation.py",
     "tests/test_mutation_edges.py", "tests/test_edges.py", "tests/test_fast_paths.py",
@@ -293,12 +293,15 @@ NOTES: dict[str, str] = {
         "differently this row may stay green; the /1000 row is red on the cancelling pair of "
         "tests/test_escalate_peaks.py."),
     "_clusters roots counted within their radius of the circle": (
-        "Red since "
-        "tests/test_clus7_edges.py::test_root_within_its_radius_of_the_circle_is_counted: a "
-        "radial near-double root ~1e-7 from the circle, both roots on one side, the nearer "
-        "within its pair radius of the circle but not on it. Counted, the member is "
-        "recomputed at 40 digits (exact); /100 leaves it to float64, 1.3e-9 and 9.8e-10 rad "
-        "off (warned only through a crossing's bound)."),
+        "Red on clus7 (tests/test_clus7_edges.py::"
+        "test_root_within_its_radius_of_the_circle_is_counted), green again on the merged code: "
+        "the radial near-double root ~1e-7 from the circle that the test builds is left to "
+        "float64 by /100 only through its root bound, and its crossing's jump bound (8e-8 .. "
+        "1.1e-7 rad) now sends it to 40 digits on its own since tangency members are escalated "
+        "as well (model/_escalate_spectrum.py: jump bound + root bound over a quarter of the "
+        "promise). The two terms of the trigger guard the same member; the member comes out "
+        "exact either way (1.3e-9 rad off in float64 alone). A case whose only alarm is this "
+        "root term (no crossing next to it) was not built."),
     "theory.crossing_points undecided window matters (Re w <= 2 sigma_w)": (
         "The tangency through the origin that kept this row green is fixed "
         "(theory._settle_passages; tests/test_origin_tangency.py, 25 cases against the oracle), "
