@@ -435,12 +435,7 @@ def test_curve_on_the_real_axis_is_exact_or_warned(distance: float) -> None:
         s = mpmath.pi - mpmath.acos(a - 1) if a > 0 else mpmath.mpf(0)
         dc0, rms0 = float(s), float(mpmath.sqrt(mpmath.pi * s))
         harm0 = np.array([complex(2j * (-1) ** n * mpmath.sin(n * s) / n) for n in range(1, 9)])
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        spec = error_spectrum(d, 8)
-        rms = float(error_metrics(d).rms)
-    stated = _stated([w for w in caught
-                      if issubclass(w.category, (JumpUncertaintyWarning, ParsevalRoundingWarning))])
+    spec, rms, stated = _spectrum_and_warnings(d)
     off = {"dc": abs(float(spec.dc) - dc0), "rms": abs(rms - rms0),
            "harmonics": float(np.max(np.abs(spec.harmonics - harm0)))}
     assert max(off.values()) <= max(SPECTRUM_TOL, stated), f"off by {off}, stated {stated:.3g}"
